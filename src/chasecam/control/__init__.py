@@ -1,1 +1,5 @@
-"""chasecam.control."""
+"""The supervisor: modes, failsafe yield, and the setpoint stream (DESIGN §4 control)."""
+
+from chasecam.control.supervisor import Supervisor
+
+__all__ = ["Supervisor"]

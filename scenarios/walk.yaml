@@ -1,0 +1,25 @@
+# A person in a red shirt walks across a flat green field at 1.5 m/s with random turns.
+name: walk
+description: One red-shirted walker at 1.5 m/s with random turns on flat grass.
+duration_s: 60
+seed: 1
+home: {lat_deg: -31.9804, lon_deg: 115.8175, alt_amsl_m: 20.0, heading_deg: 0}
+actors:
+  - motion: walker
+    speed_m_s: 1.5
+    turn_interval_s: 5.0
+    turn_max_deg: 60
+    start_n_m: 15.0
+    start_e_m: 0.0
+    heading_deg: 30
+    shirt: red
+    trousers: blue
+    is_subject: true
+camera: {width_px: 640, height_px: 480, fps: 30, hfov_deg: 70, noise_sigma: 3.0}
+vehicle:
+  params:
+    WPNAV_SPEED: 500      # cm/s: ≥ 1.25 × the walker's speed, with room to catch up
+    WPNAV_ACCEL: 250      # cm/s/s
+chase: {altitude_m: 12, elevation_deg: 35, lead_s: 0.6, setpoint_hz: 10}
+envelope: {fence_radius_m: 300, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 100}
+scoring: {warmup_s: 20}

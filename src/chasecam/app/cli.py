@@ -1,0 +1,132 @@
+"""The ``chasecam`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from chasecam import __version__
+from chasecam.schema import ConfigError
+
+EPILOG = """\
+examples:
+  chasecam sim                                  simulated chase of the 'walk' scenario
+  chasecam sim --scenario walk --seed 1 --json m.json
+  chasecam scenarios                            list the scenarios that can be run
+"""
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from chasecam.app import scenario as sc
+
+    for name, path in sorted(sc.available().items()):
+        try:
+            desc = sc.load_scenario(str(path)).description
+        except ConfigError as exc:
+            desc = f"(invalid: {exc})"
+        print(f"{name:16s} {desc}")
+    return 0
+
+
+def _cmd_sim(args: argparse.Namespace) -> int:
+    from chasecam.app.run_sim import Status, run
+    from chasecam.app.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    seed = scenario.seed if args.seed is None else args.seed
+    duration = scenario.duration_s if args.duration is None else args.duration
+    if not (math.isfinite(duration) and duration > 0):
+        raise ConfigError(f"--duration must be a positive number of seconds, got {duration}")
+    tty = sys.stdout.isatty()
+
+    def show(s: Status) -> None:
+        if args.quiet:
+            return
+        line = (f"t={s.t_s:6.1f}/{s.duration_s:.0f}s  {s.state:9s} in-frame {s.in_frame_pct:5.1f}%"
+                f"  setpoints {s.setpoints:5d}  {s.reason[:40]}")
+        if tty:
+            print("\r" + line.ljust(110), end="", flush=True)
+        elif int(round(s.t_s)) % 10 == 0:
+            print(line, flush=True)
+
+    if not args.quiet:
+        print(f"chasecam sim: scenario {scenario.name!r}, seed {seed}, {duration:.0f} s simulated",
+              flush=True)
+    metrics, companion, _ = run(scenario, seed, duration, on_status=show)
+    if tty and not args.quiet:
+        print()
+    m = metrics.as_dict()
+    if not args.quiet:
+        print("\n── summary " + "─" * 50)
+        width = max(len(k) for k in m)
+        for k, v in m.items():
+            print(f"  {k:{width}s}  {v}")
+        warnings = [e for e in companion.events if e.severity != "info"]
+        if warnings:
+            print(f"  events: {len(warnings)} warnings/errors, last: {warnings[-1].text}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(m, indent=2) + "\n")
+        if not args.quiet:
+            print(f"metrics written to {args.json}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    p = argparse.ArgumentParser(
+        prog="chasecam",
+        description="chasecam: a vision-driven chase-cam for ArduPilot multirotors with a "
+        "gimbal camera. It sees the subject, tracks it, decides where the camera should be and "
+        "flies there through MAVLink guided setpoints. With no real drone, 'chasecam sim' "
+        "runs the whole loop against the built-in simulator.",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"chasecam {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+
+    s = sub.add_parser(
+        "sim", help="run a closed-loop chase in the built-in simulator (lockstep, faster than "
+        "real time)",
+        description="Run the companion pipeline against the simulated vehicle, world and "
+        "camera in lockstep on a simulated clock, print live status and a summary scored from "
+        "ground truth.")
+    s.add_argument("--scenario", default="walk",
+                   help="scenario name (see 'chasecam scenarios') or path to a YAML file "
+                   "(default: walk)")
+    s.add_argument("--seed", type=int, default=None,
+                   help="random seed; the same scenario and seed give the same result "
+                   "(default: the scenario's seed)")
+    s.add_argument("--duration", type=float, default=None, metavar="SECONDS",
+                   help="simulated seconds to run (default: the scenario's duration_s)")
+    s.add_argument("--json", metavar="PATH", default=None,
+                   help="also write the metrics as JSON to PATH")
+    s.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    s.set_defaults(func=_cmd_sim)
+
+    sc = sub.add_parser("scenarios", help="list the available scenarios",
+                        description="List scenario names and what each one tests.")
+    sc.set_defaults(func=_cmd_scenarios)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``chasecam`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    try:
+        return int(args.func(args))
+    except ConfigError as exc:
+        print(f"chasecam: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("chasecam: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

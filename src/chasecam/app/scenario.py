@@ -1,0 +1,102 @@
+"""Scenario files: YAML under ``scenarios/`` naming world, actors, camera, vehicle, chase.
+
+A scenario is validated strictly (:func:`chasecam.schema.load`): unknown keys, wrong
+types and out-of-range values fail with a message naming the key. ``scenarios/README.md``
+documents every key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from chasecam.localisation import GroundConfig
+from chasecam.planning import ChaseConfig, EnvelopeConfig
+from chasecam.schema import ConfigError, load, param
+from chasecam.sim.config import ActorConfig, CameraConfig, HomeConfig, VehicleConfig
+from chasecam.tracking import TrackerConfig
+
+
+@dataclass(frozen=True)
+class ScoringConfig:
+    """How a run is scored from ground truth."""
+
+    warmup_s: float = param(20.0, unit="s", lo=0.0, hi=600.0,
+                            doc="Ignore this much of the start (take-off and acquisition).")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole simulated chase."""
+
+    name: str = param(doc="Scenario name.")
+    duration_s: float = param(60.0, unit="s", lo=1.0, hi=3600.0, doc="Simulated duration.")
+    description: str = param("", doc="One line saying what the scenario tests.")
+    seed: int = param(1, lo=0, hi=2**31 - 1, doc="Default seed (the CLI's --seed overrides).")
+    home: HomeConfig = field(default_factory=HomeConfig)
+    actors: list[ActorConfig] = param(default_factory=lambda: [ActorConfig()],
+                                      doc="The subject and any look-alikes.")
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
+    chase: ChaseConfig = field(default_factory=ChaseConfig)
+    envelope: EnvelopeConfig = field(default_factory=EnvelopeConfig)
+    ground: GroundConfig = field(default_factory=GroundConfig)
+    tracker: TrackerConfig = field(default_factory=TrackerConfig)
+    scoring: ScoringConfig = field(default_factory=ScoringConfig)
+
+    def __post_init__(self) -> None:
+        subjects = [a for a in self.actors if a.is_subject]
+        if len(subjects) != 1:
+            raise ConfigError(f"actors: exactly one actor must have is_subject: true, "
+                              f"found {len(subjects)}")
+
+
+def scenario_dirs() -> list[Path]:
+    """Where scenario names are looked up: ./scenarios, then the source tree's."""
+    here = Path(__file__).resolve()
+    return [Path.cwd() / "scenarios", here.parents[3] / "scenarios"]
+
+
+def available() -> dict[str, Path]:
+    """Scenario name → file, for every scenario found."""
+    out: dict[str, Path] = {}
+    for d in reversed(scenario_dirs()):
+        if d.is_dir():
+            for p in sorted(d.glob("*.yaml")):
+                out[p.stem] = p
+    return out
+
+
+def resolve(name_or_path: str) -> Path:
+    """The file for a scenario name or path; a ConfigError listing the known names if none."""
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml") or p.exists():
+        if not p.is_file():
+            raise ConfigError(f"scenario file {p} does not exist")
+        return p
+    known = available()
+    if name_or_path not in known:
+        raise ConfigError(f"unknown scenario {name_or_path!r}; known: "
+                          f"{', '.join(sorted(known)) or '(none found)'}")
+    return known[name_or_path]
+
+
+def load_scenario(name_or_path: str) -> Scenario:
+    """Read, parse and validate a scenario.
+
+    Raises
+    ------
+    ConfigError
+        With the file name and the offending key, or the YAML error's line.
+    """
+    path = resolve(name_or_path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from exc
+    try:
+        return load(Scenario, data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from exc

@@ -1,0 +1,157 @@
+"""The scorer: metrics of a run computed only from the simulator's ground truth.
+
+It reads the ``truth/*`` topics — the true subject's projection in every frame, the true
+vehicle and subject positions, and the guided targets exactly as the vehicle decoded them
+off the wire — never what the companion claims about itself.
+
+- ``in_frame_pct``: share of scored frames in which the subject's true centre projects
+  inside the image.
+- ``framing_error_median``: median distance between that projection and the desired image
+  point (the centre), divided by the image width, over frames where it is in front.
+- ``standoff_error_rms_m``: RMS of (true horizontal vehicle–subject distance − the cone
+  radius the chase config asks for).
+- ``fence_violations``: truth samples of the vehicle outside the fence or altitude band
+  (once airborne past the warm-up), plus decoded targets outside them.
+- ``nonfinite_setpoints``: decoded guided targets with any non-finite field.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from chasecam.bus import Bus
+from chasecam.msgs import topics as T
+from chasecam.msgs.truth import FrameTruth, SetpointReceived, WorldTruth
+from chasecam.planning import ChaseConfig, EnvelopeConfig
+
+
+@dataclass
+class Metrics:
+    """One run's metrics (JSON field names are the attribute names)."""
+
+    scenario: str
+    mode: str
+    seed: int
+    sim_duration_s: float
+    wall_s: float
+    realtime_factor: float
+    frames: int
+    in_frame_pct: float
+    framing_error_median: float
+    standoff_error_rms_m: float
+    fence_violations: int
+    nonfinite_setpoints: int
+    setpoints_sent: int
+    pipeline_ms_median: float
+
+    def as_dict(self) -> dict[str, object]:
+        """Plain dict for JSON."""
+        return asdict(self)
+
+
+class Scorer:
+    """Subscribes to ground truth and accumulates the metrics.
+
+    Parameters
+    ----------
+    bus : Bus
+        The run's bus (truth topics).
+    chase : ChaseConfig
+        The chase the user asked for (altitude, cone slope): the reference for standoff.
+    envelope : EnvelopeConfig
+        The fence and altitude band.
+    target_height_m : float
+        Height above ground of the point being framed by the cone (the tracked part).
+    warmup_s : float
+        Samples before this time are not scored.
+    """
+
+    def __init__(self, bus: Bus, chase: ChaseConfig, envelope: EnvelopeConfig,
+                 target_height_m: float, warmup_s: float) -> None:
+        self.chase = chase
+        self.env = envelope
+        self.warmup_s = warmup_s
+        self.r_des_m = (chase.altitude_m - target_height_m) / math.tan(
+            math.radians(chase.elevation_deg))
+        self.frames = 0
+        self.scored_frames = 0
+        self.in_frame = 0
+        self.framing: list[float] = []
+        self.standoff_err: list[float] = []
+        self.fence_violations = 0
+        self.nonfinite = 0
+        self.received = 0
+        self._airborne = False
+        bus.subscribe(T.TRUTH_FRAME, self._on_frame)
+        bus.subscribe(T.TRUTH_WORLD, self._on_world)
+        bus.subscribe(T.TRUTH_SETPOINT_RX, self._on_setpoint)
+
+    def _on_frame(self, ft: FrameTruth) -> None:
+        self.frames += 1
+        if ft.stamp_s < self.warmup_s:
+            return
+        subj = next((a for a in ft.actors if a.is_subject), None)
+        if subj is None:
+            return
+        self.scored_frames += 1
+        if subj.in_image:
+            self.in_frame += 1
+        if subj.in_front:
+            err = math.hypot(subj.centre_px[0] - ft.width_px / 2,
+                             subj.centre_px[1] - ft.height_px / 2) / ft.width_px
+            self.framing.append(err)
+
+    def _outside(self, pos: np.ndarray) -> bool:
+        e = self.env
+        alt = -float(pos[2])
+        return bool(math.hypot(pos[0], pos[1]) > e.fence_radius_m or alt > e.alt_max_m)
+
+    def _on_world(self, wt: WorldTruth) -> None:
+        alt = -float(wt.vehicle_pos_ned_m[2])
+        if alt > self.env.alt_min_m:
+            self._airborne = True
+        if self._outside(wt.vehicle_pos_ned_m) or (
+            self._airborne and wt.stamp_s >= self.warmup_s and alt < self.env.alt_min_m - 1.0
+        ):
+            self.fence_violations += 1
+        if wt.stamp_s < self.warmup_s:
+            return
+        subj = next((a for a in wt.actors if a.is_subject), None)
+        if subj is None:
+            return
+        d = float(np.hypot(*(wt.vehicle_pos_ned_m[:2] - subj.centre_ned_m[:2])))
+        self.standoff_err.append(d - self.r_des_m)
+
+    def _on_setpoint(self, sp: SetpointReceived) -> None:
+        self.received += 1
+        if not sp.finite:
+            self.nonfinite += 1
+        if sp.pos_ned_m is not None and (
+            self._outside(sp.pos_ned_m) or -float(sp.pos_ned_m[2]) < self.env.alt_min_m - 0.01
+        ):
+            self.fence_violations += 1
+
+    def metrics(self, *, scenario: str, mode: str, seed: int, sim_duration_s: float,
+                wall_s: float, pipeline_ms: list[float]) -> Metrics:
+        """The metrics so far."""
+        def r(x: float, n: int = 4) -> float:
+            return round(float(x), n) if math.isfinite(x) else float("nan")
+
+        return Metrics(
+            scenario=scenario, mode=mode, seed=seed, sim_duration_s=r(sim_duration_s, 3),
+            wall_s=r(wall_s, 3),
+            realtime_factor=r(sim_duration_s / wall_s if wall_s > 0 else math.inf, 2),
+            frames=self.frames,
+            in_frame_pct=r(100.0 * self.in_frame / self.scored_frames if self.scored_frames
+                           else 0.0, 2),
+            framing_error_median=r(float(np.median(self.framing)) if self.framing else math.nan),
+            standoff_error_rms_m=r(float(np.sqrt(np.mean(np.square(self.standoff_err))))
+                                   if self.standoff_err else math.nan, 3),
+            fence_violations=self.fence_violations,
+            nonfinite_setpoints=self.nonfinite,
+            setpoints_sent=self.received,
+            pipeline_ms_median=r(float(np.median(pipeline_ms)) if pipeline_ms else math.nan, 3),
+        )

@@ -1,0 +1,258 @@
+"""The supervisor: the state machine that owns the flight (DESIGN §4 control).
+
+States::
+
+    WAIT_LINK ─▶ PREFLIGHT ─▶ TAKEOFF ─▶ ACQUIRE ⇄ FOLLOW ─▶ LOST ─▶ ACQUIRE
+                                 any ─▶ YIELD (pilot or failsafe took over: stop commanding)
+
+PREFLIGHT asks for GUIDED, then arms, then takes off, each step waiting for its
+COMMAND_ACK (refusals are retried after ``RETRY_S``). ACQUIRE holds position and turns
+slowly with the gimbal pitched down until a confirmed subject track exists. FOLLOW sends
+the cone vantage with yaw and gimbal pitch framing the subject. LOST keeps pointing at
+the subject's prediction from where the vehicle is, for ``lost_hold_s``, then searches.
+Every position goes through the safety envelope. When the flight controller leaves
+GUIDED without being asked, or reports a critical state, the supervisor yields: it stops
+sending setpoints and says so.
+
+The core is pure: inputs arrive through ``on_*`` methods, ``tick`` returns the messages to
+publish.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Union
+
+import numpy as np
+
+from chasecam.msgs import (
+    CommandRequest,
+    CommandResult,
+    Event,
+    GimbalCommand,
+    Setpoint,
+    SupervisorState,
+    Track,
+    TrackSet,
+    VehicleState,
+)
+from chasecam.planning import ChaseConfig, Envelope, cone_vantage, framing
+
+GUIDED = 4
+RETRY_S = 2.0
+LINK_TIMEOUT_S = 3.0
+MAV_STATE_CRITICAL = 5
+
+Output = Union[Setpoint, GimbalCommand, CommandRequest, SupervisorState, Event]
+
+
+class Supervisor:
+    """Owns the flight. See the module docstring for the states.
+
+    Parameters
+    ----------
+    chase : ChaseConfig
+        Altitude, cone slope, lead and search behaviour.
+    envelope : Envelope
+        The safety envelope every position passes through.
+    """
+
+    def __init__(self, chase: ChaseConfig, envelope: Envelope) -> None:
+        self.chase = chase
+        self.envelope = envelope
+        self.state = "WAIT_LINK"
+        self.reason = "waiting for vehicle telemetry"
+        self.vehicle: VehicleState | None = None
+        self.vehicle_rx_s = -math.inf
+        self.subject: Track | None = None
+        self.subject_rx_s = -math.inf
+        self._step = ""
+        self._awaiting: str | None = None
+        self._retry_at = 0.0
+        self._we_set_guided = False
+        self._seen_guided = False
+        self._hold: np.ndarray | None = None
+        self._search_yaw: float | None = None
+        self._out: list[Output] = []
+        self._changed = True
+
+    # ---------------------------------------------------------------- inputs
+    def on_vehicle(self, s: VehicleState, now_s: float) -> None:
+        """Latest vehicle state from the link."""
+        self.vehicle = s
+        self.vehicle_rx_s = now_s
+
+    def on_tracks(self, ts: TrackSet, now_s: float) -> None:
+        """Latest tracks; remembers the subject's."""
+        subj = ts.subject()
+        if subj is not None:
+            self.subject = subj
+            if subj.status == "confirmed":
+                self.subject_rx_s = now_s
+
+    def on_command_result(self, r: CommandResult) -> None:
+        """A COMMAND_ACK (or a timeout) for a command we asked for."""
+        if r.kind != self._awaiting:
+            return
+        self._awaiting = None
+        if r.accepted:
+            self._step = {"set_mode": "arm", "arm": "takeoff", "takeoff": "climb"}.get(
+                r.kind, self._step)
+            if r.kind == "set_mode":
+                self._we_set_guided = True
+        else:
+            self._emit(Event(r.stamp_s, "command_refused", f"{r.kind} refused: {r.text}",
+                             "warning"))
+
+    # ------------------------------------------------------------------ tick
+    def tick(self, now_s: float) -> list[Output]:
+        """Advance the state machine; return what to publish now."""
+        self._out = []
+        v = self.vehicle
+        if v is None or now_s - self.vehicle_rx_s > LINK_TIMEOUT_S:
+            if self.state not in ("WAIT_LINK", "YIELD"):
+                self._set("WAIT_LINK", "vehicle telemetry lost", now_s)
+            self._report(now_s)
+            return self._out
+        if self.state == "YIELD":
+            self._report(now_s)
+            return self._out
+        if self._we_set_guided and v.custom_mode == GUIDED:
+            self._seen_guided = True
+        if v.system_status == MAV_STATE_CRITICAL and self.state != "WAIT_LINK":
+            self._yield("flight controller reports a failsafe (CRITICAL)", now_s)
+            self._report(now_s)
+            return self._out
+        if self._seen_guided and v.custom_mode != GUIDED:
+            self._yield(f"flight controller changed mode to {v.custom_mode} (not us)", now_s)
+            self._report(now_s)
+            return self._out
+        if self._we_set_guided and self._step == "climbing_done" and not v.armed:
+            self._yield("vehicle disarmed", now_s)
+            self._report(now_s)
+            return self._out
+        getattr(self, f"_state_{self.state.lower()}")(v, now_s)
+        self._report(now_s)
+        return self._out
+
+    def _state_wait_link(self, v: VehicleState, now_s: float) -> None:
+        if v.gps_fix_type >= 3:
+            self._step = "set_mode" if not self._we_set_guided else self._step
+            self._set("PREFLIGHT", "vehicle ready: GUIDED, arm, take off", now_s)
+        else:
+            self.reason = "waiting for a 3-D GPS fix"
+
+    def _state_preflight(self, v: VehicleState, now_s: float) -> None:
+        if self._awaiting is not None or now_s < self._retry_at:
+            return
+        if self._step == "set_mode":
+            self._ask("set_mode", float(GUIDED), now_s)
+        elif self._step == "arm":
+            self._ask("arm", 1.0, now_s)
+        elif self._step == "takeoff":
+            if not v.landed and -v.pos_ned_m[2] > 1.0:
+                self._step = "climb"  # already flying (e.g. re-engaged in the air)
+            else:
+                self._ask("takeoff", self.chase.altitude_m, now_s)
+        elif self._step == "climb":
+            self._set("TAKEOFF", "climbing to the chase altitude", now_s)
+
+    def _state_takeoff(self, v: VehicleState, now_s: float) -> None:
+        self._emit(GimbalCommand(now_s, math.radians(self.chase.search_pitch_deg)))
+        if -v.pos_ned_m[2] >= 0.9 * self.chase.altitude_m:
+            self._step = "climbing_done"
+            self._hold = v.pos_ned_m.copy()
+            self._set("ACQUIRE", "searching for the subject", now_s)
+
+    def _subject_fresh(self, now_s: float) -> bool:
+        return self.subject is not None and now_s - self.subject_rx_s <= 0.5
+
+    def _state_acquire(self, v: VehicleState, now_s: float) -> None:
+        if self._subject_fresh(now_s):
+            self._set("FOLLOW", f"following track {self.subject.track_id}", now_s)  # type: ignore[union-attr]
+            self._state_follow(v, now_s)
+            return
+        if self._hold is None:
+            self._hold = v.pos_ned_m.copy()
+        if self._search_yaw is None:
+            self._search_yaw = v.yaw_rad
+        self._search_yaw = math.remainder(
+            self._search_yaw + math.radians(self.chase.search_yaw_rate_deg_s)
+            / self.chase.setpoint_hz, 2 * math.pi)
+        self._send_position(self._hold, self._search_yaw, now_s)
+        self._emit(GimbalCommand(now_s, math.radians(self.chase.search_pitch_deg)))
+
+    def _state_follow(self, v: VehicleState, now_s: float) -> None:
+        if not self._subject_fresh(now_s):
+            self._hold = v.pos_ned_m.copy()
+            self._set("LOST", "subject not seen: pointing at its prediction", now_s)
+            return
+        s = self.subject
+        assert s is not None
+        dt = max(0.0, now_s - s.stamp_s)
+        subj_now = s.pos_ned_m + s.vel_ned_m_s * dt
+        led = subj_now + s.vel_ned_m_s * self.chase.lead_s
+        vantage = cone_vantage(led, v.pos_ned_m, self.chase)
+        yaw, pitch = framing(v.pos_ned_m, subj_now)
+        self._send_position(vantage, yaw, now_s)
+        self._emit(GimbalCommand(now_s, pitch))
+
+    def _state_lost(self, v: VehicleState, now_s: float) -> None:
+        if self._subject_fresh(now_s):
+            self._set("FOLLOW", "subject re-acquired", now_s)
+            self._state_follow(v, now_s)
+            return
+        if now_s - self._since > self.chase.lost_hold_s or self.subject is None:
+            self._search_yaw = v.yaw_rad
+            self._set("ACQUIRE", "subject lost: searching", now_s)
+            self._emit(Event(now_s, "subject_lost", "subject lost: holding and searching",
+                             "warning"))
+            return
+        s = self.subject
+        pred = s.pos_ned_m + s.vel_ned_m_s * max(0.0, now_s - s.stamp_s)
+        yaw, pitch = framing(v.pos_ned_m, pred)
+        assert self._hold is not None
+        self._send_position(self._hold, yaw, now_s)
+        self._emit(GimbalCommand(now_s, pitch))
+
+    # --------------------------------------------------------------- helpers
+    def _send_position(self, pos: np.ndarray, yaw: float, now_s: float) -> None:
+        safe = self.envelope.clamp(pos)
+        if safe is None or not math.isfinite(yaw):
+            self._emit(Event(now_s, "setpoint_invalid", "planner produced a non-finite target; "
+                                                        "holding", "error"))
+            if self.vehicle is None:
+                return
+            safe = self.envelope.clamp(self.vehicle.pos_ned_m)
+            yaw = self.vehicle.yaw_rad
+            if safe is None:
+                return
+        self._emit(Setpoint(now_s, safe, yaw))
+
+    def _ask(self, kind: str, value: float, now_s: float) -> None:
+        self._awaiting = kind
+        self._retry_at = now_s + RETRY_S
+        self._emit(CommandRequest(now_s, kind, value))
+
+    def _yield(self, why: str, now_s: float = math.nan) -> None:
+        t = now_s if math.isfinite(now_s) else (self.vehicle.stamp_s if self.vehicle else 0.0)
+        self._set("YIELD", why, t)
+        self._emit(Event(t, "yield", f"stopped commanding: {why}", "warning"))
+
+    def _set(self, state: str, reason: str, now_s: float) -> None:
+        if state != self.state:
+            self._since = now_s
+            self._changed = True
+        self.state = state
+        self.reason = reason
+
+    _since = 0.0
+
+    def _emit(self, msg: Output) -> None:
+        self._out.append(msg)
+
+    def _report(self, now_s: float) -> None:
+        if self._changed:
+            sid = self.subject.track_id if self.subject is not None else None
+            self._out.append(SupervisorState(now_s, self.state, self.reason, sid))
+            self._changed = False

@@ -1,0 +1,316 @@
+"""The companion's end of MAVLink: the only code that imports pymavlink (DESIGN §4).
+
+``MavLinkCore`` is byte-in/byte-out and clock-driven, so the same object runs over an
+in-memory pipe in lockstep simulation and over a real socket or serial port (see
+:mod:`chasecam.link.transport`). It identifies as an onboard computer (compid 191,
+MAV_TYPE_ONBOARD_CONTROLLER), sends a heartbeat at 1 Hz, requests the streams it needs
+with SET_MESSAGE_INTERVAL until each is acknowledged, turns telemetry into
+VehicleState / GimbalState, and turns Setpoint / GimbalCommand / CommandRequest messages
+into MAVLink with COMMAND_ACK handling and retries. Every outgoing field is checked:
+nothing non-finite or out of range leaves.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pymap3d
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from chasecam.bus import Bus
+from chasecam.clock import Clock
+from chasecam.geometry import R_from_quat, euler_from_R_NB
+from chasecam.msgs import (
+    CommandRequest,
+    CommandResult,
+    Event,
+    GimbalCommand,
+    GimbalState,
+    Setpoint,
+    VehicleState,
+)
+from chasecam.msgs import topics as T
+
+COMPANION_COMPID = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
+GUIDED = 4
+# Streams the companion needs, as (msgid, interval s).
+STREAMS: tuple[tuple[int, float], ...] = (
+    (mavlink.MAVLINK_MSG_ID_ATTITUDE, 0.02),
+    (mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 0.04),
+    (mavlink.MAVLINK_MSG_ID_GIMBAL_DEVICE_ATTITUDE_STATUS, 0.04),
+    (mavlink.MAVLINK_MSG_ID_GPS_RAW_INT, 0.2),
+    (mavlink.MAVLINK_MSG_ID_SYS_STATUS, 0.5),
+    (mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 0.5),
+)
+RETRY_S = 1.0
+MAX_TRIES = 5
+ATT_SIGMA_RAD = math.radians(1.0)
+GIMBAL_SIGMA_RAD = math.radians(1.0)
+
+
+class _Sink:
+    def __init__(self) -> None:
+        self.buf = bytearray()
+
+    def write(self, data: bytes) -> None:
+        self.buf.extend(data)
+
+
+@dataclass
+class _Pending:
+    kind: str
+    msg: mavlink.MAVLink_message
+    tries: int
+    next_s: float
+    on_done: Callable[[int | None], None] | None
+
+
+class MavLinkCore:
+    """Companion-side MAVLink protocol engine.
+
+    Parameters
+    ----------
+    bus : Bus
+        Where telemetry is published and setpoints/commands are read from.
+    clock : Clock
+        Pipeline time source.
+    target_sysid : int
+        The vehicle's system id (the companion shares it).
+    """
+
+    def __init__(self, bus: Bus, clock: Clock, target_sysid: int = 1) -> None:
+        self.bus = bus
+        self.clock = clock
+        self.sysid = target_sysid
+        self._sink = _Sink()
+        self.mav = mavlink.MAVLink(self._sink, srcSystem=target_sysid, srcComponent=COMPANION_COMPID)
+        self.rx = mavlink.MAVLink(None, srcSystem=0, srcComponent=0)
+        self.rx.robust_parsing = True
+        self.home: tuple[float, float, float] | None = None
+        self.time_offset_s: float | None = None
+        self._pending: dict[int, _Pending] = {}
+        self._streams_ok: set[int] = set()
+        self._stream_next_s = 0.0
+        self._next_hb_s = 0.0
+        self._home_next_s = 0.0
+        self._att: tuple[float, float, float, float] | None = None
+        self._pos: tuple[float, ...] | None = None
+        self._pos_std_m = (1.0, 1.5)
+        self._custom_mode = -1
+        self._armed = False
+        self._landed = True
+        self._fix = 0
+        self._battery_pct = -1.0
+        self.heartbeat_seen_s: float | None = None
+        self.system_status = 0
+        self.rx_bad = 0
+        self.sent_setpoints = 0
+        self.refused_setpoints = 0
+        bus.subscribe(T.SETPOINT, self.send_setpoint)
+        bus.subscribe(T.GIMBAL_COMMAND, self.send_gimbal)
+        bus.subscribe(T.COMMAND_REQUEST, self.request)
+
+    # ------------------------------------------------------------- bytes
+    def drain(self) -> bytes:
+        """Bytes to send to the flight controller since the last call."""
+        out = bytes(self._sink.buf)
+        self._sink.buf.clear()
+        return out
+
+    def receive(self, data: bytes) -> None:
+        """Parse bytes from the flight controller; malformed packets are counted and dropped."""
+        try:
+            msgs = self.rx.parse_buffer(data) or []
+        except Exception:  # noqa: BLE001 - never let a parser fault escape the link
+            self.rx_bad += 1
+            return
+        for msg in msgs:
+            if msg.get_type() == "BAD_DATA":
+                self.rx_bad += 1
+                continue
+            if msg.get_srcSystem() != self.sysid:
+                continue
+            try:
+                self._handle(msg)
+            except (ValueError, OverflowError, TypeError):
+                self.rx_bad += 1
+
+    # ----------------------------------------------------------- periodic
+    def tick(self, now_s: float) -> None:
+        """Heartbeat, stream requests, home request and command retries (call ≥ 10 Hz)."""
+        if now_s >= self._next_hb_s:
+            self.mav.heartbeat_send(mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
+                                    mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE)
+            self._next_hb_s = now_s + 1.0
+        if self.heartbeat_seen_s is None:
+            return
+        if now_s >= self._stream_next_s and len(self._streams_ok) < len(STREAMS):
+            for mid, interval in STREAMS:
+                if mid not in self._streams_ok:
+                    self._command_long(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                                       [mid, interval * 1e6, 0, 0, 0, 0, 0])
+            self._stream_next_s = now_s + RETRY_S
+        if self.home is None and now_s >= self._home_next_s:
+            self._command_long(mavlink.MAV_CMD_REQUEST_MESSAGE,
+                               [mavlink.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0])
+            self._home_next_s = now_s + RETRY_S
+        for cmd, p in list(self._pending.items()):
+            if now_s >= p.next_s:
+                if p.tries >= MAX_TRIES:
+                    del self._pending[cmd]
+                    self._result(p, None)
+                    continue
+                p.tries += 1
+                p.next_s = now_s + RETRY_S
+                self.mav.send(p.msg)
+
+    # ------------------------------------------------------------ commands
+    def _command_long(self, cmd: int, params: list[float], confirmation: int = 0) -> mavlink.MAVLink_message:
+        msg = mavlink.MAVLink_command_long_message(self.sysid, 1, cmd, confirmation, *params)
+        self.mav.send(msg)
+        return msg
+
+    def request(self, req: CommandRequest) -> None:
+        """Send a command for ``req`` and publish its CommandResult when acknowledged."""
+        kinds: dict[str, tuple[int, list[float]]] = {
+            "set_mode": (mavlink.MAV_CMD_DO_SET_MODE,
+                         [mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, req.value, 0, 0, 0, 0, 0]),
+            "arm": (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, [1, 0, 0, 0, 0, 0, 0]),
+            "disarm": (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, [0, 0, 0, 0, 0, 0, 0]),
+            "takeoff": (mavlink.MAV_CMD_NAV_TAKEOFF, [0, 0, 0, 0, 0, 0, req.value]),
+            "land": (mavlink.MAV_CMD_NAV_LAND, [0] * 7),
+            "rtl": (mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, [0] * 7),
+        }
+        if req.kind not in kinds or not math.isfinite(req.value):
+            self.bus.publish(T.COMMAND_RESULT, CommandResult(
+                self.clock.now_s(), req.kind, False, None, f"invalid command request {req}"))
+            return
+        if req.kind == "takeoff" and not 0.5 <= req.value <= 500.0:
+            self.bus.publish(T.COMMAND_RESULT, CommandResult(
+                self.clock.now_s(), req.kind, False, None, "takeoff altitude out of range"))
+            return
+        cmd, params = kinds[req.kind]
+        msg = self._command_long(cmd, params)
+        self._pending[cmd] = _Pending(req.kind, msg, 1, self.clock.now_s() + RETRY_S, None)
+
+    def _result(self, p: _Pending, result: int | None) -> None:
+        ok = result == mavlink.MAV_RESULT_ACCEPTED
+        text = "no COMMAND_ACK after retries" if result is None else (
+            mavlink.enums["MAV_RESULT"][result].name if result in mavlink.enums["MAV_RESULT"]
+            else str(result))
+        self.bus.publish(T.COMMAND_RESULT, CommandResult(self.clock.now_s(), p.kind, ok, result, text))
+
+    # ------------------------------------------------------------ setpoints
+    def send_setpoint(self, sp: Setpoint) -> None:
+        """SET_POSITION_TARGET_GLOBAL_INT (relative altitude), position + yaw, range-checked."""
+        if self.home is None:
+            self.refused_setpoints += 1
+            return
+        lat0, lon0, alt0 = self.home
+        n, e, d = (float(x) for x in sp.pos_ned_m)
+        lat, lon, alt = pymap3d.ned2geodetic(n, e, d, lat0, lon0, alt0)
+        rel_alt = float(alt) - alt0
+        yaw = 0.0 if sp.yaw_rad is None else math.remainder(sp.yaw_rad, 2 * math.pi)
+        values = [lat, lon, rel_alt, yaw]
+        if not all(math.isfinite(v) for v in values) or not (-90 <= lat <= 90) or not (
+            -180 <= lon <= 180) or not (-500 <= rel_alt <= 10000):
+            self.refused_setpoints += 1
+            self.bus.publish(T.EVENT, Event(self.clock.now_s(), "setpoint_refused",
+                                            f"refused out-of-range setpoint {values}", "error"))
+            return
+        # Position + yaw (2552): velocity, acceleration and yaw-rate groups ignored.
+        mask = 2552 | (1024 if sp.yaw_rad is None else 0)
+        self.mav.set_position_target_global_int_send(
+            0, self.sysid, 1, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mask,
+            int(round(lat * 1e7)), int(round(lon * 1e7)), rel_alt, 0, 0, 0, 0, 0, 0, yaw, 0)
+        self.sent_setpoints += 1
+
+    def send_gimbal(self, cmd: GimbalCommand) -> None:
+        """GIMBAL_MANAGER_SET_PITCHYAW-equivalent via DO_GIMBAL_MANAGER_PITCHYAW (degrees)."""
+        pitch = max(-90.0, min(30.0, math.degrees(cmd.pitch_rad)))
+        yaw = max(-180.0, min(180.0, math.degrees(cmd.yaw_rad)))
+        # Fire-and-forget at the control rate: a lost command is superseded by the next one.
+        self._command_long(mavlink.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW,
+                           [pitch, yaw, math.nan, math.nan, 0, 0, 0])
+
+    # ------------------------------------------------------------ telemetry
+    def _stamp(self, time_boot_ms: int) -> float:
+        """Map the vehicle's boot time to pipeline time (minimum-latency offset estimate)."""
+        now = self.clock.now_s()
+        off = now - time_boot_ms * 1e-3
+        if self.time_offset_s is None or off < self.time_offset_s:
+            self.time_offset_s = off
+        return time_boot_ms * 1e-3 + self.time_offset_s
+
+    def _handle(self, msg: mavlink.MAVLink_message) -> None:
+        t = msg.get_type()
+        self._streams_ok.add(msg.get_msgId())
+        if t == "HEARTBEAT":
+            if msg.get_srcComponent() != 1:
+                return
+            self.heartbeat_seen_s = self.clock.now_s()
+            self._custom_mode = int(msg.custom_mode)
+            self._armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+            self.system_status = int(msg.system_status)
+        elif t == "ATTITUDE":
+            vals = (msg.roll, msg.pitch, msg.yaw)
+            if all(math.isfinite(v) for v in vals):
+                self._att = (self._stamp(msg.time_boot_ms), *vals)
+                self._publish_state()
+        elif t == "GLOBAL_POSITION_INT":
+            self._pos = (self._stamp(msg.time_boot_ms), msg.lat * 1e-7, msg.lon * 1e-7,
+                         msg.alt * 1e-3, msg.vx * 0.01, msg.vy * 0.01, msg.vz * 0.01)
+            self._publish_state()
+        elif t == "GPS_RAW_INT":
+            self._fix = int(msg.fix_type)
+            h = getattr(msg, "h_acc", 0) * 1e-3
+            v = getattr(msg, "v_acc", 0) * 1e-3
+            if h > 0:
+                self._pos_std_m = (h, v if v > 0 else 1.5 * h)
+        elif t == "EXTENDED_SYS_STATE":
+            self._landed = int(msg.landed_state) in (0, mavlink.MAV_LANDED_STATE_ON_GROUND)
+        elif t == "SYS_STATUS":
+            self._battery_pct = float(msg.battery_remaining)
+        elif t == "HOME_POSITION":
+            self.home = (msg.latitude * 1e-7, msg.longitude * 1e-7, msg.altitude * 1e-3)
+        elif t == "COMMAND_ACK":
+            if msg.command in (mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                               mavlink.MAV_CMD_REQUEST_MESSAGE):
+                return  # streams count as set up once their messages arrive
+            p = self._pending.pop(int(msg.command), None)
+            if p is not None and msg.result != mavlink.MAV_RESULT_IN_PROGRESS:
+                self._result(p, int(msg.result))
+            elif p is not None:
+                self._pending[int(msg.command)] = p
+        elif t == "GIMBAL_DEVICE_ATTITUDE_STATUS":
+            q = list(msg.q)
+            if all(math.isfinite(v) for v in q) and any(abs(v) > 0 for v in q):
+                roll, pitch, yaw = euler_from_R_NB(R_from_quat(q))
+                self.bus.publish(T.GIMBAL_STATE, GimbalState(
+                    self._stamp(msg.time_boot_ms), pitch, roll, yaw,
+                    bool(msg.flags & 32) or not bool(msg.flags & 16), GIMBAL_SIGMA_RAD))
+        elif t == "STATUSTEXT":
+            text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
+            sev = "error" if msg.severity <= mavlink.MAV_SEVERITY_ERROR else (
+                "warning" if msg.severity <= mavlink.MAV_SEVERITY_WARNING else "info")
+            self.bus.publish(T.EVENT, Event(self.clock.now_s(), "statustext", text, sev))
+
+    def _publish_state(self) -> None:
+        if self._att is None or self._pos is None or self.home is None:
+            return
+        t_att, roll, pitch, yaw = self._att
+        t_pos, lat, lon, alt, vn, ve, vd = self._pos
+        lat0, lon0, alt0 = self.home
+        n, e, d = pymap3d.geodetic2ned(lat, lon, alt, lat0, lon0, alt0)
+        sh, sv = self._pos_std_m
+        self.bus.publish(T.VEHICLE_STATE, VehicleState(
+            stamp_s=max(t_att, t_pos), pos_stamp_s=t_pos, att_stamp_s=t_att, lat_deg=lat,
+            lon_deg=lon, alt_amsl_m=alt, pos_ned_m=np.array([n, e, d]),
+            vel_ned_m_s=np.array([vn, ve, vd]),
+            pos_cov_ned_m2=np.diag([sh * sh, sh * sh, sv * sv]), roll_rad=roll, pitch_rad=pitch,
+            yaw_rad=yaw, att_sigma_rad=ATT_SIGMA_RAD, custom_mode=self._custom_mode,
+            armed=self._armed, landed=self._landed, gps_fix_type=self._fix,
+            battery_remaining_pct=self._battery_pct, system_status=self.system_status))

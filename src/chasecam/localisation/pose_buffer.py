@@ -1,0 +1,116 @@
+"""Time-aligned vehicle and gimbal poses: the pose at a frame's exposure, not the latest."""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from chasecam.msgs import GimbalState, VehicleState
+
+HORIZON_S = 3.0
+
+
+@dataclass(frozen=True)
+class CameraPose:
+    """Everything localisation needs about the camera at one instant, with uncertainty.
+
+    ``yaw_rad`` is the camera's heading (vehicle yaw plus any gimbal yaw); ``pitch_rad`` and
+    ``roll_rad`` are earth-frame gimbal angles.
+    """
+
+    stamp_s: float
+    pos_ned_m: NDArray[np.float64]
+    pos_cov_ned_m2: NDArray[np.float64]
+    yaw_rad: float
+    pitch_rad: float
+    roll_rad: float
+    yaw_sigma_rad: float
+    pitch_sigma_rad: float
+    roll_sigma_rad: float
+
+
+def _interp_angle(a0: float, a1: float, w: float) -> float:
+    return a0 + w * math.remainder(a1 - a0, 2 * math.pi)
+
+
+class PoseBuffer:
+    """Keeps the last few seconds of vehicle and gimbal samples and interpolates them.
+
+    Position is interpolated linearly between bracketing samples, or extrapolated from the
+    newest with its velocity (at most 0.5 s); angles are interpolated on the circle and
+    held beyond the newest sample.
+    """
+
+    def __init__(self) -> None:
+        self._pos_t: list[float] = []
+        self._pos: list[tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]] = []
+        self._att_t: list[float] = []
+        self._att: list[tuple[float, float]] = []
+        self._gim_t: list[float] = []
+        self._gim: list[GimbalState] = []
+
+    def add_vehicle(self, s: VehicleState) -> None:
+        """Record a vehicle state (position and attitude samples are deduplicated)."""
+        if not self._pos_t or s.pos_stamp_s > self._pos_t[-1]:
+            self._pos_t.append(s.pos_stamp_s)
+            self._pos.append((s.pos_ned_m, s.vel_ned_m_s, s.pos_cov_ned_m2))
+        if not self._att_t or s.att_stamp_s > self._att_t[-1]:
+            self._att_t.append(s.att_stamp_s)
+            self._att.append((s.yaw_rad, s.att_sigma_rad))
+        self._trim(s.stamp_s)
+
+    def add_gimbal(self, g: GimbalState) -> None:
+        """Record a gimbal attitude sample."""
+        if not self._gim_t or g.stamp_s > self._gim_t[-1]:
+            self._gim_t.append(g.stamp_s)
+            self._gim.append(g)
+
+    def _trim(self, now_s: float) -> None:
+        for ts, vs in ((self._pos_t, self._pos), (self._att_t, self._att),
+                       (self._gim_t, self._gim)):
+            k = bisect.bisect_left(ts, now_s - HORIZON_S)
+            if k > 0:
+                del ts[:k]
+                del vs[:k]
+
+    @staticmethod
+    def _bracket(ts: list[float], t: float) -> tuple[int, int, float] | None:
+        if not ts:
+            return None
+        k = bisect.bisect_right(ts, t)
+        if k == 0:
+            return 0, 0, 0.0
+        if k == len(ts):
+            return k - 1, k - 1, 0.0
+        t0, t1 = ts[k - 1], ts[k]
+        return k - 1, k, (t - t0) / (t1 - t0)
+
+    def at(self, t_s: float) -> CameraPose | None:
+        """The camera pose at ``t_s``, or None without vehicle and gimbal samples."""
+        bp = self._bracket(self._pos_t, t_s)
+        ba = self._bracket(self._att_t, t_s)
+        bg = self._bracket(self._gim_t, t_s)
+        if bp is None or ba is None or bg is None:
+            return None
+        i, j, w = bp
+        p0, v0, c0 = self._pos[i]
+        if i == j:
+            dt = max(-0.5, min(0.5, t_s - self._pos_t[i]))
+            pos = p0 + v0 * dt
+        else:
+            pos = (1 - w) * p0 + w * self._pos[j][0]
+        i, j, w = ba
+        yaw_v = _interp_angle(self._att[i][0], self._att[j][0], w)
+        att_sigma = self._att[i][1]
+        i, j, w = bg
+        g0, g1 = self._gim[i], self._gim[j]
+        pitch = g0.pitch_rad + w * (g1.pitch_rad - g0.pitch_rad)
+        roll = g0.roll_rad + w * (g1.roll_rad - g0.roll_rad)
+        gyaw = _interp_angle(g0.yaw_rad, g1.yaw_rad, w)
+        yaw = yaw_v + gyaw if g0.yaw_in_vehicle_frame else gyaw
+        return CameraPose(t_s, pos, c0, math.remainder(yaw, 2 * math.pi), pitch, roll,
+                          math.hypot(att_sigma, 0.0), g0.sigma_rad, att_sigma)

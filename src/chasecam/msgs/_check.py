@@ -1,0 +1,49 @@
+"""Construction-time checks for message arrays (shape, dtype, finiteness)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+def as_array(
+    value: Any, shape: tuple[int, ...], name: str, *, finite: bool = True
+) -> NDArray[np.float64]:
+    """Return ``value`` as a read-only float64 array of ``shape``.
+
+    Parameters
+    ----------
+    value : array_like
+        The field's value.
+    shape : tuple of int
+        Required shape; ``-1`` matches any length on that axis.
+    name : str
+        Field name, used in the error message.
+    finite : bool
+        Reject NaN and infinity when true (the default: an estimate with a NaN is a bug).
+    """
+    arr = np.array(value, dtype=np.float64, copy=True)
+    if arr.ndim != len(shape) or any(s != -1 and s != a for s, a in zip(shape, arr.shape)):
+        raise ValueError(f"{name}: expected shape {shape}, got {arr.shape}")
+    if finite and not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: contains a non-finite value: {arr.tolist()}")
+    arr.setflags(write=False)
+    return arr
+
+
+def as_symmetric(value: Any, k: int, name: str) -> NDArray[np.float64]:
+    """Return ``value`` as a read-only symmetric k×k covariance (or information) matrix."""
+    arr = as_array(value, (k, k), name)
+    if not np.allclose(arr, arr.T, rtol=1e-9, atol=1e-12):
+        raise ValueError(f"{name}: matrix is not symmetric")
+    return arr
+
+
+def check_finite(value: float, name: str) -> float:
+    """Return ``value`` as float, rejecting NaN and infinity with a message naming it."""
+    f = float(value)
+    if not np.isfinite(f):
+        raise ValueError(f"{name}: non-finite value {f}")
+    return f

@@ -1,0 +1,370 @@
+"""The companion's messages (DESIGN §1). Frozen and slotted; arrays checked on creation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from chasecam.msgs._check import as_array, as_symmetric, check_finite
+
+
+@dataclass(frozen=True, slots=True)
+class Frame:
+    """One camera image.
+
+    Attributes
+    ----------
+    stamp_s : float
+        Exposure time (middle of exposure) on the pipeline's clock, s.
+    image : ndarray, shape (H, W, 3), uint8
+        BGR image as OpenCV holds it.
+    seq : int
+        Frame counter of the source; gaps mean dropped frames.
+    camera_id : str
+        Which camera produced it.
+    """
+
+    stamp_s: float
+    image: NDArray[np.uint8]
+    seq: int
+    camera_id: str = "main"
+
+    def __post_init__(self) -> None:
+        check_finite(self.stamp_s, "Frame.stamp_s")
+        if self.image.ndim != 3 or self.image.shape[2] != 3 or self.image.dtype != np.uint8:
+            raise ValueError(
+                f"Frame.image: expected (H, W, 3) uint8, got {self.image.shape} {self.image.dtype}"
+            )
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleState:
+    """The flight controller's estimate of the vehicle, as read off MAVLink.
+
+    Attributes
+    ----------
+    stamp_s : float
+        Pipeline time of the newest sample in this state, s.
+    pos_stamp_s, att_stamp_s : float
+        Pipeline times of the position and attitude samples, s.
+    lat_deg, lon_deg, alt_amsl_m : float
+        Geodetic position (WGS84), degrees and metres above mean sea level.
+    pos_ned_m : ndarray, shape (3,)
+        Position in local NED about home, m.
+    vel_ned_m_s : ndarray, shape (3,)
+        Velocity in NED, m/s.
+    pos_cov_ned_m2 : ndarray, shape (3, 3)
+        Covariance of ``pos_ned_m`` (from GPS eph/epv), m².
+    roll_rad, pitch_rad, yaw_rad : float
+        Attitude, ZYX Euler angles as in MAVLink ATTITUDE.
+    att_sigma_rad : float
+        One-sigma attitude error assumed for each axis, rad.
+    custom_mode : int
+        ArduPilot Copter mode number (4 = GUIDED).
+    armed, landed : bool
+        Arming state; landed per EXTENDED_SYS_STATE.
+    gps_fix_type : int
+        GPS_RAW_INT fix type (3 = 3-D fix).
+    battery_remaining_pct : float
+        Battery remaining, % (−1 unknown).
+    system_status : int
+        HEARTBEAT system_status (MAV_STATE: 3 standby, 4 active, 5 critical = failsafe).
+    """
+
+    stamp_s: float
+    pos_stamp_s: float
+    att_stamp_s: float
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float
+    pos_ned_m: NDArray[np.float64]
+    vel_ned_m_s: NDArray[np.float64]
+    pos_cov_ned_m2: NDArray[np.float64]
+    roll_rad: float
+    pitch_rad: float
+    yaw_rad: float
+    att_sigma_rad: float
+    custom_mode: int
+    armed: bool
+    landed: bool
+    gps_fix_type: int
+    battery_remaining_pct: float = -1.0
+    system_status: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "pos_ned_m", as_array(self.pos_ned_m, (3,), "pos_ned_m"))
+        object.__setattr__(self, "vel_ned_m_s", as_array(self.vel_ned_m_s, (3,), "vel_ned_m_s"))
+        object.__setattr__(
+            self, "pos_cov_ned_m2", as_symmetric(self.pos_cov_ned_m2, 3, "pos_cov_ned_m2")
+        )
+        for name in ("stamp_s", "roll_rad", "pitch_rad", "yaw_rad", "att_sigma_rad"):
+            check_finite(getattr(self, name), f"VehicleState.{name}")
+
+
+@dataclass(frozen=True, slots=True)
+class GimbalState:
+    """Gimbal attitude as reported by GIMBAL_DEVICE_ATTITUDE_STATUS.
+
+    Angles: pitch positive up (−π/2 straight down), roll positive right, yaw positive
+    clockwise. ``yaw_in_vehicle_frame`` says whether yaw is relative to the vehicle's
+    heading (true for a 2-axis gimbal, whose yaw is the vehicle's) or to north.
+    """
+
+    stamp_s: float
+    pitch_rad: float
+    roll_rad: float
+    yaw_rad: float
+    yaw_in_vehicle_frame: bool = True
+    sigma_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("stamp_s", "pitch_rad", "roll_rad", "yaw_rad", "sigma_rad"):
+            check_finite(getattr(self, name), f"GimbalState.{name}")
+
+
+@dataclass(frozen=True, slots=True)
+class Detection:
+    """Something a detector found in one frame.
+
+    Attributes
+    ----------
+    stamp_s : float
+        The frame's exposure time, s.
+    frame_seq : int
+        The frame's sequence number.
+    centre_px : ndarray, shape (2,)
+        Pixel centre (u right, v down), px.
+    cov_px2 : ndarray, shape (2, 2)
+        Covariance of ``centre_px``, px².
+    box_xywh_px : ndarray, shape (4,)
+        Bounding box: left, top, width, height, px.
+    score : float
+        Detector confidence in [0, 1].
+    detector : str
+        Name of the detector.
+    descriptor : ndarray, shape (D,)
+        Appearance descriptor (e.g. a normalised colour histogram); may be empty.
+    """
+
+    stamp_s: float
+    frame_seq: int
+    centre_px: NDArray[np.float64]
+    cov_px2: NDArray[np.float64]
+    box_xywh_px: NDArray[np.float64]
+    score: float
+    detector: str
+    descriptor: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "centre_px", as_array(self.centre_px, (2,), "centre_px"))
+        object.__setattr__(self, "cov_px2", as_symmetric(self.cov_px2, 2, "cov_px2"))
+        object.__setattr__(self, "box_xywh_px", as_array(self.box_xywh_px, (4,), "box_xywh_px"))
+        object.__setattr__(self, "descriptor", as_array(self.descriptor, (-1,), "descriptor"))
+        check_finite(self.score, "Detection.score")
+
+
+@dataclass(frozen=True, slots=True)
+class Observation:
+    """A 3-D Gaussian position measurement of something, in local NED.
+
+    Attributes
+    ----------
+    stamp_s : float
+        Time the measurement refers to, s.
+    pos_ned_m : ndarray, shape (3,)
+        Mean position, NED, m.
+    cov_ned_m2 : ndarray, shape (3, 3)
+        Covariance, m² (proper: localisation only emits non-singular observations).
+    source : str
+        "camera", "beacon", "rangefinder", ...
+    detection : Detection or None
+        The detection it came from, if any.
+    """
+
+    stamp_s: float
+    pos_ned_m: NDArray[np.float64]
+    cov_ned_m2: NDArray[np.float64]
+    source: str
+    detection: Detection | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "pos_ned_m", as_array(self.pos_ned_m, (3,), "pos_ned_m"))
+        object.__setattr__(self, "cov_ned_m2", as_symmetric(self.cov_ned_m2, 3, "cov_ned_m2"))
+        check_finite(self.stamp_s, "Observation.stamp_s")
+
+
+@dataclass(frozen=True, slots=True)
+class Track:
+    """A tracked object's 6-state estimate (position, velocity) in NED.
+
+    Attributes
+    ----------
+    stamp_s : float
+        Time of the estimate, s.
+    track_id : int
+        Identity, stable over the track's life.
+    state : ndarray, shape (6,)
+        [n, e, d, vn, ve, vd], m and m/s.
+    cov : ndarray, shape (6, 6)
+        Full covariance of ``state`` (position–velocity correlations kept).
+    status : str
+        "tentative", "confirmed" or "coasting".
+    is_subject : bool
+        Whether this is the track the drone is filming.
+    """
+
+    stamp_s: float
+    track_id: int
+    state: NDArray[np.float64]
+    cov: NDArray[np.float64]
+    status: str
+    is_subject: bool = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "state", as_array(self.state, (6,), "state"))
+        object.__setattr__(self, "cov", as_symmetric(self.cov, 6, "cov"))
+
+    @property
+    def pos_ned_m(self) -> NDArray[np.float64]:
+        """Position part of the state, m."""
+        return self.state[:3]
+
+    @property
+    def vel_ned_m_s(self) -> NDArray[np.float64]:
+        """Velocity part of the state, m/s."""
+        return self.state[3:]
+
+
+@dataclass(frozen=True, slots=True)
+class Vantage:
+    """Where the camera should be: the planner's wish, before the safety envelope."""
+
+    stamp_s: float
+    pos_ned_m: NDArray[np.float64]
+    yaw_rad: float
+    gimbal_pitch_rad: float
+    target_ned_m: NDArray[np.float64]
+    mode: str
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "pos_ned_m", as_array(self.pos_ned_m, (3,), "pos_ned_m"))
+        object.__setattr__(self, "target_ned_m", as_array(self.target_ned_m, (3,), "target_ned_m"))
+        check_finite(self.yaw_rad, "Vantage.yaw_rad")
+        check_finite(self.gimbal_pitch_rad, "Vantage.gimbal_pitch_rad")
+
+
+@dataclass(frozen=True, slots=True)
+class Setpoint:
+    """A guided-mode target for the flight controller, already inside the envelope.
+
+    ``pos_ned_m`` is local NED about home; the link converts it to the wire frame.
+    Construction rejects non-finite values: nothing non-finite can reach the link.
+    """
+
+    stamp_s: float
+    pos_ned_m: NDArray[np.float64]
+    yaw_rad: float | None = None
+    vel_ned_m_s: NDArray[np.float64] | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "pos_ned_m", as_array(self.pos_ned_m, (3,), "pos_ned_m"))
+        if self.vel_ned_m_s is not None:
+            object.__setattr__(
+                self, "vel_ned_m_s", as_array(self.vel_ned_m_s, (3,), "vel_ned_m_s")
+            )
+        if self.yaw_rad is not None:
+            check_finite(self.yaw_rad, "Setpoint.yaw_rad")
+
+
+@dataclass(frozen=True, slots=True)
+class GimbalCommand:
+    """Gimbal target: pitch earth-frame (positive up), yaw relative to the vehicle."""
+
+    stamp_s: float
+    pitch_rad: float
+    yaw_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_finite(self.pitch_rad, "GimbalCommand.pitch_rad")
+        check_finite(self.yaw_rad, "GimbalCommand.yaw_rad")
+
+
+@dataclass(frozen=True, slots=True)
+class SupervisorState:
+    """The supervisor's state machine state and why it is there."""
+
+    stamp_s: float
+    state: str
+    reason: str = ""
+    subject_track_id: int | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Event:
+    """Something worth telling the operator: failsafes, lost subject, camera trouble.
+
+    ``severity`` is one of "info", "warning", "error".
+    """
+
+    stamp_s: float
+    kind: str
+    text: str
+    severity: str = "info"
+
+
+@dataclass(frozen=True, slots=True)
+class DetectionSet:
+    """All detections of one frame (possibly none: a missed detection is a value too)."""
+
+    stamp_s: float
+    frame_seq: int
+    detections: tuple[Detection, ...]
+    width_px: int = 0
+    height_px: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class ObservationSet:
+    """All observations made from one frame (or one beacon fix)."""
+
+    stamp_s: float
+    observations: tuple[Observation, ...]
+    rejected: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class TrackSet:
+    """Every live track at one time."""
+
+    stamp_s: float
+    tracks: tuple[Track, ...]
+
+    def subject(self) -> Track | None:
+        """The track marked as the subject, if any."""
+        return next((t for t in self.tracks if t.is_subject), None)
+
+
+@dataclass(frozen=True, slots=True)
+class CommandRequest:
+    """Ask the link to command the flight controller.
+
+    ``kind``: "set_mode" (value = Copter mode number), "arm", "disarm", "takeoff"
+    (value = altitude above home, m), "land", "rtl".
+    """
+
+    stamp_s: float
+    kind: str
+    value: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class CommandResult:
+    """The outcome of a :class:`CommandRequest`: accepted, refused (MAV_RESULT) or timed out."""
+
+    stamp_s: float
+    kind: str
+    accepted: bool
+    result: int | None
+    text: str = ""
