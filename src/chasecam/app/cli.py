@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import sys
@@ -10,6 +11,10 @@ from pathlib import Path
 
 from chasecam import __version__
 from chasecam.schema import ConfigError
+
+# Modules that add subcommands: each has ``register(subparsers)`` which adds its parser
+# and sets ``func`` (taking the parsed args, returning an exit code).
+PLUGINS: list[str] = []
 
 EPILOG = """\
 examples:
@@ -108,6 +113,8 @@ def build_parser() -> argparse.ArgumentParser:
     sc = sub.add_parser("scenarios", help="list the available scenarios",
                         description="List scenario names and what each one tests.")
     sc.set_defaults(func=_cmd_scenarios)
+    for module in PLUGINS:
+        importlib.import_module(module).register(sub)
     return p
 
 

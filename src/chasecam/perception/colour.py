@@ -75,7 +75,17 @@ class ColourBlobDetector:
         """Detections of the colour in ``frame``."""
         img = frame.image
         m = self.mask(img)
-        n, _, stats, cents = cv2.connectedComponentsWithStats(m, connectivity=8)
+        # Label only the bounding rectangle of all in-range pixels (usually small).
+        bx, by, bw, bh = cv2.boundingRect(m)
+        if bw == 0 or bh == 0:
+            H, W = img.shape[:2]
+            return DetectionSet(frame.stamp_s, frame.seq, (), W, H)
+        n, _, stats, cents = cv2.connectedComponentsWithStats(m[by:by + bh, bx:bx + bw],
+                                                              connectivity=8)
+        stats = stats.copy()
+        stats[:, 0] += bx
+        stats[:, 1] += by
+        cents = cents + np.array([bx, by], float)
         order = np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if n > 1 else []
         dets = []
         for i in order[: self.max_detections]:

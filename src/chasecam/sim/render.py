@@ -20,8 +20,9 @@ from chasecam.geometry import PinholeCamera
 from chasecam.msgs.truth import PixelTruth
 from chasecam.sim.world import Walker
 
-TEXTURE_PX = 1024
-TEXTURE_M_PER_PX = 0.1
+TEXTURE_PX = 512
+TEXTURE_M_PER_PX = 0.2
+GROUND_SCALE = 2  # the ground is warped at 1/GROUND_SCALE resolution, then upsampled
 SKY_BGR = (235, 205, 170)
 _FACES = ((0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7))
 _LIGHT = np.array([0.4, 0.3, -0.866])
@@ -74,10 +75,14 @@ class Renderer:
         self.rng = rng
         self.texture = grass_texture(rng)
         shape = (camera.height_px, camera.width_px, 3)
-        self._noise = [
-            np.clip(rng.normal(0.0, noise_sigma, shape), -127, 127).astype(np.int16)
-            for _ in range(6)
-        ] if noise_sigma > 0 else []
+        # Signed noise as a (positive, negative) pair of uint8 images: two saturating adds.
+        self._noise = []
+        for _ in range(6 if noise_sigma > 0 else 0):
+            n = np.clip(np.round(rng.normal(0.0, noise_sigma, shape)), -127, 127)
+            self._noise.append((np.maximum(n, 0).astype(np.uint8),
+                                np.maximum(-n, 0).astype(np.uint8)))
+        self._small = (max(1, camera.width_px // GROUND_SCALE),
+                       max(1, camera.height_px // GROUND_SCALE))
         s = TEXTURE_M_PER_PX
         # Texture pixel (u, v) -> ground (n, e): n = -v·s, e = u·s (north up in the texture).
         self._T = np.array([[0.0, -s, 0.0], [s, 0.0, 0.0], [0.0, 0.0, 1.0]])
@@ -102,11 +107,14 @@ class Renderer:
         t = -R_CN @ cam_pos_ned_m
         K = cam.K
         Hg = K @ np.column_stack([R_CN[:, 0], R_CN[:, 1], t]) @ self._T
-        img = np.empty((H, W, 3), np.uint8)
+        sw, sh = self._small
+        S = np.diag([sw / W, sh / H, 1.0])
         if abs(np.linalg.det(Hg)) > 1e-12:
-            cv2.warpPerspective(self.texture, Hg, (W, H), dst=img, flags=cv2.INTER_LINEAR,
-                                borderMode=cv2.BORDER_WRAP)
+            small = cv2.warpPerspective(self.texture, S @ Hg, (sw, sh), flags=cv2.INTER_LINEAR,
+                                        borderMode=cv2.BORDER_WRAP)
+            img = cv2.resize(small, (W, H), interpolation=cv2.INTER_LINEAR)
         else:
+            img = np.empty((H, W, 3), np.uint8)
             img[:] = SKY_BGR
         # Sky: pixels whose ray has a non-positive down component.
         row = R_NC[2, :] @ np.linalg.inv(K)
@@ -122,33 +130,31 @@ class Renderer:
         for actor in actors:
             truths.append(self._truth(actor, R_CN, t))
         if self._noise:
-            n = self._noise[int(self.rng.integers(len(self._noise)))]
-            img = cv2.add(img, n, dtype=cv2.CV_8U)
+            pos, neg = self._noise[int(self.rng.integers(len(self._noise)))]
+            img = cv2.subtract(cv2.add(img, pos), neg)
         return img, tuple(truths)
 
     def _draw_actor(self, img: NDArray[np.uint8], actor: Walker, cam_pos: NDArray[np.float64],
                     R_CN: NDArray[np.float64], t: NDArray[np.float64]) -> None:
+        faces = np.array(_FACES)
         for part in actor.parts:
             corners = actor.corners_ned(part)
             pc = corners @ R_CN.T + t
             if np.any(pc[:, 2] < 0.05):
                 continue  # behind or touching the camera plane: skip the part
             px, _ = self.camera.project(pc)
-            centre = corners.mean(axis=0)
-            for face in _FACES:
-                fc = corners[list(face)]
-                normal = np.cross(fc[1] - fc[0], fc[2] - fc[0])
-                fcen = fc.mean(axis=0)
-                out = fcen - centre
-                if normal @ out < 0:
-                    normal = -normal
-                if normal @ (cam_pos - fcen) <= 0:
-                    continue  # back face
-                nn = normal / (np.linalg.norm(normal) + 1e-12)
-                shade = 0.55 + 0.45 * max(0.0, float(-nn @ _LIGHT))
-                colour = tuple(int(min(255, ch * shade)) for ch in part.bgr)
-                pts = np.round(px[list(face)] * 16).astype(np.int32)
-                cv2.fillConvexPoly(img, pts, colour, lineType=cv2.LINE_AA, shift=4)
+            fc = corners[faces]  # (6, 4, 3)
+            fcen = fc.mean(axis=1)
+            normal = np.cross(fc[:, 1] - fc[:, 0], fc[:, 2] - fc[:, 0])
+            outward = np.sign(np.einsum("ij,ij->i", normal, fcen - corners.mean(axis=0)))
+            normal *= outward[:, None]
+            visible = np.einsum("ij,ij->i", normal, cam_pos - fcen) > 0
+            nn = normal / (np.linalg.norm(normal, axis=1, keepdims=True) + 1e-12)
+            shade = 0.55 + 0.45 * np.maximum(0.0, -nn @ _LIGHT)
+            pts = np.round(px[faces] * 16).astype(np.int32)
+            for k in np.flatnonzero(visible):
+                colour = tuple(int(min(255, ch * shade[k])) for ch in part.bgr)
+                cv2.fillConvexPoly(img, pts[k], colour, lineType=cv2.LINE_AA, shift=4)
 
     def _truth(self, actor: Walker, R_CN: NDArray[np.float64],
                t: NDArray[np.float64]) -> PixelTruth:
