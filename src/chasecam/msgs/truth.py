@@ -41,7 +41,9 @@ class PixelTruth:
     ``centre_px`` is the projection of the actor's true centre (may lie outside the
     image); ``in_front`` is false when the centre is behind the camera, in which case
     ``centre_px`` is meaningless. ``box_xywh_px`` is the projected extent, clipped to the
-    image, empty (zero size) when not visible.
+    image, empty (zero size) when not visible. ``visible_fraction`` (0–1) is the share of
+    the actor's projected silhouette that is seen: inside the frame and not hidden by a
+    nearer actor or occluder. ``kind`` is the actor's class (walker, cyclist, car …).
     """
 
     actor_id: int
@@ -50,8 +52,12 @@ class PixelTruth:
     in_front: bool
     in_image: bool
     box_xywh_px: NDArray[np.float64]
+    visible_fraction: float = 1.0
+    kind: str = ""
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.visible_fraction <= 1.0:
+            raise ValueError(f"PixelTruth.visible_fraction: {self.visible_fraction} not in [0, 1]")
         object.__setattr__(self, "centre_px", as_array(self.centre_px, (2,), "centre_px", finite=False))
         object.__setattr__(self, "box_xywh_px", as_array(self.box_xywh_px, (4,), "box_xywh_px"))
 
