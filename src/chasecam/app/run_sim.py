@@ -45,7 +45,7 @@ def run(scenario: Scenario, seed: int, duration_s: float | None = None,
     bus = Bus()
     clock = SimClock()
     sim = Simulation(scenario.home, scenario.actors, scenario.camera, scenario.vehicle, seed,
-                     bus)
+                     bus, world=scenario.world)
     scorer = Scorer(bus, scenario.chase, scenario.envelope, scenario.ground.target_height_m,
                     scenario.scoring.warmup_s)
     companion = Companion(bus, clock, sim.camera, scenario.chase, scenario.envelope,

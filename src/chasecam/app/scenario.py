@@ -15,7 +15,14 @@ import yaml
 from chasecam.localisation import GroundConfig
 from chasecam.planning import ChaseConfig, EnvelopeConfig
 from chasecam.schema import ConfigError, load, param
-from chasecam.sim.config import ActorConfig, CameraConfig, HomeConfig, VehicleConfig
+from chasecam.sim.config import (
+    ActorConfig,
+    CameraConfig,
+    HomeConfig,
+    VehicleConfig,
+    WorldConfig,
+)
+from chasecam.sim.vehicle.params import DEFAULTS as VEHICLE_PARAMS
 from chasecam.tracking import TrackerConfig
 
 
@@ -36,6 +43,7 @@ class Scenario:
     description: str = param("", doc="One line saying what the scenario tests.")
     seed: int = param(1, lo=0, hi=2**31 - 1, doc="Default seed (the CLI's --seed overrides).")
     home: HomeConfig = field(default_factory=HomeConfig)
+    world: WorldConfig = field(default_factory=WorldConfig)
     actors: list[ActorConfig] = param(default_factory=lambda: [ActorConfig()],
                                       doc="The subject and any look-alikes.")
     camera: CameraConfig = field(default_factory=CameraConfig)
@@ -51,6 +59,18 @@ class Scenario:
         if len(subjects) != 1:
             raise ConfigError(f"actors: exactly one actor must have is_subject: true, "
                               f"found {len(subjects)}")
+        for name in self.vehicle.params:
+            if name not in VEHICLE_PARAMS:
+                raise ConfigError(f"vehicle.params.{name}: not a parameter the simulated vehicle "
+                                  f"honours (known: {', '.join(sorted(VEHICLE_PARAMS))})")
+        if not 60.0 <= self.duration_s <= 180.0 and self.name in LIBRARY:
+            raise ConfigError(f"duration_s: library scenario {self.name!r} must last 60–180 s, "
+                              f"got {self.duration_s}")
+
+
+# The scenario library (scenarios/*.yaml); each must last 60–180 s.
+LIBRARY = ("walk", "run", "bike", "ski", "crowd", "trees", "beacon-glitch", "drone-glitch",
+           "gusts", "lossy", "fence", "car", "sdd-roundabout", "sdd-gates")
 
 
 def scenario_dirs() -> list[Path]:

@@ -2,8 +2,13 @@
 
 One :class:`Simulation` holds the world, the vehicle (MAVLink bytes in and out) and the
 camera. It publishes ground truth on the ``truth/*`` topics and hands rendered frames to
-whoever drives it. Its three random streams (world, vehicle sensors, camera) are spawned
-from one seed, so a scenario and seed give the same run every time.
+whoever drives it. Its random streams (world, vehicle sensors, camera image, camera
+timing) are spawned from one seed, so a scenario and seed give the same run every time.
+
+Camera timing: a frame is due every 1/fps s, shifted by Gaussian jitter (``jitter_ms``,
+quantised to the physics step); a due frame is dropped with probability ``drop_pct`` —
+its sequence number is used up, so the gap shows downstream, and :meth:`step` reports no
+frame. The camera sits at the mount offset (body FRD) from the vehicle's centre.
 """
 
 from __future__ import annotations
@@ -11,12 +16,12 @@ from __future__ import annotations
 import numpy as np
 
 from chasecam.bus import Bus
-from chasecam.geometry import PinholeCamera, R_NC_from_gimbal
+from chasecam.geometry import R_NB_from_euler, R_NC_from_gimbal
 from chasecam.msgs import Frame
 from chasecam.msgs import topics as T
 from chasecam.msgs.truth import FrameTruth, WorldTruth
-from chasecam.sim.config import ActorConfig, CameraConfig, HomeConfig, VehicleConfig
-from chasecam.sim.render import Renderer
+from chasecam.sim.config import ActorConfig, CameraConfig, HomeConfig, VehicleConfig, WorldConfig
+from chasecam.sim.render import Renderer, camera_from_config
 from chasecam.sim.vehicle import Home, SimVehicle
 from chasecam.sim.world import World
 
@@ -34,31 +39,39 @@ class Simulation:
         Seed of every random stream in the simulation.
     bus : Bus
         Where ground truth is published.
+    world : WorldConfig, optional
+        Terrain, road, trees, recorded crowd; default flat grass.
     """
 
     def __init__(self, home: HomeConfig, actors: list[ActorConfig], camera: CameraConfig,
-                 vehicle: VehicleConfig, seed: int, bus: Bus) -> None:
+                 vehicle: VehicleConfig, seed: int, bus: Bus,
+                 world: WorldConfig | None = None) -> None:
         self.bus = bus
-        r_world, r_vehicle, r_camera = (
-            np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3))
+        r_world, r_vehicle, r_camera, r_timing = (
+            np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4))
         self.vehicle = SimVehicle(
             Home(home.lat_deg, home.lon_deg, home.alt_amsl_m, home.heading_deg), r_vehicle,
             vehicle.params, on_setpoint=lambda m: bus.publish(T.TRUTH_SETPOINT_RX, m))
-        self.world = World(actors, r_world)
+        self.world_cfg = world or WorldConfig()
+        self.world = World(actors, r_world, self.world_cfg)
         self.camera_cfg = camera
-        self.camera = PinholeCamera.from_hfov(camera.width_px, camera.height_px, camera.hfov_deg)
-        self.renderer = Renderer(self.camera, r_camera, camera.noise_sigma)
+        self.camera = camera_from_config(camera)
+        self.renderer = Renderer(self.camera, r_camera, camera, self.world_cfg)
+        self._timing_rng = r_timing
+        self.mount_frd_m = np.array([camera.mount_x_m, camera.mount_y_m, camera.mount_z_m])
         substeps = max(1, round(1.0 / (camera.fps * 0.01)))
         self.frame_period_s = 1.0 / camera.fps
         self.dt_s = self.frame_period_s / substeps
-        self._substeps = substeps
         self._k = 0
+        self._frame_k = 1
+        self._next_frame_s = self.frame_period_s
         self.t_s = 0.0
         self.frame_seq = 0
+        self.frames_dropped = 0
         self._next_truth_s = 0.0
 
     def step(self) -> bool:
-        """Advance one physics step; True when a camera frame is due at the new time."""
+        """Advance one physics step; True when a camera frame is due (and not dropped)."""
         self.world.step(self.dt_s)
         self.vehicle.step(self.dt_s)
         self._k += 1
@@ -66,7 +79,20 @@ class Simulation:
         if self.t_s + 1e-9 >= self._next_truth_s:
             self.bus.publish(T.TRUTH_WORLD, self.truth())
             self._next_truth_s += TRUTH_PERIOD_S
-        return self._k % self._substeps == 0
+        if self.t_s + 1e-9 < self._next_frame_s:
+            return False
+        c = self.camera_cfg
+        self._frame_k += 1
+        jitter = 0.0
+        if c.jitter_ms > 0:
+            jitter = float(np.clip(self._timing_rng.normal(0.0, c.jitter_ms / 1000.0),
+                                   -0.45 * self.frame_period_s, 0.45 * self.frame_period_s))
+        self._next_frame_s = self._frame_k * self.frame_period_s + jitter
+        if c.drop_pct > 0 and self._timing_rng.uniform() < c.drop_pct / 100.0:
+            self.frame_seq += 1
+            self.frames_dropped += 1
+            return False
+        return True
 
     def truth(self) -> WorldTruth:
         """True vehicle, gimbal and actors now."""
@@ -74,12 +100,19 @@ class Simulation:
         return WorldTruth(self.t_s, s.pos_ned_m.copy(), s.vel_ned_m_s.copy(), s.yaw_rad,
                           self.vehicle.gimbal.pitch_rad, self.world.truth())
 
-    def render(self) -> Frame:
-        """Render the camera's view now; publishes its FrameTruth and returns the Frame."""
+    def camera_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Camera centre (NED, m) and camera→NED rotation now."""
         s = self.vehicle.body.state
         g = self.vehicle.gimbal
-        R_NC = R_NC_from_gimbal(s.yaw_rad + g.yaw_rad, g.pitch_rad, g.roll_rad)
-        img, pix = self.renderer.render(s.pos_ned_m, R_NC, self.world.actors)
+        R_NB = R_NB_from_euler(s.roll_rad, s.pitch_rad, s.yaw_rad)
+        pos = s.pos_ned_m + R_NB @ self.mount_frd_m
+        return pos, R_NC_from_gimbal(s.yaw_rad + g.yaw_rad, g.pitch_rad, g.roll_rad)
+
+    def render(self) -> Frame:
+        """Render the camera's view now; publishes its FrameTruth and returns the Frame."""
+        pos, R_NC = self.camera_pose()
+        img, pix = self.renderer.render(pos, R_NC, self.world.present_actors(),
+                                        self.world.trees, self.t_s)
         self.frame_seq += 1
         self.bus.publish(T.TRUTH_FRAME, FrameTruth(self.t_s, self.frame_seq, self.camera.width_px,
                                                    self.camera.height_px, pix))

@@ -1,0 +1,228 @@
+"""Actors and their motion models.
+
+- walker / runner: cruise speed (varied by ``speed_spread_m_s`` at each turn, reached
+  within the accel/brake limits), random turns at exponential intervals, a turn-rate limit
+  (a runner's 90° turn within 2 s is ``turn_max_deg: 90``, ``turn_rate_deg_s`` ≥ 45), and
+  a turn back toward home beyond ``roam_radius_m``.
+- cyclist / car: follow the world's road; slow down for bends to keep the lateral
+  acceleration under ``lateral_accel_m_s2`` (looking 3 s ahead), brake at ``brake_m_s2``,
+  and now and then brake hard for a hazard. Without a road they turn at random.
+- skier: carves S-turns of ±``carve_deg`` about the fall line of the slope.
+- crosser: a look-alike that walks at random until ``start_s``, then heads for the
+  subject, walks through its path ``cross_pass_m`` beyond it, and turns back to cross again.
+- recorded: follows a real track (``sim.sdd``), played forward then backward.
+- static: stands still.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from chasecam.geometry import wrap_pi
+from chasecam.msgs.truth import ActorTruth
+from chasecam.sim.config import COLOURS_BGR, ActorConfig
+from chasecam.sim.world.bodies import body_parts, box_corners, marker_bits
+from chasecam.sim.world.terrain import Road, Terrain
+
+
+class RecordedPath:
+    """A track sampled at a fixed rate: positions (n, e) m every ``dt_s`` from ``t0_s``."""
+
+    def __init__(self, t0_s: float, dt_s: float, ne_m: NDArray[np.float64]) -> None:
+        if len(ne_m) < 2:
+            raise ValueError("a recorded path needs at least two samples")
+        self.t0_s, self.dt_s, self.ne_m = t0_s, dt_s, ne_m
+        self.duration_s = (len(ne_m) - 1) * dt_s
+
+    def at(self, t_s: float, pingpong: bool) -> tuple[NDArray[np.float64], bool]:
+        """Position at world time ``t_s`` and whether the actor is present then."""
+        tau = t_s - self.t0_s
+        if pingpong:
+            period = 2 * self.duration_s
+            tau = tau % period
+            if tau > self.duration_s:
+                tau = period - tau
+        elif tau < 0 or tau > self.duration_s:
+            return self.ne_m[0 if tau < 0 else -1], False
+        x = tau / self.dt_s
+        i = min(int(x), len(self.ne_m) - 2)
+        f = x - i
+        return self.ne_m[i] + f * (self.ne_m[i + 1] - self.ne_m[i]), True
+
+
+class Actor:
+    """One actor: body, pose on the terrain and a motion model.
+
+    Parameters
+    ----------
+    actor_id : int
+        Id in ground truth (1-based).
+    cfg : ActorConfig
+        Motion, body and colours.
+    rng : numpy.random.Generator
+        The world's random stream.
+    terrain : Terrain
+        Ground heights.
+    road : Road or None
+        The road that cyclists and cars follow.
+    path : RecordedPath or None
+        For ``motion: recorded``.
+    """
+
+    def __init__(self, actor_id: int, cfg: ActorConfig, rng: np.random.Generator,
+                 terrain: Terrain, road: Road | None = None,
+                 path: RecordedPath | None = None) -> None:
+        self.actor_id = actor_id
+        self.cfg = cfg
+        self.rng = rng
+        self.terrain = terrain
+        self.road = road if cfg.motion in ("cyclist", "car") else None
+        self.path = path
+        self.kind = cfg.kind or cfg.motion
+        self.parts = body_parts(cfg)
+        self.corners_body = box_corners(self.parts)
+        self.marker = marker_bits(cfg)
+        shirt = COLOURS_BGR[cfg.shirt]
+        self.marker_part = next((i for i, p in enumerate(self.parts) if p.bgr == shirt), 0)
+        self.pos_ne_m = np.array([cfg.start_n_m, cfg.start_e_m], dtype=float)
+        self.heading_rad = math.radians(cfg.heading_deg)
+        self.target_heading_rad = self.heading_rad
+        self.speed_m_s = cfg.speed_m_s
+        self.cruise_m_s = cfg.speed_m_s
+        self.vel_ne_m_s = np.zeros(2)
+        self.present = True
+        self.t_s = 0.0
+        self.next_turn_s = float(rng.exponential(cfg.turn_interval_s))
+        self.hazard_until_s = -1.0
+        self.road_s_m = cfg.start_road_m
+        self._crossing = False
+        self._passed_at: NDArray[np.float64] | None = None
+        if self.road is not None:
+            p, h, _ = self.road.pose(self.road_s_m)
+            self.pos_ne_m, self.heading_rad = p.copy(), h
+        if path is not None:
+            self.pos_ne_m, self.present = path.at(0.0, pingpong=cfg.is_subject)
+            self.pos_ne_m = self.pos_ne_m.copy()
+        self.ground_m = float(terrain.height_m(*self.pos_ne_m))
+
+    # --- motion -------------------------------------------------------------------------
+
+    def step(self, dt_s: float, subject: Actor | None) -> None:
+        """Advance the actor by ``dt_s``; ``subject`` is what crossers aim at."""
+        self.t_s += dt_s
+        prev = self.pos_ne_m.copy()
+        m = self.cfg.motion
+        if m == "recorded" and self.path is not None:
+            p, self.present = self.path.at(self.t_s, pingpong=self.cfg.is_subject)
+            self.pos_ne_m = p.copy()
+            d = self.pos_ne_m - prev
+            if float(np.hypot(*d)) > 1e-4:
+                self.heading_rad = math.atan2(d[1], d[0])
+        elif m == "static":
+            pass
+        elif self.road is not None:
+            self._follow_road(dt_s)
+        elif m == "skier":
+            self._carve(dt_s)
+        else:
+            if m == "crosser" and subject is not None and self.t_s >= self.cfg.start_s:
+                self._aim_at(subject)
+            else:
+                self._random_turns()
+            self._turn_and_go(dt_s)
+        self.vel_ne_m_s = (self.pos_ne_m - prev) / dt_s
+        self.ground_m = float(self.terrain.height_m(*self.pos_ne_m))
+
+    def _change_speed(self, target_m_s: float, dt_s: float) -> None:
+        c = self.cfg
+        dv = max(-c.brake_m_s2 * dt_s, min(c.accel_m_s2 * dt_s, target_m_s - self.speed_m_s))
+        self.speed_m_s = max(0.0, self.speed_m_s + dv)
+
+    def _random_turns(self) -> None:
+        c = self.cfg
+        if self.t_s >= self.next_turn_s:
+            turn = math.radians(c.turn_max_deg) * float(self.rng.uniform(-1.0, 1.0))
+            self.target_heading_rad = self.heading_rad + turn
+            self.next_turn_s = self.t_s + float(self.rng.exponential(c.turn_interval_s))
+            self.cruise_m_s = c.speed_m_s + c.speed_spread_m_s * float(self.rng.uniform(-1, 1))
+        r = float(np.hypot(*self.pos_ne_m))
+        if r > c.roam_radius_m:
+            home_dir = math.atan2(-self.pos_ne_m[1], -self.pos_ne_m[0])
+            if abs(wrap_pi(home_dir - self.target_heading_rad)) > math.pi / 2:
+                self.target_heading_rad = home_dir
+
+    def _aim_at(self, subject: Actor) -> None:
+        d = subject.pos_ne_m - self.pos_ne_m
+        dist = float(np.hypot(*d))
+        if self._passed_at is not None:
+            if float(np.hypot(*(self.pos_ne_m - self._passed_at))) > self.cfg.cross_pass_m:
+                self._passed_at = None  # far enough past: turn back for another crossing
+            return
+        if dist < 1.0:
+            self._passed_at = self.pos_ne_m.copy()
+            return
+        self.target_heading_rad = math.atan2(d[1], d[0])
+
+    def _turn_and_go(self, dt_s: float) -> None:
+        err = wrap_pi(self.target_heading_rad - self.heading_rad)
+        max_turn = math.radians(self.cfg.turn_rate_deg_s) * dt_s
+        self.heading_rad += max(-max_turn, min(max_turn, err))
+        self._change_speed(self.cruise_m_s, dt_s)
+        self.pos_ne_m = self.pos_ne_m + self.speed_m_s * dt_s * np.array(
+            [math.cos(self.heading_rad), math.sin(self.heading_rad)])
+
+    def _follow_road(self, dt_s: float) -> None:
+        c, road = self.cfg, self.road
+        assert road is not None
+        if self.t_s >= self.next_turn_s:  # a new cruise speed, sometimes a hazard
+            self.next_turn_s = self.t_s + float(self.rng.exponential(c.turn_interval_s))
+            self.cruise_m_s = c.speed_m_s + c.speed_spread_m_s * float(self.rng.uniform(-1, 1))
+            if self.rng.uniform() < 0.25:
+                self.hazard_until_s = self.t_s + 2.0
+        k = road.max_curvature_ahead(self.road_s_m, 3.0 * max(self.speed_m_s, 1.0))
+        v_bend = math.sqrt(c.lateral_accel_m_s2 / max(k, 1e-6))
+        target = min(self.cruise_m_s, v_bend)
+        if self.t_s < self.hazard_until_s:
+            target = 0.3 * target
+        self._change_speed(target, dt_s)
+        self.road_s_m += self.speed_m_s * dt_s
+        p, h, _ = road.pose(self.road_s_m)
+        self.pos_ne_m, self.heading_rad = p.copy(), h
+
+    def _carve(self, dt_s: float) -> None:
+        c = self.cfg
+        fall = math.atan2(self.terrain.downhill_ne[1], self.terrain.downhill_ne[0])
+        self.heading_rad = fall + math.radians(c.carve_deg) * math.sin(
+            2 * math.pi * self.t_s / c.carve_period_s)
+        if self.t_s >= self.next_turn_s:
+            self.next_turn_s = self.t_s + float(self.rng.exponential(c.turn_interval_s))
+            self.cruise_m_s = c.speed_m_s + c.speed_spread_m_s * float(self.rng.uniform(-1, 1))
+        self._change_speed(self.cruise_m_s, dt_s)
+        self.pos_ne_m = self.pos_ne_m + self.speed_m_s * dt_s * np.array(
+            [math.cos(self.heading_rad), math.sin(self.heading_rad)])
+
+    # --- geometry and truth -------------------------------------------------------------
+
+    def centre_ned_m(self) -> NDArray[np.float64]:
+        """The point to frame: body centre, half the height above the ground, NED m."""
+        top = float(self.corners_body[:, :, 2].max())
+        return np.array([self.pos_ne_m[0], self.pos_ne_m[1], -(self.ground_m + top / 2)])
+
+    def corners_ned(self) -> NDArray[np.float64]:
+        """Corners of every body part in NED, shape (P, 8, 3)."""
+        cb = self.corners_body
+        ch, sh = math.cos(self.heading_rad), math.sin(self.heading_rad)
+        out = np.empty_like(cb)
+        out[..., 0] = self.pos_ne_m[0] + ch * cb[..., 0] - sh * cb[..., 1]
+        out[..., 1] = self.pos_ne_m[1] + sh * cb[..., 0] + ch * cb[..., 1]
+        out[..., 2] = -(self.ground_m + cb[..., 2])
+        return out
+
+    def truth(self) -> ActorTruth:
+        """True centre, velocity and heading."""
+        v = self.vel_ne_m_s
+        return ActorTruth(self.actor_id, self.kind, self.cfg.is_subject, self.centre_ned_m(),
+                          np.array([v[0], v[1], 0.0]), self.heading_rad)
