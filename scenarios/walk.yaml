@@ -19,7 +19,7 @@ camera: {width_px: 640, height_px: 480, fps: 30, hfov_deg: 70, noise_sigma: 3.0}
 vehicle:
   params:
     WPNAV_SPEED: 500      # cm/s: ≥ 1.25 × the walker's speed, with room to catch up
-    WPNAV_ACCEL: 250      # cm/s/s
+    WPNAV_ACCEL: 500      # cm/s/s
 chase: {altitude_m: 12, elevation_deg: 35, lead_s: 0.6, setpoint_hz: 10}
 envelope: {fence_radius_m: 300, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 100}
 scoring: {warmup_s: 20}

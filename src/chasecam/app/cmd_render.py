@@ -13,18 +13,27 @@ import argparse
 import dataclasses
 import math
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from chasecam.app.companion import Companion
+from chasecam.app.scenario import Scenario
+from chasecam.bus import Bus
+from chasecam.clock import SimClock
+from chasecam.msgs import Frame
+from chasecam.msgs import topics as T
+from chasecam.msgs.truth import FrameTruth
 from chasecam.schema import ConfigError
+from chasecam.sim.lockstep import Simulation
 
 SUBJECT_BGR = (0, 255, 0)
 OTHER_BGR = (0, 220, 255)
 
 
-def draw_truth(img: np.ndarray, ft) -> np.ndarray:
+def draw_truth(img: np.ndarray, ft: FrameTruth) -> np.ndarray:
     """A copy of ``img`` with each visible actor's truth box, centre and label drawn."""
     out = img.copy()
     for a in ft.actors:
@@ -42,16 +51,46 @@ def draw_truth(img: np.ndarray, ft) -> np.ndarray:
     return out
 
 
+def closed_loop(scenario: Scenario, seed: int, duration_s: float
+                ) -> tuple[Simulation, Iterator[tuple[Frame, FrameTruth]]]:
+    """The simulation, and an iterator over its rendered frames and their truth.
+
+    The drone is flown by the companion pipeline in lockstep, exactly as ``chasecam sim``
+    runs it (each physics step: world and vehicle, vehicle bytes to the companion, a due
+    frame through the pipeline, the companion's periodic tasks, its bytes back).
+    """
+    bus = Bus()
+    clock = SimClock()
+    sim = Simulation(scenario.home, scenario.actors, scenario.camera, scenario.vehicle, seed,
+                     bus, world=scenario.world)
+    companion = Companion(bus, clock, sim.camera, scenario.chase, scenario.envelope,
+                          scenario.ground, scenario.tracker)
+    last: list[FrameTruth] = []
+    bus.subscribe(T.TRUTH_FRAME, last.append)
+
+    def frames() -> Iterator[tuple[Frame, FrameTruth]]:
+        while sim.t_s < duration_s - 1e-9:
+            frame_due = sim.step()
+            clock.set(sim.t_s)
+            companion.link.receive(sim.vehicle.drain())
+            out = None
+            if frame_due:
+                frame = sim.render()
+                bus.publish(T.FRAME, frame)
+                out = (frame, last.pop())
+            companion.scheduler.run_due(clock.now_s())
+            sim.vehicle.receive(companion.link.drain())
+            bus.raise_errors()
+            if out is not None:
+                yield out
+
+    return sim, frames()
+
+
 def _cmd_render(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from chasecam.app.companion import Companion
     from chasecam.app.scenario import load_scenario
-    from chasecam.bus import Bus
-    from chasecam.clock import SimClock
-    from chasecam.msgs import topics as T
-    from chasecam.msgs.truth import FrameTruth
-    from chasecam.sim.lockstep import Simulation
     from chasecam.sim.truth_io import TruthWriter, sidecar_path
 
     scenario = load_scenario(args.scenario)
@@ -75,14 +114,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
     if still:
         duration = min(duration, still_s + 1.0)
 
-    bus = Bus()
-    clock = SimClock()
-    sim = Simulation(scenario.home, scenario.actors, scenario.camera, scenario.vehicle, seed,
-                     bus, world=scenario.world)
-    companion = Companion(bus, clock, sim.camera, scenario.chase, scenario.envelope,
-                          scenario.ground, scenario.tracker)
-    last: list[FrameTruth] = []
-    bus.subscribe(T.TRUTH_FRAME, last.append)
+    sim, loop = closed_loop(scenario, seed, duration)
     cam = sim.camera
     writer = None
     if not still:
@@ -93,34 +125,23 @@ def _cmd_render(args: argparse.Namespace) -> int:
             raise ConfigError(f"--out {out}: OpenCV cannot write this video format here")
     truth = TruthWriter(sidecar_path(out))
     frames = 0
-    done = False
     bar = tqdm(total=round(duration), unit="sim s", disable=args.quiet, file=sys.stderr,
                desc=f"render {scenario.name}")
     shown = 0
     try:
-        while sim.t_s < duration - 1e-9 and not done:
-            frame_due = sim.step()
-            clock.set(sim.t_s)
-            companion.link.receive(sim.vehicle.drain())
-            if frame_due:
-                frame = sim.render()
-                bus.publish(T.FRAME, frame)
-                ft = last[-1]
-                last.clear()
-                img = draw_truth(frame.image, ft) if args.truth else frame.image
-                if still:
-                    if frame.stamp_s >= still_s:
-                        cv2.imwrite(str(out), img)
-                        truth.write(ft)
-                        frames = 1
-                        done = True
-                else:
-                    assert writer is not None
-                    writer.write(img)
+        for frame, ft in loop:
+            img = draw_truth(frame.image, ft) if args.truth else frame.image
+            if still:
+                if frame.stamp_s >= still_s:
+                    cv2.imwrite(str(out), img)
                     truth.write(ft)
-                    frames += 1
-            companion.scheduler.run_due(clock.now_s())
-            sim.vehicle.receive(companion.link.drain())
+                    frames = 1
+                    break
+            else:
+                assert writer is not None
+                writer.write(img)
+                truth.write(ft)
+                frames += 1
             if int(sim.t_s) > shown:
                 bar.update(int(sim.t_s) - shown)
                 shown = int(sim.t_s)
@@ -129,7 +150,6 @@ def _cmd_render(args: argparse.Namespace) -> int:
         truth.close()
         if writer is not None:
             writer.release()
-    bus.raise_errors()
     if not args.quiet:
         what = "still" if still else f"{frames} frames ({sim.frames_dropped} dropped)"
         print(f"wrote {out}: {what}; truth in {sidecar_path(out)}")

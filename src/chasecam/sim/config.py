@@ -143,6 +143,8 @@ class SddConfig:
     rotation_deg: float = param(0.0, unit="deg", lo=-360.0, hi=360.0,
                                 doc="Rotation of the video's 'up' from north, clockwise.")
     smooth_s: float = param(0.5, unit="s", lo=0.0, hi=5.0, doc="Smoothing of annotation jitter.")
+    loop: bool = param(True, doc="Recorded actors walk their track back and forth after its "
+                       "end, so a short video fills a long scenario.")
 
 
 @dataclass(frozen=True)

@@ -38,15 +38,21 @@ class RecordedPath:
         self.duration_s = (len(ne_m) - 1) * dt_s
 
     def at(self, t_s: float, pingpong: bool) -> tuple[NDArray[np.float64], bool]:
-        """Position at world time ``t_s`` and whether the actor is present then."""
+        """Position at world time ``t_s`` and whether the actor is present then.
+
+        Before its start the actor is absent; after its end it is absent, or with
+        ``pingpong`` it walks its track back and forth (a short video fills a long run).
+        """
         tau = t_s - self.t0_s
+        if tau < 0:
+            return self.ne_m[0], False
         if pingpong:
             period = 2 * self.duration_s
             tau = tau % period
             if tau > self.duration_s:
                 tau = period - tau
-        elif tau < 0 or tau > self.duration_s:
-            return self.ne_m[0 if tau < 0 else -1], False
+        elif tau > self.duration_s:
+            return self.ne_m[-1], False
         x = tau / self.dt_s
         i = min(int(x), len(self.ne_m) - 2)
         f = x - i
@@ -81,6 +87,7 @@ class Actor:
         self.terrain = terrain
         self.road = road if cfg.motion in ("cyclist", "car") else None
         self.path = path
+        self.pingpong = cfg.is_subject
         self.kind = cfg.kind or cfg.motion
         self.parts = body_parts(cfg)
         self.corners_body = box_corners(self.parts)
@@ -104,7 +111,7 @@ class Actor:
             p, h, _ = self.road.pose(self.road_s_m)
             self.pos_ne_m, self.heading_rad = p.copy(), h
         if path is not None:
-            self.pos_ne_m, self.present = path.at(0.0, pingpong=cfg.is_subject)
+            self.pos_ne_m, self.present = path.at(0.0, pingpong=self.pingpong)
             self.pos_ne_m = self.pos_ne_m.copy()
         self.ground_m = float(terrain.height_m(*self.pos_ne_m))
 
@@ -116,7 +123,7 @@ class Actor:
         prev = self.pos_ne_m.copy()
         m = self.cfg.motion
         if m == "recorded" and self.path is not None:
-            p, self.present = self.path.at(self.t_s, pingpong=self.cfg.is_subject)
+            p, self.present = self.path.at(self.t_s, pingpong=self.pingpong)
             self.pos_ne_m = p.copy()
             d = self.pos_ne_m - prev
             if float(np.hypot(*d)) > 1e-4:

@@ -68,6 +68,10 @@ class World:
             actor_cfgs, paths = self._recorded(actor_cfgs)
         self.actors = [Actor(i + 1, c, rng, self.terrain, self.road, p)
                        for i, (c, p) in enumerate(zip(actor_cfgs, paths, strict=True))]
+        for a in self.actors:
+            if a.path is not None and self.cfg.sdd.loop:
+                a.pingpong = True
+                a.pos_ne_m, a.present = a.path.at(0.0, True)
         self.subject = next((a for a in self.actors if a.cfg.is_subject), None)
         self.trees = self._trees()
         self.t_s = 0.0
@@ -94,7 +98,10 @@ class World:
             tid = c.track.track_id if c.track.track_id >= 0 else scene.longest(c.track.label)
             used.setdefault(c.track.video, set()).add(tid)
             out.append(dataclasses.replace(c, kind=c.kind or scene.label(tid).lower()))
-            paths.append(scene.path(tid, placement, SIM_RATE_HZ, s.smooth_s, s.start_s))
+            path = scene.path(tid, placement, SIM_RATE_HZ, s.smooth_s, s.start_s)
+            if c.is_subject:
+                path.t0_s = 0.0  # the subject is there from the start
+            paths.append(path)
         if s.crowd_video:
             scene = sdd.load_video(root, s.crowd_video)
             subj = next((c for c in cfgs if c.is_subject), cfgs[0] if cfgs else ActorConfig())

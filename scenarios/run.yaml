@@ -1,0 +1,17 @@
+# A runner at 4–6 m/s making sharp 90° turns within 2 s, an ArUco marker on the back,
+# seen through a lens with mild barrel distortion.
+name: run
+description: Runner at 4–6 m/s with 90° turns within 2 s; ArUco marker on the back; barrel lens.
+duration_s: 90
+seed: 1
+actors:
+  - {motion: runner, speed_m_s: 5.0, speed_spread_m_s: 1.0, accel_m_s2: 2.5, turn_interval_s: 6,
+     turn_max_deg: 90, turn_rate_deg_s: 60, roam_radius_m: 150, start_n_m: 15, heading_deg: 20,
+     shirt: red, trousers: black, marker_id: 7, marker_dict: 4X4_50, marker_size_m: 0.25,
+     is_subject: true}
+camera: {fps: 30, hfov_deg: 80, k1: -0.08, k2: 0.01, noise_sigma: 3.0}
+vehicle:
+  params: {WPNAV_SPEED: 900, WPNAV_ACCEL: 500}   # ≥ 1.25 × 6 m/s
+chase: {altitude_m: 12, elevation_deg: 35, lead_s: 0.6}
+envelope: {fence_radius_m: 300, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 100}
+scoring: {warmup_s: 20}

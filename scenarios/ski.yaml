@@ -1,0 +1,16 @@
+# A skier carving S-turns at 10–15 m/s down a 20° snow slope; auto-exposure swings on snow.
+name: ski
+description: Skier carving at 10–15 m/s down a 20° snow slope; exposure changes on the snow.
+duration_s: 60
+seed: 1
+world: {terrain: slope, slope_deg: 20, downhill_deg: 0, slope_start_m: 0, ground: snow}
+actors:
+  - {motion: skier, speed_m_s: 12.5, speed_spread_m_s: 2.5, accel_m_s2: 2.0, carve_deg: 45,
+     carve_period_s: 4, turn_interval_s: 6, start_n_m: 15, shirt: red, trousers: black,
+     is_subject: true}
+camera: {fps: 30, hfov_deg: 75, noise_sigma: 3.0, exposure_change: 0.25, exposure_interval_s: 5}
+vehicle:
+  params: {WPNAV_SPEED: 2000, WPNAV_ACCEL: 500}   # ≥ 1.25 × 15 m/s
+chase: {altitude_m: 15, elevation_deg: 35, lead_s: 0.8}
+envelope: {fence_radius_m: 1000, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 100}
+scoring: {warmup_s: 20}
