@@ -5,6 +5,7 @@ import math
 import cv2
 import numpy as np
 import pytest
+from sim_helpers import clean
 
 from chasecam.geometry import PinholeCamera, R_NC_from_gimbal
 from chasecam.schema import ConfigError
@@ -12,16 +13,19 @@ from chasecam.sim.config import ActorConfig, CameraConfig
 from chasecam.sim.render import Lens, Renderer, camera_from_config, load_calibration
 from chasecam.sim.world import World
 
-from sim_helpers import clean
-
 BARREL = CameraConfig(hfov_deg=80, k1=-0.25, k2=0.08, p1=0.002, p2=-0.0015, k3=-0.01)
 PINCUSHION = CameraConfig(hfov_deg=60, k1=0.15, k2=0.02)
 
 
 def _blob_centroids(img: np.ndarray) -> np.ndarray:
-    n, _, stats, cents = cv2.connectedComponentsWithStats((img > 20).astype(np.uint8))
-    del stats
-    return cents[1:]
+    """Intensity-weighted centroids of the bright blobs, (N, 2) px."""
+    n, lab = cv2.connectedComponents((img > 0).astype(np.uint8))
+    out = []
+    for k in range(1, n):
+        ys, xs = np.nonzero(lab == k)
+        w = img[ys, xs].astype(float)
+        out.append([np.sum(w * xs) / w.sum(), np.sum(w * ys) / w.sum()])
+    return np.array(out)
 
 
 @pytest.mark.parametrize("cfg", [BARREL, PINCUSHION], ids=["barrel", "pincushion"])
@@ -41,7 +45,7 @@ def test_dots_drawn_in_the_virtual_camera_land_where_projectpoints_puts_them(cfg
         far = all(np.hypot(*(p - vp[j])) > 25 for j in keep)
         if far:
             keep.append(k)
-            cv2.circle(vimg, (int(round(p[0] * 16)), int(round(p[1] * 16))), 3 * 16, 255, -1,
+            cv2.circle(vimg, (int(round(p[0] * 16)), int(round(p[1] * 16))), 2 * 16, 255, -1,
                        cv2.LINE_AA, 4)
     img = lens.distort(vimg)
     found = _blob_centroids(img)

@@ -40,6 +40,7 @@ SKY_BGR = (235, 205, 170)
 TRUNK_BGR = (40, 60, 90)
 CANOPY_BGR = (40, 110, 45)
 OCCLUDER_LABEL = 255
+EDGE_PX = 0.75  # how far OpenCV's antialiased fill spreads beyond a polygon's edge
 # Faces of a box by corner index (corners: 0–3 bottom, 4–7 top; see bodies.box_corners).
 _FACES = np.array([(0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6),
                    (3, 0, 4, 7)])
@@ -304,10 +305,16 @@ class Renderer:
         z = pc[..., 2]
         ok = np.all(z > NEAR_M, axis=1)
         zs = np.maximum(z, NEAR_M)
-        pix = np.empty(pc.shape[:2] + (2,), np.int32)
-        pix[..., 0] = np.round((vc.fx_px * pc[..., 0] / zs + vc.cx_px) * 16)
-        pix[..., 1] = np.round((vc.fy_px * pc[..., 1] / zs + vc.cy_px) * 16)
-        pts = np.ascontiguousarray(pix[:, _FACES])
+        uv = np.stack([vc.fx_px * pc[..., 0] / zs + vc.cx_px,
+                       vc.fy_px * pc[..., 1] / zs + vc.cy_px], axis=-1)
+        # OpenCV's polygon fill covers every pixel an edge touches (antialiased, about
+        # 0.75 px beyond the true edge): shrink each box's projection by that much about its
+        # middle so the drawn area matches the geometric one (and the truth box).
+        lo, hi = uv.min(axis=1, keepdims=True), uv.max(axis=1, keepdims=True)
+        mid = 0.5 * (lo + hi)
+        scale = np.maximum(0.0, 1.0 - 2 * EDGE_PX / np.maximum(hi - lo, 1e-6))
+        uv = mid + (uv - mid) * scale
+        pts = np.ascontiguousarray(np.round(uv * 16).astype(np.int32)[:, _FACES])
         fcen = corners[:, _FACES].mean(axis=2)
         visible = np.einsum("pfi,pfi->pf", normals, cam_pos - fcen) > 0
         shade = 0.55 + 0.45 * np.maximum(0.0, -normals @ _LIGHT)
@@ -415,7 +422,7 @@ class Renderer:
             return None
         vc = self.vcam
         u, v = vc.fx_px * c[0] / c[2] + vc.cx_px, vc.fy_px * c[1] / c[2] + vc.cy_px
-        rad = vc.fx_px * r / math.sqrt(c[2] ** 2 - r * r)
+        rad = max(0.5, vc.fx_px * r / math.sqrt(c[2] ** 2 - r * r) - EDGE_PX)
         centre = (int(round(u * 16)), int(round(v * 16)))
         cv2.circle(img, centre, int(round(rad * 16)), CANOPY_BGR, -1, cv2.LINE_AA, 4)
         lit = R_CN @ (-_LIGHT)

@@ -110,10 +110,11 @@ class World:
             for k, tid in enumerate(ids):
                 lab = scene.label(tid)
                 look = k < s.crowd_lookalikes
-                shirt = subj.shirt if look else ("white", "black", "yellow", "green")[k % 4]
+                shirt = subj.shirt if look else ("white", "yellow", "green", "cyan")[k % 4]
                 motion_shape = "cyclist" if lab == "Biker" else "person"
                 out.append(ActorConfig(motion="recorded", shape=motion_shape, shirt=shirt,
-                                       trousers=subj.trousers if look else "grey",
+                                       trousers=subj.trousers if look else (
+                                           "brown", "purple", "white", "orange")[k % 4],
                                        is_subject=False, kind=lab.lower()))
                 paths.append(scene.path(tid, placement, SIM_RATE_HZ, s.smooth_s, s.start_s))
         return out, paths
