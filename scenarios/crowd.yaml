@@ -6,12 +6,12 @@ seed: 1
 actors:
   - {motion: walker, speed_m_s: 1.5, speed_spread_m_s: 0.3, turn_interval_s: 6, turn_max_deg: 60,
      start_n_m: 15, heading_deg: 30, shirt: red, trousers: blue, is_subject: true}
-  - {motion: crosser, speed_m_s: 1.6, start_s: 10, cross_pass_m: 12, start_n_m: 30,
-     start_e_m: 15, heading_deg: 200, shirt: red, trousers: blue, is_subject: false}
-  - {motion: crosser, speed_m_s: 1.4, start_s: 20, cross_pass_m: 15, start_n_m: 5,
-     start_e_m: 25, heading_deg: 270, shirt: red, trousers: blue, is_subject: false}
-  - {motion: crosser, speed_m_s: 1.8, start_s: 30, cross_pass_m: 10, start_n_m: 35,
-     start_e_m: -15, heading_deg: 120, shirt: red, trousers: black, is_subject: false}
+  - {motion: crosser, speed_m_s: 2.2, start_s: 8, cross_pass_m: 8, start_n_m: 30,
+     start_e_m: 12, heading_deg: 200, shirt: red, trousers: blue, is_subject: false}
+  - {motion: crosser, speed_m_s: 2.0, start_s: 15, cross_pass_m: 8, start_n_m: 12,
+     start_e_m: 18, heading_deg: 270, shirt: red, trousers: blue, is_subject: false}
+  - {motion: crosser, speed_m_s: 2.4, start_s: 25, cross_pass_m: 8, start_n_m: 32,
+     start_e_m: -10, heading_deg: 120, shirt: red, trousers: black, is_subject: false}
 camera: {fps: 30, hfov_deg: 70, noise_sigma: 3.0}
 vehicle:
   params: {WPNAV_SPEED: 500, WPNAV_ACCEL: 500}   # ≥ 1.25 × 1.8 m/s

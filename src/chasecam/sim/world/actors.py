@@ -164,6 +164,8 @@ class Actor:
     def _aim_at(self, subject: Actor) -> None:
         d = subject.pos_ne_m - self.pos_ne_m
         dist = float(np.hypot(*d))
+        lead_s = min(dist / max(self.speed_m_s, 0.1), 8.0)
+        aim = subject.pos_ne_m + subject.vel_ne_m_s * lead_s  # intercept its path
         if self._passed_at is not None:
             if float(np.hypot(*(self.pos_ne_m - self._passed_at))) > self.cfg.cross_pass_m:
                 self._passed_at = None  # far enough past: turn back for another crossing
@@ -171,7 +173,7 @@ class Actor:
         if dist < 1.0:
             self._passed_at = self.pos_ne_m.copy()
             return
-        self.target_heading_rad = math.atan2(d[1], d[0])
+        self.target_heading_rad = math.atan2(aim[1] - self.pos_ne_m[1], aim[0] - self.pos_ne_m[0])
 
     def _turn_and_go(self, dt_s: float) -> None:
         err = wrap_pi(self.target_heading_rad - self.heading_rad)
