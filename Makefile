@@ -21,7 +21,7 @@ test: $(STAMP)  ## install, then run lint, architecture contracts and the whole 
 	$(PY) -m pytest
 
 bench: $(STAMP)  ## performance benchmarks (print numbers; not tests)
-	$(PY) benchmarks/bench_pipeline.py
+	$(VENV)/bin/chasecam bench --perf
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

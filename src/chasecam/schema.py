@@ -67,7 +67,8 @@ def _convert(tp: Any, value: Any, path: str, meta: dict[str, Any]) -> Any:
             if len(value) != len(args):
                 raise ConfigError(f"{path}: expected {len(args)} items, got {len(value)}")
             return tuple(
-                _convert(a, v, f"{path}[{i}]", {}) for i, (a, v) in enumerate(zip(args, value))
+                _convert(a, v, f"{path}[{i}]", {})
+                for i, (a, v) in enumerate(zip(args, value, strict=True))
             )
         items = [_convert(elem, v, f"{path}[{i}]", meta) for i, v in enumerate(value)]
         return tuple(items) if origin is tuple else items
@@ -97,9 +98,7 @@ def _convert(tp: Any, value: Any, path: str, meta: dict[str, Any]) -> Any:
         out = tp(value)
         lo, hi = meta.get("lo"), meta.get("hi")
         if (lo is not None and out < lo) or (hi is not None and out > hi):
-            raise ConfigError(
-                f"{path}: {out}{_unit(meta)} is out of range [{lo}, {hi}]"
-            )
+            raise ConfigError(f"{path}: {out}{_unit(meta)} is out of range [{lo}, {hi}]")
         return out
     if tp is str:
         if not isinstance(value, str):

@@ -14,7 +14,9 @@ from chasecam.schema import ConfigError
 
 # Modules that add subcommands: each has ``register(subparsers)`` which adds its parser
 # and sets ``func`` (taking the parsed args, returning an exit code).
-PLUGINS: list[str] = []
+PLUGINS: list[str] = [
+    "chasecam.app.cmd_bench",
+]
 
 EPILOG = """\
 examples:
@@ -50,16 +52,20 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     def show(s: Status) -> None:
         if args.quiet:
             return
-        line = (f"t={s.t_s:6.1f}/{s.duration_s:.0f}s  {s.state:9s} in-frame {s.in_frame_pct:5.1f}%"
-                f"  setpoints {s.setpoints:5d}  {s.reason[:40]}")
+        line = (
+            f"t={s.t_s:6.1f}/{s.duration_s:.0f}s  {s.state:9s} in-frame {s.in_frame_pct:5.1f}%"
+            f"  setpoints {s.setpoints:5d}  {s.reason[:40]}"
+        )
         if tty:
             print("\r" + line.ljust(110), end="", flush=True)
         elif int(round(s.t_s)) % 10 == 0:
             print(line, flush=True)
 
     if not args.quiet:
-        print(f"chasecam sim: scenario {scenario.name!r}, seed {seed}, {duration:.0f} s simulated",
-              flush=True)
+        print(
+            f"chasecam sim: scenario {scenario.name!r}, seed {seed}, {duration:.0f} s simulated",
+            flush=True,
+        )
     metrics, companion, _ = run(scenario, seed, duration, on_status=show)
     if tty and not args.quiet:
         print()
@@ -87,31 +93,49 @@ def build_parser() -> argparse.ArgumentParser:
         "gimbal camera. It sees the subject, tracks it, decides where the camera should be and "
         "flies there through MAVLink guided setpoints. With no real drone, 'chasecam sim' "
         "runs the whole loop against the built-in simulator.",
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("--version", action="version", version=f"chasecam {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
     s = sub.add_parser(
-        "sim", help="run a closed-loop chase in the built-in simulator (lockstep, faster than "
-        "real time)",
+        "sim",
+        help="run a closed-loop chase in the built-in simulator (lockstep, faster than real time)",
         description="Run the companion pipeline against the simulated vehicle, world and "
         "camera in lockstep on a simulated clock, print live status and a summary scored from "
-        "ground truth.")
-    s.add_argument("--scenario", default="walk",
-                   help="scenario name (see 'chasecam scenarios') or path to a YAML file "
-                   "(default: walk)")
-    s.add_argument("--seed", type=int, default=None,
-                   help="random seed; the same scenario and seed give the same result "
-                   "(default: the scenario's seed)")
-    s.add_argument("--duration", type=float, default=None, metavar="SECONDS",
-                   help="simulated seconds to run (default: the scenario's duration_s)")
-    s.add_argument("--json", metavar="PATH", default=None,
-                   help="also write the metrics as JSON to PATH")
+        "ground truth.",
+    )
+    s.add_argument(
+        "--scenario",
+        default="walk",
+        help="scenario name (see 'chasecam scenarios') or path to a YAML file (default: walk)",
+    )
+    s.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="random seed; the same scenario and seed give the same result "
+        "(default: the scenario's seed)",
+    )
+    s.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="simulated seconds to run (default: the scenario's duration_s)",
+    )
+    s.add_argument(
+        "--json", metavar="PATH", default=None, help="also write the metrics as JSON to PATH"
+    )
     s.add_argument("--quiet", action="store_true", help="print nothing but errors")
     s.set_defaults(func=_cmd_sim)
 
-    sc = sub.add_parser("scenarios", help="list the available scenarios",
-                        description="List scenario names and what each one tests.")
+    sc = sub.add_parser(
+        "scenarios",
+        help="list the available scenarios",
+        description="List scenario names and what each one tests.",
+    )
     sc.set_defaults(func=_cmd_scenarios)
     for module in PLUGINS:
         importlib.import_module(module).register(sub)

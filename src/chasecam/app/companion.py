@@ -47,9 +47,17 @@ class Companion:
         Defaults to the red colour-blob detector.
     """
 
-    def __init__(self, bus: Bus, clock: Clock, camera: PinholeCamera, chase: ChaseConfig,
-                 envelope: EnvelopeConfig, ground: GroundConfig, tracker: TrackerConfig,
-                 detector: Detector | None = None) -> None:
+    def __init__(
+        self,
+        bus: Bus,
+        clock: Clock,
+        camera: PinholeCamera,
+        chase: ChaseConfig,
+        envelope: EnvelopeConfig,
+        ground: GroundConfig,
+        tracker: TrackerConfig,
+        detector: Detector | None = None,
+    ) -> None:
         self.bus = bus
         self.clock = clock
         self.scheduler = Scheduler()
@@ -77,8 +85,7 @@ class Companion:
     def _on_command_result(self, r: CommandResult) -> None:
         self.supervisor.on_command_result(r)
         if not r.accepted:
-            self.bus.publish(T.EVENT, Event(r.stamp_s, "command", f"{r.kind}: {r.text}",
-                                            "warning"))
+            self.bus.publish(T.EVENT, Event(r.stamp_s, "command", f"{r.kind}: {r.text}", "warning"))
 
     def _on_frame(self, frame: Frame) -> None:
         t0 = time.perf_counter()  # wall time only measures the pipeline's cost
@@ -98,8 +105,10 @@ class Companion:
     def _control(self, now_s: float) -> None:
         for msg in self.supervisor.tick(now_s):
             topic = {
-                "Setpoint": T.SETPOINT, "GimbalCommand": T.GIMBAL_COMMAND,
-                "CommandRequest": T.COMMAND_REQUEST, "SupervisorState": T.SUPERVISOR,
+                "Setpoint": T.SETPOINT,
+                "GimbalCommand": T.GIMBAL_COMMAND,
+                "CommandRequest": T.COMMAND_REQUEST,
+                "SupervisorState": T.SUPERVISOR,
                 "Event": T.EVENT,
             }[type(msg).__name__]
             self.bus.publish(topic, msg)  # type: ignore[arg-type]

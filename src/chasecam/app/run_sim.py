@@ -34,9 +34,13 @@ class Status:
     setpoints: int
 
 
-def run(scenario: Scenario, seed: int, duration_s: float | None = None,
-        on_status: Callable[[Status], None] | None = None, status_period_s: float = 1.0,
-        ) -> tuple[Metrics, Companion, Simulation]:
+def run(
+    scenario: Scenario,
+    seed: int,
+    duration_s: float | None = None,
+    on_status: Callable[[Status], None] | None = None,
+    status_period_s: float = 1.0,
+) -> tuple[Metrics, Companion, Simulation]:
     """Run ``scenario`` with ``seed`` for ``duration_s`` (default: the scenario's).
 
     Returns the ground-truth metrics, and the companion and simulation for inspection.
@@ -44,12 +48,17 @@ def run(scenario: Scenario, seed: int, duration_s: float | None = None,
     duration = scenario.duration_s if duration_s is None else duration_s
     bus = Bus()
     clock = SimClock()
-    sim = Simulation(scenario.home, scenario.actors, scenario.camera, scenario.vehicle, seed,
-                     bus)
-    scorer = Scorer(bus, scenario.chase, scenario.envelope, scenario.ground.target_height_m,
-                    scenario.scoring.warmup_s)
-    companion = Companion(bus, clock, sim.camera, scenario.chase, scenario.envelope,
-                          scenario.ground, scenario.tracker)
+    sim = Simulation(scenario.home, scenario.actors, scenario.camera, scenario.vehicle, seed, bus)
+    scorer = Scorer(
+        bus,
+        scenario.chase,
+        scenario.envelope,
+        scenario.ground.target_height_m,
+        scenario.scoring.warmup_s,
+    )
+    companion = Companion(
+        bus, clock, sim.camera, scenario.chase, scenario.envelope, scenario.ground, scenario.tracker
+    )
     sup: list[SupervisorState] = []
     bus.subscribe(T.SUPERVISOR, sup.append)
     vehicle = sim.vehicle
@@ -71,7 +80,12 @@ def run(scenario: Scenario, seed: int, duration_s: float | None = None,
             on_status(Status(sim.t_s, duration, s.state, s.reason, pct, scorer.received))
     wall = time.perf_counter() - wall0
     bus.raise_errors()
-    metrics = scorer.metrics(scenario=scenario.name, mode="vision", seed=seed,
-                             sim_duration_s=sim.t_s, wall_s=wall,
-                             pipeline_ms=companion.pipeline_ms)
+    metrics = scorer.metrics(
+        scenario=scenario.name,
+        mode="vision",
+        seed=seed,
+        sim_duration_s=sim.t_s,
+        wall_s=wall,
+        pipeline_ms=companion.pipeline_ms,
+    )
     return metrics, companion, sim

@@ -23,8 +23,13 @@ from chasecam.tracking import TrackerConfig
 class ScoringConfig:
     """How a run is scored from ground truth."""
 
-    warmup_s: float = param(20.0, unit="s", lo=0.0, hi=600.0,
-                            doc="Ignore this much of the start (take-off and acquisition).")
+    warmup_s: float = param(
+        20.0,
+        unit="s",
+        lo=0.0,
+        hi=600.0,
+        doc="Ignore this much of the start (take-off and acquisition).",
+    )
 
 
 @dataclass(frozen=True)
@@ -36,8 +41,9 @@ class Scenario:
     description: str = param("", doc="One line saying what the scenario tests.")
     seed: int = param(1, lo=0, hi=2**31 - 1, doc="Default seed (the CLI's --seed overrides).")
     home: HomeConfig = field(default_factory=HomeConfig)
-    actors: list[ActorConfig] = param(default_factory=lambda: [ActorConfig()],
-                                      doc="The subject and any look-alikes.")
+    actors: list[ActorConfig] = param(
+        default_factory=lambda: [ActorConfig()], doc="The subject and any look-alikes."
+    )
     camera: CameraConfig = field(default_factory=CameraConfig)
     vehicle: VehicleConfig = field(default_factory=VehicleConfig)
     chase: ChaseConfig = field(default_factory=ChaseConfig)
@@ -49,8 +55,9 @@ class Scenario:
     def __post_init__(self) -> None:
         subjects = [a for a in self.actors if a.is_subject]
         if len(subjects) != 1:
-            raise ConfigError(f"actors: exactly one actor must have is_subject: true, "
-                              f"found {len(subjects)}")
+            raise ConfigError(
+                f"actors: exactly one actor must have is_subject: true, found {len(subjects)}"
+            )
 
 
 def scenario_dirs() -> list[Path]:
@@ -78,8 +85,10 @@ def resolve(name_or_path: str) -> Path:
         return p
     known = available()
     if name_or_path not in known:
-        raise ConfigError(f"unknown scenario {name_or_path!r}; known: "
-                          f"{', '.join(sorted(known)) or '(none found)'}")
+        raise ConfigError(
+            f"unknown scenario {name_or_path!r}; known: "
+            f"{', '.join(sorted(known)) or '(none found)'}"
+        )
     return known[name_or_path]
 
 

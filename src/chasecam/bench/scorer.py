@@ -69,13 +69,20 @@ class Scorer:
         Samples before this time are not scored.
     """
 
-    def __init__(self, bus: Bus, chase: ChaseConfig, envelope: EnvelopeConfig,
-                 target_height_m: float, warmup_s: float) -> None:
+    def __init__(
+        self,
+        bus: Bus,
+        chase: ChaseConfig,
+        envelope: EnvelopeConfig,
+        target_height_m: float,
+        warmup_s: float,
+    ) -> None:
         self.chase = chase
         self.env = envelope
         self.warmup_s = warmup_s
         self.r_des_m = (chase.altitude_m - target_height_m) / math.tan(
-            math.radians(chase.elevation_deg))
+            math.radians(chase.elevation_deg)
+        )
         self.frames = 0
         self.scored_frames = 0
         self.in_frame = 0
@@ -100,8 +107,12 @@ class Scorer:
         if subj.in_image:
             self.in_frame += 1
         if subj.in_front:
-            err = math.hypot(subj.centre_px[0] - ft.width_px / 2,
-                             subj.centre_px[1] - ft.height_px / 2) / ft.width_px
+            err = (
+                math.hypot(
+                    subj.centre_px[0] - ft.width_px / 2, subj.centre_px[1] - ft.height_px / 2
+                )
+                / ft.width_px
+            )
             self.framing.append(err)
 
     def _outside(self, pos: np.ndarray) -> bool:
@@ -134,22 +145,39 @@ class Scorer:
         ):
             self.fence_violations += 1
 
-    def metrics(self, *, scenario: str, mode: str, seed: int, sim_duration_s: float,
-                wall_s: float, pipeline_ms: list[float]) -> Metrics:
+    def metrics(
+        self,
+        *,
+        scenario: str,
+        mode: str,
+        seed: int,
+        sim_duration_s: float,
+        wall_s: float,
+        pipeline_ms: list[float],
+    ) -> Metrics:
         """The metrics so far."""
+
         def r(x: float, n: int = 4) -> float:
             return round(float(x), n) if math.isfinite(x) else float("nan")
 
         return Metrics(
-            scenario=scenario, mode=mode, seed=seed, sim_duration_s=r(sim_duration_s, 3),
+            scenario=scenario,
+            mode=mode,
+            seed=seed,
+            sim_duration_s=r(sim_duration_s, 3),
             wall_s=r(wall_s, 3),
             realtime_factor=r(sim_duration_s / wall_s if wall_s > 0 else math.inf, 2),
             frames=self.frames,
-            in_frame_pct=r(100.0 * self.in_frame / self.scored_frames if self.scored_frames
-                           else 0.0, 2),
+            in_frame_pct=r(
+                100.0 * self.in_frame / self.scored_frames if self.scored_frames else 0.0, 2
+            ),
             framing_error_median=r(float(np.median(self.framing)) if self.framing else math.nan),
-            standoff_error_rms_m=r(float(np.sqrt(np.mean(np.square(self.standoff_err))))
-                                   if self.standoff_err else math.nan, 3),
+            standoff_error_rms_m=r(
+                float(np.sqrt(np.mean(np.square(self.standoff_err))))
+                if self.standoff_err
+                else math.nan,
+                3,
+            ),
             fence_violations=self.fence_violations,
             nonfinite_setpoints=self.nonfinite,
             setpoints_sent=self.received,

@@ -59,8 +59,7 @@ class Bus:
         self._register(topic)
         if not isinstance(msg, topic.msg_type):
             raise TypeError(
-                f"topic {topic.name!r} carries {topic.msg_type.__name__}, "
-                f"got {type(msg).__name__}"
+                f"topic {topic.name!r} carries {topic.msg_type.__name__}, got {type(msg).__name__}"
             )
         self.counts[topic.name] += 1
         for cb in self._subs.get(topic.name, ()):

@@ -40,7 +40,9 @@ class Scheduler:
                 task.fn(now_s)
                 ran += 1
                 # Skip missed periods rather than bursting to catch up.
-                task.next_s += task.period_s * max(1, int((now_s - task.next_s) // task.period_s) + 1)
+                task.next_s += task.period_s * max(
+                    1, int((now_s - task.next_s) // task.period_s) + 1
+                )
         return ran
 
     def next_due_s(self) -> float:

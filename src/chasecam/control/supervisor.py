@@ -21,7 +21,6 @@ publish.
 from __future__ import annotations
 
 import math
-from typing import Union
 
 import numpy as np
 
@@ -43,7 +42,7 @@ RETRY_S = 2.0
 LINK_TIMEOUT_S = 3.0
 MAV_STATE_CRITICAL = 5
 
-Output = Union[Setpoint, GimbalCommand, CommandRequest, SupervisorState, Event]
+Output = Setpoint | GimbalCommand | CommandRequest | SupervisorState | Event
 
 
 class Supervisor:
@@ -96,13 +95,16 @@ class Supervisor:
             return
         self._awaiting = None
         if r.accepted:
+            self._retry_at = 0.0  # go on to the next step at once
             self._step = {"set_mode": "arm", "arm": "takeoff", "takeoff": "climb"}.get(
-                r.kind, self._step)
+                r.kind, self._step
+            )
             if r.kind == "set_mode":
                 self._we_set_guided = True
         else:
-            self._emit(Event(r.stamp_s, "command_refused", f"{r.kind} refused: {r.text}",
-                             "warning"))
+            self._emit(
+                Event(r.stamp_s, "command_refused", f"{r.kind} refused: {r.text}", "warning")
+            )
 
     # ------------------------------------------------------------------ tick
     def tick(self, now_s: float) -> list[Output]:
@@ -177,8 +179,10 @@ class Supervisor:
         if self._search_yaw is None:
             self._search_yaw = v.yaw_rad
         self._search_yaw = math.remainder(
-            self._search_yaw + math.radians(self.chase.search_yaw_rate_deg_s)
-            / self.chase.setpoint_hz, 2 * math.pi)
+            self._search_yaw
+            + math.radians(self.chase.search_yaw_rate_deg_s) / self.chase.setpoint_hz,
+            2 * math.pi,
+        )
         self._send_position(self._hold, self._search_yaw, now_s)
         self._emit(GimbalCommand(now_s, math.radians(self.chase.search_pitch_deg)))
 
@@ -205,8 +209,9 @@ class Supervisor:
         if now_s - self._since > self.chase.lost_hold_s or self.subject is None:
             self._search_yaw = v.yaw_rad
             self._set("ACQUIRE", "subject lost: searching", now_s)
-            self._emit(Event(now_s, "subject_lost", "subject lost: holding and searching",
-                             "warning"))
+            self._emit(
+                Event(now_s, "subject_lost", "subject lost: holding and searching", "warning")
+            )
             return
         s = self.subject
         pred = s.pos_ned_m + s.vel_ned_m_s * max(0.0, now_s - s.stamp_s)
@@ -219,8 +224,14 @@ class Supervisor:
     def _send_position(self, pos: np.ndarray, yaw: float, now_s: float) -> None:
         safe = self.envelope.clamp(pos)
         if safe is None or not math.isfinite(yaw):
-            self._emit(Event(now_s, "setpoint_invalid", "planner produced a non-finite target; "
-                                                        "holding", "error"))
+            self._emit(
+                Event(
+                    now_s,
+                    "setpoint_invalid",
+                    "planner produced a non-finite target; holding",
+                    "error",
+                )
+            )
             if self.vehicle is None:
                 return
             safe = self.envelope.clamp(self.vehicle.pos_ned_m)

@@ -7,11 +7,11 @@ use these, so they live beneath both.
 from chasecam.geometry.camera import PinholeCamera
 from chasecam.geometry.rotations import (
     R_BC,
+    R_from_quat,
     R_NB_from_euler,
     R_NC_from_gimbal,
     euler_from_R_NB,
     quat_from_R,
-    R_from_quat,
     rot_x,
     rot_y,
     rot_z,

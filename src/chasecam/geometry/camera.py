@@ -109,6 +109,6 @@ class PinholeCamera:
     def in_image(self, px: NDArray[np.float64]) -> NDArray[np.bool_]:
         """True where pixel coordinates lie inside the image."""
         p = np.asarray(px, dtype=float).reshape(-1, 2)
-        return (p[:, 0] >= 0) & (p[:, 0] < self.width_px) & (p[:, 1] >= 0) & (
-            p[:, 1] < self.height_px
+        return (
+            (p[:, 0] >= 0) & (p[:, 0] < self.width_px) & (p[:, 1] >= 0) & (p[:, 1] < self.height_px)
         )

@@ -53,9 +53,7 @@ R_BC: Mat3 = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 R_BC.setflags(write=False)
 
 
-def R_NC_from_gimbal(
-    yaw_rad: float, gimbal_pitch_rad: float, gimbal_roll_rad: float = 0.0
-) -> Mat3:
+def R_NC_from_gimbal(yaw_rad: float, gimbal_pitch_rad: float, gimbal_roll_rad: float = 0.0) -> Mat3:
     """Camera→NED rotation for a stabilised gimbal.
 
     Parameters

@@ -86,7 +86,9 @@ class MavLinkCore:
         self.clock = clock
         self.sysid = target_sysid
         self._sink = _Sink()
-        self.mav = mavlink.MAVLink(self._sink, srcSystem=target_sysid, srcComponent=COMPANION_COMPID)
+        self.mav = mavlink.MAVLink(
+            self._sink, srcSystem=target_sysid, srcComponent=COMPANION_COMPID
+        )
         self.rx = mavlink.MAVLink(None, srcSystem=0, srcComponent=0)
         self.rx.robust_parsing = True
         self.home: tuple[float, float, float] | None = None
@@ -142,20 +144,28 @@ class MavLinkCore:
     def tick(self, now_s: float) -> None:
         """Heartbeat, stream requests, home request and command retries (call ≥ 10 Hz)."""
         if now_s >= self._next_hb_s:
-            self.mav.heartbeat_send(mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
-                                    mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE)
+            self.mav.heartbeat_send(
+                mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
+                mavlink.MAV_AUTOPILOT_INVALID,
+                0,
+                0,
+                mavlink.MAV_STATE_ACTIVE,
+            )
             self._next_hb_s = now_s + 1.0
         if self.heartbeat_seen_s is None:
             return
         if now_s >= self._stream_next_s and len(self._streams_ok) < len(STREAMS):
             for mid, interval in STREAMS:
                 if mid not in self._streams_ok:
-                    self._command_long(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
-                                       [mid, interval * 1e6, 0, 0, 0, 0, 0])
+                    self._command_long(
+                        mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [mid, interval * 1e6, 0, 0, 0, 0, 0]
+                    )
             self._stream_next_s = now_s + RETRY_S
         if self.home is None and now_s >= self._home_next_s:
-            self._command_long(mavlink.MAV_CMD_REQUEST_MESSAGE,
-                               [mavlink.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0])
+            self._command_long(
+                mavlink.MAV_CMD_REQUEST_MESSAGE,
+                [mavlink.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0],
+            )
             self._home_next_s = now_s + RETRY_S
         for cmd, p in list(self._pending.items()):
             if now_s >= p.next_s:
@@ -168,7 +178,9 @@ class MavLinkCore:
                 self.mav.send(p.msg)
 
     # ------------------------------------------------------------ commands
-    def _command_long(self, cmd: int, params: list[float], confirmation: int = 0) -> mavlink.MAVLink_message:
+    def _command_long(
+        self, cmd: int, params: list[float], confirmation: int = 0
+    ) -> mavlink.MAVLink_message:
         msg = mavlink.MAVLink_command_long_message(self.sysid, 1, cmd, confirmation, *params)
         self.mav.send(msg)
         return msg
@@ -176,8 +188,10 @@ class MavLinkCore:
     def request(self, req: CommandRequest) -> None:
         """Send a command for ``req`` and publish its CommandResult when acknowledged."""
         kinds: dict[str, tuple[int, list[float]]] = {
-            "set_mode": (mavlink.MAV_CMD_DO_SET_MODE,
-                         [mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, req.value, 0, 0, 0, 0, 0]),
+            "set_mode": (
+                mavlink.MAV_CMD_DO_SET_MODE,
+                [mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, req.value, 0, 0, 0, 0, 0],
+            ),
             "arm": (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, [1, 0, 0, 0, 0, 0, 0]),
             "disarm": (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, [0, 0, 0, 0, 0, 0, 0]),
             "takeoff": (mavlink.MAV_CMD_NAV_TAKEOFF, [0, 0, 0, 0, 0, 0, req.value]),
@@ -185,12 +199,20 @@ class MavLinkCore:
             "rtl": (mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH, [0] * 7),
         }
         if req.kind not in kinds or not math.isfinite(req.value):
-            self.bus.publish(T.COMMAND_RESULT, CommandResult(
-                self.clock.now_s(), req.kind, False, None, f"invalid command request {req}"))
+            self.bus.publish(
+                T.COMMAND_RESULT,
+                CommandResult(
+                    self.clock.now_s(), req.kind, False, None, f"invalid command request {req}"
+                ),
+            )
             return
         if req.kind == "takeoff" and not 0.5 <= req.value <= 500.0:
-            self.bus.publish(T.COMMAND_RESULT, CommandResult(
-                self.clock.now_s(), req.kind, False, None, "takeoff altitude out of range"))
+            self.bus.publish(
+                T.COMMAND_RESULT,
+                CommandResult(
+                    self.clock.now_s(), req.kind, False, None, "takeoff altitude out of range"
+                ),
+            )
             return
         cmd, params = kinds[req.kind]
         msg = self._command_long(cmd, params)
@@ -198,10 +220,18 @@ class MavLinkCore:
 
     def _result(self, p: _Pending, result: int | None) -> None:
         ok = result == mavlink.MAV_RESULT_ACCEPTED
-        text = "no COMMAND_ACK after retries" if result is None else (
-            mavlink.enums["MAV_RESULT"][result].name if result in mavlink.enums["MAV_RESULT"]
-            else str(result))
-        self.bus.publish(T.COMMAND_RESULT, CommandResult(self.clock.now_s(), p.kind, ok, result, text))
+        text = (
+            "no COMMAND_ACK after retries"
+            if result is None
+            else (
+                mavlink.enums["MAV_RESULT"][result].name
+                if result in mavlink.enums["MAV_RESULT"]
+                else str(result)
+            )
+        )
+        self.bus.publish(
+            T.COMMAND_RESULT, CommandResult(self.clock.now_s(), p.kind, ok, result, text)
+        )
 
     # ------------------------------------------------------------ setpoints
     def send_setpoint(self, sp: Setpoint) -> None:
@@ -215,17 +245,43 @@ class MavLinkCore:
         rel_alt = float(alt) - alt0
         yaw = 0.0 if sp.yaw_rad is None else math.remainder(sp.yaw_rad, 2 * math.pi)
         values = [lat, lon, rel_alt, yaw]
-        if not all(math.isfinite(v) for v in values) or not (-90 <= lat <= 90) or not (
-            -180 <= lon <= 180) or not (-500 <= rel_alt <= 10000):
+        if (
+            not all(math.isfinite(v) for v in values)
+            or not (-90 <= lat <= 90)
+            or not (-180 <= lon <= 180)
+            or not (-500 <= rel_alt <= 10000)
+        ):
             self.refused_setpoints += 1
-            self.bus.publish(T.EVENT, Event(self.clock.now_s(), "setpoint_refused",
-                                            f"refused out-of-range setpoint {values}", "error"))
+            self.bus.publish(
+                T.EVENT,
+                Event(
+                    self.clock.now_s(),
+                    "setpoint_refused",
+                    f"refused out-of-range setpoint {values}",
+                    "error",
+                ),
+            )
             return
         # Position + yaw (2552): velocity, acceleration and yaw-rate groups ignored.
         mask = 2552 | (1024 if sp.yaw_rad is None else 0)
         self.mav.set_position_target_global_int_send(
-            0, self.sysid, 1, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mask,
-            int(round(lat * 1e7)), int(round(lon * 1e7)), rel_alt, 0, 0, 0, 0, 0, 0, yaw, 0)
+            0,
+            self.sysid,
+            1,
+            mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            mask,
+            int(round(lat * 1e7)),
+            int(round(lon * 1e7)),
+            rel_alt,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            yaw,
+            0,
+        )
         self.sent_setpoints += 1
 
     def send_gimbal(self, cmd: GimbalCommand) -> None:
@@ -233,8 +289,9 @@ class MavLinkCore:
         pitch = max(-90.0, min(30.0, math.degrees(cmd.pitch_rad)))
         yaw = max(-180.0, min(180.0, math.degrees(cmd.yaw_rad)))
         # Fire-and-forget at the control rate: a lost command is superseded by the next one.
-        self._command_long(mavlink.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW,
-                           [pitch, yaw, math.nan, math.nan, 0, 0, 0])
+        self._command_long(
+            mavlink.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, [pitch, yaw, math.nan, math.nan, 0, 0, 0]
+        )
 
     # ------------------------------------------------------------ telemetry
     def _stamp(self, time_boot_ms: int) -> float:
@@ -261,8 +318,15 @@ class MavLinkCore:
                 self._att = (self._stamp(msg.time_boot_ms), *vals)
                 self._publish_state()
         elif t == "GLOBAL_POSITION_INT":
-            self._pos = (self._stamp(msg.time_boot_ms), msg.lat * 1e-7, msg.lon * 1e-7,
-                         msg.alt * 1e-3, msg.vx * 0.01, msg.vy * 0.01, msg.vz * 0.01)
+            self._pos = (
+                self._stamp(msg.time_boot_ms),
+                msg.lat * 1e-7,
+                msg.lon * 1e-7,
+                msg.alt * 1e-3,
+                msg.vx * 0.01,
+                msg.vy * 0.01,
+                msg.vz * 0.01,
+            )
             self._publish_state()
         elif t == "GPS_RAW_INT":
             self._fix = int(msg.fix_type)
@@ -277,8 +341,10 @@ class MavLinkCore:
         elif t == "HOME_POSITION":
             self.home = (msg.latitude * 1e-7, msg.longitude * 1e-7, msg.altitude * 1e-3)
         elif t == "COMMAND_ACK":
-            if msg.command in (mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
-                               mavlink.MAV_CMD_REQUEST_MESSAGE):
+            if msg.command in (
+                mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                mavlink.MAV_CMD_REQUEST_MESSAGE,
+            ):
                 return  # streams count as set up once their messages arrive
             p = self._pending.pop(int(msg.command), None)
             if p is not None and msg.result != mavlink.MAV_RESULT_IN_PROGRESS:
@@ -289,13 +355,24 @@ class MavLinkCore:
             q = list(msg.q)
             if all(math.isfinite(v) for v in q) and any(abs(v) > 0 for v in q):
                 roll, pitch, yaw = euler_from_R_NB(R_from_quat(q))
-                self.bus.publish(T.GIMBAL_STATE, GimbalState(
-                    self._stamp(msg.time_boot_ms), pitch, roll, yaw,
-                    bool(msg.flags & 32) or not bool(msg.flags & 16), GIMBAL_SIGMA_RAD))
+                self.bus.publish(
+                    T.GIMBAL_STATE,
+                    GimbalState(
+                        self._stamp(msg.time_boot_ms),
+                        pitch,
+                        roll,
+                        yaw,
+                        bool(msg.flags & 32) or not bool(msg.flags & 16),
+                        GIMBAL_SIGMA_RAD,
+                    ),
+                )
         elif t == "STATUSTEXT":
             text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
-            sev = "error" if msg.severity <= mavlink.MAV_SEVERITY_ERROR else (
-                "warning" if msg.severity <= mavlink.MAV_SEVERITY_WARNING else "info")
+            sev = (
+                "error"
+                if msg.severity <= mavlink.MAV_SEVERITY_ERROR
+                else ("warning" if msg.severity <= mavlink.MAV_SEVERITY_WARNING else "info")
+            )
             self.bus.publish(T.EVENT, Event(self.clock.now_s(), "statustext", text, sev))
 
     def _publish_state(self) -> None:
@@ -306,11 +383,27 @@ class MavLinkCore:
         lat0, lon0, alt0 = self.home
         n, e, d = pymap3d.geodetic2ned(lat, lon, alt, lat0, lon0, alt0)
         sh, sv = self._pos_std_m
-        self.bus.publish(T.VEHICLE_STATE, VehicleState(
-            stamp_s=max(t_att, t_pos), pos_stamp_s=t_pos, att_stamp_s=t_att, lat_deg=lat,
-            lon_deg=lon, alt_amsl_m=alt, pos_ned_m=np.array([n, e, d]),
-            vel_ned_m_s=np.array([vn, ve, vd]),
-            pos_cov_ned_m2=np.diag([sh * sh, sh * sh, sv * sv]), roll_rad=roll, pitch_rad=pitch,
-            yaw_rad=yaw, att_sigma_rad=ATT_SIGMA_RAD, custom_mode=self._custom_mode,
-            armed=self._armed, landed=self._landed, gps_fix_type=self._fix,
-            battery_remaining_pct=self._battery_pct, system_status=self.system_status))
+        self.bus.publish(
+            T.VEHICLE_STATE,
+            VehicleState(
+                stamp_s=max(t_att, t_pos),
+                pos_stamp_s=t_pos,
+                att_stamp_s=t_att,
+                lat_deg=lat,
+                lon_deg=lon,
+                alt_amsl_m=alt,
+                pos_ned_m=np.array([n, e, d]),
+                vel_ned_m_s=np.array([vn, ve, vd]),
+                pos_cov_ned_m2=np.diag([sh * sh, sh * sh, sv * sv]),
+                roll_rad=roll,
+                pitch_rad=pitch,
+                yaw_rad=yaw,
+                att_sigma_rad=ATT_SIGMA_RAD,
+                custom_mode=self._custom_mode,
+                armed=self._armed,
+                landed=self._landed,
+                gps_fix_type=self._fix,
+                battery_remaining_pct=self._battery_pct,
+                system_status=self.system_status,
+            ),
+        )

@@ -38,7 +38,11 @@ class GroundConfig:
         0.15, unit="m", lo=0.01, hi=5.0, doc="Spread of that height."
     )
     min_depression_deg: float = param(
-        3.0, unit="deg", lo=0.5, hi=45.0, doc="Rays flatter than this below the horizon are refused."
+        3.0,
+        unit="deg",
+        lo=0.5,
+        hi=45.0,
+        doc="Rays flatter than this below the horizon are refused.",
     )
     max_range_m: float = param(400.0, unit="m", lo=10.0, hi=5000.0, doc="Longest accepted range.")
 
@@ -54,8 +58,9 @@ class NoObservation:
 _STEPS = np.array([0.5, 0.5, 1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-3, 1e-3])
 
 
-def _euler_R_NC(yaw: NDArray[np.float64], pitch: NDArray[np.float64],
-                roll: NDArray[np.float64]) -> NDArray[np.float64]:
+def _euler_R_NC(
+    yaw: NDArray[np.float64], pitch: NDArray[np.float64], roll: NDArray[np.float64]
+) -> NDArray[np.float64]:
     """Batched camera→NED rotations, shape (N, 3, 3): Rz(ψ) Ry(θ) Rx(φ) R_BC."""
     cy, sy = np.cos(yaw), np.sin(yaw)
     cp, sp = np.cos(pitch), np.sin(pitch)
@@ -123,8 +128,12 @@ class FlatGroundLocaliser:
                 bad.append(NoObservation(det, "pixel outside the image"))
                 continue
             if down0[j] <= min_down:
-                bad.append(NoObservation(det, "ray does not reach the ground (at or above the "
-                                              "horizon, or too grazing)"))
+                bad.append(
+                    NoObservation(
+                        det,
+                        "ray does not reach the ground (at or above the horizon, or too grazing)",
+                    )
+                )
                 continue
             P = pts[0, j]
             rng = float(np.linalg.norm(P - pose.pos_ned_m))

@@ -70,8 +70,11 @@ class PoseBuffer:
             self._gim.append(g)
 
     def _trim(self, now_s: float) -> None:
-        for ts, vs in ((self._pos_t, self._pos), (self._att_t, self._att),
-                       (self._gim_t, self._gim)):
+        for ts, vs in (
+            (self._pos_t, self._pos),
+            (self._att_t, self._att),
+            (self._gim_t, self._gim),
+        ):
             k = bisect.bisect_left(ts, now_s - HORIZON_S)
             if k > 0:
                 del ts[:k]
@@ -112,5 +115,14 @@ class PoseBuffer:
         roll = g0.roll_rad + w * (g1.roll_rad - g0.roll_rad)
         gyaw = _interp_angle(g0.yaw_rad, g1.yaw_rad, w)
         yaw = yaw_v + gyaw if g0.yaw_in_vehicle_frame else gyaw
-        return CameraPose(t_s, pos, c0, math.remainder(yaw, 2 * math.pi), pitch, roll,
-                          math.hypot(att_sigma, 0.0), g0.sigma_rad, att_sigma)
+        return CameraPose(
+            t_s,
+            pos,
+            c0,
+            math.remainder(yaw, 2 * math.pi),
+            pitch,
+            roll,
+            math.hypot(att_sigma, 0.0),
+            g0.sigma_rad,
+            att_sigma,
+        )

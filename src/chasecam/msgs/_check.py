@@ -25,7 +25,9 @@ def as_array(
         Reject NaN and infinity when true (the default: an estimate with a NaN is a bug).
     """
     arr = np.array(value, dtype=np.float64, copy=True)
-    if arr.ndim != len(shape) or any(s != -1 and s != a for s, a in zip(shape, arr.shape)):
+    if arr.ndim != len(shape) or any(
+        s != -1 and s != a for s, a in zip(shape, arr.shape, strict=True)
+    ):
         raise ValueError(f"{name}: expected shape {shape}, got {arr.shape}")
     if finite and not np.all(np.isfinite(arr)):
         raise ValueError(f"{name}: contains a non-finite value: {arr.tolist()}")

@@ -271,9 +271,7 @@ class Setpoint:
     def __post_init__(self) -> None:
         object.__setattr__(self, "pos_ned_m", as_array(self.pos_ned_m, (3,), "pos_ned_m"))
         if self.vel_ned_m_s is not None:
-            object.__setattr__(
-                self, "vel_ned_m_s", as_array(self.vel_ned_m_s, (3,), "vel_ned_m_s")
-            )
+            object.__setattr__(self, "vel_ned_m_s", as_array(self.vel_ned_m_s, (3,), "vel_ned_m_s"))
         if self.yaw_rad is not None:
             check_finite(self.yaw_rad, "Setpoint.yaw_rad")
 

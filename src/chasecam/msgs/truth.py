@@ -52,7 +52,9 @@ class PixelTruth:
     box_xywh_px: NDArray[np.float64]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "centre_px", as_array(self.centre_px, (2,), "centre_px", finite=False))
+        object.__setattr__(
+            self, "centre_px", as_array(self.centre_px, (2,), "centre_px", finite=False)
+        )
         object.__setattr__(self, "box_xywh_px", as_array(self.box_xywh_px, (4,), "box_xywh_px"))
 
 

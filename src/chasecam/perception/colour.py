@@ -51,8 +51,14 @@ class ColourBlobDetector:
 
     name = "colour"
 
-    def __init__(self, hsv: HsvRange = RED, min_area_px: int = 6, max_detections: int = 32,
-                 sigma_floor_px: float = 0.7, sigma_extent_frac: float = 0.08) -> None:
+    def __init__(
+        self,
+        hsv: HsvRange = RED,
+        min_area_px: int = 6,
+        max_detections: int = 32,
+        sigma_floor_px: float = 0.7,
+        sigma_extent_frac: float = 0.08,
+    ) -> None:
         self.hsv = hsv
         self.min_area_px = min_area_px
         self.max_detections = max_detections
@@ -80,8 +86,9 @@ class ColourBlobDetector:
         if bw == 0 or bh == 0:
             H, W = img.shape[:2]
             return DetectionSet(frame.stamp_s, frame.seq, (), W, H)
-        n, _, stats, cents = cv2.connectedComponentsWithStats(m[by:by + bh, bx:bx + bw],
-                                                              connectivity=8)
+        n, _, stats, cents = cv2.connectedComponentsWithStats(
+            m[by : by + bh, bx : bx + bw], connectivity=8
+        )
         stats = stats.copy()
         stats[:, 0] += bx
         stats[:, 1] += by
@@ -94,12 +101,20 @@ class ColourBlobDetector:
                 break
             sx = self.sigma_floor_px + self.sigma_extent_frac * w
             sy = self.sigma_floor_px + self.sigma_extent_frac * h
-            roi = cv2.cvtColor(img[y:y + h, x:x + w], cv2.COLOR_BGR2HSV)
-            hist = cv2.calcHist([roi], [0], m[y:y + h, x:x + w], [8], [0, 180]).ravel()
+            roi = cv2.cvtColor(img[y : y + h, x : x + w], cv2.COLOR_BGR2HSV)
+            hist = cv2.calcHist([roi], [0], m[y : y + h, x : x + w], [8], [0, 180]).ravel()
             hist = hist / max(1.0, float(hist.sum()))
-            dets.append(Detection(
-                stamp_s=frame.stamp_s, frame_seq=frame.seq, centre_px=cents[i],
-                cov_px2=np.diag([sx * sx, sy * sy]), box_xywh_px=np.array([x, y, w, h], float),
-                score=min(1.0, area / 200.0), detector=self.name, descriptor=hist))
+            dets.append(
+                Detection(
+                    stamp_s=frame.stamp_s,
+                    frame_seq=frame.seq,
+                    centre_px=cents[i],
+                    cov_px2=np.diag([sx * sx, sy * sy]),
+                    box_xywh_px=np.array([x, y, w, h], float),
+                    score=min(1.0, area / 200.0),
+                    detector=self.name,
+                    descriptor=hist,
+                )
+            )
         H, W = img.shape[:2]
         return DetectionSet(frame.stamp_s, frame.seq, tuple(dets), W, H)

@@ -20,13 +20,16 @@ from chasecam.schema import param
 class EnvelopeConfig:
     """Geofence and altitude band for the companion's setpoints."""
 
-    fence_radius_m: float = param(300.0, unit="m", lo=10.0, hi=100000.0,
-                                  doc="Circular fence about home.")
-    fence_margin_m: float = param(5.0, unit="m", lo=0.0, hi=1000.0,
-                                  doc="Stay this far inside the fence.")
+    fence_radius_m: float = param(
+        300.0, unit="m", lo=10.0, hi=100000.0, doc="Circular fence about home."
+    )
+    fence_margin_m: float = param(
+        5.0, unit="m", lo=0.0, hi=1000.0, doc="Stay this far inside the fence."
+    )
     alt_min_m: float = param(4.0, unit="m", lo=0.5, hi=1000.0, doc="Lowest setpoint above home.")
-    alt_max_m: float = param(100.0, unit="m", lo=1.0, hi=10000.0,
-                             doc="Highest setpoint above home.")
+    alt_max_m: float = param(
+        100.0, unit="m", lo=1.0, hi=10000.0, doc="Highest setpoint above home."
+    )
 
 
 class Envelope:
@@ -57,6 +60,8 @@ class Envelope:
         """Whether ``pos_ned_m`` is inside the envelope (with a 1 cm tolerance)."""
         p = np.asarray(pos_ned_m, dtype=float)
         c = self.cfg
-        return bool(np.all(np.isfinite(p))
-                    and math.hypot(p[0], p[1]) <= c.fence_radius_m - c.fence_margin_m + 0.01
-                    and c.alt_min_m - 0.01 <= -p[2] <= c.alt_max_m + 0.01)
+        return bool(
+            np.all(np.isfinite(p))
+            and math.hypot(p[0], p[1]) <= c.fence_radius_m - c.fence_margin_m + 0.01
+            and c.alt_min_m - 0.01 <= -p[2] <= c.alt_max_m + 0.01
+        )

@@ -55,8 +55,9 @@ def cone_vantage(
     return np.array([xy[0], xy[1], -cfg.altitude_m])
 
 
-def framing(camera_ned_m: NDArray[np.float64],
-            subject_ned_m: NDArray[np.float64]) -> tuple[float, float]:
+def framing(
+    camera_ned_m: NDArray[np.float64], subject_ned_m: NDArray[np.float64]
+) -> tuple[float, float]:
     """(yaw, gimbal pitch) in rad that put the subject at the image centre from the camera."""
     d = np.asarray(subject_ned_m, float) - np.asarray(camera_ned_m, float)
     yaw = math.atan2(d[1], d[0])

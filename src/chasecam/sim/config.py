@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from chasecam.schema import param
+from chasecam.schema import ConfigError, param
 
 COLOURS_BGR: dict[str, tuple[int, int, int]] = {
     "red": (40, 30, 200),
@@ -67,3 +67,13 @@ class VehicleConfig:
     params: dict[str, float] = param(
         default_factory=dict, doc="ArduPilot parameter overrides (name: value, ArduPilot units)."
     )
+
+    def __post_init__(self) -> None:
+        from chasecam.sim.vehicle.params import DEFAULTS
+
+        unknown = sorted(set(self.params) - set(DEFAULTS))
+        if unknown:
+            raise ConfigError(
+                f"vehicle.params.{unknown[0]}: not a parameter the simulated "
+                f"vehicle honours (see chasecam/sim/vehicle/params.py)"
+            )

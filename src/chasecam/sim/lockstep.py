@@ -36,14 +36,25 @@ class Simulation:
         Where ground truth is published.
     """
 
-    def __init__(self, home: HomeConfig, actors: list[ActorConfig], camera: CameraConfig,
-                 vehicle: VehicleConfig, seed: int, bus: Bus) -> None:
+    def __init__(
+        self,
+        home: HomeConfig,
+        actors: list[ActorConfig],
+        camera: CameraConfig,
+        vehicle: VehicleConfig,
+        seed: int,
+        bus: Bus,
+    ) -> None:
         self.bus = bus
         r_world, r_vehicle, r_camera = (
-            np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3))
+            np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)
+        )
         self.vehicle = SimVehicle(
-            Home(home.lat_deg, home.lon_deg, home.alt_amsl_m, home.heading_deg), r_vehicle,
-            vehicle.params, on_setpoint=lambda m: bus.publish(T.TRUTH_SETPOINT_RX, m))
+            Home(home.lat_deg, home.lon_deg, home.alt_amsl_m, home.heading_deg),
+            r_vehicle,
+            vehicle.params,
+            on_setpoint=lambda m: bus.publish(T.TRUTH_SETPOINT_RX, m),
+        )
         self.world = World(actors, r_world)
         self.camera_cfg = camera
         self.camera = PinholeCamera.from_hfov(camera.width_px, camera.height_px, camera.hfov_deg)
@@ -71,8 +82,14 @@ class Simulation:
     def truth(self) -> WorldTruth:
         """True vehicle, gimbal and actors now."""
         s = self.vehicle.body.state
-        return WorldTruth(self.t_s, s.pos_ned_m.copy(), s.vel_ned_m_s.copy(), s.yaw_rad,
-                          self.vehicle.gimbal.pitch_rad, self.world.truth())
+        return WorldTruth(
+            self.t_s,
+            s.pos_ned_m.copy(),
+            s.vel_ned_m_s.copy(),
+            s.yaw_rad,
+            self.vehicle.gimbal.pitch_rad,
+            self.world.truth(),
+        )
 
     def render(self) -> Frame:
         """Render the camera's view now; publishes its FrameTruth and returns the Frame."""
@@ -81,6 +98,8 @@ class Simulation:
         R_NC = R_NC_from_gimbal(s.yaw_rad + g.yaw_rad, g.pitch_rad, g.roll_rad)
         img, pix = self.renderer.render(s.pos_ned_m, R_NC, self.world.actors)
         self.frame_seq += 1
-        self.bus.publish(T.TRUTH_FRAME, FrameTruth(self.t_s, self.frame_seq, self.camera.width_px,
-                                                   self.camera.height_px, pix))
+        self.bus.publish(
+            T.TRUTH_FRAME,
+            FrameTruth(self.t_s, self.frame_seq, self.camera.width_px, self.camera.height_px, pix),
+        )
         return Frame(self.t_s, img, self.frame_seq)

@@ -79,10 +79,13 @@ class Renderer:
         self._noise = []
         for _ in range(6 if noise_sigma > 0 else 0):
             n = np.clip(np.round(rng.normal(0.0, noise_sigma, shape)), -127, 127)
-            self._noise.append((np.maximum(n, 0).astype(np.uint8),
-                                np.maximum(-n, 0).astype(np.uint8)))
-        self._small = (max(1, camera.width_px // GROUND_SCALE),
-                       max(1, camera.height_px // GROUND_SCALE))
+            self._noise.append(
+                (np.maximum(n, 0).astype(np.uint8), np.maximum(-n, 0).astype(np.uint8))
+            )
+        self._small = (
+            max(1, camera.width_px // GROUND_SCALE),
+            max(1, camera.height_px // GROUND_SCALE),
+        )
         s = TEXTURE_M_PER_PX
         # Texture pixel (u, v) -> ground (n, e): n = -v·s, e = u·s (north up in the texture).
         self._T = np.array([[0.0, -s, 0.0], [s, 0.0, 0.0], [0.0, 0.0, 1.0]])
@@ -110,8 +113,9 @@ class Renderer:
         sw, sh = self._small
         S = np.diag([sw / W, sh / H, 1.0])
         if abs(np.linalg.det(Hg)) > 1e-12:
-            small = cv2.warpPerspective(self.texture, S @ Hg, (sw, sh), flags=cv2.INTER_LINEAR,
-                                        borderMode=cv2.BORDER_WRAP)
+            small = cv2.warpPerspective(
+                self.texture, S @ Hg, (sw, sh), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP
+            )
             img = cv2.resize(small, (W, H), interpolation=cv2.INTER_LINEAR)
         else:
             img = np.empty((H, W, 3), np.uint8)
@@ -123,8 +127,9 @@ class Renderer:
         if len(sky) >= 3:
             cv2.fillPoly(img, [np.round(np.array(sky)).astype(np.int32)], SKY_BGR)
         truths = []
-        order = sorted(actors, key=lambda w: -float(np.sum((w.truth().centre_ned_m
-                                                            - cam_pos_ned_m) ** 2)))
+        order = sorted(
+            actors, key=lambda w: -float(np.sum((w.truth().centre_ned_m - cam_pos_ned_m) ** 2))
+        )
         for actor in order:
             self._draw_actor(img, actor, cam_pos_ned_m, R_CN, t)
         for actor in actors:
@@ -134,8 +139,14 @@ class Renderer:
             img = cv2.subtract(cv2.add(img, pos), neg)
         return img, tuple(truths)
 
-    def _draw_actor(self, img: NDArray[np.uint8], actor: Walker, cam_pos: NDArray[np.float64],
-                    R_CN: NDArray[np.float64], t: NDArray[np.float64]) -> None:
+    def _draw_actor(
+        self,
+        img: NDArray[np.uint8],
+        actor: Walker,
+        cam_pos: NDArray[np.float64],
+        R_CN: NDArray[np.float64],
+        t: NDArray[np.float64],
+    ) -> None:
         faces = np.array(_FACES)
         for part in actor.parts:
             corners = actor.corners_ned(part)
@@ -156,8 +167,9 @@ class Renderer:
                 colour = tuple(int(min(255, ch * shade[k])) for ch in part.bgr)
                 cv2.fillConvexPoly(img, pts[k], colour, lineType=cv2.LINE_AA, shift=4)
 
-    def _truth(self, actor: Walker, R_CN: NDArray[np.float64],
-               t: NDArray[np.float64]) -> PixelTruth:
+    def _truth(
+        self, actor: Walker, R_CN: NDArray[np.float64], t: NDArray[np.float64]
+    ) -> PixelTruth:
         cam = self.camera
         tr = actor.truth()
         pc = R_CN @ tr.centre_ned_m + t
@@ -173,5 +185,4 @@ class Renderer:
             x1, y1 = np.clip(cpx.max(axis=0), 0, [cam.width_px, cam.height_px])
             if x1 > x0 and y1 > y0:
                 box = np.array([x0, y0, x1 - x0, y1 - y0])
-        return PixelTruth(actor.actor_id, actor.cfg.is_subject, centre, bool(front[0]), in_img,
-                          box)
+        return PixelTruth(actor.actor_id, actor.cfg.is_subject, centre, bool(front[0]), in_img, box)

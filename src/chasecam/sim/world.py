@@ -81,8 +81,14 @@ class Walker:
         """True centre (body centre, half height above ground) and velocity."""
         v = self.cfg.speed_m_s * self.velocity_dir()
         centre = np.array([self.pos_ne_m[0], self.pos_ne_m[1], -self.cfg.height_m / 2])
-        return ActorTruth(self.actor_id, self.cfg.motion, self.cfg.is_subject, centre,
-                          np.array([v[0], v[1], 0.0]), self.heading_rad)
+        return ActorTruth(
+            self.actor_id,
+            self.cfg.motion,
+            self.cfg.is_subject,
+            centre,
+            np.array([v[0], v[1], 0.0]),
+            self.heading_rad,
+        )
 
     def corners_ned(self, part: Part) -> NDArray[np.float64]:
         """The 8 corners of ``part`` in NED, shape (8, 3)."""

@@ -22,8 +22,9 @@ class ConstantVelocity:
 
     accel_sigma_m_s2: float = 1.0
 
-    def predict(self, x: NDArray[np.float64], P: NDArray[np.float64],
-                dt_s: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def predict(
+        self, x: NDArray[np.float64], P: NDArray[np.float64], dt_s: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Predicted (x, P) after ``dt_s`` seconds (dt ≥ 0)."""
         dt = max(0.0, dt_s)
         I3 = np.eye(3)
@@ -37,9 +38,13 @@ class ConstantVelocity:
         return x_pred, 0.5 * (P_pred + P_pred.T)
 
 
-def kalman_update(x: NDArray[np.float64], P: NDArray[np.float64], z: NDArray[np.float64],
-                  R: NDArray[np.float64],
-                  H: NDArray[np.float64] = H_POS) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+def kalman_update(
+    x: NDArray[np.float64],
+    P: NDArray[np.float64],
+    z: NDArray[np.float64],
+    R: NDArray[np.float64],
+    H: NDArray[np.float64] = H_POS,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     """Kalman update with measurement z = H x + noise(R); returns (x⁺, P⁺, Mahalanobis²)."""
     # y = z − H x
     y = z - H @ x

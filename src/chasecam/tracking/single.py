@@ -25,15 +25,18 @@ from chasecam.tracking.kalman import ConstantVelocity, kalman_update
 class TrackerConfig:
     """Tracker tuning."""
 
-    accel_sigma_m_s2: float = param(1.5, unit="m/s²", lo=0.01, hi=50.0,
-                                    doc="Process noise: white acceleration σ.")
+    accel_sigma_m_s2: float = param(
+        1.5, unit="m/s²", lo=0.01, hi=50.0, doc="Process noise: white acceleration σ."
+    )
     gate_prob: float = param(0.999, lo=0.5, hi=0.999999, doc="χ²₃ gate probability.")
     confirm_hits: int = param(3, lo=1, hi=50, doc="Updates to confirm a track.")
     max_coast_s: float = param(6.0, unit="s", lo=0.1, hi=120.0, doc="Delete after this coast.")
-    max_pos_sigma_m: float = param(25.0, unit="m", lo=1.0, hi=1000.0,
-                                   doc="Delete when position σ grows past this.")
-    init_vel_sigma_m_s: float = param(4.0, unit="m/s", lo=0.1, hi=100.0,
-                                      doc="Velocity σ of a new track.")
+    max_pos_sigma_m: float = param(
+        25.0, unit="m", lo=1.0, hi=1000.0, doc="Delete when position σ grows past this."
+    )
+    init_vel_sigma_m_s: float = param(
+        4.0, unit="m/s", lo=0.1, hi=100.0, doc="Velocity σ of a new track."
+    )
 
 
 class SingleTargetTracker:
@@ -71,8 +74,9 @@ class SingleTargetTracker:
                 if math.isfinite(d2) and d2 <= self.gate_d2 and (best is None or d2 < best[0]):
                     best = (d2, o)
             if best is not None:
-                self.x, self.P, _ = kalman_update(self.x, self.P, best[1].pos_ned_m,
-                                                  best[1].cov_ned_m2)
+                self.x, self.P, _ = kalman_update(
+                    self.x, self.P, best[1].pos_ned_m, best[1].cov_ned_m2
+                )
                 self.hits += 1
                 self.last_update_s = t
             sigma = math.sqrt(max(0.0, float(np.max(np.linalg.eigvalsh(self.P[:3, :3])))))
@@ -98,5 +102,16 @@ class SingleTargetTracker:
             status = "coasting"
         else:
             status = "confirmed" if self.hits >= self.cfg.confirm_hits else "tentative"
-        return TrackSet(t, (Track(self.t_s, self.track_id, self.x, self.P, status,
-                                  is_subject=self.hits >= self.cfg.confirm_hits),))
+        return TrackSet(
+            t,
+            (
+                Track(
+                    self.t_s,
+                    self.track_id,
+                    self.x,
+                    self.P,
+                    status,
+                    is_subject=self.hits >= self.cfg.confirm_hits,
+                ),
+            ),
+        )

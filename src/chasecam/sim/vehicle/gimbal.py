@@ -27,8 +27,9 @@ class Gimbal:
         self.target_pitch_rad = 0.0
         self._rate_target_rad_s: float | None = None
 
-    def command_pitchyaw(self, pitch_deg: float, yaw_deg: float, pitch_rate_deg_s: float,
-                         yaw_rate_deg_s: float) -> int:
+    def command_pitchyaw(
+        self, pitch_deg: float, yaw_deg: float, pitch_rate_deg_s: float, yaw_rate_deg_s: float
+    ) -> int:
         """DO_GIMBAL_MANAGER_PITCHYAW: angles if finite, else rates; returns a MAV_RESULT."""
         del yaw_deg, yaw_rate_deg_s  # no yaw axis on this mount
         if math.isfinite(pitch_deg):
@@ -46,8 +47,9 @@ class Gimbal:
         lo = math.radians(self.params["MNT1_PITCH_MIN"])
         hi = math.radians(self.params["MNT1_PITCH_MAX"])
         if self._rate_target_rad_s is not None:
-            self.target_pitch_rad = min(max(self.target_pitch_rad + self._rate_target_rad_s
-                                            * dt_s, lo), hi)
+            self.target_pitch_rad = min(
+                max(self.target_pitch_rad + self._rate_target_rad_s * dt_s, lo), hi
+            )
         err = self.target_pitch_rad - self.pitch_rad
         rate = err / TAU_S
         rmax = math.radians(RATE_MAX_DEG_S)

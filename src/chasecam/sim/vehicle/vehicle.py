@@ -165,11 +165,25 @@ class SimVehicle:
         if tgt is not None and tgt not in (0, self.sysid):
             return
         if t == "COMMAND_LONG":
-            self._command(msg, msg.command, [msg.param1, msg.param2, msg.param3, msg.param4,
-                                              msg.param5, msg.param6, msg.param7])
+            self._command(
+                msg,
+                msg.command,
+                [
+                    msg.param1,
+                    msg.param2,
+                    msg.param3,
+                    msg.param4,
+                    msg.param5,
+                    msg.param6,
+                    msg.param7,
+                ],
+            )
         elif t == "COMMAND_INT":
-            self._command(msg, msg.command, [msg.param1, msg.param2, msg.param3, msg.param4,
-                                              msg.x * 1e-7, msg.y * 1e-7, msg.z])
+            self._command(
+                msg,
+                msg.command,
+                [msg.param1, msg.param2, msg.param3, msg.param4, msg.x * 1e-7, msg.y * 1e-7, msg.z],
+            )
         elif t == "SET_POSITION_TARGET_GLOBAL_INT":
             self._position_target(msg, glob=True)
         elif t == "SET_POSITION_TARGET_LOCAL_NED":
@@ -222,8 +236,12 @@ class SimVehicle:
             if not (p[1] > 0 and math.isfinite(p[1])):
                 self._ack(msg, cmd, R.MAV_RESULT_DENIED)
             else:
-                key = {0: "WPNAV_SPEED", 1: "WPNAV_SPEED", 2: "WPNAV_SPEED_UP",
-                       3: "WPNAV_SPEED_DN"}.get(int(p[0]))
+                key = {
+                    0: "WPNAV_SPEED",
+                    1: "WPNAV_SPEED",
+                    2: "WPNAV_SPEED_UP",
+                    3: "WPNAV_SPEED_DN",
+                }.get(int(p[0]))
                 if key is None:
                     self._ack(msg, cmd, R.MAV_RESULT_DENIED)
                 else:
@@ -306,8 +324,12 @@ class SimVehicle:
             return R.MAV_RESULT_DENIED
         if interval_us < -1:
             return R.MAV_RESULT_DENIED
-        self._set_interval(mid, -1.0 if interval_us == -1 else (
-            _DEFAULT_INTERVAL_S.get(mid, -1.0) if interval_us == 0 else interval_us * 1e-6))
+        self._set_interval(
+            mid,
+            -1.0
+            if interval_us == -1
+            else (_DEFAULT_INTERVAL_S.get(mid, -1.0) if interval_us == 0 else interval_us * 1e-6),
+        )
         return R.MAV_RESULT_ACCEPTED
 
     def _set_interval(self, mid: int, interval_s: float) -> None:
@@ -329,13 +351,13 @@ class SimVehicle:
         if glob:
             fields += [msg.alt]
             if use_pos and math.isfinite(msg.alt):
-                pos = self._global_to_ned(msg.lat_int * 1e-7, msg.lon_int * 1e-7, msg.alt,
-                                          int(msg.coordinate_frame))
+                pos = self._global_to_ned(
+                    msg.lat_int * 1e-7, msg.lon_int * 1e-7, msg.alt, int(msg.coordinate_frame)
+                )
         else:
             fields += [msg.x, msg.y, msg.z]
             if use_pos and math.isfinite(msg.x + msg.y + msg.z):
-                pos = self._local_to_ned(np.array([msg.x, msg.y, msg.z]),
-                                         int(msg.coordinate_frame))
+                pos = self._local_to_ned(np.array([msg.x, msg.y, msg.z]), int(msg.coordinate_frame))
         finite = all(math.isfinite(float(f)) for f in fields)
         if self.on_setpoint is not None:
             self.on_setpoint(SetpointReceived(self.t_s, msg.get_type(), finite, pos))
@@ -358,12 +380,17 @@ class SimVehicle:
             return  # ArduPilot rejects position targets outside the fence
         hold_yaw = self.body.state.yaw_rad if yaw is None and yaw_rate is None else None
         if use_pos and pos is not None:
-            self.target = Target(pos, vel if use_vel else None, yaw if yaw is not None
-                                 else hold_yaw, yaw_rate)
+            self.target = Target(
+                pos, vel if use_vel else None, yaw if yaw is not None else hold_yaw, yaw_rate
+            )
             self.target_expires = use_vel
         elif use_vel or use_acc:
-            self.target = Target(None, vel if use_vel else np.zeros(3),
-                                 yaw if yaw is not None else hold_yaw, yaw_rate)
+            self.target = Target(
+                None,
+                vel if use_vel else np.zeros(3),
+                yaw if yaw is not None else hold_yaw,
+                yaw_rate,
+            )
             self.target_expires = True
         else:
             self.hold_here()
@@ -374,10 +401,12 @@ class SimVehicle:
         h = self.home
         if frame in (mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_INT):
             alt_amsl = alt
-        elif frame in (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-                       mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-                       mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
-                       mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT):
+        elif frame in (
+            mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+            mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+            mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+            mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+        ):
             alt_amsl = alt + h.alt_amsl_m
         else:
             return None
@@ -428,18 +457,27 @@ class SimVehicle:
 
     def _mode_logic(self) -> None:
         s = self.body.state
-        if self.armed and self.body.on_ground and self.mode in (M.LAND, M.RTL) and (
-            self.t_s - self.armed_t_s > 1.0
+        if (
+            self.armed
+            and self.body.on_ground
+            and self.mode in (M.LAND, M.RTL)
+            and (self.t_s - self.armed_t_s > 1.0)
         ):
             self.armed = False
             return
-        if (self.armed and self.body.on_ground and self.target.pos_ned_m is not None
-                and self.target.pos_ned_m[2] > -0.5
-                and self.t_s - self.armed_t_s > self.params["DISARM_DELAY"]):
+        if (
+            self.armed
+            and self.body.on_ground
+            and self.target.pos_ned_m is not None
+            and self.target.pos_ned_m[2] > -0.5
+            and self.t_s - self.armed_t_s > self.params["DISARM_DELAY"]
+        ):
             self.armed = False  # auto-disarm on the ground, as DISARM_DELAY
             return
-        if self.mode == M.GUIDED and self.target_expires and (
-            self.t_s - self.target_t_s > self.params["GUID_TIMEOUT"]
+        if (
+            self.mode == M.GUIDED
+            and self.target_expires
+            and (self.t_s - self.target_t_s > self.params["GUID_TIMEOUT"])
         ):
             self.target = Target(None, np.zeros(3), s.yaw_rad, None)
             self.target_expires = False
@@ -447,8 +485,9 @@ class SimVehicle:
             speed = self.params["LAND_SPEED"] / 100.0
             xy = self.target.pos_ned_m if self.target.pos_ned_m is not None else s.pos_ned_m
             self.target = Target(None, np.array([0.0, 0.0, speed]), s.yaw_rad)
-            self.target.vel_ned_m_s = np.array([
-                0.5 * (xy[0] - s.pos_ned_m[0]), 0.5 * (xy[1] - s.pos_ned_m[1]), speed])
+            self.target.vel_ned_m_s = np.array(
+                [0.5 * (xy[0] - s.pos_ned_m[0]), 0.5 * (xy[1] - s.pos_ned_m[1]), speed]
+            )
         elif self.mode == M.RTL:
             rtl_alt = max(self.params["RTL_ALT"] / 100.0, -s.pos_ned_m[2])
             if math.hypot(s.pos_ned_m[0], s.pos_ned_m[1]) > 1.0:
@@ -475,8 +514,11 @@ class SimVehicle:
         """What the autopilot's EKF publishes: (pos NED, vel NED, (roll, pitch, yaw))."""
         s = self.body.state
         pos = s.pos_ned_m + self.gps_err_ned_m
-        att = (s.roll_rad + self.att_err_rad[0], s.pitch_rad + self.att_err_rad[1],
-               s.yaw_rad + self.att_err_rad[2])
+        att = (
+            s.roll_rad + self.att_err_rad[0],
+            s.pitch_rad + self.att_err_rad[1],
+            s.yaw_rad + self.att_err_rad[2],
+        )
         return pos, s.vel_ned_m_s.copy(), att
 
     # ------------------------------------------------------------ telemetry
@@ -509,14 +551,20 @@ class SimVehicle:
 
 
 def _heartbeat(v: SimVehicle) -> mavlink.MAVLink_message:
-    base = (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
-            | mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED)
+    base = (
+        mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
+        | mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+    )
     if v.mode in M.POSITION_CONTROLLED:
         base |= mavlink.MAV_MODE_FLAG_GUIDED_ENABLED
     if v.armed:
         base |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
-    status = mavlink.MAV_STATE_ACTIVE if v.armed and not v.body.on_ground else (
-        mavlink.MAV_STATE_STANDBY)
+    status = (
+        mavlink.MAV_STATE_ACTIVE
+        if v.armed and not v.body.on_ground
+        else (mavlink.MAV_STATE_STANDBY)
+    )
     return mavlink.MAVLink_heartbeat_message(
         mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base, v.mode, status, 3
     )
@@ -527,23 +575,31 @@ def _global_position_int(v: SimVehicle) -> mavlink.MAVLink_message:
     lat, lon, alt = v.geodetic(pos)
     hdg = int(math.degrees(att[2]) % 360 * 100)
     return mavlink.MAVLink_global_position_int_message(
-        v.time_boot_ms, int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)),
-        int(round(-pos[2] * 1000)), int(round(vel[0] * 100)), int(round(vel[1] * 100)),
-        int(round(vel[2] * 100)), hdg,
+        v.time_boot_ms,
+        int(round(lat * 1e7)),
+        int(round(lon * 1e7)),
+        int(round(alt * 1000)),
+        int(round(-pos[2] * 1000)),
+        int(round(vel[0] * 100)),
+        int(round(vel[1] * 100)),
+        int(round(vel[2] * 100)),
+        hdg,
     )
 
 
 def _local_position_ned(v: SimVehicle) -> mavlink.MAVLink_message:
     pos, vel, _ = v.estimate()
     return mavlink.MAVLink_local_position_ned_message(
-        v.time_boot_ms, *map(float, pos), *map(float, vel))
+        v.time_boot_ms, *map(float, pos), *map(float, vel)
+    )
 
 
 def _attitude(v: SimVehicle) -> mavlink.MAVLink_message:
     _, _, att = v.estimate()
     s = v.body.state
-    return mavlink.MAVLink_attitude_message(v.time_boot_ms, att[0], att[1], att[2], 0.0, 0.0,
-                                            s.yaw_rate_rad_s)
+    return mavlink.MAVLink_attitude_message(
+        v.time_boot_ms, att[0], att[1], att[2], 0.0, 0.0, s.yaw_rate_rad_s
+    )
 
 
 def _gps_raw_int(v: SimVehicle) -> mavlink.MAVLink_message:
@@ -552,10 +608,22 @@ def _gps_raw_int(v: SimVehicle) -> mavlink.MAVLink_message:
     enabled = v.params["SIM_GPS1_ENABLE"] != 0
     sigma_mm = int(v.params["SIM_GPS1_NOISE"] * 1000)
     return mavlink.MAVLink_gps_raw_int_message(
-        int(v.t_s * 1e6), 3 if enabled else 0, int(round(lat * 1e7)), int(round(lon * 1e7)),
-        int(round(alt * 1000)), 80, 120, int(math.hypot(vel[0], vel[1]) * 100),
-        int(math.degrees(math.atan2(vel[1], vel[0])) % 360 * 100), 14 if enabled else 0,
-        0, sigma_mm, int(sigma_mm * 1.5), 300, 1000, 0,
+        int(v.t_s * 1e6),
+        3 if enabled else 0,
+        int(round(lat * 1e7)),
+        int(round(lon * 1e7)),
+        int(round(alt * 1000)),
+        80,
+        120,
+        int(math.hypot(vel[0], vel[1]) * 100),
+        int(math.degrees(math.atan2(vel[1], vel[0])) % 360 * 100),
+        14 if enabled else 0,
+        0,
+        sigma_mm,
+        int(sigma_mm * 1.5),
+        300,
+        1000,
+        0,
     )
 
 
@@ -563,12 +631,14 @@ def _sys_status(v: SimVehicle) -> mavlink.MAVLink_message:
     present = 0x1 | 0x2 | 0x4 | 0x8 | 0x20 | 0x10000000
     pct = int(max(0.0, min(100.0, (v.battery_v - 10.5) / (12.6 - 10.5) * 100)))
     return mavlink.MAVLink_sys_status_message(
-        present, present, present, 200, int(v.battery_v * 1000), 1500, pct, 0, 0, 0, 0, 0, 0)
+        present, present, present, 200, int(v.battery_v * 1000), 1500, pct, 0, 0, 0, 0, 0, 0
+    )
 
 
 def _extended_sys_state(v: SimVehicle) -> mavlink.MAVLink_message:
-    landed = (mavlink.MAV_LANDED_STATE_ON_GROUND if v.body.on_ground
-              else mavlink.MAV_LANDED_STATE_IN_AIR)
+    landed = (
+        mavlink.MAV_LANDED_STATE_ON_GROUND if v.body.on_ground else mavlink.MAV_LANDED_STATE_IN_AIR
+    )
     return mavlink.MAVLink_extended_sys_state_message(0, landed)
 
 
@@ -576,8 +646,18 @@ def _home_position(v: SimVehicle) -> mavlink.MAVLink_message:
     h = v.home
     q = [1.0, 0.0, 0.0, 0.0]
     return mavlink.MAVLink_home_position_message(
-        int(round(h.lat_deg * 1e7)), int(round(h.lon_deg * 1e7)), int(round(h.alt_amsl_m * 1000)),
-        0.0, 0.0, 0.0, q, 0.0, 0.0, 0.0, int(v.t_s * 1e6))
+        int(round(h.lat_deg * 1e7)),
+        int(round(h.lon_deg * 1e7)),
+        int(round(h.alt_amsl_m * 1000)),
+        0.0,
+        0.0,
+        0.0,
+        q,
+        0.0,
+        0.0,
+        0.0,
+        int(v.t_s * 1e6),
+    )
 
 
 def _gimbal_status(v: SimVehicle) -> mavlink.MAVLink_message:
@@ -586,15 +666,17 @@ def _gimbal_status(v: SimVehicle) -> mavlink.MAVLink_message:
     flags = 4 | 8 | 32  # ROLL_LOCK | PITCH_LOCK | YAW_IN_VEHICLE_FRAME
     nan = float("nan")
     return mavlink.MAVLink_gimbal_device_attitude_status_message(
-        0, 0, v.time_boot_ms, flags, [float(x) for x in q], nan, nan, nan, 0, 0.0, 0.0, 0)
+        0, 0, v.time_boot_ms, flags, [float(x) for x in q], nan, nan, nan, 0, 0.0, 0.0, 0
+    )
 
 
 def _vfr_hud(v: SimVehicle) -> mavlink.MAVLink_message:
     pos, vel, att = v.estimate()
     spd = math.hypot(vel[0], vel[1])
     _, _, alt = v.geodetic(pos)
-    return mavlink.MAVLink_vfr_hud_message(spd, spd, int(math.degrees(att[2]) % 360),
-                                           50 if v.armed else 0, alt, -vel[2])
+    return mavlink.MAVLink_vfr_hud_message(
+        spd, spd, int(math.degrees(att[2]) % 360), 50 if v.armed else 0, alt, -vel[2]
+    )
 
 
 def _system_time(v: SimVehicle) -> mavlink.MAVLink_message:
@@ -602,13 +684,18 @@ def _system_time(v: SimVehicle) -> mavlink.MAVLink_message:
 
 
 def _autopilot_version(v: SimVehicle) -> mavlink.MAVLink_message:
-    caps = (mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-            | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
-            | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-            | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
+    caps = (
+        mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+        | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+        | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+        | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+        | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+        | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    )
     ver = (4 << 24) | (5 << 16) | (7 << 8) | 255
     return mavlink.MAVLink_autopilot_version_message(
-        caps, ver, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0x1209, 0x5740, 1, [0] * 18)
+        caps, ver, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0x1209, 0x5740, 1, [0] * 18
+    )
 
 
 _ENCODERS: dict[int, Callable[[SimVehicle], mavlink.MAVLink_message]] = {

@@ -1,0 +1,120 @@
+"""The companion's link against the simulated vehicle, over MAVLink bytes in memory."""
+
+import math
+
+import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from chasecam.bus import Bus
+from chasecam.clock import SimClock
+from chasecam.link import MavLinkCore
+from chasecam.msgs import CommandRequest, Event, GimbalCommand, Setpoint
+from chasecam.msgs import topics as T
+from chasecam.sim.vehicle import Home, SimVehicle
+
+HOME = Home(-31.98, 115.82, 20.0)
+
+
+class Rig:
+    """Vehicle and companion link joined by an in-memory byte pipe on a simulated clock."""
+
+    def __init__(self):
+        self.bus = Bus()
+        self.clock = SimClock()
+        self.received = []
+        self.vehicle = SimVehicle(HOME, np.random.default_rng(0), on_setpoint=self.received.append)
+        self.link = MavLinkCore(self.bus, self.clock)
+        self.results, self.states, self.events = [], [], []
+        self.bus.subscribe(T.COMMAND_RESULT, self.results.append)
+        self.bus.subscribe(T.VEHICLE_STATE, self.states.append)
+        self.bus.subscribe(T.EVENT, self.events.append)
+
+    def run(self, seconds, dt=0.01):
+        for _ in range(int(round(seconds / dt))):
+            self.vehicle.step(dt)
+            self.clock.advance(dt)
+            self.link.receive(self.vehicle.drain())
+            self.link.tick(self.clock.now_s())
+            self.vehicle.receive(self.link.drain())
+
+    def command(self, kind, value=0.0, seconds=0.5):
+        self.bus.publish(T.COMMAND_REQUEST, CommandRequest(self.clock.now_s(), kind, value))
+        self.run(seconds)
+        return self.results[-1]
+
+
+def test_link_sets_up_streams_and_publishes_vehicle_state_in_local_ned():
+    rig = Rig()
+    rig.run(2.0)
+    assert rig.link.home is not None
+    s = rig.states[-1]
+    assert np.linalg.norm(s.pos_ned_m) < 2.0 and s.gps_fix_type == 3 and not s.armed
+    assert math.isclose(math.sqrt(s.pos_cov_ned_m2[0, 0]), 0.3, rel_tol=0.01)
+
+
+def test_guided_arm_takeoff_and_a_position_setpoint_fly_the_vehicle_there():
+    rig = Rig()
+    rig.run(1.0)
+    assert rig.command("set_mode", 4).accepted
+    assert rig.command("arm").accepted
+    assert rig.command("takeoff", 10.0).accepted
+    rig.run(8.0)
+    assert abs(-rig.vehicle.body.state.pos_ned_m[2] - 10.0) < 0.5
+    target = np.array([20.0, -10.0, -15.0])
+    for _ in range(150):  # 15 s of setpoints at 10 Hz
+        rig.bus.publish(T.SETPOINT, Setpoint(rig.clock.now_s(), target, math.radians(90)))
+        rig.run(0.1)
+    assert np.linalg.norm(rig.vehicle.body.state.pos_ned_m - target) < 1.0
+    assert abs(math.remainder(rig.vehicle.body.state.yaw_rad - math.pi / 2, 2 * math.pi)) < 0.05
+    assert rig.received and all(r.finite for r in rig.received)
+    assert np.allclose(rig.received[-1].pos_ned_m, target, atol=0.05)
+
+
+def test_takeoff_before_arming_is_refused_as_ardupilot_does():
+    rig = Rig()
+    rig.run(1.0)
+    rig.command("set_mode", 4)
+    r = rig.command("takeoff", 10.0)
+    assert not r.accepted and r.result == mavlink.MAV_RESULT_FAILED
+
+
+def test_gimbal_command_moves_the_gimbal_within_its_limits():
+    rig = Rig()
+    rig.run(1.0)
+    rig.bus.publish(T.GIMBAL_COMMAND, GimbalCommand(rig.clock.now_s(), math.radians(-120)))
+    rig.run(2.0)
+    assert math.isclose(math.degrees(rig.vehicle.gimbal.pitch_rad), -90.0, abs_tol=0.01)
+
+
+def test_link_refuses_to_send_a_setpoint_it_cannot_range_check():
+    rig = Rig()
+    rig.run(1.0)
+    rig.bus.publish(T.SETPOINT, Setpoint(rig.clock.now_s(), np.array([0.0, 0.0, -1e7]), 0.0))
+    rig.run(0.2)
+    assert rig.link.refused_setpoints == 1 and rig.received == []
+    assert any(isinstance(e, Event) and e.kind == "setpoint_refused" for e in rig.events)
+
+
+def test_link_survives_garbage_and_counts_it():
+    rig = Rig()
+    rig.run(0.5)
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        rig.link.receive(rng.integers(0, 256, 64, dtype=np.uint8).tobytes())
+        rig.vehicle.receive(rng.integers(0, 256, 64, dtype=np.uint8).tobytes())
+    rig.run(1.5)
+    assert rig.link.home is not None and rig.states  # still talking
+    assert rig.vehicle.rx_bad + rig.link.rx_bad > 0
+
+
+def test_position_target_with_nan_altitude_makes_the_vehicle_hold():
+    rig = Rig()
+    rig.run(1.0)
+    rig.command("set_mode", 4)
+    mav = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+    msg = mavlink.MAVLink_set_position_target_global_int_message(
+        0, 1, 1, 6, 2552, int(-31.98 * 1e7), int(115.82 * 1e7), math.nan, 0, 0, 0, 0, 0, 0, 0, 0
+    )
+    rig.vehicle.receive(msg.pack(mav))
+    assert rig.received[-1].finite is False and rig.received[-1].pos_ned_m is None
+    assert rig.vehicle.target.pos_ned_m is not None  # holding where it is
