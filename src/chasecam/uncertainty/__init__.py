@@ -27,10 +27,10 @@ from chasecam.uncertainty.distance import (
 )
 from chasecam.uncertainty.frames import (
     R_BC,
-    R_NB_from_euler,
     R_NC,
-    R_to_quat,
     GeodeticPoint,
+    R_NB_from_euler,
+    R_to_quat,
     euler_from_R_NB,
     geodetic_to_ned,
     ned_to_geodetic,

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.stats import chi2
 
-from chasecam.uncertainty._linalg import FloatArray, RTOL_SYMMETRY
+from chasecam.uncertainty._linalg import RTOL_SYMMETRY, FloatArray
 from chasecam.uncertainty.gaussian import InfoGaussian
 
 

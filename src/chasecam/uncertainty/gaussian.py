@@ -165,7 +165,7 @@ class InfoGaussian:
         return symmetrise(scipy.linalg.cho_solve((chol, True), np.eye(self.dim)))
 
     def mahalanobis_sq(self, points: ArrayLike) -> FloatArray:
-        """Squared Mahalanobis distance (x − μ)ᵀ A (x − μ) of points (..., k); singular A allowed."""
+        """Squared Mahalanobis distance (x − μ)ᵀ A (x − μ) of points (..., k); A may be singular."""
         x = np.asarray(points, dtype=np.float64)
         if x.shape[-1:] != (self.dim,):
             raise ValueError(f"points must have shape (..., {self.dim}); got {x.shape}")
@@ -226,8 +226,8 @@ class InfoGaussian:
         b = np.zeros(m) if offset is None else as_vector(offset, "b", m)
         if m > k:
             raise ValueError(
-                f"M has shape {mat.shape}: mapping R^{k} into R^{m} gives a degenerate "
-                "covariance (infinite information), which information form cannot hold"
+                f"M has shape {mat.shape}: mapping R^{k} into a larger space R^{m} gives a "
+                "degenerate covariance (infinite information), which information form cannot hold"
             )
         sv = np.linalg.svd(mat, compute_uv=False)
         if sv[-1] <= 1e-12 * sv[0]:
