@@ -17,7 +17,7 @@ Definitions, for pair (i, j) with δ = μᵢ − μⱼ:
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -89,10 +89,8 @@ def nees(estimate_mean: ArrayLike, estimate_cov: ArrayLike, truth: ArrayLike) ->
     cov = _check_cov_stack(estimate_cov, "estimate_cov", mean.shape[0], mean.shape[1])
     if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(tru))):
         raise ValueError("estimate_mean or truth contains NaN or inf")
-    k = mean.shape[1]
-    err = tru - mean
-    cov_t = np.ascontiguousarray(np.moveaxis(cov, 0, -1))
-    quad, _ = _chol_quad_logdet(lambda i, j: cov_t[i, j], [err[:, i] for i in range(k)])
+    # (k, k, N) and (k, N) copies, factorised in place
+    quad, _ = _chol_quad_logdet(np.moveaxis(cov, 0, -1).copy(), (tru - mean).T.copy())
     return quad
 
 
@@ -127,49 +125,61 @@ def _pair_quad_logdet(
 ) -> tuple[FloatArray, FloatArray]:
     """δᵀS⁻¹δ and ln det S for S = weight·(Σᵢ + Σⱼ), all pairs, each (N, M)."""
     k = ma.shape[1]
-    # Entries laid out (k, k, N) so each S_ij is one contiguous broadcast sum.
-    ca_t = np.ascontiguousarray(np.moveaxis(ca, 0, -1))
-    cb_t = np.ascontiguousarray(np.moveaxis(cb, 0, -1))
+    # S laid out (k, k, N, M) and δ as (k, N, M): one broadcast each, then factorised in place
+    ca_t = np.moveaxis(ca, 0, -1)
+    cb_t = np.moveaxis(cb, 0, -1)
+    pair = ca_t[:, :, :, None] + cb_t[:, :, None, :]
+    delta = ma.T[:, :, None] - mb.T[:, None, :]
+    # factorise Σᵢ + Σⱼ; then δᵀ(wS)⁻¹δ = δᵀS⁻¹δ / w and ln det(wS) = ln det S + k ln w
+    quad, logdet = _chol_quad_logdet(pair, delta)
+    return quad / weight, logdet + k * np.log(weight)
 
-    def entry(i: int, j: int) -> FloatArray:
-        return weight * (ca_t[i, j][:, None] + cb_t[i, j][None, :])
 
-    delta = [ma[:, i][:, None] - mb[:, i][None, :] for i in range(k)]
-    return _chol_quad_logdet(entry, delta)
+def _chol_quad_logdet(pair: FloatArray, delta: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Batched element-wise Cholesky S = L Lᵀ, returning (δᵀS⁻¹δ, ln det S).
 
-
-def _chol_quad_logdet(
-    entry: Callable[[int, int], FloatArray], delta: list[FloatArray]
-) -> tuple[FloatArray, FloatArray]:
-    """Element-wise batched Cholesky S = L Lᵀ, returning (δᵀS⁻¹δ, ln det S).
-
-    ``entry(i, j)`` gives S_ij over the batch; ``delta[i]`` gives δ_i. Loops run over
-    matrix indices only; every operation is over the whole batch.
+    ``pair`` (k, k, *batch) holds S and is overwritten with L in its lower triangle;
+    ``delta`` (k, *batch) is overwritten with y = L⁻¹δ. Loops run over the k(k+1)/2
+    matrix entries only; every operation covers the whole batch, in place, so the
+    cost is a few dozen array passes and no per-pair Python work.
     """
-    k = len(delta)
-    chol: list[list[FloatArray]] = [[] for _ in range(k)]
-    y: list[FloatArray] = []
-    quad: FloatArray | float = 0.0
-    logdet: FloatArray | float = 0.0
+    k = delta.shape[0]
+    tmp = np.empty(delta.shape[1:])
+    inv_l = np.empty(delta.shape[1:])
+    quad = np.zeros(delta.shape[1:])
+    det = np.ones(delta.shape[1:])
     for j in range(k):
-        # L_jj = √(S_jj − Σ_{p<j} L_jp²)
-        pivot = entry(j, j) - sum((chol[j][p] ** 2 for p in range(j)), start=0.0)
-        if not np.all(pivot > 0.0):
+        # L_jj² = S_jj − Σ_{p<j} L_jp²
+        l_jj = pair[j, j]
+        for p in range(j):
+            np.multiply(pair[j, p], pair[j, p], out=tmp)
+            l_jj -= tmp
+        if not l_jj.min() > 0.0:
             raise ValueError("a pair covariance is not positive definite (check covs)")
-        l_jj = np.sqrt(pivot)
+        # det S = Π L_jj²
+        det *= l_jj
+        np.sqrt(l_jj, out=l_jj)
+        np.divide(1.0, l_jj, out=inv_l)
         # L_ij = (S_ij − Σ_{p<j} L_ip L_jp) / L_jj,  i > j
         for i in range(j + 1, k):
-            acc = entry(i, j) - sum((chol[i][p] * chol[j][p] for p in range(j)), start=0.0)
-            chol[i].append(acc / l_jj)
-        chol[j].append(l_jj)
+            for p in range(j):
+                np.multiply(pair[i, p], pair[j, p], out=tmp)
+                pair[i, j] -= tmp
+            pair[i, j] *= inv_l
         # forward substitution L y = δ:  y_j = (δ_j − Σ_{p<j} L_jp y_p) / L_jj
-        y_j = (delta[j] - sum((chol[j][p] * y[p] for p in range(j)), start=0.0)) / l_jj
-        y.append(y_j)
+        for p in range(j):
+            np.multiply(pair[j, p], delta[p], out=tmp)
+            delta[j] -= tmp
+        delta[j] *= inv_l
         # δᵀ S⁻¹ δ = |y|²
-        quad = quad + y_j * y_j
-        # ln det S = 2 Σ ln L_jj
-        logdet = logdet + 2.0 * np.log(l_jj)
-    return np.asarray(quad), np.asarray(logdet)
+        np.multiply(delta[j], delta[j], out=tmp)
+        quad += tmp
+    # ln det S = Σ ln L_jj²: one log of the product unless that under/overflows
+    with np.errstate(over="ignore", under="ignore", divide="ignore"):
+        logdet = np.log(det)
+    if not np.all(np.isfinite(logdet)):
+        logdet = 2.0 * np.sum(np.log(np.stack([pair[j, j] for j in range(k)])), axis=0)
+    return quad, logdet
 
 
 def _logdet_stack(covs: FloatArray, name: str) -> FloatArray:
