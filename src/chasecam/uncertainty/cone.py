@@ -41,7 +41,7 @@ from chasecam.uncertainty._linalg import (
     as_vector,
     symmetrise,
 )
-from chasecam.uncertainty.gaussian import InfoGaussian
+from chasecam.uncertainty.gaussian import InfoGaussian, _make
 
 HeightFn = Callable[[float, float], float]
 GradientFn = Callable[[float, float], tuple[float, float]]
@@ -186,7 +186,8 @@ class BearingCone:
         """
         r = _positive(range_m, "range_m")
         info = symmetrise(self.basis @ np.linalg.inv(self.ang_cov_rad2) @ self.basis.T) / r**2
-        return InfoGaussian.from_mean_info(self.apex_m + r * self.axis, info)
+        # PSD and rank 2 by construction, so skip the eigen-checks of the public constructor
+        return _make(info, info @ (self.apex_m + r * self.axis))
 
     def section(self, range_m: float) -> InfoGaussian:
         """Proper 2-D Gaussian of the transverse offset u = Pᵀ(x − c) at range: N(0, r² Σ_θ)."""
