@@ -16,6 +16,7 @@ from chasecam.schema import ConfigError
 # and sets ``func`` (taking the parsed args, returning an exit code).
 PLUGINS: list[str] = [
     "chasecam.app.cmd_bench",
+    "chasecam.app.cmd_calibrate",
 ]
 
 EPILOG = """\

@@ -1,6 +1,24 @@
-"""Detections + camera model + pose → 3-D observations with honest uncertainty (DESIGN §3)."""
+"""Detections + camera model + pose → 3-D observations with honest uncertainty (DESIGN §3).
 
-from chasecam.localisation.ground import FlatGroundLocaliser, GroundConfig, NoObservation
+Also beacon GPS fixes and rangefinder returns as observations, and triangulation of
+bearings from two or more poses without any ground model.
+"""
+
+from chasecam.localisation.ground import (
+    FlatGroundLocaliser,
+    GroundConfig,
+    GroundLocaliser,
+    NoObservation,
+    Terrain,
+)
 from chasecam.localisation.pose_buffer import CameraPose, PoseBuffer
 
-__all__ = ["CameraPose", "FlatGroundLocaliser", "GroundConfig", "NoObservation", "PoseBuffer"]
+__all__ = [
+    "CameraPose",
+    "FlatGroundLocaliser",
+    "GroundConfig",
+    "GroundLocaliser",
+    "NoObservation",
+    "PoseBuffer",
+    "Terrain",
+]

@@ -1,21 +1,25 @@
-"""Flat-ground geolocation of detections: the bearing intersected with a height plane.
+"""Geolocation of detections: the bearing intersected with the ground model.
 
 For each detection the ray through its pixel (undistorted) is rotated into NED with the
-camera pose at the frame's exposure and intersected with the plane at the tracked point's
-height above flat ground, ``z = −h``. Its uncertainty is propagated to first order by a
-(batched, central-difference) Jacobian of the intersection point with respect to every
-uncertain input — pixel centre, camera yaw/pitch/roll, the point's height above ground,
-and the camera position — so rotational uncertainty is included, which the thesis left
-out (§4.2.5.5) and which made its estimates over-confident:
+camera pose at the frame's exposure and intersected with the surface at the tracked
+point's height above the ground, ``z = −(g(n, e) + h)``, where ``g`` is the ground model
+(flat, or a terrain height map with its own σ). Its uncertainty is propagated to first
+order by a batched central-difference Jacobian of the intersection point with respect to
+every uncertain input — pixel centre, camera yaw/pitch/roll, the point's height above the
+ground (target height σ and terrain σ combined), and the camera position — so rotational
+uncertainty is included, which the thesis left out (§4.2.5.5) and which made its
+estimates over-confident:
 
     P = f(u, v, ψ, θ, φ, h, c)          Σ_P = J Σ_in Jᵀ,   J = ∂f/∂(u, v, ψ, θ, φ, h, c)
 
-Rays that are above the horizon, too grazing, or beyond ``max_range_m`` give a
-:class:`NoObservation` with a reason instead of an observation.
+On terrain the intersection is found by Newton iteration along the ray. Rays above the
+horizon, too grazing, that miss the terrain, or beyond ``max_range_m`` give a
+:class:`NoObservation` with a reason instead of an observation; nothing raises.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,6 +29,8 @@ from chasecam.geometry import R_BC, PinholeCamera
 from chasecam.localisation.pose_buffer import CameraPose
 from chasecam.msgs import Detection, Observation
 from chasecam.schema import param
+
+HeightFn = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
 
 
 @dataclass(frozen=True)
@@ -48,6 +54,23 @@ class GroundConfig:
 
 
 @dataclass(frozen=True)
+class Terrain:
+    """A ground height model: ``height_fn(n, e)`` in metres above home (up), vectorised.
+
+    ``sigma_m`` is the model's own one-sigma height error. ``Terrain.flat()`` is the plane
+    through home.
+    """
+
+    height_fn: HeightFn
+    sigma_m: float = 0.0
+
+    @staticmethod
+    def flat(height_m: float = 0.0, sigma_m: float = 0.0) -> Terrain:
+        """A flat plane ``height_m`` above home."""
+        return Terrain(lambda n, e: np.full(np.shape(n), height_m, dtype=float), sigma_m)
+
+
+@dataclass(frozen=True)
 class NoObservation:
     """Why a detection produced no observation."""
 
@@ -55,10 +78,12 @@ class NoObservation:
     reason: str
 
 
+# Central-difference steps: px, px, rad, rad, rad, m, m, m, m.
 _STEPS = np.array([0.5, 0.5, 1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-3, 1e-3])
+_NEWTON_ITERS = 8
 
 
-def _euler_R_NC(
+def euler_R_NC(
     yaw: NDArray[np.float64], pitch: NDArray[np.float64], roll: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """Batched camera→NED rotations, shape (N, 3, 3): Rz(ψ) Ry(θ) Rx(φ) R_BC."""
@@ -78,23 +103,56 @@ def _euler_R_NC(
     return R @ R_BC
 
 
-class FlatGroundLocaliser:
-    """Turns detections into 3-D observations on flat ground (batched over detections)."""
+class GroundLocaliser:
+    """Turns detections into 3-D observations on a ground model (batched over detections).
 
-    def __init__(self, camera: PinholeCamera, cfg: GroundConfig | None = None) -> None:
+    Parameters
+    ----------
+    camera : PinholeCamera
+        Calibrated intrinsics and distortion.
+    cfg : GroundConfig
+        Tracked point's height and the acceptance limits.
+    terrain : Terrain, optional
+        The ground; flat through home by default.
+    """
+
+    def __init__(
+        self, camera: PinholeCamera, cfg: GroundConfig | None = None, terrain: Terrain | None = None
+    ) -> None:
         self.camera = camera
         self.cfg = cfg or GroundConfig()
+        self.terrain = terrain or Terrain.flat()
+        self._flat = terrain is None
 
-    def _intersect(self, p: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Rows of p = (u, v, ψ, θ, φ, h, cn, ce, cd) → (points (M, 3), ray down-component)."""
+    def _intersect(
+        self, p: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+        """Rows p = (u, v, ψ, θ, φ, h, cn, ce, cd) → (points (M, 3), ray down-part, converged)."""
         rays_C = self.camera.pixel_to_ray(p[:, :2])
-        R = _euler_R_NC(p[:, 2], p[:, 3], p[:, 4])
-        rays_N = np.einsum("nij,nj->ni", R, rays_C)
+        rays_N = np.einsum("nij,nj->ni", euler_R_NC(p[:, 2], p[:, 3], p[:, 4]), rays_C)
         cam = p[:, 6:9]
         down = rays_N[:, 2]
         safe = np.where(down > 1e-6, down, 1.0)
+        # Plane through home at height h: c_z + λ r_z = −h.
         lam = (-p[:, 5] - cam[:, 2]) / safe
-        return cam + lam[:, None] * rays_N, down
+        ok = np.ones(len(p), bool)
+        if not self._flat:
+            # Newton on f(λ) = c_z + λ r_z + g(c_xy + λ r_xy) + h = 0 (g up, z down).
+            g = self.terrain.height_fn
+            eps = 0.05
+            for _ in range(_NEWTON_ITERS):
+                xy = cam[:, :2] + lam[:, None] * rays_N[:, :2]
+                gv = g(xy[:, 0], xy[:, 1])
+                f = cam[:, 2] + lam * down + gv + p[:, 5]
+                gn = (g(xy[:, 0] + eps, xy[:, 1]) - g(xy[:, 0] - eps, xy[:, 1])) / (2 * eps)
+                ge = (g(xy[:, 0], xy[:, 1] + eps) - g(xy[:, 0], xy[:, 1] - eps)) / (2 * eps)
+                df = down + gn * rays_N[:, 0] + ge * rays_N[:, 1]
+                df = np.where(np.abs(df) > 1e-6, df, 1e-6)
+                lam = np.maximum(lam - f / df, 0.0)
+            xy = cam[:, :2] + lam[:, None] * rays_N[:, :2]
+            res = cam[:, 2] + lam * down + g(xy[:, 0], xy[:, 1]) + p[:, 5]
+            ok = np.abs(res) < 0.01
+        return cam + lam[:, None] * rays_N, down, ok
 
     def localise(
         self, detections: tuple[Detection, ...], pose: CameraPose
@@ -104,54 +162,68 @@ class FlatGroundLocaliser:
             return [], []
         cfg = self.cfg
         n = len(detections)
-        base = np.empty((n, 9))
-        base[:, :2] = np.array([d.centre_px for d in detections])
+        k = len(_STEPS)
+        centres = np.array([d.centre_px for d in detections])
+        base = np.empty((n, k))
+        base[:, :2] = centres
         base[:, 2:6] = [pose.yaw_rad, pose.pitch_rad, pose.roll_rad, cfg.target_height_m]
         base[:, 6:9] = pose.pos_ned_m
-        # Central differences: 9 inputs × 2 signs, plus the base point, in one batch.
-        k = base.shape[1]
+        if not np.all(np.isfinite(base)):
+            return [], [NoObservation(d, "non-finite pose or pixel") for d in detections]
+        # Central differences: k inputs × 2 signs, plus the base point, in one batch.
         pert = np.repeat(base[None], 2 * k + 1, axis=0)
-        for i in range(k):
-            pert[1 + i, :, i] += _STEPS[i]
-            pert[1 + k + i, :, i] -= _STEPS[i]
-        pts, down = self._intersect(pert.reshape(-1, k))
+        idx = np.arange(k)
+        pert[1 + idx, :, idx] += _STEPS[:, None]
+        pert[1 + k + idx, :, idx] -= _STEPS[:, None]
+        pts, down, ok = self._intersect(pert.reshape(-1, k))
         pts = pts.reshape(2 * k + 1, n, 3)
         down0 = down.reshape(2 * k + 1, n)[0]
-        J = (pts[1 : 1 + k] - pts[1 + k :]) / (2 * _STEPS[:, None, None])  # (k, n, 3)
-        J = np.transpose(J, (1, 2, 0))  # (n, 3, k)
+        ok_all = ok.reshape(2 * k + 1, n).all(axis=0)
+        J = np.transpose((pts[1 : 1 + k] - pts[1 + k :]) / (2 * _STEPS[:, None, None]), (1, 2, 0))
+        # Σ_in: pixel covariance, angle variances, height variance, camera position covariance.
+        S = np.zeros((n, k, k))
+        S[:, :2, :2] = np.array([d.cov_px2 for d in detections])
+        S[:, 2, 2] = pose.yaw_sigma_rad**2
+        S[:, 3, 3] = pose.pitch_sigma_rad**2
+        S[:, 4, 4] = pose.roll_sigma_rad**2
+        S[:, 5, 5] = cfg.target_height_sigma_m**2 + self.terrain.sigma_m**2
+        S[:, 6:9, 6:9] = pose.pos_cov_ned_m2
+        # Σ_P = J Σ_in Jᵀ
+        cov = np.einsum("nij,njk,nlk->nil", J, S, J)
+        cov = 0.5 * (cov + np.transpose(cov, (0, 2, 1)))
+        P = pts[0]
+        rng = np.linalg.norm(P - pose.pos_ned_m, axis=1)
+        inside = (
+            (centres[:, 0] >= 0)
+            & (centres[:, 0] < self.camera.width_px)
+            & (centres[:, 1] >= 0)
+            & (centres[:, 1] < self.camera.height_px)
+        )
+        min_down = np.sin(np.radians(cfg.min_depression_deg))
+        finite = np.all(np.isfinite(cov), axis=(1, 2)) & np.all(np.isfinite(P), axis=1)
         obs: list[Observation] = []
         bad: list[NoObservation] = []
-        min_down = np.sin(np.radians(cfg.min_depression_deg))
         for j, det in enumerate(detections):
-            u, v = det.centre_px
-            if not (0 <= u < self.camera.width_px and 0 <= v < self.camera.height_px):
+            if not inside[j]:
                 bad.append(NoObservation(det, "pixel outside the image"))
-                continue
-            if down0[j] <= min_down:
+            elif down0[j] <= min_down:
                 bad.append(
                     NoObservation(
                         det,
                         "ray does not reach the ground (at or above the horizon, or too grazing)",
                     )
                 )
-                continue
-            P = pts[0, j]
-            rng = float(np.linalg.norm(P - pose.pos_ned_m))
-            if rng > cfg.max_range_m:
-                bad.append(NoObservation(det, f"range {rng:.0f} m beyond {cfg.max_range_m:.0f} m"))
-                continue
-            S = np.zeros((k, k))
-            S[:2, :2] = det.cov_px2
-            S[2, 2] = pose.yaw_sigma_rad**2
-            S[3, 3] = pose.pitch_sigma_rad**2
-            S[4, 4] = pose.roll_sigma_rad**2
-            S[5, 5] = cfg.target_height_sigma_m**2
-            S[6:9, 6:9] = pose.pos_cov_ned_m2
-            Jj = J[j]
-            cov = Jj @ S @ Jj.T
-            cov = 0.5 * (cov + cov.T)
-            if not (np.all(np.isfinite(cov)) and np.all(np.isfinite(P))):
+            elif not ok_all[j]:
+                bad.append(NoObservation(det, "ray does not meet the terrain"))
+            elif rng[j] > cfg.max_range_m:
+                bad.append(
+                    NoObservation(det, f"range {rng[j]:.0f} m beyond {cfg.max_range_m:.0f} m")
+                )
+            elif not finite[j]:
                 bad.append(NoObservation(det, "non-finite geometry"))
-                continue
-            obs.append(Observation(det.stamp_s, P, cov, "camera", det))
+            else:
+                obs.append(Observation(det.stamp_s, P[j], cov[j], "camera", det))
         return obs, bad
+
+
+FlatGroundLocaliser = GroundLocaliser  # the name the skeleton used

@@ -29,7 +29,7 @@ def as_array(
         s != -1 and s != a for s, a in zip(shape, arr.shape, strict=True)
     ):
         raise ValueError(f"{name}: expected shape {shape}, got {arr.shape}")
-    if finite and not np.all(np.isfinite(arr)):
+    if finite and not np.isfinite(arr).all():
         raise ValueError(f"{name}: contains a non-finite value: {arr.tolist()}")
     arr.setflags(write=False)
     return arr
@@ -38,7 +38,8 @@ def as_array(
 def as_symmetric(value: Any, k: int, name: str) -> NDArray[np.float64]:
     """Return ``value`` as a read-only symmetric k×k covariance (or information) matrix."""
     arr = as_array(value, (k, k), name)
-    if not np.allclose(arr, arr.T, rtol=1e-9, atol=1e-12):
+    # Cheaper than np.allclose, which dominates message construction otherwise.
+    if float(np.abs(arr - arr.T).max()) > 1e-12 + 1e-9 * float(np.abs(arr).max()):
         raise ValueError(f"{name}: matrix is not symmetric")
     return arr
 
