@@ -49,8 +49,8 @@ def _cmd(args: argparse.Namespace) -> int:
         print(file=sys.stderr)
     c = res.camera
     print(
-        f"calibrated from {len(res.used)} of {total} images "
-        f"({len(res.rejected)} without a board{': ' + ', '.join(res.rejected) if res.rejected else ''})"
+        f"calibrated from {len(res.used)} of {total} images ({len(res.rejected)} without a board"
+        + (f": {', '.join(res.rejected)})" if res.rejected else ")")
     )
     print(f"  image       {c.width_px} x {c.height_px} px")
     print(f"  fx, fy      {c.fx_px:.2f}, {c.fy_px:.2f} px")

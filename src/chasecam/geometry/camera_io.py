@@ -35,7 +35,10 @@ def _from_K(K: np.ndarray, dist: np.ndarray, w: int, h: int, where: str) -> Pinh
 
 
 def load_ros_yaml(path: str | Path) -> PinholeCamera:
-    """Read a ROS camera_info YAML (image_width, image_height, camera_matrix, distortion_coefficients)."""
+    """Read a ROS camera_info YAML.
+
+    Needs image_width, image_height, camera_matrix and distortion_coefficients.
+    """
     where = str(path)
     try:
         data = yaml.safe_load(Path(path).read_text())
@@ -58,7 +61,10 @@ def load_ros_yaml(path: str | Path) -> PinholeCamera:
 
 
 def load_opencv_yaml(path: str | Path) -> PinholeCamera:
-    """Read an OpenCV FileStorage calibration (camera_matrix, distortion_coefficients, image_width/height)."""
+    """Read an OpenCV FileStorage calibration.
+
+    Needs camera_matrix, distortion_coefficients, image_width and image_height.
+    """
     where = str(path)
     fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
     try:
