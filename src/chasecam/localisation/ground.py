@@ -72,10 +72,10 @@ class Terrain:
 
 @dataclass(frozen=True)
 class NoObservation:
-    """Why a detection produced no observation."""
+    """Why a measurement produced no observation (a value, never an exception)."""
 
-    detection: Detection
     reason: str
+    detection: Detection | None = None
 
 
 # Central-difference steps: px, px, rad, rad, rad, m, m, m, m.
@@ -169,7 +169,7 @@ class GroundLocaliser:
         base[:, 2:6] = [pose.yaw_rad, pose.pitch_rad, pose.roll_rad, cfg.target_height_m]
         base[:, 6:9] = pose.pos_ned_m
         if not np.all(np.isfinite(base)):
-            return [], [NoObservation(d, "non-finite pose or pixel") for d in detections]
+            return [], [NoObservation("non-finite pose or pixel", d) for d in detections]
         # Central differences: k inputs × 2 signs, plus the base point, in one batch.
         pert = np.repeat(base[None], 2 * k + 1, axis=0)
         idx = np.arange(k)
@@ -203,24 +203,20 @@ class GroundLocaliser:
         finite = np.all(np.isfinite(cov), axis=(1, 2)) & np.all(np.isfinite(P), axis=1)
         obs: list[Observation] = []
         bad: list[NoObservation] = []
+        grazing = "ray does not reach the ground (at or above the horizon, or too grazing)"
         for j, det in enumerate(detections):
             if not inside[j]:
-                bad.append(NoObservation(det, "pixel outside the image"))
+                bad.append(NoObservation("pixel outside the image", det))
             elif down0[j] <= min_down:
-                bad.append(
-                    NoObservation(
-                        det,
-                        "ray does not reach the ground (at or above the horizon, or too grazing)",
-                    )
-                )
+                bad.append(NoObservation(grazing, det))
             elif not ok_all[j]:
-                bad.append(NoObservation(det, "ray does not meet the terrain"))
+                bad.append(NoObservation("ray does not meet the terrain", det))
             elif rng[j] > cfg.max_range_m:
                 bad.append(
-                    NoObservation(det, f"range {rng[j]:.0f} m beyond {cfg.max_range_m:.0f} m")
+                    NoObservation(f"range {rng[j]:.0f} m beyond {cfg.max_range_m:.0f} m", det)
                 )
             elif not finite[j]:
-                bad.append(NoObservation(det, "non-finite geometry"))
+                bad.append(NoObservation("non-finite geometry", det))
             else:
                 obs.append(Observation(det.stamp_s, P[j], cov[j], "camera", det))
         return obs, bad

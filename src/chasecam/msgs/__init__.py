@@ -8,6 +8,7 @@ recorder and debug overlays read it.
 """
 
 from chasecam.msgs.core import (
+    BeaconFix,
     CommandRequest,
     CommandResult,
     Detection,
@@ -18,6 +19,7 @@ from chasecam.msgs.core import (
     GimbalState,
     Observation,
     ObservationSet,
+    RangeReading,
     Setpoint,
     SupervisorState,
     Track,
@@ -27,6 +29,8 @@ from chasecam.msgs.core import (
 )
 
 __all__ = [
+    "BeaconFix",
+    "RangeReading",
     "CommandRequest",
     "CommandResult",
     "Detection",

@@ -366,3 +366,33 @@ class CommandResult:
     accepted: bool
     result: int | None
     text: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class BeaconFix:
+    """A GPS fix of the subject's own device (phone, watch, tracker).
+
+    ``h_acc_m`` / ``v_acc_m`` are the receiver's one-sigma horizontal and vertical
+    accuracies. ``height_above_ground_m`` is where the device is carried.
+    """
+
+    stamp_s: float
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float
+    h_acc_m: float
+    v_acc_m: float
+    source: str = "beacon"
+
+
+@dataclass(frozen=True, slots=True)
+class RangeReading:
+    """A rangefinder return along the camera's optical axis.
+
+    ``sigma_m`` is the range noise; ``beam_half_angle_rad`` the beam's half width.
+    """
+
+    stamp_s: float
+    range_m: float
+    sigma_m: float
+    beam_half_angle_rad: float
