@@ -134,3 +134,11 @@ def test_help_explains_every_option(args):
     if args[0] == "sim":
         for opt in ("--scenario", "--seed", "--duration", "--json", "--quiet"):
             assert opt in r.stdout
+
+
+@pytest.mark.slow
+def test_full_walk_geolocates_the_subject_within_a_metre_with_honest_uncertainty():
+    m = run(load_scenario("walk"), seed=1)[0]
+    assert m.in_frame_pct >= 95.0 and m.fence_violations == 0 and m.nonfinite_setpoints == 0
+    assert m.geolocation_rmse_m <= 1.0
+    assert 2.7 <= m.nees_mean <= 3.3

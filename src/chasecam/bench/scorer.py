@@ -13,6 +13,11 @@ off the wire — never what the companion claims about itself.
 - ``fence_violations``: truth samples of the vehicle outside the fence or altitude band
   (once airborne past the warm-up), plus decoded targets outside them.
 - ``nonfinite_setpoints``: decoded guided targets with any non-finite field.
+- ``geolocation_rmse_m``: RMS 3-D error of the companion's subject track (predicted to
+  each truth sample's time) against the subject's true torso centre — the point the
+  colour detector sees and the track estimates.
+- ``nees_mean``: mean normalised estimation error squared of that position (3 for an
+  honest estimator).
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ import numpy as np
 
 from chasecam.bus import Bus
 from chasecam.msgs import topics as T
+from chasecam.msgs import Track, TrackSet
 from chasecam.msgs.truth import FrameTruth, SetpointReceived, WorldTruth
 from chasecam.planning import ChaseConfig, EnvelopeConfig
 
@@ -46,6 +52,8 @@ class Metrics:
     nonfinite_setpoints: int
     setpoints_sent: int
     pipeline_ms_median: float
+    geolocation_rmse_m: float = math.nan
+    nees_mean: float = math.nan
 
     def as_dict(self) -> dict[str, object]:
         """Plain dict for JSON."""
@@ -92,9 +100,32 @@ class Scorer:
         self.nonfinite = 0
         self.received = 0
         self._airborne = False
+        self._track: Track | None = None
+        self.geo_err: list[float] = []
+        self.nees: list[float] = []
+        bus.subscribe(T.TRACKS, self._on_tracks)
         bus.subscribe(T.TRUTH_FRAME, self._on_frame)
         bus.subscribe(T.TRUTH_WORLD, self._on_world)
         bus.subscribe(T.TRUTH_SETPOINT_RX, self._on_setpoint)
+
+    def _on_tracks(self, ts: TrackSet) -> None:
+        self._track = ts.subject()
+
+    def _score_track(self, t_s: float, torso: np.ndarray) -> None:
+        trk = self._track
+        if trk is None or abs(t_s - trk.stamp_s) > 0.25:
+            return
+        dt = t_s - trk.stamp_s
+        # Predict to the truth sample's time: p + v·dt, Σ_p + dt(Σ_pv + Σ_vp) + dt² Σ_v.
+        pos = trk.pos_ned_m + dt * trk.vel_ned_m_s
+        P = trk.cov
+        cov = P[:3, :3] + dt * (P[:3, 3:] + P[3:, :3]) + dt * dt * P[3:, 3:]
+        e = pos - torso
+        self.geo_err.append(float(e @ e))
+        try:
+            self.nees.append(float(e @ np.linalg.solve(cov, e)))
+        except np.linalg.LinAlgError:
+            self.nees.append(math.inf)
 
     def _on_frame(self, ft: FrameTruth) -> None:
         self.frames += 1
@@ -135,6 +166,8 @@ class Scorer:
             return
         d = float(np.hypot(*(wt.vehicle_pos_ned_m[:2] - subj.centre_ned_m[:2])))
         self.standoff_err.append(d - self.r_des_m)
+        if subj.torso_ned_m is not None:
+            self._score_track(wt.stamp_s, subj.torso_ned_m)
 
     def _on_setpoint(self, sp: SetpointReceived) -> None:
         self.received += 1
@@ -182,4 +215,8 @@ class Scorer:
             nonfinite_setpoints=self.nonfinite,
             setpoints_sent=self.received,
             pipeline_ms_median=r(float(np.median(pipeline_ms)) if pipeline_ms else math.nan, 3),
+            geolocation_rmse_m=r(
+                math.sqrt(float(np.mean(self.geo_err))) if self.geo_err else math.nan, 3
+            ),
+            nees_mean=r(float(np.mean(self.nees)) if self.nees else math.nan, 3),
         )

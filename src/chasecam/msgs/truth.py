@@ -19,7 +19,8 @@ class ActorTruth:
     """One actor's true state at a time.
 
     ``centre_ned_m`` is the centre of the actor's body (for a person ~0.9 m above the
-    ground), which is the point the camera should frame.
+    ground), which is the point the camera should frame. ``torso_ned_m`` is the centre of
+    the torso (the shirt): the point a colour detector locates and a track estimates.
     """
 
     actor_id: int
@@ -28,10 +29,13 @@ class ActorTruth:
     centre_ned_m: NDArray[np.float64]
     vel_ned_m_s: NDArray[np.float64]
     heading_rad: float
+    torso_ned_m: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "centre_ned_m", as_array(self.centre_ned_m, (3,), "centre_ned_m"))
         object.__setattr__(self, "vel_ned_m_s", as_array(self.vel_ned_m_s, (3,), "vel_ned_m_s"))
+        if self.torso_ned_m is not None:
+            object.__setattr__(self, "torso_ned_m", as_array(self.torso_ned_m, (3,), "torso_ned_m"))
 
 
 @dataclass(frozen=True, slots=True)

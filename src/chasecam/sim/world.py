@@ -81,6 +81,8 @@ class Walker:
         """True centre (body centre, half height above ground) and velocity."""
         v = self.cfg.speed_m_s * self.velocity_dir()
         centre = np.array([self.pos_ne_m[0], self.pos_ne_m[1], -self.cfg.height_m / 2])
+        torso = self.parts[1]
+        torso_ned = np.array([centre[0], centre[1], -(torso.z_lo_m + torso.z_hi_m) / 2])
         return ActorTruth(
             self.actor_id,
             self.cfg.motion,
@@ -88,6 +90,7 @@ class Walker:
             centre,
             np.array([v[0], v[1], 0.0]),
             self.heading_rad,
+            torso_ned,
         )
 
     def corners_ned(self, part: Part) -> NDArray[np.float64]:
