@@ -28,8 +28,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from chasecam.bus import Bus
-from chasecam.msgs import topics as T
 from chasecam.msgs import Track, TrackSet
+from chasecam.msgs import topics as T
 from chasecam.msgs.truth import FrameTruth, SetpointReceived, WorldTruth
 from chasecam.planning import ChaseConfig, EnvelopeConfig
 
