@@ -8,6 +8,7 @@ rotation and geodetic helpers with DESIGN §2 frame names. Depends on numpy, sci
 pymap3d only; nothing else in chasecam is imported here.
 """
 
+from chasecam.uncertainty.bearing import bearing_from_image_point, bearing_from_pixel
 from chasecam.uncertainty.cone import (
     BearingCone,
     NoObservation,
@@ -20,7 +21,9 @@ from chasecam.uncertainty.distance import (
     bhattacharyya_matrix,
     chi2_gate,
     is_nees_consistent,
+    mahalanobis_sq_info,
     mahalanobis_sq_matrix,
+    mahalanobis_sq_matrix_info,
     nees,
     nees_interval,
     stack_moments,
@@ -53,6 +56,8 @@ __all__ = [
     "R_NB_from_euler",
     "R_to_quat",
     "SingularInformationError",
+    "bearing_from_image_point",
+    "bearing_from_pixel",
     "bhattacharyya",
     "bhattacharyya_matrix",
     "chi2_gate",
@@ -63,7 +68,9 @@ __all__ = [
     "geodetic_to_ned",
     "is_nees_consistent",
     "joint",
+    "mahalanobis_sq_info",
     "mahalanobis_sq_matrix",
+    "mahalanobis_sq_matrix_info",
     "ned_to_geodetic",
     "nees",
     "nees_interval",

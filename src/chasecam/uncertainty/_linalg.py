@@ -7,12 +7,13 @@ so that no caller ever inverts a matrix without first knowing its rank.
 
 from __future__ import annotations
 
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-FloatArray = NDArray[np.float64]
+#: Float arrays in and out (float64 at run time; numpy's stubs widen some results).
+FloatArray = NDArray[np.floating[Any]]
 
 #: Eigenvalues below ``RTOL_RANK * max|eigenvalue|`` count as zero (no information).
 RTOL_RANK: Final = 1e-10

@@ -141,7 +141,7 @@ class BearingCone:
         if float(axis @ as_vector(forward, "forward", 3)) < 0.0:
             axis = -axis
         basis = vec[:, 1:]
-        return cls(apex_m, axis, np.diag(-eig[0] / eig[1:]), basis)
+        return cls(as_vector(apex_m, "apex_m", 3), axis, np.diag(-eig[0] / eig[1:]), basis)
 
     def angular_mahalanobis_sq(self, points: ArrayLike, two_sided: bool = False) -> FloatArray:
         """m²(x) = 1 + dᵀQd / t² for points (..., 3); +inf behind the apex unless two_sided."""
@@ -221,8 +221,9 @@ class BearingCone:
 
         Parameters
         ----------
-        normal : (3,) plane normal (normalised here); offset_m : plane offset, m.
-        plane_sigma_m : σ of the plane's offset along its normal, m (> 0).
+        normal : (3,) plane normal (normalised here, with offset_m scaled to match).
+        offset_m : plane offset, n·x = offset_m.
+        plane_sigma_m : σ of the plane's position along its unit normal, metres (> 0).
         min_incidence_rad : rays closer than this to the plane are GRAZING.
         n_sigma_grazing : also GRAZING when the cone's n-σ edge would miss the plane.
 
@@ -237,7 +238,7 @@ class BearingCone:
         if n_norm < 1e-12:
             raise ValueError("normal must be non-zero")
         n, offset = n / n_norm, float(offset_m) / n_norm
-        sigma_p = _positive(plane_sigma_m / n_norm, "plane_sigma_m")
+        sigma_p = _positive(plane_sigma_m, "plane_sigma_m")
         if not np.isfinite(offset):
             raise ValueError("offset_m must be finite")
         n_a = float(n @ self.axis)
@@ -315,7 +316,8 @@ class BearingCone:
                 )
             point = c + s * a
             if s_prev is not None and abs(s - s_prev) < tol_m:
-                return self.intersect_plane(n_raw, offset, sigma_h)
+                # vertical σ_h moves the plane by σ_h·n̂_D = σ_h/|n_raw| along its unit normal
+                return self.intersect_plane(n_raw, offset, sigma_h / float(np.linalg.norm(n_raw)))
             s_prev = s
         return NoObservation(
             NoObservationReason.NO_CONVERGENCE, f"terrain iteration did not settle in {max_iter}"

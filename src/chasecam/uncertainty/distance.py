@@ -62,6 +62,48 @@ def bhattacharyya(a: InfoGaussian, b: InfoGaussian) -> float:
     return float(bhattacharyya_matrix(ma, ca, mb, cb)[0, 0])
 
 
+def mahalanobis_sq_matrix_info(
+    points_a: ArrayLike, infos_a: ArrayLike, points_b: ArrayLike, infos_b: ArrayLike
+) -> FloatArray:
+    """Squared Mahalanobis distances between estimates in information form, shape (N, M).
+
+    Singular information is allowed (e.g. a bearing ray against a track) as long as
+    each pair's Aᵢ + Aⱼ is invertible. For independent estimates the difference has
+    information (Σᵢ + Σⱼ)⁻¹ = Aᵢ (Aᵢ + Aⱼ)⁻¹ Aⱼ = Aᵢ − Aᵢ (Aᵢ + Aⱼ)⁻¹ Aᵢ, so::
+
+        d²ᵢⱼ = δᵀ Aᵢ δ − wᵀ (Aᵢ + Aⱼ)⁻¹ w,    w = Aᵢ δ,  δ = pᵢ − pⱼ
+
+    which does not depend on where along their unknown directions the points lie.
+
+    Parameters
+    ----------
+    points_a : (N, k) any point of each estimate's valley (``mean_lstsq()``).
+    infos_a : (N, k, k) PSD information matrices.
+    points_b, infos_b : (M, k), (M, k, k) likewise.
+    """
+    pa, ia, pb, ib = _check_sets(points_a, infos_a, points_b, infos_b)
+    ia_t = np.moveaxis(ia, 0, -1)
+    ib_t = np.moveaxis(ib, 0, -1)
+    delta = pa.T[:, :, None] - pb.T[:, None, :]
+    # w = Aᵢ δ
+    w = np.einsum("rcn,cnm->rnm", ia_t, delta)
+    # δᵀ Aᵢ δ
+    quad_a = np.einsum("rnm,rnm->nm", delta, w)
+    pair = ia_t[:, :, :, None] + ib_t[:, :, None, :]
+    # wᵀ (Aᵢ + Aⱼ)⁻¹ w
+    quad_s, _ = _chol_quad_logdet(pair, w, what="a pair's summed information Aᵢ + Aⱼ")
+    return np.maximum(quad_a - quad_s, 0.0)
+
+
+def mahalanobis_sq_info(a: InfoGaussian, b: InfoGaussian) -> float:
+    """δᵀ(Σ_a + Σ_b)⁻¹δ for two estimates, either of which may be singular."""
+    return float(
+        mahalanobis_sq_matrix_info(
+            a.mean_lstsq()[None], a.info[None], b.mean_lstsq()[None], b.info[None]
+        )[0, 0]
+    )
+
+
 def stack_moments(gaussians: Sequence[InfoGaussian]) -> tuple[FloatArray, FloatArray]:
     """Means (N, k) and covariances (N, k, k) of proper estimates, for the batched functions."""
     if not gaussians:
@@ -135,7 +177,9 @@ def _pair_quad_logdet(
     return quad / weight, logdet + k * np.log(weight)
 
 
-def _chol_quad_logdet(pair: FloatArray, delta: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _chol_quad_logdet(
+    pair: FloatArray, delta: FloatArray, what: str = "a pair covariance"
+) -> tuple[FloatArray, FloatArray]:
     """Batched element-wise Cholesky S = L Lᵀ, returning (δᵀS⁻¹δ, ln det S).
 
     ``pair`` (k, k, *batch) holds S and is overwritten with L in its lower triangle;
@@ -151,11 +195,13 @@ def _chol_quad_logdet(pair: FloatArray, delta: FloatArray) -> tuple[FloatArray, 
     for j in range(k):
         # L_jj² = S_jj − Σ_{p<j} L_jp²
         l_jj = pair[j, j]
+        np.multiply(l_jj, 1e-12, out=inv_l)
         for p in range(j):
             np.multiply(pair[j, p], pair[j, p], out=tmp)
             l_jj -= tmp
-        if not l_jj.min() > 0.0:
-            raise ValueError("a pair covariance is not positive definite (check covs)")
+        # a pivot lost to round-off (below 1e-12 of S_jj) means S is singular, not small
+        if not np.all(l_jj > inv_l):
+            raise ValueError(f"{what} is singular or not positive definite")
         # det S = Π L_jj²
         det *= l_jj
         np.sqrt(l_jj, out=l_jj)

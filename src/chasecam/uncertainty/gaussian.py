@@ -274,8 +274,8 @@ class InfoGaussian:
         A' = S⁻¹ A S⁻¹ and μ' = S μ (thesis eq. 9–11; eq. 9's C' = S⁻²C is the special
         case where S commutes with C). A factor −1 reverses a direction.
         """
-        s = np.broadcast_to(np.asarray(factors, dtype=np.float64), (self.dim,))
-        s = as_vector(s, "scale factors", self.dim)
+        raw = np.asarray(factors, dtype=np.float64)
+        s = as_vector(np.full(self.dim, raw) if raw.ndim == 0 else raw, "scale factors", self.dim)
         if np.any(s == 0.0):
             raise ValueError(f"scale factors must be non-zero; got {s}")
         inv = 1.0 / s

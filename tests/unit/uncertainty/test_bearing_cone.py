@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
 from uncertainty_strategies import rel_frobenius
 
@@ -201,9 +204,10 @@ def test_bad_cone_input_raises_a_value_error_naming_the_problem(kwargs, message)
 
 
 def test_height_map_that_is_a_tilted_plane_equals_the_plane_intersection(cone):
-    # h = 0.2 N + 0.1 E + 3 (up) ⇔ plane 0.2 N + 0.1 E + D = −3
+    # h = 0.2 N + 0.1 E + 3 (up) ⇔ plane 0.2 N + 0.1 E + D = −3; a vertical σ of 0.5 m
+    # is 0.5 m × cos(slope) along the plane's unit normal
     obs = cone.intersect_height_map(lambda n, e: 0.2 * n + 0.1 * e + 3.0, 0.5)
-    ref = cone.intersect_plane([0.2, 0.1, 1.0], -3.0, 0.5)
+    ref = cone.intersect_plane([0.2, 0.1, 1.0], -3.0, 0.5 / np.linalg.norm([0.2, 0.1, 1.0]))
     assert isinstance(obs, InfoGaussian) and isinstance(ref, InfoGaussian)
     np.testing.assert_allclose(obs.mean(), ref.mean(), atol=1e-6)
     assert rel_frobenius(obs.cov(), ref.cov()) < 1e-4
@@ -301,3 +305,43 @@ def test_rotation_noise_widens_the_cone_as_monte_carlo_predicts(cone, rng):
     np.testing.assert_allclose(
         cone.with_rotation_noise(roll_only).ang_cov_rad2, ANG_COV, atol=1e-15
     )
+
+
+@settings(deadline=None, max_examples=60)
+@given(
+    apex=arrays(np.float64, 3, elements=st.floats(-50.0, 50.0)),
+    axis=arrays(np.float64, 3, elements=st.floats(-1.0, 1.0)),
+    normal=arrays(np.float64, 3, elements=st.floats(-1.0, 1.0)),
+    offset=st.floats(-100.0, 100.0),
+    sig=st.floats(1e-4, 1e-2),
+)
+def test_plane_intersection_covariance_is_the_exact_intersection_jacobian_propagated(
+    apex, axis, normal, offset, sig
+):
+    assume(np.linalg.norm(axis) > 0.1 and np.linalg.norm(normal) > 0.1)
+    cone = BearingCone(apex, axis, np.diag([sig**2, (2 * sig) ** 2]))
+    obs = cone.intersect_plane(normal, offset, 0.05)
+    n = normal / np.linalg.norm(normal)
+    d = offset / np.linalg.norm(normal)
+    s0 = (d - n @ apex) / (n @ cone.axis)
+    if isinstance(obs, NoObservation):
+        grazing = abs(n @ cone.axis) <= np.sin(max(np.deg2rad(2.0), 3 * 2 * sig)) + 1e-12
+        assert grazing or s0 <= 1e-9
+        return
+    assert s0 > 0
+
+    def hit(theta, plane_d):
+        v = cone.axis + cone.basis @ theta
+        return apex + (plane_d - n @ apex) / (n @ v) * v
+
+    h = 1e-7
+    jac = np.column_stack([(hit(h * e, d) - hit(-h * e, d)) / (2 * h) for e in np.eye(2)])
+    jac_d = (hit(np.zeros(2), d + h) - hit(np.zeros(2), d - h)) / (2 * h)
+    expected = jac @ cone.ang_cov_rad2 @ jac.T + 0.05**2 * np.outer(jac_d, jac_d)
+    np.testing.assert_allclose(obs.mean(), hit(np.zeros(2), d), atol=1e-6 * (1 + abs(s0)))
+    assert rel_frobenius(obs.cov(), expected) < 1e-4
+
+
+def test_quadratic_form_of_any_positive_scale_gives_back_the_same_cone(cone):
+    back = BearingCone.from_quadratic_form(APEX, 7.5 * cone.quadratic_form, forward=cone.axis)
+    np.testing.assert_allclose(back.quadratic_form, cone.quadratic_form, rtol=1e-9, atol=1e-6)

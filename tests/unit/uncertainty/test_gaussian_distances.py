@@ -13,7 +13,9 @@ from chasecam.uncertainty import (
     bhattacharyya_matrix,
     chi2_gate,
     is_nees_consistent,
+    mahalanobis_sq_info,
     mahalanobis_sq_matrix,
+    mahalanobis_sq_matrix_info,
     nees,
     nees_interval,
     stack_moments,
@@ -157,3 +159,46 @@ def test_chi_square_gate_and_nees_interval_have_textbook_values():
     assert lo == pytest.approx(2.36, abs=0.01) and hi == pytest.approx(3.72, abs=0.01)
     with pytest.raises(ValueError, match="prob must be in"):
         chi2_gate(3, 1.0)
+
+
+def test_information_form_distance_equals_the_covariance_form_for_proper_estimates():
+    rng = np.random.default_rng(8)
+    ma, ca = _random_set(rng, 7, 3)
+    mb, cb = _random_set(rng, 5, 3)
+    ia, ib = np.linalg.inv(ca), np.linalg.inv(cb)
+    np.testing.assert_allclose(
+        mahalanobis_sq_matrix_info(ma, ia, mb, ib), mahalanobis_sq_matrix(ma, ca, mb, cb), rtol=1e-8
+    )
+
+
+def test_distance_from_a_ray_to_a_point_is_its_perpendicular_offset_over_the_summed_variance():
+    from uncertainty_strategies import ray
+
+    obs = ray(np.array([0.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]), 0.5)
+    track = InfoGaussian.from_mean_cov([40.0, 3.0, -4.0], np.eye(3) * 2.0)
+    # perpendicular offset 5 m; variance across the ray 0.25 + 2
+    assert mahalanobis_sq_info(obs, track) == pytest.approx(25.0 / 2.25, rel=1e-10)
+    assert mahalanobis_sq_info(track, obs) == pytest.approx(25.0 / 2.25, rel=1e-10)
+
+
+def test_information_form_distance_of_estimates_blind_in_a_common_direction_is_rejected():
+    from uncertainty_strategies import ray
+
+    a = ray(np.zeros(3), np.array([1.0, 0.0, 0.0]), 0.5)
+    b = ray(np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0]), 0.5)
+    with pytest.raises(ValueError, match="singular"):
+        mahalanobis_sq_info(a, b)
+
+
+def test_nearly_singular_pair_covariance_is_rejected_rather_than_trusted():
+    cov = np.array([[[1.0, 1.0 - 1e-15], [1.0 - 1e-15, 1.0]]])
+    with pytest.raises(ValueError, match="singular"):
+        mahalanobis_sq_matrix(np.zeros((1, 2)), cov, np.ones((1, 2)), cov)
+
+
+def test_pairs_of_very_different_scale_are_each_judged_on_their_own_scale():
+    covs = np.array([np.eye(2) * 1e-14, np.eye(2) * 1e6])
+    means = np.array([[0.0, 0.0], [1.0, 0.0]])
+    d = mahalanobis_sq_matrix(means, covs, means, covs)
+    np.testing.assert_allclose(np.diag(d), 0.0)
+    assert d[0, 1] == pytest.approx(1.0 / (1e-14 + 1e6))
