@@ -48,7 +48,7 @@ def bearing_from_image_point(
     jac = basis_c[:2, :].T / norm
     # Σ_θ = J Σ_xy Jᵀ
     ang_cov = jac @ cov @ jac.T
-    return BearingCone(apex_m, r_nc @ axis_c, ang_cov, r_nc @ basis_c)
+    return BearingCone(as_vector(apex_m, "apex_m", 3), r_nc @ axis_c, ang_cov, r_nc @ basis_c)
 
 
 def bearing_from_pixel(
