@@ -74,16 +74,16 @@ def as_symmetric(value: ArrayLike, name: str, dim: int | None = None) -> FloatAr
     return 0.5 * (arr + arr.T)
 
 
-def check_psd(sym: FloatArray, name: str) -> FloatArray:
-    """Check a symmetric matrix is positive semi-definite; return its eigenvalues (ascending)."""
-    eig = np.linalg.eigvalsh(sym)
+def check_psd(sym: FloatArray, name: str) -> tuple[FloatArray, FloatArray]:
+    """Check a symmetric matrix is positive semi-definite; return ``eigh`` (ascending)."""
+    eig, vec = np.linalg.eigh(sym)
     top = float(np.max(np.abs(eig))) if eig.size else 0.0
     if eig.size and eig[0] < -RTOL_PSD * top:
         raise ValueError(
             f"{name} is not positive semi-definite: smallest eigenvalue {eig[0]:.3g} "
             f"(largest |eigenvalue| {top:.3g}); an indefinite form is a BearingCone, not a Gaussian"
         )
-    return eig
+    return eig, vec
 
 
 def rank_tol(eigvals: FloatArray, rtol: float = RTOL_RANK) -> float:

@@ -63,9 +63,8 @@ class InfoGaussian:
 
     def __post_init__(self) -> None:
         info = as_symmetric(self.info, "info")
-        eig = check_psd(info, "info")
+        eig, vec = check_psd(info, "info")
         eta = as_vector(self.eta, "eta", info.shape[0])
-        _, vec = np.linalg.eigh(info)
         null = vec[:, eig <= rank_tol(eig)]
         off = float(np.linalg.norm(null.T @ eta)) if null.size else 0.0
         if off > 1e-6 * max(float(np.linalg.norm(eta)), 1e-300):
@@ -106,6 +105,36 @@ class InfoGaussian:
         info_ = as_symmetric(info, "info")
         mean_ = as_vector(mean, "mean", info_.shape[0])
         return cls(info_, info_ @ mean_)
+
+    @classmethod
+    def from_linear_measurement(
+        cls, matrix: ArrayLike, value: ArrayLike, noise_cov: ArrayLike
+    ) -> InfoGaussian:
+        """Information a measurement z = H x + v, v ~ N(0, R), carries about x.
+
+        Parameters
+        ----------
+        matrix : (m, k) measurement matrix H.
+        value : (m,) measured z.
+        noise_cov : (m, m) positive-definite noise covariance R.
+
+        Returns the rank-≤m estimate A = Hᵀ R⁻¹ H, η = Hᵀ R⁻¹ z: e.g. a barometric
+        altitude is rank 1 in a 3-D position, a position fix rank 3 in a 6-D state.
+        """
+        r = as_symmetric(noise_cov, "noise_cov")
+        h = as_matrix(matrix, "H", (r.shape[0], None))
+        z = as_vector(value, "z", r.shape[0])
+        try:
+            chol = np.linalg.cholesky(r)
+        except np.linalg.LinAlgError:
+            raise ValueError("noise_cov is not positive definite") from None
+        # R⁻¹ H and R⁻¹ z by one Cholesky solve
+        r_inv_h = scipy.linalg.cho_solve((chol, True), h)
+        r_inv_z = scipy.linalg.cho_solve((chol, True), z)
+        # A = Hᵀ R⁻¹ H
+        info = symmetrise(h.T @ r_inv_h)
+        # η = Hᵀ R⁻¹ z
+        return _make(info, h.T @ r_inv_z)
 
     @classmethod
     def vacuous(cls, k: int) -> InfoGaussian:

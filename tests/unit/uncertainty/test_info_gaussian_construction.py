@@ -120,3 +120,15 @@ def test_rank_tolerance_is_absolute_when_given():
     assert g.rank() == 2
     assert g.rank(tol=1e-3) == 1
     assert not g.is_proper(tol=1e-3)
+
+
+@settings(deadline=None)
+@given(mean=mean_vector(3), cov=psd(3))
+def test_least_squares_mean_equals_the_mean_of_a_proper_estimate(mean, cov):
+    g = InfoGaussian.from_mean_cov(mean, cov)
+    np.testing.assert_allclose(g.mean_lstsq(), g.mean(), atol=1e-6 * (1 + np.abs(mean).max()))
+
+
+def test_scale_factors_of_the_wrong_length_are_rejected():
+    with pytest.raises(ValueError, match="scale factors must have length 3"):
+        InfoGaussian.vacuous(3).scale([1.0, 2.0])
