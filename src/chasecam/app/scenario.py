@@ -22,7 +22,6 @@ from chasecam.sim.config import (
     VehicleConfig,
     WorldConfig,
 )
-from chasecam.sim.vehicle.params import DEFAULTS as VEHICLE_PARAMS
 from chasecam.tracking import TrackerConfig
 
 
@@ -30,8 +29,13 @@ from chasecam.tracking import TrackerConfig
 class ScoringConfig:
     """How a run is scored from ground truth."""
 
-    warmup_s: float = param(20.0, unit="s", lo=0.0, hi=600.0,
-                            doc="Ignore this much of the start (take-off and acquisition).")
+    warmup_s: float = param(
+        20.0,
+        unit="s",
+        lo=0.0,
+        hi=600.0,
+        doc="Ignore this much of the start (take-off and acquisition).",
+    )
 
 
 @dataclass(frozen=True)
@@ -44,8 +48,9 @@ class Scenario:
     seed: int = param(1, lo=0, hi=2**31 - 1, doc="Default seed (the CLI's --seed overrides).")
     home: HomeConfig = field(default_factory=HomeConfig)
     world: WorldConfig = field(default_factory=WorldConfig)
-    actors: list[ActorConfig] = param(default_factory=lambda: [ActorConfig()],
-                                      doc="The subject and any look-alikes.")
+    actors: list[ActorConfig] = param(
+        default_factory=lambda: [ActorConfig()], doc="The subject and any look-alikes."
+    )
     camera: CameraConfig = field(default_factory=CameraConfig)
     vehicle: VehicleConfig = field(default_factory=VehicleConfig)
     chase: ChaseConfig = field(default_factory=ChaseConfig)
@@ -57,12 +62,9 @@ class Scenario:
     def __post_init__(self) -> None:
         subjects = [a for a in self.actors if a.is_subject]
         if len(subjects) != 1:
-            raise ConfigError(f"actors: exactly one actor must have is_subject: true, "
-                              f"found {len(subjects)}")
-        for name in self.vehicle.params:
-            if name not in VEHICLE_PARAMS:
-                raise ConfigError(f"vehicle.params.{name}: not a parameter the simulated vehicle "
-                                  f"honours (known: {', '.join(sorted(VEHICLE_PARAMS))})")
+            raise ConfigError(
+                f"actors: exactly one actor must have is_subject: true, found {len(subjects)}"
+            )
         if not 60.0 <= self.duration_s <= 180.0 and self.name in LIBRARY:
             raise ConfigError(f"duration_s: library scenario {self.name!r} must last 60–180 s, "
                               f"got {self.duration_s}")
@@ -98,8 +100,10 @@ def resolve(name_or_path: str) -> Path:
         return p
     known = available()
     if name_or_path not in known:
-        raise ConfigError(f"unknown scenario {name_or_path!r}; known: "
-                          f"{', '.join(sorted(known)) or '(none found)'}")
+        raise ConfigError(
+            f"unknown scenario {name_or_path!r}; known: "
+            f"{', '.join(sorted(known)) or '(none found)'}"
+        )
     return known[name_or_path]
 
 

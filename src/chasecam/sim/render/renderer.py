@@ -80,16 +80,21 @@ class Renderer:
         The real camera: intrinsics and distortion (rendered).
     rng : numpy.random.Generator
         Source of the ground texture, sensor noise and exposure changes.
-    cfg : CameraConfig, optional
-        Noise, exposure, blur settings; default: the config defaults.
+    cfg : CameraConfig or float, optional
+        Noise, exposure, blur settings; a number is just the noise σ (grey levels).
     world_cfg : WorldConfig, optional
         Terrain, ground material and road; default flat grass.
     """
 
     def __init__(self, camera: PinholeCamera, rng: np.random.Generator,
-                 cfg: CameraConfig | None = None, world_cfg: WorldConfig | None = None) -> None:
+                 cfg: CameraConfig | float | None = None,
+                 world_cfg: WorldConfig | None = None) -> None:
         self.camera = camera
-        self.cfg = cfg or CameraConfig(width_px=camera.width_px, height_px=camera.height_px)
+        if cfg is None or isinstance(cfg, int | float):  # a bare number: the noise σ
+            sigma = 3.0 if cfg is None else float(cfg)
+            cfg = CameraConfig(width_px=camera.width_px, height_px=camera.height_px,
+                               noise_sigma=sigma)
+        self.cfg = cfg
         self.world_cfg = world_cfg or WorldConfig()
         self.rng = rng
         self.lens = Lens(camera)

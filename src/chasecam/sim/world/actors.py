@@ -231,7 +231,11 @@ class Actor:
         return out
 
     def truth(self) -> ActorTruth:
-        """True centre, velocity and heading."""
+        """True centre, velocity, heading and torso (the shirt's centre, NED m)."""
         v = self.vel_ne_m_s
+        shirt = self.parts[self.marker_part]
+        ch, sh = math.cos(self.heading_rad), math.sin(self.heading_rad)
+        torso = np.array([self.pos_ne_m[0] + ch * shirt.x_off_m, self.pos_ne_m[1] + sh
+                          * shirt.x_off_m, -(self.ground_m + 0.5 * (shirt.z_lo_m + shirt.z_hi_m))])
         return ActorTruth(self.actor_id, self.kind, self.cfg.is_subject, self.centre_ned_m(),
-                          np.array([v[0], v[1], 0.0]), self.heading_rad)
+                          np.array([v[0], v[1], 0.0]), self.heading_rad, torso)
