@@ -5,7 +5,6 @@ import math
 import cv2
 import numpy as np
 import pytest
-from sim_helpers import clean
 
 from chasecam.geometry import PinholeCamera, R_NC_from_gimbal
 from chasecam.schema import ConfigError
@@ -56,7 +55,7 @@ def test_dots_drawn_in_the_virtual_camera_land_where_projectpoints_puts_them(cfg
     assert err.max() < 0.5, err.max()
 
 
-def test_truth_centres_of_actors_equal_projectpoints_through_the_distorted_lens():
+def test_truth_centres_of_actors_equal_projectpoints_through_the_distorted_lens(clean):
     cfg = clean(BARREL)
     cam = camera_from_config(cfg)
     actors = [ActorConfig(start_n_m=8 + 3 * i, start_e_m=-8 + 4 * i, is_subject=i == 0)
@@ -74,7 +73,7 @@ def test_truth_centres_of_actors_equal_projectpoints_through_the_distorted_lens(
     assert np.abs(got - expect.reshape(-1, 2)).max() < 0.01
 
 
-def test_a_rendered_actor_is_drawn_around_its_true_centre_through_the_lens():
+def test_a_rendered_actor_is_drawn_around_its_true_centre_through_the_lens(clean):
     cfg = clean(BARREL)
     cam = camera_from_config(cfg)
     a = ActorConfig(shape="box", width_m=0.3, depth_m=0.3, height_m=0.5, shirt="red",

@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-from sim_helpers import clean, look_at
 
 from chasecam.app.scenario import LIBRARY, load_scenario
 from chasecam.sim import sdd
@@ -50,7 +49,7 @@ def _colour_mask(img: np.ndarray, without: np.ndarray, actor) -> np.ndarray:
     return (best_alpha > 0.5) & (np.linalg.norm(dx, axis=2) > 12.0)
 
 
-def _world_and_renderer(name: str):
+def _world_and_renderer(name: str, clean):
     sc = load_scenario(name)
     if name.startswith("sdd") and not sdd.available(sc.world.sdd.data_dir):
         pytest.skip(f"Stanford Drone Dataset not found at {sdd.resolve_data_dir(None)}: "
@@ -63,8 +62,8 @@ def _world_and_renderer(name: str):
 
 
 @pytest.mark.parametrize("name", LIBRARY)
-def test_each_actors_rendered_pixels_lie_in_its_truth_box(name):
-    world, r = _world_and_renderer(name)
+def test_each_actors_rendered_pixels_lie_in_its_truth_box(name, clean, look_at):
+    world, r = _world_and_renderer(name, clean)
     for _ in range(300):  # 3 s in: crossers and recorded crowds have moved
         world.step(0.01)
     actors = world.present_actors()
@@ -93,7 +92,7 @@ def test_each_actors_rendered_pixels_lie_in_its_truth_box(name):
     assert checked >= 1
 
 
-def test_a_tree_between_camera_and_actor_lowers_its_visible_fraction():
+def test_a_tree_between_camera_and_actor_lowers_its_visible_fraction(clean, look_at):
     a = ActorConfig(start_n_m=20, start_e_m=0)
     cfg = WorldConfig(trees=TreesConfig(at_ne_m=[(14.0, 0.0)], canopy_radius_m=2.5,
                                         height_m=6.0, clear_radius_m=0))
@@ -110,7 +109,7 @@ def test_a_tree_between_camera_and_actor_lowers_its_visible_fraction():
     assert hidden.box_xywh_px.tolist() == open_view.box_xywh_px.tolist()
 
 
-def test_an_actor_half_out_of_the_frame_is_about_half_visible():
+def test_an_actor_half_out_of_the_frame_is_about_half_visible(clean, look_at):
     sc = load_scenario("walk")
     cam_cfg = clean(sc.camera)
     world = World([ActorConfig(start_n_m=20, start_e_m=0)], np.random.default_rng(1))
@@ -132,8 +131,8 @@ def test_an_actor_half_out_of_the_frame_is_about_half_visible():
     assert 0.35 < t.visible_fraction < 0.65
 
 
-def test_truth_lists_only_the_actors_present_in_the_scene():
-    world, r = _world_and_renderer("crowd")
+def test_truth_lists_only_the_actors_present_in_the_scene(clean, look_at):
+    world, r = _world_and_renderer("crowd", clean)
     present = world.present_actors()
     pos, R_NC = look_at(present[0].centre_ned_m())
     _, truths = r.render(pos, R_NC, present, world.trees)

@@ -206,7 +206,7 @@ class CameraConfig:
     jitter_ms: float = param(0.0, unit="ms", lo=0.0, hi=50.0, doc="1-σ frame timing jitter.")
     mount_x_m: float = param(0.0, unit="m", lo=-2.0, hi=2.0, doc="Mount offset forward (FRD).")
     mount_y_m: float = param(0.0, unit="m", lo=-2.0, hi=2.0, doc="Mount offset right (FRD).")
-    mount_z_m: float = param(0.1, unit="m", lo=-2.0, hi=2.0, doc="Mount offset down (FRD).")
+    mount_z_m: float = param(0.0, unit="m", lo=-2.0, hi=2.0, doc="Mount offset down (FRD).")
 
 
 @dataclass(frozen=True)

@@ -40,6 +40,10 @@ def noise_texture(material: str, rng: np.random.Generator, size: int) -> NDArray
     coarse /= coarse.std() + 1e-12
     g = fine_c * fine + coarse_c * coarse
     scale = np.array(bgr) / max(bgr)
+    if material == "grass":  # the walking skeleton's grass, kept so its runs stay as they were
+        g = 110 + g
+        tex = np.stack([0.45 * g, g, 0.55 * g], axis=2)
+        return np.clip(tex, 0, 255).astype(np.uint8)
     tex = np.array(bgr)[None, None, :] + g[:, :, None] * scale[None, None, :]
     return np.clip(tex, 0, 255).astype(np.uint8)
 

@@ -148,13 +148,18 @@ class Actor:
         dv = max(-c.brake_m_s2 * dt_s, min(c.accel_m_s2 * dt_s, target_m_s - self.speed_m_s))
         self.speed_m_s = max(0.0, self.speed_m_s + dv)
 
+    def _new_cruise(self) -> None:
+        c = self.cfg
+        if c.speed_spread_m_s > 0:  # no draw without a spread: the RNG stream stays put
+            self.cruise_m_s = c.speed_m_s + c.speed_spread_m_s * float(self.rng.uniform(-1, 1))
+
     def _random_turns(self) -> None:
         c = self.cfg
         if self.t_s >= self.next_turn_s:
             turn = math.radians(c.turn_max_deg) * float(self.rng.uniform(-1.0, 1.0))
             self.target_heading_rad = self.heading_rad + turn
             self.next_turn_s = self.t_s + float(self.rng.exponential(c.turn_interval_s))
-            self.cruise_m_s = c.speed_m_s + c.speed_spread_m_s * float(self.rng.uniform(-1, 1))
+            self._new_cruise()
         r = float(np.hypot(*self.pos_ne_m))
         if r > c.roam_radius_m:
             home_dir = math.atan2(-self.pos_ne_m[1], -self.pos_ne_m[0])
@@ -188,7 +193,7 @@ class Actor:
         assert road is not None
         if self.t_s >= self.next_turn_s:  # a new cruise speed, sometimes a hazard
             self.next_turn_s = self.t_s + float(self.rng.exponential(c.turn_interval_s))
-            self.cruise_m_s = c.speed_m_s + c.speed_spread_m_s * float(self.rng.uniform(-1, 1))
+            self._new_cruise()
             if self.rng.uniform() < 0.25:
                 self.hazard_until_s = self.t_s + 2.0
         k = road.max_curvature_ahead(self.road_s_m, 3.0 * max(self.speed_m_s, 1.0))
@@ -208,7 +213,7 @@ class Actor:
             2 * math.pi * self.t_s / c.carve_period_s)
         if self.t_s >= self.next_turn_s:
             self.next_turn_s = self.t_s + float(self.rng.exponential(c.turn_interval_s))
-            self.cruise_m_s = c.speed_m_s + c.speed_spread_m_s * float(self.rng.uniform(-1, 1))
+            self._new_cruise()
         self._change_speed(self.cruise_m_s, dt_s)
         self.pos_ne_m = self.pos_ne_m + self.speed_m_s * dt_s * np.array(
             [math.cos(self.heading_rad), math.sin(self.heading_rad)])

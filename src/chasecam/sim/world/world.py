@@ -75,9 +75,8 @@ class World:
         self.subject = next((a for a in self.actors if a.cfg.is_subject), None)
         self.trees = self._trees()
         self.t_s = 0.0
-        b = self.cfg.beacon
-        self._beacon_err = rng.standard_normal(2) * b.noise_m
-        self._glitch_dir = float(rng.uniform(0, 2 * math.pi))
+        self._beacon_err: NDArray[np.float64] | None = None  # drawn on first use
+        self._glitch_dir = 0.0
 
     def _recorded(self, cfgs: list[ActorConfig]) -> tuple[list[ActorConfig],
                                                           list[RecordedPath | None]]:
@@ -169,6 +168,9 @@ class World:
         if self.subject is None:
             return None
         b = self.cfg.beacon
+        if self._beacon_err is None:  # first use: no draws (and no change to the motion) before
+            self._beacon_err = self.rng.standard_normal(2) * b.noise_m
+            self._glitch_dir = float(self.rng.uniform(0, 2 * math.pi))
         self._beacon_err = 0.95 * self._beacon_err + math.sqrt(1 - 0.95**2) * b.noise_m * \
             self.rng.standard_normal(2)
         fix = self.subject.pos_ne_m + self._beacon_err
