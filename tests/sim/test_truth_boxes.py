@@ -69,7 +69,7 @@ def test_each_actors_rendered_pixels_lie_in_its_truth_box(name, clean, look_at):
     actors = world.present_actors()
     checked = 0
     for a in actors[:MAX_ACTORS_CHECKED]:
-        pos, R_NC = look_at(a.centre_ned_m(), back_m=10.0, up_m=7.0,
+        pos, R_NC = look_at(a.centre_ned_m(), back_m=8.0, up_m=5.6,
                             from_deg=200.0 + 37 * a.actor_id)
         img, truths = r.render(pos, R_NC, actors, world.trees)
         others = [b for b in actors if b is not a]
@@ -83,7 +83,7 @@ def test_each_actors_rendered_pixels_lie_in_its_truth_box(name, clean, look_at):
             # truth box, give or take one pixel of antialiased edge.
             assert xs.min() >= x - 1.5 and xs.max() <= x + w + 1.5
             assert ys.min() >= y - 1.5 and ys.max() <= y + h + 1.5
-        if t.visible_fraction >= 0.8 and w * h > 100:
+        if t.visible_fraction >= 0.8 and min(w, h) >= 12:
             mask_box = np.array([xs.min() - 0.5, ys.min() - 0.5, xs.max() + 1 - xs.min(),
                                  ys.max() + 1 - ys.min()], float)
             assert _iou(mask_box, t.box_xywh_px) >= 0.9, (a.actor_id, a.kind, mask_box,

@@ -71,6 +71,9 @@ def _box_normals(heading_rad: float) -> NDArray[np.float64]:
                      right, [-fwd[0], -fwd[1], 0.0]])
 
 
+_TRUNK_NORMALS = _box_normals(0.0)
+
+
 class Renderer:
     """Renders frames of a world from a camera pose.
 
@@ -158,17 +161,21 @@ class Renderer:
         lab = np.zeros((Hv, Wv), np.uint8)
         in_view = self._trees_in_view(trees or [], R_CN, t)
         # All boxes of all actors and tree trunks, projected in one batch.
-        corners, normals, bgr, owner = [], [], [], []
+        corners, normals, bgr = [], [], []
+        parts_of: dict[int, NDArray[np.int64]] = {}
+        n = 0
         for k, a in enumerate(actors):
             corners.append(a.corners_ned())
             normals.append(np.repeat(_box_normals(a.heading_rad)[None], len(a.parts), axis=0))
             bgr.extend(p.bgr for p in a.parts)
-            owner.extend([k] * len(a.parts))
-        for j, tr in enumerate(in_view):
-            corners.append(tr.trunk_corners_ned()[None])
-            normals.append(_box_normals(0.0)[None])
-            bgr.append(TRUNK_BGR)
-            owner.append(-1 - j)
+            parts_of[k] = np.arange(n, n + len(a.parts))
+            n += len(a.parts)
+        if in_view:
+            corners.append(np.array([tr.trunk_corners_ned() for tr in in_view]))
+            normals.append(np.repeat(_TRUNK_NORMALS[None], len(in_view), axis=0))
+            bgr.extend([TRUNK_BGR] * len(in_view))
+            for j in range(len(in_view)):
+                parts_of[-1 - j] = np.array([n + j])
         items: list[tuple[float, int]] = [
             (float(np.sum((a.centre_ned_m() - cam_pos_ned_m) ** 2)), k)
             for k, a in enumerate(actors)]
@@ -182,11 +189,10 @@ class Renderer:
             pts, visible, colours, ok, depth = self._faces(C, np.concatenate(normals),
                                                            np.array(bgr, float), cam_pos_ned_m,
                                                            R_CN, t)
-            owner_a = np.array(owner)
-            parts_of = {o: np.flatnonzero(owner_a == o) for o in set(owner)}
             for _, k in items:
-                idx = parts_of.get(k, np.zeros(0, int))
-                idx = idx[np.argsort(-depth[idx], kind="stable")]
+                idx = parts_of[k]
+                if len(idx) > 1:
+                    idx = idx[np.argsort(-depth[idx], kind="stable")]
                 label = min(k + 1, 254) if k >= 0 else OCCLUDER_LABEL
                 polys = self._draw_boxes(img, lab, idx, pts, visible, colours, ok, label,
                                          actors[k] if k >= 0 else None, R_CN, t)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -16,6 +17,16 @@ from chasecam.sim.world.bodies import Part, box_corners
 from chasecam.sim.world.terrain import Road, Terrain
 
 SIM_RATE_HZ = 100.0  # recorded tracks are resampled to this rate
+
+
+@lru_cache(maxsize=4096)
+def _trunk_corners(n_m: float, e_m: float, ground_m: float, height_m: float,
+                   canopy_radius_m: float, trunk_half_m: float) -> NDArray[np.float64]:
+    top = max(height_m - 1.5 * canopy_radius_m, 0.5)
+    c = box_corners((Part(trunk_half_m, trunk_half_m, 0.0, top, (0, 0, 0)),))[0]
+    out = np.stack([n_m + c[:, 0], e_m + c[:, 1], -(ground_m + c[:, 2])], axis=1)
+    out.setflags(write=False)
+    return out
 
 
 @dataclass(frozen=True)
@@ -37,10 +48,8 @@ class Tree:
 
     def trunk_corners_ned(self) -> NDArray[np.float64]:
         """The trunk box's 8 corners (see ``bodies.box_corners``), NED m, shape (8, 3)."""
-        top = max(self.height_m - 1.5 * self.canopy_radius_m, 0.5)
-        c = box_corners((Part(self.trunk_half_m, self.trunk_half_m, 0.0, top, (0, 0, 0)),))[0]
-        return np.stack([self.n_m + c[:, 0], self.e_m + c[:, 1], -(self.ground_m + c[:, 2])],
-                        axis=1)
+        return _trunk_corners(self.n_m, self.e_m, self.ground_m, self.height_m,
+                              self.canopy_radius_m, self.trunk_half_m)
 
 
 class World:

@@ -1,0 +1,96 @@
+"""Renderer benchmark (prints numbers; not a test).
+
+1. Median time of one 640×480 frame with 10 actors and trees (flat ground, ideal lens,
+   and again through a distorted lens), on one OpenCV thread.
+2. Real-time factor of rendering a 60 s scenario at 30 fps: the world is stepped at the
+   simulation rate and every frame rendered from a camera that follows the subject (no
+   vehicle or companion: this is the renderer's share of a closed-loop run).
+
+Both wall-clock and CPU (process) time are printed: the CPU figure is the steadier one on
+a shared machine. Usage: ``python benchmarks/bench_render.py [--frames N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+
+import cv2
+import numpy as np
+
+from chasecam.app.scenario import load_scenario
+from chasecam.geometry import R_NC_from_gimbal
+from chasecam.sim.config import ActorConfig, CameraConfig, TreesConfig, WorldConfig
+from chasecam.sim.render import Renderer, camera_from_config
+from chasecam.sim.world import World
+
+
+def _pose_behind(target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    pos = target + np.array([-14.0, -4.0, -11.0])
+    d = target - pos
+    return pos, R_NC_from_gimbal(math.atan2(d[1], d[0]),
+                                 math.atan2(-d[2], math.hypot(d[0], d[1])))
+
+
+def frame_times(k1: float, frames: int) -> tuple[float, float, int]:
+    """Median wall and CPU ms per frame, 10 actors among 60 trees; trees in view."""
+    cfg = WorldConfig(trees=TreesConfig(count=60, radius_m=45.0, clear_radius_m=0.0))
+    actors = [ActorConfig(start_n_m=15.0 + 2.0 * (i % 5), start_e_m=-6.0 + 3.0 * (i // 5),
+                          heading_deg=36.0 * i, is_subject=i == 0) for i in range(10)]
+    world = World(actors, np.random.default_rng(1), cfg)
+    cam_cfg = CameraConfig(k1=k1)
+    r = Renderer(camera_from_config(cam_cfg), np.random.default_rng(2), cam_cfg, cfg)
+    wall, cpu = [], []
+    in_view = 0
+    for _ in range(frames):
+        world.step(1 / 30)
+        pos, R_NC = _pose_behind(world.actors[0].centre_ned_m())
+        w0, c0 = time.perf_counter(), time.process_time()
+        _, truths = r.render(pos, R_NC, world.actors, world.trees)
+        wall.append(time.perf_counter() - w0)
+        cpu.append(time.process_time() - c0)
+        in_view = sum(t.in_image for t in truths)
+    return statistics.median(wall) * 1e3, statistics.mean(cpu) * 1e3, in_view
+
+
+def realtime_factor(name: str, seconds: float) -> tuple[float, float, int]:
+    """(wall, CPU) real-time factor of stepping and rendering ``name`` for ``seconds``."""
+    sc = load_scenario(name)
+    world = World(sc.actors, np.random.default_rng(1), sc.world)
+    r = Renderer(camera_from_config(sc.camera), np.random.default_rng(2), sc.camera, sc.world)
+    dt, fps = 0.01, sc.camera.fps
+    w0, c0 = time.perf_counter(), time.process_time()
+    frames = 0
+    t = 0.0
+    next_frame = 0.0
+    while t < seconds:
+        world.step(dt)
+        t += dt
+        if t + 1e-9 >= next_frame:
+            next_frame += 1 / fps
+            pos, R_NC = _pose_behind(world.subject.centre_ned_m())
+            r.render(pos, R_NC, world.present_actors(), world.trees, t)
+            frames += 1
+    return seconds / (time.perf_counter() - w0), seconds / (time.process_time() - c0), frames
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--frames", type=int, default=300, help="frames per timing (default 300)")
+    p.add_argument("--seconds", type=float, default=60.0, help="scenario seconds (default 60)")
+    args = p.parse_args()
+    cv2.setNumThreads(1)
+    for k1, lens in ((0.0, "ideal lens"), (-0.08, "distorted lens (k1 -0.08)")):
+        wall, cpu, seen = frame_times(k1, args.frames)
+        print(f"640x480, 10 actors ({seen} in view) + 60 trees, {lens}: median {wall:.2f} ms "
+              f"wall, mean {cpu:.2f} ms CPU per frame")
+    for name in ("walk", "trees", "crowd", "run"):
+        rt_wall, rt_cpu, frames = realtime_factor(name, args.seconds)
+        print(f"scenario {name!r}: {args.seconds:.0f} s at 30 fps ({frames} frames) rendered at "
+              f"{rt_wall:.1f}x real time wall, {rt_cpu:.1f}x CPU")
+
+
+if __name__ == "__main__":
+    main()
