@@ -1,9 +1,10 @@
 # A runner at 4–6 m/s making sharp 90° turns within 2 s, an ArUco marker on the back,
-# seen through a lens with mild barrel distortion.
+# seen through a lens with mild barrel distortion, over gently rolling hills (±3 m).
 name: run
-description: Runner at 4–6 m/s with 90° turns within 2 s; ArUco marker on the back; barrel lens.
+description: Runner at 4–6 m/s, 90° turns within 2 s, ArUco on the back, barrel lens, hills.
 duration_s: 90
 seed: 1
+world: {terrain: hills, hills_amplitude_m: 3, hills_wavelength_m: 90}
 actors:
   - {motion: runner, speed_m_s: 5.0, speed_spread_m_s: 1.0, accel_m_s2: 2.5, turn_interval_s: 6,
      turn_max_deg: 90, turn_rate_deg_s: 60, roam_radius_m: 150, start_n_m: 15, heading_deg: 20,

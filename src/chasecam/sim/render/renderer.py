@@ -364,14 +364,18 @@ class Renderer:
         side = actor.cfg.marker_size_m
         zc = 0.5 * (part.z_lo_m + part.z_hi_m)
         x = part.x_off_m - part.x_half_m - 0.005
-        ys = np.linspace(-side / 2, side / 2, n + 1)
-        zs = np.linspace(zc + side / 2, zc - side / 2, n + 1)
-        yy, zz = np.meshgrid(-ys, zs)  # seen from behind, the marker's left is the body's right
+        cell = side / n
+        # One white cell of quiet zone all round; seen from behind, the marker's left is the
+        # body's left (−y).
+        ys = np.linspace(-side / 2 - cell, side / 2 + cell, n + 3)
+        zs = np.linspace(zc + side / 2 + cell, zc - side / 2 - cell, n + 3)
+        yy, zz = np.meshgrid(ys, zs)
         grid_b = np.stack([np.full(yy.shape, x), yy, zz], axis=-1).reshape(-1, 3)
         ch, sh = math.cos(actor.heading_rad), math.sin(actor.heading_rad)
         ned = np.stack([actor.pos_ne_m[0] + ch * grid_b[:, 0] - sh * grid_b[:, 1],
                         actor.pos_ne_m[1] + sh * grid_b[:, 0] + ch * grid_b[:, 1],
                         -(actor.ground_m + grid_b[:, 2])], axis=1)
+        n += 2
         pc = ned @ R_CN.T + t
         if np.any(pc[:, 2] <= NEAR_M):
             return
@@ -379,11 +383,11 @@ class Renderer:
         px = np.stack([vc.fx_px * pc[:, 0] / pc[:, 2] + vc.cx_px,
                        vc.fy_px * pc[:, 1] / pc[:, 2] + vc.cy_px], axis=1).reshape(n + 1, n + 1, 2)
         q = np.round(px * 16).astype(np.int32)
-        cv2.fillConvexPoly(img, q[[0, 0, -1, -1], [0, -1, -1, 0]], (235, 235, 235),
-                           cv2.LINE_AA, 4)
-        for i in range(n):
-            for j in range(n):
-                if not bits[i, j]:
+        cv2.fillConvexPoly(img, np.ascontiguousarray(q[[0, 0, -1, -1], [0, -1, -1, 0]]),
+                           (235, 235, 235), cv2.LINE_AA, 4)
+        for i in range(1, n - 1):
+            for j in range(1, n - 1):
+                if not bits[i - 1, j - 1]:
                     quad = np.array([q[i, j], q[i, j + 1], q[i + 1, j + 1], q[i + 1, j]])
                     cv2.fillConvexPoly(img, quad, (20, 20, 20), cv2.LINE_AA, 4)
 
