@@ -8,7 +8,7 @@ actors:
   - {motion: skier, speed_m_s: 12.5, speed_spread_m_s: 2.5, accel_m_s2: 2.0, carve_deg: 45,
      carve_period_s: 4, turn_interval_s: 6, start_n_m: 15, shirt: red, trousers: black,
      is_subject: true}
-camera: {fps: 30, hfov_deg: 75, noise_sigma: 3.0, exposure_change: 0.25, exposure_interval_s: 5}
+camera: {fps: 30, hfov_deg: 75, noise_sigma: 3.0, exposure_change: 0.15, exposure_interval_s: 5}
 vehicle:
   params: {WPNAV_SPEED: 2000, WPNAV_ACCEL: 500}   # ≥ 1.25 × 15 m/s
 chase: {altitude_m: 15, elevation_deg: 35, lead_s: 0.8}

@@ -21,7 +21,7 @@ BASE_TILE_PX = 512
 # Material: mean BGR, fine and coarse contrast (grey levels).
 MATERIALS: dict[str, tuple[tuple[float, float, float], float, float]] = {
     "grass": ((50.0, 110.0, 60.0), 14.0, 18.0),
-    "snow": ((236.0, 232.0, 228.0), 5.0, 7.0),
+    "snow": ((214.0, 210.0, 205.0), 9.0, 12.0),
     "gravel": ((120.0, 132.0, 140.0), 22.0, 10.0),
     "asphalt": ((72.0, 72.0, 76.0), 9.0, 5.0),
 }
