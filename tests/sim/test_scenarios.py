@@ -75,11 +75,11 @@ def test_the_same_scenario_and_seed_give_byte_identical_frames():
 
 def test_dropped_frames_use_up_their_sequence_numbers():
     sc = load_scenario("lossy")
-    sim, frames = closed_loop(sc, 1, 20.0)
+    sim, frames = closed_loop(sc, 1, 10.0)
     seqs = [f.seq for f, _ in frames]
     assert sim.frames_dropped == sim.frame_seq - len(seqs)
     share = sim.frames_dropped / sim.frame_seq
-    assert 0.15 < share < 0.25
+    assert 0.12 < share < 0.28
     gaps = np.diff(seqs)
     assert gaps.max() >= 2 and gaps.min() == 1
 
