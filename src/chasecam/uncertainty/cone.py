@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from chasecam.uncertainty._linalg import (
+    RTOL_RANK,
     FloatArray,
     as_matrix,
     as_symmetric,
@@ -54,6 +55,7 @@ class NoObservationReason(enum.Enum):
     GRAZING = "grazing"  #: the ray meets the surface too obliquely for its angular σ
     NO_INTERSECTION = "no_intersection"  #: the ray never reaches the surface
     NO_CONVERGENCE = "no_convergence"  #: the terrain iteration did not settle
+    DEGENERATE = "degenerate"  #: the result would be too ill-conditioned (apex on the surface)
 
 
 @dataclass(frozen=True, slots=True)
@@ -263,7 +265,14 @@ class BearingCone:
         cov = jac @ self.ang_cov_rad2 @ jac.T + (sigma_p / n_a) ** 2 * np.outer(
             self.axis, self.axis
         )
-        return InfoGaussian.from_mean_cov(x0, symmetrise(cov))
+        cov = symmetrise(cov)
+        eig = np.linalg.eigvalsh(cov)
+        if not eig[0] > RTOL_RANK * eig[-1]:
+            return NoObservation(
+                NoObservationReason.DEGENERATE,
+                f"apex is {s0:.3g} m from the plane: the intersection is too thin to hold",
+            )
+        return InfoGaussian.from_mean_cov(x0, cov)
 
     def intersect_height_map(
         self,

@@ -23,6 +23,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from chasecam.uncertainty._linalg import (
+    RTOL_RANK,
     FloatArray,
     as_matrix,
     as_symmetric,
@@ -79,12 +80,20 @@ class InfoGaussian:
     def from_mean_cov(cls, mean: ArrayLike, cov: ArrayLike) -> InfoGaussian:
         """Build from mean (k,) and positive-definite covariance (k, k).
 
-        Raises ``ValueError`` if ``cov`` is not positive definite (a degenerate
-        covariance means *perfect* knowledge along some axis, which information form
-        cannot hold; for *no* knowledge use :meth:`from_mean_info` with singular A).
+        Raises ``ValueError`` if ``cov`` is not positive definite, counting a condition
+        number above 1/``RTOL_RANK`` (1e10) as singular so that the result is always
+        :meth:`is_proper`. A degenerate covariance means *perfect* knowledge along some
+        axis, which information form cannot hold; for *no* knowledge use
+        :meth:`from_mean_info` with a singular A.
         """
         cov_ = as_symmetric(cov, "cov")
         mean_ = as_vector(mean, "mean", cov_.shape[0])
+        eig = np.linalg.eigvalsh(cov_)
+        if not eig[0] > RTOL_RANK * eig[-1]:
+            raise ValueError(
+                f"cov is not positive definite or too ill-conditioned to invert "
+                f"(eigenvalues {eig[0]:.3g} … {eig[-1]:.3g})"
+            )
         try:
             chol = np.linalg.cholesky(cov_)
         except np.linalg.LinAlgError:

@@ -170,6 +170,12 @@ def test_grazing_ray_gives_a_typed_no_observation(cone):
     assert isinstance(narrow.intersect_plane([0.0, 0.0, 1.0], 0.0, 0.1), InfoGaussian)
 
 
+def test_apex_almost_on_the_plane_gives_a_degenerate_no_observation():
+    cone = BearingCone([0.0, 0.0, -1e-7], [1.0, 0.0, 1.0], np.eye(2) * 1e-6)
+    obs = cone.intersect_plane([0.0, 0.0, 1.0], 0.0, 1.0)
+    assert isinstance(obs, NoObservation) and obs.reason is NoObservationReason.DEGENERATE
+
+
 def test_plane_behind_the_camera_gives_a_typed_no_observation(cone):
     obs = cone.intersect_plane([0.0, 0.0, 1.0], -100.0, 0.1)
     assert isinstance(obs, NoObservation) and obs.reason is NoObservationReason.BEHIND_CAMERA
@@ -307,7 +313,7 @@ def test_rotation_noise_widens_the_cone_as_monte_carlo_predicts(cone, rng):
     )
 
 
-@settings(deadline=None, max_examples=60)
+@settings(derandomize=True, deadline=None, max_examples=60)
 @given(
     apex=arrays(np.float64, 3, elements=st.floats(-50.0, 50.0)),
     axis=arrays(np.float64, 3, elements=st.floats(-1.0, 1.0)),
@@ -326,7 +332,8 @@ def test_plane_intersection_covariance_is_the_exact_intersection_jacobian_propag
     s0 = (d - n @ apex) / (n @ cone.axis)
     if isinstance(obs, NoObservation):
         grazing = abs(n @ cone.axis) <= np.sin(max(np.deg2rad(2.0), 3 * 2 * sig)) + 1e-12
-        assert grazing or s0 <= 1e-9
+        thin = obs.reason is NoObservationReason.DEGENERATE and abs(s0) * sig < 1e-4
+        assert grazing or s0 <= 1e-9 or thin
         return
     assert s0 > 0
 

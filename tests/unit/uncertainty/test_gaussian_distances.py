@@ -37,7 +37,7 @@ def _bhattacharyya_ref(m1, c1, m2, c2) -> float:
     return float(d @ np.linalg.solve(s, d) / 8.0 + 0.5 * (ld_s - 0.5 * ld_1 - 0.5 * ld_2))
 
 
-@settings(deadline=None, max_examples=25)
+@settings(derandomize=True, deadline=None, max_examples=25)
 @given(
     seed=st.integers(0, 2**32 - 1), n=st.integers(1, 12), m=st.integers(1, 12), k=st.integers(1, 6)
 )

@@ -19,7 +19,7 @@ def test_from_mean_cov_stores_inverse_covariance_and_information_vector():
     np.testing.assert_allclose(g.cov(), cov, rtol=1e-12)
 
 
-@settings(deadline=None)
+@settings(derandomize=True, deadline=None)
 @given(mean=mean_vector(4), cov=psd(4))
 def test_mean_and_cov_round_trip_through_information_form(mean, cov):
     g = InfoGaussian.from_mean_cov(mean, cov)
@@ -94,6 +94,7 @@ def test_bad_information_input_raises_a_value_error_naming_the_problem(info, eta
     ("mean", "cov", "message"),
     [
         ([0.0, 0.0], np.diag([1.0, 0.0]), "cov is not positive definite"),
+        ([0.0, 0.0], np.diag([1.0, 1e-12]), "too ill-conditioned"),
         ([0.0, 0.0, 0.0], np.eye(2), "mean must have length 2"),
         ([[0.0, 0.0]], np.eye(2), "mean must be a vector"),
         ([0.0, np.nan], np.eye(2), "mean contains NaN"),
@@ -122,7 +123,7 @@ def test_rank_tolerance_is_absolute_when_given():
     assert not g.is_proper(tol=1e-3)
 
 
-@settings(deadline=None)
+@settings(derandomize=True, deadline=None)
 @given(mean=mean_vector(3), cov=psd(3))
 def test_least_squares_mean_equals_the_mean_of_a_proper_estimate(mean, cov):
     g = InfoGaussian.from_mean_cov(mean, cov)

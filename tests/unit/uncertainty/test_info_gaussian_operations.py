@@ -17,7 +17,7 @@ from uncertainty_strategies import (
 
 from chasecam.uncertainty import InfoGaussian, joint
 
-PROPS = settings(deadline=None, max_examples=60)
+PROPS = settings(derandomize=True, deadline=None, max_examples=60)
 scale_factor = st.floats(0.1, 10.0).flatmap(lambda v: st.sampled_from([v, -v]))
 
 

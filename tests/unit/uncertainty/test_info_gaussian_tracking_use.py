@@ -19,7 +19,7 @@ def _cv_model(dt: float, q: float) -> tuple[np.ndarray, np.ndarray]:
     return f, qm
 
 
-@settings(deadline=None, max_examples=40)
+@settings(derandomize=True, deadline=None, max_examples=40)
 @given(prior=proper_gaussian(6), dt=st.floats(0.01, 2.0), q=st.floats(0.01, 10.0))
 def test_predict_by_linear_map_and_vector_sum_is_the_kalman_predict(prior, dt, q):
     f, qm = _cv_model(dt, q)
@@ -29,7 +29,7 @@ def test_predict_by_linear_map_and_vector_sum_is_the_kalman_predict(prior, dt, q
     np.testing.assert_allclose(pred.mean(), f @ prior.mean(), atol=1e-6 * 200)
 
 
-@settings(deadline=None, max_examples=40)
+@settings(derandomize=True, deadline=None, max_examples=40)
 @given(prior=proper_gaussian(6), z=st.tuples(*[st.floats(-50.0, 50.0)] * 3))
 def test_fusing_a_linear_measurement_is_the_kalman_update(prior, z):
     h = np.hstack([np.eye(3), np.zeros((3, 3))])

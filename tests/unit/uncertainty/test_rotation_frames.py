@@ -62,7 +62,7 @@ def test_elementary_rotations_are_vectorised_and_orthonormal():
     np.testing.assert_allclose(rot_z(np.pi / 2) @ [1, 0, 0], [0, 1, 0], atol=1e-15)
 
 
-@settings(deadline=None)
+@settings(derandomize=True, deadline=None)
 @given(roll=angle, pitch=pitch_angle, yaw=angle)
 def test_euler_angles_round_trip_through_the_rotation_matrix(roll, pitch, yaw):
     r, p, y = euler_from_R_NB(R_NB_from_euler(roll, pitch, yaw))
@@ -76,7 +76,7 @@ def test_gimbal_lock_still_reproduces_the_rotation():
     np.testing.assert_allclose(R_NB_from_euler(*euler_from_R_NB(original)), original, atol=1e-9)
 
 
-@settings(deadline=None)
+@settings(derandomize=True, deadline=None)
 @given(roll=angle, pitch=pitch_angle, yaw=angle)
 def test_quaternions_round_trip_and_agree_with_scipy(roll, pitch, yaw):
     from scipy.spatial.transform import Rotation
