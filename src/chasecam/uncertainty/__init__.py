@@ -8,7 +8,11 @@ rotation and geodetic helpers with DESIGN §2 frame names. Depends on numpy, sci
 pymap3d only; nothing else in chasecam is imported here.
 """
 
-from chasecam.uncertainty.bearing import bearing_from_image_point, bearing_from_pixel
+from chasecam.uncertainty.bearing import (
+    bearing_from_image_point,
+    bearing_from_pixel,
+    triangulate,
+)
 from chasecam.uncertainty.cone import (
     BearingCone,
     NoObservation,
@@ -79,4 +83,5 @@ __all__ = [
     "rot_y",
     "rot_z",
     "stack_moments",
+    "triangulate",
 ]

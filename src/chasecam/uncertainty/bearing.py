@@ -16,11 +16,14 @@ attitude, gimbal and calibration errors are added afterwards with
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import ArrayLike
 
 from chasecam.uncertainty._linalg import FloatArray, as_matrix, as_symmetric, as_vector
-from chasecam.uncertainty.cone import BearingCone
+from chasecam.uncertainty.cone import BearingCone, NoObservation, NoObservationReason
+from chasecam.uncertainty.gaussian import InfoGaussian, SingularInformationError
 
 
 def bearing_from_image_point(
@@ -76,6 +79,61 @@ def bearing_from_pixel(
     xy = np.linalg.solve(k, np.array([uv[0], uv[1], 1.0]))[:2]
     k2_inv = np.linalg.inv(k[:2, :2])
     return bearing_from_image_point(apex_m, R_NC, xy, k2_inv @ cov_px @ k2_inv.T)
+
+
+def triangulate(
+    cones: Sequence[BearingCone],
+    prior: InfoGaussian | None = None,
+    max_iter: int = 20,
+    tol_m: float = 1e-6,
+) -> InfoGaussian | NoObservation:
+    """Fuse bearings from several viewpoints (stereo, several drones) into a 3-D estimate.
+
+    Each cone is linearised at the range of the current estimate along its axis
+    (:meth:`BearingCone.at_range`) and the slices are fused, A = Σ Aᵢ (+ A_prior),
+    η = Σ ηᵢ (+ η_prior), until the estimate moves less than ``tol_m``. The start is the
+    same fusion with every slice at unit range (the weighted closest point of the axes).
+
+    Returns NO_INTERSECTION when the bearings are parallel (and there is no prior to
+    break the tie) and BEHIND_CAMERA when the estimate falls behind one of the cameras.
+    """
+    if not cones or (len(cones) < 2 and prior is None):
+        raise ValueError("triangulate needs two or more cones, or one cone and a prior")
+    base = InfoGaussian.vacuous(3) if prior is None else prior
+    if base.dim != 3:
+        raise ValueError(f"prior must be 3-D; got dim {base.dim}")
+
+    def fused_at(ranges: list[float]) -> InfoGaussian:
+        est = base
+        for cone, r in zip(cones, ranges, strict=True):
+            est = est.fuse(cone.at_range(r))
+        return est
+
+    est = fused_at([1.0] * len(cones))
+    try:
+        point = est.mean()
+    except SingularInformationError:
+        return NoObservation(NoObservationReason.NO_INTERSECTION, "the bearings are parallel")
+    for _ in range(max_iter):
+        ranges = [float(c.axis @ (point - c.apex_m)) for c in cones]
+        if min(ranges) <= 0.0:
+            return NoObservation(
+                NoObservationReason.BEHIND_CAMERA, f"estimate is {min(ranges):.3g} m along a ray"
+            )
+        est = fused_at(ranges)
+        try:
+            new_point = est.mean()
+        except SingularInformationError:
+            return NoObservation(
+                NoObservationReason.DEGENERATE, f"ranges {ranges} too unequal to combine"
+            )
+        moved = float(np.linalg.norm(new_point - point))
+        point = new_point
+        if moved < tol_m:
+            return est
+    return NoObservation(
+        NoObservationReason.NO_CONVERGENCE, f"triangulation did not settle in {max_iter}"
+    )
 
 
 def _image_aligned_basis(axis_c: FloatArray) -> FloatArray:

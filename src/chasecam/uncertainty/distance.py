@@ -108,7 +108,8 @@ def stack_moments(gaussians: Sequence[InfoGaussian]) -> tuple[FloatArray, FloatA
     """Means (N, k) and covariances (N, k, k) of proper estimates, for the batched functions."""
     if not gaussians:
         raise ValueError("need at least one Gaussian")
-    return np.stack([g.mean() for g in gaussians]), np.stack([g.cov() for g in gaussians])
+    means, covs = zip(*(g.moments() for g in gaussians), strict=True)
+    return np.stack(means), np.stack(covs)
 
 
 def nees(estimate_mean: ArrayLike, estimate_cov: ArrayLike, truth: ArrayLike) -> FloatArray:

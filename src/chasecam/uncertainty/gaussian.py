@@ -202,6 +202,12 @@ class InfoGaussian:
         chol = self._proper_cholesky()
         return symmetrise(scipy.linalg.cho_solve((chol, True), np.eye(self.dim)))
 
+    def moments(self) -> tuple[FloatArray, FloatArray]:
+        """Mean (k,) and covariance (k, k) from one factorisation; raises if singular."""
+        chol = self._proper_cholesky()
+        cov = symmetrise(scipy.linalg.cho_solve((chol, True), np.eye(self.dim)))
+        return cov @ self.eta, cov
+
     def mahalanobis_sq(self, points: ArrayLike) -> FloatArray:
         """Squared Mahalanobis distance (x − μ)ᵀ A (x − μ) of points (..., k); A may be singular."""
         x = np.asarray(points, dtype=np.float64)

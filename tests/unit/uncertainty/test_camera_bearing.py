@@ -6,7 +6,18 @@ import numpy as np
 import pytest
 from uncertainty_strategies import rel_frobenius
 
-from chasecam.uncertainty import R_NC, R_NB_from_euler, bearing_from_image_point, bearing_from_pixel
+from chasecam.uncertainty import (
+    R_NC,
+    BearingCone,
+    InfoGaussian,
+    NoObservation,
+    NoObservationReason,
+    R_NB_from_euler,
+    bearing_from_image_point,
+    bearing_from_pixel,
+    nees,
+    triangulate,
+)
 
 K = np.array([[500.0, 0.0, 320.0], [0.0, 480.0, 240.0], [0.0, 0.0, 1.0]])
 APEX = np.array([5.0, -3.0, -30.0])
@@ -61,3 +72,55 @@ def test_bad_intrinsics_are_rejected(k, message):
 def test_non_rotation_camera_attitude_is_rejected():
     with pytest.raises(ValueError, match="R_NC must be a rotation"):
         bearing_from_image_point(APEX, 2 * np.eye(3), [0.0, 0.0], np.eye(2) * 1e-6)
+
+
+def _noisy_bearing(truth, apex, sigma_rad, rng):
+    exact = BearingCone(apex, truth - apex, np.eye(2))
+    seen = exact.axis + exact.basis @ rng.normal(0.0, sigma_rad, 2)
+    return BearingCone(apex, seen, sigma_rad**2 * np.eye(2))
+
+
+CAMS = [np.array([0.0, 0.0, -20.0]), np.array([30.0, -10.0, -25.0]), np.array([5.0, 40.0, -15.0])]
+
+
+def test_noiseless_bearings_triangulate_to_the_point_they_see():
+    truth = np.array([20.0, 15.0, -1.5])
+    cones = [BearingCone(c, truth - c, np.eye(2) * 1e-4) for c in CAMS]
+    est = triangulate(cones)
+    assert isinstance(est, InfoGaussian)
+    np.testing.assert_allclose(est.mean(), truth, atol=1e-6)
+
+
+def test_triangulated_estimates_of_noisy_bearings_have_nees_near_three():
+    rng = np.random.default_rng(21)
+    truth = np.array([20.0, 15.0, -1.5])
+    means, covs = [], []
+    for _ in range(1000):
+        est = triangulate([_noisy_bearing(truth, c, 0.01, rng) for c in CAMS[:2]])
+        assert isinstance(est, InfoGaussian)
+        means.append(est.mean())
+        covs.append(est.cov())
+    values = nees(np.array(means), np.array(covs), np.broadcast_to(truth, (1000, 3)))
+    assert 2.75 < float(np.mean(values)) < 3.25
+
+
+def test_parallel_bearings_do_not_triangulate_without_a_prior():
+    cones = [BearingCone([0.0, y, -20.0], [1.0, 0.0, 0.0], np.eye(2) * 1e-4) for y in (0.0, 5.0)]
+    obs = triangulate(cones)
+    assert isinstance(obs, NoObservation) and obs.reason is NoObservationReason.NO_INTERSECTION
+    prior = InfoGaussian.from_mean_cov([50.0, 2.5, -20.0], np.eye(3) * 100.0)
+    assert isinstance(triangulate(cones, prior=prior), InfoGaussian)
+
+
+def test_bearings_that_meet_behind_a_camera_give_no_observation():
+    cones = [
+        BearingCone([0.0, 0.0, 0.0], [1.0, 1.0, 0.0], np.eye(2) * 1e-4),
+        BearingCone([10.0, 0.0, 0.0], [1.0, -1.0, 0.0], np.eye(2) * 1e-4),
+    ]
+    obs = triangulate(cones)
+    assert isinstance(obs, NoObservation) and obs.reason is NoObservationReason.BEHIND_CAMERA
+
+
+def test_triangulate_needs_two_views_or_a_prior():
+    with pytest.raises(ValueError, match="two or more cones"):
+        triangulate([BearingCone(APEX, [1.0, 0.0, 0.0], np.eye(2) * 1e-4)])

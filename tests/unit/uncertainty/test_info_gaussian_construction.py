@@ -26,6 +26,9 @@ def test_mean_and_cov_round_trip_through_information_form(mean, cov):
     np.testing.assert_allclose(g.mean(), mean, atol=1e-7 * (1 + np.abs(mean).max()))
     np.testing.assert_allclose(g.cov(), cov, atol=1e-8 * np.abs(cov).max())
     assert g.is_proper() and g.rank() == 4 and g.nullspace().shape == (4, 0)
+    m, c = g.moments()
+    np.testing.assert_allclose(m, g.mean(), atol=1e-7 * (1 + np.abs(mean).max()))
+    np.testing.assert_allclose(c, g.cov(), atol=1e-12 * np.abs(cov).max())
 
 
 def test_vacuous_estimate_has_rank_zero_and_no_mean():
