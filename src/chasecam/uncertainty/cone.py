@@ -42,7 +42,7 @@ from chasecam.uncertainty._linalg import (
     as_vector,
     symmetrise,
 )
-from chasecam.uncertainty.gaussian import InfoGaussian, _make
+from chasecam.uncertainty.gaussian import InfoGaussian, SingularInformationError, _make
 
 HeightFn = Callable[[float, float], float]
 GradientFn = Callable[[float, float], tuple[float, float]]
@@ -340,11 +340,13 @@ class BearingCone:
         The cone is linearised (:meth:`at_range`) at the range of the estimate's mean
         projected on the axis, fused (A = A_cone + A_e, η = η_cone + η_e), and
         relinearised at the fused mean's range until that moves less than ``tol_m``.
-        Returns BEHIND_CAMERA if the estimate lies behind the apex.
+        Returns BEHIND_CAMERA if the estimate lies behind the apex. The indefinite
+        :attr:`quadratic_form` is *not* added to the ellipsoid's information: that
+        would subtract information along the axis, while a bearing carries none there.
         """
         if ellipsoid.dim != 3:
             raise ValueError(f"ellipsoid must be 3-D; got dim {ellipsoid.dim}")
-        point = ellipsoid.mean() if ellipsoid.is_proper() else ellipsoid.mean_lstsq()
+        point = _point_of(ellipsoid)
         r = float(self.axis @ (point - self.apex_m))
         fused = ellipsoid
         for _ in range(max_iter):
@@ -353,7 +355,7 @@ class BearingCone:
                     NoObservationReason.BEHIND_CAMERA, f"estimate is {r:.3g} m along the ray"
                 )
             fused = self.at_range(r).fuse(ellipsoid)
-            point = fused.mean() if fused.is_proper() else fused.mean_lstsq()
+            point = _point_of(fused)
             r_new = float(self.axis @ (point - self.apex_m))
             if abs(r_new - r) < tol_m:
                 break
@@ -369,6 +371,14 @@ def density_axis_normalised(cone: BearingCone, points: ArrayLike) -> FloatArray:
 def density_section_normalised(cone: BearingCone, points: ArrayLike) -> FloatArray:
     """Cone density integrating to 1 over each cross-section (thesis Fig. 3c)."""
     return cone.density(points, "section")
+
+
+def _point_of(estimate: InfoGaussian) -> FloatArray:
+    """The mean of a proper estimate, else the minimum-norm point of its valley."""
+    try:
+        return estimate.mean()
+    except SingularInformationError:
+        return estimate.mean_lstsq()
 
 
 def _perpendicular_basis(axis: FloatArray) -> FloatArray:

@@ -202,3 +202,11 @@ def test_pairs_of_very_different_scale_are_each_judged_on_their_own_scale():
     d = mahalanobis_sq_matrix(means, covs, means, covs)
     np.testing.assert_allclose(np.diag(d), 0.0)
     assert d[0, 1] == pytest.approx(1.0 / (1e-14 + 1e6))
+
+
+def test_empty_sets_give_empty_matrices_for_a_tracker_with_no_tracks():
+    two = np.stack([np.eye(3)] * 2)
+    none_m, none_c = np.zeros((0, 3)), np.zeros((0, 3, 3))
+    assert bhattacharyya_matrix(none_m, none_c, np.zeros((2, 3)), two).shape == (0, 2)
+    assert mahalanobis_sq_matrix(np.zeros((2, 3)), two, none_m, none_c).shape == (2, 0)
+    assert nees(none_m, none_c, none_m).shape == (0,)
