@@ -111,6 +111,10 @@ class BearingCone:
         basis.setflags(write=False)
         object.__setattr__(self, "perp_basis", basis)
 
+    def __reduce__(self) -> tuple[object, tuple[FloatArray, ...]]:
+        # rebuild through the checked constructor so unpickled arrays are read-only again
+        return (BearingCone, (self.apex_m, self.axis, self.ang_cov_rad2, self.basis))
+
     # ------------------------------------------------------------ the hyperbolic form
     @property
     def basis(self) -> FloatArray:

@@ -403,6 +403,10 @@ class InfoGaussian:
     def __repr__(self) -> str:
         return f"InfoGaussian(dim={self.dim}, rank={self.rank()})"
 
+    def __reduce__(self) -> tuple[object, tuple[FloatArray, FloatArray]]:
+        # rebuild through _make so unpickled arrays are read-only again
+        return (_make, (np.array(self.info), np.array(self.eta)))
+
 
 def joint(parts: Sequence[InfoGaussian]) -> InfoGaussian:
     """Joint distribution of independent estimates: block-diagonal A, stacked η."""

@@ -136,3 +136,16 @@ def test_least_squares_mean_equals_the_mean_of_a_proper_estimate(mean, cov):
 def test_scale_factors_of_the_wrong_length_are_rejected():
     with pytest.raises(ValueError, match="scale factors must have length 3"):
         InfoGaussian.vacuous(3).scale([1.0, 2.0])
+
+
+def test_pickling_round_trips_and_keeps_arrays_read_only():
+    import pickle
+
+    from chasecam.uncertainty import BearingCone
+
+    g = pickle.loads(pickle.dumps(InfoGaussian.from_mean_cov([1.0, 2.0], np.diag([1.0, 4.0]))))
+    np.testing.assert_allclose(g.mean(), [1.0, 2.0])
+    assert not g.info.flags.writeable and not g.eta.flags.writeable
+    cone = pickle.loads(pickle.dumps(BearingCone([0.0, 0.0, 0.0], [0.0, 0.0, 2.0], np.eye(2))))
+    np.testing.assert_allclose(cone.axis, [0.0, 0.0, 1.0])
+    assert not cone.axis.flags.writeable
