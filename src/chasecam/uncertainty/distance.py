@@ -38,7 +38,7 @@ def mahalanobis_sq_matrix(
     means_b : (M, k) means;  covs_b : (M, k, k) positive-definite covariances.
     """
     ma, ca, mb, cb = _check_sets(means_a, covs_a, means_b, covs_b)
-    quad, _ = _pair_quad_logdet(ma, ca, mb, cb, weight=1.0)
+    quad, _ = _chol_quad_logdet(_pair_sum(ca, cb), _pair_diff(ma, mb), need_logdet=False)
     return quad
 
 
@@ -47,12 +47,19 @@ def bhattacharyya_matrix(
 ) -> FloatArray:
     """Bhattacharyya distances between every pair, shape (N, M); arguments as above."""
     ma, ca, mb, cb = _check_sets(means_a, covs_a, means_b, covs_b)
-    # S = (Σᵢ + Σⱼ)/2;  quad = δᵀ S⁻¹ δ;  logdet_s = ln det S
-    quad, logdet_s = _pair_quad_logdet(ma, ca, mb, cb, weight=0.5)
+    k = ma.shape[1]
     logdet_a = _logdet_stack(ca, "covs_a")
     logdet_b = _logdet_stack(cb, "covs_b")
+    # factorise T = Σᵢ + Σⱼ = 2S:  δᵀS⁻¹δ = 2 δᵀT⁻¹δ,  ln det S = ln det T − k ln 2
+    quad_t, logdet_t = _chol_quad_logdet(_pair_sum(ca, cb), _pair_diff(ma, mb))
     # D = ⅛ δᵀS⁻¹δ + ½ (ln det S − ½ ln det Σᵢ − ½ ln det Σⱼ)
-    return 0.125 * quad + 0.5 * (logdet_s - 0.5 * logdet_a[:, None] - 0.5 * logdet_b[None, :])
+    #   = ¼ δᵀT⁻¹δ + ½ ln det T − ¼ ln det Σᵢ − ¼ ln det Σⱼ − (k/2) ln 2
+    quad_t *= 0.25
+    logdet_t *= 0.5
+    quad_t += logdet_t
+    quad_t -= (0.25 * logdet_a + 0.5 * k * np.log(2.0))[:, None]
+    quad_t -= (0.25 * logdet_b)[None, :]
+    return quad_t
 
 
 def bhattacharyya(a: InfoGaussian, b: InfoGaussian) -> float:
@@ -82,16 +89,15 @@ def mahalanobis_sq_matrix_info(
     points_b, infos_b : (M, k), (M, k, k) likewise.
     """
     pa, ia, pb, ib = _check_sets(points_a, infos_a, points_b, infos_b)
-    ia_t = np.moveaxis(ia, 0, -1)
-    ib_t = np.moveaxis(ib, 0, -1)
-    delta = pa.T[:, :, None] - pb.T[:, None, :]
+    delta = _pair_diff(pa, pb)
     # w = Aᵢ δ
-    w = np.einsum("rcn,cnm->rnm", ia_t, delta)
+    w = np.ascontiguousarray(np.einsum("nrc,cnm->rnm", ia, delta))
     # δᵀ Aᵢ δ
     quad_a = np.einsum("rnm,rnm->nm", delta, w)
-    pair = ia_t[:, :, :, None] + ib_t[:, :, None, :]
     # wᵀ (Aᵢ + Aⱼ)⁻¹ w
-    quad_s, _ = _chol_quad_logdet(pair, w, what="a pair's summed information Aᵢ + Aⱼ")
+    quad_s, _ = _chol_quad_logdet(
+        _pair_sum(ia, ib), w, need_logdet=False, what="a pair's summed information Aᵢ + Aⱼ"
+    )
     return np.maximum(quad_a - quad_s, 0.0)
 
 
@@ -133,7 +139,8 @@ def nees(estimate_mean: ArrayLike, estimate_cov: ArrayLike, truth: ArrayLike) ->
     if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(tru))):
         raise ValueError("estimate_mean or truth contains NaN or inf")
     # (k, k, N) and (k, N) copies, factorised in place
-    quad, _ = _chol_quad_logdet(np.moveaxis(cov, 0, -1).copy(), (tru - mean).T.copy())
+    rows, cols = np.tril_indices(mean.shape[1])
+    quad, _ = _chol_quad_logdet(cov[:, rows, cols].T.copy(), (tru - mean).T.copy(), False)
     return quad
 
 
@@ -163,69 +170,77 @@ def is_nees_consistent(nees_values: ArrayLike, dim: int, prob: float = 0.95) -> 
 
 
 # ------------------------------------------------------------------------ internals
-def _pair_quad_logdet(
-    ma: FloatArray, ca: FloatArray, mb: FloatArray, cb: FloatArray, weight: float
-) -> tuple[FloatArray, FloatArray]:
-    """δᵀS⁻¹δ and ln det S for S = weight·(Σᵢ + Σⱼ), all pairs, each (N, M)."""
-    k = ma.shape[1]
-    # S laid out (k, k, N, M) and δ as (k, N, M): one broadcast each, then factorised in place
-    ca_t = np.moveaxis(ca, 0, -1)
-    cb_t = np.moveaxis(cb, 0, -1)
-    pair = ca_t[:, :, :, None] + cb_t[:, :, None, :]
-    delta = ma.T[:, :, None] - mb.T[:, None, :]
-    # factorise Σᵢ + Σⱼ; then δᵀ(wS)⁻¹δ = δᵀS⁻¹δ / w and ln det(wS) = ln det S + k ln w
-    quad, logdet = _chol_quad_logdet(pair, delta)
-    return quad / weight, logdet + k * np.log(weight)
+def _pair_sum(ca: FloatArray, cb: FloatArray) -> FloatArray:
+    """Lower triangles of Σᵢ + Σⱼ for all pairs, packed row-major: (k(k+1)/2, N, M)."""
+    rows, cols = np.tril_indices(ca.shape[1])
+    # contiguous (entries, N) inputs so that the result is C-ordered (entry, N, M)
+    low_a = np.ascontiguousarray(ca[:, rows, cols].T)
+    low_b = np.ascontiguousarray(cb[:, rows, cols].T)
+    return low_a[:, :, None] + low_b[:, None, :]
+
+
+def _pair_diff(ma: FloatArray, mb: FloatArray) -> FloatArray:
+    """δ = μᵢ − μⱼ for all pairs, (k, N, M)."""
+    return np.ascontiguousarray(ma.T)[:, :, None] - np.ascontiguousarray(mb.T)[:, None, :]
 
 
 def _chol_quad_logdet(
-    pair: FloatArray, delta: FloatArray, what: str = "a pair covariance"
-) -> tuple[FloatArray, FloatArray]:
-    """Batched element-wise Cholesky S = L Lᵀ, returning (δᵀS⁻¹δ, ln det S).
+    packed: FloatArray,
+    delta: FloatArray,
+    need_logdet: bool = True,
+    what: str = "a pair covariance",
+) -> tuple[FloatArray, FloatArray | None]:
+    """Batched element-wise Cholesky S = L Lᵀ, returning (δᵀS⁻¹δ, ln det S or None).
 
-    ``pair`` (k, k, *batch) holds S and is overwritten with L in its lower triangle;
-    ``delta`` (k, *batch) is overwritten with y = L⁻¹δ. Loops run over the k(k+1)/2
-    matrix entries only; every operation covers the whole batch, in place, so the
-    cost is a few dozen array passes and no per-pair Python work.
+    ``packed`` (k(k+1)/2, *batch) holds the lower triangle of S row by row, entry (i, j)
+    at i(i+1)/2 + j, and is overwritten with L; ``delta`` (k, *batch) is overwritten
+    with y = L⁻¹δ. Loops run over the k(k+1)/2 entries only; every operation covers
+    the whole batch, in place, so the cost is a few dozen array passes and no per-pair
+    Python work.
     """
     k = delta.shape[0]
-    tmp = np.empty(delta.shape[1:])
-    inv_l = np.empty(delta.shape[1:])
-    quad = np.zeros(delta.shape[1:])
-    det = np.ones(delta.shape[1:])
+    low = [[packed[i * (i + 1) // 2 + j] for j in range(i + 1)] for i in range(k)]
+    shape = delta.shape[1:]
+    tmp = np.empty(shape)
+    inv_l = np.empty(shape)
+    quad = np.zeros(shape)
+    det = np.ones(shape) if need_logdet else None
     for j in range(k):
         # L_jj² = S_jj − Σ_{p<j} L_jp²
-        l_jj = pair[j, j]
+        l_jj = low[j][j]
         np.multiply(l_jj, 1e-12, out=inv_l)
         for p in range(j):
-            np.multiply(pair[j, p], pair[j, p], out=tmp)
+            np.multiply(low[j][p], low[j][p], out=tmp)
             l_jj -= tmp
         # a pivot lost to round-off (below 1e-12 of S_jj) means S is singular, not small
         if not np.all(l_jj > inv_l):
             raise ValueError(f"{what} is singular or not positive definite")
         # det S = Π L_jj²
-        det *= l_jj
+        if det is not None:
+            det *= l_jj
         np.sqrt(l_jj, out=l_jj)
         np.divide(1.0, l_jj, out=inv_l)
         # L_ij = (S_ij − Σ_{p<j} L_ip L_jp) / L_jj,  i > j
         for i in range(j + 1, k):
             for p in range(j):
-                np.multiply(pair[i, p], pair[j, p], out=tmp)
-                pair[i, j] -= tmp
-            pair[i, j] *= inv_l
+                np.multiply(low[i][p], low[j][p], out=tmp)
+                low[i][j] -= tmp
+            low[i][j] *= inv_l
         # forward substitution L y = δ:  y_j = (δ_j − Σ_{p<j} L_jp y_p) / L_jj
         for p in range(j):
-            np.multiply(pair[j, p], delta[p], out=tmp)
+            np.multiply(low[j][p], delta[p], out=tmp)
             delta[j] -= tmp
         delta[j] *= inv_l
         # δᵀ S⁻¹ δ = |y|²
         np.multiply(delta[j], delta[j], out=tmp)
         quad += tmp
+    if det is None:
+        return quad, None
     # ln det S = Σ ln L_jj²: one log of the product unless that under/overflows
     with np.errstate(over="ignore", under="ignore", divide="ignore"):
-        logdet = np.log(det)
+        logdet = np.log(det, out=det)
     if not np.all(np.isfinite(logdet)):
-        logdet = 2.0 * np.sum(np.log(np.stack([pair[j, j] for j in range(k)])), axis=0)
+        logdet = 2.0 * np.sum(np.log(np.stack([low[j][j] for j in range(k)])), axis=0)
     return quad, logdet
 
 
@@ -270,7 +285,8 @@ def _check_cov_stack(covs: ArrayLike, name: str, n: int, k: int) -> FloatArray:
     bad = np.flatnonzero(asym > RTOL_SYMMETRY * scale)
     if bad.size:
         raise ValueError(f"{name}[{int(bad[0])}] is not symmetric")
-    return 0.5 * (arr + np.swapaxes(arr, 1, 2))
+    # only the lower triangle is read from here on, so no symmetrised copy is needed
+    return arr
 
 
 def _check_prob(prob: float) -> None:
