@@ -52,6 +52,7 @@ def bhattacharyya_matrix(
     logdet_b = _logdet_stack(cb, "covs_b")
     # factorise T = Σᵢ + Σⱼ = 2S:  δᵀS⁻¹δ = 2 δᵀT⁻¹δ,  ln det S = ln det T − k ln 2
     quad_t, logdet_t = _chol_quad_logdet(_pair_sum(ca, cb), _pair_diff(ma, mb))
+    assert logdet_t is not None  # requested above
     # D = ⅛ δᵀS⁻¹δ + ½ (ln det S − ½ ln det Σᵢ − ½ ln det Σⱼ)
     #   = ¼ δᵀT⁻¹δ + ½ ln det T − ¼ ln det Σᵢ − ¼ ln det Σⱼ − (k/2) ln 2
     quad_t *= 0.25
