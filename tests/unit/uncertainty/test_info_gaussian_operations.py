@@ -15,7 +15,7 @@ from uncertainty_strategies import (
     singular_gaussian,
 )
 
-from chasecam.uncertainty import InfoGaussian, joint
+from chasecam.uncertainty import InfoGaussian, covariance_intersection_weight, joint
 
 PROPS = settings(derandomize=True, deadline=None, max_examples=60)
 scale_factor = st.floats(0.1, 10.0).flatmap(lambda v: st.sampled_from([v, -v]))
@@ -324,3 +324,16 @@ def test_joint_is_block_diagonal_and_marginals_recover_the_parts():
     assert j.dim == 3
     np.testing.assert_allclose(j.marginal([1, 2]).cov(), b.cov(), rtol=1e-12)
     np.testing.assert_allclose(j.marginal([0]).mean(), a.mean(), rtol=1e-12)
+
+
+@pytest.mark.parametrize("criterion", ["det", "trace"])
+def test_covariance_intersection_picks_the_dominant_estimate_at_the_end_point(criterion):
+    a = np.diag([4.0, 2.0, 1.0])
+    assert covariance_intersection_weight(3.0 * a, a, criterion) == pytest.approx(1.0, abs=1e-6)
+    assert covariance_intersection_weight(a, 3.0 * a, criterion) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_covariance_intersection_balances_complementary_estimates():
+    a, b = np.diag([10.0, 1.0]), np.diag([1.0, 10.0])
+    assert covariance_intersection_weight(a, b, "det") == pytest.approx(0.5, abs=1e-5)
+    assert covariance_intersection_weight(np.zeros((2, 2)), np.zeros((2, 2))) == 0.5
