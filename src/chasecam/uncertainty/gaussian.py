@@ -218,6 +218,19 @@ class InfoGaussian:
         quad = np.einsum("...i,ij,...j->...", x, self.info, x)
         return np.maximum(quad - 2.0 * (x @ self.eta) + self.eta @ pinv @ self.eta, 0.0)
 
+    def log_pdf(self, points: ArrayLike) -> FloatArray:
+        """Log-density at points (..., k) of a proper estimate (thesis eq. 1 and 3).
+
+        ln p(x) = ½ ln det A − (k/2) ln 2π − ½ (x − μ)ᵀ A (x − μ); the normalisation
+        comes from A directly (eq. 3), no covariance needed.
+        """
+        chol = self._proper_cholesky()
+        # ½ ln det A = Σ ln Lᵢᵢ
+        half_logdet = float(np.sum(np.log(np.diag(chol))))
+        return (
+            half_logdet - 0.5 * self.dim * np.log(2.0 * np.pi) - 0.5 * self.mahalanobis_sq(points)
+        )
+
     # ----------------------------------------------------------------------- fusion
     def fuse(self, other: InfoGaussian) -> InfoGaussian:
         """Fuse with an independent estimate of the same quantity (thesis eq. 5–6).

@@ -149,3 +149,19 @@ def test_pickling_round_trips_and_keeps_arrays_read_only():
     cone = pickle.loads(pickle.dumps(BearingCone([0.0, 0.0, 0.0], [0.0, 0.0, 2.0], np.eye(2))))
     np.testing.assert_allclose(cone.axis, [0.0, 0.0, 1.0])
     assert not cone.axis.flags.writeable
+
+
+@settings(derandomize=True, deadline=None, max_examples=30)
+@given(mean=mean_vector(3), cov=psd(3))
+def test_log_pdf_matches_scipy_multivariate_normal(mean, cov):
+    from scipy.stats import multivariate_normal
+
+    g = InfoGaussian.from_mean_cov(mean, cov)
+    pts = mean + np.array([[0.0, 0.0, 0.0], [0.3, -0.2, 0.1], [1.0, 1.0, -1.0]])
+    expected = multivariate_normal(mean, cov).logpdf(pts)
+    np.testing.assert_allclose(g.log_pdf(pts), expected, rtol=1e-6, atol=1e-6)
+
+
+def test_log_pdf_of_a_singular_estimate_raises():
+    with pytest.raises(SingularInformationError):
+        ray(np.zeros(3), np.array([1.0, 0.0, 0.0]), 1.0).log_pdf(np.zeros(3))
