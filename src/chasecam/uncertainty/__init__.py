@@ -48,6 +48,7 @@ from chasecam.uncertainty.frames import (
 )
 from chasecam.uncertainty.fusion import covariance_intersection_weight
 from chasecam.uncertainty.gaussian import InfoGaussian, SingularInformationError, joint
+from chasecam.uncertainty.unscented import unscented_transform
 
 __all__ = [
     "R_BC",
@@ -84,4 +85,5 @@ __all__ = [
     "rot_z",
     "stack_moments",
     "triangulate",
+    "unscented_transform",
 ]
