@@ -326,12 +326,18 @@ class InfoGaussian:
         return _make(info, rot @ self.eta)
 
     def scale(self, factors: ArrayLike) -> InfoGaussian:
-        """Distribution of x' = S x, S = diag(factors) with non-zero factors (k,) or a scalar.
+        """Distribution of x' = S x, S = diag(factors): factors (k,), a scalar, or S (k, k).
 
         A' = S⁻¹ A S⁻¹ and μ' = S μ (thesis eq. 9–11; eq. 9's C' = S⁻²C is the special
         case where S commutes with C). A factor −1 reverses a direction.
         """
         raw = np.asarray(factors, dtype=np.float64)
+        if raw.ndim == 2:
+            # the thesis's S matrix (eq. 11): accept it when it is diagonal
+            mat = as_matrix(raw, "S", (self.dim, self.dim))
+            if np.any(mat != np.diag(np.diag(mat))):
+                raise ValueError("S must be diagonal; use linear_map for a general matrix")
+            raw = np.diag(mat)
         s = as_vector(np.full(self.dim, raw) if raw.ndim == 0 else raw, "scale factors", self.dim)
         if np.any(s == 0.0):
             raise ValueError(f"scale factors must be non-zero; got {s}")

@@ -337,3 +337,10 @@ def test_covariance_intersection_balances_complementary_estimates():
     a, b = np.diag([10.0, 1.0]), np.diag([1.0, 10.0])
     assert covariance_intersection_weight(a, b, "det") == pytest.approx(0.5, abs=1e-5)
     assert covariance_intersection_weight(np.zeros((2, 2)), np.zeros((2, 2))) == 0.5
+
+
+def test_scale_accepts_the_thesis_diagonal_matrix_and_refuses_others():
+    g = InfoGaussian.from_mean_cov([1.0, 2.0], [[2.0, 0.3], [0.3, 1.0]])
+    np.testing.assert_allclose(g.scale(np.diag([2.0, -3.0])).info, g.scale([2.0, -3.0]).info)
+    with pytest.raises(ValueError, match="S must be diagonal"):
+        g.scale([[1.0, 0.5], [0.0, 1.0]])
