@@ -286,20 +286,30 @@ class BearingCone:
         gradient_fn: GradientFn | None = None,
         height_above_ground_m: float = 0.0,
         grad_step_m: float = 0.5,
+        march_step_m: float = 1.0,
+        max_range_m: float = 5000.0,
         tol_m: float = 1e-3,
-        max_iter: int = 20,
+        max_iter: int = 50,
     ) -> InfoGaussian | NoObservation:
         """Intersect with terrain ``height_fn(north_m, east_m) → height up, m`` (NED frame).
 
-        Newton's iteration on the ray: intersect the axis with the terrain's tangent
-        plane at the current point, move there, repeat until the step is below
-        ``tol_m``; then :meth:`intersect_plane` with that tangent plane, whose offset
-        σ along its unit normal is ``height_sigma_m / |(∂h/∂N, ∂h/∂E, 1)|``. The
-        subject's centre is ``height_above_ground_m`` above the surface. Starts from
-        the horizontal plane at the terrain height below the apex, so on very rugged
-        terrain it finds the intersection nearest that start, not necessarily the first.
+        The axis is marched out from the apex (steps of ``march_step_m`` growing by 2 %
+        of the range, up to ``max_range_m``) to bracket the *first* place it goes below
+        the surface — the line of sight, not a hidden valley behind a ridge. Inside the
+        bracket, Newton's iteration on the tangent plane (intersect the axis with the
+        terrain's tangent plane at the current point, move there) refines the root,
+        falling back to bisection whenever a step would leave the bracket. The result is
+        :meth:`intersect_plane` with the tangent plane at the root, whose σ along its
+        unit normal is ``height_sigma_m / |(∂h/∂N, ∂h/∂E, 1)|``. The subject's centre
+        is ``height_above_ground_m`` above the surface.
         """
         sigma_h = _positive(height_sigma_m, "height_sigma_m")
+        c, a = self.apex_m, self.axis
+
+        def gap(s: float) -> float:
+            # f(s) = x_D + h(x_N, x_E) + h_agl: negative above the surface
+            x = c + s * a
+            return float(x[2] + height_fn(x[0], x[1]) + height_above_ground_m)
 
         def grad(north: float, east: float) -> tuple[float, float]:
             if gradient_fn is not None:
@@ -310,28 +320,41 @@ class BearingCone:
             ge = (height_fn(north, east + st) - height_fn(north, east - st)) / (2 * st)
             return float(gn), float(ge)
 
-        c, a = self.apex_m, self.axis
-        point = np.array([c[0], c[1], 0.0])
-        s_prev = None
-        for _ in range(max_iter):
-            h = float(height_fn(point[0], point[1])) + height_above_ground_m
-            gn, ge = (0.0, 0.0) if s_prev is None else grad(point[0], point[1])
-            # tangent plane: x_D + h + ∇h·(x_NE − p_NE) = 0  ⇔  n·x = offset
-            n_raw = np.array([gn, ge, 1.0])
-            offset = -h + gn * point[0] + ge * point[1]
-            n_a = float(n_raw @ a)
-            if abs(n_a) < 1e-12:
-                return NoObservation(NoObservationReason.NO_INTERSECTION, "ray parallel to terrain")
-            s = (offset - float(n_raw @ c)) / n_a
-            if not np.isfinite(s) or s <= 0.0:
+        def tangent_plane(s: float) -> tuple[FloatArray, float]:
+            # x_D + h(p) + ∇h·(x_NE − p_NE) + h_agl = 0  ⇔  n·x = offset
+            p = c + s * a
+            gn, ge = grad(p[0], p[1])
+            h = float(height_fn(p[0], p[1])) + height_above_ground_m
+            return np.array([gn, ge, 1.0]), -h + gn * p[0] + ge * p[1]
+
+        if not gap(0.0) < 0.0:
+            return NoObservation(
+                NoObservationReason.BEHIND_CAMERA, "the camera is at or below the surface"
+            )
+        lo, hi = 0.0, march_step_m
+        while gap(hi) < 0.0:
+            lo, hi = hi, hi + max(march_step_m, 0.02 * hi)
+            if hi > max_range_m:
                 return NoObservation(
-                    NoObservationReason.NO_INTERSECTION, f"terrain is {s:.3g} m along the ray"
+                    NoObservationReason.NO_INTERSECTION,
+                    f"ray stays above the terrain for {max_range_m:.0f} m",
                 )
-            point = c + s * a
-            if s_prev is not None and abs(s - s_prev) < tol_m:
+        s = hi
+        for _ in range(max_iter):
+            n_raw, offset = tangent_plane(s)
+            n_a = float(n_raw @ a)
+            newton = (offset - float(n_raw @ c)) / n_a if abs(n_a) > 1e-12 else np.nan
+            # safeguard: bisect whenever Newton's step leaves the bracket
+            s_new = newton if lo < newton < hi else 0.5 * (lo + hi)
+            if gap(s_new) < 0.0:
+                lo = s_new
+            else:
+                hi = s_new
+            if abs(s_new - s) < tol_m or hi - lo < tol_m:
+                n_raw, offset = tangent_plane(s_new)
                 # vertical σ_h moves the plane by σ_h·n̂_D = σ_h/|n_raw| along its unit normal
                 return self.intersect_plane(n_raw, offset, sigma_h / float(np.linalg.norm(n_raw)))
-            s_prev = s
+            s = s_new
         return NoObservation(
             NoObservationReason.NO_CONVERGENCE, f"terrain iteration did not settle in {max_iter}"
         )

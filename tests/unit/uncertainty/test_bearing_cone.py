@@ -259,11 +259,30 @@ def test_height_map_above_an_upward_ray_gives_no_intersection():
     assert obs.reason is NoObservationReason.NO_INTERSECTION
 
 
+def test_height_map_finds_the_ridge_in_the_line_of_sight_not_the_ground_behind_it():
+    # flat ground with a 30 m ridge at N = 20 m; the ray aims at (60, 0, 0) over it
+    def ridge(n, e):
+        return 30.0 * np.exp(-0.5 * ((n - 20.0) / 3.0) ** 2)
+
+    cone = BearingCone([0.0, 0.0, -40.0], [60.0, 0.0, 40.0], np.eye(2) * 1e-6)
+    obs = cone.intersect_height_map(ridge, 0.2)
+    assert isinstance(obs, InfoGaussian)
+    hit = obs.mean()
+    assert 10.0 < hit[0] < 20.0
+    assert hit[2] == pytest.approx(-ridge(hit[0], 0.0), abs=1e-3)
+
+
 def test_height_map_iteration_that_cannot_settle_reports_no_convergence(cone):
-    # a surface of frequent steep ridges makes the tangent-plane iteration wander
-    obs = cone.intersect_height_map(lambda n, e: 30.0 * np.sin(n), 0.3, max_iter=5)
+    obs = cone.intersect_height_map(
+        lambda n, e: 4.0 * np.sin(n / 25.0), 0.3, tol_m=1e-300, max_iter=2
+    )
     assert isinstance(obs, NoObservation)
     assert obs.reason is NoObservationReason.NO_CONVERGENCE
+
+
+def test_camera_below_the_terrain_gives_no_observation(cone):
+    obs = cone.intersect_height_map(lambda n, e: 100.0, 0.3)
+    assert isinstance(obs, NoObservation) and obs.reason is NoObservationReason.BEHIND_CAMERA
 
 
 def test_fusing_with_a_flat_ground_ellipsoid_matches_the_plane_intersection(cone):
