@@ -122,6 +122,30 @@ def range_basis(sym: FloatArray, tol: float | None = None) -> FloatArray:
     return vec[:, eig > thresh]
 
 
+def null_basis(sym: FloatArray, tol: float | None = None) -> FloatArray:
+    """Orthonormal basis (k, k − r) of the null space of a symmetric PSD matrix."""
+    eig, vec = np.linalg.eigh(sym)
+    thresh = rank_tol(eig) if tol is None else tol
+    return vec[:, eig <= thresh]
+
+
+def project_out(sym: FloatArray, directions: FloatArray) -> FloatArray:
+    """Return Π M Π with Π the projector removing span(directions), (k, q) columns.
+
+    Used to make directions that are known to carry no information carry exactly none,
+    instead of round-off. Columns shorter than 1e-8 are ignored (they are not real
+    directions, only what is left of one after projection).
+    """
+    if directions.size == 0:
+        return sym
+    u, sv, _ = np.linalg.svd(directions, full_matrices=False)
+    u = u[:, sv > 1e-8]
+    if u.shape[1] == 0:
+        return sym
+    proj = np.eye(sym.shape[0]) - u @ u.T
+    return symmetrise(proj @ sym @ proj)
+
+
 def symmetrise(m: FloatArray) -> FloatArray:
     """Return ``(M + Mᵀ)/2`` (removes round-off asymmetry; never hides a real one)."""
     return 0.5 * (m + m.T)

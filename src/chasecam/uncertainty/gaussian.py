@@ -29,6 +29,7 @@ from chasecam.uncertainty._linalg import (
     as_symmetric,
     as_vector,
     check_psd,
+    project_out,
     psd_pinv_eig,
     rank_tol,
     symmetrise,
@@ -359,8 +360,15 @@ class InfoGaussian:
             cov = self.cov() + other.cov()
             # μ₃ = μ₁ + μ₂                 (eq. 8)
             return InfoGaussian.from_mean_cov(self.mean() + other.mean(), cov)
-        eye = np.eye(self.dim)
-        return joint([self, other]).linear_map(np.hstack([eye, eye]))
+        # pick A₁ as the less informed input: its null space is then exact in A₁ − A₁S⁺A₁
+        a1, a2 = (self, other) if self.rank() <= other.rank() else (other, self)
+        s_pinv, _ = psd_pinv_eig(a1.info + a2.info)
+        # (Σ₁ + Σ₂)⁻¹ = A₁ (A₁ + A₂)⁺ A₂ = A₁ − A₁ (A₁ + A₂)⁺ A₁   (parallel sum)
+        raw = a1.info - a1.info @ s_pinv @ a1.info
+        # unknown in either input ⇒ unknown in the sum, exactly rather than to round-off
+        info = project_out(raw, np.hstack([a1.nullspace(), a2.nullspace()]))
+        # η = A (μ₁ + μ₂), with μᵢ any point of each valley    (eq. 8)
+        return _make(info, info @ (a1.mean_lstsq() + a2.mean_lstsq()))
 
     def marginal(self, idx: Sequence[int] | range) -> InfoGaussian:
         """Marginal over the coordinates ``idx`` (in that order); singular A fine.
@@ -372,12 +380,16 @@ class InfoGaussian:
         a_aa = self.info[np.ix_(keep, keep)]
         a_ab = self.info[np.ix_(keep, rest)]
         a_bb = self.info[np.ix_(rest, rest)]
-        pinv, _ = psd_pinv_eig(a_bb, tol=rank_tol(np.linalg.eigvalsh(self.info)))
+        eig, vec = np.linalg.eigh(self.info)
+        tol = rank_tol(eig)
+        pinv, _ = psd_pinv_eig(a_bb, tol=tol)
         # A_m = A_aa − A_ab A_bb⁺ A_ba
         info = symmetrise(a_aa - a_ab @ pinv @ a_ab.T)
         # η_m = η_a − A_ab A_bb⁺ η_b
         eta = self.eta[keep] - a_ab @ pinv @ self.eta[rest]
-        return _make(info, eta)
+        # a null vector n of A makes n_a a null vector of A_m (take x_b = n_b): make it exact
+        null_kept = vec[:, eig <= tol][keep, :]
+        return _make(project_out(info, null_kept), _project_vector(eta, null_kept))
 
     def conditional(self, idx: Sequence[int] | range, value: ArrayLike) -> InfoGaussian:
         """Conditional on x[idx] = value, over the remaining coordinates (ascending order).
@@ -434,6 +446,15 @@ def joint(parts: Sequence[InfoGaussian]) -> InfoGaussian:
     info = scipy.linalg.block_diag(*[p.info for p in parts])
     eta = np.concatenate([p.eta for p in parts])
     return _make(info, eta)
+
+
+def _project_vector(vec: FloatArray, directions: FloatArray) -> FloatArray:
+    """Remove from vec its components along span(directions) (as project_out does)."""
+    if directions.size == 0:
+        return vec
+    u, sv, _ = np.linalg.svd(directions, full_matrices=False)
+    u = u[:, sv > 1e-8]
+    return vec - u @ (u.T @ vec)
 
 
 def _split_index(idx: Sequence[int] | range, k: int) -> tuple[list[int], list[int]]:

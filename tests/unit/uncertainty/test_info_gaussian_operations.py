@@ -187,6 +187,10 @@ def test_vector_sum_adds_covariances_and_means(a, b):
 def test_vector_sum_with_a_ray_keeps_the_unknown_direction_unknown(a, b):
     out = a.vector_sum(b)
     assert out.rank() == 2
+    # the unknown direction carries exactly no information, not round-off that a
+    # rank test could mistake for some
+    eig = np.linalg.eigvalsh(out.info)
+    assert abs(eig[0]) < 1e-13 * eig[-1]
     null = a.nullspace()[:, 0]
     assert abs(abs(out.nullspace()[:, 0] @ null) - 1.0) < 1e-6
     # across the ray, covariances add: compare on the informative plane
@@ -219,6 +223,8 @@ def test_marginal_of_singular_estimate_matches_the_infinite_variance_limit(y, r,
     expected = ci - np.outer(ci @ t, ci @ t) / (t @ ci @ t)
     out = x.marginal([0, 1])
     np.testing.assert_allclose(out.info, expected, atol=1e-7 * np.abs(ci).max())
+    eig = np.linalg.eigvalsh(out.info)
+    assert out.rank() == 1 and abs(eig[0]) < 1e-13 * eig[-1]
     # any value of the unknown z lies in the marginal's valley
     point = r[:2, :3] @ y.mean() + t * z
     assert out.mahalanobis_sq(point) < 1e-6 * (1.0 + point @ point)
