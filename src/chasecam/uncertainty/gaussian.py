@@ -296,9 +296,11 @@ class InfoGaussian:
             # A' = M⁻ᵀ A M⁻¹
             minv_t_a = np.linalg.solve(mat.T, self.info)
             info = symmetrise(np.linalg.solve(mat.T, minv_t_a.T))
+            # A n = 0 ⇒ A' (M n) = 0: keep the mapped unknown directions exactly unknown
+            info = project_out(info, mat @ self.nullspace())
             # η' = A' μ' = M⁻ᵀ A M⁻¹ (M μ + b) = M⁻ᵀ η + A' b
-            eta = np.linalg.solve(mat.T, self.eta) + info @ b
-            return _make(info, eta)
+            eta = _project_vector(np.linalg.solve(mat.T, self.eta), mat @ self.nullspace())
+            return _make(info, eta + info @ b)
         if self.is_proper():
             # Σ_y = M Σ Mᵀ
             cov_y = mat @ self.cov() @ mat.T
