@@ -47,7 +47,8 @@ from chasecam.uncertainty.frames import (
     rot_z,
 )
 from chasecam.uncertainty.fusion import covariance_intersection_weight
-from chasecam.uncertainty.gaussian import InfoGaussian, SingularInformationError, joint
+from chasecam.uncertainty.gaussian import InfoGaussian, SingularInformationError
+from chasecam.uncertainty.transforms import joint
 from chasecam.uncertainty.unscented import unscented_transform
 
 __all__ = [

@@ -29,7 +29,6 @@ from chasecam.uncertainty._linalg import (
     as_symmetric,
     as_vector,
     check_psd,
-    project_out,
     psd_pinv_eig,
     rank_tol,
     symmetrise,
@@ -263,7 +262,7 @@ class InfoGaussian:
         eta = w * self.eta + (1.0 - w) * other.eta
         return _make(info, eta)
 
-    # --------------------------------------------------------------- linear algebra
+    # ------------------------------------------- linear algebra (in transforms.py)
     def linear_map(self, matrix: ArrayLike, offset: ArrayLike | None = None) -> InfoGaussian:
         """Distribution of y = M x + b, with M (m, k) of full row rank m ≤ k, b (m,).
 
@@ -278,38 +277,9 @@ class InfoGaussian:
             If M is taller than wide or rank-deficient: y would then be perfectly
             known along some direction, which needs infinite information.
         """
-        k = self.dim
-        mat = as_matrix(matrix, "M", (None, k))
-        m = mat.shape[0]
-        b = np.zeros(m) if offset is None else as_vector(offset, "b", m)
-        if m > k:
-            raise ValueError(
-                f"M has shape {mat.shape}: mapping R^{k} into a larger space R^{m} gives a "
-                "degenerate covariance (infinite information), which information form cannot hold"
-            )
-        sv = np.linalg.svd(mat, compute_uv=False)
-        if sv[-1] <= 1e-12 * sv[0]:
-            raise ValueError(
-                f"M is rank-deficient (singular values {sv}); y = Mx + b is degenerate"
-            )
-        if m == k:
-            # A' = M⁻ᵀ A M⁻¹
-            minv_t_a = np.linalg.solve(mat.T, self.info)
-            info = symmetrise(np.linalg.solve(mat.T, minv_t_a.T))
-            # A n = 0 ⇒ A' (M n) = 0: keep the mapped unknown directions exactly unknown
-            info = project_out(info, mat @ self.nullspace())
-            # η' = A' μ' = M⁻ᵀ A M⁻¹ (M μ + b) = M⁻ᵀ η + A' b
-            eta = _project_vector(np.linalg.solve(mat.T, self.eta), mat @ self.nullspace())
-            return _make(info, eta + info @ b)
-        if self.is_proper():
-            # Σ_y = M Σ Mᵀ
-            cov_y = mat @ self.cov() @ mat.T
-            # μ_y = M μ + b
-            return InfoGaussian.from_mean_cov(mat @ self.mean() + b, cov_y)
-        # T = [M; Nᵀ] with N spanning null(M) is invertible; y is the first m coordinates of T x.
-        comp = scipy.linalg.null_space(mat)
-        full = np.vstack([mat, comp.T])
-        return self.linear_map(full, np.concatenate([b, np.zeros(k - m)])).marginal(range(m))
+        from chasecam.uncertainty import transforms
+
+        return transforms.linear_map(self, matrix, offset)
 
     def rotate(self, rotation: ArrayLike) -> InfoGaussian:
         """Distribution of x' = R x for a rotation R (k, k), RᵀR = I, det R = +1.
@@ -318,15 +288,9 @@ class InfoGaussian:
         vectors as R⁻¹; here ``rotation`` *is* the map applied to vectors, so
         A' = R A Rᵀ and η' = R η.
         """
-        rot = as_matrix(rotation, "R", (self.dim, self.dim))
-        if not np.allclose(rot.T @ rot, np.eye(self.dim), atol=1e-9):
-            raise ValueError("R is not orthonormal (RᵀR ≠ I); use linear_map for general M")
-        if np.linalg.det(rot) < 0.0:
-            raise ValueError("R has det -1 (a reflection, not a rotation); use linear_map")
-        # A' = R⁻ᵀ A R⁻¹ = R A Rᵀ        (eq. 12 with R_thesis = Rᵀ)
-        info = symmetrise(rot @ self.info @ rot.T)
-        # η' = R η                        (eq. 13)
-        return _make(info, rot @ self.eta)
+        from chasecam.uncertainty import transforms
+
+        return transforms.rotate(self, rotation)
 
     def scale(self, factors: ArrayLike) -> InfoGaussian:
         """Distribution of x' = S x, S = diag(factors): factors (k,), a scalar, or S (k, k).
@@ -334,21 +298,9 @@ class InfoGaussian:
         A' = S⁻¹ A S⁻¹ and μ' = S μ (thesis eq. 9–11; eq. 9's C' = S⁻²C is the special
         case where S commutes with C). A factor −1 reverses a direction.
         """
-        raw = np.asarray(factors, dtype=np.float64)
-        if raw.ndim == 2:
-            # the thesis's S matrix (eq. 11): accept it when it is diagonal
-            mat = as_matrix(raw, "S", (self.dim, self.dim))
-            if np.any(mat != np.diag(np.diag(mat))):
-                raise ValueError("S must be diagonal; use linear_map for a general matrix")
-            raw = np.diag(mat)
-        s = as_vector(np.full(self.dim, raw) if raw.ndim == 0 else raw, "scale factors", self.dim)
-        if np.any(s == 0.0):
-            raise ValueError(f"scale factors must be non-zero; got {s}")
-        inv = 1.0 / s
-        # A' = S⁻¹ A S⁻¹                  (eq. 9)
-        info = self.info * np.outer(inv, inv)
-        # η' = A' μ' = S⁻¹ A S⁻¹ S μ = S⁻¹ η   (eq. 10)
-        return _make(info, inv * self.eta)
+        from chasecam.uncertainty import transforms
+
+        return transforms.scale(self, factors)
 
     def vector_sum(self, other: InfoGaussian) -> InfoGaussian:
         """Distribution of x₁ + x₂ for independent x₁ (self), x₂ (thesis eq. 7–8).
@@ -356,21 +308,9 @@ class InfoGaussian:
         Covariances add and means add; a direction unknown in either input stays
         unknown in the sum.
         """
-        self._check_same_dim(other)
-        if self.is_proper() and other.is_proper():
-            # C₃⁻¹ = C₁⁻¹ + C₂⁻¹          (eq. 7, in covariance form)
-            cov = self.cov() + other.cov()
-            # μ₃ = μ₁ + μ₂                 (eq. 8)
-            return InfoGaussian.from_mean_cov(self.mean() + other.mean(), cov)
-        # pick A₁ as the less informed input: its null space is then exact in A₁ − A₁S⁺A₁
-        a1, a2 = (self, other) if self.rank() <= other.rank() else (other, self)
-        s_pinv, _ = psd_pinv_eig(a1.info + a2.info)
-        # (Σ₁ + Σ₂)⁻¹ = A₁ (A₁ + A₂)⁺ A₂ = A₁ − A₁ (A₁ + A₂)⁺ A₁   (parallel sum)
-        raw = a1.info - a1.info @ s_pinv @ a1.info
-        # unknown in either input ⇒ unknown in the sum, exactly rather than to round-off
-        info = project_out(raw, np.hstack([a1.nullspace(), a2.nullspace()]))
-        # η = A (μ₁ + μ₂), with μᵢ any point of each valley    (eq. 8)
-        return _make(info, info @ (a1.mean_lstsq() + a2.mean_lstsq()))
+        from chasecam.uncertainty import transforms
+
+        return transforms.vector_sum(self, other)
 
     def marginal(self, idx: Sequence[int] | range) -> InfoGaussian:
         """Marginal over the coordinates ``idx`` (in that order); singular A fine.
@@ -378,35 +318,18 @@ class InfoGaussian:
         A_m = A_aa − A_ab A_bb⁺ A_ba and η_m = η_a − A_ab A_bb⁺ η_b (generalised Schur
         complement; exact for PSD A because range(A_ba) ⊆ range(A_bb)).
         """
-        keep, rest = _split_index(idx, self.dim)
-        a_aa = self.info[np.ix_(keep, keep)]
-        a_ab = self.info[np.ix_(keep, rest)]
-        a_bb = self.info[np.ix_(rest, rest)]
-        eig, vec = np.linalg.eigh(self.info)
-        tol = rank_tol(eig)
-        pinv, _ = psd_pinv_eig(a_bb, tol=tol)
-        # A_m = A_aa − A_ab A_bb⁺ A_ba
-        info = symmetrise(a_aa - a_ab @ pinv @ a_ab.T)
-        # η_m = η_a − A_ab A_bb⁺ η_b
-        eta = self.eta[keep] - a_ab @ pinv @ self.eta[rest]
-        # a null vector n of A makes n_a a null vector of A_m (take x_b = n_b): make it exact
-        null_kept = vec[:, eig <= tol][keep, :]
-        return _make(project_out(info, null_kept), _project_vector(eta, null_kept))
+        from chasecam.uncertainty import transforms
+
+        return transforms.marginal(self, idx)
 
     def conditional(self, idx: Sequence[int] | range, value: ArrayLike) -> InfoGaussian:
         """Conditional on x[idx] = value, over the remaining coordinates (ascending order).
 
         A_c = A_rr and η_c = η_r − A_r,idx · value; singular A fine.
         """
-        given, rest = _split_index(idx, self.dim)
-        if not rest:
-            raise ValueError("conditioning on every coordinate leaves nothing")
-        val = as_vector(value, "value", len(given))
-        # A_{r|g} = A_rr
-        info = self.info[np.ix_(rest, rest)]
-        # η_{r|g} = η_r − A_rg x_g
-        eta = self.eta[rest] - self.info[np.ix_(rest, given)] @ val
-        return _make(info, eta)
+        from chasecam.uncertainty import transforms
+
+        return transforms.conditional(self, idx, value)
 
     def sample(self, rng: np.random.Generator, n: int) -> FloatArray:
         """Draw n samples, shape (n, k), from a proper estimate using ``rng``."""
@@ -439,34 +362,6 @@ class InfoGaussian:
     def __reduce__(self) -> tuple[object, tuple[FloatArray, FloatArray]]:
         # rebuild through _make so unpickled arrays are read-only again
         return (_make, (np.array(self.info), np.array(self.eta)))
-
-
-def joint(parts: Sequence[InfoGaussian]) -> InfoGaussian:
-    """Joint distribution of independent estimates: block-diagonal A, stacked η."""
-    if not parts:
-        raise ValueError("joint() needs at least one InfoGaussian")
-    info = scipy.linalg.block_diag(*[p.info for p in parts])
-    eta = np.concatenate([p.eta for p in parts])
-    return _make(info, eta)
-
-
-def _project_vector(vec: FloatArray, directions: FloatArray) -> FloatArray:
-    """Remove from vec its components along span(directions) (as project_out does)."""
-    if directions.size == 0:
-        return vec
-    u, sv, _ = np.linalg.svd(directions, full_matrices=False)
-    u = u[:, sv > 1e-8]
-    return vec - u @ (u.T @ vec)
-
-
-def _split_index(idx: Sequence[int] | range, k: int) -> tuple[list[int], list[int]]:
-    keep = [int(i) for i in idx]
-    if not keep:
-        raise ValueError("index list is empty")
-    if len(set(keep)) != len(keep) or min(keep) < 0 or max(keep) >= k:
-        raise ValueError(f"indices must be distinct and in [0, {k}); got {keep}")
-    rest = [i for i in range(k) if i not in set(keep)]
-    return keep, rest
 
 
 def _freeze(obj: InfoGaussian, info: FloatArray, eta: FloatArray) -> None:
