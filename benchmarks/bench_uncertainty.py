@@ -1,12 +1,15 @@
 """Micro-benchmarks of chasecam.uncertainty (prints numbers; not a test).
 
 Run: ``PYTHONPATH=src python benchmarks/bench_uncertainty.py``. Reports the best of
-several repeats, in microseconds per call.
+several repeats, in microseconds per call, both wall-clock and process CPU time (the
+latter is steadier on a shared, loaded machine).
 """
 
 from __future__ import annotations
 
+import os
 import platform
+import time
 import timeit
 from collections.abc import Callable
 
@@ -26,8 +29,13 @@ def _covs(rng: np.random.Generator, n: int, k: int) -> np.ndarray:
     return x @ np.swapaxes(x, 1, 2) + 0.1 * np.eye(k)
 
 
-def _best_us(fn: Callable[[], object], number: int, repeat: int = 7) -> float:
-    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6
+def _best_us(
+    fn: Callable[[], object],
+    number: int,
+    repeat: int = 7,
+    timer: Callable[[], float] = time.perf_counter,
+) -> float:
+    return min(timeit.repeat(fn, number=number, repeat=repeat, timer=timer)) / number * 1e6
 
 
 def main() -> None:
@@ -55,9 +63,16 @@ def main() -> None:
         ("BearingCone.intersect_plane", lambda: cone.intersect_plane([0, 0, 1], 0.0, 0.2), 1000),
         ("BearingCone.fuse_with", lambda: cone.fuse_with(a), 500),
     ]
-    print(f"python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(
+        f"python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}, "
+        f"{os.cpu_count()} CPUs, load average {load:.1f}"
+    )
+    print(f"{'':48s} {'wall µs':>10s} {'CPU µs':>10s}")
     for name, fn, number in rows:
-        print(f"{name:48s} {_best_us(fn, number):10.1f} µs")
+        wall = _best_us(fn, number)
+        cpu = _best_us(fn, number, timer=time.process_time)
+        print(f"{name:48s} {wall:10.1f} {cpu:10.1f}")
 
 
 if __name__ == "__main__":
