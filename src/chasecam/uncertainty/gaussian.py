@@ -23,6 +23,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from chasecam.uncertainty._linalg import (
+    RTOL_RANK,
     FloatArray,
     as_matrix,
     as_symmetric,
@@ -79,12 +80,20 @@ class InfoGaussian:
     def from_mean_cov(cls, mean: ArrayLike, cov: ArrayLike) -> InfoGaussian:
         """Build from mean (k,) and positive-definite covariance (k, k).
 
-        Raises ``ValueError`` if ``cov`` is not positive definite (a degenerate
-        covariance means *perfect* knowledge along some axis, which information form
-        cannot hold; for *no* knowledge use :meth:`from_mean_info` with singular A).
+        Raises ``ValueError`` if ``cov`` is not positive definite, counting a condition
+        number above 1/``RTOL_RANK`` (1e10) as singular so that the result is always
+        :meth:`is_proper`. A degenerate covariance means *perfect* knowledge along some
+        axis, which information form cannot hold; for *no* knowledge use
+        :meth:`from_mean_info` with a singular A.
         """
         cov_ = as_symmetric(cov, "cov")
         mean_ = as_vector(mean, "mean", cov_.shape[0])
+        eig = np.linalg.eigvalsh(cov_)
+        if not eig[0] > RTOL_RANK * eig[-1]:
+            raise ValueError(
+                f"cov is not positive definite or too ill-conditioned to invert "
+                f"(eigenvalues {eig[0]:.3g} … {eig[-1]:.3g})"
+            )
         try:
             chol = np.linalg.cholesky(cov_)
         except np.linalg.LinAlgError:
@@ -193,6 +202,12 @@ class InfoGaussian:
         chol = self._proper_cholesky()
         return symmetrise(scipy.linalg.cho_solve((chol, True), np.eye(self.dim)))
 
+    def moments(self) -> tuple[FloatArray, FloatArray]:
+        """Mean (k,) and covariance (k, k) from one factorisation; raises if singular."""
+        chol = self._proper_cholesky()
+        cov = symmetrise(scipy.linalg.cho_solve((chol, True), np.eye(self.dim)))
+        return cov @ self.eta, cov
+
     def mahalanobis_sq(self, points: ArrayLike) -> FloatArray:
         """Squared Mahalanobis distance (x − μ)ᵀ A (x − μ) of points (..., k); A may be singular."""
         x = np.asarray(points, dtype=np.float64)
@@ -202,6 +217,19 @@ class InfoGaussian:
         # (x−μ)ᵀA(x−μ) = xᵀAx − 2ηᵀx + ηᵀA⁺η, valid for singular A since η ∈ range(A)
         quad = np.einsum("...i,ij,...j->...", x, self.info, x)
         return np.maximum(quad - 2.0 * (x @ self.eta) + self.eta @ pinv @ self.eta, 0.0)
+
+    def log_pdf(self, points: ArrayLike) -> FloatArray:
+        """Log-density at points (..., k) of a proper estimate (thesis eq. 1 and 3).
+
+        ln p(x) = ½ ln det A − (k/2) ln 2π − ½ (x − μ)ᵀ A (x − μ); the normalisation
+        comes from A directly (eq. 3), no covariance needed.
+        """
+        chol = self._proper_cholesky()
+        # ½ ln det A = Σ ln Lᵢᵢ
+        half_logdet = float(np.sum(np.log(np.diag(chol))))
+        return (
+            half_logdet - 0.5 * self.dim * np.log(2.0 * np.pi) - 0.5 * self.mahalanobis_sq(points)
+        )
 
     # ----------------------------------------------------------------------- fusion
     def fuse(self, other: InfoGaussian) -> InfoGaussian:
@@ -234,7 +262,7 @@ class InfoGaussian:
         eta = w * self.eta + (1.0 - w) * other.eta
         return _make(info, eta)
 
-    # --------------------------------------------------------------- linear algebra
+    # ------------------------------------------- linear algebra (in transforms.py)
     def linear_map(self, matrix: ArrayLike, offset: ArrayLike | None = None) -> InfoGaussian:
         """Distribution of y = M x + b, with M (m, k) of full row rank m ≤ k, b (m,).
 
@@ -249,36 +277,9 @@ class InfoGaussian:
             If M is taller than wide or rank-deficient: y would then be perfectly
             known along some direction, which needs infinite information.
         """
-        k = self.dim
-        mat = as_matrix(matrix, "M", (None, k))
-        m = mat.shape[0]
-        b = np.zeros(m) if offset is None else as_vector(offset, "b", m)
-        if m > k:
-            raise ValueError(
-                f"M has shape {mat.shape}: mapping R^{k} into a larger space R^{m} gives a "
-                "degenerate covariance (infinite information), which information form cannot hold"
-            )
-        sv = np.linalg.svd(mat, compute_uv=False)
-        if sv[-1] <= 1e-12 * sv[0]:
-            raise ValueError(
-                f"M is rank-deficient (singular values {sv}); y = Mx + b is degenerate"
-            )
-        if m == k:
-            # A' = M⁻ᵀ A M⁻¹
-            minv_t_a = np.linalg.solve(mat.T, self.info)
-            info = symmetrise(np.linalg.solve(mat.T, minv_t_a.T))
-            # η' = A' μ' = M⁻ᵀ A M⁻¹ (M μ + b) = M⁻ᵀ η + A' b
-            eta = np.linalg.solve(mat.T, self.eta) + info @ b
-            return _make(info, eta)
-        if self.is_proper():
-            # Σ_y = M Σ Mᵀ
-            cov_y = mat @ self.cov() @ mat.T
-            # μ_y = M μ + b
-            return InfoGaussian.from_mean_cov(mat @ self.mean() + b, cov_y)
-        # T = [M; Nᵀ] with N spanning null(M) is invertible; y is the first m coordinates of T x.
-        comp = scipy.linalg.null_space(mat)
-        full = np.vstack([mat, comp.T])
-        return self.linear_map(full, np.concatenate([b, np.zeros(k - m)])).marginal(range(m))
+        from chasecam.uncertainty import transforms
+
+        return transforms.linear_map(self, matrix, offset)
 
     def rotate(self, rotation: ArrayLike) -> InfoGaussian:
         """Distribution of x' = R x for a rotation R (k, k), RᵀR = I, det R = +1.
@@ -287,31 +288,19 @@ class InfoGaussian:
         vectors as R⁻¹; here ``rotation`` *is* the map applied to vectors, so
         A' = R A Rᵀ and η' = R η.
         """
-        rot = as_matrix(rotation, "R", (self.dim, self.dim))
-        if not np.allclose(rot.T @ rot, np.eye(self.dim), atol=1e-9):
-            raise ValueError("R is not orthonormal (RᵀR ≠ I); use linear_map for general M")
-        if np.linalg.det(rot) < 0.0:
-            raise ValueError("R has det -1 (a reflection, not a rotation); use linear_map")
-        # A' = R⁻ᵀ A R⁻¹ = R A Rᵀ        (eq. 12 with R_thesis = Rᵀ)
-        info = symmetrise(rot @ self.info @ rot.T)
-        # η' = R η                        (eq. 13)
-        return _make(info, rot @ self.eta)
+        from chasecam.uncertainty import transforms
+
+        return transforms.rotate(self, rotation)
 
     def scale(self, factors: ArrayLike) -> InfoGaussian:
-        """Distribution of x' = S x, S = diag(factors) with non-zero factors (k,) or a scalar.
+        """Distribution of x' = S x, S = diag(factors): factors (k,), a scalar, or S (k, k).
 
         A' = S⁻¹ A S⁻¹ and μ' = S μ (thesis eq. 9–11; eq. 9's C' = S⁻²C is the special
         case where S commutes with C). A factor −1 reverses a direction.
         """
-        raw = np.asarray(factors, dtype=np.float64)
-        s = as_vector(np.full(self.dim, raw) if raw.ndim == 0 else raw, "scale factors", self.dim)
-        if np.any(s == 0.0):
-            raise ValueError(f"scale factors must be non-zero; got {s}")
-        inv = 1.0 / s
-        # A' = S⁻¹ A S⁻¹                  (eq. 9)
-        info = self.info * np.outer(inv, inv)
-        # η' = A' μ' = S⁻¹ A S⁻¹ S μ = S⁻¹ η   (eq. 10)
-        return _make(info, inv * self.eta)
+        from chasecam.uncertainty import transforms
+
+        return transforms.scale(self, factors)
 
     def vector_sum(self, other: InfoGaussian) -> InfoGaussian:
         """Distribution of x₁ + x₂ for independent x₁ (self), x₂ (thesis eq. 7–8).
@@ -319,14 +308,9 @@ class InfoGaussian:
         Covariances add and means add; a direction unknown in either input stays
         unknown in the sum.
         """
-        self._check_same_dim(other)
-        if self.is_proper() and other.is_proper():
-            # C₃⁻¹ = C₁⁻¹ + C₂⁻¹          (eq. 7, in covariance form)
-            cov = self.cov() + other.cov()
-            # μ₃ = μ₁ + μ₂                 (eq. 8)
-            return InfoGaussian.from_mean_cov(self.mean() + other.mean(), cov)
-        eye = np.eye(self.dim)
-        return joint([self, other]).linear_map(np.hstack([eye, eye]))
+        from chasecam.uncertainty import transforms
+
+        return transforms.vector_sum(self, other)
 
     def marginal(self, idx: Sequence[int] | range) -> InfoGaussian:
         """Marginal over the coordinates ``idx`` (in that order); singular A fine.
@@ -334,31 +318,18 @@ class InfoGaussian:
         A_m = A_aa − A_ab A_bb⁺ A_ba and η_m = η_a − A_ab A_bb⁺ η_b (generalised Schur
         complement; exact for PSD A because range(A_ba) ⊆ range(A_bb)).
         """
-        keep, rest = _split_index(idx, self.dim)
-        a_aa = self.info[np.ix_(keep, keep)]
-        a_ab = self.info[np.ix_(keep, rest)]
-        a_bb = self.info[np.ix_(rest, rest)]
-        pinv, _ = psd_pinv_eig(a_bb, tol=rank_tol(np.linalg.eigvalsh(self.info)))
-        # A_m = A_aa − A_ab A_bb⁺ A_ba
-        info = symmetrise(a_aa - a_ab @ pinv @ a_ab.T)
-        # η_m = η_a − A_ab A_bb⁺ η_b
-        eta = self.eta[keep] - a_ab @ pinv @ self.eta[rest]
-        return _make(info, eta)
+        from chasecam.uncertainty import transforms
+
+        return transforms.marginal(self, idx)
 
     def conditional(self, idx: Sequence[int] | range, value: ArrayLike) -> InfoGaussian:
         """Conditional on x[idx] = value, over the remaining coordinates (ascending order).
 
         A_c = A_rr and η_c = η_r − A_r,idx · value; singular A fine.
         """
-        given, rest = _split_index(idx, self.dim)
-        if not rest:
-            raise ValueError("conditioning on every coordinate leaves nothing")
-        val = as_vector(value, "value", len(given))
-        # A_{r|g} = A_rr
-        info = self.info[np.ix_(rest, rest)]
-        # η_{r|g} = η_r − A_rg x_g
-        eta = self.eta[rest] - self.info[np.ix_(rest, given)] @ val
-        return _make(info, eta)
+        from chasecam.uncertainty import transforms
+
+        return transforms.conditional(self, idx, value)
 
     def sample(self, rng: np.random.Generator, n: int) -> FloatArray:
         """Draw n samples, shape (n, k), from a proper estimate using ``rng``."""
@@ -388,24 +359,9 @@ class InfoGaussian:
     def __repr__(self) -> str:
         return f"InfoGaussian(dim={self.dim}, rank={self.rank()})"
 
-
-def joint(parts: Sequence[InfoGaussian]) -> InfoGaussian:
-    """Joint distribution of independent estimates: block-diagonal A, stacked η."""
-    if not parts:
-        raise ValueError("joint() needs at least one InfoGaussian")
-    info = scipy.linalg.block_diag(*[p.info for p in parts])
-    eta = np.concatenate([p.eta for p in parts])
-    return _make(info, eta)
-
-
-def _split_index(idx: Sequence[int] | range, k: int) -> tuple[list[int], list[int]]:
-    keep = [int(i) for i in idx]
-    if not keep:
-        raise ValueError("index list is empty")
-    if len(set(keep)) != len(keep) or min(keep) < 0 or max(keep) >= k:
-        raise ValueError(f"indices must be distinct and in [0, {k}); got {keep}")
-    rest = [i for i in range(k) if i not in set(keep)]
-    return keep, rest
+    def __reduce__(self) -> tuple[object, tuple[FloatArray, FloatArray]]:
+        # rebuild through _make so unpickled arrays are read-only again
+        return (_make, (np.array(self.info), np.array(self.eta)))
 
 
 def _freeze(obj: InfoGaussian, info: FloatArray, eta: FloatArray) -> None:

@@ -37,7 +37,7 @@ def _bhattacharyya_ref(m1, c1, m2, c2) -> float:
     return float(d @ np.linalg.solve(s, d) / 8.0 + 0.5 * (ld_s - 0.5 * ld_1 - 0.5 * ld_2))
 
 
-@settings(deadline=None, max_examples=25)
+@settings(derandomize=True, deadline=None, max_examples=25)
 @given(
     seed=st.integers(0, 2**32 - 1), n=st.integers(1, 12), m=st.integers(1, 12), k=st.integers(1, 6)
 )
@@ -202,3 +202,11 @@ def test_pairs_of_very_different_scale_are_each_judged_on_their_own_scale():
     d = mahalanobis_sq_matrix(means, covs, means, covs)
     np.testing.assert_allclose(np.diag(d), 0.0)
     assert d[0, 1] == pytest.approx(1.0 / (1e-14 + 1e6))
+
+
+def test_empty_sets_give_empty_matrices_for_a_tracker_with_no_tracks():
+    two = np.stack([np.eye(3)] * 2)
+    none_m, none_c = np.zeros((0, 3)), np.zeros((0, 3, 3))
+    assert bhattacharyya_matrix(none_m, none_c, np.zeros((2, 3)), two).shape == (0, 2)
+    assert mahalanobis_sq_matrix(np.zeros((2, 3)), two, none_m, none_c).shape == (2, 0)
+    assert nees(none_m, none_c, none_m).shape == (0,)
