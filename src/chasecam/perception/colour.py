@@ -1,10 +1,26 @@
 """HSV colour-blob detector, the thesis's method (§4.3.2.3), with hue wrap-around.
 
 Pixels inside the HSV range are grouped into connected components; each component
-larger than ``min_area_px`` is a detection. The pixel covariance of the centre is that of
-a centroid of a partly segmented blob: a floor for quantisation and noise plus a share
-of the blob's extent (a partial segmentation shifts the centroid by a fraction of it).
-The descriptor is the blob's normalised hue histogram (8 bins), for re-identification.
+larger than ``min_area_px`` is a detection. The descriptor is the blob's normalised hue
+histogram (8 bins), for re-identification.
+
+Reference point. By default a detection's ``centre_px`` is the centroid of the coloured
+blob (the shirt, for a person: the localiser's ``target_height_m`` is the shirt's
+height). With ``body_offset_frac`` > 0 it is the centroid moved down by that fraction of
+the blob's height: the offset model of a person whose body centre lies below the shirt's
+centre (0.5 h versus 0.655 h for the simulator's people), so the detection claims the
+body centre, the point the simulator's truth ``centre_px`` gives.
+
+Covariance. σ of the centre along each image axis is ``sigma_floor_px`` (quantisation,
+noise) plus ``sigma_extent_frac`` of the blob's extent on that axis (a partly segmented
+blob shifts its centroid by a fraction of its size) and, on the vertical axis, the offset
+model's spread ``body_offset_sigma_frac`` × the blob height. The constants are calibrated
+on rendered walk video (see ``docs/perception.md``): normalised squared error ≈ 2.
+
+Speed. ``scale`` < 1 thresholds a resized image (0.5 = half resolution: a quarter of the
+pixels); results are mapped back to full-resolution pixels and the covariance gains the
+quantisation of the coarser grid. For the region-of-interest mode see
+:class:`chasecam.perception.roi.RoiSearch`, which works with any detector.
 """
 
 from __future__ import annotations
@@ -13,6 +29,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numpy.typing import NDArray
 
 from chasecam.msgs import Detection, DetectionSet, Frame
 
@@ -28,8 +45,84 @@ class HsvRange:
     v_lo: int = 60
     v_hi: int = 255
 
+    def __post_init__(self) -> None:
+        for name, top in (("h_lo", 179), ("h_hi", 179), ("s_lo", 255), ("s_hi", 255),
+                          ("v_lo", 255), ("v_hi", 255)):
+            v = getattr(self, name)
+            if not 0 <= v <= top:
+                raise ValueError(f"HsvRange.{name}: {v} is outside 0..{top}")
+        if self.s_lo > self.s_hi or self.v_lo > self.v_hi:
+            raise ValueError(f"HsvRange: empty S or V range in {self}")
+
 
 RED = HsvRange(170, 10, 120, 255, 70, 255)
+
+
+def learn_hsv(image: NDArray[np.uint8], box_xywh_px: NDArray[np.float64] | tuple,
+              min_saturation: int = 70, hue_margin: int = 4) -> HsvRange:
+    """Learn a colour range from the box an operator drew around the subject.
+
+    The hue histogram of the box's saturated pixels is compared with that of a ring of
+    context around the box: a hue is weighted by the share of its pixels that lie inside
+    the box (per unit area), so the grass or sky that a loose box also holds does not win.
+    The best-weighted hue on the hue circle (a red straddling 179→0 is one colour) is the
+    centre; the range is that hue ± (the spread holding 80 % of the box's pixels near it
+    + ``hue_margin``), with S and V floors below the 5th percentile of those pixels.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W, 3), uint8
+        BGR frame.
+    box_xywh_px : array_like, shape (4,)
+        Operator's box: left, top, width, height, px.
+    min_saturation : int
+        Pixels less saturated than this (grey, white, skin) are not the colour, 0–255.
+    hue_margin : int
+        Extra hue half-width, OpenCV hue units (0–179).
+
+    Raises
+    ------
+    ValueError
+        If the box is empty, outside the image, or holds no saturated colour.
+    """
+    H, W = image.shape[:2]
+    x, y, w, h = (int(round(float(v))) for v in box_xywh_px)
+    x0, y0, x1, y1 = max(0, x), max(0, y), min(W, x + w), min(H, y + h)
+    if x1 - x0 < 2 or y1 - y0 < 2:
+        raise ValueError(f"learn_hsv: box {tuple(box_xywh_px)} is empty or outside the "
+                         f"{W}x{H} image; draw a box around the subject")
+    hsv_all = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
+    inside = hsv_all[y0:y1, x0:x1].reshape(-1, 3).astype(int)
+    sat = inside[inside[:, 1] >= min_saturation]
+    if len(sat) < 4:
+        raise ValueError("learn_hsv: the box holds no saturated colour to learn; draw it "
+                         "around a coloured part of the subject (shirt, jacket)")
+    pad_x, pad_y = max(4, x1 - x0), max(4, y1 - y0)
+    ring = np.ones((H, W), bool)
+    ring[y0:y1, x0:x1] = False
+    ring_win = np.zeros((H, W), bool)
+    ring_win[max(0, y0 - pad_y):min(H, y1 + pad_y), max(0, x0 - pad_x):min(W, x1 + pad_x)] = True
+    ctx = hsv_all[ring & ring_win].astype(int)
+    ctx = ctx[ctx[:, 1] >= min_saturation]
+    k = np.exp(-0.5 * (np.arange(-6, 7) / 3.0) ** 2)
+
+    def smooth(hist: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.convolve(np.concatenate([hist[-6:], hist, hist[:6]]), k, "valid")
+
+    h_in = smooth(np.bincount(sat[:, 0], minlength=180).astype(float))
+    area_in = float((x1 - x0) * (y1 - y0))
+    area_ctx = max(1.0, float(np.count_nonzero(ring & ring_win)))
+    h_ctx = smooth(np.bincount(ctx[:, 0], minlength=180).astype(float)) if len(ctx) else 0.0
+    share = h_in / (h_in + h_ctx * (area_in / area_ctx) + 1e-9)
+    mode = int(np.argmax(h_in * share ** 2))
+    d = (sat[:, 0] - mode + 90) % 180 - 90  # signed hue distance to the mode
+    near = np.abs(d) <= 20
+    spread = int(np.ceil(np.percentile(np.abs(d[near]), 80))) if near.any() else 5
+    half = min(45, spread + hue_margin)
+    lo, hi = (mode - half) % 180, (mode + half) % 180
+    s_lo = int(max(min_saturation, np.percentile(sat[near, 1], 5) * 0.8))
+    v_lo = int(max(20, np.percentile(sat[near, 2], 5) * 0.7))
+    return HsvRange(lo, hi, min(s_lo, 254), 255, min(v_lo, 254), 255)
 
 
 class ColourBlobDetector:
@@ -40,27 +133,60 @@ class ColourBlobDetector:
     hsv : HsvRange
         Colour to find.
     min_area_px : int
-        Smallest component kept, px².
+        Smallest component kept, full-resolution px².
     max_detections : int
         At most this many (largest first), so a frame full of colour costs bounded work.
     sigma_floor_px : float
         Pixel σ floor of the centre, px.
     sigma_extent_frac : float
         Additional σ as a fraction of the blob's width/height.
+    scale : float
+        Resolution at which the mask is computed (1 full, 0.5 half), in (0, 1].
+    body_offset_frac : float
+        Centre reported this fraction of the blob height below the centroid (0: the blob
+        centroid itself; see the module docstring).
+    body_offset_sigma_frac : float
+        σ of that offset as a fraction of the blob height (added on the vertical axis).
+    sigma_v_extent_frac : float, optional
+        The vertical axis's share of the blob height (default: ``sigma_extent_frac``).
+    learn_from_box : bool
+        Whether :meth:`seed` (the operator's box) replaces ``hsv`` by a learnt range.
     """
 
     name = "colour"
 
     def __init__(self, hsv: HsvRange = RED, min_area_px: int = 6, max_detections: int = 32,
-                 sigma_floor_px: float = 0.7, sigma_extent_frac: float = 0.08) -> None:
+                 sigma_floor_px: float = 0.7, sigma_extent_frac: float = 0.08,
+                 scale: float = 1.0, body_offset_frac: float = 0.0,
+                 body_offset_sigma_frac: float = 0.0, learn_from_box: bool = False,
+                 sigma_v_extent_frac: float | None = None) -> None:
+        if not 0.05 <= scale <= 1.0:
+            raise ValueError(f"ColourBlobDetector.scale must be in [0.05, 1], got {scale}")
         self.hsv = hsv
         self.min_area_px = min_area_px
         self.max_detections = max_detections
         self.sigma_floor_px = sigma_floor_px
         self.sigma_extent_frac = sigma_extent_frac
-        self._kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+        self.scale = scale
+        self.body_offset_frac = body_offset_frac
+        self.body_offset_sigma_frac = body_offset_sigma_frac
+        self.learn_from_box = learn_from_box
+        self.sigma_v_extent_frac = (sigma_extent_frac if sigma_v_extent_frac is None
+                                    else sigma_v_extent_frac)
 
-    def mask(self, image: np.ndarray) -> np.ndarray:
+    def seed(self, image: NDArray[np.uint8], box_xywh_px: NDArray[np.float64]) -> bool:
+        """Learn the colour from the operator's box if ``learn_from_box``; True if usable."""
+        if self.learn_from_box:
+            self.hsv = learn_hsv(image, box_xywh_px)
+        return True
+
+    @classmethod
+    def from_box(cls, image: NDArray[np.uint8], box_xywh_px: NDArray[np.float64] | tuple,
+                 **kwargs: float) -> ColourBlobDetector:
+        """A detector for the colour inside the operator's box (see :func:`learn_hsv`)."""
+        return cls(learn_hsv(image, box_xywh_px), **kwargs)  # type: ignore[arg-type]
+
+    def mask(self, image: NDArray[np.uint8]) -> NDArray[np.uint8]:
         """Binary mask (uint8 0/255) of pixels in the colour range."""
         hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
         r = self.hsv
@@ -74,32 +200,45 @@ class ColourBlobDetector:
     def detect(self, frame: Frame) -> DetectionSet:
         """Detections of the colour in ``frame``."""
         img = frame.image
-        m = self.mask(img)
+        H, W = img.shape[:2]
+        s = self.scale
+        work = img
+        if s < 1.0:
+            work = cv2.resize(img, (max(1, round(W * s)), max(1, round(H * s))),
+                              interpolation=cv2.INTER_NEAREST)
+        m = self.mask(work)
         # Label only the bounding rectangle of all in-range pixels (usually small).
         bx, by, bw, bh = cv2.boundingRect(m)
         if bw == 0 or bh == 0:
-            H, W = img.shape[:2]
             return DetectionSet(frame.stamp_s, frame.seq, (), W, H)
         n, _, stats, cents = cv2.connectedComponentsWithStats(m[by:by + bh, bx:bx + bw],
                                                               connectivity=8)
-        stats = stats.copy()
-        stats[:, 0] += bx
-        stats[:, 1] += by
-        cents = cents + np.array([bx, by], float)
         order = np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if n > 1 else []
+        inv = 1.0 / s
+        # Centroid in full-resolution pixels: pixel centres map as (i + 0.5)/s − 0.5.
+        quant = (inv * inv - 1.0) / 12.0 if s < 1.0 else 0.0
+        min_area = self.min_area_px * s * s
         dets = []
         for i in order[: self.max_detections]:
             x, y, w, h, area = (int(v) for v in stats[i])
-            if area < self.min_area_px:
+            if area < min_area:
                 break
-            sx = self.sigma_floor_px + self.sigma_extent_frac * w
-            sy = self.sigma_floor_px + self.sigma_extent_frac * h
-            roi = cv2.cvtColor(img[y:y + h, x:x + w], cv2.COLOR_BGR2HSV)
-            hist = cv2.calcHist([roi], [0], m[y:y + h, x:x + w], [8], [0, 180]).ravel()
+            cu = (cents[i][0] + bx + 0.5) * inv - 0.5
+            cv_ = (cents[i][1] + by + 0.5) * inv - 0.5
+            box = np.array([(x + bx) * inv, (y + by) * inv, w * inv, h * inv])
+            wf, hf = box[2], box[3]
+            sx = self.sigma_floor_px + self.sigma_extent_frac * wf
+            sy = self.sigma_floor_px + self.sigma_v_extent_frac * hf
+            var_v = sy * sy + (self.body_offset_sigma_frac * hf) ** 2 + quant
+            cv_ += self.body_offset_frac * hf
+            roi = work[y + by:y + by + h, x + bx:x + bx + w]
+            hsv_roi = cv2.cvtColor(roi, cv2.COLOR_BGR2HSV)
+            hist = cv2.calcHist([hsv_roi], [0], m[y + by:y + by + h, x + bx:x + bx + w], [8],
+                                [0, 180]).ravel()
             hist = hist / max(1.0, float(hist.sum()))
             dets.append(Detection(
-                stamp_s=frame.stamp_s, frame_seq=frame.seq, centre_px=cents[i],
-                cov_px2=np.diag([sx * sx, sy * sy]), box_xywh_px=np.array([x, y, w, h], float),
-                score=min(1.0, area / 200.0), detector=self.name, descriptor=hist))
-        H, W = img.shape[:2]
+                stamp_s=frame.stamp_s, frame_seq=frame.seq, centre_px=np.array([cu, cv_]),
+                cov_px2=np.diag([sx * sx + quant, var_v]), box_xywh_px=box,
+                score=min(1.0, area * inv * inv / 200.0), detector=self.name,
+                descriptor=hist))
         return DetectionSet(frame.stamp_s, frame.seq, tuple(dets), W, H)

@@ -1,0 +1,127 @@
+"""Detectors by name, as ``chasecam detect --detector NAME`` and the benchmark know them.
+
+Every configuration here is one row of the tables in ``docs/perception.md``. Detectors
+that need the operator's box (features, trackers, a learnt colour) are seeded through
+:func:`seed_detector`; the others ignore the box.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from chasecam.geometry import PinholeCamera
+from chasecam.perception.base import Detector
+from chasecam.perception.colour import RED, ColourBlobDetector
+from chasecam.perception.features import FeatureDetector
+from chasecam.perception.fiducial import FiducialDetector
+from chasecam.perception.roi import RoiSearch
+from chasecam.perception.trackers import OpenCvTracker, ReseededTracker
+
+# Offset model of a person's body centre below the shirt blob's centroid, and its spread,
+# as fractions of the blob's height (calibrated on walk seed 7; docs/perception.md).
+BODY_OFFSET_FRAC = 0.33
+BODY_OFFSET_SIGMA_FRAC = 0.0
+# Shirt box → person box (left, top, right, bottom fractions of the shirt box).
+SHIRT_TO_PERSON = (0.0, 0.28, 0.0, 0.78)
+# Marker worn on the shirt: body centre in the marker frame (x right, y down, z in), m.
+MARKER_BODY_OFFSET_M = (0.0, 0.27, 0.15)
+
+DETECTORS: dict[str, str] = {
+    "colour": "HSV red blobs, full resolution; centre = body-centre offset model",
+    "colour-half": "HSV red blobs at half resolution",
+    "colour-roi": "HSV red blobs, RoI search around the prediction first",
+    "colour-learnt": "HSV range learnt from the operator's box, RoI search",
+    "aruco": "ArUco 4x4_50 markers (subject's id only), marker pose → range",
+    "aruco-roi": "ArUco 4x4_50 with RoI search",
+    "apriltag": "AprilTag 36h11 markers",
+    "orb": "ORB template from the operator's box, ratio test + RANSAC homography",
+    "orb-roi": "ORB template matching with RoI search",
+    "sift": "SIFT template matching (reduced rate: ~5x ORB's cost)",
+    "mosse": "MOSSE correlation tracker seeded once by the operator's box",
+    "kcf": "KCF tracker seeded once by the operator's box",
+    "csrt": "CSRT tracker seeded once (reduced rate: ~10 ms a frame)",
+    "mosse+colour": "MOSSE re-seeded by colour-roi every 15 frames and when lost",
+    "kcf+colour": "KCF re-seeded by colour-roi every 15 frames and when lost",
+    "csrt+colour": "CSRT re-seeded by colour-roi every 15 frames and when lost",
+}
+
+
+def body_colour(scale: float = 1.0) -> ColourBlobDetector:
+    """Red blobs whose centre claims the wearer's body centre (the offset model)."""
+    return ColourBlobDetector(RED, scale=scale, body_offset_frac=BODY_OFFSET_FRAC,
+                              body_offset_sigma_frac=BODY_OFFSET_SIGMA_FRAC,
+                              sigma_floor_px=0.3, sigma_extent_frac=0.06,
+                              sigma_v_extent_frac=0.015)
+
+
+def make_detector(name: str, *, hfov_deg: float = 70.0, width_px: int = 640,
+                  height_px: int = 480, marker_ids: list[int] | None = None,
+                  marker_size_m: float | None = 0.36) -> Detector:
+    """A new detector called ``name`` (see :data:`DETECTORS`).
+
+    Parameters
+    ----------
+    name : str
+        Registry name.
+    hfov_deg, width_px, height_px : float, int
+        Camera model for marker range.
+    marker_ids : list of int, optional
+        The subject's marker ids (default [7]).
+    marker_size_m : float, optional
+        Marker side, m (None: no range).
+
+    Raises
+    ------
+    ValueError
+        For an unknown name, listing the known ones.
+    """
+    cam = PinholeCamera.from_hfov(width_px, height_px, hfov_deg)
+    ids = tuple(marker_ids) if marker_ids else (7,)
+    if name == "colour":
+        return body_colour()
+    if name == "colour-half":
+        return body_colour(scale=0.5)
+    if name == "colour-roi":
+        return RoiSearch(body_colour(), full_every=0)
+    if name == "colour-learnt":
+        c = body_colour()
+        c.learn_from_box = True
+        return RoiSearch(c)
+    if name in ("aruco", "aruco-roi", "apriltag"):
+        dic = "apriltag_36h11" if name == "apriltag" else "4x4_50"
+        fid = FiducialDetector(dic, ids=ids, marker_size_m=marker_size_m, camera=cam,
+                               body_offset_m=MARKER_BODY_OFFSET_M)
+        return RoiSearch(fid, min_half_px=40, box_factor=3.0) if name == "aruco-roi" else fid
+    if name in ("orb", "sift"):
+        return FeatureDetector(name)
+    if name == "orb-roi":
+        return RoiSearch(FeatureDetector("orb"), min_half_px=40, box_factor=1.5)
+    if name in ("mosse", "kcf", "csrt"):
+        return OpenCvTracker(name)
+    if name.endswith("+colour") and name.split("+")[0] in ("mosse", "kcf", "csrt"):
+        return ReseededTracker(OpenCvTracker(name.split("+")[0]), RoiSearch(body_colour()),
+                               reseed_every=15, box_grow=SHIRT_TO_PERSON)
+    raise ValueError(f"unknown detector {name!r}; known: {', '.join(sorted(DETECTORS))}")
+
+
+def seed_detector(det: Detector, image: NDArray[np.uint8], box_xywh_px: NDArray[np.float64]
+                  ) -> bool:
+    """Give ``det`` the operator's box around the subject in ``image``; True if it took it.
+
+    Features capture their template, trackers start, a learnt colour learns its range,
+    RoI searches start their window there. Detectors that need no box return True.
+    """
+    box = np.asarray(box_xywh_px, float)
+    if isinstance(det, RoiSearch):
+        ok = seed_detector(det.detector, image, box)
+        det.predict(box[:2] + box[2:] / 2, max(box[2:]))
+        return ok
+    if isinstance(det, FeatureDetector):
+        return det.set_template(image, box) >= det.min_inliers
+    if isinstance(det, OpenCvTracker | ColourBlobDetector):
+        return det.seed(image, box)
+    if isinstance(det, ReseededTracker):
+        seed_detector(det.seeder, image, box)
+        return det.tracker.seed(image, box)
+    return True
