@@ -283,7 +283,7 @@ def render_eval_video(scenario: Scenario, seed: int, out_mp4: str | Path, start_
 def _truth_record(k: int, ft: FrameTruth, sim: Simulation, fracs: list[float]
                   ) -> dict[str, Any]:
     actors = []
-    for a, w, f in zip(ft.actors, sim.world.actors, fracs):
+    for a, w, f in zip(ft.actors, sim.world.actors, fracs, strict=True):
         c = [round(float(v), 3) for v in a.centre_px] if a.in_front else None
         actors.append({"id": a.actor_id, "kind": w.cfg.motion, "is_subject": a.is_subject,
                        "centre_px": c, "in_image": a.in_image,

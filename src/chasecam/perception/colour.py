@@ -176,8 +176,21 @@ class ColourBlobDetector:
 
     def seed(self, image: NDArray[np.uint8], box_xywh_px: NDArray[np.float64]) -> bool:
         """Learn the colour from the operator's box if ``learn_from_box``; True if usable."""
-        if self.learn_from_box:
-            self.hsv = learn_hsv(image, box_xywh_px)
+        if not self.learn_from_box:
+            return True
+        self.hsv = learn_hsv(image, box_xywh_px)
+        # The learnt colour may be any part of the subject (shirt, trousers): the offset
+        # from its blob to the centre of the operator's box is measured here, once.
+        b = np.asarray(box_xywh_px, float)
+        keep, self.body_offset_frac = self.body_offset_frac, 0.0
+        dets = self.detect(Frame(0.0, image, 0)).detections
+        inside = [d for d in dets if b[0] <= d.centre_px[0] <= b[0] + b[2]
+                  and b[1] <= d.centre_px[1] <= b[1] + b[3]]
+        if not inside:
+            self.body_offset_frac = keep
+            return False
+        d = inside[0]
+        self.body_offset_frac = float((b[1] + b[3] / 2 - d.centre_px[1]) / d.box_xywh_px[3])
         return True
 
     @classmethod
@@ -215,7 +228,7 @@ class ColourBlobDetector:
                                                               connectivity=8)
         order = np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if n > 1 else []
         inv = 1.0 / s
-        # Centroid in full-resolution pixels: pixel centres map as (i + 0.5)/s − 0.5.
+        # INTER_NEAREST samples source pixel floor(i/s): full-resolution position = i/s.
         quant = (inv * inv - 1.0) / 12.0 if s < 1.0 else 0.0
         min_area = self.min_area_px * s * s
         dets = []
@@ -223,8 +236,8 @@ class ColourBlobDetector:
             x, y, w, h, area = (int(v) for v in stats[i])
             if area < min_area:
                 break
-            cu = (cents[i][0] + bx + 0.5) * inv - 0.5
-            cv_ = (cents[i][1] + by + 0.5) * inv - 0.5
+            cu = (cents[i][0] + bx) * inv
+            cv_ = (cents[i][1] + by) * inv
             box = np.array([(x + bx) * inv, (y + by) * inv, w * inv, h * inv])
             wf, hf = box[2], box[3]
             sx = self.sigma_floor_px + self.sigma_extent_frac * wf

@@ -111,7 +111,7 @@ class FiducialDetector:
         corners, ids, _ = self._detector.detectMarkers(grey)
         dets = []
         if ids is not None:
-            for c, mid in zip(corners, ids.ravel()):
+            for c, mid in zip(corners, ids.ravel(), strict=True):
                 if self.ids is not None and int(mid) not in self.ids:
                     continue
                 dets.append(self._detection(frame, c.reshape(4, 2).astype(float), int(mid)))

@@ -144,6 +144,12 @@ class Grabber:
                                          f"{self.stall_timeout_s:.1f} s")
             return frame
 
+    def wait_captured(self, n: int, timeout_s: float) -> bool:
+        """Wait until the thread has captured ``n`` frames (or failed); True if it has."""
+        with self._cv:
+            self._cv.wait_for(lambda: self.captured >= n or self.error is not None, timeout_s)
+            return self.captured >= n
+
     def finished(self) -> bool:
         """True when nothing more will come: the thread ended and the slot is empty."""
         with self._cv:

@@ -49,10 +49,27 @@ DETECTORS: dict[str, str] = {
 
 def body_colour(scale: float = 1.0) -> ColourBlobDetector:
     """Red blobs whose centre claims the wearer's body centre (the offset model)."""
+    if scale < 1.0:  # the coarse grid quantises the blob's height and so the offset
+        return ColourBlobDetector(RED, scale=scale, body_offset_frac=0.45,
+                                  sigma_floor_px=0.3, sigma_extent_frac=0.06,
+                                  sigma_v_extent_frac=0.04)
     return ColourBlobDetector(RED, scale=scale, body_offset_frac=BODY_OFFSET_FRAC,
                               body_offset_sigma_frac=BODY_OFFSET_SIGMA_FRAC,
                               sigma_floor_px=0.3, sigma_extent_frac=0.06,
-                              sigma_v_extent_frac=0.015)
+                              sigma_v_extent_frac=0.025)
+
+
+# Tracker σ = 0.3 px + this × the box's shorter side (calibrated on walk seed 7).
+TRACKER_SIGMA_FRAC = {"mosse": 0.025, "kcf": 0.015, "csrt": 0.08}
+RESEEDED_SIGMA_FRAC = 0.045
+
+
+def tracker(kind: str, reseeded: bool = False) -> OpenCvTracker:
+    """An OpenCV tracker with the window and σ model that suit a small subject."""
+    frac = RESEEDED_SIGMA_FRAC if reseeded else TRACKER_SIGMA_FRAC[kind]
+    if kind == "mosse":  # MOSSE needs context round a small subject to keep a sharp peak
+        return OpenCvTracker(kind, 0.3, frac, pad=2.0, min_window_px=32.0)
+    return OpenCvTracker(kind, 0.3, frac)
 
 
 def make_detector(name: str, *, hfov_deg: float = 70.0, width_px: int = 640,
@@ -98,9 +115,9 @@ def make_detector(name: str, *, hfov_deg: float = 70.0, width_px: int = 640,
     if name == "orb-roi":
         return RoiSearch(FeatureDetector("orb"), min_half_px=40, box_factor=1.5)
     if name in ("mosse", "kcf", "csrt"):
-        return OpenCvTracker(name)
+        return tracker(name)
     if name.endswith("+colour") and name.split("+")[0] in ("mosse", "kcf", "csrt"):
-        return ReseededTracker(OpenCvTracker(name.split("+")[0]), RoiSearch(body_colour()),
+        return ReseededTracker(tracker(name.split("+")[0], True), RoiSearch(body_colour()),
                                reseed_every=15, box_grow=SHIRT_TO_PERSON)
     raise ValueError(f"unknown detector {name!r}; known: {', '.join(sorted(DETECTORS))}")
 

@@ -6,8 +6,8 @@ OpenCV 5 (opencv-contrib) exposes KCF and CSRT as ``cv2.TrackerKCF_create`` /
 
 A tracker is seeded with a box (the operator's, or a detection's) and then reports one
 detection a frame until it says it lost the subject. Its reference point is the box
-centre; σ on each axis is ``sigma_floor_px`` plus ``sigma_extent_frac`` of the box side
-(a correlation tracker drifts by a fraction of its window).
+centre; σ on each axis is ``sigma_floor_px`` plus ``sigma_extent_frac`` of the box's
+shorter side (a correlation tracker drifts by a fraction of its window).
 
 :class:`ReseededTracker` runs a tracker between the detections of another detector: the
 other detector (colour, fiducial, features; typically in RoI mode) runs every
@@ -65,15 +65,24 @@ class OpenCvTracker:
         ``mosse``, ``kcf`` or ``csrt``.
     sigma_floor_px, sigma_extent_frac : float
         Pixel σ model of the box centre (see module docstring).
+    pad : float
+        The tracker's window is the seed box scaled by this about its centre (context
+        helps a correlation filter on a small subject); reported boxes are scaled back.
+    min_window_px : float
+        Smallest window side, px.
     """
 
     def __init__(self, kind: str = "kcf", sigma_floor_px: float = 1.0,
-                 sigma_extent_frac: float = 0.1) -> None:
+                 sigma_extent_frac: float = 0.1, pad: float = 1.0,
+                 min_window_px: float = 0.0) -> None:
         self.kind = kind.lower()
         make_tracker(self.kind)  # fail now, not at the first seed
         self.name = self.kind
         self.sigma_floor_px = sigma_floor_px
         self.sigma_extent_frac = sigma_extent_frac
+        self.pad = pad
+        self.min_window_px = min_window_px
+        self._size = np.zeros(2)
         self._trk: Any = None
         self.box: NDArray[np.float64] | None = None
         self.failures = 0
@@ -87,6 +96,11 @@ class OpenCvTracker:
         """(Re)start tracking the box in ``image``; False if the box is unusable."""
         H, W = image.shape[:2]
         x, y, w, h = (float(v) for v in box_xywh_px)
+        self._size = np.array([w, h])
+        cx, cy = x + w / 2, y + h / 2
+        w = max(w * self.pad, self.min_window_px)
+        h = max(h * self.pad, self.min_window_px)
+        x, y = cx - w / 2, cy - h / 2
         x0, y0 = max(0.0, x), max(0.0, y)
         x1, y1 = min(float(W), x + w), min(float(H), y + h)
         if x1 - x0 < 4 or y1 - y0 < 4:
@@ -98,7 +112,7 @@ class OpenCvTracker:
         else:
             trk.init(image, (int(x0), int(y0), int(round(x1 - x0)), int(round(y1 - y0))))
         self._trk = trk
-        self.box = np.array([x0, y0, x1 - x0, y1 - y0])
+        self.box = np.array([cx - self._size[0] / 2, cy - self._size[1] / 2, *self._size])
         return True
 
     def drop(self) -> None:
@@ -116,9 +130,10 @@ class OpenCvTracker:
             self.failures += 1
             self._trk = None
             return DetectionSet(frame.stamp_s, frame.seq, (), W, H)
+        c = b[:2] + b[2:] / 2
+        b = np.concatenate([c - self._size / 2, self._size])
         self.box = b
-        sx = self.sigma_floor_px + self.sigma_extent_frac * b[2]
-        sy = self.sigma_floor_px + self.sigma_extent_frac * b[3]
+        sx = sy = self.sigma_floor_px + self.sigma_extent_frac * min(b[2], b[3])
         det = Detection(
             stamp_s=frame.stamp_s, frame_seq=frame.seq,
             centre_px=np.array([b[0] + b[2] / 2, b[1] + b[3] / 2]),
@@ -186,8 +201,7 @@ class ReseededTracker:
     def _as_tracker_detection(self, frame: Frame, seed: Detection, b: NDArray[np.float64]
                               ) -> DetectionSet:
         t = self.tracker
-        sx = t.sigma_floor_px + t.sigma_extent_frac * b[2]
-        sy = t.sigma_floor_px + t.sigma_extent_frac * b[3]
+        sx = sy = t.sigma_floor_px + t.sigma_extent_frac * min(b[2], b[3])
         det = Detection(frame.stamp_s, frame.seq, np.array([b[0] + b[2] / 2, b[1] + b[3] / 2]),
                         np.diag([sx * sx, sy * sy]), b, seed.score, self.name, seed.descriptor)
         H, W = frame.image.shape[:2]

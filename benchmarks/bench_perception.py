@@ -1,0 +1,75 @@
+"""Perception benchmark: precision, recall, localisation error and NEES of every detector
+on rendered MP4 video of the walk, run, crowd and trees scenarios, and per-frame cost.
+
+Usage::
+
+    python benchmarks/bench_perception.py [--dir DIR] [--seed 1] [--detectors a,b]
+        [--scenarios walk,run] [--cost-only] [--json out.json]
+
+Videos are rendered once into DIR (default ``.cache/perception``) by a closed-loop chase
+(``chasecam.app.cmd_detect.render_eval_video``) from t = 20 s to 60 s, written with
+cv2.VideoWriter and read back with cv2.VideoCapture through the grabber. Cost is the
+detector's own time per frame on those 640×480 frames (wall clock, this machine).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from chasecam.app.cmd_detect import detect_source, eval_scenario, render_eval_video
+from chasecam.bench.detection import read_truth, truth_path_for
+from chasecam.perception.registry import DETECTORS
+
+SCENARIOS = ("walk", "run", "crowd", "trees")
+
+
+def video(dirpath: Path, name: str, seed: int) -> Path:
+    """The scenario's evaluation video, rendered if not there yet."""
+    out = dirpath / f"{name}_s{seed}.mp4"
+    if not out.exists() or not truth_path_for(out).exists():
+        t0 = time.perf_counter()
+        render_eval_video(eval_scenario(name), seed, out, 20.0, 60.0, markers=True,
+                          trees=(name == "trees"))
+        print(f"rendered {out} in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark and print a Markdown table."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--dir", default=".cache/perception")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--detectors", default=",".join(DETECTORS))
+    p.add_argument("--scenarios", default=",".join(SCENARIOS))
+    p.add_argument("--max-frames", type=int, default=None)
+    p.add_argument("--json", default=None)
+    a = p.parse_args(argv)
+    d = Path(a.dir)
+    d.mkdir(parents=True, exist_ok=True)
+    rows = []
+    print("| scenario | detector | precision | recall (≥80 % visible) | recall (any) | "
+          "median err px | NEES | ms/frame |")
+    print("|---|---|---|---|---|---|---|---|")
+    for sc in a.scenarios.split(","):
+        v = video(d, sc, a.seed)
+        truth = read_truth(truth_path_for(v))
+        for name in a.detectors.split(","):
+            run = detect_source(str(v), name, truth, max_frames=a.max_frames,
+                                log=lambda s: None)
+            m = run.metrics or {}
+            m["scenario"] = sc
+            rows.append(m)
+            print(f"| {sc} | {name} | {m['precision']:.3f} | {m['recall_visible']:.3f} | "
+                  f"{m['recall_any']:.3f} | {m['loc_err_median_px']:.2f} | {m['nees']:.2f} | "
+                  f"{m['ms_per_frame']:.2f} |", flush=True)
+    if a.json:
+        Path(a.json).write_text(json.dumps(rows, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
