@@ -55,7 +55,7 @@ SUBJECT_MARKER_ID = 7
 
 
 def eval_scenario(name: str) -> Scenario:
-    """The walk scenario or one of its variants: ``run``, ``crowd``, ``trees``."""
+    """The walk scenario or one of its variants: ``run``, ``crowd``, ``trees``, ``close``."""
     base = load_scenario("walk")
     subj = base.actors[0]
     if name == "walk":
@@ -77,7 +77,11 @@ def eval_scenario(name: str) -> Scenario:
         return replace(base, name="crowd", actors=[subj, *others])
     if name == "trees":
         return replace(base, name="trees")
-    raise ConfigError(f"unknown evaluation scenario {name!r}; known: walk, run, crowd, trees")
+    if name == "close":  # the walk filmed from 5 m: markers large enough to read
+        return replace(base, name="close", chase=replace(base.chase, altitude_m=5.0,
+                                                         elevation_deg=30.0))
+    raise ConfigError(f"unknown evaluation scenario {name!r}; known: walk, run, crowd, "
+                      "trees, close")
 
 
 @dataclass

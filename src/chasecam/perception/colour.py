@@ -147,6 +147,9 @@ class ColourBlobDetector:
         centroid itself; see the module docstring).
     body_offset_sigma_frac : float
         σ of that offset as a fraction of the blob height (added on the vertical axis).
+    body_offset_width_frac : float
+        Further downward offset as a fraction of the blob's *width* (the width scales with
+        range but not with the view's foreshortening, so it predicts the offset better).
     sigma_v_extent_frac : float, optional
         The vertical axis's share of the blob height (default: ``sigma_extent_frac``).
     learn_from_box : bool
@@ -159,7 +162,8 @@ class ColourBlobDetector:
                  sigma_floor_px: float = 0.7, sigma_extent_frac: float = 0.08,
                  scale: float = 1.0, body_offset_frac: float = 0.0,
                  body_offset_sigma_frac: float = 0.0, learn_from_box: bool = False,
-                 sigma_v_extent_frac: float | None = None) -> None:
+                 sigma_v_extent_frac: float | None = None,
+                 body_offset_width_frac: float = 0.0) -> None:
         if not 0.05 <= scale <= 1.0:
             raise ValueError(f"ColourBlobDetector.scale must be in [0.05, 1], got {scale}")
         self.hsv = hsv
@@ -171,6 +175,7 @@ class ColourBlobDetector:
         self.body_offset_frac = body_offset_frac
         self.body_offset_sigma_frac = body_offset_sigma_frac
         self.learn_from_box = learn_from_box
+        self.body_offset_width_frac = body_offset_width_frac
         self.sigma_v_extent_frac = (sigma_extent_frac if sigma_v_extent_frac is None
                                     else sigma_v_extent_frac)
 
@@ -183,6 +188,7 @@ class ColourBlobDetector:
         # from its blob to the centre of the operator's box is measured here, once.
         b = np.asarray(box_xywh_px, float)
         keep, self.body_offset_frac = self.body_offset_frac, 0.0
+        self.body_offset_width_frac = 0.0
         dets = self.detect(Frame(0.0, image, 0)).detections
         inside = [d for d in dets if b[0] <= d.centre_px[0] <= b[0] + b[2]
                   and b[1] <= d.centre_px[1] <= b[1] + b[3]]
@@ -243,7 +249,7 @@ class ColourBlobDetector:
             sx = self.sigma_floor_px + self.sigma_extent_frac * wf
             sy = self.sigma_floor_px + self.sigma_v_extent_frac * hf
             var_v = sy * sy + (self.body_offset_sigma_frac * hf) ** 2 + quant
-            cv_ += self.body_offset_frac * hf
+            cv_ += self.body_offset_frac * hf + self.body_offset_width_frac * wf
             roi = work[y + by:y + by + h, x + bx:x + bx + w]
             hsv_roi = cv2.cvtColor(roi, cv2.COLOR_BGR2HSV)
             hist = cv2.calcHist([hsv_roi], [0], m[y + by:y + by + h, x + bx:x + bx + w], [8],

@@ -51,12 +51,16 @@ class FeatureDetector:
         Re-cut the template after a match with at least this many inliers (0: never).
     n_features : int
         Keypoints extracted per image.
+    sigma_floor_px, sigma_scale : float
+        Covariance model (see module docstring).
+    upscale_max_px : int
+        Images larger than this (px, longer side) are not magnified.
     """
 
     def __init__(self, kind: str = "orb", ratio: float = 0.8, min_inliers: int = 6,
                  ransac_px: float = 3.0, upscale: float = 2.0, refresh_inliers: int = 12,
                  n_features: int = 500, sigma_floor_px: float = 1.0,
-                 sigma_scale: float = 1.0) -> None:
+                 sigma_scale: float = 1.0, upscale_max_px: int = 256) -> None:
         kind = kind.lower()
         if kind == "orb":
             self._fx = cv2.ORB_create(nfeatures=n_features, scaleFactor=1.2, nlevels=4,
@@ -75,6 +79,7 @@ class FeatureDetector:
         self.min_inliers = min_inliers
         self.ransac_px = ransac_px
         self.upscale = upscale
+        self.upscale_max_px = upscale_max_px
         self.refresh_inliers = refresh_inliers
         self.sigma_floor_px = sigma_floor_px
         self.sigma_scale = sigma_scale
@@ -90,7 +95,8 @@ class FeatureDetector:
     def _extract(self, image: NDArray[np.uint8], mask: NDArray[np.uint8] | None = None
                  ) -> tuple[NDArray[np.float32], NDArray | None]:
         grey = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
-        s = self.upscale
+        # Magnify small images (templates, RoI windows) only: a whole frame at 2x costs 4x.
+        s = self.upscale if max(grey.shape) <= self.upscale_max_px else 1.0
         if s != 1.0:
             grey = cv2.resize(grey, None, fx=s, fy=s, interpolation=cv2.INTER_LINEAR)
             if mask is not None:

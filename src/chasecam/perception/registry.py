@@ -18,10 +18,9 @@ from chasecam.perception.fiducial import FiducialDetector
 from chasecam.perception.roi import RoiSearch
 from chasecam.perception.trackers import OpenCvTracker, ReseededTracker
 
-# Offset model of a person's body centre below the shirt blob's centroid, and its spread,
-# as fractions of the blob's height (calibrated on walk seed 7; docs/perception.md).
-BODY_OFFSET_FRAC = 0.33
-BODY_OFFSET_SIGMA_FRAC = 0.0
+# Offset model of a person's body centre below the shirt blob's centroid: 0.39 × the blob
+# width (least squares on walk seeds 1 and 7, 2400 frames: residual 0.71 px rms).
+BODY_OFFSET_WIDTH_FRAC = 0.39
 # Shirt box → person box (left, top, right, bottom fractions of the shirt box).
 SHIRT_TO_PERSON = (0.0, 0.28, 0.0, 0.78)
 # Marker worn on the shirt: body centre in the marker frame (x right, y down, z in), m.
@@ -49,18 +48,20 @@ DETECTORS: dict[str, str] = {
 
 def body_colour(scale: float = 1.0) -> ColourBlobDetector:
     """Red blobs whose centre claims the wearer's body centre (the offset model)."""
-    if scale < 1.0:  # the coarse grid quantises the blob's height and so the offset
-        return ColourBlobDetector(RED, scale=scale, body_offset_frac=0.45,
-                                  sigma_floor_px=0.3, sigma_extent_frac=0.06,
-                                  sigma_v_extent_frac=0.04)
-    return ColourBlobDetector(RED, scale=scale, body_offset_frac=BODY_OFFSET_FRAC,
-                              body_offset_sigma_frac=BODY_OFFSET_SIGMA_FRAC,
-                              sigma_floor_px=0.3, sigma_extent_frac=0.06,
-                              sigma_v_extent_frac=0.025)
+    if scale < 1.0:  # the coarse grid quantises the blob's size and so the offset
+        return ColourBlobDetector(RED, scale=scale,
+                                  body_offset_width_frac=BODY_OFFSET_WIDTH_FRAC,
+                                  sigma_floor_px=0.3, sigma_extent_frac=0.1,
+                                  sigma_v_extent_frac=0.06)
+    return ColourBlobDetector(RED, scale=scale,
+                              body_offset_width_frac=BODY_OFFSET_WIDTH_FRAC,
+                              sigma_floor_px=0.3, sigma_extent_frac=0.078,
+                              sigma_v_extent_frac=0.022)
 
 
-# Tracker σ = 0.3 px + this × the box's shorter side (calibrated on walk seed 7).
-TRACKER_SIGMA_FRAC = {"mosse": 0.025, "kcf": 0.015, "csrt": 0.08}
+# Tracker σ = 0.3 px + this × the box's shorter side (calibrated on walk seed 7, 40 s:
+# seeded once, the trackers drift by a few px over the run).
+TRACKER_SIGMA_FRAC = {"mosse": 0.1, "kcf": 0.08, "csrt": 0.08}
 RESEEDED_SIGMA_FRAC = 0.045
 
 
@@ -68,7 +69,7 @@ def tracker(kind: str, reseeded: bool = False) -> OpenCvTracker:
     """An OpenCV tracker with the window and σ model that suit a small subject."""
     frac = RESEEDED_SIGMA_FRAC if reseeded else TRACKER_SIGMA_FRAC[kind]
     if kind == "mosse":  # MOSSE needs context round a small subject to keep a sharp peak
-        return OpenCvTracker(kind, 0.3, frac, pad=2.0, min_window_px=32.0)
+        return OpenCvTracker(kind, 0.3, frac, pad=2.5, min_window_px=40.0)
     return OpenCvTracker(kind, 0.3, frac)
 
 
