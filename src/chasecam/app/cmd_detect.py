@@ -77,9 +77,8 @@ def eval_scenario(name: str) -> Scenario:
         return replace(base, name="crowd", actors=[subj, *others])
     if name == "trees":
         return replace(base, name="trees")
-    if name == "close":  # the walk filmed from 5 m: markers large enough to read
-        return replace(base, name="close", chase=replace(base.chase, altitude_m=5.0,
-                                                         elevation_deg=30.0))
+    if name == "close":  # the walk through a 35° lens (zoom): markers large enough to read
+        return replace(base, name="close", camera=replace(base.camera, hfov_deg=35.0))
     raise ConfigError(f"unknown evaluation scenario {name!r}; known: walk, run, crowd, "
                       "trees, close")
 

@@ -55,12 +55,20 @@ class FeatureDetector:
         Covariance model (see module docstring).
     upscale_max_px : int
         Images larger than this (px, longer side) are not magnified.
+    channel : str
+        Image the keypoints are found in: ``grey`` (luminance), ``lab-a`` (CIE Lab's
+        red–green axis) or ``lab-ab`` (both colour-opponent axes): a red shirt on grass
+        has almost no luminance contrast but a strong red–green one.
+    model : str
+        ``homography`` (8 DOF, RANSAC) or ``similarity`` (4 DOF: shift, scale, rotation;
+        steadier with the few inliers a small subject gives).
     """
 
     def __init__(self, kind: str = "orb", ratio: float = 0.8, min_inliers: int = 6,
                  ransac_px: float = 3.0, upscale: float = 2.0, refresh_inliers: int = 12,
                  n_features: int = 500, sigma_floor_px: float = 1.0,
-                 sigma_scale: float = 1.0, upscale_max_px: int = 256) -> None:
+                 sigma_scale: float = 1.0, upscale_max_px: int = 256,
+                 channel: str = "grey", model: str = "homography") -> None:
         kind = kind.lower()
         if kind == "orb":
             self._fx = cv2.ORB_create(nfeatures=n_features, scaleFactor=1.2, nlevels=4,
@@ -80,6 +88,14 @@ class FeatureDetector:
         self.ransac_px = ransac_px
         self.upscale = upscale
         self.upscale_max_px = upscale_max_px
+        if channel not in ("grey", "lab-a", "lab-ab"):
+            raise ValueError(f"FeatureDetector.channel must be grey, lab-a or lab-ab, got "
+                             f"{channel!r}")
+        self.channel = channel
+        if model not in ("homography", "similarity"):
+            raise ValueError(f"FeatureDetector.model must be homography or similarity, got "
+                             f"{model!r}")
+        self.model = model
         self.refresh_inliers = refresh_inliers
         self.sigma_floor_px = sigma_floor_px
         self.sigma_scale = sigma_scale
@@ -94,7 +110,7 @@ class FeatureDetector:
 
     def _extract(self, image: NDArray[np.uint8], mask: NDArray[np.uint8] | None = None
                  ) -> tuple[NDArray[np.float32], NDArray | None]:
-        grey = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        grey = self._grey(image)
         # Magnify small images (templates, RoI windows) only: a whole frame at 2x costs 4x.
         s = self.upscale if max(grey.shape) <= self.upscale_max_px else 1.0
         if s != 1.0:
@@ -105,6 +121,17 @@ class FeatureDetector:
         kps, desc = self._fx.detectAndCompute(grey, mask)
         pts = np.array([k.pt for k in kps], np.float32).reshape(-1, 2)
         return (pts + 0.5) / s - 0.5, desc
+
+    def _grey(self, image: NDArray[np.uint8]) -> NDArray[np.uint8]:
+        if self.channel == "grey":
+            return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        lab = cv2.cvtColor(image, cv2.COLOR_BGR2LAB)
+        if self.channel == "lab-a":
+            return lab[:, :, 1].copy()
+        # "lab-ab": red-green and blue-yellow opponents summed with contrast stretched
+        a = lab[:, :, 1].astype(np.int16) - 128
+        b = lab[:, :, 2].astype(np.int16) - 128
+        return np.clip(128 + 2 * a - b, 0, 255).astype(np.uint8)
 
     def set_template(self, image: NDArray[np.uint8], box_xywh_px: NDArray[np.float64] | tuple,
                      margin_px: int = 8) -> int:
@@ -148,7 +175,12 @@ class FeatureDetector:
             return empty
         src = self._tkp[[m.queryIdx for m in good]]
         dst = pts[[m.trainIdx for m in good]]
-        Hm, inl = cv2.findHomography(src, dst, cv2.RANSAC, self.ransac_px)
+        if self.model == "similarity":
+            A, inl = cv2.estimateAffinePartial2D(src, dst, method=cv2.RANSAC,
+                                                 ransacReprojThreshold=self.ransac_px)
+            Hm = None if A is None else np.vstack([A, [0.0, 0.0, 1.0]])
+        else:
+            Hm, inl = cv2.findHomography(src, dst, cv2.RANSAC, self.ransac_px)
         if Hm is None or inl is None or int(inl.sum()) < self.min_inliers:
             return empty
         n = int(inl.sum())

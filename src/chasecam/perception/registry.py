@@ -34,7 +34,7 @@ DETECTORS: dict[str, str] = {
     "aruco": "ArUco 4x4_50 markers (subject's id only), marker pose → range",
     "aruco-roi": "ArUco 4x4_50 with RoI search",
     "apriltag": "AprilTag 36h11 markers",
-    "orb": "ORB template from the operator's box, ratio test + RANSAC homography",
+    "orb": "ORB template from the operator's box, ratio test + RANSAC similarity",
     "orb-roi": "ORB template matching with RoI search",
     "sift": "SIFT template matching (reduced rate: ~5x ORB's cost)",
     "mosse": "MOSSE correlation tracker seeded once by the operator's box",
@@ -71,6 +71,15 @@ def tracker(kind: str, reseeded: bool = False) -> OpenCvTracker:
     if kind == "mosse":  # MOSSE needs context round a small subject to keep a sharp peak
         return OpenCvTracker(kind, 0.3, frac, pad=2.5, min_window_px=40.0)
     return OpenCvTracker(kind, 0.3, frac)
+
+
+def features(kind: str) -> FeatureDetector:
+    """Template matching tuned for a small, flat-shaded subject: keypoints in the colour-
+    opponent image (a red shirt on grass has little luminance contrast), a 4-DOF
+    similarity model (a few inliers suffice), loose ratio test, frequent template refresh.
+    """
+    return FeatureDetector(kind, ratio=0.9, min_inliers=4, refresh_inliers=6,
+                           channel="lab-ab", model="similarity")
 
 
 def make_detector(name: str, *, hfov_deg: float = 70.0, width_px: int = 640,
@@ -112,9 +121,9 @@ def make_detector(name: str, *, hfov_deg: float = 70.0, width_px: int = 640,
                                body_offset_m=MARKER_BODY_OFFSET_M)
         return RoiSearch(fid, min_half_px=40, box_factor=3.0) if name == "aruco-roi" else fid
     if name in ("orb", "sift"):
-        return FeatureDetector(name)
+        return features(name)
     if name == "orb-roi":
-        return RoiSearch(FeatureDetector("orb"), min_half_px=40, box_factor=1.5)
+        return RoiSearch(features("orb"), min_half_px=40, box_factor=1.5)
     if name in ("mosse", "kcf", "csrt"):
         return tracker(name)
     if name.endswith("+colour") and name.split("+")[0] in ("mosse", "kcf", "csrt"):

@@ -30,6 +30,11 @@ from chasecam.perception.base import Detector
 KINDS = ("mosse", "kcf", "csrt")
 
 
+# KCF's own loss test (peak response below 0.5) fires whenever a small subject turns; at
+# 0.3 it keeps the runner through its turns (walk and run, seed 1), still failing on loss.
+KCF_DETECT_THRESH = 0.3
+
+
 def make_tracker(kind: str) -> Any:
     """A new OpenCV tracker of ``kind`` (``mosse``, ``kcf`` or ``csrt``).
 
@@ -51,6 +56,10 @@ def make_tracker(kind: str) -> Any:
         raise ValueError(f"unknown tracker {kind!r}; known: {', '.join(KINDS)}")
     for make in makers[k]:
         if make is not None:
+            if k == "kcf" and hasattr(cv2, "TrackerKCF_Params") and make is cv2.TrackerKCF_create:
+                params = cv2.TrackerKCF_Params()
+                params.detect_thresh = KCF_DETECT_THRESH
+                return make(params)
             return make()
     raise ValueError(f"this OpenCV build has no {k.upper()} tracker; install "
                      "opencv-contrib-python-headless")
