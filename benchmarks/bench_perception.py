@@ -33,7 +33,8 @@ def video(dirpath: Path, name: str, seed: int) -> Path:
     if not out.exists() or not truth_path_for(out).exists():
         t0 = time.perf_counter()
         render_eval_video(eval_scenario(name), seed, out, 20.0, 60.0, markers=True,
-                          trees=(name == "trees"))
+                          trees=(name == "trees"),
+                          video_hfov_deg=30.0 if name == "close" else None)
         print(f"rendered {out} in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     return out
 

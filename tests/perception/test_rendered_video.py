@@ -80,3 +80,16 @@ def test_chasecam_detect_rejects_a_bad_truth_file(tmp_path: Path,
     bad.write_text('{"frame": 0}\n')
     rc = main(["detect", "--camera", "x.mp4", "--truth", str(bad)])
     assert rc == 2 and "missing key 'actors'" in capsys.readouterr().err
+
+
+def test_orb_template_matching_keeps_the_walking_subject(walk_video: Path) -> None:
+    m = detect_source(str(walk_video), "orb-roi", read_truth(truth_path_for(walk_video)),
+                      log=lambda s: None).metrics
+    assert m is not None and m["recall_visible"] >= 0.9 and m["precision"] >= 0.9
+
+
+def test_the_subjects_marker_is_read_with_no_false_claims(close_video: Path) -> None:
+    m = detect_source(str(close_video), "aruco", read_truth(truth_path_for(close_video)),
+                      log=lambda s: None).metrics
+    assert m is not None and m["precision"] >= 0.99 and m["recall_visible"] >= 0.3
+    assert m["claims"] >= 30

@@ -48,6 +48,7 @@ from chasecam.perception.sources import CameraError, open_source
 from chasecam.schema import ConfigError
 from chasecam.sim.config import ActorConfig
 from chasecam.sim.lockstep import Simulation
+from chasecam.sim.render import Renderer
 
 MARKER_DICT = "4x4_50"
 MARKER_SIZE_M = 0.36
@@ -77,8 +78,8 @@ def eval_scenario(name: str) -> Scenario:
         return replace(base, name="crowd", actors=[subj, *others])
     if name == "trees":
         return replace(base, name="trees")
-    if name == "close":  # the walk through a 35° lens (zoom): markers large enough to read
-        return replace(base, name="close", camera=replace(base.camera, hfov_deg=35.0))
+    if name == "close":  # the walk; the video is taken through a 30° lens (zoom)
+        return replace(base, name="close")
     raise ConfigError(f"unknown evaluation scenario {name!r}; known: walk, run, crowd, "
                       "trees, close")
 
@@ -122,8 +123,10 @@ def _hull(cam: PinholeCamera, R_CN: NDArray, t: NDArray, actor: Any) -> NDArray 
 class Decorator:
     """Draws markers and trees into rendered frames and computes visible fractions."""
 
-    def __init__(self, sim: Simulation, markers: bool, trees: Trees | None) -> None:
+    def __init__(self, sim: Simulation, markers: bool, trees: Trees | None,
+                 camera: PinholeCamera | None = None) -> None:
         self.sim = sim
+        self.camera = camera or sim.camera
         self.markers = markers
         self.trees = trees
         self._marker = marker_image(MARKER_DICT, SUBJECT_MARKER_ID, 96)
@@ -131,7 +134,7 @@ class Decorator:
 
     def apply(self, img: NDArray[np.uint8]) -> list[float]:
         """Decorate ``img`` in place; the visible fraction of every actor, in id order."""
-        sim, cam = self.sim, self.sim.camera
+        sim, cam = self.sim, self.camera
         s, g = sim.vehicle.body.state, sim.vehicle.gimbal
         R_CN = R_NC_from_gimbal(s.yaw_rad + g.yaw_rad, g.pitch_rad, g.roll_rad).T
         cam_pos = s.pos_ned_m
@@ -237,12 +240,14 @@ class Decorator:
 
 def render_eval_video(scenario: Scenario, seed: int, out_mp4: str | Path, start_s: float,
                       end_s: float, markers: bool = True, trees: bool = False,
-                      stride: int = 1) -> Path:
+                      stride: int = 1, video_hfov_deg: float | None = None) -> Path:
     """Run a closed-loop chase and write frames from ``start_s`` to ``end_s`` to an MP4.
 
     The companion chases with its default colour detector; frames (decorated with markers
     and trees) are written with ``cv2.VideoWriter`` (mp4v) and the truth sidecar beside
     it. Returns the truth path. ``stride`` > 1 writes every stride-th frame only.
+    ``video_hfov_deg`` films the video through a second, zoomed camera on the same gimbal
+    (the companion still chases with the scenario's camera).
     """
     bus, clock = Bus(), SimClock()
     sim = Simulation(scenario.home, scenario.actors, scenario.camera, scenario.vehicle, seed,
@@ -251,8 +256,14 @@ def render_eval_video(scenario: Scenario, seed: int, out_mp4: str | Path, start_
                      scenario.ground, scenario.tracker)
     last: list[FrameTruth] = []
     bus.subscribe(T.TRUTH_FRAME, lambda ft: last.append(ft))
-    deco = Decorator(sim, markers, Trees.grid(np.random.default_rng(seed + 1000))
-                     if trees else None)
+    tree_set = Trees.grid(np.random.default_rng(seed + 1000)) if trees else None
+    deco = Decorator(sim, markers, tree_set)
+    zoom = None
+    if video_hfov_deg is not None:
+        zcam = PinholeCamera.from_hfov(scenario.camera.width_px, scenario.camera.height_px,
+                                       video_hfov_deg)
+        zoom = (Renderer(zcam, np.random.default_rng(seed + 2000), scenario.camera.noise_sigma),
+                Decorator(sim, markers, tree_set, zcam))
     out = Path(out_mp4)
     cfg = scenario.camera
     writer = cv2.VideoWriter(str(out), cv2.VideoWriter.fourcc(*"mp4v"), cfg.fps / stride,
@@ -273,6 +284,10 @@ def render_eval_video(scenario: Scenario, seed: int, out_mp4: str | Path, start_
             bus.publish(T.FRAME, replace(frame, image=img))
             n += 1
             if sim.t_s >= start_s and n % stride == 0:
+                if zoom is not None:
+                    img, pix = _zoom_view(sim, zoom[0])
+                    fracs = zoom[1].apply(img)
+                    ft = replace(ft, actors=pix)
                 writer.write(img)
                 records.append(_truth_record(len(records), ft, sim, fracs))
         comp.scheduler.run_due(clock.now_s())
@@ -281,6 +296,12 @@ def render_eval_video(scenario: Scenario, seed: int, out_mp4: str | Path, start_
     tpath = truth_path_for(out)
     write_truth(tpath, records)
     return tpath
+
+
+def _zoom_view(sim: Simulation, renderer: Renderer) -> tuple[NDArray[np.uint8], tuple]:
+    s, g = sim.vehicle.body.state, sim.vehicle.gimbal
+    R_NC = R_NC_from_gimbal(s.yaw_rad + g.yaw_rad, g.pitch_rad, g.roll_rad)
+    return renderer.render(s.pos_ned_m, R_NC, sim.world.actors)
 
 
 def _truth_record(k: int, ft: FrameTruth, sim: Simulation, fracs: list[float]

@@ -11,9 +11,11 @@ Small subjects. A person seen from a drone is a few dozen pixels tall; ORB's def
 image magnified by ``upscale`` (2 by default), which is cheap inside the RoI window
 (:class:`~chasecam.perception.roi.RoiSearch`) and affordable on a full frame.
 
-Covariance. The mapped centre's error is that of a homography fitted to n inliers with
+Covariance. The mapped centre's error is that of a transform fitted to n inliers with
 reprojection residual r: σ² = ``sigma_floor_px``² + r²·4/n (a least-squares mean of n
-points with a 4-parameter-ish local fit), floored and inflated by ``sigma_scale``.
+points), plus (``sigma_extent_frac`` × box side)² per axis for the template sliding along
+a subject whose appearance changes (turning, refreshed templates), times
+``sigma_scale``².
 
 ``refresh_inliers``: when a match has at least that many inliers, the template is
 re-cut from the matched box, following the subject's slow change of appearance (turning,
@@ -51,7 +53,7 @@ class FeatureDetector:
         Re-cut the template after a match with at least this many inliers (0: never).
     n_features : int
         Keypoints extracted per image.
-    sigma_floor_px, sigma_scale : float
+    sigma_floor_px, sigma_scale, sigma_extent_frac : float
         Covariance model (see module docstring).
     upscale_max_px : int
         Images larger than this (px, longer side) are not magnified.
@@ -68,7 +70,8 @@ class FeatureDetector:
                  ransac_px: float = 3.0, upscale: float = 2.0, refresh_inliers: int = 12,
                  n_features: int = 500, sigma_floor_px: float = 1.0,
                  sigma_scale: float = 1.0, upscale_max_px: int = 256,
-                 channel: str = "grey", model: str = "homography") -> None:
+                 channel: str = "grey", model: str = "homography",
+                 sigma_extent_frac: float = 0.0) -> None:
         kind = kind.lower()
         if kind == "orb":
             self._fx = cv2.ORB_create(nfeatures=n_features, scaleFactor=1.2, nlevels=4,
@@ -99,9 +102,14 @@ class FeatureDetector:
         self.refresh_inliers = refresh_inliers
         self.sigma_floor_px = sigma_floor_px
         self.sigma_scale = sigma_scale
+        self.sigma_extent_frac = sigma_extent_frac
         self.template_box: NDArray[np.float64] | None = None
         self._tkp: NDArray[np.float32] | None = None  # (N, 2) template keypoints, px
         self._tdesc: NDArray | None = None
+        self._first: tuple | None = None  # the operator's template, to fall back on
+        self._refreshing = False
+        self.misses = 0
+        self.revert_after = 5
 
     @property
     def has_template(self) -> bool:
@@ -157,10 +165,28 @@ class FeatureDetector:
         self._tkp = pts + np.array([x0, y0], np.float32)
         self._tdesc = desc
         self.template_box = np.array([x, y, w, h], float)
+        if not self._refreshing:
+            self._first = (self._tkp, self._tdesc, self.template_box)
+        self.misses = 0
         return 0 if desc is None else len(desc)
 
     def detect(self, frame: Frame) -> DetectionSet:
-        """The template's match in ``frame`` (none, or one detection)."""
+        """The template's match in ``frame`` (none, or one detection).
+
+        After ``revert_after`` misses in a row the operator's original template comes
+        back: a refreshed template that drifted onto the background is discarded.
+        """
+        ds = self._match(frame)
+        if ds.detections:
+            self.misses = 0
+        else:
+            self.misses += 1
+            if self.misses >= self.revert_after and self._first is not None:
+                self._tkp, self._tdesc, self.template_box = self._first
+                self.misses = 0
+        return ds
+
+    def _match(self, frame: Frame) -> DetectionSet:
         img = frame.image
         H, W = img.shape[:2]
         empty = DetectionSet(frame.stamp_s, frame.seq, (), W, H)
@@ -188,19 +214,29 @@ class FeatureDetector:
         quad = cv2.perspectiveTransform(
             np.array([[[x, y], [x + w, y], [x + w, y + h], [x, y + h],
                        [x + w / 2, y + h / 2]]], np.float64), Hm)[0]
-        corners, centre = quad[:4], quad[4]
-        x0, y0 = corners.min(axis=0)
-        x1, y1 = corners.max(axis=0)
+        centre = quad[4]
+        # The box keeps the template's shape, scaled (a rotated quad's bounding box would
+        # grow at every template refresh).
+        scale = float(np.sqrt(abs(np.linalg.det(Hm[:2, :2]))))
+        bw, bh = w * scale, h * scale
+        x0, y0 = centre[0] - bw / 2, centre[1] - bh / 2
+        x1, y1 = x0 + bw, y0 + bh
         # Reject degenerate maps: flipped, collapsed or blown-up boxes are not the subject.
-        area = (x1 - x0) * (y1 - y0)
+        area = bw * bh
         if not (0.25 * w * h <= area <= 4.0 * w * h) or not np.all(np.isfinite(quad)):
             return empty
+        if self._first is not None:  # the subject's size changes slowly: not 2x off
+            fw, fh = self._first[2][2:]
+            if not 0.25 * fw * fh <= area <= 4.0 * fw * fh:
+                return empty
         proj = cv2.perspectiveTransform(src[inl.ravel() > 0][None].astype(np.float64), Hm)[0]
         r2 = float(np.mean(np.sum((proj - dst[inl.ravel() > 0]) ** 2, axis=1)) / 2.0)
-        var = self.sigma_scale ** 2 * (self.sigma_floor_px ** 2 + r2 * 4.0 / n)
+        fit = self.sigma_floor_px ** 2 + r2 * 4.0 / n
+        var_u = self.sigma_scale ** 2 * (fit + (self.sigma_extent_frac * bw) ** 2)
+        var_v = self.sigma_scale ** 2 * (fit + (self.sigma_extent_frac * bh) ** 2)
         det = Detection(
             stamp_s=frame.stamp_s, frame_seq=frame.seq, centre_px=centre,
-            cov_px2=np.diag([var, var]), box_xywh_px=np.array([x0, y0, x1 - x0, y1 - y0]),
+            cov_px2=np.diag([var_u, var_v]), box_xywh_px=np.array([x0, y0, x1 - x0, y1 - y0]),
             score=n / (n + 10.0), detector=self.name, descriptor=np.zeros(0))
         if self.refresh_inliers and n >= self.refresh_inliers:
             self._refresh(img, det.box_xywh_px)
@@ -208,8 +244,11 @@ class FeatureDetector:
 
     def _refresh(self, image: NDArray[np.uint8], box: NDArray[np.float64]) -> None:
         keep = (self._tkp.copy(), self._tdesc, self.template_box.copy())
+        self._refreshing = True
         try:
             if self.set_template(image, box) < self.min_inliers:
                 self._tkp, self._tdesc, self.template_box = keep
         except ValueError:
             self._tkp, self._tdesc, self.template_box = keep
+        finally:
+            self._refreshing = False

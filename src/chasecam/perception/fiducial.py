@@ -9,14 +9,15 @@ marker's pose is solved from its four corners (``cv2.solvePnP`` with the
 ``SOLVEPNP_IPPE_SQUARE`` solver) and the distance camera→marker centre is the range; its
 σ follows from the corner noise: range ∝ 1/side-in-pixels, so σ_r ≈ r · σ_side / side.
 
-Reference point. ``centre_px`` is the marker's centre; with a pose and a
-``body_offset_m`` (the body centre in the marker's own frame: x right, y down, z into
-the marker), it is that point projected instead, so the detection claims the wearer's
-body centre.
+Reference point. ``centre_px`` is the marker's centre; with ``body_offset_m`` (the body
+centre in the marker's frame: x right, y down, z into the marker, m) and the marker size,
+it is moved by the in-plane part of that offset along the marker's own image axes (from
+its corners, so no pose is needed: a small marker's pose flips easily), and the
+detection claims the wearer's body centre.
 
 Covariance: the centre of four corners each located to ``corner_sigma_px`` has σ =
-corner_sigma/2 on each axis, plus ``sigma_extent_frac`` × side for the pose-projected
-body centre (pose error grows the lever arm's uncertainty).
+corner_sigma/2 on each axis, plus ``sigma_extent_frac`` × side for the offset body
+centre (the lever arm's error: the depth part of the offset is ignored).
 """
 
 from __future__ import annotations
@@ -134,12 +135,14 @@ class FiducialDetector:
             if ok:
                 rng = float(np.linalg.norm(tvec))
                 rng_sigma = rng * (self.corner_sigma_px * math.sqrt(0.5)) / side
-                if self.body_offset_m is not None:
-                    # Marker frame of IPPE_SQUARE: x right, y up, z out of the marker.
-                    off = self.body_offset_m * np.array([1.0, -1.0, -1.0])
-                    p, _ = cv2.projectPoints(off[None, :], rvec, tvec, cam.K, cam.dist)
-                    centre = p.reshape(2)
-                    var += (self.sigma_extent_frac * side) ** 2
+        if self.body_offset_m is not None and size is not None:
+            # Pose-free offset in the marker's own image axes (a small marker's pose can
+            # flip, its corners cannot): right = TL→TR, down = TL→BL, in px per marker side.
+            right = ((c[1] - c[0]) + (c[2] - c[3])) / 2
+            down = ((c[3] - c[0]) + (c[2] - c[1])) / 2
+            off = self.body_offset_m / size
+            centre = centre + off[0] * right + off[1] * down
+            var += (self.sigma_extent_frac * side) ** 2
         x0, y0 = c.min(axis=0)
         x1, y1 = c.max(axis=0)
         return Detection(

@@ -79,7 +79,7 @@ def features(kind: str) -> FeatureDetector:
     similarity model (a few inliers suffice), loose ratio test, frequent template refresh.
     """
     return FeatureDetector(kind, ratio=0.9, min_inliers=4, refresh_inliers=6,
-                           channel="lab-ab", model="similarity")
+                           channel="lab-ab", model="similarity", sigma_extent_frac=0.2)
 
 
 def make_detector(name: str, *, hfov_deg: float = 70.0, width_px: int = 640,
@@ -118,7 +118,7 @@ def make_detector(name: str, *, hfov_deg: float = 70.0, width_px: int = 640,
     if name in ("aruco", "aruco-roi", "apriltag"):
         dic = "apriltag_36h11" if name == "apriltag" else "4x4_50"
         fid = FiducialDetector(dic, ids=ids, marker_size_m=marker_size_m, camera=cam,
-                               body_offset_m=MARKER_BODY_OFFSET_M)
+                               body_offset_m=MARKER_BODY_OFFSET_M, sigma_extent_frac=0.25)
         return RoiSearch(fid, min_half_px=40, box_factor=3.0) if name == "aruco-roi" else fid
     if name in ("orb", "sift"):
         return features(name)
