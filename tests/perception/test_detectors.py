@@ -29,10 +29,8 @@ def test_a_red_that_wraps_through_hue_zero_is_found_on_both_sides() -> None:
     img[50:60, 50:60] = (60, 20, 200)    # hue ~ 176 (red, below 180)
     img[150:160, 200:210] = (20, 60, 200)  # hue ~ 6 (red, above 0)
     ds = ColourBlobDetector(HsvRange(170, 10, 100, 255, 60, 255)).detect(Frame(0.0, img, 1))
-    centres = sorted(tuple(np.round(d.centre_px)) for d in ds.detections)
-    assert centres == [(54.0, 54.0), (204.0, 154.0)] or centres == [(55.0, 55.0),
-                                                                   (205.0, 155.0)] or len(
-        centres) == 2 and np.allclose(centres, [(54.5, 54.5), (204.5, 154.5)], atol=0.6)
+    centres = sorted(tuple(d.centre_px) for d in ds.detections)
+    assert np.allclose(centres, [(54.5, 54.5), (204.5, 154.5)], atol=0.01)
 
 
 def test_the_colour_learnt_from_a_loose_box_is_the_shirt_not_the_grass() -> None:

@@ -224,7 +224,7 @@ class ColourBlobDetector:
         work = img
         if s < 1.0:
             work = cv2.resize(img, (max(1, round(W * s)), max(1, round(H * s))),
-                              interpolation=cv2.INTER_NEAREST)
+                              interpolation=cv2.INTER_AREA)
         m = self.mask(work)
         # Label only the bounding rectangle of all in-range pixels (usually small).
         bx, by, bw, bh = cv2.boundingRect(m)
@@ -234,16 +234,18 @@ class ColourBlobDetector:
                                                               connectivity=8)
         order = np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if n > 1 else []
         inv = 1.0 / s
-        # INTER_NEAREST samples source pixel floor(i/s): full-resolution position = i/s.
+        # INTER_AREA averages source pixels [i/s, (i+1)/s): pixel i's centre is at
+        # (i + 0.5)/s − 0.5 in full-resolution pixels.
         quant = (inv * inv - 1.0) / 12.0 if s < 1.0 else 0.0
+        half = 0.5 * inv - 0.5
         min_area = self.min_area_px * s * s
         dets = []
         for i in order[: self.max_detections]:
             x, y, w, h, area = (int(v) for v in stats[i])
             if area < min_area:
                 break
-            cu = (cents[i][0] + bx) * inv
-            cv_ = (cents[i][1] + by) * inv
+            cu = (cents[i][0] + bx) * inv + half
+            cv_ = (cents[i][1] + by) * inv + half
             box = np.array([(x + bx) * inv, (y + by) * inv, w * inv, h * inv])
             wf, hf = box[2], box[3]
             sx = self.sigma_floor_px + self.sigma_extent_frac * wf

@@ -114,6 +114,8 @@ def make_detector(name: str, *, hfov_deg: float = 70.0, width_px: int = 640,
     if name == "colour-learnt":
         c = body_colour()
         c.learn_from_box = True
+        # The offset measured once at seeding changes as the subject turns: 0.1 h of σ.
+        c.body_offset_sigma_frac = 0.1
         return RoiSearch(c)
     if name in ("aruco", "aruco-roi", "apriltag"):
         dic = "apriltag_36h11" if name == "apriltag" else "4x4_50"
