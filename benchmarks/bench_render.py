@@ -34,11 +34,12 @@ def _pose_behind(target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                                  math.atan2(-d[2], math.hypot(d[0], d[1])))
 
 
-def frame_times(k1: float, frames: int) -> tuple[float, float, int]:
-    """Median wall and CPU ms per frame, 10 actors among 60 trees; trees in view."""
-    cfg = WorldConfig(trees=TreesConfig(count=60, radius_m=45.0, clear_radius_m=0.0))
+def frame_times(k1: float, frames: int, n_actors: int = 10, n_trees: int = 60
+                ) -> tuple[float, float, int]:
+    """Median wall and mean CPU ms per frame of ``n_actors`` among ``n_trees`` trees."""
+    cfg = WorldConfig(trees=TreesConfig(count=n_trees, radius_m=45.0, clear_radius_m=0.0))
     actors = [ActorConfig(start_n_m=15.0 + 2.0 * (i % 5), start_e_m=-6.0 + 3.0 * (i // 5),
-                          heading_deg=36.0 * i, is_subject=i == 0) for i in range(10)]
+                          heading_deg=36.0 * i, is_subject=i == 0) for i in range(n_actors)]
     world = World(actors, np.random.default_rng(1), cfg)
     cam_cfg = CameraConfig(k1=k1)
     r = Renderer(camera_from_config(cam_cfg), np.random.default_rng(2), cam_cfg, cfg)
@@ -86,6 +87,9 @@ def main() -> None:
         wall, cpu, seen = frame_times(k1, args.frames)
         print(f"640x480, 10 actors ({seen} in view) + 60 trees, {lens}: median {wall:.2f} ms "
               f"wall, mean {cpu:.2f} ms CPU per frame")
+    wall, cpu, _ = frame_times(0.0, args.frames, n_actors=1, n_trees=0)
+    print(f"640x480, 1 actor, no trees (the walk): median {wall:.2f} ms wall, mean {cpu:.2f} ms "
+          "CPU per frame")
     for name in ("walk", "trees", "crowd", "run"):
         rt_wall, rt_cpu, frames = realtime_factor(name, args.seconds)
         print(f"scenario {name!r}: {args.seconds:.0f} s at 30 fps ({frames} frames) rendered at "

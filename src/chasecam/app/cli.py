@@ -17,6 +17,7 @@ from chasecam.schema import ConfigError
 PLUGINS: list[str] = [
     "chasecam.app.cmd_bench",
     "chasecam.app.cmd_calibrate",
+    "chasecam.app.cmd_detect",
     "chasecam.app.cmd_render",
 ]
 
