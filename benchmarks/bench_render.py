@@ -27,8 +27,8 @@ from chasecam.sim.render import Renderer, camera_from_config
 from chasecam.sim.world import World
 
 
-def _pose_behind(target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    pos = target + np.array([-14.0, -4.0, -11.0])
+def _pose_behind(target: np.ndarray, back_m: float = 14.0) -> tuple[np.ndarray, np.ndarray]:
+    pos = target + np.array([-back_m, -4.0, -11.0])
     d = target - pos
     return pos, R_NC_from_gimbal(math.atan2(d[1], d[0]),
                                  math.atan2(-d[2], math.hypot(d[0], d[1])))
@@ -47,7 +47,8 @@ def frame_times(k1: float, frames: int, n_actors: int = 10, n_trees: int = 60
     in_view = 0
     for _ in range(frames):
         world.step(1 / 30)
-        pos, R_NC = _pose_behind(world.actors[0].centre_ned_m())
+        middle = np.mean([a.centre_ned_m() for a in world.actors], axis=0)
+        pos, R_NC = _pose_behind(middle, back_m=24.0)
         w0, c0 = time.perf_counter(), time.process_time()
         _, truths = r.render(pos, R_NC, world.actors, world.trees)
         wall.append(time.perf_counter() - w0)

@@ -13,8 +13,9 @@ from chasecam.sim.config import CameraConfig
 
 
 def _clean(cam: CameraConfig) -> CameraConfig:
-    """The same camera without noise, exposure changes or blur (exact pixels)."""
-    return dataclasses.replace(cam, noise_sigma=0.0, exposure_change=0.0, motion_blur=False)
+    """The same camera without noise, exposure changes or blur, with exact edges."""
+    return dataclasses.replace(cam, noise_sigma=0.0, exposure_change=0.0, motion_blur=False,
+                               raster_edge_px=0.75)
 
 
 def _look_at(target_ned_m: np.ndarray, back_m: float = 14.0, up_m: float = 10.0,

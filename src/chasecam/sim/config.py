@@ -196,6 +196,10 @@ class CameraConfig:
     p2: float = param(0.0, lo=-0.1, hi=0.1, doc="Tangential distortion p2.")
     k3: float = param(0.0, lo=-1.0, hi=1.0, doc="Radial distortion k3.")
     noise_sigma: float = param(3.0, unit="DN", lo=0.0, hi=50.0, doc="Sensor noise, grey levels.")
+    raster_edge_px: float = param(
+        0.75, unit="px", lo=0.0, hi=2.0,
+        doc="Shrink drawn shapes by this much: OpenCV's antialiased fill spreads ~0.75 px past "
+        "an edge, so 0.75 makes drawn area equal geometric area; 0 is the walking skeleton's.")
     exposure_change: float = param(0.0, lo=0.0, hi=0.8,
                                    doc="Auto-exposure swings the gain by up to ±this fraction.")
     exposure_interval_s: float = param(6.0, unit="s", lo=0.5, hi=600.0,

@@ -34,13 +34,12 @@ from chasecam.sim.render.textures import TEXTURE_M_PER_PX, ground_texture
 from chasecam.sim.world import Actor, Terrain, Tree
 
 GROUND_SCALE = 2  # the planar ground is warped at 1/GROUND_SCALE resolution, then upsampled
-HILL_GRID_PX = 16  # rays marched to the height map every this many pixels
+HILL_GRID_PX = 24  # rays marched to the height map every this many pixels
 NEAR_M = 0.05
 SKY_BGR = (235, 205, 170)
 TRUNK_BGR = (40, 60, 90)
 CANOPY_BGR = (40, 110, 45)
 OCCLUDER_LABEL = 255
-EDGE_PX = 0.75  # how far OpenCV's antialiased fill spreads beyond a polygon's edge
 # Faces of a box by corner index (corners: 0–3 bottom, 4–7 top; see bodies.box_corners).
 _FACES = np.array([(0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6),
                    (3, 0, 4, 7)])
@@ -273,7 +272,7 @@ class Renderer:
         """Texture the height map: march grid rays to the first ground crossing, bisect."""
         d = self._grid_rays_C @ R_NC.T
         d /= np.linalg.norm(d, axis=1, keepdims=True)
-        ts = np.geomspace(1.0, 1500.0, 40)
+        ts = np.geomspace(1.0, 1500.0, 28)
         P = cam_pos[None, None, :] + ts[None, :, None] * d[:, None, :]
         below = P[..., 2] > -self.terrain.height_m(P[..., 0], P[..., 1])
         hit = below.any(axis=1)
@@ -319,11 +318,12 @@ class Renderer:
         uv = np.stack([vc.fx_px * pc[..., 0] / zs + vc.cx_px,
                        vc.fy_px * pc[..., 1] / zs + vc.cy_px], axis=-1)
         # OpenCV's polygon fill covers every pixel an edge touches (antialiased, about
-        # 0.75 px beyond the true edge): shrink each box's projection by that much about its
-        # middle so the drawn area matches the geometric one (and the truth box).
+        # 0.75 px beyond the true edge): shrink each box's projection by raster_edge_px about
+        # its middle so the drawn area matches the geometric one (and the truth box).
         lo, hi = uv.min(axis=1, keepdims=True), uv.max(axis=1, keepdims=True)
         mid = 0.5 * (lo + hi)
-        scale = np.maximum(0.0, 1.0 - 2 * EDGE_PX / np.maximum(hi - lo, 1e-6))
+        edge = self.cfg.raster_edge_px
+        scale = np.maximum(0.0, 1.0 - 2 * edge / np.maximum(hi - lo, 1e-6))
         uv = mid + (uv - mid) * scale
         pts = np.ascontiguousarray(np.round(uv * 16).astype(np.int32)[:, _FACES])
         fcen = corners[:, _FACES].mean(axis=2)
@@ -437,7 +437,7 @@ class Renderer:
             return None
         vc = self.vcam
         u, v = vc.fx_px * c[0] / c[2] + vc.cx_px, vc.fy_px * c[1] / c[2] + vc.cy_px
-        rad = max(0.5, vc.fx_px * r / math.sqrt(c[2] ** 2 - r * r) - EDGE_PX)
+        rad = max(0.5, vc.fx_px * r / math.sqrt(c[2] ** 2 - r * r) - self.cfg.raster_edge_px)
         centre = (int(round(u * 16)), int(round(v * 16)))
         cv2.circle(img, centre, int(round(rad * 16)), CANOPY_BGR, -1, cv2.LINE_AA, 4)
         lit = R_CN @ (-_LIGHT)

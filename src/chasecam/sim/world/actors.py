@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from chasecam.geometry import wrap_pi
 from chasecam.msgs.truth import ActorTruth
 from chasecam.sim.config import COLOURS_BGR, ActorConfig
-from chasecam.sim.world.bodies import body_parts, box_corners, marker_bits
+from chasecam.sim.world.bodies import Part, body_parts, box_corners, marker_bits
 from chasecam.sim.world.terrain import Road, Terrain
 
 
@@ -225,8 +225,10 @@ class Actor:
         top = float(self.corners_body[:, :, 2].max())
         return np.array([self.pos_ne_m[0], self.pos_ne_m[1], -(self.ground_m + top / 2)])
 
-    def corners_ned(self) -> NDArray[np.float64]:
-        """Corners of every body part in NED, shape (P, 8, 3)."""
+    def corners_ned(self, part: Part | None = None) -> NDArray[np.float64]:
+        """Corners of every body part in NED, shape (P, 8, 3); of one ``part``, (8, 3)."""
+        if part is not None:
+            return self.corners_ned()[self.parts.index(part)]
         cb = self.corners_body
         ch, sh = math.cos(self.heading_rad), math.sin(self.heading_rad)
         out = np.empty_like(cb)
