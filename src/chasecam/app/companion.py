@@ -27,7 +27,7 @@ from chasecam.msgs import (
 from chasecam.msgs import topics as T
 from chasecam.perception import ColourBlobDetector, Detector
 from chasecam.planning import ChaseConfig, Envelope, EnvelopeConfig
-from chasecam.tracking import SingleTargetTracker, TrackerConfig
+from chasecam.tracking import MultiTargetTracker, TrackerConfig
 
 LINK_PERIOD_S = 0.05
 
@@ -57,7 +57,7 @@ class Companion:
         self.poses = PoseBuffer()
         self.detector: Detector = detector or ColourBlobDetector()
         self.localiser = FlatGroundLocaliser(camera, ground)
-        self.tracker = SingleTargetTracker(tracker)
+        self.tracker = MultiTargetTracker(tracker)
         self.supervisor = Supervisor(chase, Envelope(envelope))
         self.pipeline_ms: list[float] = []
         self.events: list[Event] = []
@@ -94,6 +94,17 @@ class Companion:
         tracks: TrackSet = self.tracker.step(obs)
         self.bus.publish(T.TRACKS, tracks)
         self.pipeline_ms.append((time.perf_counter() - t0) * 1e3)
+
+    def select_subject(self, track_id: int | None = None,
+                       pixel_xy: tuple[float, float] | None = None) -> int | None:
+        """The operator chooses the subject by track id or by a pixel of the last frame.
+
+        Returns the chosen track id, or None (the reason goes out as an Event).
+        """
+        chosen, text = self.tracker.select_subject(track_id, pixel_xy)
+        self.bus.publish(T.EVENT, Event(self.clock.now_s(), "operator", text,
+                                        "info" if chosen is not None else "warning"))
+        return chosen
 
     def _control(self, now_s: float) -> None:
         for msg in self.supervisor.tick(now_s):

@@ -1,6 +1,22 @@
-"""Tracks: 6-state (position, velocity) estimates with full covariance (DESIGN §3)."""
+"""Multi-target tracking: 6-state (position, velocity) tracks with full covariance (DESIGN §3).
 
-from chasecam.tracking.kalman import ConstantVelocity, kalman_update
-from chasecam.tracking.single import SingleTargetTracker, TrackerConfig
+Gating, global assignment (scipy's Hungarian), M-of-N birth, deletion, covariance
+intersection of duplicates, an appearance cue, and the subject's identity (operator
+choice, re-identification after occlusion). See docs/tracking.md.
+"""
 
-__all__ = ["ConstantVelocity", "SingleTargetTracker", "TrackerConfig", "kalman_update"]
+from chasecam.tracking.config import TrackerConfig
+from chasecam.tracking.kalman import kalman_update, kalman_update_batch
+from chasecam.tracking.models import ConstantAcceleration, ConstantVelocity, make_model
+from chasecam.tracking.tracker import MultiTargetTracker, StepReport
+
+__all__ = [
+    "ConstantAcceleration",
+    "ConstantVelocity",
+    "MultiTargetTracker",
+    "StepReport",
+    "TrackerConfig",
+    "kalman_update",
+    "kalman_update_batch",
+    "make_model",
+]

@@ -1,45 +1,27 @@
-"""Constant-velocity motion model and the Kalman measurement update."""
+"""The Kalman measurement update, single and batched, for position measurements.
+
+Measurement z = H x + v, v ~ N(0, R), H = [I₃ 0] picks the position. The batched form
+updates K tracks with K measurements at once; each line sits under its equation. The
+covariance update is Joseph's form, which stays symmetric positive-definite in floating
+point (filterpy's ``KalmanFilter.update`` uses the same form, so the two agree to 1e-9).
+"""
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+FloatArray = NDArray[np.float64]
 H_POS = np.hstack([np.eye(3), np.zeros((3, 3))])
 
 
-@dataclass(frozen=True)
-class ConstantVelocity:
-    """Nearly-constant-velocity model, white-noise acceleration of spectral density q.
-
-    State x = [p; v] (NED, m and m/s). Over dt:
-
-        F = [[I, dt·I], [0, I]]
-        Q = q · [[dt³/3·I, dt²/2·I], [dt²/2·I, dt·I]]     (q = σ_a², m²/s³)
-    """
-
-    accel_sigma_m_s2: float = 1.0
-
-    def predict(self, x: NDArray[np.float64], P: NDArray[np.float64],
-                dt_s: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Predicted (x, P) after ``dt_s`` seconds (dt ≥ 0)."""
-        dt = max(0.0, dt_s)
-        I3 = np.eye(3)
-        F = np.block([[I3, dt * I3], [np.zeros((3, 3)), I3]])
-        q = self.accel_sigma_m_s2**2
-        Q = q * np.block([[dt**3 / 3 * I3, dt**2 / 2 * I3], [dt**2 / 2 * I3, dt * I3]])
-        # x⁻ = F x
-        x_pred = F @ x
-        # P⁻ = F P Fᵀ + Q
-        P_pred = F @ P @ F.T + Q
-        return x_pred, 0.5 * (P_pred + P_pred.T)
+def position_matrix(dim: int) -> FloatArray:
+    """H (3, dim) selecting the position of a dim-state."""
+    return np.hstack([np.eye(3), np.zeros((3, dim - 3))])
 
 
-def kalman_update(x: NDArray[np.float64], P: NDArray[np.float64], z: NDArray[np.float64],
-                  R: NDArray[np.float64],
-                  H: NDArray[np.float64] = H_POS) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+def kalman_update(x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray,
+                  H: FloatArray = H_POS) -> tuple[FloatArray, FloatArray, float]:
     """Kalman update with measurement z = H x + noise(R); returns (x⁺, P⁺, Mahalanobis²)."""
     # y = z − H x
     y = z - H @ x
@@ -49,8 +31,39 @@ def kalman_update(x: NDArray[np.float64], P: NDArray[np.float64], z: NDArray[np.
     K = np.linalg.solve(S, H @ P).T
     # x⁺ = x + K y
     x_new = x + K @ y
-    # P⁺ = (I − K H) P (I − K H)ᵀ + K R Kᵀ   (Joseph form: stays symmetric positive)
+    # P⁺ = (I − K H) P (I − K H)ᵀ + K R Kᵀ   (Joseph form)
     IKH = np.eye(len(x)) - K @ H
     P_new = IKH @ P @ IKH.T + K @ R @ K.T
     d2 = float(y @ np.linalg.solve(S, y))
     return x_new, 0.5 * (P_new + P_new.T), d2
+
+
+def kalman_update_batch(x: FloatArray, P: FloatArray, z: FloatArray,
+                        R: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Update K tracks with one position measurement each.
+
+    Parameters
+    ----------
+    x : (K, d) states;  P : (K, d, d) covariances.
+    z : (K, 3) measured positions, m;  R : (K, 3, 3) their covariances, m².
+
+    Returns
+    -------
+    (x⁺ (K, d), P⁺ (K, d, d)).
+    """
+    d = x.shape[1]
+    PHt = P[:, :, :3]  # P Hᵀ, (K, d, 3)
+    # y = z − H x
+    y = z - x[:, :3]
+    # S = H P Hᵀ + R
+    S = P[:, :3, :3] + R
+    # K = P Hᵀ S⁻¹
+    K = PHt @ np.linalg.inv(S)
+    # x⁺ = x + K y
+    x_new = x + np.einsum("kij,kj->ki", K, y)
+    # P⁺ = (I − K H) P (I − K H)ᵀ + K R Kᵀ
+    IKH = np.broadcast_to(np.eye(d), P.shape).copy()
+    IKH[:, :, :3] -= K
+    KT = np.swapaxes(K, 1, 2)
+    P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) + K @ R @ KT
+    return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2))

@@ -1,0 +1,108 @@
+"""Which track is the subject: the operator's choice, a first automatic choice, and
+re-identification after an occlusion.
+
+- The operator picks by track id, or by a pixel of the video: the track whose last
+  detection's box holds the pixel (the smallest such box), else the one whose box
+  centre is nearest, within ``PICK_RADIUS_PX``.
+- Without a choice (``auto_subject``), the oldest confirmed track becomes the subject.
+- While the subject's track coasts (hidden behind a tree, missed by the detector), it
+  survives ``subject_max_coast_s``. A track born after the subject was last seen that is
+  confirmed, lies inside the ``reid_gate_prob`` χ²₃ region of the subject's predicted
+  position (prediction uncertainty + the new track's) and looks the same (appearance
+  H² ≤ gate) is the subject again: its estimate is fused into the subject's track by
+  covariance intersection and it disappears, so the subject keeps its id. Among several
+  candidates the smallest Mahalanobis distance plus appearance cost wins.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.stats import chi2
+
+from chasecam.tracking.appearance import hellinger_sq_matrix
+from chasecam.tracking.config import TrackerConfig
+from chasecam.tracking.fuse import ci_fuse
+
+if TYPE_CHECKING:
+    from chasecam.tracking.tracker import MultiTargetTracker
+
+PICK_RADIUS_PX = 40.0
+
+
+class SubjectKeeper:
+    """Holds the subject's track id and keeps it across occlusions."""
+
+    def __init__(self, cfg: TrackerConfig) -> None:
+        self.cfg = cfg
+        self.subject_id: int | None = None
+        self.chosen_by = ""
+        self.reid_d2 = float(chi2.ppf(cfg.reid_gate_prob, 3))
+
+    def select(self, trk: MultiTargetTracker, track_id: int | None,
+               pixel_xy: tuple[float, float] | None) -> tuple[int | None, str]:
+        """Operator's choice; returns (id or None, what happened)."""
+        T = trk.tracks
+        if track_id is not None:
+            if track_id in set(T.ids.tolist()):
+                self.subject_id, self.chosen_by = int(track_id), "operator"
+                return self.subject_id, f"subject is track {track_id}"
+            live = ", ".join(str(i) for i in T.ids.tolist()) or "none"
+            return None, f"no live track {track_id} (live tracks: {live}); subject unchanged"
+        if pixel_xy is None:
+            return None, "give a track id or a pixel"
+        u, v = float(pixel_xy[0]), float(pixel_xy[1])
+        rows = np.flatnonzero(T.updated & np.all(np.isfinite(T.det_box_px), axis=1))
+        if not len(rows):
+            return None, "no track was detected in the last frame; subject unchanged"
+        b = T.det_box_px[rows]
+        inside = ((b[:, 0] <= u) & (u <= b[:, 0] + b[:, 2])
+                  & (b[:, 1] <= v) & (v <= b[:, 1] + b[:, 3]))
+        if inside.any():
+            cand = np.flatnonzero(inside)
+            pick = rows[cand[np.argmin(b[cand, 2] * b[cand, 3])]]
+        else:
+            dist = np.hypot(b[:, 0] + b[:, 2] / 2 - u, b[:, 1] + b[:, 3] / 2 - v)
+            if dist.min() > PICK_RADIUS_PX:
+                return None, (f"no track within {PICK_RADIUS_PX:.0f} px of ({u:.0f}, {v:.0f}); "
+                              "subject unchanged")
+            pick = rows[int(np.argmin(dist))]
+        self.subject_id, self.chosen_by = int(T.ids[pick]), "operator"
+        return self.subject_id, f"subject is track {self.subject_id} (picked at pixel)"
+
+    def update(self, trk: MultiTargetTracker) -> int:
+        """After a step: re-identify or choose the subject; returns re-identifications (0/1)."""
+        T = trk.tracks
+        rows = np.flatnonzero(T.ids == self.subject_id) if self.subject_id is not None else []
+        if self.subject_id is not None and not len(rows):
+            self.subject_id, self.chosen_by = None, ""
+        if self.subject_id is None:
+            if self.cfg.auto_subject and T.confirmed.any():
+                conf = np.flatnonzero(T.confirmed)
+                self.subject_id = int(T.ids[conf[np.argmin(T.ids[conf])]])
+                self.chosen_by = "auto"
+            return 0
+        s = int(rows[0])
+        if T.updated[s]:
+            return 0
+        cand = np.flatnonzero(T.confirmed & T.updated & (T.born_s > T.last_update_s[s]))
+        if not len(cand):
+            return 0
+        diff = T.x[cand, :3] - T.x[s, :3]
+        S = T.P[cand, :3, :3] + T.P[s, :3, :3]
+        d2 = np.einsum("ci,ci->c", diff, np.linalg.solve(S, diff[..., None])[..., 0])
+        h2 = hellinger_sq_matrix(T.app[[s]], T.app[cand])[0]
+        ok = (d2 <= self.reid_d2) & (h2 <= self.cfg.appearance_gate)
+        if not ok.any():
+            return 0
+        score = d2 + self.cfg.appearance_weight * h2
+        j = int(cand[np.flatnonzero(ok)[np.argmin(score[ok])]])
+        T.x[s], T.P[s] = ci_fuse(T.x[s], T.P[s], T.x[j], T.P[j])
+        for name in ("hist", "steps", "confirmed", "updated", "last_update_s", "app",
+                     "det_box_px"):
+            getattr(T, name)[s] = getattr(T, name)[j]
+        keep = np.ones(len(T), dtype=bool)
+        keep[j] = False
+        T.keep(keep)
+        return 1

@@ -1,0 +1,336 @@
+"""The multi-target tracker: predict, associate, update, coast, delete, merge, birth.
+
+The loop reads like the algorithm (Stone Soup's shape, numpy's speed). All live tracks
+sit in one table of stacked arrays — states x (N, d), covariances P (N, d, d), ids,
+M-of-N hit histories, appearance rows — so every stage is a handful of array operations
+on all tracks at once, with no Python loop over tracks × observations:
+
+1. reject bad input: a stale set (time going backwards), observations with non-finite
+   or singular covariance; cap the number of observations (nearest a track first);
+2. predict every track to the set's time with the motion model (CV or CA);
+3. associate (:mod:`chasecam.tracking.association`): χ² gate, Bhattacharyya + appearance
+   cost, global assignment;
+4. update the assigned tracks (batched Kalman, Joseph form); the others coast (a missed
+   detection is a value: their hit history records a 0);
+5. confirm tentative tracks that reach M hits in the last N steps; delete tentative
+   tracks that cannot, and confirmed tracks uncovered for longer than ``max_coast_s``
+   (the subject: ``subject_max_coast_s``) or whose position σ exceeds
+   ``max_pos_sigma_m``;
+6. fuse a tentative track that duplicates an older one into it by covariance
+   intersection (their errors may be correlated in unknown ways);
+7. start tentative tracks from unassigned observations outside every confirmed track's
+   exclusion region;
+8. keep the subject (:class:`chasecam.tracking.subject.SubjectKeeper`): operator choice,
+   automatic first choice, re-identification after occlusion.
+
+Every step leaves a :class:`StepReport` saying what was dropped and why.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.stats import chi2
+
+from chasecam.msgs import ObservationSet, Track, TrackSet
+from chasecam.tracking.appearance import blend, descriptor_rows
+from chasecam.tracking.association import associate, pd_mask
+from chasecam.tracking.config import TrackerConfig
+from chasecam.tracking.fuse import ci_fuse
+from chasecam.tracking.kalman import kalman_update_batch
+from chasecam.tracking.models import initial_cov, make_model
+from chasecam.tracking.subject import SubjectKeeper
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass
+class StepReport:
+    """What one step did with its input (counts), for logs and the operator."""
+
+    stamp_s: float
+    observations_in: int = 0
+    invalid: int = 0
+    dropped_cap: int = 0
+    stale: bool = False
+    assigned: int = 0
+    births: int = 0
+    deleted: int = 0
+    merged: int = 0
+    reidentified: int = 0
+    notes: list[str] = field(default_factory=list)
+
+
+class TrackTable:
+    """The live tracks as stacked arrays (row i is one track)."""
+
+    def __init__(self, dim: int, app_dim: int = 8) -> None:
+        self.dim = dim
+        self.app_dim = app_dim
+        self.x = np.zeros((0, dim))
+        self.P = np.zeros((0, dim, dim))
+        self.ids = np.zeros(0, dtype=np.int64)
+        self.hist = np.zeros(0, dtype=np.uint64)
+        self.steps = np.zeros(0, dtype=np.int64)
+        self.confirmed = np.zeros(0, dtype=bool)
+        self.updated = np.zeros(0, dtype=bool)
+        self.born_s = np.zeros(0)
+        self.last_update_s = np.zeros(0)
+        self.app = np.zeros((0, app_dim))
+        self.det_box_px = np.full((0, 4), np.nan)
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    _fields = ("x", "P", "ids", "hist", "steps", "confirmed", "updated", "born_s",
+               "last_update_s", "app", "det_box_px")
+
+    def keep(self, mask: NDArray[np.bool_]) -> None:
+        """Keep the rows where ``mask`` is true."""
+        for name in self._fields:
+            setattr(self, name, getattr(self, name)[mask])
+
+    def append(self, x: FloatArray, P: FloatArray, ids: NDArray[np.int64], t_s: float,
+               app: FloatArray, box: FloatArray) -> None:
+        """Add new tentative tracks, one hit each."""
+        k = len(ids)
+        new = {"x": x, "P": P, "ids": ids, "hist": np.ones(k, dtype=np.uint64),
+               "steps": np.ones(k, dtype=np.int64), "confirmed": np.zeros(k, dtype=bool),
+               "updated": np.ones(k, dtype=bool), "born_s": np.full(k, t_s),
+               "last_update_s": np.full(k, t_s), "app": app, "det_box_px": box}
+        for name in self._fields:
+            setattr(self, name, np.concatenate([getattr(self, name), new[name]]))
+
+
+class MultiTargetTracker:
+    """Tracks everything the detector reports; keeps the subject's identity.
+
+    Pure: state changes only through :meth:`step` / :meth:`step_arrays` and the
+    operator's :meth:`select_subject`.
+
+    Parameters
+    ----------
+    cfg : TrackerConfig, optional
+    """
+
+    def __init__(self, cfg: TrackerConfig | None = None) -> None:
+        self.cfg = c = cfg or TrackerConfig()
+        self.model = make_model(c.motion_model, c.accel_sigma_m_s2)
+        self.tracks = TrackTable(self.model.dim)
+        self.t_s: float | None = None
+        self.next_id = 1
+        self.gate_d2 = float(chi2.ppf(c.gate_prob, 3))
+        self.birth_d2 = (float(chi2.ppf(c.birth_exclusion_prob, 3))
+                         if c.birth_exclusion_prob else 0.0)
+        self.merge_d2 = float(chi2.ppf(c.merge_prob, 3)) if c.merge_prob else 0.0
+        self.window_mask = np.uint64((1 << c.confirm_window) - 1)
+        self.subject = SubjectKeeper(c)
+        self.last_report = StepReport(0.0)
+        self.totals = StepReport(0.0)
+
+    # ----------------------------------------------------------------- public API
+    def step(self, obs: ObservationSet) -> TrackSet:
+        """Process one frame's observations; return every live track at the set's time."""
+        m = len(obs.observations)
+        z = np.array([o.pos_ned_m for o in obs.observations]).reshape(m, 3)
+        R = np.array([o.cov_ned_m2 for o in obs.observations]).reshape(m, 3, 3)
+        dets = [o.detection for o in obs.observations]
+        descs = [d.descriptor if d is not None and d.descriptor.size else None for d in dets]
+        boxes = np.array([d.box_xywh_px if d is not None else np.full(4, np.nan)
+                          for d in dets]).reshape(m, 4)
+        self.step_arrays(obs.stamp_s, z, R, descs, boxes)
+        return self.track_set()
+
+    def step_arrays(self, t_s: float, z_m: FloatArray, R_m2: FloatArray,
+                    descriptors: list[FloatArray | None] | None = None,
+                    boxes_px: FloatArray | None = None) -> StepReport:
+        """The core step on raw arrays: z (M, 3) NED positions, m; R (M, 3, 3), m².
+
+        ``descriptors`` (M entries, each (D,) or None) and ``boxes_px`` (M, 4) are optional.
+        Never raises on bad values: they are dropped and counted in the returned report.
+        """
+        c, T = self.cfg, self.tracks
+        rep = StepReport(float(t_s), observations_in=len(z_m))
+        self.last_report = rep
+        if not np.isfinite(t_s):
+            rep.stale = True
+            rep.notes.append("non-finite time stamp: set ignored")
+            return self._finish(rep)
+        if self.t_s is not None and t_s < self.t_s:
+            rep.stale = True
+            rep.notes.append(f"time went backwards ({t_s:.3f} < {self.t_s:.3f} s): set ignored")
+            return self._finish(rep)
+        z, R, app, box = self._clean_input(z_m, R_m2, descriptors, boxes_px, rep)
+        # 2. predict
+        dt = 0.0 if self.t_s is None else t_s - self.t_s
+        self.t_s = float(t_s)
+        if len(T) and dt > 0.0:
+            T.x, T.P = self.model.predict(T.x, T.P, dt)
+        z, R, app, box = self._cap(z, R, app, box, rep)
+        # 3. associate
+        a = associate(T.x[:, :3], T.P[:, :3, :3], z, R, self.gate_d2,
+                      c.distance == "bhattacharyya", T.app, app, c.appearance_weight,
+                      c.appearance_gate)
+        rep.assigned = len(a.track_idx)
+        near_confirmed = (np.any(a.d2[T.confirmed] <= self.birth_d2, axis=0)
+                          if len(T) and len(z) else np.zeros(len(z), dtype=bool))
+        # 4. update and coast
+        hit = np.zeros(len(T), dtype=bool)
+        hit[a.track_idx] = True
+        if len(a.track_idx):
+            ti, oi = a.track_idx, a.obs_idx
+            T.x[ti], T.P[ti] = kalman_update_batch(T.x[ti], T.P[ti], z[oi], R[oi])
+            T.app[ti] = blend(T.app[ti], app[oi], c.appearance_rate)
+            T.det_box_px[ti] = box[oi]
+            T.last_update_s[ti] = t_s
+        T.updated = hit
+        T.hist = ((T.hist << np.uint64(1)) | hit.astype(np.uint64)) & self.window_mask
+        T.steps += 1
+        # 5. confirm and delete
+        T.confirmed |= np.bitwise_count(T.hist) >= c.confirm_hits
+        self._delete(rep)
+        # 6. merge duplicates of older tracks
+        self._merge_tentative(rep)
+        # 7. births
+        self._birth(z, R, app, box, a.obs_idx, near_confirmed, rep)
+        # 8. the subject
+        rep.reidentified = self.subject.update(self)
+        return self._finish(rep)
+
+    def select_subject(self, track_id: int | None = None,
+                       pixel_xy: tuple[float, float] | None = None) -> tuple[int | None, str]:
+        """The operator's choice of subject: by track id, or by a pixel of the last frame.
+
+        Returns (chosen id or None, message saying what happened).
+        """
+        return self.subject.select(self, track_id, pixel_xy)
+
+    def track_set(self) -> TrackSet:
+        """Every live track as messages (6-state part of the estimate)."""
+        T = self.tracks
+        t = self.t_s if self.t_s is not None else 0.0
+        sid = self.subject.subject_id
+        out = []
+        for i in range(len(T)):
+            status = ("tentative" if not T.confirmed[i] else
+                      "confirmed" if T.updated[i] else "coasting")
+            out.append(Track(t, int(T.ids[i]), T.x[i, :6], T.P[i, :6, :6], status,
+                             is_subject=bool(T.ids[i] == sid) and bool(T.confirmed[i])))
+        return TrackSet(t, tuple(out))
+
+    # ---------------------------------------------------------------- internals
+    def _finish(self, rep: StepReport) -> StepReport:
+        tot = self.totals
+        for name in ("observations_in", "invalid", "dropped_cap", "assigned", "births",
+                     "deleted", "merged", "reidentified"):
+            setattr(tot, name, getattr(tot, name) + getattr(rep, name))
+        tot.stale = tot.stale or rep.stale
+        return rep
+
+    def _clean_input(self, z_m: FloatArray, R_m2: FloatArray,
+                     descriptors: list[FloatArray | None] | None, boxes_px: FloatArray | None,
+                     rep: StepReport) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        z = np.asarray(z_m, dtype=np.float64).reshape(-1, 3)
+        R = np.asarray(R_m2, dtype=np.float64).reshape(-1, 3, 3)
+        m = len(z)
+        if len(R) != m:
+            rep.invalid += m
+            rep.notes.append(f"{m} positions but {len(R)} covariances: set ignored")
+            m = 0
+            z, R = z[:0], R[:0]
+        app = (descriptor_rows(descriptors, self.tracks.app_dim) if descriptors is not None
+               and len(descriptors) == m else np.full((m, self.tracks.app_dim), np.nan))
+        box = (np.asarray(boxes_px, dtype=np.float64).reshape(-1, 4) if boxes_px is not None
+               and len(boxes_px) == m else np.full((m, 4), np.nan))
+        ok = pd_mask(R) & np.all(np.isfinite(z), axis=1)
+        if not ok.all():
+            bad = int((~ok).sum())
+            rep.invalid += bad
+            rep.notes.append(f"{bad} observations with non-finite values or a singular "
+                             "covariance dropped")
+            z, R, app, box = z[ok], R[ok], app[ok], box[ok]
+        return z, R, app, box
+
+    def _cap(self, z: FloatArray, R: FloatArray, app: FloatArray, box: FloatArray,
+             rep: StepReport) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        cap = self.cfg.max_observations
+        if len(z) <= cap:
+            return z, R, app, box
+        T = self.tracks
+        if len(T):
+            # squared distance to the nearest predicted track: (N, M) with N ≤ max_tracks
+            diff = T.x[:, None, :3] - z[None, :, :]
+            key = np.min(np.einsum("nmk,nmk->nm", diff, diff), axis=0)
+        else:
+            key = np.trace(R, axis1=1, axis2=2)  # most precise first
+        keep = np.sort(np.argpartition(key, cap - 1)[:cap])
+        rep.dropped_cap = len(z) - cap
+        rep.notes.append(f"{len(z)} observations exceed the cap of {cap}: kept the {cap} "
+                         "nearest a track")
+        return z[keep], R[keep], app[keep], box[keep]
+
+    def _delete(self, rep: StepReport) -> None:
+        T, c = self.tracks, self.cfg
+        if not len(T):
+            return
+        max_coast = np.where(T.ids == self.subject.subject_id, c.subject_max_coast_s,
+                             c.max_coast_s)
+        pos_var = np.max(np.diagonal(T.P[:, :3, :3], axis1=1, axis2=2), axis=1)
+        doomed_tentative = ~T.confirmed & (T.steps >= c.confirm_window)
+        stale = (self.t_s - T.last_update_s) > max_coast
+        vague = pos_var > c.max_pos_sigma_m**2
+        broken = ~(np.all(np.isfinite(T.x), axis=1) & np.all(np.isfinite(T.P), axis=(1, 2)))
+        dead = doomed_tentative | stale | vague | broken
+        if dead.any():
+            rep.deleted += int(dead.sum())
+            if broken.any():
+                rep.notes.append(f"{int(broken.sum())} tracks went non-finite: deleted")
+            T.keep(~dead)
+
+    def _merge_tentative(self, rep: StepReport) -> None:
+        T = self.tracks
+        young = np.flatnonzero(~T.confirmed & T.updated & (T.steps > 1))
+        old = np.flatnonzero(T.confirmed & T.updated)
+        if not len(young) or not len(old) or self.merge_d2 <= 0.0:
+            return
+        diff = T.x[young, None, :3] - T.x[None, old, :3]
+        S = T.P[young, None, :3, :3] + T.P[None, old, :3, :3]
+        d2 = np.einsum("yoi,yoi->yo", diff, np.linalg.solve(S, diff[..., None])[..., 0])
+        best = np.argmin(d2, axis=1)
+        close = d2[np.arange(len(young)), best] <= self.merge_d2
+        if not close.any():
+            return
+        drop = np.zeros(len(T), dtype=bool)
+        for yi, oi in zip(young[close], old[best[close]], strict=True):
+            T.x[oi], T.P[oi] = ci_fuse(T.x[oi], T.P[oi], T.x[yi], T.P[yi])
+            drop[yi] = True
+        rep.merged += int(drop.sum())
+        T.keep(~drop)
+
+    def _birth(self, z: FloatArray, R: FloatArray, app: FloatArray, box: FloatArray,
+               assigned_obs: NDArray[np.intp], near_confirmed: NDArray[np.bool_],
+               rep: StepReport) -> None:
+        T, c = self.tracks, self.cfg
+        free = ~near_confirmed
+        free[assigned_obs] = False
+        idx = np.flatnonzero(free)
+        room = max(0, c.max_tracks - len(T))
+        if len(idx) > room:
+            rep.notes.append(f"track limit {c.max_tracks} reached: {len(idx) - room} births "
+                             "refused")
+            idx = idx[:room]
+        if not len(idx):
+            return
+        k = len(idx)
+        x = np.zeros((k, T.dim))
+        x[:, :3] = z[idx]
+        base = initial_cov(T.dim, np.zeros((3, 3)), c.init_vel_sigma_m_s,
+                           c.init_vert_vel_sigma_m_s)
+        P = np.broadcast_to(base, (k, T.dim, T.dim)).copy()
+        P[:, :3, :3] = R[idx]
+        ids = np.arange(self.next_id, self.next_id + k, dtype=np.int64)
+        self.next_id += k
+        T.append(x, P, ids, self.t_s or 0.0, app[idx], box[idx])
+        rep.births += k
