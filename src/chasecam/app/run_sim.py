@@ -36,6 +36,7 @@ class Status:
 
 def run(scenario: Scenario, seed: int, duration_s: float | None = None,
         on_status: Callable[[Status], None] | None = None, status_period_s: float = 1.0,
+        on_start: Callable[[Bus, Companion], None] | None = None,
         ) -> tuple[Metrics, Companion, Simulation]:
     """Run ``scenario`` with ``seed`` for ``duration_s`` (default: the scenario's).
 
@@ -50,6 +51,8 @@ def run(scenario: Scenario, seed: int, duration_s: float | None = None,
                     scenario.scoring.warmup_s)
     companion = Companion(bus, clock, sim.camera, scenario.chase, scenario.envelope,
                           scenario.ground, scenario.tracker)
+    if on_start is not None:  # lets recorders and evaluators subscribe before the run
+        on_start(bus, companion)
     sup: list[SupervisorState] = []
     bus.subscribe(T.SUPERVISOR, sup.append)
     vehicle = sim.vehicle

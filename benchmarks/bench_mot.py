@@ -1,0 +1,114 @@
+"""Closed-loop MOT sweep: motmetrics MOTA, IDF1, ID switches and the subject's, per scenario.
+
+    .venv/bin/python benchmarks/bench_mot.py --scenarios walk run crowd --seeds 20
+
+Scenarios are built from the walk scenario until the world branch's lands: ``walk`` as
+shipped; ``run`` with the subject at 3.5 m/s; ``crowd`` with five red-shirted look-alikes
+crossing the subject's path at 22, 30, 38, 46 and 54 s. Each run is 60 s; the first 20 s
+(take-off, acquisition: the scorer's warm-up) are not scored. The operator's choice of
+subject is played by clicking on the subject's true pixel at the first confirmed track.
+Prints one line per run and a summary table; ``--json`` writes every run's numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+
+import numpy as np
+
+from chasecam.app.run_sim import run
+from chasecam.app.scenario import Scenario, load_scenario
+from chasecam.bench.mot import RunCapture, crossing_lookalikes
+
+SHIRT_UP_M = 0.155 * 1.75  # shirt centre above the body centre (what the detector sees)
+
+
+def build(name: str, seed: int) -> Scenario:
+    """The evaluation scenario ``name`` for ``seed``."""
+    sc = load_scenario("walk")
+    subj = sc.actors[0]
+    if name == "walk":
+        return sc
+    if name == "run":
+        subj = dataclasses.replace(subj, speed_m_s=3.5)
+        params = dict(sc.vehicle.params, WPNAV_SPEED=1000.0, WPNAV_ACCEL=400.0)
+        return dataclasses.replace(sc, name="run", actors=[subj],
+                                   vehicle=dataclasses.replace(sc.vehicle, params=params))
+    if name == "crowd":
+        subj = dataclasses.replace(subj, turn_max_deg=20.0)
+        la = crossing_lookalikes(subj, (22.0, 30.0, 38.0, 46.0, 54.0),
+                                 np.random.default_rng(1000 + seed))
+        return dataclasses.replace(sc, name="crowd", actors=[subj, *la])
+    raise SystemExit(f"unknown scenario {name!r}: choose walk, run or crowd "
+                     "(trees and the SDD crowds come with the world branch)")
+
+
+def one(name: str, seed: int, duration_s: float) -> dict[str, float]:
+    """Run and score one (scenario, seed)."""
+    sc = build(name, seed)
+    box: dict[str, RunCapture] = {}
+
+    def on_start(bus, companion) -> None:  # type: ignore[no-untyped-def]
+        box["cap"] = RunCapture(bus, companion.select_subject)
+
+    t0 = time.perf_counter()
+    metrics, companion, _ = run(sc, seed, duration_s, on_start=on_start)
+    res = box["cap"].result(max_dist_m=2.0, truth_up_offset_m=SHIRT_UP_M,
+                            start_s=sc.scoring.warmup_s)
+    steps = np.array(companion.pipeline_ms)
+    out = dict(dataclasses.asdict(res), scenario=name, seed=seed,
+               in_frame_pct=metrics.in_frame_pct, wall_s=time.perf_counter() - t0,
+               pipeline_ms_median=float(np.median(steps)) if steps.size else float("nan"))
+    return out
+
+
+def summary(rows: list[dict[str, float]]) -> None:
+    """Print the per-scenario table (markdown)."""
+    print("\n| scenario | seeds | MOTA mean (min) | IDF1 mean | ID switches (total) | "
+          "subject ID switches = 0 | subject flag correct % | subject NEES mean | "
+          "subject vel RMSE m/s | in_frame % min |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for name in dict.fromkeys(r["scenario"] for r in rows):
+        rs = [r for r in rows if r["scenario"] == name]
+        mota = np.array([r["mota"] for r in rs])
+        zero = sum(1 for r in rs if r["subject_id_switches"] == 0 and
+                   r["subject_distinct_ids"] <= 1)
+        print(f"| {name} | {len(rs)} | {mota.mean():.3f} ({mota.min():.3f}) | "
+              f"{np.mean([r['idf1'] for r in rs]):.3f} | "
+              f"{sum(int(r['id_switches']) for r in rs)} | {zero}/{len(rs)} | "
+              f"{np.mean([r['subject_flag_correct_pct'] for r in rs]):.1f} | "
+              f"{np.nanmean([r['subject_nees_mean'] for r in rs]):.2f} | "
+              f"{np.nanmean([r['subject_vel_rmse_m_s'] for r in rs]):.3f} | "
+              f"{min(r['in_frame_pct'] for r in rs):.1f} |")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenarios", nargs="+", default=["walk", "run", "crowd"])
+    ap.add_argument("--seeds", type=int, default=20, help="seeds 1..N per scenario")
+    ap.add_argument("--first-seed", type=int, default=1)
+    ap.add_argument("--duration", type=float, default=60.0, help="simulated s per run")
+    ap.add_argument("--json", help="write every run's numbers here")
+    args = ap.parse_args()
+    rows = []
+    for name in args.scenarios:
+        for seed in range(args.first_seed, args.first_seed + args.seeds):
+            r = one(name, seed, args.duration)
+            rows.append(r)
+            print(f"{name} seed {seed}: MOTA {r['mota']:.3f} IDF1 {r['idf1']:.3f} "
+                  f"IDsw {r['id_switches']} subject IDsw {r['subject_id_switches']} "
+                  f"ids {r['subject_distinct_ids']} NEES {r['subject_nees_mean']:.2f} "
+                  f"in_frame {r['in_frame_pct']:.1f} ({r['wall_s']:.0f} s)", flush=True)
+            if args.json:
+                with open(args.json, "w") as f:
+                    json.dump(rows, f, indent=1)
+    summary(rows)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
