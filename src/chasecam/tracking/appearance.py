@@ -16,16 +16,26 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 
 
-def descriptor_rows(descs: list[NDArray[np.float64] | None], dim: int) -> FloatArray:
-    """Stack descriptors into (M, dim) unit-sum rows; NaN rows where absent or unusable."""
-    out = np.full((len(descs), dim), np.nan)
-    for i, d in enumerate(descs):
-        if d is None or d.shape != (dim,):
-            continue
-        s = float(d.sum())
-        if s > 0 and np.all(np.isfinite(d)) and np.all(d >= 0):
-            out[i] = d / s
-    return out
+def descriptor_rows(descs: list[NDArray[np.float64] | None] | FloatArray | None, m: int,
+                    dim: int) -> FloatArray:
+    """(m, dim) unit-sum rows from a list (entries may be None) or an (m, dim) array.
+
+    Rows that are absent, of another length, negative, non-finite or all zero are NaN.
+    """
+    if descs is None or len(descs) != m:
+        return np.full((m, dim), np.nan)
+    if isinstance(descs, np.ndarray):
+        arr = descs.astype(np.float64).reshape(m, -1)
+        if arr.shape[1] != dim:
+            return np.full((m, dim), np.nan)
+    else:
+        arr = np.full((m, dim), np.nan)
+        for i, d in enumerate(descs):
+            if d is not None and d.shape == (dim,):
+                arr[i] = d
+    s = arr.sum(axis=1, keepdims=True)
+    good = np.isfinite(s) & (s > 0) & (arr.min(axis=1, keepdims=True) >= 0)
+    return np.where(good, arr / np.where(good, s, 1.0), np.nan)
 
 
 def hellinger_sq_matrix(tracks: FloatArray, obs: FloatArray) -> FloatArray:

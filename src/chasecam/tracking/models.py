@@ -30,16 +30,30 @@ def _kron3(block: FloatArray) -> FloatArray:
     return np.kron(block, I3)
 
 
+class _Cached:
+    """Remembers the last (dt, F, Q): frames come at a steady rate, so dt repeats."""
+
+    def transition(self, dt_s: float) -> tuple[FloatArray, FloatArray]:
+        """F(dt) and Q(dt); dt is clamped to ≥ 0."""
+        dt = round(max(0.0, float(dt_s)), 9)  # 1 ns: equal frame intervals hit the cache
+        cache = self.__dict__.get("_cache")
+        if cache is None or cache[0] != dt:
+            cache = (dt, *self._build(dt))
+            object.__setattr__(self, "_cache", cache)
+        return cache[1], cache[2]
+
+    def _build(self, dt: float) -> tuple[FloatArray, FloatArray]:
+        raise NotImplementedError
+
+
 @dataclass(frozen=True)
-class ConstantVelocity:
+class ConstantVelocity(_Cached):
     """Nearly-constant-velocity model, 6 states [p; v] (NED, m and m/s)."""
 
     accel_sigma_m_s2: float = 1.0
     dim: int = 6
 
-    def transition(self, dt_s: float) -> tuple[FloatArray, FloatArray]:
-        """F(dt) and Q(dt), each (6, 6); dt is clamped to ≥ 0."""
-        dt = max(0.0, float(dt_s))
+    def _build(self, dt: float) -> tuple[FloatArray, FloatArray]:
         F = _kron3(np.array([[1.0, dt], [0.0, 1.0]]))
         q = self.accel_sigma_m_s2**2
         Q = q * _kron3(np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]]))
@@ -52,15 +66,13 @@ class ConstantVelocity:
 
 
 @dataclass(frozen=True)
-class ConstantAcceleration:
+class ConstantAcceleration(_Cached):
     """Nearly-constant-acceleration model, 9 states [p; v; a] (NED, m, m/s, m/s²)."""
 
     accel_change_sigma_m_s2: float = 1.0
     dim: int = 9
 
-    def transition(self, dt_s: float) -> tuple[FloatArray, FloatArray]:
-        """F(dt) and Q(dt), each (9, 9); dt is clamped to ≥ 0."""
-        dt = max(0.0, float(dt_s))
+    def _build(self, dt: float) -> tuple[FloatArray, FloatArray]:
         F = _kron3(np.array([[1.0, dt, dt * dt / 2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]]))
         q = self.accel_change_sigma_m_s2**2  # per 1 s reference interval
         Q = q * _kron3(np.array([

@@ -144,11 +144,12 @@ class MultiTargetTracker:
         return self.track_set()
 
     def step_arrays(self, t_s: float, z_m: FloatArray, R_m2: FloatArray,
-                    descriptors: list[FloatArray | None] | None = None,
+                    descriptors: list[FloatArray | None] | FloatArray | None = None,
                     boxes_px: FloatArray | None = None) -> StepReport:
         """The core step on raw arrays: z (M, 3) NED positions, m; R (M, 3, 3), m².
 
-        ``descriptors`` (M entries, each (D,) or None) and ``boxes_px`` (M, 4) are optional.
+        ``descriptors`` (M entries, each (D,) or None; or an (M, D) array, NaN rows for
+        none) and ``boxes_px`` (M, 4) are optional.
         Never raises on bad values: they are dropped and counted in the returned report.
         """
         c, T = self.cfg, self.tracks
@@ -174,8 +175,10 @@ class MultiTargetTracker:
                       c.distance == "bhattacharyya", T.app, app, c.appearance_weight,
                       c.appearance_gate)
         rep.assigned = len(a.track_idx)
-        near_confirmed = (np.any(a.d2[T.confirmed] <= self.birth_d2, axis=0)
-                          if len(T) and len(z) else np.zeros(len(z), dtype=bool))
+        near_confirmed = np.zeros(len(z), dtype=bool)
+        if len(a.pair_t):
+            close = T.confirmed[a.pair_t] & (a.pair_d2 <= self.birth_d2)
+            near_confirmed[a.pair_o[close]] = True
         # 4. update and coast
         hit = np.zeros(len(T), dtype=bool)
         hit[a.track_idx] = True
@@ -230,7 +233,8 @@ class MultiTargetTracker:
         return rep
 
     def _clean_input(self, z_m: FloatArray, R_m2: FloatArray,
-                     descriptors: list[FloatArray | None] | None, boxes_px: FloatArray | None,
+                     descriptors: list[FloatArray | None] | FloatArray | None,
+                     boxes_px: FloatArray | None,
                      rep: StepReport) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         z = np.asarray(z_m, dtype=np.float64).reshape(-1, 3)
         R = np.asarray(R_m2, dtype=np.float64).reshape(-1, 3, 3)
@@ -240,8 +244,7 @@ class MultiTargetTracker:
             rep.notes.append(f"{m} positions but {len(R)} covariances: set ignored")
             m = 0
             z, R = z[:0], R[:0]
-        app = (descriptor_rows(descriptors, self.tracks.app_dim) if descriptors is not None
-               and len(descriptors) == m else np.full((m, self.tracks.app_dim), np.nan))
+        app = descriptor_rows(descriptors, m, self.tracks.app_dim)
         box = (np.asarray(boxes_px, dtype=np.float64).reshape(-1, 4) if boxes_px is not None
                and len(boxes_px) == m else np.full((m, 4), np.nan))
         ok = pd_mask(R) & np.all(np.isfinite(z), axis=1)

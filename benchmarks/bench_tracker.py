@@ -1,0 +1,187 @@
+"""chasecam's multi-target tracker beside Stone Soup's, on the same exported observations.
+
+    .venv/bin/python benchmarks/bench_tracker.py            # 1, 10, 100 targets
+    .venv/bin/python benchmarks/bench_tracker.py --quick    # shorter sequences
+
+Both trackers, in one process, get identical observation sequences written by
+:mod:`chasecam.bench.recorder` and read back from the file:
+
+- 1 target: a closed-loop run of the walk scenario (rendered camera, colour detector,
+  localiser), exported with its truth;
+- 10 targets: simulator walkers observed at 10 Hz with 0.3 m noise, p_detect 0.95 and
+  2 false observations per step;
+- 100 targets × 100 observations: 100 walkers, each detected every step.
+
+Stone Soup is set up as its tutorials do: per-axis ConstantVelocity (same q = σ_a²),
+KalmanPredictor/KalmanUpdater, DistanceHypothesiser with the Mahalanobis measure (same
+χ²₃ gate), GNNWith2DAssignment, MultiMeasurementInitiator (3 points) and
+UpdateTimeDeleter (same coast time). Printed per case: mean step time of each tracker
+(chasecam's core ``step_arrays``; building the Track messages is shown separately),
+their ratio, and each tracker's position RMSE (tracks matched to truth within 5 m) and
+mean OSPA (c = 5 m, p = 2) over the steps after the first second.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+from scipy.stats import chi2
+
+from chasecam.bench.mot import RunCapture, ospa
+from chasecam.bench.recorder import RecordedStep, load, save, synthetic_recording
+from chasecam.tracking import MultiTargetTracker, TrackerConfig
+
+SIGMA_A = 3.0
+GATE_PROB = 0.999
+COAST_S = 3.0
+CUTOFF_M = 5.0
+
+
+def record_walk(path: Path, duration_s: float) -> None:
+    """Run the walk scenario closed-loop and export its observations with truth."""
+    from chasecam.app.run_sim import run
+    from chasecam.app.scenario import load_scenario
+
+    box: dict[str, RunCapture] = {}
+    run(load_scenario("walk"), 1, duration_s,
+        on_start=lambda bus, comp: box.setdefault("c", RunCapture(bus)))
+    save(box["c"].recorder.steps, path)
+
+
+def accuracy(truth: list[np.ndarray], est: list[np.ndarray], skip: int) -> tuple[float, float]:
+    """(position RMSE over matched pairs, mean OSPA) for per-step point sets (K, 3)/(H, 3)."""
+    sq: list[float] = []
+    osp: list[float] = []
+    for t, e in list(zip(truth, est, strict=True))[skip:]:
+        osp.append(ospa(t, e, CUTOFF_M))
+        if len(t) and len(e):
+            d = np.linalg.norm(t[:, None] - e[None], axis=2)
+            r, c = linear_sum_assignment(np.minimum(d, CUTOFF_M))
+            ok = d[r, c] < CUTOFF_M
+            sq.extend((d[r, c][ok] ** 2).tolist())
+    return float(np.sqrt(np.mean(sq))) if sq else float("nan"), float(np.mean(osp))
+
+
+def run_chasecam(steps: list[RecordedStep]) -> tuple[float, float, list[np.ndarray]]:
+    """(mean core step s, mean message-building s, confirmed positions per step)."""
+    trk = MultiTargetTracker(TrackerConfig(accel_sigma_m_s2=SIGMA_A, gate_prob=GATE_PROB,
+                                           max_coast_s=COAST_S))
+    core = msg = 0.0
+    out = []
+    for s in steps:
+        t0 = time.perf_counter()
+        trk.step_arrays(s.stamp_s, s.z_m, s.R_m2, s.desc, s.box_px)
+        t1 = time.perf_counter()
+        trk.track_set()
+        msg += time.perf_counter() - t1
+        core += t1 - t0
+        out.append(trk.tracks.x[trk.tracks.confirmed, :3].copy())
+    return core / len(steps), msg / len(steps), out
+
+
+def run_stonesoup(steps: list[RecordedStep]) -> tuple[float, list[np.ndarray]]:
+    """(mean step s, track positions per step) for Stone Soup's GNN tracker."""
+    from stonesoup.dataassociator.neighbour import GNNWith2DAssignment
+    from stonesoup.deleter.time import UpdateTimeDeleter
+    from stonesoup.hypothesiser.distance import DistanceHypothesiser
+    from stonesoup.initiator.simple import MultiMeasurementInitiator
+    from stonesoup.measures import Mahalanobis
+    from stonesoup.models.measurement.linear import LinearGaussian
+    from stonesoup.models.transition.linear import (
+        CombinedLinearGaussianTransitionModel,
+        ConstantVelocity,
+    )
+    from stonesoup.predictor.kalman import KalmanPredictor
+    from stonesoup.tracker.simple import MultiTargetTracker as SSTracker
+    from stonesoup.types.detection import Detection
+    from stonesoup.types.state import GaussianState
+    from stonesoup.updater.kalman import KalmanUpdater
+
+    q = SIGMA_A**2
+    transition = CombinedLinearGaussianTransitionModel([ConstantVelocity(q)] * 3)
+    mapping = (0, 2, 4)
+    default_mm = LinearGaussian(6, mapping, np.eye(3) * 0.09)
+
+    updater = KalmanUpdater(default_mm)
+    predictor = KalmanPredictor(transition)
+    gate = float(np.sqrt(chi2.ppf(GATE_PROB, 3)))
+    hyp = DistanceHypothesiser(predictor, updater, Mahalanobis(), missed_distance=gate)
+    assoc = GNNWith2DAssignment(hyp)
+    deleter = UpdateTimeDeleter(datetime.timedelta(seconds=COAST_S))
+    prior = GaussianState(np.zeros((6, 1)), np.diag([1.0, 16.0, 1.0, 16.0, 1.0, 0.25]))
+    initiator = MultiMeasurementInitiator(prior, deleter, assoc, updater, default_mm,
+                                          min_points=3)
+    t0 = datetime.datetime(2026, 1, 1)
+    feed = []
+    for s in steps:
+        ts = t0 + datetime.timedelta(seconds=s.stamp_s)
+        dets = {Detection(z.reshape(3, 1), timestamp=ts,
+                          measurement_model=LinearGaussian(6, mapping, R))
+                for z, R in zip(s.z_m, s.R_m2, strict=True)}
+        feed.append((ts, dets))
+    tracker = SSTracker(initiator=initiator, deleter=deleter, detector=feed,
+                        data_associator=assoc, updater=updater)
+    it = iter(tracker)
+    total = 0.0
+    out = []
+    for _ in steps:
+        a = time.perf_counter()
+        _, tracks = next(it)
+        total += time.perf_counter() - a
+        out.append(np.array([np.ravel(t.state_vector)[list(mapping)] for t in tracks],
+                            dtype=float).reshape(-1, 3))
+    return total / len(steps), out
+
+
+def case(name: str, steps: list[RecordedStep], rate_hz: float) -> None:
+    """Run both trackers on ``steps`` and print the comparison line."""
+    with tempfile.TemporaryDirectory() as d:  # round-trip through the export format
+        p = Path(d) / f"{name}.npz"
+        save(steps, p)
+        steps = load(p)
+    truth = [s.truth_pos_m[s.truth_visible] for s in steps]
+    ours, msg, est_ours = run_chasecam(steps)
+    theirs, est_theirs = run_stonesoup(steps)
+    skip = int(rate_hz)
+    rmse_o, ospa_o = accuracy(truth, est_ours, skip)
+    rmse_s, ospa_s = accuracy(truth, est_theirs, skip)
+    n_obs = np.mean([len(s.z_m) for s in steps])
+    print(f"{name:>24} | obs/step {n_obs:6.1f} | chasecam {ours * 1e6:8.1f} µs "
+          f"(+{msg * 1e6:6.1f} µs msgs) | stonesoup {theirs * 1e3:8.2f} ms | "
+          f"ratio {theirs / ours:7.1f}× | RMSE m {rmse_o:.3f} vs {rmse_s:.3f} | "
+          f"OSPA m {ospa_o:.3f} vs {ospa_s:.3f}", flush=True)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="shorter sequences")
+    ap.add_argument("--recording", help="a 1-target recording (.npz) instead of a walk run")
+    args = ap.parse_args()
+    n = 60 if args.quick else 300
+    rng = np.random.default_rng(7)
+    if args.recording:
+        walk = load(args.recording)
+    else:
+        with tempfile.TemporaryDirectory() as d:
+            p = Path(d) / "walk.npz"
+            record_walk(p, 25.0 if args.quick else 45.0)
+            walk = load(p)
+    print("case                     | chasecam core step (message building) | Stone Soup step | "
+          "ratio | position RMSE chasecam vs Stone Soup | OSPA")
+    case("1 target (walk run)", walk[int(20 * 30):] if len(walk) > 900 else walk, 30.0)
+    case("10 targets", synthetic_recording(10, n, rng, p_detect=0.95, clutter_per_step=2),
+         10.0)
+    case("100 targets x 100 obs", synthetic_recording(100, 40 if args.quick else 100, rng),
+         10.0)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
