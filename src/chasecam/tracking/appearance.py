@@ -25,9 +25,9 @@ def descriptor_rows(descs: list[NDArray[np.float64] | None] | FloatArray | None,
     if descs is None or len(descs) != m:
         return np.full((m, dim), np.nan)
     if isinstance(descs, np.ndarray):
-        arr = descs.astype(np.float64).reshape(m, -1)
-        if arr.shape[1] != dim:
+        if descs.shape != (m, dim):
             return np.full((m, dim), np.nan)
+        arr = descs.astype(np.float64)
     else:
         arr = np.full((m, dim), np.nan)
         for i, d in enumerate(descs):

@@ -1,0 +1,77 @@
+"""The subject: operator choice by id or pixel, and re-identification after occlusion."""
+
+import numpy as np
+
+from chasecam.tracking import MultiTargetTracker, TrackerConfig
+
+R = np.eye(3) * 0.09
+RED = np.array([0.9, 0.1, 0, 0, 0, 0, 0, 0])
+
+
+def _step(trk, t, pts, boxes=None):
+    pts = np.asarray(pts, float).reshape(-1, 3)
+    descs = [RED] * len(pts)
+    return trk.step_arrays(t, pts, np.broadcast_to(R, (len(pts), 3, 3)), descs, boxes)
+
+
+def _two(trk, n=5):
+    for k in range(n):
+        _step(trk, k / 10, [[0, 0, 0], [10, 0, 0]],
+              np.array([[100, 100, 20, 40], [300, 100, 20, 40]], float))
+
+
+def test_the_operator_chooses_the_subject_by_track_id_and_an_unknown_id_is_refused():
+    trk = MultiTargetTracker()
+    _two(trk)
+    assert trk.subject.subject_id == 1  # automatic first choice: the oldest
+    assert trk.select_subject(track_id=2) == (2, "subject is track 2")
+    sid, msg = trk.select_subject(track_id=99)
+    assert sid is None and "no live track 99" in msg and trk.subject.subject_id == 2
+    assert [t.track_id for t in trk.track_set().tracks if t.is_subject] == [2]
+
+
+def test_the_operator_chooses_the_subject_by_a_pixel_of_the_video():
+    trk = MultiTargetTracker()
+    _two(trk)
+    assert trk.select_subject(pixel_xy=(310, 130))[0] == 2  # inside the second box
+    assert trk.select_subject(pixel_xy=(95, 95))[0] == 1  # near the first box
+    sid, msg = trk.select_subject(pixel_xy=(600, 450))
+    assert sid is None and "no track within" in msg and trk.subject.subject_id == 1
+
+
+def test_the_subject_keeps_its_id_after_an_occlusion_beside_a_look_alike():
+    rng = np.random.default_rng(4)
+    trk = MultiTargetTracker(TrackerConfig(max_coast_s=1.0))
+    def subj(t):
+        return [1.5 * t, 0.0, -1.0]
+
+    def other(t):
+        return [1.5 * t, 6.0 - 0.3 * t, -1.0]
+
+    for k in range(100):  # 10 s; the subject is hidden from 4 s to 7 s
+        t = k / 10
+        pts = [other(t)] if 4.0 <= t < 7.0 else [subj(t), other(t)]
+        _step(trk, t, np.array(pts) + rng.normal(0, 0.2, (len(pts), 3)))
+        if k == 10:
+            trk.select_subject(track_id=int(trk.tracks.ids[np.argmin(trk.tracks.x[:, 1])]))
+            sid = trk.subject.subject_id
+    (s,) = [t for t in trk.track_set().tracks if t.is_subject]
+    assert s.track_id == sid and s.status == "confirmed"
+    assert np.linalg.norm(s.pos_ned_m[:2] - np.array(subj(9.9))[:2]) < 1.0
+
+
+def test_a_new_track_near_the_lost_subjects_prediction_takes_over_its_id():
+    trk = MultiTargetTracker(TrackerConfig(accel_sigma_m_s2=0.3, gate_prob=0.99,
+                                           reid_gate_prob=0.9999999))
+    for k in range(10):
+        _step(trk, k / 10, [[k / 10, 0, -1]])
+    sid = trk.subject.subject_id
+    for k in range(10, 30):
+        _step(trk, k / 10, [])
+    # it reappears 4.5 m short of its prediction (it stopped): outside the gate, so a new
+    # track is born; once confirmed it lies in the re-id region and looks the same
+    reids = 0
+    for k in range(30, 36):
+        reids += _step(trk, k / 10, [[2.9 - 4.5 + (k - 30) * 0.05, 0.0, -1.0]]).reidentified
+    assert reids == 1 and trk.tracks.ids.tolist() == [sid] and trk.subject.subject_id == sid
+    assert abs(trk.tracks.x[0, 0] - (-1.35)) < 0.5  # the estimate follows the new sighting
