@@ -70,8 +70,8 @@ def summary(rows: list[dict[str, float]]) -> None:
     """Print the per-scenario table (markdown)."""
     print("\n| scenario | seeds | MOTA mean (min) | IDF1 mean | ID switches (total) | "
           "subject ID switches = 0 | subject flag correct % | subject NEES mean | "
-          "subject vel RMSE m/s | in_frame % min |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "subject vel RMSE m/s | in_frame % min | detection recall |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name in dict.fromkeys(r["scenario"] for r in rows):
         rs = [r for r in rows if r["scenario"] == name]
         mota = np.array([r["mota"] for r in rs])
@@ -83,7 +83,8 @@ def summary(rows: list[dict[str, float]]) -> None:
               f"{np.mean([r['subject_flag_correct_pct'] for r in rs]):.1f} | "
               f"{np.nanmean([r['subject_nees_mean'] for r in rs]):.2f} | "
               f"{np.nanmean([r['subject_vel_rmse_m_s'] for r in rs]):.3f} | "
-              f"{min(r['in_frame_pct'] for r in rs):.1f} |")
+              f"{min(r['in_frame_pct'] for r in rs):.1f} | "
+              f"{np.mean([r['detection_recall'] for r in rs]):.3f} |")
 
 
 def main() -> int:
@@ -102,7 +103,8 @@ def main() -> int:
             print(f"{name} seed {seed}: MOTA {r['mota']:.3f} IDF1 {r['idf1']:.3f} "
                   f"IDsw {r['id_switches']} subject IDsw {r['subject_id_switches']} "
                   f"ids {r['subject_distinct_ids']} NEES {r['subject_nees_mean']:.2f} "
-                  f"in_frame {r['in_frame_pct']:.1f} ({r['wall_s']:.0f} s)", flush=True)
+                  f"in_frame {r['in_frame_pct']:.1f} recall {r['detection_recall']:.3f} "
+                  f"({r['wall_s']:.0f} s)", flush=True)
             if args.json:
                 with open(args.json, "w") as f:
                     json.dump(rows, f, indent=1)

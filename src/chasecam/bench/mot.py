@@ -8,7 +8,9 @@ standard CLEAR-MOT matching of :class:`motmetrics.MOTAccumulator`. Besides MOTA,
 and ID switches, the subject gets its own numbers: its ID switches (motmetrics events
 of the subject's object), the share of its frames in which the track flagged
 ``is_subject`` is matched to it, and the NEES and velocity error of that track's
-6-state estimate against the true centre and velocity.
+6-state estimate against the true centre and velocity. ``detection_recall`` is the share
+of truth object-frames with an observation within ``max_dist_m``: the MOTA a tracker
+could reach if it reported exactly the right observations (its ceiling from detection).
 """
 
 from __future__ import annotations
@@ -67,6 +69,7 @@ class MotResult:
     subject_nees_mean: float
     subject_vel_rmse_m_s: float
     subject_pos_rmse_m: float
+    detection_recall: float
 
 
 def evaluate(steps: list[RecordedStep], hyps: list[Hypotheses], max_dist_m: float = 2.0,
@@ -86,6 +89,7 @@ def evaluate(steps: list[RecordedStep], hyps: list[Hypotheses], max_dist_m: floa
     vel_err: list[float] = []
     pos_err: list[float] = []
     flagged_ids: list[int] = []
+    n_gt = n_gt_seen = 0
     for s, h in zip(steps, hyps, strict=True):
         if s.stamp_s < start_s:
             continue
@@ -93,6 +97,8 @@ def evaluate(steps: list[RecordedStep], hyps: list[Hypotheses], max_dist_m: floa
         gt_ids, gt_pos = s.truth_ids[vis], s.truth_pos_m[vis]
         d = _sq_dist_ne(gt_pos, h.state[:, :3], max_dist_m**2)
         acc.update(gt_ids.tolist(), h.ids.tolist(), d)
+        n_gt += len(gt_ids)
+        n_gt_seen += int(np.isfinite(_sq_dist_ne(gt_pos, s.z_m, max_dist_m**2)).any(axis=1).sum())
         if s.subject_id not in gt_ids.tolist():
             continue
         subj_frames += 1
@@ -122,7 +128,8 @@ def evaluate(steps: list[RecordedStep], hyps: list[Hypotheses], max_dist_m: floa
         subject_distinct_ids=len(set(flagged_ids)),
         subject_nees_mean=float(np.mean(nees_vals)) if nees_vals else float("nan"),
         subject_vel_rmse_m_s=float(np.sqrt(np.mean(vel_err))) if vel_err else float("nan"),
-        subject_pos_rmse_m=float(np.sqrt(np.mean(pos_err))) if pos_err else float("nan"))
+        subject_pos_rmse_m=float(np.sqrt(np.mean(pos_err))) if pos_err else float("nan"),
+        detection_recall=n_gt_seen / n_gt if n_gt else float("nan"))
 
 
 def _sq_dist_ne(gt: FloatArray, hyp: FloatArray, max_d2: float) -> FloatArray:

@@ -36,7 +36,7 @@ from scipy.stats import chi2
 
 from chasecam.msgs import ObservationSet, Track, TrackSet
 from chasecam.tracking.appearance import blend, descriptor_rows
-from chasecam.tracking.association import associate, pd_mask
+from chasecam.tracking.association import Association, associate, pd_mask
 from chasecam.tracking.config import TrackerConfig
 from chasecam.tracking.fuse import ci_fuse
 from chasecam.tracking.kalman import kalman_update_batch
@@ -184,7 +184,8 @@ class MultiTargetTracker:
         hit[a.track_idx] = True
         if len(a.track_idx):
             ti, oi = a.track_idx, a.obs_idx
-            T.x[ti], T.P[ti] = kalman_update_batch(T.x[ti], T.P[ti], z[oi], R[oi])
+            R_use = self._merged_blob_noise(a, hit, z, R)
+            T.x[ti], T.P[ti] = kalman_update_batch(T.x[ti], T.P[ti], z[oi], R_use[oi])
             T.app[ti] = blend(T.app[ti], app[oi], c.appearance_rate)
             T.det_box_px[ti] = box[oi]
             T.last_update_s[ti] = t_s
@@ -273,6 +274,32 @@ class MultiTargetTracker:
         rep.notes.append(f"{len(z)} observations exceed the cap of {cap}: kept the {cap} "
                          "nearest a track")
         return z[keep], R[keep], app[keep], box[keep]
+
+    def _merged_blob_noise(self, a: Association, hit: NDArray[np.bool_], z: FloatArray,
+                           R: FloatArray) -> FloatArray:
+        """Observation covariances, widened where one observation may be two objects.
+
+        When an observation assigned to a confirmed track also lies in the gate of another
+        confirmed track that got nothing this step, the two objects are probably seen as
+        one merged blob (look-alikes crossing): its centroid lies somewhere between them.
+        Its covariance becomes 4R + s sᵀ, s the separation of the two predictions, so the
+        update keeps both tracks' velocities instead of dragging them to the centroid.
+        """
+        T = self.tracks
+        if not len(a.pair_t) or hit.sum() == len(T):
+            return R
+        owner = np.full(len(z), -1)
+        owner[a.obs_idx] = a.track_idx
+        own = owner[a.pair_o]
+        m = T.confirmed[a.pair_t] & ~hit[a.pair_t] & (own >= 0)
+        m[m] &= T.confirmed[own[m]]
+        if not m.any():
+            return R
+        o = a.pair_o[m]
+        sep = T.x[own[m], :3] - T.x[a.pair_t[m], :3]
+        R = R.copy()
+        R[o] = 4.0 * R[o] + sep[:, :, None] * sep[:, None, :]
+        return R
 
     def _delete(self, rep: StepReport) -> None:
         T, c = self.tracks, self.cfg
