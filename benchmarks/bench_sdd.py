@@ -13,8 +13,8 @@
 2. MOT on the recorded crowds (deathCircle/video2 = the roundabout, gates/video4): all
    objects observed at 10 Hz with 0.3 m noise (occluded frames give no observation),
    tracked by the multi-target tracker; motmetrics MOTA, IDF1, ID switches, and for 5
-   seeds a random long-lived pedestrian or biker as the subject (chosen by id once its
-   track is confirmed) with its ID switches.
+   seeds a random one of the 20 longest-lived pedestrians or bikers as the subject
+   (chosen by id once its track is confirmed) with its ID switches.
 
 The data are external (CC BY-NC-SA 3.0) and are read in place, never copied.
 """
@@ -177,8 +177,8 @@ def main() -> int:
         if video not in parsed:
             continue
         tracks = parsed[video]
-        cands = [t for t, (fr, _, _, lab) in tracks.items()
-                 if lab in ("Pedestrian", "Biker") and len(fr) > 30 * 15]
+        people = [t for t, (_, _, _, lab) in tracks.items() if lab in ("Pedestrian", "Biker")]
+        cands = sorted(people, key=lambda t: -len(tracks[t][0]))[:20]  # the longest-lived
         for seed in range(1, 6):
             rng = np.random.default_rng(seed)
             subject = int(rng.choice(cands))

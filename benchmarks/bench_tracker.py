@@ -69,11 +69,12 @@ def accuracy(truth: list[np.ndarray], est: list[np.ndarray], skip: int) -> tuple
     return float(np.sqrt(np.mean(sq))) if sq else float("nan"), float(np.mean(osp))
 
 
-def run_chasecam(steps: list[RecordedStep]) -> tuple[float, float, list[np.ndarray]]:
-    """(mean core step s, mean message-building s, confirmed positions per step)."""
+def run_chasecam(steps: list[RecordedStep]) -> tuple[np.ndarray, float, list[np.ndarray]]:
+    """(core step times s, mean message-building s, confirmed positions per step)."""
     trk = MultiTargetTracker(TrackerConfig(accel_sigma_m_s2=SIGMA_A, gate_prob=GATE_PROB,
                                            max_coast_s=COAST_S))
-    core = msg = 0.0
+    msg = 0.0
+    core = []
     out = []
     for s in steps:
         t0 = time.perf_counter()
@@ -81,13 +82,13 @@ def run_chasecam(steps: list[RecordedStep]) -> tuple[float, float, list[np.ndarr
         t1 = time.perf_counter()
         trk.track_set()
         msg += time.perf_counter() - t1
-        core += t1 - t0
+        core.append(t1 - t0)
         out.append(trk.tracks.x[trk.tracks.confirmed, :3].copy())
-    return core / len(steps), msg / len(steps), out
+    return np.array(core), msg / len(steps), out
 
 
-def run_stonesoup(steps: list[RecordedStep]) -> tuple[float, list[np.ndarray]]:
-    """(mean step s, track positions per step) for Stone Soup's GNN tracker."""
+def run_stonesoup(steps: list[RecordedStep]) -> tuple[np.ndarray, list[np.ndarray]]:
+    """(step times s, track positions per step) for Stone Soup's GNN tracker."""
     from stonesoup.dataassociator.neighbour import GNNWith2DAssignment
     from stonesoup.deleter.time import UpdateTimeDeleter
     from stonesoup.hypothesiser.distance import DistanceHypothesiser
@@ -129,15 +130,15 @@ def run_stonesoup(steps: list[RecordedStep]) -> tuple[float, list[np.ndarray]]:
     tracker = SSTracker(initiator=initiator, deleter=deleter, detector=feed,
                         data_associator=assoc, updater=updater)
     it = iter(tracker)
-    total = 0.0
+    times = []
     out = []
     for _ in steps:
         a = time.perf_counter()
         _, tracks = next(it)
-        total += time.perf_counter() - a
+        times.append(time.perf_counter() - a)
         out.append(np.array([np.ravel(t.state_vector)[list(mapping)] for t in tracks],
                             dtype=float).reshape(-1, 3))
-    return total / len(steps), out
+    return np.array(times), out
 
 
 def case(name: str, steps: list[RecordedStep], rate_hz: float) -> None:
@@ -153,10 +154,10 @@ def case(name: str, steps: list[RecordedStep], rate_hz: float) -> None:
     rmse_o, ospa_o = accuracy(truth, est_ours, skip)
     rmse_s, ospa_s = accuracy(truth, est_theirs, skip)
     n_obs = np.mean([len(s.z_m) for s in steps])
-    print(f"{name:>24} | obs/step {n_obs:6.1f} | chasecam {ours * 1e6:8.1f} µs "
-          f"(+{msg * 1e6:6.1f} µs msgs) | stonesoup {theirs * 1e3:8.2f} ms | "
-          f"ratio {theirs / ours:7.1f}× | RMSE m {rmse_o:.3f} vs {rmse_s:.3f} | "
-          f"OSPA m {ospa_o:.3f} vs {ospa_s:.3f}", flush=True)
+    print(f"| {name} | {n_obs:.1f} | {ours.mean() * 1e6:.0f} ({np.median(ours) * 1e6:.0f}) | "
+          f"{msg * 1e6:.0f} | {theirs.mean() * 1e3:.2f} ({np.median(theirs) * 1e3:.2f}) | "
+          f"{theirs.mean() / ours.mean():.0f}× ({np.median(theirs) / np.median(ours):.0f}×) | "
+          f"{rmse_o:.3f} / {rmse_s:.3f} | {ospa_o:.3f} / {ospa_s:.3f} |", flush=True)
 
 
 def main() -> int:
@@ -173,8 +174,10 @@ def main() -> int:
             p = Path(d) / "walk.npz"
             record_walk(p, 25.0 if args.quick else 45.0)
             walk = load(p)
-    print("case                     | chasecam core step (message building) | Stone Soup step | "
-          "ratio | position RMSE chasecam vs Stone Soup | OSPA")
+    print("| case | obs/step | chasecam step µs mean (median) | + Track messages µs | "
+          "Stone Soup step ms mean (median) | ratio mean (median) | "
+          "position RMSE m chasecam / Stone Soup | OSPA m chasecam / Stone Soup |")
+    print("|---|---|---|---|---|---|---|---|")
     case("1 target (walk run)", walk[int(20 * 30):] if len(walk) > 900 else walk, 30.0)
     case("10 targets", synthetic_recording(10, n, rng, p_detect=0.95, clutter_per_step=2),
          10.0)
