@@ -53,15 +53,18 @@ def one(name: str, seed: int, duration_s: float) -> dict[str, float]:
     box: dict[str, RunCapture] = {}
 
     def on_start(bus, companion) -> None:  # type: ignore[no-untyped-def]
-        box["cap"] = RunCapture(bus, companion.select_subject)
+        box["cap"] = RunCapture(bus, companion.select_subject, companion.tracker)
 
     t0 = time.perf_counter()
     metrics, companion, _ = run(sc, seed, duration_s, on_start=on_start)
     res = box["cap"].result(max_dist_m=2.0, truth_up_offset_m=SHIRT_UP_M,
                             start_s=sc.scoring.warmup_s)
+    res_all = box["cap"].result_all(max_dist_m=2.0, truth_up_offset_m=SHIRT_UP_M,
+                                    start_s=sc.scoring.warmup_s)
     steps = np.array(companion.pipeline_ms)
     out = dict(dataclasses.asdict(res), scenario=name, seed=seed,
                in_frame_pct=metrics.in_frame_pct, wall_s=time.perf_counter() - t0,
+               mota_incl_coasting=res_all.mota, idf1_incl_coasting=res_all.idf1,
                pipeline_ms_median=float(np.median(steps)) if steps.size else float("nan"))
     return out
 
@@ -70,8 +73,9 @@ def summary(rows: list[dict[str, float]]) -> None:
     """Print the per-scenario table (markdown)."""
     print("\n| scenario | seeds | MOTA mean (min) | IDF1 mean | ID switches (total) | "
           "subject ID switches = 0 | subject flag correct % | subject NEES mean | "
-          "subject vel RMSE m/s | in_frame % min | detection recall |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          "subject vel RMSE m/s | in_frame % min | detection recall | "
+          "MOTA incl. long coasting |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in dict.fromkeys(r["scenario"] for r in rows):
         rs = [r for r in rows if r["scenario"] == name]
         mota = np.array([r["mota"] for r in rs])
@@ -84,7 +88,8 @@ def summary(rows: list[dict[str, float]]) -> None:
               f"{np.nanmean([r['subject_nees_mean'] for r in rs]):.2f} | "
               f"{np.nanmean([r['subject_vel_rmse_m_s'] for r in rs]):.3f} | "
               f"{min(r['in_frame_pct'] for r in rs):.1f} | "
-              f"{np.mean([r['detection_recall'] for r in rs]):.3f} |")
+              f"{np.mean([r['detection_recall'] for r in rs]):.3f} | "
+              f"{np.mean([r['mota_incl_coasting'] for r in rs]):.3f} |")
 
 
 def main() -> int:

@@ -19,7 +19,7 @@ def _run(sc, seed, duration_s):
     box = {}
 
     def on_start(bus, companion):
-        box["cap"] = RunCapture(bus, companion.select_subject)
+        box["cap"] = RunCapture(bus, companion.select_subject, companion.tracker)
 
     metrics, companion, _ = run(sc, seed, duration_s, on_start=on_start)
     return metrics, box["cap"], companion

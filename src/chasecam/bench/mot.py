@@ -2,7 +2,8 @@
 that produce them: the operator's click on the subject, the hypotheses of a run, OSPA.
 
 Ground-truth objects of a frame are the actors whose centre is in the image; hypotheses
-are the tracker's confirmed and coasting tracks (tentative ones are not reported). A
+are the tracker's confirmed tracks (tentative ones are not reported; see
+:class:`RunCapture` for coasting ones). A
 hypothesis matches an object within ``max_dist_m`` (2 m) horizontally (NE plane), the
 standard CLEAR-MOT matching of :class:`motmetrics.MOTAccumulator`. Besides MOTA, IDF1
 and ID switches, the subject gets its own numbers: its ID switches (motmetrics events
@@ -16,6 +17,7 @@ could reach if it reported exactly the right observations (its ceiling from dete
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 from dataclasses import dataclass
 
 import motmetrics as mm
@@ -45,9 +47,10 @@ class Hypotheses:
     subject_id: int | None
 
     @staticmethod
-    def from_track_set(ts: TrackSet) -> Hypotheses:
-        """The non-tentative tracks of ``ts``."""
-        tr = [t for t in ts.tracks if t.status != "tentative"]
+    def from_track_set(ts: TrackSet, keep_ids: set[int] | None = None) -> Hypotheses:
+        """The non-tentative tracks of ``ts`` (only those in ``keep_ids`` if given)."""
+        tr = [t for t in ts.tracks if t.status != "tentative"
+              and (keep_ids is None or t.track_id in keep_ids)]
         subj = next((t.track_id for t in tr if t.is_subject), None)
         return Hypotheses(np.array([t.track_id for t in tr], dtype=np.int64),
                           np.array([t.state for t in tr]).reshape(-1, 6),
@@ -159,13 +162,22 @@ class RunCapture:
     With ``select`` given (the app's ``Companion.select_subject``), it also plays the
     operator: at the first frame with a confirmed track while the subject is in the
     image, it clicks on the subject's true pixel, repeating until a track is chosen.
+
+    With ``tracker`` given (the companion's :class:`MultiTargetTracker`), the scored
+    hypotheses are the tracks updated within the last ``report_coast_s``: a track
+    coasting longer is a prediction of an object nobody sees (often one that left the
+    image), not a report of one. ``hyps_all`` keeps every confirmed and coasting track.
     """
 
-    def __init__(self, bus: Bus, select: Callable[..., int | None] | None = None) -> None:
+    def __init__(self, bus: Bus, select: Callable[..., int | None] | None = None,
+                 tracker: Any = None, report_coast_s: float = 0.5) -> None:
         from .recorder import Recorder
 
         self.recorder = Recorder(bus)
         self.hyps: list[Hypotheses] = []
+        self.hyps_all: list[Hypotheses] = []
+        self.tracker = tracker
+        self.report_coast_s = report_coast_s
         self.select = select
         self.chosen: int | None = None
         self._frame: FrameTruth | None = None
@@ -177,7 +189,13 @@ class RunCapture:
 
     def _on_tracks(self, ts: TrackSet) -> None:
         if len(self.hyps) < len(self.recorder.steps):
-            self.hyps.append(Hypotheses.from_track_set(ts))
+            keep = None
+            if self.tracker is not None:
+                T = self.tracker.tracks
+                recent = (ts.stamp_s - T.last_update_s) <= self.report_coast_s
+                keep = set(T.ids[recent].tolist())
+            self.hyps.append(Hypotheses.from_track_set(ts, keep))
+            self.hyps_all.append(Hypotheses.from_track_set(ts))
         if self.select is None or self.chosen is not None or self._frame is None:
             return
         if not any(t.status == "confirmed" for t in ts.tracks):
@@ -193,6 +211,13 @@ class RunCapture:
         n = min(len(self.hyps), len(self.recorder.steps))
         return evaluate(self.recorder.steps[:n], self.hyps[:n], max_dist_m, truth_up_offset_m,
                         start_s)
+
+    def result_all(self, max_dist_m: float = 2.0, truth_up_offset_m: float = 0.0,
+                   start_s: float = 0.0) -> MotResult:
+        """As :meth:`result`, scoring every confirmed and coasting track."""
+        n = min(len(self.hyps_all), len(self.recorder.steps))
+        return evaluate(self.recorder.steps[:n], self.hyps_all[:n], max_dist_m,
+                        truth_up_offset_m, start_s)
 
 
 def crossing_lookalikes(subject: ActorConfig, cross_times_s: tuple[float, ...],
