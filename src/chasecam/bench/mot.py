@@ -17,8 +17,8 @@ could reach if it reported exactly the right observations (its ceiling from dete
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
 from dataclasses import dataclass
+from typing import Any
 
 import motmetrics as mm
 import numpy as np
