@@ -128,9 +128,12 @@ def crowd_steps(tracks: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, str]
     return steps
 
 
-def track_crowd(steps: list[RecordedStep]) -> list[Hypotheses]:
-    """Run the tracker; the operator picks the subject's track once it is confirmed."""
-    trk = MultiTargetTracker(TrackerConfig(auto_subject=False))
+def track_crowd(steps: list[RecordedStep], sigma_a: float) -> list[Hypotheses]:
+    """Run the tracker; the operator picks the subject's track once it is confirmed.
+
+    Reported: confirmed tracks updated within the last 0.5 s (as in bench_mot.py).
+    """
+    trk = MultiTargetTracker(TrackerConfig(auto_subject=False, accel_sigma_m_s2=sigma_a))
     hyps = []
     chosen = False
     for s in steps:
@@ -144,14 +147,18 @@ def track_crowd(steps: list[RecordedStep]) -> list[Hypotheses]:
                 if d.min() < 1.0:
                     chosen = trk.select_subject(track_id=int(T.ids[conf[np.argmin(d)]]))[0] \
                         is not None
-        hyps.append(Hypotheses.from_track_set(trk.track_set()))
+        T = trk.tracks
+        recent = set(T.ids[(s.stamp_s - T.last_update_s) <= 0.5].tolist())
+        hyps.append(Hypotheses.from_track_set(trk.track_set(), recent))
     return hyps
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default="/work/shared/data/sdd", help="SDD subset folder")
-    ap.add_argument("--sigmas", type=float, nargs="+", default=[0.5, 1.0, 2.0, 3.0])
+    ap.add_argument("--sigmas", type=float, nargs="+", default=[0.5, 0.7, 1.0, 1.5, 3.0])
+    ap.add_argument("--mot-sigmas", type=float, nargs="+", default=[3.0, 1.0],
+                    help="process noise for the crowd MOT runs (3.0 is the tracker default)")
     args = ap.parse_args()
     root = Path(args.data)
     if not (root / "estimated_scales.yaml").is_file():
@@ -171,9 +178,11 @@ def main() -> int:
         for h, (e, p, n, c) in r.items():
             print(f"| {sa} | {h} s | {e:.3f} | {p:.3f} | {n:.2f} | {100 * c:.1f}% |", flush=True)
     print("\nMOT on recorded crowds (0.3 m noise, 10 Hz, occluded frames unobserved)")
-    print("| video | seed | MOTA | IDF1 | ID switches | subject | subject ID switches |")
-    print("|---|---|---|---|---|---|---|")
-    for video in ("deathCircle/video2", "gates/video4"):
+    print("| video | σ_a m/s² | seed | MOTA | IDF1 | ID switches | subject | "
+          "subject ID switches |")
+    print("|---|---|---|---|---|---|---|---|")
+    for video, sa in [(v, sa) for sa in args.mot_sigmas
+                      for v in ("deathCircle/video2", "gates/video4")]:
         if video not in parsed:
             continue
         tracks = parsed[video]
@@ -183,8 +192,8 @@ def main() -> int:
             rng = np.random.default_rng(seed)
             subject = int(rng.choice(cands))
             steps = crowd_steps(tracks, rng, subject)
-            r = evaluate(steps, track_crowd(steps), max_dist_m=2.0)
-            print(f"| {video} | {seed} | {r.mota:.3f} | {r.idf1:.3f} | {r.id_switches} | "
+            r = evaluate(steps, track_crowd(steps, sa), max_dist_m=2.0)
+            print(f"| {video} | {sa} | {seed} | {r.mota:.3f} | {r.idf1:.3f} | {r.id_switches} | "
                   f"{subject} ({tracks[subject][3]}) | {r.subject_id_switches} |", flush=True)
     return 0
 
