@@ -164,8 +164,12 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter sequences")
     ap.add_argument("--recording", help="a 1-target recording (.npz) instead of a walk run")
+    ap.add_argument("--steps10", type=int, default=200, help="steps of the 10-target case")
+    ap.add_argument("--steps100", type=int, default=40, help="steps of the 100-target case "
+                    "(Stone Soup needs seconds per step there)")
     args = ap.parse_args()
-    n = 60 if args.quick else 300
+    n10 = 60 if args.quick else args.steps10
+    n100 = 20 if args.quick else args.steps100
     rng = np.random.default_rng(7)
     if args.recording:
         walk = load(args.recording)
@@ -179,10 +183,9 @@ def main() -> int:
           "position RMSE m chasecam / Stone Soup | OSPA m chasecam / Stone Soup |")
     print("|---|---|---|---|---|---|---|---|")
     case("1 target (walk run)", walk[int(20 * 30):] if len(walk) > 900 else walk, 30.0)
-    case("10 targets", synthetic_recording(10, n, rng, p_detect=0.95, clutter_per_step=2),
+    case("10 targets", synthetic_recording(10, n10, rng, p_detect=0.95, clutter_per_step=2),
          10.0)
-    case("100 targets x 100 obs", synthetic_recording(100, 40 if args.quick else 100, rng),
-         10.0)
+    case("100 targets x 100 obs", synthetic_recording(100, n100, rng), 10.0)
     return 0
 
 

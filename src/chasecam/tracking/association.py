@@ -30,6 +30,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
+from chasecam.tracking.sym3 import det3, quad_det3
+
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 BIG_COST = 1e9
@@ -65,17 +67,15 @@ def pair_distances(pos_m: FloatArray, pos_cov_m2: FloatArray, z_m: FloatArray,
     """
     S = pos_cov_m2[ti] + R_m2[oj]
     y = z_m[oj] - pos_m[ti]
-    sign, logdet_s = np.linalg.slogdet(S)
-    ok = sign > 0
-    if not ok.all():
-        S = np.where(ok[:, None, None], S, np.eye(3))
-    # d² = δᵀ S⁻¹ δ
-    d2 = np.einsum("ki,ki->k", y, np.linalg.solve(S, y[:, :, None])[:, :, 0])
+    # d² = δᵀ S⁻¹ δ and det S from the cofactors (no LAPACK call per step)
+    d2, det_s = quad_det3(S, y)
+    ok = det_s > 0.0
     d2 = np.where(ok, d2, np.inf)
     if logdet_P is None:
-        logdet_P = np.linalg.slogdet(pos_cov_m2)[1]
+        logdet_P = np.log(np.maximum(det3(pos_cov_m2), 1e-300))
     if logdet_R is None:
-        logdet_R = np.linalg.slogdet(R_m2)[1]
+        logdet_R = np.log(np.maximum(det3(R_m2), 1e-300))
+    logdet_s = np.log(np.where(ok, det_s, 1.0))
     # D = ⅛ δᵀ(S/2)⁻¹δ + ½ (ln det(S/2) − ½ ln det Pᵢ − ½ ln det Rⱼ)
     bhat = 0.25 * d2 + 0.5 * (logdet_s - 3 * LN2 - 0.5 * logdet_P[ti] - 0.5 * logdet_R[oj])
     return d2, bhat

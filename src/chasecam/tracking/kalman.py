@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from chasecam.tracking.sym3 import inv3
+
 FloatArray = NDArray[np.float64]
 H_POS = np.hstack([np.eye(3), np.zeros((3, 3))])
 
@@ -58,7 +60,7 @@ def kalman_update_batch(x: FloatArray, P: FloatArray, z: FloatArray,
     # S = H P Hᵀ + R
     S = P[:, :3, :3] + R
     # K = P Hᵀ S⁻¹
-    K = PHt @ np.linalg.inv(S)
+    K = PHt @ inv3(S)
     # x⁺ = x + K y
     x_new = x + np.einsum("kij,kj->ki", K, y)
     # P⁺ = (I − K H) P (I − K H)ᵀ + K R Kᵀ

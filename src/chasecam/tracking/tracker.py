@@ -248,6 +248,8 @@ class MultiTargetTracker:
         app = descriptor_rows(descriptors, m, self.tracks.app_dim)
         box = (np.asarray(boxes_px, dtype=np.float64).reshape(-1, 4) if boxes_px is not None
                and len(boxes_px) == m else np.full((m, 4), np.nan))
+        if _all_proper(z, R):
+            return z, R, app, box
         ok = pd_mask(R) & np.all(np.isfinite(z), axis=1)
         if not ok.all():
             bad = int((~ok).sum())
@@ -364,3 +366,14 @@ class MultiTargetTracker:
         self.next_id += k
         T.append(x, P, ids, self.t_s or 0.0, app[idx], box[idx])
         rep.births += k
+
+
+def _all_proper(z: FloatArray, R: FloatArray) -> bool:
+    """Fast path: every position finite, every covariance exactly symmetric and PD."""
+    if not (np.isfinite(z).all() and np.isfinite(R).all() and (R == R.swapaxes(1, 2)).all()):
+        return False
+    try:
+        np.linalg.cholesky(R)
+    except np.linalg.LinAlgError:
+        return False
+    return True
