@@ -99,7 +99,13 @@ def main() -> int:
     ap.add_argument("--first-seed", type=int, default=1)
     ap.add_argument("--duration", type=float, default=60.0, help="simulated s per run")
     ap.add_argument("--json", help="write every run's numbers here")
+    ap.add_argument("--summarise", nargs="+", metavar="JSON",
+                    help="print the table of earlier runs' JSON files and exit")
     args = ap.parse_args()
+    if args.summarise:
+        rows = [r for p in args.summarise for r in json.load(open(p))]
+        summary(rows)
+        return 0
     rows = []
     for name in args.scenarios:
         for seed in range(args.first_seed, args.first_seed + args.seeds):

@@ -40,8 +40,9 @@ def test_walk_keeps_the_subject_in_frame_with_one_identity_and_high_mota():
 def test_crowd_of_red_look_alikes_crossing_the_subject_does_not_steal_its_identity():
     sc = load_scenario("walk")
     subj = dataclasses.replace(sc.actors[0], turn_max_deg=20.0)
-    la = crossing_lookalikes(subj, (22.0, 30.0, 38.0), np.random.default_rng(1001))
-    metrics, cap, _ = _run(dataclasses.replace(sc, actors=[subj, *la]), 1, 45.0)
+    # the crowd scenario of benchmarks/bench_mot.py, seed 1: five look-alikes crossing
+    la = crossing_lookalikes(subj, (22.0, 30.0, 38.0, 46.0, 54.0), np.random.default_rng(1001))
+    metrics, cap, _ = _run(dataclasses.replace(sc, actors=[subj, *la]), 1, 60.0)
     res = cap.result(2.0, SHIRT_UP_M, start_s=20.0)
     assert metrics.in_frame_pct >= 95.0
     assert res.subject_id_switches == 0 and res.subject_distinct_ids == 1
