@@ -28,6 +28,8 @@ def descriptor_rows(descs: list[NDArray[np.float64] | None] | FloatArray | None,
         if descs.shape != (m, dim):
             return np.full((m, dim), np.nan)
         arr = descs.astype(np.float64)
+        if np.isnan(arr[:, 0]).all():
+            return arr
     else:
         arr = np.full((m, dim), np.nan)
         for i, d in enumerate(descs):
@@ -49,7 +51,9 @@ def hellinger_sq_matrix(tracks: FloatArray, obs: FloatArray) -> FloatArray:
 
 def blend(track_rows: FloatArray, obs_rows: FloatArray, rate: float) -> FloatArray:
     """Running mean: (1 − rate)·track + rate·obs, taking obs where the track has none."""
-    have_t = np.isfinite(track_rows[:, :1])
     have_o = np.isfinite(obs_rows[:, :1])
+    if not have_o.any():
+        return track_rows
+    have_t = np.isfinite(track_rows[:, :1])
     mixed = (1.0 - rate) * track_rows + rate * obs_rows
     return np.where(have_t & have_o, mixed, np.where(have_o, obs_rows, track_rows))
