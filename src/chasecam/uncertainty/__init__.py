@@ -8,7 +8,11 @@ rotation and geodetic helpers with DESIGN §2 frame names. Depends on numpy, sci
 pymap3d only; nothing else in chasecam is imported here.
 """
 
-from chasecam.uncertainty.bearing import bearing_from_image_point, bearing_from_pixel
+from chasecam.uncertainty.bearing import (
+    bearing_from_image_point,
+    bearing_from_pixel,
+    triangulate,
+)
 from chasecam.uncertainty.cone import (
     BearingCone,
     NoObservation,
@@ -43,7 +47,9 @@ from chasecam.uncertainty.frames import (
     rot_z,
 )
 from chasecam.uncertainty.fusion import covariance_intersection_weight
-from chasecam.uncertainty.gaussian import InfoGaussian, SingularInformationError, joint
+from chasecam.uncertainty.gaussian import InfoGaussian, SingularInformationError
+from chasecam.uncertainty.transforms import joint
+from chasecam.uncertainty.unscented import unscented_transform
 
 __all__ = [
     "R_BC",
@@ -79,4 +85,6 @@ __all__ = [
     "rot_y",
     "rot_z",
     "stack_moments",
+    "triangulate",
+    "unscented_transform",
 ]

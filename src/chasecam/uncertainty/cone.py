@@ -35,13 +35,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from chasecam.uncertainty._linalg import (
+    RTOL_RANK,
     FloatArray,
     as_matrix,
     as_symmetric,
     as_vector,
     symmetrise,
 )
-from chasecam.uncertainty.gaussian import InfoGaussian, _make
+from chasecam.uncertainty.gaussian import InfoGaussian, SingularInformationError, _make
 
 HeightFn = Callable[[float, float], float]
 GradientFn = Callable[[float, float], tuple[float, float]]
@@ -54,6 +55,7 @@ class NoObservationReason(enum.Enum):
     GRAZING = "grazing"  #: the ray meets the surface too obliquely for its angular σ
     NO_INTERSECTION = "no_intersection"  #: the ray never reaches the surface
     NO_CONVERGENCE = "no_convergence"  #: the terrain iteration did not settle
+    DEGENERATE = "degenerate"  #: the result would be too ill-conditioned (apex on the surface)
 
 
 @dataclass(frozen=True, slots=True)
@@ -108,6 +110,10 @@ class BearingCone:
         basis = np.array(basis)
         basis.setflags(write=False)
         object.__setattr__(self, "perp_basis", basis)
+
+    def __reduce__(self) -> tuple[object, tuple[FloatArray, ...]]:
+        # rebuild through the checked constructor so unpickled arrays are read-only again
+        return (BearingCone, (self.apex_m, self.axis, self.ang_cov_rad2, self.basis))
 
     # ------------------------------------------------------------ the hyperbolic form
     @property
@@ -214,7 +220,7 @@ class BearingCone:
         normal: ArrayLike,
         offset_m: float,
         plane_sigma_m: float,
-        min_incidence_rad: float = np.deg2rad(2.0),
+        min_incidence_rad: float = float(np.deg2rad(2.0)),
         n_sigma_grazing: float = 3.0,
     ) -> InfoGaussian | NoObservation:
         """Proper 3-D Gaussian where the cone meets the plane n·x = offset_m.
@@ -263,7 +269,14 @@ class BearingCone:
         cov = jac @ self.ang_cov_rad2 @ jac.T + (sigma_p / n_a) ** 2 * np.outer(
             self.axis, self.axis
         )
-        return InfoGaussian.from_mean_cov(x0, symmetrise(cov))
+        cov = symmetrise(cov)
+        eig = np.linalg.eigvalsh(cov)
+        if not eig[0] > RTOL_RANK * eig[-1]:
+            return NoObservation(
+                NoObservationReason.DEGENERATE,
+                f"apex is {s0:.3g} m from the plane: the intersection is too thin to hold",
+            )
+        return InfoGaussian.from_mean_cov(x0, cov)
 
     def intersect_height_map(
         self,
@@ -273,54 +286,36 @@ class BearingCone:
         gradient_fn: GradientFn | None = None,
         height_above_ground_m: float = 0.0,
         grad_step_m: float = 0.5,
+        march_step_m: float = 1.0,
+        max_range_m: float = 5000.0,
         tol_m: float = 1e-3,
-        max_iter: int = 20,
+        max_iter: int = 50,
     ) -> InfoGaussian | NoObservation:
         """Intersect with terrain ``height_fn(north_m, east_m) → height up, m`` (NED frame).
 
-        Newton's iteration on the ray: intersect the axis with the terrain's tangent
-        plane at the current point, move there, repeat until the step is below
-        ``tol_m``; then :meth:`intersect_plane` with that tangent plane, whose offset
-        σ along its unit normal is ``height_sigma_m / |(∂h/∂N, ∂h/∂E, 1)|``. The
-        subject's centre is ``height_above_ground_m`` above the surface. Starts from
-        the horizontal plane at the terrain height below the apex, so on very rugged
-        terrain it finds the intersection nearest that start, not necessarily the first.
+        The axis is marched out from the apex (steps of ``march_step_m`` growing by 2 %
+        of the range, up to ``max_range_m``) to bracket the *first* place it goes below
+        the surface — the line of sight, not a hidden valley behind a ridge. Inside the
+        bracket, Newton's iteration on the tangent plane (intersect the axis with the
+        terrain's tangent plane at the current point, move there) refines the root,
+        falling back to bisection whenever a step would leave the bracket. The result is
+        :meth:`intersect_plane` with the tangent plane at the root, whose σ along its
+        unit normal is ``height_sigma_m / |(∂h/∂N, ∂h/∂E, 1)|``. The subject's centre
+        is ``height_above_ground_m`` above the surface.
         """
-        sigma_h = _positive(height_sigma_m, "height_sigma_m")
+        from chasecam.uncertainty import terrain
 
-        def grad(north: float, east: float) -> tuple[float, float]:
-            if gradient_fn is not None:
-                gn, ge = gradient_fn(north, east)
-                return float(gn), float(ge)
-            st = grad_step_m
-            gn = (height_fn(north + st, east) - height_fn(north - st, east)) / (2 * st)
-            ge = (height_fn(north, east + st) - height_fn(north, east - st)) / (2 * st)
-            return float(gn), float(ge)
-
-        c, a = self.apex_m, self.axis
-        point = np.array([c[0], c[1], 0.0])
-        s_prev = None
-        for _ in range(max_iter):
-            h = float(height_fn(point[0], point[1])) + height_above_ground_m
-            gn, ge = (0.0, 0.0) if s_prev is None else grad(point[0], point[1])
-            # tangent plane: x_D + h + ∇h·(x_NE − p_NE) = 0  ⇔  n·x = offset
-            n_raw = np.array([gn, ge, 1.0])
-            offset = -h + gn * point[0] + ge * point[1]
-            n_a = float(n_raw @ a)
-            if abs(n_a) < 1e-12:
-                return NoObservation(NoObservationReason.NO_INTERSECTION, "ray parallel to terrain")
-            s = (offset - float(n_raw @ c)) / n_a
-            if not np.isfinite(s) or s <= 0.0:
-                return NoObservation(
-                    NoObservationReason.NO_INTERSECTION, f"terrain is {s:.3g} m along the ray"
-                )
-            point = c + s * a
-            if s_prev is not None and abs(s - s_prev) < tol_m:
-                # vertical σ_h moves the plane by σ_h·n̂_D = σ_h/|n_raw| along its unit normal
-                return self.intersect_plane(n_raw, offset, sigma_h / float(np.linalg.norm(n_raw)))
-            s_prev = s
-        return NoObservation(
-            NoObservationReason.NO_CONVERGENCE, f"terrain iteration did not settle in {max_iter}"
+        return terrain.intersect_height_map(
+            self,
+            height_fn,
+            height_sigma_m,
+            gradient_fn=gradient_fn,
+            height_above_ground_m=height_above_ground_m,
+            grad_step_m=grad_step_m,
+            march_step_m=march_step_m,
+            max_range_m=max_range_m,
+            tol_m=tol_m,
+            max_iter=max_iter,
         )
 
     def fuse_with(
@@ -331,11 +326,13 @@ class BearingCone:
         The cone is linearised (:meth:`at_range`) at the range of the estimate's mean
         projected on the axis, fused (A = A_cone + A_e, η = η_cone + η_e), and
         relinearised at the fused mean's range until that moves less than ``tol_m``.
-        Returns BEHIND_CAMERA if the estimate lies behind the apex.
+        Returns BEHIND_CAMERA if the estimate lies behind the apex. The indefinite
+        :attr:`quadratic_form` is *not* added to the ellipsoid's information: that
+        would subtract information along the axis, while a bearing carries none there.
         """
         if ellipsoid.dim != 3:
             raise ValueError(f"ellipsoid must be 3-D; got dim {ellipsoid.dim}")
-        point = ellipsoid.mean() if ellipsoid.is_proper() else ellipsoid.mean_lstsq()
+        point = _point_of(ellipsoid)
         r = float(self.axis @ (point - self.apex_m))
         fused = ellipsoid
         for _ in range(max_iter):
@@ -344,7 +341,7 @@ class BearingCone:
                     NoObservationReason.BEHIND_CAMERA, f"estimate is {r:.3g} m along the ray"
                 )
             fused = self.at_range(r).fuse(ellipsoid)
-            point = fused.mean() if fused.is_proper() else fused.mean_lstsq()
+            point = _point_of(fused)
             r_new = float(self.axis @ (point - self.apex_m))
             if abs(r_new - r) < tol_m:
                 break
@@ -360,6 +357,14 @@ def density_axis_normalised(cone: BearingCone, points: ArrayLike) -> FloatArray:
 def density_section_normalised(cone: BearingCone, points: ArrayLike) -> FloatArray:
     """Cone density integrating to 1 over each cross-section (thesis Fig. 3c)."""
     return cone.density(points, "section")
+
+
+def _point_of(estimate: InfoGaussian) -> FloatArray:
+    """The mean of a proper estimate, else the minimum-norm point of its valley."""
+    try:
+        return estimate.mean()
+    except SingularInformationError:
+        return estimate.mean_lstsq()
 
 
 def _perpendicular_basis(axis: FloatArray) -> FloatArray:

@@ -19,13 +19,16 @@ def test_from_mean_cov_stores_inverse_covariance_and_information_vector():
     np.testing.assert_allclose(g.cov(), cov, rtol=1e-12)
 
 
-@settings(deadline=None)
+@settings(derandomize=True, deadline=None)
 @given(mean=mean_vector(4), cov=psd(4))
 def test_mean_and_cov_round_trip_through_information_form(mean, cov):
     g = InfoGaussian.from_mean_cov(mean, cov)
     np.testing.assert_allclose(g.mean(), mean, atol=1e-7 * (1 + np.abs(mean).max()))
     np.testing.assert_allclose(g.cov(), cov, atol=1e-8 * np.abs(cov).max())
     assert g.is_proper() and g.rank() == 4 and g.nullspace().shape == (4, 0)
+    m, c = g.moments()
+    np.testing.assert_allclose(m, g.mean(), atol=1e-7 * (1 + np.abs(mean).max()))
+    np.testing.assert_allclose(c, g.cov(), atol=1e-12 * np.abs(cov).max())
 
 
 def test_vacuous_estimate_has_rank_zero_and_no_mean():
@@ -94,6 +97,7 @@ def test_bad_information_input_raises_a_value_error_naming_the_problem(info, eta
     ("mean", "cov", "message"),
     [
         ([0.0, 0.0], np.diag([1.0, 0.0]), "cov is not positive definite"),
+        ([0.0, 0.0], np.diag([1.0, 1e-12]), "too ill-conditioned"),
         ([0.0, 0.0, 0.0], np.eye(2), "mean must have length 2"),
         ([[0.0, 0.0]], np.eye(2), "mean must be a vector"),
         ([0.0, np.nan], np.eye(2), "mean contains NaN"),
@@ -122,7 +126,7 @@ def test_rank_tolerance_is_absolute_when_given():
     assert not g.is_proper(tol=1e-3)
 
 
-@settings(deadline=None)
+@settings(derandomize=True, deadline=None)
 @given(mean=mean_vector(3), cov=psd(3))
 def test_least_squares_mean_equals_the_mean_of_a_proper_estimate(mean, cov):
     g = InfoGaussian.from_mean_cov(mean, cov)
@@ -132,3 +136,32 @@ def test_least_squares_mean_equals_the_mean_of_a_proper_estimate(mean, cov):
 def test_scale_factors_of_the_wrong_length_are_rejected():
     with pytest.raises(ValueError, match="scale factors must have length 3"):
         InfoGaussian.vacuous(3).scale([1.0, 2.0])
+
+
+def test_pickling_round_trips_and_keeps_arrays_read_only():
+    import pickle
+
+    from chasecam.uncertainty import BearingCone
+
+    g = pickle.loads(pickle.dumps(InfoGaussian.from_mean_cov([1.0, 2.0], np.diag([1.0, 4.0]))))
+    np.testing.assert_allclose(g.mean(), [1.0, 2.0])
+    assert not g.info.flags.writeable and not g.eta.flags.writeable
+    cone = pickle.loads(pickle.dumps(BearingCone([0.0, 0.0, 0.0], [0.0, 0.0, 2.0], np.eye(2))))
+    np.testing.assert_allclose(cone.axis, [0.0, 0.0, 1.0])
+    assert not cone.axis.flags.writeable
+
+
+@settings(derandomize=True, deadline=None, max_examples=30)
+@given(mean=mean_vector(3), cov=psd(3))
+def test_log_pdf_matches_scipy_multivariate_normal(mean, cov):
+    from scipy.stats import multivariate_normal
+
+    g = InfoGaussian.from_mean_cov(mean, cov)
+    pts = mean + np.array([[0.0, 0.0, 0.0], [0.3, -0.2, 0.1], [1.0, 1.0, -1.0]])
+    expected = multivariate_normal(mean, cov).logpdf(pts)
+    np.testing.assert_allclose(g.log_pdf(pts), expected, rtol=1e-6, atol=1e-6)
+
+
+def test_log_pdf_of_a_singular_estimate_raises():
+    with pytest.raises(SingularInformationError):
+        ray(np.zeros(3), np.array([1.0, 0.0, 0.0]), 1.0).log_pdf(np.zeros(3))

@@ -15,9 +15,9 @@ from uncertainty_strategies import (
     singular_gaussian,
 )
 
-from chasecam.uncertainty import InfoGaussian, joint
+from chasecam.uncertainty import InfoGaussian, covariance_intersection_weight, joint
 
-PROPS = settings(deadline=None, max_examples=60)
+PROPS = settings(derandomize=True, deadline=None, max_examples=60)
 scale_factor = st.floats(0.1, 10.0).flatmap(lambda v: st.sampled_from([v, -v]))
 
 
@@ -187,6 +187,10 @@ def test_vector_sum_adds_covariances_and_means(a, b):
 def test_vector_sum_with_a_ray_keeps_the_unknown_direction_unknown(a, b):
     out = a.vector_sum(b)
     assert out.rank() == 2
+    # the unknown direction carries exactly no information, not round-off that a
+    # rank test could mistake for some
+    eig = np.linalg.eigvalsh(out.info)
+    assert abs(eig[0]) < 1e-13 * eig[-1]
     null = a.nullspace()[:, 0]
     assert abs(abs(out.nullspace()[:, 0] @ null) - 1.0) < 1e-6
     # across the ray, covariances add: compare on the informative plane
@@ -219,6 +223,8 @@ def test_marginal_of_singular_estimate_matches_the_infinite_variance_limit(y, r,
     expected = ci - np.outer(ci @ t, ci @ t) / (t @ ci @ t)
     out = x.marginal([0, 1])
     np.testing.assert_allclose(out.info, expected, atol=1e-7 * np.abs(ci).max())
+    eig = np.linalg.eigvalsh(out.info)
+    assert out.rank() == 1 and abs(eig[0]) < 1e-13 * eig[-1]
     # any value of the unknown z lies in the marginal's valley
     point = r[:2, :3] @ y.mean() + t * z
     assert out.mahalanobis_sq(point) < 1e-6 * (1.0 + point @ point)
@@ -324,3 +330,23 @@ def test_joint_is_block_diagonal_and_marginals_recover_the_parts():
     assert j.dim == 3
     np.testing.assert_allclose(j.marginal([1, 2]).cov(), b.cov(), rtol=1e-12)
     np.testing.assert_allclose(j.marginal([0]).mean(), a.mean(), rtol=1e-12)
+
+
+@pytest.mark.parametrize("criterion", ["det", "trace"])
+def test_covariance_intersection_picks_the_dominant_estimate_at_the_end_point(criterion):
+    a = np.diag([4.0, 2.0, 1.0])
+    assert covariance_intersection_weight(3.0 * a, a, criterion) == pytest.approx(1.0, abs=1e-6)
+    assert covariance_intersection_weight(a, 3.0 * a, criterion) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_covariance_intersection_balances_complementary_estimates():
+    a, b = np.diag([10.0, 1.0]), np.diag([1.0, 10.0])
+    assert covariance_intersection_weight(a, b, "det") == pytest.approx(0.5, abs=1e-5)
+    assert covariance_intersection_weight(np.zeros((2, 2)), np.zeros((2, 2))) == 0.5
+
+
+def test_scale_accepts_the_thesis_diagonal_matrix_and_refuses_others():
+    g = InfoGaussian.from_mean_cov([1.0, 2.0], [[2.0, 0.3], [0.3, 1.0]])
+    np.testing.assert_allclose(g.scale(np.diag([2.0, -3.0])).info, g.scale([2.0, -3.0]).info)
+    with pytest.raises(ValueError, match="S must be diagonal"):
+        g.scale([[1.0, 0.5], [0.0, 1.0]])
