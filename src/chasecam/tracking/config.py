@@ -13,7 +13,7 @@ class TrackerConfig:
 
     motion_model: str = param("cv", choices=("cv", "ca"),
                               doc="Motion model: constant velocity or constant acceleration.")
-    accel_sigma_m_s2: float = param(3.0, unit="m/s²", lo=0.01, hi=50.0,
+    accel_sigma_m_s2: float = param(1.5, unit="m/s²", lo=0.01, hi=50.0,
                                     doc="Process noise: white acceleration σ (CV), or σ of "
                                         "the acceleration change over 1 s (CA).")
     distance: str = param("bhattacharyya", choices=("bhattacharyya", "mahalanobis"),
