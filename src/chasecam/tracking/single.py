@@ -5,7 +5,9 @@ one nearest to the prediction (Mahalanobis) inside the χ²₃ gate and update w
 none is inside the gate, the track coasts (a missed detection is a value, not an error).
 With no track, the first observation starts a tentative one; ``confirm_hits`` updates
 confirm it; it is deleted after ``max_coast_s`` without updates or when its position σ
-exceeds ``max_pos_sigma_m``. The multi-target tracker (issue 7) replaces this class.
+exceeds ``max_pos_sigma_m``. The companion uses
+:class:`chasecam.tracking.MultiTargetTracker`; this one stays as the simplest
+reference (and for the pipeline benchmark).
 """
 
 from __future__ import annotations
@@ -18,12 +20,13 @@ from scipy.stats import chi2
 
 from chasecam.msgs import ObservationSet, Track, TrackSet
 from chasecam.schema import param
-from chasecam.tracking.kalman import ConstantVelocity, kalman_update
+from chasecam.tracking.kalman import kalman_update
+from chasecam.tracking.models import ConstantVelocity
 
 
 @dataclass(frozen=True)
-class TrackerConfig:
-    """Tracker tuning."""
+class SingleTrackerConfig:
+    """Single-target tracker tuning (the multi-target tracker has :class:`TrackerConfig`)."""
 
     accel_sigma_m_s2: float = param(
         1.5, unit="m/s²", lo=0.01, hi=50.0, doc="Process noise: white acceleration σ."
@@ -42,8 +45,8 @@ class TrackerConfig:
 class SingleTargetTracker:
     """Tracks one subject. Pure: state changes only through :meth:`step`."""
 
-    def __init__(self, cfg: TrackerConfig | None = None) -> None:
-        self.cfg = cfg or TrackerConfig()
+    def __init__(self, cfg: SingleTrackerConfig | None = None) -> None:
+        self.cfg = cfg or SingleTrackerConfig()
         self.model = ConstantVelocity(self.cfg.accel_sigma_m_s2)
         self.gate_d2 = float(chi2.ppf(self.cfg.gate_prob, 3))
         self.x: np.ndarray | None = None
