@@ -50,13 +50,15 @@ class Target:
 
     ``pos_ned_m`` None means no position part (velocity control); ``vel_ned_m_s`` is a
     velocity target or feed-forward; ``yaw_rad`` None keeps the current heading unless
-    ``yaw_rate_rad_s`` is given.
+    ``yaw_rate_rad_s`` is given, or ``face_travel`` (WP_YAW_BEHAVIOR) turns the nose into
+    the commanded horizontal velocity once it exceeds 1 m/s.
     """
 
     pos_ned_m: NDArray[np.float64] | None = None
     vel_ned_m_s: NDArray[np.float64] | None = None
     yaw_rad: float | None = None
     yaw_rate_rad_s: float | None = None
+    face_travel: bool = False
 
 
 @dataclass
@@ -87,6 +89,7 @@ class Multirotor:
         self._vel_cmd = np.zeros(3)
         self._vel_i = np.zeros(3)
         self.on_ground = True
+        self.yaw_rate_max_rad_s: float | None = None  # CONDITION_YAW's rate, if given
 
     def limits(self) -> tuple[float, float, float, float, float]:
         """(speed_xy, speed_up, speed_dn, accel_xy, accel_z) in SI units."""
@@ -162,11 +165,17 @@ class Multirotor:
                 self.on_ground = False
         # 6. yaw
         slew = math.radians(self.params["ATC_SLEW_YAW"] / 100.0)
+        if self.yaw_rate_max_rad_s is not None:
+            slew = min(slew, self.yaw_rate_max_rad_s)
         if target.yaw_rad is not None:
             err = (target.yaw_rad - s.yaw_rad + math.pi) % (2 * math.pi) - math.pi
             rate = self.params["ATC_ANG_YAW_P"] * err
         elif target.yaw_rate_rad_s is not None:
             rate = target.yaw_rate_rad_s
+        elif target.face_travel and math.hypot(self._vel_cmd[0], self._vel_cmd[1]) > 1.0:
+            err = (math.atan2(self._vel_cmd[1], self._vel_cmd[0]) - s.yaw_rad + math.pi) % (
+                2 * math.pi) - math.pi
+            rate = self.params["ATC_ANG_YAW_P"] * err
         else:
             rate = 0.0
         if self.on_ground:

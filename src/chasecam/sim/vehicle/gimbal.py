@@ -25,21 +25,44 @@ class Gimbal:
         self.roll_rad = 0.0
         self.yaw_rad = 0.0
         self.target_pitch_rad = 0.0
+        self.target_roll_rad = 0.0
         self._rate_target_rad_s: float | None = None
 
     def command_pitchyaw(self, pitch_deg: float, yaw_deg: float, pitch_rate_deg_s: float,
-                         yaw_rate_deg_s: float) -> int:
-        """DO_GIMBAL_MANAGER_PITCHYAW: angles if finite, else rates; returns a MAV_RESULT."""
-        del yaw_deg, yaw_rate_deg_s  # no yaw axis on this mount
+                         yaw_rate_deg_s: float, flags: int = 0) -> int:
+        """DO_GIMBAL_MANAGER_PITCHYAW: angles if finite, else rates; returns a MAV_RESULT.
+
+        Pitch is clamped to MNT1_PITCH_MIN/MAX. Yaw is accepted and ignored (no pan axis:
+        ArduPilot turns nothing for a 2-axis mount); ``flags`` (YAW_LOCK 16) likewise.
+        """
+        del yaw_deg, yaw_rate_deg_s, flags  # no yaw axis on this mount
         if math.isfinite(pitch_deg):
             lo, hi = self.params["MNT1_PITCH_MIN"], self.params["MNT1_PITCH_MAX"]
             self.target_pitch_rad = math.radians(min(max(pitch_deg, lo), hi))
             self._rate_target_rad_s = None
             return mavlink.MAV_RESULT_ACCEPTED
-        if math.isfinite(pitch_rate_deg_s):
+        if math.isfinite(pitch_rate_deg_s) and abs(pitch_rate_deg_s) < 1000:
             self._rate_target_rad_s = math.radians(pitch_rate_deg_s)
             return mavlink.MAV_RESULT_ACCEPTED
         return mavlink.MAV_RESULT_DENIED
+
+    def command_angles(self, pitch_deg: float, roll_deg: float, yaw_deg: float) -> int:
+        """DO_MOUNT_CONTROL in MAVLINK_TARGETING: earth-frame pitch/roll (deg), clamped."""
+        del yaw_deg
+        if not (math.isfinite(pitch_deg) and math.isfinite(roll_deg)):
+            return mavlink.MAV_RESULT_DENIED
+        lo, hi = self.params["MNT1_PITCH_MIN"], self.params["MNT1_PITCH_MAX"]
+        self.target_pitch_rad = math.radians(min(max(pitch_deg, lo), hi))
+        rlo, rhi = self.params["MNT1_ROLL_MIN"], self.params["MNT1_ROLL_MAX"]
+        self.target_roll_rad = math.radians(min(max(roll_deg, rlo), rhi))
+        self._rate_target_rad_s = None
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def set_pitchyaw_rad(self, pitch_rad: float, yaw_rad: float, pitch_rate_rad_s: float,
+                         yaw_rate_rad_s: float, flags: int = 0) -> None:
+        """GIMBAL_MANAGER_SET_PITCHYAW (rad, rad/s; no ACK)."""
+        self.command_pitchyaw(math.degrees(pitch_rad), math.degrees(yaw_rad),
+                              math.degrees(pitch_rate_rad_s), math.degrees(yaw_rate_rad_s), flags)
 
     def step(self, dt_s: float) -> None:
         """Move toward the target within the rate limit, through the lag."""
@@ -56,3 +79,4 @@ class Gimbal:
         if abs(step) > abs(err):
             step = err
         self.pitch_rad = min(max(self.pitch_rad + step, lo), hi)
+        self.roll_rad += (self.target_roll_rad - self.roll_rad) * min(dt_s / TAU_S, 1.0)

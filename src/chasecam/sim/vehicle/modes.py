@@ -16,6 +16,9 @@ FOLLOW = 23
 
 NAMES: dict[int, str] = {
     STABILIZE: "STABILIZE",
+    ALT_HOLD: "ALT_HOLD",
+    POSHOLD: "POSHOLD",
+    FOLLOW: "FOLLOW",
     GUIDED: "GUIDED",
     LOITER: "LOITER",
     RTL: "RTL",

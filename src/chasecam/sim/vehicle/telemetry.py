@@ -1,0 +1,266 @@
+"""Telemetry of the simulated Copter: message encoders, stream groups and intervals.
+
+Encoders build each message from the vehicle's published estimate (never the truth),
+in ArduPilot's units (see shared/ARDUPILOT.md "Telemetry"). :class:`Streams` keeps the
+interval of every message, set by SET_MESSAGE_INTERVAL or REQUEST_DATA_STREAM groups,
+and emits the due ones each step. As in ArduPilot only HEARTBEAT is sent by default.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from chasecam.geometry import R_NB_from_euler, quat_from_R
+from chasecam.sim.vehicle import modes as M
+
+if TYPE_CHECKING:
+    from chasecam.sim.vehicle.vehicle import SimVehicle
+
+MSG = mavlink.MAVLink_message
+NAN = float("nan")
+# REQUEST_DATA_STREAM groups (ArduPilot GCS_Mavlink.cpp STREAM_*), by MAV_DATA_STREAM id.
+STREAM_GROUPS: dict[int, tuple[int, ...]] = {
+    mavlink.MAV_DATA_STREAM_EXTENDED_STATUS: (1, 24, 62, 162, 87, 241),
+    mavlink.MAV_DATA_STREAM_POSITION: (33, 32),
+    mavlink.MAV_DATA_STREAM_EXTRA1: (30,),
+    mavlink.MAV_DATA_STREAM_EXTRA2: (74,),
+    mavlink.MAV_DATA_STREAM_EXTRA3: (2, 147, 285, 193, 241, 168),
+}
+VERSION = (4, 5, 7)  # ArduCopter version reported in AUTOPILOT_VERSION
+# SYS_STATUS sensor bits: gyro, accel, mag, baro, GPS, motor outputs, AHRS, battery, prearm
+SENSORS = 0x1 | 0x2 | 0x4 | 0x8 | 0x20 | 0x8000 | 0x200000 | 0x2000000 | 0x10000000
+
+
+class Streams:
+    """Message intervals (s) and when each is next due, on the vehicle's clock."""
+
+    def __init__(self) -> None:
+        self.intervals_s: dict[int, float] = {0: 1.0}
+        self._next_s: dict[int, float] = {0: 0.0}
+
+    def set(self, mid: int, interval_s: float, now_s: float) -> None:
+        """Set ``mid``'s interval; ≤ 0 stops it."""
+        if interval_s <= 0:
+            self.intervals_s.pop(mid, None)
+            return
+        self.intervals_s[mid] = max(interval_s, 0.002)
+        self._next_s[mid] = now_s
+
+    def due(self, now_s: float) -> list[int]:
+        """Message ids due at ``now_s`` (and schedule their next time)."""
+        out = []
+        for mid, interval in self.intervals_s.items():
+            nxt = self._next_s.get(mid, 0.0)
+            if now_s + 1e-9 >= nxt:
+                out.append(mid)
+                nxt += interval
+                self._next_s[mid] = nxt if nxt > now_s else now_s + interval
+        return out
+
+
+def heartbeat(v: SimVehicle) -> MSG:
+    base = (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
+            | mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED)
+    if v.mode in M.POSITION_CONTROLLED:
+        base |= mavlink.MAV_MODE_FLAG_GUIDED_ENABLED
+    if v.armed:
+        base |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+    if v.failsafe.any_active():
+        status = mavlink.MAV_STATE_CRITICAL
+    elif v.armed and not v.body.on_ground:
+        status = mavlink.MAV_STATE_ACTIVE
+    else:
+        status = mavlink.MAV_STATE_STANDBY
+    return mavlink.MAVLink_heartbeat_message(
+        mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base, v.mode, status, 3)
+
+
+def global_position_int(v: SimVehicle) -> MSG:
+    pos, vel, att = v.estimate()
+    lat, lon, alt = v.geodetic(pos)
+    hdg = int(math.degrees(att[2]) % 360 * 100)
+    return mavlink.MAVLink_global_position_int_message(
+        v.time_boot_ms, int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)),
+        int(round(-pos[2] * 1000)), int(round(vel[0] * 100)), int(round(vel[1] * 100)),
+        int(round(vel[2] * 100)), hdg)
+
+
+def local_position_ned(v: SimVehicle) -> MSG | None:
+    if not v.sensors.has_position:
+        return None  # ArduPilot sends no local position without an estimate
+    pos, vel, _ = v.estimate()
+    return mavlink.MAVLink_local_position_ned_message(
+        v.time_boot_ms, float(pos[0]), float(pos[1]), float(pos[2]), float(vel[0]),
+        float(vel[1]), float(vel[2]))
+
+
+def attitude(v: SimVehicle) -> MSG:
+    _, _, att = v.estimate()
+    s = v.body.state
+    return mavlink.MAVLink_attitude_message(v.time_boot_ms, att[0], att[1], att[2], 0.0, 0.0,
+                                            s.yaw_rate_rad_s)
+
+
+def attitude_quaternion(v: SimVehicle) -> MSG:
+    _, _, att = v.estimate()
+    q = quat_from_R(R_NB_from_euler(*att))
+    return mavlink.MAVLink_attitude_quaternion_message(
+        v.time_boot_ms, *(float(x) for x in q), 0.0, 0.0, v.body.state.yaw_rate_rad_s, [0.0] * 4)
+
+
+def gps_raw_int(v: SimVehicle) -> MSG:
+    sn = v.sensors
+    gp = sn.gps_pos_ned_m if sn.gps_pos_ned_m is not None else v.body.state.pos_ned_m
+    lat, lon, alt = v.geodetic(gp)
+    gv = sn.gps_vel_ned_m_s
+    fix = sn.fix_type
+    sigma = max(v.params["SIM_GPS1_NOISE"], 0.05)
+    h_acc = int(max(300, sigma * 1500))  # mm: what a u-blox reports for this noise
+    sats = int(v.params["SIM_GPS1_NUMSATS"]) if fix >= 3 else 0
+    return mavlink.MAVLink_gps_raw_int_message(
+        int(v.t_s * 1e6), fix, int(round(lat * 1e7)), int(round(lon * 1e7)),
+        int(round(alt * 1000)), 121 if fix >= 3 else 9999, 200 if fix >= 3 else 9999,
+        int(math.hypot(gv[0], gv[1]) * 100), int(math.degrees(math.atan2(gv[1], gv[0])) % 360 * 100),
+        sats, int(round(alt * 1000)), h_acc, int(h_acc * 1.5), 300, 1000, 0)
+
+
+def sys_status(v: SimVehicle) -> MSG:
+    health = SENSORS
+    if v.sensors.fix_type < 3:
+        health &= ~0x20
+    if not v.prearm_ok():
+        health &= ~0x10000000
+    if v.failsafe.battery_level > 0:
+        health &= ~0x2000000
+    return mavlink.MAVLink_sys_status_message(
+        SENSORS, SENSORS, health, 200, int(v.sensors.voltage_v * 1000),
+        int(v.sensors.current_a * 100), v.sensors.remaining_pct, 0, 0, 0, 0, 0, 0)
+
+
+def extended_sys_state(v: SimVehicle) -> MSG:
+    if v.body.on_ground:
+        landed = mavlink.MAV_LANDED_STATE_ON_GROUND
+    elif v.mode == M.LAND:
+        landed = mavlink.MAV_LANDED_STATE_LANDING
+    else:
+        landed = mavlink.MAV_LANDED_STATE_IN_AIR
+    return mavlink.MAVLink_extended_sys_state_message(0, landed)
+
+
+def home_position(v: SimVehicle) -> MSG:
+    h = v.home
+    return mavlink.MAVLink_home_position_message(
+        int(round(h.lat_deg * 1e7)), int(round(h.lon_deg * 1e7)), int(round(h.alt_amsl_m * 1000)),
+        0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, int(v.t_s * 1e6))
+
+
+def gimbal_status(v: SimVehicle) -> MSG:
+    g = v.gimbal
+    q = quat_from_R(R_NB_from_euler(g.roll_rad, g.pitch_rad, g.yaw_rad))
+    flags = 4 | 8 | 32  # ROLL_LOCK | PITCH_LOCK | YAW_IN_VEHICLE_FRAME
+    return mavlink.MAVLink_gimbal_device_attitude_status_message(
+        0, 0, v.time_boot_ms, flags, [float(x) for x in q], NAN, NAN, NAN, 0, 0.0, 0.0, 0)
+
+
+def vfr_hud(v: SimVehicle) -> MSG:
+    pos, vel, att = v.estimate()
+    spd = math.hypot(vel[0], vel[1])
+    _, _, alt = v.geodetic(pos)
+    thr = 50 if v.armed and not v.body.on_ground else 0
+    return mavlink.MAVLink_vfr_hud_message(spd, spd, int(math.degrees(att[2]) % 360), thr, alt,
+                                           -vel[2])
+
+
+def system_time(v: SimVehicle) -> MSG:
+    return mavlink.MAVLink_system_time_message(0, v.time_boot_ms)
+
+
+def autopilot_version(v: SimVehicle) -> MSG:
+    R = mavlink
+    caps = (R.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | R.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+            | R.MAV_PROTOCOL_CAPABILITY_MISSION_INT | R.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+            | R.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+            | R.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+            | R.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | R.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+            | R.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
+    major, minor, patch = VERSION
+    ver = (major << 24) | (minor << 16) | (patch << 8) | 255  # FIRMWARE_VERSION_TYPE_OFFICIAL
+    return R.MAVLink_autopilot_version_message(
+        caps, ver, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0x1209, 0x5740, 1, [0] * 18)
+
+
+def nav_controller_output(v: SimVehicle) -> MSG:
+    s = v.body.state
+    t = v.target.pos_ned_m
+    dist = 0 if t is None else int(math.hypot(t[0] - s.pos_ned_m[0], t[1] - s.pos_ned_m[1]))
+    alt_err = 0.0 if t is None else float(s.pos_ned_m[2] - t[2])
+    brg = 0 if t is None else int(math.degrees(math.atan2(t[1] - s.pos_ned_m[1],
+                                                          t[0] - s.pos_ned_m[0])))
+    return mavlink.MAVLink_nav_controller_output_message(
+        math.degrees(s.roll_rad), math.degrees(s.pitch_rad), int(math.degrees(s.yaw_rad)), brg,
+        min(dist, 65535), alt_err, 0.0, 0.0)
+
+
+def position_target_global_int(v: SimVehicle) -> MSG | None:
+    t = v.target.pos_ned_m
+    if v.mode != M.GUIDED or t is None:
+        return None
+    lat, lon, _ = v.geodetic(t)
+    return mavlink.MAVLink_position_target_global_int_message(
+        v.time_boot_ms, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0xFF8, int(lat * 1e7),
+        int(lon * 1e7), float(-t[2]), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def fence_status(v: SimVehicle) -> MSG | None:
+    if not v.params["FENCE_ENABLE"]:
+        return None
+    f = v.failsafe
+    return mavlink.MAVLink_fence_status_message(
+        1 if f.fence_breach else 0, f.fence_breach_count, f.fence_breach_type,
+        int(f.fence_breach_t_s * 1000), 0)
+
+
+def battery_status(v: SimVehicle) -> MSG:
+    sn = v.sensors
+    cell = min(int(sn.voltage_v * 1000 / 3), 65534)
+    return mavlink.MAVLink_battery_status_message(
+        0, mavlink.MAV_BATTERY_FUNCTION_UNKNOWN, mavlink.MAV_BATTERY_TYPE_LIPO, 32767,
+        [cell, cell, cell] + [65535] * 7, int(sn.current_a * 100), int(sn.consumed_mah), -1,
+        sn.remaining_pct)
+
+
+def ekf_status_report(v: SimVehicle) -> MSG:
+    sn = v.sensors
+    flags = 0
+    if sn.est_valid:
+        flags = 1 | 2 | 4 | 8 | 16 | 32 | 128 | 256 | 512
+    if sn.glitching:
+        flags |= 32768
+    return mavlink.MAVLink_ekf_status_report_message(
+        flags, sn.vel_var, sn.pos_var, sn.hgt_var, 0.05, 0.0, 0.0)
+
+
+def vibration(v: SimVehicle) -> MSG:
+    return mavlink.MAVLink_vibration_message(int(v.t_s * 1e6), 0.5, 0.5, 0.5, 0, 0, 0)
+
+
+def wind(v: SimVehicle) -> MSG:
+    w = v.sensors.wind_ned_m_s
+    spd = math.hypot(w[0], w[1])
+    frm = math.degrees(math.atan2(-w[1], -w[0])) % 360  # direction the wind comes from
+    return mavlink.MAVLink_wind_message(frm, spd, -float(w[2]))
+
+
+ENCODERS: dict[int, Callable[[SimVehicle], MSG | None]] = {
+    0: heartbeat, 1: sys_status, 2: system_time, 24: gps_raw_int, 30: attitude,
+    31: attitude_quaternion, 32: local_position_ned, 33: global_position_int,
+    62: nav_controller_output, 74: vfr_hud, 87: position_target_global_int,
+    147: battery_status, 148: autopilot_version, 162: fence_status, 168: wind,
+    193: ekf_status_report, 241: vibration, 242: home_position, 245: extended_sys_state,
+    285: gimbal_status,
+}
+DEFAULT_INTERVAL_S: dict[int, float] = {0: 1.0}
