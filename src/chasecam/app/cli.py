@@ -14,7 +14,7 @@ from chasecam.schema import ConfigError
 
 # Modules that add subcommands: each has ``register(subparsers)`` which adds its parser
 # and sets ``func`` (taking the parsed args, returning an exit code).
-PLUGINS: list[str] = []
+PLUGINS: list[str] = ["chasecam.app.cmd_sitl"]
 
 EPILOG = """\
 examples:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from chasecam.schema import param
+from chasecam.schema import ConfigError, param
 
 COLOURS_BGR: dict[str, tuple[int, int, int]] = {
     "red": (40, 30, 200),
@@ -65,5 +65,18 @@ class VehicleConfig:
     """The simulated vehicle: ArduPilot parameters a user would set for this chase."""
 
     params: dict[str, float] = param(
-        default_factory=dict, doc="ArduPilot parameter overrides (name: value, ArduPilot units)."
+        default_factory=dict, doc="ArduPilot parameter overrides (name: value, ArduPilot units), "
+        "including the fault parameters SIM_GPS1_ENABLE, SIM_GPS1_GLTCH_X/Y/Z, SIM_GPS1_NOISE, "
+        "SIM_GPS1_LAG_MS, SIM_WIND_SPD/DIR/TURB, SIM_BATT_VOLTAGE."
     )
+    radio_loss_pct: float = param(0.0, unit="%", lo=0.0, hi=100.0,
+                                  doc="Simulated radio: chance that a packet is lost, each way.")
+    radio_outages_s: list[tuple[float, float]] = param(
+        default_factory=list, unit="s", lo=0.0, hi=1e6, doc="Simulated radio: [start, end] "
+        "windows (simulated s) with no link at all.")
+
+    def __post_init__(self) -> None:
+        for i, (a, b) in enumerate(self.radio_outages_s):
+            if not a < b:
+                raise ConfigError(f"vehicle.radio_outages_s[{i}]: start {a} must be before "
+                                  f"end {b}")

@@ -86,8 +86,8 @@ class Multirotor:
     def __init__(self, params: dict[str, float]) -> None:
         self.params = params
         self.state = RigidState()
-        self._vel_cmd = np.zeros(3)
-        self._vel_i = np.zeros(3)
+        self._vel_cmd = [0.0, 0.0, 0.0]
+        self._vel_i = [0.0, 0.0, 0.0]
         self.on_ground = True
         self.yaw_rate_max_rad_s: float | None = None  # CONDITION_YAW's rate, if given
 
@@ -102,80 +102,110 @@ class Multirotor:
             p["WPNAV_ACCEL_Z"] / 100.0,
         )
 
-    def _desired_velocity(self, target: Target) -> NDArray[np.float64]:
+    def _desired_velocity(self, target: Target) -> list[float]:
         s = self.state
         speed_xy, speed_up, speed_dn, accel_xy, accel_z = self.limits()
-        v = np.zeros(3) if target.vel_ned_m_s is None else np.array(target.vel_ned_m_s, float)
+        if target.vel_ned_m_s is None:
+            v = [0.0, 0.0, 0.0]
+        else:
+            v = [float(target.vel_ned_m_s[0]), float(target.vel_ned_m_s[1]),
+                 float(target.vel_ned_m_s[2])]
         if target.pos_ned_m is not None:
-            err = np.asarray(target.pos_ned_m) - s.pos_ned_m
-            d_xy = math.hypot(err[0], err[1])
+            tp, pp = target.pos_ned_m, s.pos_ned_m
+            ex, ey, ez = float(tp[0] - pp[0]), float(tp[1] - pp[1]), float(tp[2] - pp[2])
+            d_xy = math.hypot(ex, ey)
             if d_xy > 1e-6:
-                sp = sqrt_controller(d_xy, self.params["PSC_POSXY_P"], accel_xy)
-                v[:2] += err[:2] / d_xy * sp
-            v[2] += sqrt_controller(err[2], self.params["PSC_POSZ_P"], accel_z)
+                sp = sqrt_controller(d_xy, self.params["PSC_POSXY_P"], accel_xy) / d_xy
+                v[0] += ex * sp
+                v[1] += ey * sp
+            v[2] += sqrt_controller(ez, self.params["PSC_POSZ_P"], accel_z)
         n_xy = math.hypot(v[0], v[1])
         if n_xy > speed_xy:
-            v[:2] *= speed_xy / n_xy
+            v[0] *= speed_xy / n_xy
+            v[1] *= speed_xy / n_xy
         v[2] = min(max(v[2], -speed_up), speed_dn)
         return v
 
     def step(self, target: Target, dt_s: float, wind_ned_m_s: NDArray[np.float64]) -> None:
-        """Advance the airframe by ``dt_s`` seconds toward ``target``."""
+        """Advance the airframe by ``dt_s`` seconds toward ``target``.
+
+        Scalar arithmetic throughout (no small-array numpy calls): this runs at 100 Hz in
+        every lockstep simulation.
+        """
         s = self.state
+        p = self.params
         _, _, _, accel_xy, accel_z = self.limits()
-        v_des = self._desired_velocity(target)
+        vd = self._desired_velocity(target)
+        vc = self._vel_cmd
         # 2. slew the velocity command (input shaping at the navigation accelerations)
-        dv = v_des - self._vel_cmd
-        dxy = math.hypot(dv[0], dv[1])
+        dx, dy, dz = vd[0] - vc[0], vd[1] - vc[1], vd[2] - vc[2]
+        dxy = math.hypot(dx, dy)
         max_dxy = accel_xy * dt_s
         if dxy > max_dxy:
-            dv[:2] *= max_dxy / dxy
-        dv[2] = min(max(dv[2], -accel_z * dt_s), accel_z * dt_s)
-        self._vel_cmd = self._vel_cmd + dv
+            dx *= max_dxy / dxy
+            dy *= max_dxy / dxy
+        dz = min(max(dz, -accel_z * dt_s), accel_z * dt_s)
+        vc = [vc[0] + dx, vc[1] + dy, vc[2] + dz]
+        self._vel_cmd = vc
         # 3. PI velocity loop with drag feed-forward, limited by the lean angle
-        verr = self._vel_cmd - s.vel_ned_m_s
-        kp = np.array([self.params["PSC_VELXY_P"]] * 2 + [self.params["PSC_VELZ_P"]])
-        ki = np.array([self.params["PSC_VELXY_I"]] * 2 + [0.0])
-        self._vel_i = np.clip(self._vel_i + ki * verr * dt_s, -VEL_I_LIMIT_M_S2, VEL_I_LIMIT_M_S2)
-        a_cmd = kp * verr + self._vel_i + DRAG_PER_S * (s.vel_ned_m_s - wind_ned_m_s)
-        a_cmd_xy_max = GRAVITY_M_S2 * math.tan(math.radians(self.params["ANGLE_MAX"] / 100.0))
-        n = math.hypot(a_cmd[0], a_cmd[1])
-        if n > a_cmd_xy_max:
-            a_cmd[:2] *= a_cmd_xy_max / n
-        a_cmd[2] = min(max(a_cmd[2], -2.0 * accel_z - 2.0), 2.0 * accel_z + 2.0)
+        vel = [float(s.vel_ned_m_s[0]), float(s.vel_ned_m_s[1]), float(s.vel_ned_m_s[2])]
+        wind = [float(wind_ned_m_s[0]), float(wind_ned_m_s[1]), float(wind_ned_m_s[2])]
+        kxy, kz, ki = p["PSC_VELXY_P"], p["PSC_VELZ_P"], p["PSC_VELXY_I"]
+        vi = self._vel_i
+        ex, ey, ez = vc[0] - vel[0], vc[1] - vel[1], vc[2] - vel[2]
+        lim = VEL_I_LIMIT_M_S2
+        vi = [min(max(vi[0] + ki * ex * dt_s, -lim), lim),
+              min(max(vi[1] + ki * ey * dt_s, -lim), lim), 0.0]
+        self._vel_i = vi
+        drag = [DRAG_PER_S * (vel[k] - wind[k]) for k in range(3)]
+        ax = kxy * ex + vi[0] + drag[0]
+        ay = kxy * ey + vi[1] + drag[1]
+        az = kz * ez + drag[2]
+        a_max = GRAVITY_M_S2 * math.tan(math.radians(p["ANGLE_MAX"] / 100.0))
+        n = math.hypot(ax, ay)
+        if n > a_max:
+            ax *= a_max / n
+            ay *= a_max / n
+        az = min(max(az, -2.0 * accel_z - 2.0), 2.0 * accel_z + 2.0)
         # 4. attitude/thrust lag (exact discretisation of a first-order lag)
         alpha = 1.0 - math.exp(-dt_s / ATTITUDE_TAU_S)
-        s.acc_ned_m_s2 = s.acc_ned_m_s2 + alpha * (a_cmd - s.acc_ned_m_s2)
+        acc = s.acc_ned_m_s2
+        acc = [acc[0] + alpha * (ax - acc[0]), acc[1] + alpha * (ay - acc[1]),
+               acc[2] + alpha * (az - acc[2])]
         # 5. drag on the achieved motion
-        a = s.acc_ned_m_s2 - DRAG_PER_S * (s.vel_ned_m_s - wind_ned_m_s)
+        a = [acc[k] - drag[k] for k in range(3)]
         if self.on_ground and a[2] >= 0.0:
             # Resting on the ground: no sinking, no sliding.
             s.vel_ned_m_s = np.zeros(3)
             s.acc_ned_m_s2 = np.zeros(3)
-            self._vel_i = np.zeros(3)
-            self._vel_cmd = np.zeros(3)
+            self._vel_i = [0.0, 0.0, 0.0]
+            self._vel_cmd = [0.0, 0.0, 0.0]
         else:
-            s.pos_ned_m = s.pos_ned_m + s.vel_ned_m_s * dt_s + 0.5 * a * dt_s * dt_s
-            s.vel_ned_m_s = s.vel_ned_m_s + a * dt_s
-            if s.pos_ned_m[2] >= 0.0:
-                s.pos_ned_m[2] = 0.0
-                s.vel_ned_m_s = np.zeros(3)
+            pos = s.pos_ned_m
+            h = 0.5 * dt_s * dt_s
+            pn = [float(pos[k]) + vel[k] * dt_s + a[k] * h for k in range(3)]
+            vn = [vel[k] + a[k] * dt_s for k in range(3)]
+            if pn[2] >= 0.0:
+                pn[2] = 0.0
+                vn = [0.0, 0.0, 0.0]
                 self.on_ground = True
-            elif s.pos_ned_m[2] < -0.05:
+            elif pn[2] < -0.05:
                 self.on_ground = False
+            s.pos_ned_m = np.array(pn)
+            s.vel_ned_m_s = np.array(vn)
+            s.acc_ned_m_s2 = np.array(acc)
         # 6. yaw
-        slew = math.radians(self.params["ATC_SLEW_YAW"] / 100.0)
+        slew = math.radians(p["ATC_SLEW_YAW"] / 100.0)
         if self.yaw_rate_max_rad_s is not None:
             slew = min(slew, self.yaw_rate_max_rad_s)
         if target.yaw_rad is not None:
             err = (target.yaw_rad - s.yaw_rad + math.pi) % (2 * math.pi) - math.pi
-            rate = self.params["ATC_ANG_YAW_P"] * err
+            rate = p["ATC_ANG_YAW_P"] * err
         elif target.yaw_rate_rad_s is not None:
             rate = target.yaw_rate_rad_s
-        elif target.face_travel and math.hypot(self._vel_cmd[0], self._vel_cmd[1]) > 1.0:
-            err = (math.atan2(self._vel_cmd[1], self._vel_cmd[0]) - s.yaw_rad + math.pi) % (
-                2 * math.pi) - math.pi
-            rate = self.params["ATC_ANG_YAW_P"] * err
+        elif target.face_travel and math.hypot(vc[0], vc[1]) > 1.0:
+            err = (math.atan2(vc[1], vc[0]) - s.yaw_rad + math.pi) % (2 * math.pi) - math.pi
+            rate = p["ATC_ANG_YAW_P"] * err
         else:
             rate = 0.0
         if self.on_ground:
@@ -183,8 +213,9 @@ class Multirotor:
         s.yaw_rate_rad_s = min(max(rate, -slew), slew)
         s.yaw_rad = (s.yaw_rad + s.yaw_rate_rad_s * dt_s + math.pi) % (2 * math.pi) - math.pi
         # lean angles that produce the achieved horizontal acceleration (body axes)
+        an, ae = float(s.acc_ned_m_s2[0]), float(s.acc_ned_m_s2[1])
         cy, sy = math.cos(s.yaw_rad), math.sin(s.yaw_rad)
-        a_fwd = cy * s.acc_ned_m_s2[0] + sy * s.acc_ned_m_s2[1]
-        a_right = -sy * s.acc_ned_m_s2[0] + cy * s.acc_ned_m_s2[1]
+        a_fwd = cy * an + sy * ae
+        a_right = -sy * an + cy * ae
         s.pitch_rad = -math.atan2(a_fwd, GRAVITY_M_S2)
         s.roll_rad = math.atan2(a_right * math.cos(s.pitch_rad), GRAVITY_M_S2)
