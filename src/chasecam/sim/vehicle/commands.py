@@ -68,14 +68,14 @@ def _dispatch(v: SimVehicle, msg: mavlink.MAVLink_message, cmd: int, p: list[flo
             return R.MAV_RESULT_DENIED
         mid = int(p[0])
         iv = v.streams.intervals_s.get(mid)
-        v.send(R.MAVLink_message_interval_message(mid, -1 if iv is None else int(iv * 1e6)))
+        v.send(R.MAVLink_message_interval_message(mid, -1 if iv is None else int(round(iv * 1e6))))
         return R.MAV_RESULT_ACCEPTED
     if cmd == R.MAV_CMD_REQUEST_MESSAGE:
         if not math.isfinite(p[0]) or int(p[0]) not in ENCODERS:
             return R.MAV_RESULT_FAILED
-        return R.MAV_RESULT_ACCEPTED if v.send_one(int(p[0])) else R.MAV_RESULT_FAILED
+        return R.MAV_RESULT_ACCEPTED if v.request_once(int(p[0])) else R.MAV_RESULT_FAILED
     if cmd == R.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
-        v.send_one(R.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+        v.request_once(R.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
         return R.MAV_RESULT_ACCEPTED
     if cmd == R.MAV_CMD_CONDITION_YAW:
         return condition_yaw(v, p[0], p[1], p[2], p[3])

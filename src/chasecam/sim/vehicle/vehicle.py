@@ -117,6 +117,7 @@ class SimVehicle:
         self._land_xy: tuple[float, float] | None = None
         self._est: tuple[np.ndarray, np.ndarray, tuple[float, float, float]] | None = None
         self._lin = _linearise(home)
+        self._once: list[int] = []
 
     # ------------------------------------------------------------------ wire
     @property
@@ -174,6 +175,15 @@ class SimVehicle:
         if m is None:
             return False
         self.send(m)
+        return True
+
+    def request_once(self, mid: int) -> bool:
+        """Queue one copy of ``mid`` for the next step (after the ACK, as ArduPilot)."""
+        enc = telemetry.ENCODERS.get(mid)
+        if enc is None or enc(self) is None:
+            return False
+        if mid not in self._once:
+            self._once.append(mid)
         return True
 
     def statustext(self, severity: int, text: str) -> None:
@@ -348,6 +358,10 @@ class SimVehicle:
         self.param_server.step(self)
         for mid in self.streams.due(self.t_s):
             self.send_one(mid)
+        if self._once:
+            once, self._once = self._once, []
+            for mid in once:
+                self.send_one(mid)
 
     def _point_at_roi(self, target: Target) -> Target:
         s = self.body.state
