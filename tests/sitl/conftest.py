@@ -153,10 +153,15 @@ class Client:
     def rel_alt_m(self) -> float:
         return self.wait("GLOBAL_POSITION_INT").relative_alt * 1e-3
 
-    def takeoff(self, alt_m: float = 10.0) -> None:
-        """GUIDED, arm, NAV_TAKEOFF and wait until within 1 m of ``alt_m``."""
+    def ready(self) -> None:
+        """Stream GPS_RAW_INT and GLOBAL_POSITION_INT; wait for a 3D fix and an estimate."""
         assert self.interval(24, 5) == 0 and self.interval(33, 10) == 0
         self.wait("GPS_RAW_INT", lambda m: m.fix_type >= 3, 10)
+        self.wait("GPS_RAW_INT")  # one more fix: the estimate has fused it
+
+    def takeoff(self, alt_m: float = 10.0) -> None:
+        """GUIDED, arm, NAV_TAKEOFF and wait until within 1 m of ``alt_m``."""
+        self.ready()
         assert self.set_mode(4) == 0
         assert self.command(400, 1) == 0
         assert self.command(22, 0, 0, 0, 0, 0, 0, alt_m) == 0

@@ -4,7 +4,8 @@ Model (per step of ``dt_s``):
 
 1. Position → velocity: ArduPilot's square-root controller (AC_PosControl
    ``sqrt_controller``): linear with gain ``PSC_POSXY_P`` near the target and
-   ``v = sqrt(2·a·d)`` far from it, so the vehicle brakes at ``WPNAV_ACCEL``; limited to
+   ``v = sqrt(2·a·d)`` far from it, planned at ``BRAKE_MARGIN`` (0.6) × ``WPNAV_ACCEL``
+   so that the attitude lag does not make it overshoot (10 m step: 0.5 m); limited to
    ``WPNAV_SPEED`` horizontally and ``WPNAV_SPEED_UP``/``_DN`` vertically. Plus any
    velocity feed-forward from the target.
 2. The desired velocity is slewed at ``WPNAV_ACCEL`` (horizontal) / ``WPNAV_ACCEL_Z``.
@@ -32,6 +33,9 @@ GRAVITY_M_S2 = 9.80665
 ATTITUDE_TAU_S = 0.25
 DRAG_PER_S = 0.15
 VEL_I_LIMIT_M_S2 = 2.0
+# Share of WPNAV_ACCEL the position loop plans to brake with; the rest absorbs the
+# attitude lag, so arrivals do not overshoot (AC_PosControl shapes with jerk limits).
+BRAKE_MARGIN = 0.6
 
 
 def sqrt_controller(error: float, p: float, accel_max: float) -> float:
@@ -42,6 +46,17 @@ def sqrt_controller(error: float, p: float, accel_max: float) -> float:
     if abs(error) <= linear_dist:
         return error * p
     return math.copysign(math.sqrt(2.0 * accel_max * (abs(error) - linear_dist / 2.0)), error)
+
+
+def stopping_distance(speed: float, p: float, accel_max: float) -> float:
+    """Distance (m) the sqrt controller needs to stop from ``speed`` (AC_PosControl)."""
+    speed = abs(speed)
+    if p <= 0 or accel_max <= 0:
+        return 0.0
+    linear_speed = accel_max / p
+    if speed <= linear_speed:
+        return speed / p
+    return accel_max / (2.0 * p * p) + speed * speed / (2.0 * accel_max)
 
 
 @dataclass
@@ -91,6 +106,11 @@ class Multirotor:
         self.on_ground = True
         self.yaw_rate_max_rad_s: float | None = None  # CONDITION_YAW's rate, if given
 
+    @property
+    def vel_cmd_ned_m_s(self) -> tuple[float, float, float]:
+        """The shaped velocity command the velocity loop is tracking (m/s, NED)."""
+        return (self._vel_cmd[0], self._vel_cmd[1], self._vel_cmd[2])
+
     def limits(self) -> tuple[float, float, float, float, float]:
         """(speed_xy, speed_up, speed_dn, accel_xy, accel_z) in SI units."""
         p = self.params
@@ -115,7 +135,7 @@ class Multirotor:
             ex, ey, ez = float(tp[0] - pp[0]), float(tp[1] - pp[1]), float(tp[2] - pp[2])
             d_xy = math.hypot(ex, ey)
             if d_xy > 1e-6:
-                sp = sqrt_controller(d_xy, self.params["PSC_POSXY_P"], accel_xy) / d_xy
+                sp = sqrt_controller(d_xy, self.params["PSC_POSXY_P"], BRAKE_MARGIN * accel_xy) / d_xy
                 v[0] += ex * sp
                 v[1] += ey * sp
             v[2] += sqrt_controller(ez, self.params["PSC_POSZ_P"], accel_z)

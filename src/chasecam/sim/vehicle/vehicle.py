@@ -31,7 +31,13 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from chasecam.msgs.truth import SetpointReceived
 from chasecam.sim.vehicle import commands, guided, protocol, telemetry
 from chasecam.sim.vehicle import modes as M
-from chasecam.sim.vehicle.dynamics import Multirotor, Target
+from chasecam.sim.vehicle.dynamics import (
+    ATTITUDE_TAU_S,
+    BRAKE_MARGIN,
+    Multirotor,
+    Target,
+    stopping_distance,
+)
 from chasecam.sim.vehicle.failsafe import Failsafes
 from chasecam.sim.vehicle.follow import Follow
 from chasecam.sim.vehicle.gimbal import Gimbal
@@ -320,9 +326,25 @@ class SimVehicle:
         return True
 
     def hold_here(self) -> None:
-        """Hold the current (estimated) position and heading: brake to a stop."""
-        est, _, _ = self.estimate()
-        self.target = Target(pos_ned_m=est.copy(), yaw_rad=self.body.state.yaw_rad)
+        """Brake to a stop and hold there (ArduPilot's stopping point) and the heading."""
+        est, vel, _ = self.estimate()
+        p = self.params
+        _, _, _, accel_xy, accel_z = self.body.limits()
+        stop = est.copy()
+        # the velocity command leads the vehicle (it is still accelerating toward it)
+        cmd = self.body.vel_cmd_ned_m_s
+        vel = np.array([cmd[0], cmd[1], vel[2]]) if math.hypot(cmd[0], cmd[1]) > math.hypot(
+            vel[0], vel[1]) else vel
+        v_xy = math.hypot(vel[0], vel[1])
+        if v_xy > 1e-3 and not self.body.on_ground:
+            d = stopping_distance(v_xy, p["PSC_POSXY_P"], BRAKE_MARGIN * accel_xy) + (
+                v_xy * ATTITUDE_TAU_S)
+            stop[0] += vel[0] / v_xy * d
+            stop[1] += vel[1] / v_xy * d
+        if abs(vel[2]) > 1e-3 and not self.body.on_ground:
+            stop[2] += math.copysign(stopping_distance(vel[2], p["PSC_POSZ_P"], accel_z),
+                                     vel[2])
+        self.target = Target(pos_ned_m=stop, yaw_rad=self.body.state.yaw_rad)
         self.target_expires = False
 
     # ------------------------------------------------------------- stepping
