@@ -1,0 +1,56 @@
+"""ARDUPILOT.md "FOLLOW mode": AP_Follow's target estimate and ModeFollow's control."""
+
+from __future__ import annotations
+
+import pymap3d
+from conftest import start_sitl
+from pymavlink.dialects.v20 import ardupilotmega
+
+FOLLOW, FAILED = 23, 4
+HOME = (-35.363261, 149.165230, 584.0)
+
+
+def test_follow_needs_foll_enable_and_says_so(sitl):
+    g = sitl.gcs
+    g.ready()
+    assert g.set_mode(FOLLOW) == FAILED
+    g.text("Set FOLL_ENABLE = 1")
+
+
+def _lead_position(lead, t_s: float, n0: float, speed: float) -> tuple[int, int, int]:
+    lat, lon, alt = pymap3d.ned2geodetic(n0 + speed * t_s, 0.0, -10.0, *HOME)
+    lead.global_position_int_send(int(t_s * 1000), int(lat * 1e7), int(lon * 1e7),
+                                      int(alt * 1000), 10000, int(speed * 100), 0, 0, 0)
+    return int(lat * 1e7), int(lon * 1e7), int(alt * 1000)
+
+
+def test_follow_keeps_the_captured_offset_to_a_moving_lead(tmp_path):
+    for s in start_sitl(tmp_path, params={"FOLL_ENABLE": 1}, speedup=5):
+        g = s.gcs
+        g.takeoff(10)
+        # the lead: another vehicle (sysid 2) 20 m north, flying north at 2 m/s, sending
+        # GLOBAL_POSITION_INT through the ground station's link as a relay would
+        lead = ardupilotmega.MAVLink(g.conn, srcSystem=2, srcComponent=1)
+        t = 0.0
+        for _ in range(3):
+            _lead_position(lead, t, 20.0, 0.0)
+            g.wait("GLOBAL_POSITION_INT")
+        assert g.set_mode(FOLLOW) == 0
+        start = g.wait("GLOBAL_POSITION_INT").time_boot_ms
+        last = None
+        while True:
+            m = g.wait("GLOBAL_POSITION_INT")
+            t = (m.time_boot_ms - start) * 1e-3
+            lat, _, _ = _lead_position(lead, t, 20.0, 2.0)
+            if t > 25.0:
+                last = (m, lat)
+                break
+        m, lead_lat = last
+        # lead has moved 50 m; we follow at the captured offset (20 m behind, ±4 m)
+        n_lead, _, _ = pymap3d.geodetic2ned(lead_lat * 1e-7, HOME[1], 0, *HOME)
+        n_us, _, _ = pymap3d.geodetic2ned(m.lat * 1e-7, m.lon * 1e-7, 0, *HOME)
+        assert abs((n_lead - n_us) - 20.0) < 4.0, (n_lead, n_us)
+        assert abs(m.vx / 100.0 - 2.0) < 0.8  # matching the lead's speed
+        # FOLL_YAW_BEHAVE 1: facing the lead (north)
+        assert min(m.hdg, 36000 - m.hdg) < 1500
+        assert g.mode() == FOLLOW
