@@ -33,6 +33,7 @@ STREAM_GROUPS: dict[int, tuple[int, ...]] = {
 VERSION = (4, 5, 7)  # ArduCopter version reported in AUTOPILOT_VERSION
 # SYS_STATUS sensor bits: gyro, accel, mag, baro, GPS, motor outputs, AHRS, battery, prearm
 SENSORS = 0x1 | 0x2 | 0x4 | 0x8 | 0x20 | 0x8000 | 0x200000 | 0x2000000 | 0x10000000
+GEOFENCE = 0x100000  # present always; enabled with FENCE_ENABLE; healthy unless breached
 
 
 class Streams:
@@ -136,8 +137,13 @@ def sys_status(v: SimVehicle) -> MSG:
         health &= ~0x10000000
     if v.failsafe.battery_level > 0:
         health &= ~0x2000000
+    present = enabled = SENSORS | GEOFENCE
+    if not v.params["FENCE_ENABLE"]:
+        enabled &= ~GEOFENCE
+    if not v.failsafe.fence_breach:
+        health |= GEOFENCE
     return mavlink.MAVLink_sys_status_message(
-        SENSORS, SENSORS, health, 200, int(v.sensors.voltage_v * 1000),
+        present, enabled, health, 200, int(v.sensors.voltage_v * 1000),
         int(v.sensors.current_a * 100), v.sensors.remaining_pct, 0, 0, 0, 0, 0, 0)
 
 
