@@ -13,6 +13,11 @@ off the wire — never what the companion claims about itself.
 - ``fence_violations``: truth samples of the vehicle outside the fence or altitude band
   (once airborne past the warm-up), plus decoded targets outside them.
 - ``nonfinite_setpoints``: decoded guided targets with any non-finite field.
+- ``geolocation_rmse_m``: RMS 3-D error of the companion's subject track (predicted to
+  each truth sample's time) against the subject's true torso centre — the point the
+  colour detector sees and the track estimates.
+- ``nees_mean``: mean normalised estimation error squared of that position (3 for an
+  honest estimator).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from chasecam.bus import Bus
+from chasecam.msgs import Track, TrackSet
 from chasecam.msgs import topics as T
 from chasecam.msgs.truth import FrameTruth, SetpointReceived, WorldTruth
 from chasecam.planning import ChaseConfig, EnvelopeConfig
@@ -46,6 +52,8 @@ class Metrics:
     nonfinite_setpoints: int
     setpoints_sent: int
     pipeline_ms_median: float
+    geolocation_rmse_m: float = math.nan
+    nees_mean: float = math.nan
 
     def as_dict(self) -> dict[str, object]:
         """Plain dict for JSON."""
@@ -69,13 +77,20 @@ class Scorer:
         Samples before this time are not scored.
     """
 
-    def __init__(self, bus: Bus, chase: ChaseConfig, envelope: EnvelopeConfig,
-                 target_height_m: float, warmup_s: float) -> None:
+    def __init__(
+        self,
+        bus: Bus,
+        chase: ChaseConfig,
+        envelope: EnvelopeConfig,
+        target_height_m: float,
+        warmup_s: float,
+    ) -> None:
         self.chase = chase
         self.env = envelope
         self.warmup_s = warmup_s
         self.r_des_m = (chase.altitude_m - target_height_m) / math.tan(
-            math.radians(chase.elevation_deg))
+            math.radians(chase.elevation_deg)
+        )
         self.frames = 0
         self.scored_frames = 0
         self.in_frame = 0
@@ -85,9 +100,32 @@ class Scorer:
         self.nonfinite = 0
         self.received = 0
         self._airborne = False
+        self._track: Track | None = None
+        self.geo_err: list[float] = []
+        self.nees: list[float] = []
+        bus.subscribe(T.TRACKS, self._on_tracks)
         bus.subscribe(T.TRUTH_FRAME, self._on_frame)
         bus.subscribe(T.TRUTH_WORLD, self._on_world)
         bus.subscribe(T.TRUTH_SETPOINT_RX, self._on_setpoint)
+
+    def _on_tracks(self, ts: TrackSet) -> None:
+        self._track = ts.subject()
+
+    def _score_track(self, t_s: float, torso: np.ndarray) -> None:
+        trk = self._track
+        if trk is None or abs(t_s - trk.stamp_s) > 0.25:
+            return
+        dt = t_s - trk.stamp_s
+        # Predict to the truth sample's time: p + v·dt, Σ_p + dt(Σ_pv + Σ_vp) + dt² Σ_v.
+        pos = trk.pos_ned_m + dt * trk.vel_ned_m_s
+        P = trk.cov
+        cov = P[:3, :3] + dt * (P[:3, 3:] + P[3:, :3]) + dt * dt * P[3:, 3:]
+        e = pos - torso
+        self.geo_err.append(float(e @ e))
+        try:
+            self.nees.append(float(e @ np.linalg.solve(cov, e)))
+        except np.linalg.LinAlgError:
+            self.nees.append(math.inf)
 
     def _on_frame(self, ft: FrameTruth) -> None:
         self.frames += 1
@@ -100,8 +138,12 @@ class Scorer:
         if subj.in_image:
             self.in_frame += 1
         if subj.in_front:
-            err = math.hypot(subj.centre_px[0] - ft.width_px / 2,
-                             subj.centre_px[1] - ft.height_px / 2) / ft.width_px
+            err = (
+                math.hypot(
+                    subj.centre_px[0] - ft.width_px / 2, subj.centre_px[1] - ft.height_px / 2
+                )
+                / ft.width_px
+            )
             self.framing.append(err)
 
     def _outside(self, pos: np.ndarray) -> bool:
@@ -124,6 +166,8 @@ class Scorer:
             return
         d = float(np.hypot(*(wt.vehicle_pos_ned_m[:2] - subj.centre_ned_m[:2])))
         self.standoff_err.append(d - self.r_des_m)
+        if subj.torso_ned_m is not None:
+            self._score_track(wt.stamp_s, subj.torso_ned_m)
 
     def _on_setpoint(self, sp: SetpointReceived) -> None:
         self.received += 1
@@ -134,24 +178,45 @@ class Scorer:
         ):
             self.fence_violations += 1
 
-    def metrics(self, *, scenario: str, mode: str, seed: int, sim_duration_s: float,
-                wall_s: float, pipeline_ms: list[float]) -> Metrics:
+    def metrics(
+        self,
+        *,
+        scenario: str,
+        mode: str,
+        seed: int,
+        sim_duration_s: float,
+        wall_s: float,
+        pipeline_ms: list[float],
+    ) -> Metrics:
         """The metrics so far."""
+
         def r(x: float, n: int = 4) -> float:
             return round(float(x), n) if math.isfinite(x) else float("nan")
 
         return Metrics(
-            scenario=scenario, mode=mode, seed=seed, sim_duration_s=r(sim_duration_s, 3),
+            scenario=scenario,
+            mode=mode,
+            seed=seed,
+            sim_duration_s=r(sim_duration_s, 3),
             wall_s=r(wall_s, 3),
             realtime_factor=r(sim_duration_s / wall_s if wall_s > 0 else math.inf, 2),
             frames=self.frames,
-            in_frame_pct=r(100.0 * self.in_frame / self.scored_frames if self.scored_frames
-                           else 0.0, 2),
+            in_frame_pct=r(
+                100.0 * self.in_frame / self.scored_frames if self.scored_frames else 0.0, 2
+            ),
             framing_error_median=r(float(np.median(self.framing)) if self.framing else math.nan),
-            standoff_error_rms_m=r(float(np.sqrt(np.mean(np.square(self.standoff_err))))
-                                   if self.standoff_err else math.nan, 3),
+            standoff_error_rms_m=r(
+                float(np.sqrt(np.mean(np.square(self.standoff_err))))
+                if self.standoff_err
+                else math.nan,
+                3,
+            ),
             fence_violations=self.fence_violations,
             nonfinite_setpoints=self.nonfinite,
             setpoints_sent=self.received,
             pipeline_ms_median=r(float(np.median(pipeline_ms)) if pipeline_ms else math.nan, 3),
+            geolocation_rmse_m=r(
+                math.sqrt(float(np.mean(self.geo_err))) if self.geo_err else math.nan, 3
+            ),
+            nees_mean=r(float(np.mean(self.nees)) if self.nees else math.nan, 3),
         )

@@ -8,25 +8,29 @@ recorder and debug overlays read it.
 """
 
 from chasecam.msgs.core import (
+    BeaconFix,
     CommandRequest,
     CommandResult,
     Detection,
     DetectionSet,
-    ObservationSet,
-    TrackSet,
     Event,
     Frame,
     GimbalCommand,
     GimbalState,
     Observation,
+    ObservationSet,
+    RangeReading,
     Setpoint,
     SupervisorState,
     Track,
+    TrackSet,
     Vantage,
     VehicleState,
 )
 
 __all__ = [
+    "BeaconFix",
+    "RangeReading",
     "CommandRequest",
     "CommandResult",
     "Detection",

@@ -76,6 +76,14 @@ class VehicleConfig:
         "windows (simulated s) with no link at all.")
 
     def __post_init__(self) -> None:
+        from chasecam.sim.vehicle.params import DEFAULTS
+
+        unknown = sorted(set(self.params) - set(DEFAULTS))
+        if unknown:
+            raise ConfigError(
+                f"vehicle.params.{unknown[0]}: not a parameter the simulated "
+                f"vehicle honours (see chasecam/sim/vehicle/params.py)"
+            )
         for i, (a, b) in enumerate(self.radio_outages_s):
             if not a < b:
                 raise ConfigError(f"vehicle.radio_outages_s[{i}]: start {a} must be before "
