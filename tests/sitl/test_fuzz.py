@@ -55,9 +55,9 @@ def _wild_value(rng: random.Random, ftype: str, length: int) -> object:
 
 def hostile_message(rng: random.Random, cls: type) -> mavlink.MAVLink_message:
     """A message of ``cls`` with every field at a wild value, addressed to us or to all."""
-    lengths = dict(zip(cls.ordered_fieldnames, cls.array_lengths))
+    lengths = dict(zip(cls.ordered_fieldnames, cls.array_lengths, strict=True))
     args = []
-    for name, ftype in zip(cls.fieldnames, cls.fieldtypes):
+    for name, ftype in zip(cls.fieldnames, cls.fieldtypes, strict=True):
         if name in ("target_system", "target_component"):
             args.append(rng.choice((0, 1)))
         else:

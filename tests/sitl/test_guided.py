@@ -104,9 +104,9 @@ def test_position_target_outside_the_fence_is_rejected(tmp_path):
     for s in start_sitl(tmp_path, params=params):
         g = s.gcs
         g.takeoff(8)
-        h = g.wait("GLOBAL_POSITION_INT")
-        _global(g, h.lat + 9000, h.lon, 8.0)  # 100 m north: beyond the 50 m circle
-        g.none_within("GLOBAL_POSITION_INT", lambda m: m.lat - h.lat > 300, timeout=2.0)
+        lat0 = g.wait("GLOBAL_POSITION_INT").lat
+        _global(g, lat0 + 9000, g.last["GLOBAL_POSITION_INT"].lon, 8.0)  # 100 m north
+        g.none_within("GLOBAL_POSITION_INT", lambda m, a=lat0: m.lat - a > 300, timeout=2.0)
 
 
 def test_velocity_without_yaw_turns_to_face_the_direction_of_travel(sitl):

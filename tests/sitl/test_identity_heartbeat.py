@@ -19,7 +19,7 @@ def test_heartbeat_comes_at_one_hertz_of_simulated_time(sitl):
     while len(stamps) < 4:
         g.wait("HEARTBEAT")
         stamps.append(g.wait("SYSTEM_TIME").time_boot_ms)
-    gaps = [b - a for a, b in zip(stamps, stamps[1:])]
+    gaps = [b - a for a, b in zip(stamps, stamps[1:], strict=False)]
     assert all(900 <= gap <= 1100 for gap in gaps), gaps
 
 

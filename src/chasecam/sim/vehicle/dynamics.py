@@ -135,7 +135,8 @@ class Multirotor:
             ex, ey, ez = float(tp[0] - pp[0]), float(tp[1] - pp[1]), float(tp[2] - pp[2])
             d_xy = math.hypot(ex, ey)
             if d_xy > 1e-6:
-                sp = sqrt_controller(d_xy, self.params["PSC_POSXY_P"], BRAKE_MARGIN * accel_xy) / d_xy
+                brake = BRAKE_MARGIN * accel_xy
+                sp = sqrt_controller(d_xy, self.params["PSC_POSXY_P"], brake) / d_xy
                 v[0] += ex * sp
                 v[1] += ey * sp
             v[2] += sqrt_controller(ez, self.params["PSC_POSZ_P"], accel_z)

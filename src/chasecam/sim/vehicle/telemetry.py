@@ -125,7 +125,8 @@ def gps_raw_int(v: SimVehicle) -> MSG:
     return mavlink.MAVLink_gps_raw_int_message(
         int(v.t_s * 1e6), fix, int(round(lat * 1e7)), int(round(lon * 1e7)),
         int(round(alt * 1000)), 121 if fix >= 3 else 9999, 200 if fix >= 3 else 9999,
-        int(math.hypot(gv[0], gv[1]) * 100), int(math.degrees(math.atan2(gv[1], gv[0])) % 360 * 100),
+        int(math.hypot(gv[0], gv[1]) * 100),
+        int(math.degrees(math.atan2(gv[1], gv[0])) % 360 * 100),
         sats, int(round(alt * 1000)), h_acc, int(h_acc * 1.5), 300, 1000, 0)
 
 

@@ -493,8 +493,8 @@ class SimVehicle:
         """(lat deg, lon deg, alt AMSL m) of a local NED position.
 
         Within LINEAR_RANGE_M of home a second-order expansion of pymap3d's ned2geodetic
-        about home (fitted once from pymap3d, error < 2 mm within the range) replaces the exact call, which costs
-        ~0.4 ms; farther out the exact conversion is used.
+        about home (fitted once from pymap3d, error < 2 mm within the range) replaces the
+        exact call, which costs ~0.4 ms; farther out the exact conversion is used.
         """
         n, e, d = float(pos_ned[0]), float(pos_ned[1]), float(pos_ned[2])
         if abs(n) < LINEAR_RANGE_M and abs(e) < LINEAR_RANGE_M and abs(d) < LINEAR_RANGE_M:
