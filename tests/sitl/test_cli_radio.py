@@ -7,8 +7,8 @@ import subprocess
 import time
 
 import pytest
-from conftest import CHASECAM, ROOT, free_tcp_port, start_sitl
 from pymavlink import mavutil
+from sitl_harness import CHASECAM, ROOT, free_tcp_port, start_sitl
 
 
 def _run(*args: str) -> subprocess.CompletedProcess:

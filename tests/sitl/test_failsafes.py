@@ -7,7 +7,7 @@ withholding the ground station's heartbeat.
 
 from __future__ import annotations
 
-from conftest import start_sitl
+from sitl_harness import start_sitl
 
 RTL, LAND, GUIDED = 6, 9, 4
 

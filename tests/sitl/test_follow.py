@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pymap3d
-from conftest import start_sitl
 from pymavlink.dialects.v20 import ardupilotmega
+from sitl_harness import start_sitl
 
 FOLLOW, FAILED = 23, 4
 HOME = (-35.363261, 149.165230, 584.0)

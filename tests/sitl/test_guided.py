@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from conftest import start_sitl
+from sitl_harness import start_sitl
 
 POS_YAW = 2552  # position + yaw (the companion's mask)
 POS = 3576

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import CHASECAM, ROOT, _connect, free_udp_port
+from sitl_harness import CHASECAM, ROOT, _connect, free_udp_port
 
 MAVPROXY = Path(sys.executable).with_name("mavproxy.py")
 

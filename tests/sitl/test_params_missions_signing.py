@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import time
 
-from conftest import start_sitl
+from sitl_harness import start_sitl
 
 from chasecam.sim.vehicle.params import DEFAULTS
 
