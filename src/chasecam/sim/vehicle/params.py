@@ -96,6 +96,13 @@ DEFAULTS: dict[str, float] = {
     "SIM_WIND_TURB": 0.0,  # m/s, one sigma of the gusts
     "SIM_BATT_VOLTAGE": 12.6,  # V, full-charge voltage
     "SIM_SPEEDUP": 1.0,
+    # Telemetry stream rates (Hz) of the stream groups, as SRn_* on every link; Copter's
+    # defaults are 0: only HEARTBEAT until a client asks.
+    "SR0_EXT_STAT": 0.0,
+    "SR0_POSITION": 0.0,
+    "SR0_EXTRA1": 0.0,
+    "SR0_EXTRA2": 0.0,
+    "SR0_EXTRA3": 0.0,
 }
 
 # ArduPilot's storage type of each integer parameter (MAV_PARAM_TYPE); the rest REAL32.
@@ -103,7 +110,8 @@ _INT8 = {"SYSID_THISMAV", "SYSID_MYGCS", "WP_YAW_BEHAVIOR", "ARMING_CHECK", "MNT
          "FENCE_ENABLE", "FENCE_TYPE", "FENCE_ACTION", "FS_GCS_ENABLE", "FS_EKF_ACTION",
          "BATT_MONITOR", "BATT_FS_LOW_ACT", "BATT_FS_CRT_ACT", "FOLL_ENABLE", "FOLL_SYSID",
          "FOLL_OFS_TYPE", "FOLL_YAW_BEHAVE", "FOLL_ALT_TYPE", "SIM_GPS1_ENABLE", "SIM_GPS1_HZ",
-         "SIM_GPS1_NUMSATS"}
+         "SIM_GPS1_NUMSATS", "SR0_EXT_STAT", "SR0_POSITION", "SR0_EXTRA1", "SR0_EXTRA2",
+         "SR0_EXTRA3"}
 _INT16 = {"WPNAV_SPEED", "WPNAV_SPEED_UP", "WPNAV_SPEED_DN", "WPNAV_ACCEL", "WPNAV_ACCEL_Z",
           "WPNAV_RADIUS", "ANGLE_MAX", "RTL_LOIT_TIME", "RTL_SPEED", "LAND_SPEED",
           "LAND_ALT_LOW", "PILOT_TKOFF_ALT", "SIM_GPS1_LAG_MS"}

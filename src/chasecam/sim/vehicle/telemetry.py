@@ -30,6 +30,14 @@ STREAM_GROUPS: dict[int, tuple[int, ...]] = {
     mavlink.MAV_DATA_STREAM_EXTRA2: (74,),
     mavlink.MAV_DATA_STREAM_EXTRA3: (2, 147, 285, 193, 241, 168),
 }
+# SRn_* parameter → the MAV_DATA_STREAM group it sets
+SR_GROUPS: dict[str, int] = {
+    "SR0_EXT_STAT": mavlink.MAV_DATA_STREAM_EXTENDED_STATUS,
+    "SR0_POSITION": mavlink.MAV_DATA_STREAM_POSITION,
+    "SR0_EXTRA1": mavlink.MAV_DATA_STREAM_EXTRA1,
+    "SR0_EXTRA2": mavlink.MAV_DATA_STREAM_EXTRA2,
+    "SR0_EXTRA3": mavlink.MAV_DATA_STREAM_EXTRA3,
+}
 VERSION = (4, 5, 7)  # ArduCopter version reported in AUTOPILOT_VERSION
 # SYS_STATUS sensor bits: gyro, accel, mag, baro, GPS, motor outputs, AHRS, battery, prearm
 SENSORS = 0x1 | 0x2 | 0x4 | 0x8 | 0x20 | 0x8000 | 0x200000 | 0x2000000 | 0x10000000
@@ -120,7 +128,7 @@ def gps_raw_int(v: SimVehicle) -> MSG:
     gv = sn.gps_vel_ned_m_s
     fix = sn.fix_type
     sigma = max(v.params["SIM_GPS1_NOISE"], 0.05)
-    h_acc = int(max(300, sigma * 1500))  # mm: what a u-blox reports for this noise
+    h_acc = int(sigma * 1000)  # mm: one sigma of the fix (the estimate follows it)
     sats = int(v.params["SIM_GPS1_NUMSATS"]) if fix >= 3 else 0
     return mavlink.MAVLink_gps_raw_int_message(
         int(v.t_s * 1e6), fix, int(round(lat * 1e7)), int(round(lon * 1e7)),

@@ -123,6 +123,8 @@ class SimVehicle:
         self._land_xy: tuple[float, float] | None = None
         self._est: tuple[np.ndarray, np.ndarray, tuple[float, float, float]] | None = None
         self._lin = _linearise(home)
+        for name in telemetry.SR_GROUPS:
+            self._apply_stream_rate(name)
         self._once: list[int] = []
 
     # ------------------------------------------------------------------ wire
@@ -265,9 +267,19 @@ class SimVehicle:
     def set_param(self, name: str, value: float) -> None:
         """Set a parameter as PARAM_SET does (takes effect at once)."""
         self.params[name] = value
+        if name in telemetry.SR_GROUPS:
+            self._apply_stream_rate(name)
         if name == "SYSID_THISMAV" and 1 <= value <= 255:
             self.sysid = int(value)
             self.mav.srcSystem = self.sysid
+
+    def _apply_stream_rate(self, name: str) -> None:
+        hz = self.params[name]
+        for mid in STREAM_GROUPS[telemetry.SR_GROUPS[name]]:
+            if hz > 0:
+                self.streams.set(mid, 1.0 / min(hz, 50.0), self.t_s)
+            elif mid in self.streams.intervals_s and self.t_s == 0.0:
+                self.streams.set(mid, -1.0, self.t_s)
 
     # ------------------------------------------------------ arming and modes
     def prearm_failure(self) -> str | None:
