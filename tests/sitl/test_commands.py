@@ -135,3 +135,22 @@ def test_hostile_command_parameters_are_answered_not_crashed(sitl, value):
         assert g.command(cmd, value, value, value, value, value, value, value) in (
             ACCEPTED, DENIED, FAILED, UNSUPPORTED)
     g.wait("HEARTBEAT")
+
+
+def test_roi_location_points_the_mount_and_turns_the_nose_then_roi_none_clears(sitl):
+    g = sitl.gcs
+    g.takeoff(10)
+    assert g.interval(30, 10) == ACCEPTED and g.interval(285, 10) == ACCEPTED
+    h = g.wait("GLOBAL_POSITION_INT")
+    # a point on the ground ~20 m east: no pan axis, so the vehicle yaws to face it
+    lon = h.lon + 2200
+    assert g.command_int(195, 6, 0, 0, 0, 0, h.lat, lon, 0) == ACCEPTED
+    g.wait("ATTITUDE", lambda m: abs(math.degrees(m.yaw) - 90) < 8, timeout=20)
+
+    def pitch(m):
+        w, x, y, z = m.q
+        return math.degrees(math.asin(max(-1, min(1, 2 * (w * y - z * x)))))
+
+    m = g.wait("GIMBAL_DEVICE_ATTITUDE_STATUS", lambda m: pitch(m) < -20, timeout=10)
+    assert -40 < pitch(m) < -20  # atan(10 / 20) ≈ 27° down
+    assert g.command(197) == ACCEPTED

@@ -34,6 +34,7 @@ import numpy as np
 import pymap3d
 
 GPS_TAU_S = 20.0
+_GPS_AXES = np.array([1.0, 1.0, 1.5])
 K_POS = 0.35
 K_VEL = 0.4
 GLITCH_RESET_S = 10.0
@@ -60,6 +61,9 @@ class Sensors:
                  home_lla: tuple[float, float, float]) -> None:
         self.params = params
         self.rng = rng
+        # velocity noise and gusts draw from a child stream, so the main stream's sequence
+        # (GPS error, then attitude error, every step) does not depend on rates or faults
+        self._aux_rng = rng.spawn(1)[0]
         self.home_lla = home_lla
         self.gps_err_ned_m = np.zeros(3)
         self.att_err_rad = np.zeros(3)
@@ -106,10 +110,7 @@ class Sensors:
             self._next_fix_s = max(self._next_fix_s + 1.0 / hz, t_s)
             if enabled:
                 sigma = max(p["SIM_GPS1_NOISE"], 0.0)
-                a = math.exp(-1.0 / (hz * GPS_TAU_S))
-                self.gps_err_ned_m = a * self.gps_err_ned_m + sigma * math.sqrt(1 - a * a) * (
-                    self.rng.standard_normal(3) * np.array([1.0, 1.0, 1.5]))
-                vnoise = self.rng.standard_normal(3) * (0.25 * sigma)
+                vnoise = self._aux_rng.standard_normal(3) * (0.25 * sigma)
                 lag = min(max(p["SIM_GPS1_LAG_MS"], 0.0), 1000.0) * 1e-3
                 self._queue.append((t_s + lag, pos + self.gps_err_ned_m + self._glitch_ned_m(),
                                     vel + vnoise))
@@ -130,6 +131,11 @@ class Sensors:
              flying: bool, accel_demand_m_s2: float) -> list[str]:
         """Advance all sensors by ``dt_s``; returns estimator events ("glitch", "cleared")."""
         events: list[str] = []
+        # the receiver's error wanders continuously (first-order Gauss–Markov); fixes sample it
+        sigma = max(self.params["SIM_GPS1_NOISE"], 0.0)
+        a = math.exp(-dt_s / GPS_TAU_S)
+        self.gps_err_ned_m = a * self.gps_err_ned_m + sigma * math.sqrt(1 - a * a) * (
+            self.rng.standard_normal(3) * _GPS_AXES)
         acc = (vel - self._prev_vel) / dt_s if dt_s > 0 else np.zeros(3)
         self._prev_vel = vel.copy()
         # predict (ideal IMU)
@@ -189,7 +195,7 @@ class Sensors:
         if turb > 0:
             a = math.exp(-dt_s / WIND_TAU_S)
             self.wind_gust_ned_m_s = a * self.wind_gust_ned_m_s + turb * math.sqrt(1 - a * a) * (
-                self.rng.standard_normal(3) * np.array([1.0, 1.0, 1.0 / 3.0]))
+                self._aux_rng.standard_normal(3) * np.array([1.0, 1.0, 1.0 / 3.0]))
         else:
             self.wind_gust_ned_m_s = np.zeros(3)
         spd = p["SIM_WIND_SPD"]
