@@ -141,4 +141,5 @@ def test_full_walk_geolocates_the_subject_within_a_metre_with_honest_uncertainty
     m = run(load_scenario("walk"), seed=1)[0]
     assert m.in_frame_pct >= 95.0 and m.fence_violations == 0 and m.nonfinite_setpoints == 0
     assert m.geolocation_rmse_m <= 1.0
-    assert 2.0 <= m.nees_mean <= 4.0  # one 60 s run: GPS error (tau 20 s) gives few independent samples
+    # one 60 s run: the GPS error (tau 20 s) gives few independent samples
+    assert 2.0 <= m.nees_mean <= 4.0

@@ -83,8 +83,9 @@ def test_mavproxy_detects_loads_params_and_flies_guided_takeoff_reposition_rtl(t
 
         assert n == len(DEFAULTS)
         observer.wait("HEARTBEAT", timeout=20)
-        assert observer.interval(33, 5) == 0  # the observer's own position stream
-        observer.wait("GLOBAL_POSITION_INT")
+        # the observer's own position stream (MAVProxy may have asked for it already)
+        observer.conn.mav.command_long_send(1, 1, 511, 0, 33, 200000, 0, 0, 0, 0, 0)
+        observer.wait("GLOBAL_POSITION_INT", timeout=30)
         send("mode guided")
         out.expect("Mode GUIDED")
         send("arm throttle")
