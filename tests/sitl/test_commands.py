@@ -64,7 +64,7 @@ def test_rtl_and_land_commands_change_mode_and_land_disarms(sitl):
     assert g.command(21) == ACCEPTED
     g.wait_mode(9)
     g.wait("HEARTBEAT", lambda m: not m.base_mode & 128, timeout=40)
-    assert g.rel_alt_m() < 0.3
+    assert abs(g.rel_alt_m()) < 1.5  # GPS altitude on the ground: vertical sigma 0.45 m
 
 
 def test_condition_yaw_turns_to_the_absolute_heading(sitl):

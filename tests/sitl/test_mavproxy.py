@@ -105,7 +105,8 @@ def test_mavproxy_detects_loads_params_and_flies_guided_takeoff_reposition_rtl(t
         observer.wait("HEARTBEAT", lambda m: not m.base_mode & 128, timeout=150)
         out.expect("DISARMED", 20)
         m = observer.wait("GLOBAL_POSITION_INT")
-        assert m.relative_alt < 300 and abs(m.lat - home.lat) < 300  # landed at home
+        # landed at home (the published altitude follows the GPS: vertical sigma 0.45 m)
+        assert abs(m.relative_alt) < 1500 and abs(m.lat - home.lat) < 300
     finally:
         mp.kill()
         sitl.kill()

@@ -73,4 +73,5 @@ def test_mavsdk_connects_reports_health_arms_takes_off_flies_offboard_and_lands(
     assert h.is_local_position_ok and h.is_global_position_ok and h.is_home_position_ok
     assert r["climbed"].relative_altitude_m > 7.0
     assert r["moving"].north_m_s > 2.5
-    assert r["landed"].relative_altitude_m < 0.5
+    # on the ground the published altitude follows the GPS (vertical sigma 0.45 m, no baro)
+    assert abs(r["landed"].relative_altitude_m) < 1.5
