@@ -10,6 +10,9 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
+	# MAVProxy pulls in opencv-python, which shares the cv2 folder with our contrib
+	# headless build (MOSSE/CSRT live in contrib): put ours back on top.
+	$(PY) -m pip install --quiet --force-reinstall --no-deps opencv-contrib-python-headless
 	touch $(STAMP)
 
 demo: $(STAMP)  ## install, then run a simulated chase of the walk scenario
