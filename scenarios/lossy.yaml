@@ -1,7 +1,7 @@
-# A poor camera link: 20% of frames dropped and 8 ms timing jitter. (30% MAVLink loss and
-# 2 s outages need link-loss parameters the vehicle does not honour yet; see docs/world.md.)
+# A poor link: 30% of MAVLink packets lost each way, two 2 s radio outages, and a camera
+# dropping 20% of its frames with 8 ms timing jitter.
 name: lossy
-description: Walker filmed with 20% dropped frames and 8 ms frame timing jitter.
+description: Walker; 30% MAVLink loss, 2 s outages, 20% dropped frames, 8 ms jitter.
 duration_s: 90
 seed: 1
 actors:
@@ -10,6 +10,8 @@ actors:
 camera: {fps: 30, hfov_deg: 70, noise_sigma: 3.0, drop_pct: 20, jitter_ms: 8}
 vehicle:
   params: {WPNAV_SPEED: 500, WPNAV_ACCEL: 500}
+  radio_loss_pct: 30
+  radio_outages_s: [[35, 37], [60, 62]]
 chase: {altitude_m: 12, elevation_deg: 35, lead_s: 0.6}
 envelope: {fence_radius_m: 300, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 100}
 scoring: {warmup_s: 20}

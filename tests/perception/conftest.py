@@ -21,6 +21,5 @@ def walk_video(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def close_video(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Four seconds of the walk chase (seed 3) filmed through a 30° zoom lens, as MP4."""
     out = tmp_path_factory.mktemp("video") / "close.mp4"
-    render_eval_video(eval_scenario("close"), 3, out, start_s=21.0, end_s=25.0,
-                      video_hfov_deg=30.0)
+    render_eval_video(eval_scenario("close"), 3, out, start_s=21.0, end_s=25.0, video_hfov_deg=30.0)
     return out

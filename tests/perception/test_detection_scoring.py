@@ -10,16 +10,34 @@ from chasecam.msgs import Detection, DetectionSet
 
 
 def _truth(box: list[float], vis: float, centre: list[float] | None) -> dict:
-    return {"frame": 0, "actors": [
-        {"id": 1, "is_subject": True, "in_image": vis > 0, "box_xywh_px": box,
-         "centre_px": centre, "visible_fraction": vis},
-        {"id": 2, "is_subject": False, "in_image": True, "box_xywh_px": [200, 0, 10, 30],
-         "centre_px": [205, 15], "visible_fraction": 1.0}]}
+    return {
+        "frame": 0,
+        "actors": [
+            {
+                "id": 1,
+                "is_subject": True,
+                "in_image": vis > 0,
+                "box_xywh_px": box,
+                "centre_px": centre,
+                "visible_fraction": vis,
+            },
+            {
+                "id": 2,
+                "is_subject": False,
+                "in_image": True,
+                "box_xywh_px": [200, 0, 10, 30],
+                "centre_px": [205, 15],
+                "visible_fraction": 1.0,
+            },
+        ],
+    }
 
 
 def _dets(*centres: tuple[float, float], var: float = 1.0) -> DetectionSet:
-    d = tuple(Detection(0.0, 0, np.array(c), np.eye(2) * var, np.array([c[0], c[1], 1, 1]),
-                        0.5, "t") for c in centres)
+    d = tuple(
+        Detection(0.0, 0, np.array(c), np.eye(2) * var, np.array([c[0], c[1], 1, 1]), 0.5, "t")
+        for c in centres
+    )
     return DetectionSet(0.0, 0, d, 320, 240)
 
 

@@ -26,7 +26,7 @@ def _field(rng: np.random.Generator, w: int = 320, h: int = 240) -> np.ndarray:
 
 def test_a_red_that_wraps_through_hue_zero_is_found_on_both_sides() -> None:
     img = _field(np.random.default_rng(0))
-    img[50:60, 50:60] = (60, 20, 200)    # hue ~ 176 (red, below 180)
+    img[50:60, 50:60] = (60, 20, 200)  # hue ~ 176 (red, below 180)
     img[150:160, 200:210] = (20, 60, 200)  # hue ~ 6 (red, above 0)
     ds = ColourBlobDetector(HsvRange(170, 10, 100, 255, 60, 255)).detect(Frame(0.0, img, 1))
     centres = sorted(tuple(d.centre_px) for d in ds.detections)
@@ -55,8 +55,8 @@ def test_half_resolution_finds_the_same_blob_within_a_pixel() -> None:
 
 def test_roi_search_keeps_to_the_subject_when_a_bigger_look_alike_appears() -> None:
     img = _field(np.random.default_rng(3))
-    img[100:120, 60:70] = (40, 30, 200)     # subject
-    img[20:80, 250:290] = (40, 30, 200)     # larger look-alike far away
+    img[100:120, 60:70] = (40, 30, 200)  # subject
+    img[20:80, 250:290] = (40, 30, 200)  # larger look-alike far away
     plain = ColourBlobDetector()
     assert plain.detect(Frame(0.0, img, 1)).detections[0].centre_px[0] > 200
     roi = RoiSearch(ColourBlobDetector(), min_half_px=30)
@@ -69,8 +69,9 @@ def test_roi_search_keeps_to_the_subject_when_a_bigger_look_alike_appears() -> N
     assert roi.full_searches == 1
 
 
-def _marker_scene(dict_name: str, marker_id: int, dist_m: float, size_m: float
-                  ) -> tuple[np.ndarray, PinholeCamera, np.ndarray]:
+def _marker_scene(
+    dict_name: str, marker_id: int, dist_m: float, size_m: float
+) -> tuple[np.ndarray, PinholeCamera, np.ndarray]:
     cam = PinholeCamera.from_hfov(640, 480, 70.0)
     img = np.full((480, 640, 3), 120, np.uint8)
     mk = marker_image(dict_name, marker_id, 120)
@@ -80,8 +81,9 @@ def _marker_scene(dict_name: str, marker_id: int, dist_m: float, size_m: float
     dst = np.array([c + [-1, -1], c + [1, -1], c + [1, 1], c + [-1, 1]]) * 1.0
     dst = c + (dst - c) * side_px / 2
     S = mk.shape[0]
-    Hm = cv2.getPerspectiveTransform(np.float32([[0, 0], [S, 0], [S, S], [0, S]]),
-                                     dst.astype(np.float32))
+    Hm = cv2.getPerspectiveTransform(
+        np.float32([[0, 0], [S, 0], [S, S], [0, S]]), dst.astype(np.float32)
+    )
     warped = cv2.warpPerspective(mk, Hm, (640, 480), borderValue=120)
     img[:] = warped[:, :, None]
     return img, cam, c
@@ -96,8 +98,9 @@ def test_a_marker_gives_its_id_and_its_range(dict_name: str) -> None:
     d = ds.detections[0]
     marker_id, range_m, range_sigma_m = d.descriptor
     assert marker_id == 7
-    assert range_m == pytest.approx(np.hypot(6.0, np.linalg.norm(
-        (c - [cam.cx_px, cam.cy_px]) / cam.fx_px * 6.0)), rel=0.05)
+    assert range_m == pytest.approx(
+        np.hypot(6.0, np.linalg.norm((c - [cam.cx_px, cam.cy_px]) / cam.fx_px * 6.0)), rel=0.05
+    )
     assert 0 < range_sigma_m < 0.1 * range_m
     assert np.allclose(d.centre_px, c - 0.5, atol=1.0)
 
@@ -142,7 +145,7 @@ def test_a_tracker_follows_a_moving_patch(kind: str) -> None:
     assert trk.seed(first, (100, 100, 30, 30))
     for k in range(1, 11):
         img = bg.copy()
-        img[100 + k:130 + k, 100 + 2 * k:130 + 2 * k] = patch
+        img[100 + k : 130 + k, 100 + 2 * k : 130 + 2 * k] = patch
         ds = trk.detect(Frame(0.1 * k, img, k))
         assert len(ds.detections) == 1, f"lost at frame {k}"
     assert np.allclose(ds.detections[0].centre_px, [135.0, 125.0], atol=2.0)

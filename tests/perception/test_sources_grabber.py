@@ -28,8 +28,9 @@ def _node(uri: str) -> tuple[CameraNode, list[Event], list[Frame], list[str]]:
     lines: list[str] = []
     bus.subscribe(T.EVENT, events.append)
     bus.subscribe(T.FRAME, frames.append)
-    node = CameraNode(bus, Grabber(open_source(uri)), clock=lambda: 12.5, log=lines.append,
-                      reopen_s=0.0)
+    node = CameraNode(
+        bus, Grabber(open_source(uri)), clock=lambda: 12.5, log=lines.append, reopen_s=0.0
+    )
     return node, events, frames, lines
 
 
@@ -41,12 +42,15 @@ def _write_clip(path: Path, n: int) -> None:
 
 
 def test_uris_choose_the_backend_the_user_means() -> None:
-    cases = {"v4l2:/dev/video0": ("/dev/video0", cv2.CAP_V4L2, True),
-             "0": (0, cv2.CAP_V4L2, True), "v4l2:2": (2, cv2.CAP_V4L2, True),
-             "clip.mp4": ("clip.mp4", cv2.CAP_FFMPEG, False),
-             "file:a/b.avi": ("a/b.avi", cv2.CAP_FFMPEG, False),
-             "rtsp://10.0.0.2/live": ("rtsp://10.0.0.2/live", cv2.CAP_FFMPEG, True),
-             "gst:videotestsrc ! appsink": ("videotestsrc ! appsink", cv2.CAP_GSTREAMER, True)}
+    cases = {
+        "v4l2:/dev/video0": ("/dev/video0", cv2.CAP_V4L2, True),
+        "0": (0, cv2.CAP_V4L2, True),
+        "v4l2:2": (2, cv2.CAP_V4L2, True),
+        "clip.mp4": ("clip.mp4", cv2.CAP_FFMPEG, False),
+        "file:a/b.avi": ("a/b.avi", cv2.CAP_FFMPEG, False),
+        "rtsp://10.0.0.2/live": ("rtsp://10.0.0.2/live", cv2.CAP_FFMPEG, True),
+        "gst:videotestsrc ! appsink": ("videotestsrc ! appsink", cv2.CAP_GSTREAMER, True),
+    }
     for uri, (target, api, live) in cases.items():
         src = open_source(uri)
         assert isinstance(src, OpenCvSource), uri

@@ -14,12 +14,14 @@ from chasecam.sim.config import CameraConfig
 
 def _clean(cam: CameraConfig) -> CameraConfig:
     """The same camera without noise, exposure changes or blur, with exact edges."""
-    return dataclasses.replace(cam, noise_sigma=0.0, exposure_change=0.0, motion_blur=False,
-                               raster_edge_px=0.75)
+    return dataclasses.replace(
+        cam, noise_sigma=0.0, exposure_change=0.0, motion_blur=False, raster_edge_px=0.75
+    )
 
 
-def _look_at(target_ned_m: np.ndarray, back_m: float = 14.0, up_m: float = 10.0,
-            from_deg: float = 200.0) -> tuple[np.ndarray, np.ndarray]:
+def _look_at(
+    target_ned_m: np.ndarray, back_m: float = 14.0, up_m: float = 10.0, from_deg: float = 200.0
+) -> tuple[np.ndarray, np.ndarray]:
     """A camera pose ``back_m`` away (bearing ``from_deg``) and ``up_m`` above, aimed at it."""
     a = math.radians(from_deg)
     pos = target_ned_m + np.array([back_m * math.cos(a), back_m * math.sin(a), -up_m])

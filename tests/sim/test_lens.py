@@ -33,8 +33,9 @@ def test_dots_drawn_in_the_virtual_camera_land_where_projectpoints_puts_them(cfg
     lens = Lens(cam)
     rng = np.random.default_rng(4)
     # 3-D points spread over the whole distorted image, including its corners.
-    uv = np.stack([rng.uniform(15, cam.width_px - 15, 60), rng.uniform(15, cam.height_px - 15,
-                                                                          60)], axis=1)
+    uv = np.stack(
+        [rng.uniform(15, cam.width_px - 15, 60), rng.uniform(15, cam.height_px - 15, 60)], axis=1
+    )
     rays = cam.pixel_to_ray(uv)
     pts = rays * rng.uniform(5, 40, (60, 1))
     keep = []
@@ -44,8 +45,15 @@ def test_dots_drawn_in_the_virtual_camera_land_where_projectpoints_puts_them(cfg
         far = all(np.hypot(*(p - vp[j])) > 25 for j in keep)
         if far:
             keep.append(k)
-            cv2.circle(vimg, (int(round(p[0] * 16)), int(round(p[1] * 16))), 2 * 16, 255, -1,
-                       cv2.LINE_AA, 4)
+            cv2.circle(
+                vimg,
+                (int(round(p[0] * 16)), int(round(p[1] * 16))),
+                2 * 16,
+                255,
+                -1,
+                cv2.LINE_AA,
+                4,
+            )
     img = lens.distort(vimg)
     found = _blob_centroids(img)
     expect, _ = cv2.projectPoints(pts[keep], np.zeros(3), np.zeros(3), cam.K, cam.dist)
@@ -58,8 +66,9 @@ def test_dots_drawn_in_the_virtual_camera_land_where_projectpoints_puts_them(cfg
 def test_truth_centres_of_actors_equal_projectpoints_through_the_distorted_lens(clean):
     cfg = clean(BARREL)
     cam = camera_from_config(cfg)
-    actors = [ActorConfig(start_n_m=8 + 3 * i, start_e_m=-8 + 4 * i, is_subject=i == 0)
-              for i in range(5)]
+    actors = [
+        ActorConfig(start_n_m=8 + 3 * i, start_e_m=-8 + 4 * i, is_subject=i == 0) for i in range(5)
+    ]
     world = World(actors, np.random.default_rng(1))
     r = Renderer(cam, np.random.default_rng(2), cfg)
     pos = np.array([0.0, 0.0, -6.0])
@@ -76,8 +85,9 @@ def test_truth_centres_of_actors_equal_projectpoints_through_the_distorted_lens(
 def test_a_rendered_actor_is_drawn_around_its_true_centre_through_the_lens(clean):
     cfg = clean(BARREL)
     cam = camera_from_config(cfg)
-    a = ActorConfig(shape="box", width_m=0.3, depth_m=0.3, height_m=0.5, shirt="red",
-                    start_n_m=12, start_e_m=-6)
+    a = ActorConfig(
+        shape="box", width_m=0.3, depth_m=0.3, height_m=0.5, shirt="red", start_n_m=12, start_e_m=-6
+    )
     world = World([a], np.random.default_rng(1))
     r = Renderer(cam, np.random.default_rng(2), cfg)
     R_NC = R_NC_from_gimbal(math.radians(-20), math.radians(-70))
@@ -107,10 +117,12 @@ def test_an_opencv_calibration_file_gives_its_intrinsics_scaled_to_the_image(tmp
 
 def test_a_ros_calibration_file_is_read_too(tmp_path):
     p = tmp_path / "ros.yaml"
-    p.write_text("image_width: 640\nimage_height: 480\ncamera_matrix:\n  rows: 3\n  cols: 3\n"
-                 "  data: [500, 0, 320, 0, 500, 240, 0, 0, 1]\n"
-                 "distortion_coefficients:\n  rows: 1\n  cols: 5\n"
-                 "  data: [-0.1, 0.01, 0, 0, 0]\n")
+    p.write_text(
+        "image_width: 640\nimage_height: 480\ncamera_matrix:\n  rows: 3\n  cols: 3\n"
+        "  data: [500, 0, 320, 0, 500, 240, 0, 0, 1]\n"
+        "distortion_coefficients:\n  rows: 1\n  cols: 5\n"
+        "  data: [-0.1, 0.01, 0, 0, 0]\n"
+    )
     cam = camera_from_config(CameraConfig(calibration_file=str(p)))
     assert cam.fx_px == 500.0 and cam.dist[0] == -0.1
 

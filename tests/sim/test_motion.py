@@ -17,8 +17,7 @@ def _run(name: str, seconds: float):
     log = []
     for _ in range(int(seconds / DT)):
         w.step(DT)
-        log.append([(a.pos_ne_m.copy(), a.speed_m_s, a.heading_rad, a.ground_m)
-                    for a in w.actors])
+        log.append([(a.pos_ne_m.copy(), a.speed_m_s, a.heading_rad, a.ground_m) for a in w.actors])
     return w, log
 
 
@@ -104,6 +103,6 @@ def test_the_beacon_is_noisy_then_jumps_500_m_for_5_s():
     before = e[(e[:, 0] > 5) & (e[:, 0] < 39), 1]
     during = e[(e[:, 0] > 40.1) & (e[:, 0] < 44.9), 1]
     after = e[e[:, 0] > 45.1, 1]
-    assert 1.0 < np.sqrt(np.mean(before ** 2)) < 6.0
+    assert 1.0 < np.sqrt(np.mean(before**2)) < 6.0
     assert np.all(during > 480)
     assert np.all(after < 30)

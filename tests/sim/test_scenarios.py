@@ -36,26 +36,40 @@ def test_every_library_scenario_exists_and_loads():
         assert load_scenario(name).name == name
 
 
-@pytest.mark.parametrize("patch, message", [
-    ({"world.terain": "flat"}, r"world.terain: unknown key"),
-    ({"camera.k1": "strong"}, r"camera.k1: expected a number"),
-    ({"camera.fps": 240}, r"camera.fps: 240.0 \(Hz\) is out of range \[15.0, 60.0\]"),
-    ({"world.slope_deg": 50}, r"world.slope_deg: 50.0 \(deg\) is out of range"),
-    ({"actors.0.motion": "skater"}, r"actors\[0\].motion: 'skater' is not one of"),
-    ({"actors.0.shirt": "teal"}, r"actors\[0\].shirt: 'teal' is not one of"),
-    ({"world.trees.count": 2.5}, r"world.trees.count: expected a whole number"),
-    ({"vehicle.params.SIM_GPS1_GLTCH_X": 20}, r"vehicle.params.SIM_GPS1_GLTCH_X: not a "
-                                               r"parameter the simulated vehicle honours"),
-    ({"duration_s": 30}, r"duration_s: library scenario 'walk' must last 60–180 s"),
-])
+@pytest.mark.parametrize(
+    "patch, message",
+    [
+        ({"world.terain": "flat"}, r"world.terain: unknown key"),
+        ({"camera.k1": "strong"}, r"camera.k1: expected a number"),
+        ({"camera.fps": 240}, r"camera.fps: 240.0 \(Hz\) is out of range \[15.0, 60.0\]"),
+        ({"world.slope_deg": 50}, r"world.slope_deg: 50.0 \(deg\) is out of range"),
+        ({"actors.0.motion": "skater"}, r"actors\[0\].motion: 'skater' is not one of"),
+        ({"actors.0.shirt": "teal"}, r"actors\[0\].shirt: 'teal' is not one of"),
+        ({"world.trees.count": 2.5}, r"world.trees.count: expected a whole number"),
+        (
+            {"vehicle.params.SIM_NOT_A_PARAM": 20},
+            r"vehicle.params.SIM_NOT_A_PARAM: not a "
+            r"parameter the simulated vehicle honours",
+        ),
+        ({"duration_s": 30}, r"duration_s: library scenario 'walk' must last 60–180 s"),
+    ],
+)
 def test_a_bad_scenario_value_is_rejected_naming_the_key(tmp_path, patch, message):
     with pytest.raises(ConfigError, match=message):
         load_scenario(_write(tmp_path, patch))
 
 
 def test_the_cli_reports_a_bad_scenario_as_an_error_not_a_crash(tmp_path, capsys):
-    rc = main(["render", "--scenario", _write(tmp_path, {"camera.drop_pct": 95}),
-               "--out", str(tmp_path / "x.mp4"), "--quiet"])
+    rc = main(
+        [
+            "render",
+            "--scenario",
+            _write(tmp_path, {"camera.drop_pct": 95}),
+            "--out",
+            str(tmp_path / "x.mp4"),
+            "--quiet",
+        ]
+    )
     assert rc == 2
     assert "camera.drop_pct: 95.0 (%) is out of range" in capsys.readouterr().err
 
@@ -86,8 +100,9 @@ def test_dropped_frames_use_up_their_sequence_numbers():
 
 def test_frame_timing_jitters_about_the_nominal_rate():
     sc = load_scenario("lossy")
-    sim = Simulation(sc.home, sc.actors, CameraConfig(jitter_ms=8.0), sc.vehicle, 1, Bus(),
-                     world=sc.world)
+    sim = Simulation(
+        sc.home, sc.actors, CameraConfig(jitter_ms=8.0), sc.vehicle, 1, Bus(), world=sc.world
+    )
     times = []
     while sim.t_s < 10.0:
         if sim.step():
@@ -99,8 +114,9 @@ def test_frame_timing_jitters_about_the_nominal_rate():
 
 def test_the_camera_sits_at_its_mount_offset_from_the_vehicle():
     sc = load_scenario("walk")
-    sim = Simulation(sc.home, sc.actors, CameraConfig(mount_x_m=0.2, mount_z_m=0.1),
-                     sc.vehicle, 1, Bus())
+    sim = Simulation(
+        sc.home, sc.actors, CameraConfig(mount_x_m=0.2, mount_z_m=0.1), sc.vehicle, 1, Bus()
+    )
     sim.vehicle.body.state.yaw_rad = np.pi / 2  # facing east: forward is +east
     pos, _ = sim.camera_pose()
     v = sim.vehicle.body.state.pos_ned_m
@@ -109,8 +125,22 @@ def test_the_camera_sits_at_its_mount_offset_from_the_vehicle():
 
 def test_render_writes_a_video_and_a_truth_line_for_every_frame(tmp_path):
     out = tmp_path / "walk.mp4"
-    assert main(["render", "--scenario", "walk", "--out", str(out), "--duration", "2",
-                 "--truth", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "render",
+                "--scenario",
+                "walk",
+                "--out",
+                str(out),
+                "--duration",
+                "2",
+                "--truth",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     import cv2
 
     cap = cv2.VideoCapture(str(out))
@@ -128,8 +158,9 @@ def test_render_writes_a_video_and_a_truth_line_for_every_frame(tmp_path):
 
 def test_render_can_write_one_still(tmp_path):
     out = tmp_path / "s.png"
-    assert main(["render", "--scenario", "crowd", "--out", str(out), "--still", "1.0",
-                 "--quiet"]) == 0
+    assert (
+        main(["render", "--scenario", "crowd", "--out", str(out), "--still", "1.0", "--quiet"]) == 0
+    )
     import cv2
 
     assert cv2.imread(str(out)).shape == (480, 640, 3)
@@ -138,8 +169,18 @@ def test_render_can_write_one_still(tmp_path):
 
 
 def test_sdd_scenarios_without_the_data_fail_with_a_clear_message(tmp_path, capsys):
-    rc = main(["render", "--scenario", "sdd-gates", "--out", str(tmp_path / "g.mp4"),
-               "--sdd-dir", str(tmp_path), "--quiet"])
+    rc = main(
+        [
+            "render",
+            "--scenario",
+            "sdd-gates",
+            "--out",
+            str(tmp_path / "g.mp4"),
+            "--sdd-dir",
+            str(tmp_path),
+            "--quiet",
+        ]
+    )
     assert rc == 2
     assert "Stanford Drone Dataset not found" in capsys.readouterr().err
     assert sdd.available(tmp_path) is False

@@ -18,14 +18,16 @@ def _write_dataset(root, jitter_px: float = 0.0):
     rng = np.random.default_rng(0)
     (root / "scene" / "video0").mkdir(parents=True)
     (root / "estimated_scales.yaml").write_text(
-        f"scene:\n  video0:\n    certainty: 1.0\n    scale: {SCALE}\n")
+        f"scene:\n  video0:\n    certainty: 1.0\n    scale: {SCALE}\n"
+    )
     lines = []
     for f in range(0, 301):
         x = 100 + (4.0 / SCALE) * f / 30 + rng.normal(0, jitter_px)
         y = 400 + rng.normal(0, jitter_px)
         lost = 1 if 100 <= f < 110 else 0
-        lines.append(f'1 {x - 10:.0f} {y - 20:.0f} {x + 10:.0f} {y + 20:.0f} {f} {lost} 0 0 '
-                     '"Biker"')
+        lines.append(
+            f'1 {x - 10:.0f} {y - 20:.0f} {x + 10:.0f} {y + 20:.0f} {f} {lost} 0 0 "Biker"'
+        )
     for f in range(60, 241):
         y = 100 + (1.0 / SCALE) * (f - 60) / 30
         lines.append(f'2 490 {y - 15:.0f} 510 {y + 15:.0f} {f} 0 0 1 "Pedestrian"')
@@ -79,11 +81,19 @@ def test_a_placement_moves_and_rotates_the_scene(tmp_path):
 
 def test_a_world_actor_follows_the_recorded_track_and_the_crowd_comes_from_the_video(tmp_path):
     _write_dataset(tmp_path)
-    cfg = WorldConfig(sdd=SddConfig(data_dir=str(tmp_path), crowd_video="scene/video0",
-                                    crowd_labels=["Pedestrian"], crowd_lookalikes=1,
-                                    smooth_s=0.2, loop=False))
-    subj = ActorConfig(motion="recorded", track=RecordedTrackConfig(video="scene/video0",
-                                                                    track_id=1), shirt="red")
+    cfg = WorldConfig(
+        sdd=SddConfig(
+            data_dir=str(tmp_path),
+            crowd_video="scene/video0",
+            crowd_labels=["Pedestrian"],
+            crowd_lookalikes=1,
+            smooth_s=0.2,
+            loop=False,
+        )
+    )
+    subj = ActorConfig(
+        motion="recorded", track=RecordedTrackConfig(video="scene/video0", track_id=1), shirt="red"
+    )
     w = World([subj], np.random.default_rng(0), cfg)
     assert [a.kind for a in w.actors] == ["biker", "pedestrian"]
     crowd = w.actors[1]
@@ -105,7 +115,7 @@ def test_a_missing_dataset_is_a_clear_error_saying_where_to_point(tmp_path):
 def test_a_malformed_row_names_the_file_and_line(tmp_path):
     _write_dataset(tmp_path)
     f = tmp_path / "scene" / "video0" / "annotations.txt"
-    f.write_text(f.read_text() + "7 1 2 three 4 5 0 0 0 \"Biker\"\n")
+    f.write_text(f.read_text() + '7 1 2 three 4 5 0 0 0 "Biker"\n')
     with pytest.raises(ConfigError, match=r"annotations.txt:\d+: not an SDD annotation row"):
         sdd.parse_annotations(f)
 

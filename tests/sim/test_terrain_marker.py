@@ -31,8 +31,9 @@ def test_rendered_hills_fill_the_view_below_the_horizon_and_actors_stand_on_them
     w = World([ActorConfig(start_n_m=20.0)], np.random.default_rng(1), cfg)
     cam_cfg = CameraConfig(noise_sigma=0.0)
     r = Renderer(camera_from_config(cam_cfg), np.random.default_rng(2), cam_cfg, cfg)
-    img, (t,) = r.render(np.array([0.0, 0.0, -12.0]), R_NC_from_gimbal(0.0, math.radians(-30)),
-                         w.actors)
+    img, (t,) = r.render(
+        np.array([0.0, 0.0, -12.0]), R_NC_from_gimbal(0.0, math.radians(-30)), w.actors
+    )
     sky = np.all(img == SKY_BGR, axis=2)
     assert not sky[240:].any()
     a = w.actors[0]
@@ -41,8 +42,14 @@ def test_rendered_hills_fill_the_view_below_the_horizon_and_actors_stand_on_them
 
 
 def test_the_marker_on_the_subjects_back_is_read_by_cv2_aruco():
-    actor = ActorConfig(start_n_m=6.0, heading_deg=0.0, marker_id=7, marker_dict="4X4_50",
-                        marker_size_m=0.3, shirt="red")
+    actor = ActorConfig(
+        start_n_m=6.0,
+        heading_deg=0.0,
+        marker_id=7,
+        marker_dict="4X4_50",
+        marker_size_m=0.3,
+        shirt="red",
+    )
     w = World([actor], np.random.default_rng(1))
     cam_cfg = CameraConfig(noise_sigma=2.0, hfov_deg=50.0)
     r = Renderer(camera_from_config(cam_cfg), np.random.default_rng(2), cam_cfg)

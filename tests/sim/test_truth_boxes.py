@@ -40,8 +40,9 @@ def _colour_mask(img: np.ndarray, without: np.ndarray, actor) -> np.ndarray:
         for s in shade:
             c = np.minimum(255, np.array(part.bgr, float) * s).astype(int).astype(float)
             dc = c - bg
-            alpha = np.clip(np.sum(dx * dc, axis=2) / np.maximum(np.sum(dc * dc, axis=2), 1e-9),
-                            0.0, 1.0)
+            alpha = np.clip(
+                np.sum(dx * dc, axis=2) / np.maximum(np.sum(dc * dc, axis=2), 1e-9), 0.0, 1.0
+            )
             res = np.linalg.norm(dx - alpha[..., None] * dc, axis=2)
             better = res < best_res
             best_res = np.where(better, res, best_res)
@@ -52,12 +53,13 @@ def _colour_mask(img: np.ndarray, without: np.ndarray, actor) -> np.ndarray:
 def _world_and_renderer(name: str, clean):
     sc = load_scenario(name)
     if name.startswith("sdd") and not sdd.available(sc.world.sdd.data_dir):
-        pytest.skip(f"Stanford Drone Dataset not found at {sdd.resolve_data_dir(None)}: "
-                    "the sdd-* scenarios need it (see docs/world.md)")
+        pytest.skip(
+            f"Stanford Drone Dataset not found at {sdd.resolve_data_dir(None)}: "
+            "the sdd-* scenarios need it (see docs/world.md)"
+        )
     cam_cfg = clean(sc.camera)
     world = World(sc.actors, np.random.default_rng(3), sc.world)
-    renderer = Renderer(camera_from_config(cam_cfg), np.random.default_rng(4), cam_cfg,
-                        sc.world)
+    renderer = Renderer(camera_from_config(cam_cfg), np.random.default_rng(4), cam_cfg, sc.world)
     return world, renderer
 
 
@@ -69,8 +71,9 @@ def test_each_actors_rendered_pixels_lie_in_its_truth_box(name, clean, look_at):
     actors = world.present_actors()
     checked = 0
     for a in actors[:MAX_ACTORS_CHECKED]:
-        pos, R_NC = look_at(a.centre_ned_m(), back_m=8.0, up_m=5.6,
-                            from_deg=200.0 + 37 * a.actor_id)
+        pos, R_NC = look_at(
+            a.centre_ned_m(), back_m=8.0, up_m=5.6, from_deg=200.0 + 37 * a.actor_id
+        )
         img, truths = r.render(pos, R_NC, actors, world.trees)
         others = [b for b in actors if b is not a]
         img_without, _ = r.render(pos, R_NC, others, world.trees)
@@ -84,18 +87,27 @@ def test_each_actors_rendered_pixels_lie_in_its_truth_box(name, clean, look_at):
             assert xs.min() >= x - 1.5 and xs.max() <= x + w + 1.5
             assert ys.min() >= y - 1.5 and ys.max() <= y + h + 1.5
         if t.visible_fraction >= 0.8 and min(w, h) >= 12:
-            mask_box = np.array([xs.min() - 0.5, ys.min() - 0.5, xs.max() + 1 - xs.min(),
-                                 ys.max() + 1 - ys.min()], float)
-            assert _iou(mask_box, t.box_xywh_px) >= 0.9, (a.actor_id, a.kind, mask_box,
-                                                          t.box_xywh_px)
+            mask_box = np.array(
+                [xs.min() - 0.5, ys.min() - 0.5, xs.max() + 1 - xs.min(), ys.max() + 1 - ys.min()],
+                float,
+            )
+            assert _iou(mask_box, t.box_xywh_px) >= 0.9, (
+                a.actor_id,
+                a.kind,
+                mask_box,
+                t.box_xywh_px,
+            )
             checked += 1
     assert checked >= 1
 
 
 def test_a_tree_between_camera_and_actor_lowers_its_visible_fraction(clean, look_at):
     a = ActorConfig(start_n_m=20, start_e_m=0)
-    cfg = WorldConfig(trees=TreesConfig(at_ne_m=[(14.0, 0.0)], canopy_radius_m=2.5,
-                                        height_m=6.0, clear_radius_m=0))
+    cfg = WorldConfig(
+        trees=TreesConfig(
+            at_ne_m=[(14.0, 0.0)], canopy_radius_m=2.5, height_m=6.0, clear_radius_m=0
+        )
+    )
     world = World([a], np.random.default_rng(1), cfg)
     sc = load_scenario("walk")
     cam_cfg = clean(sc.camera)

@@ -11,10 +11,19 @@ from chasecam.sim.truth_io import TruthWriter, read_truth, sidecar_path
 
 
 def _frame(seq: int) -> FrameTruth:
-    a = PixelTruth(1, True, np.array([320.25, 240.5]), True, True,
-                   np.array([300.0, 200.0, 40.0, 90.0]), 0.875, "walker")
-    b = PixelTruth(2, False, np.array([math.nan, math.nan]), False, False, np.zeros(4), 0.0,
-                   "cyclist")
+    a = PixelTruth(
+        1,
+        True,
+        np.array([320.25, 240.5]),
+        True,
+        True,
+        np.array([300.0, 200.0, 40.0, 90.0]),
+        0.875,
+        "walker",
+    )
+    b = PixelTruth(
+        2, False, np.array([math.nan, math.nan]), False, False, np.zeros(4), 0.0, "cyclist"
+    )
     return FrameTruth(seq / 30.0, seq, 640, 480, (a, b))
 
 
@@ -43,8 +52,15 @@ def test_each_line_has_exactly_the_documented_keys(tmp_path):
         w.write(_frame(3))
     d = json.loads(p.read_text().splitlines()[0])
     assert set(d) == {"frame", "stamp_s", "width_px", "height_px", "actors"}
-    assert set(d["actors"][0]) == {"id", "kind", "is_subject", "centre_px", "in_image",
-                                   "box_xywh_px", "visible_fraction"}
+    assert set(d["actors"][0]) == {
+        "id",
+        "kind",
+        "is_subject",
+        "centre_px",
+        "in_image",
+        "box_xywh_px",
+        "visible_fraction",
+    }
     assert d["actors"][1]["centre_px"] is None
 
 

@@ -41,8 +41,9 @@ def free_tcp_port() -> int:
 class Client:
     """One pymavlink client of the SITL with helpers that wait on socket reads."""
 
-    def __init__(self, conn: mavutil.mavfile, sysid: int, compid: int, hb_type: int,
-                 hb_autopilot: int) -> None:
+    def __init__(
+        self, conn: mavutil.mavfile, sysid: int, compid: int, hb_type: int, hb_autopilot: int
+    ) -> None:
         self.conn = conn
         self.sysid = sysid
         self.compid = compid
@@ -78,8 +79,12 @@ class Client:
             self.texts.append(m.text)
         return m
 
-    def wait(self, mtype: str | tuple[str, ...] | None = None,
-             cond: Callable[[object], bool] | None = None, timeout: float = 10.0) -> object:
+    def wait(
+        self,
+        mtype: str | tuple[str, ...] | None = None,
+        cond: Callable[[object], bool] | None = None,
+        timeout: float = 10.0,
+    ) -> object:
         """The first message of ``mtype`` satisfying ``cond``; AssertionError after ``timeout``."""
         types = (mtype,) if isinstance(mtype, str) else mtype
         end = time.monotonic() + timeout
@@ -91,11 +96,13 @@ class Client:
                 continue
             if src_ok(m) and (cond is None or cond(m)):
                 return m
-        raise AssertionError(f"no {mtype} matching the condition within {timeout} s "
-                             f"(last texts: {self.texts[-5:]})")
+        raise AssertionError(
+            f"no {mtype} matching the condition within {timeout} s (last texts: {self.texts[-5:]})"
+        )
 
-    def none_within(self, mtype: str, cond: Callable[[object], bool] | None = None,
-                    timeout: float = 1.0) -> None:
+    def none_within(
+        self, mtype: str, cond: Callable[[object], bool] | None = None, timeout: float = 1.0
+    ) -> None:
         """Assert that no ``mtype`` matching ``cond`` arrives within ``timeout`` s."""
         end = time.monotonic() + timeout
         while time.monotonic() < end:
@@ -111,8 +118,14 @@ class Client:
         m = self.wait("STATUSTEXT", lambda m: needle in m.text, timeout)
         return m.text
 
-    def command(self, cmd: int, *params: float, timeout: float = 5.0,
-                target_system: int = 1, target_component: int = 1) -> int:
+    def command(
+        self,
+        cmd: int,
+        *params: float,
+        timeout: float = 5.0,
+        target_system: int = 1,
+        target_component: int = 1,
+    ) -> int:
         """COMMAND_LONG and the result of its COMMAND_ACK."""
         p = list(params) + [0.0] * (7 - len(params))
         self.conn.mav.command_long_send(target_system, target_component, cmd, 0, *p)
@@ -123,13 +136,24 @@ class Client:
         """Whether a targeted message is addressed to this client."""
         return m.target_system == self.sysid and m.target_component == self.compid
 
-    def command_int(self, cmd: int, frame: int, p1: float = 0, p2: float = 0, p3: float = 0,
-                    p4: float = 0, x: int = 0, y: int = 0, z: float = 0,
-                    timeout: float = 5.0) -> int:
+    def command_int(
+        self,
+        cmd: int,
+        frame: int,
+        p1: float = 0,
+        p2: float = 0,
+        p3: float = 0,
+        p4: float = 0,
+        x: int = 0,
+        y: int = 0,
+        z: float = 0,
+        timeout: float = 5.0,
+    ) -> int:
         """COMMAND_INT and the result of its COMMAND_ACK."""
         self.conn.mav.command_int_send(1, 1, frame, cmd, 0, 0, p1, p2, p3, p4, x, y, z)
-        return int(self.wait("COMMAND_ACK", lambda m: m.command == cmd and self.for_me(m),
-                             timeout).result)
+        return int(
+            self.wait("COMMAND_ACK", lambda m: m.command == cmd and self.for_me(m), timeout).result
+        )
 
     def interval(self, msgid: int, hz: float) -> int:
         """SET_MESSAGE_INTERVAL at ``hz`` (simulated)."""
@@ -185,17 +209,36 @@ class Sitl:
 
 
 def _connect(port: int, sysid: int, compid: int, hb_type: int, hb_ap: int) -> Client:
-    conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=sysid,
-                                      source_component=compid, dialect="ardupilotmega")
+    conn = mavutil.mavlink_connection(
+        f"udpin:127.0.0.1:{port}",
+        source_system=sysid,
+        source_component=compid,
+        dialect="ardupilotmega",
+    )
     return Client(conn, sysid, compid, hb_type, hb_ap)
 
 
-def start_sitl(tmp_path: Path, params: dict[str, float] | None = None,
-               extra: list[str] | None = None, speedup: float = SPEEDUP) -> Iterator[Sitl]:
+def start_sitl(
+    tmp_path: Path,
+    params: dict[str, float] | None = None,
+    extra: list[str] | None = None,
+    speedup: float = SPEEDUP,
+) -> Iterator[Sitl]:
     """Start the process with two endpoints; always killed when the generator closes."""
     gport, cport = free_udp_port(), free_udp_port()
-    args = [*CHASECAM, "sitl", "--quiet", "--speedup", str(speedup), "--seed", "1",
-            "--out", f"udpout:127.0.0.1:{gport}", "--out", f"udpout:127.0.0.1:{cport}"]
+    args = [
+        *CHASECAM,
+        "sitl",
+        "--quiet",
+        "--speedup",
+        str(speedup),
+        "--seed",
+        "1",
+        "--out",
+        f"udpout:127.0.0.1:{gport}",
+        "--out",
+        f"udpout:127.0.0.1:{cport}",
+    ]
     if params:
         parm = tmp_path / "test.parm"
         parm.write_text("".join(f"{k} {v}\n" for k, v in params.items()))
@@ -204,8 +247,9 @@ def start_sitl(tmp_path: Path, params: dict[str, float] | None = None,
     gcs = _connect(gport, 255, 190, 6, 8)
     comp = _connect(cport, 1, 191, 18, 8)
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen(args, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        args, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
     try:
         gcs.wait("HEARTBEAT", timeout=20)
         comp.wait("HEARTBEAT", timeout=20)

@@ -12,20 +12,28 @@ from sitl_harness import CHASECAM, ROOT, free_tcp_port, start_sitl
 
 
 def _run(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([*CHASECAM, "sitl", *args, "--duration", "0.5", "--quiet"], cwd=ROOT,
-                          capture_output=True, text=True, timeout=60)
+    return subprocess.run(
+        [*CHASECAM, "sitl", *args, "--duration", "0.5", "--quiet"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["--home", "91,0,0"], "--home out of range"),
-    (["--home", "a,b,c"], "--home must be numbers"),
-    (["--out", "serial:/dev/null"], "--out 'serial:/dev/null': use one of"),
-    (["--params", "/nonexistent.parm"], "--params /nonexistent.parm: no such file"),
-    (["--scenario", "no_such_scenario"], "unknown scenario 'no_such_scenario'"),
-    (["--speedup", "0"], "--speedup must be in (0, 1000]"),
-    (["--radio-loss", "150"], "--radio-loss must be a percentage"),
-    (["--radio-outage", "5-2"], "--radio-outage: need 0 <= START < END"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--home", "91,0,0"], "--home out of range"),
+        (["--home", "a,b,c"], "--home must be numbers"),
+        (["--out", "serial:/dev/null"], "--out 'serial:/dev/null': use one of"),
+        (["--params", "/nonexistent.parm"], "--params /nonexistent.parm: no such file"),
+        (["--scenario", "no_such_scenario"], "unknown scenario 'no_such_scenario'"),
+        (["--speedup", "0"], "--speedup must be in (0, 1000]"),
+        (["--radio-loss", "150"], "--radio-loss must be a percentage"),
+        (["--radio-outage", "5-2"], "--radio-outage: need 0 <= START < END"),
+    ],
+)
 def test_bad_arguments_exit_2_with_a_message_naming_the_problem(args, needle):
     r = _run(*args)
     assert r.returncode == 2, r.stderr
@@ -43,8 +51,7 @@ def test_a_bad_parm_file_names_the_file_line_and_parameter(tmp_path):
 
 
 def test_params_file_and_home_are_applied(tmp_path):
-    for s in start_sitl(tmp_path, params={"WPNAV_SPEED": 735},
-                        extra=["--home", "51.5,-0.1,35,90"]):
+    for s in start_sitl(tmp_path, params={"WPNAV_SPEED": 735}, extra=["--home", "51.5,-0.1,35,90"]):
         g = s.gcs
         g.conn.mav.param_request_read_send(1, 1, b"WPNAV_SPEED", -1)
         assert g.wait("PARAM_VALUE", lambda m: m.param_id == "WPNAV_SPEED").param_value == 735
@@ -66,9 +73,12 @@ def test_scenario_sets_home_and_vehicle_parameters(tmp_path):
 
 def test_tcpin_endpoint_serves_a_tcp_client():
     port = free_tcp_port()
-    proc = subprocess.Popen([*CHASECAM, "sitl", "--quiet", "--speedup", "5", "--out",
-                             f"tcpin:127.0.0.1:{port}"], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [*CHASECAM, "sitl", "--quiet", "--speedup", "5", "--out", f"tcpin:127.0.0.1:{port}"],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     conn = None
     try:
         end = time.monotonic() + 20

@@ -89,9 +89,11 @@ def test_gimbal_manager_pitchyaw_is_clamped_to_the_mount_limits(sitl):
     g = sitl.gcs
     assert g.interval(285, 20) == ACCEPTED
     assert g.command(1000, -150, 0, math.nan, math.nan, 0) == ACCEPTED
+
     def pitch(m):
         w, x, y, z = m.q
         return math.degrees(math.asin(max(-1, min(1, 2 * (w * y - z * x)))))
+
     m = g.wait("GIMBAL_DEVICE_ATTITUDE_STATUS", lambda m: pitch(m) < -89, timeout=10)
     assert m.flags & (4 | 8) == 12 and m.flags & 32
     assert g.command(1000, 45, 0, math.nan, math.nan, 0) == ACCEPTED
@@ -103,8 +105,9 @@ def test_gimbal_manager_pitchyaw_is_clamped_to_the_mount_limits(sitl):
     assert g.command(205, -45, 0, 0, 0, 0, 0, 2) == ACCEPTED
     g.wait("GIMBAL_DEVICE_ATTITUDE_STATUS", lambda m: abs(pitch(m) + 45) < 1, timeout=10)
     # GIMBAL_MANAGER_SET_PITCHYAW message: radians, no ACK
-    g.conn.mav.gimbal_manager_set_pitchyaw_send(1, 1, 0, 0, math.radians(-10), 0,
-                                                math.nan, math.nan)
+    g.conn.mav.gimbal_manager_set_pitchyaw_send(
+        1, 1, 0, 0, math.radians(-10), 0, math.nan, math.nan
+    )
     g.wait("GIMBAL_DEVICE_ATTITUDE_STATUS", lambda m: abs(pitch(m) + 10) < 1, timeout=10)
 
 
@@ -114,8 +117,11 @@ def test_command_int_reposition_flies_to_the_point_in_guided(sitl):
     home = g.wait("GLOBAL_POSITION_INT")
     lat = home.lat + 1800  # ~20 m north
     assert g.command_int(192, 6, -1, 0, 0, 0, lat, home.lon, 8) == ACCEPTED
-    g.wait("GLOBAL_POSITION_INT", lambda m: abs(m.lat - lat) < 90 and
-           abs(m.relative_alt - 8000) < 700, timeout=40)
+    g.wait(
+        "GLOBAL_POSITION_INT",
+        lambda m: abs(m.lat - lat) < 90 and abs(m.relative_alt - 8000) < 700,
+        timeout=40,
+    )
 
 
 def test_reposition_outside_guided_fails_without_the_change_mode_flag(sitl):
@@ -133,7 +139,11 @@ def test_hostile_command_parameters_are_answered_not_crashed(sitl, value):
     g = sitl.gcs
     for cmd in (400, 176, 22, 115, 178, 1000, 205, 511, 512, 192, 195):
         assert g.command(cmd, value, value, value, value, value, value, value) in (
-            ACCEPTED, DENIED, FAILED, UNSUPPORTED)
+            ACCEPTED,
+            DENIED,
+            FAILED,
+            UNSUPPORTED,
+        )
     g.wait("HEARTBEAT")
 
 

@@ -13,8 +13,9 @@ RTL, LAND, GUIDED = 6, 9, 4
 
 
 def _climb(g, vz=-2.0):
-    g.conn.mav.set_position_target_local_ned_send(0, 1, 1, 1, 3527, 0, 0, 0, 0, 0, vz,
-                                                  0, 0, 0, 0, 0)
+    g.conn.mav.set_position_target_local_ned_send(
+        0, 1, 1, 1, 3527, 0, 0, 0, 0, 0, vz, 0, 0, 0, 0, 0
+    )
 
 
 def test_gcs_failsafe_switches_to_rtl_and_clears_when_the_gcs_returns(tmp_path):
@@ -69,16 +70,23 @@ def test_max_alt_fence_breach_rtls_with_the_fence_text(tmp_path):
 
 
 def test_circle_fence_breach_text_and_cleared_on_return(tmp_path):
-    params = {"FENCE_ENABLE": 1, "FENCE_RADIUS": 30, "FENCE_TYPE": 2, "FENCE_ACTION": 1,
-              "RTL_ALT": 800}
+    params = {
+        "FENCE_ENABLE": 1,
+        "FENCE_RADIUS": 30,
+        "FENCE_TYPE": 2,
+        "FENCE_ACTION": 1,
+        "RTL_ALT": 800,
+    }
     for s in start_sitl(tmp_path, params=params, speedup=20):
         g = s.gcs
         g.takeoff(8)
         for _ in range(40):
-            g.conn.mav.set_position_target_local_ned_send(0, 1, 1, 1, 3527, 0, 0, 0, 5, 0, 0,
-                                                          0, 0, 0, 0, 0)
+            g.conn.mav.set_position_target_local_ned_send(
+                0, 1, 1, 1, 3527, 0, 0, 0, 5, 0, 0, 0, 0, 0, 0, 0
+            )
             if g.wait("GLOBAL_POSITION_INT").lat > 0 and "Circle fence breached" in "".join(
-                    g.texts):
+                g.texts
+            ):
                 break
         g.text("Circle fence breached", timeout=15)
         g.wait_mode(RTL)

@@ -19,8 +19,17 @@ def test_follow_needs_foll_enable_and_says_so(sitl):
 
 def _lead_position(lead, t_s: float, n0: float, speed: float) -> tuple[int, int, int]:
     lat, lon, alt = pymap3d.ned2geodetic(n0 + speed * t_s, 0.0, -10.0, *HOME)
-    lead.global_position_int_send(int(t_s * 1000), int(lat * 1e7), int(lon * 1e7),
-                                      int(alt * 1000), 10000, int(speed * 100), 0, 0, 0)
+    lead.global_position_int_send(
+        int(t_s * 1000),
+        int(lat * 1e7),
+        int(lon * 1e7),
+        int(alt * 1000),
+        10000,
+        int(speed * 100),
+        0,
+        0,
+        0,
+    )
     return int(lat * 1e7), int(lon * 1e7), int(alt * 1000)
 
 

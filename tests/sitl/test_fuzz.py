@@ -22,9 +22,14 @@ from chasecam.sim.vehicle import modes as M
 DT = 0.01
 HOME = Home(-35.363261, 149.165230, 584.0, 0.0)
 _INT_RANGES = {
-    "int8_t": (-128, 127), "uint8_t": (0, 255), "int16_t": (-32768, 32767),
-    "uint16_t": (0, 65535), "int32_t": (-2**31, 2**31 - 1), "uint32_t": (0, 2**32 - 1),
-    "int64_t": (-2**63, 2**63 - 1), "uint64_t": (0, 2**64 - 1),
+    "int8_t": (-128, 127),
+    "uint8_t": (0, 255),
+    "int16_t": (-32768, 32767),
+    "uint16_t": (0, 65535),
+    "int32_t": (-(2**31), 2**31 - 1),
+    "uint32_t": (0, 2**32 - 1),
+    "int64_t": (-(2**63), 2**63 - 1),
+    "uint64_t": (0, 2**64 - 1),
 }
 _WILD_FLOATS = (math.nan, math.inf, -math.inf, 1e30, -1e30, 3.4e38, -3.4e38, 1e-30)
 # SETUP_SIGNING with any key is a *valid* command (it turns signing on); it has its own test.
@@ -79,8 +84,9 @@ def _flying_vehicle() -> tuple[SimVehicle, np.ndarray]:
     sink = _Sink()
     gcs = mavlink.MAVLink(sink, srcSystem=255, srcComponent=190)
     lat, lon, _ = v.geodetic(np.array([40.0, 10.0, 0.0]))
-    gcs.set_position_target_global_int_send(0, 1, 1, 6, 2552, int(lat * 1e7), int(lon * 1e7),
-                                            12.0, 0, 0, 0, 0, 0, 0, 0.5, 0)
+    gcs.set_position_target_global_int_send(
+        0, 1, 1, 6, 2552, int(lat * 1e7), int(lon * 1e7), 12.0, 0, 0, 0, 0, 0, 0, 0.5, 0
+    )
     v.receive(bytes(sink.buf))
     target = v.target.pos_ned_m.copy()
     assert abs(target[0] - 40.0) < 0.5 and abs(target[2] + 12.0) < 0.1
@@ -94,7 +100,7 @@ def _run(v: SimVehicle, frames: list[bytes], per_step: int) -> tuple[int, int]:
     hb_seconds: set[int] = set()
     t0 = v.t_s
     for i in range(0, len(frames), per_step):
-        v.receive(b"".join(frames[i:i + per_step]))
+        v.receive(b"".join(frames[i : i + per_step]))
         v.step(DT)
         for m in rx.parse_buffer(v.drain()) or []:
             if m.get_type() == "HEARTBEAT":
@@ -129,8 +135,11 @@ def test_hostile_valid_crc_frames_of_every_message_type_change_nothing():
     v, target = _flying_vehicle()
     sink = _Sink()
     enc = mavlink.MAVLink(sink, srcSystem=255, srcComponent=190)
-    classes = [c for c in mavlink.mavlink_map.values()
-               if c.msgname not in _SKIP and c.msgname not in _SETPOINTS]
+    classes = [
+        c
+        for c in mavlink.mavlink_map.values()
+        if c.msgname not in _SKIP and c.msgname not in _SETPOINTS
+    ]
     err0 = np.linalg.norm(v.body.state.pos_ned_m - target)
     frames = []
     while len(frames) < 100_000:

@@ -16,13 +16,15 @@ def _speed(m) -> float:
 
 
 def _global(g, lat, lon, alt, mask=POS_YAW, yaw=0.0, vx=0.0, vy=0.0, vz=0.0, frame=6):
-    g.conn.mav.set_position_target_global_int_send(0, 1, 1, frame, mask, lat, lon, alt,
-                                                   vx, vy, vz, 0, 0, 0, yaw, 0)
+    g.conn.mav.set_position_target_global_int_send(
+        0, 1, 1, frame, mask, lat, lon, alt, vx, vy, vz, 0, 0, 0, yaw, 0
+    )
 
 
 def _local(g, x, y, z, mask=POS, frame=1, vx=0.0, vy=0.0, vz=0.0, yaw=0.0):
-    g.conn.mav.set_position_target_local_ned_send(0, 1, 1, frame, mask, x, y, z, vx, vy, vz,
-                                                  0, 0, 0, yaw, 0)
+    g.conn.mav.set_position_target_local_ned_send(
+        0, 1, 1, frame, mask, x, y, z, vx, vy, vz, 0, 0, 0, yaw, 0
+    )
 
 
 def test_global_relative_alt_position_target_is_flown_and_never_acked(sitl):
@@ -32,8 +34,13 @@ def test_global_relative_alt_position_target_is_flown_and_never_acked(sitl):
     lat = h.lat + 2700  # ~30 m north (1 degE7 ≈ 1.1 cm)
     _global(c, lat, h.lon, 15.0, yaw=math.pi / 2)
     c.none_within("COMMAND_ACK", timeout=0.5)
-    c.wait("GLOBAL_POSITION_INT", lambda m: abs(m.lat - lat) < 90 and
-           abs(m.relative_alt - 15000) < 500 and abs(m.hdg - 9000) < 300, timeout=40)
+    c.wait(
+        "GLOBAL_POSITION_INT",
+        lambda m: (
+            abs(m.lat - lat) < 90 and abs(m.relative_alt - 15000) < 500 and abs(m.hdg - 9000) < 300
+        ),
+        timeout=40,
+    )
 
 
 def test_velocity_target_expires_after_guid_timeout_and_the_vehicle_stops(sitl):

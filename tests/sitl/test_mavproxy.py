@@ -50,26 +50,53 @@ class _Lines:
             if needle in line:
                 return line
             self.seen.append(line)
-        raise AssertionError(f"MAVProxy never printed {needle!r}; last lines: "
-                             f"{[s.strip() for s in self.seen[-15:]]}")
+        raise AssertionError(
+            f"MAVProxy never printed {needle!r}; last lines: {[s.strip() for s in self.seen[-15:]]}"
+        )
 
 
-@pytest.mark.skipif(not MAVPROXY.exists() and shutil.which("mavproxy.py") is None,
-                    reason="MAVProxy is a test dependency: pip install -e '.[test]'")
+@pytest.mark.skipif(
+    not MAVPROXY.exists() and shutil.which("mavproxy.py") is None,
+    reason="MAVProxy is a test dependency: pip install -e '.[test]'",
+)
 def test_mavproxy_detects_loads_params_and_flies_guided_takeoff_reposition_rtl(tmp_path):
     mp_port, obs_port = free_udp_port(), free_udp_port()
     observer = _connect(obs_port, 254, 190, 6, 8)
     observer.heartbeats = False  # a passive listener: MAVProxy is the ground station
-    sitl = subprocess.Popen([*CHASECAM, "sitl", "--quiet", "--speedup", "4", "--seed", "3",
-                             "--out", f"udpout:127.0.0.1:{mp_port}",
-                             "--out", f"udpout:127.0.0.1:{obs_port}"], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    sitl = subprocess.Popen(
+        [
+            *CHASECAM,
+            "sitl",
+            "--quiet",
+            "--speedup",
+            "4",
+            "--seed",
+            "3",
+            "--out",
+            f"udpout:127.0.0.1:{mp_port}",
+            "--out",
+            f"udpout:127.0.0.1:{obs_port}",
+        ],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     exe = str(MAVPROXY) if MAVPROXY.exists() else shutil.which("mavproxy.py")
-    mp = subprocess.Popen([sys.executable, exe, f"--master=udpin:127.0.0.1:{mp_port}",
-                           "--no-state", f"--state-basedir={tmp_path}"],
-                          stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                          stderr=subprocess.STDOUT, text=True, cwd=tmp_path,
-                          env=dict(os.environ, PYTHONUNBUFFERED="1", HOME=str(tmp_path)))
+    mp = subprocess.Popen(
+        [
+            sys.executable,
+            exe,
+            f"--master=udpin:127.0.0.1:{mp_port}",
+            "--no-state",
+            f"--state-basedir={tmp_path}",
+        ],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=tmp_path,
+        env=dict(os.environ, PYTHONUNBUFFERED="1", HOME=str(tmp_path)),
+    )
     out = _Lines(mp)
 
     def send(cmd: str) -> None:
@@ -96,8 +123,11 @@ def test_mavproxy_detects_loads_params_and_flies_guided_takeoff_reposition_rtl(t
         home = observer.wait("GLOBAL_POSITION_INT")
         lat, lon = (home.lat + 2700) * 1e-7, home.lon * 1e-7  # ~30 m north
         send(f"guided {lat:.7f} {lon:.7f} 12")
-        observer.wait("GLOBAL_POSITION_INT", lambda m: abs(m.lat - (home.lat + 2700)) < 150
-                      and abs(m.relative_alt - 12000) < 800, timeout=60)
+        observer.wait(
+            "GLOBAL_POSITION_INT",
+            lambda m: abs(m.lat - (home.lat + 2700)) < 150 and abs(m.relative_alt - 12000) < 800,
+            timeout=60,
+        )
         send("rtl")
         out.expect("Mode RTL")
         # RTL climbs to RTL_ALT, returns, loiters, and lands within RTL (as ArduPilot)

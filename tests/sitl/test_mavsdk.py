@@ -29,6 +29,7 @@ async def _first(stream, cond, timeout: float):
         async for item in stream:
             if cond(item):
                 return item
+
     return await asyncio.wait_for(run(), timeout)
 
 
@@ -36,13 +37,15 @@ async def _fly(port: int) -> dict[str, object]:
     drone = mavsdk.System(port=free_tcp_port())
     await asyncio.wait_for(drone.connect(system_address=f"udpin://0.0.0.0:{port}"), 30)
     await _first(drone.core.connection_state(), lambda s: s.is_connected, 30)
-    health = await _first(drone.telemetry.health(), lambda h: h.is_global_position_ok
-                          and h.is_home_position_ok and h.is_armable, 40)
+    health = await _first(
+        drone.telemetry.health(),
+        lambda h: h.is_global_position_ok and h.is_home_position_ok and h.is_armable,
+        40,
+    )
     await drone.action.set_takeoff_altitude(8.0)
     await drone.action.arm()
     await drone.action.takeoff()
-    climbed = await _first(drone.telemetry.position(), lambda p: p.relative_altitude_m > 7.0,
-                           60)
+    climbed = await _first(drone.telemetry.position(), lambda p: p.relative_altitude_m > 7.0, 60)
     await drone.offboard.set_velocity_ned(VelocityNedYaw(0.0, 0.0, 0.0, 0.0))
     await drone.offboard.start()
     await drone.offboard.set_velocity_ned(VelocityNedYaw(3.0, 0.0, 0.0, 0.0))
@@ -58,9 +61,22 @@ def test_mavsdk_connects_reports_health_arms_takes_off_flies_offboard_and_lands(
     parm = tmp_path / "streams.parm"
     parm.write_text(SR_PARM)
     port = free_udp_port()
-    sitl = subprocess.Popen([*CHASECAM, "sitl", "--quiet", "--speedup", "2", "--params",
-                             str(parm), "--out", f"udpout:127.0.0.1:{port}"], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    sitl = subprocess.Popen(
+        [
+            *CHASECAM,
+            "sitl",
+            "--quiet",
+            "--speedup",
+            "2",
+            "--params",
+            str(parm),
+            "--out",
+            f"udpout:127.0.0.1:{port}",
+        ],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", FutureWarning)

@@ -31,12 +31,19 @@ def test_param_read_by_name_and_index_with_ardupilot_defaults(shared_sitl):
     assert m.param_value == 1000.0 and m.param_type == 4  # INT16, cm/s
     g.conn.mav.param_request_read_send(1, 1, b"", m.param_index)
     assert g.wait("PARAM_VALUE", lambda m2: m2.param_index == m.param_index).param_id == (
-        "WPNAV_SPEED")
-    for name, value in (("GUID_TIMEOUT", 3.0), ("FS_GCS_TIMEOUT", 5.0),
-                        ("FENCE_RADIUS", 300.0), ("FOLL_POS_P", 0.1), ("ANGLE_MAX", 3000)):
+        "WPNAV_SPEED"
+    )
+    for name, value in (
+        ("GUID_TIMEOUT", 3.0),
+        ("FS_GCS_TIMEOUT", 5.0),
+        ("FENCE_RADIUS", 300.0),
+        ("FOLL_POS_P", 0.1),
+        ("ANGLE_MAX", 3000),
+    ):
         g.conn.mav.param_request_read_send(1, 1, name.encode(), -1)
-        assert abs(g.wait("PARAM_VALUE", lambda m, n=name: m.param_id == n).param_value
-                   - value) < 1e-6
+        assert (
+            abs(g.wait("PARAM_VALUE", lambda m, n=name: m.param_id == n).param_value - value) < 1e-6
+        )
 
 
 def test_unknown_parameter_reads_and_sets_get_no_reply(shared_sitl):
@@ -51,8 +58,12 @@ def test_param_set_is_broadcast_with_index_65535_and_read_back(shared_sitl):
     m = g.param_set("RTL_ALT", 2000)
     assert m.param_value == 2000 and m.param_index == 65535
     g.conn.mav.param_request_read_send(1, 1, b"RTL_ALT", -1)
-    assert g.wait("PARAM_VALUE", lambda m: m.param_id == "RTL_ALT"
-                  and m.param_index != 65535).param_value == 2000
+    assert (
+        g.wait(
+            "PARAM_VALUE", lambda m: m.param_id == "RTL_ALT" and m.param_index != 65535
+        ).param_value
+        == 2000
+    )
 
 
 def test_mission_request_list_is_answered_with_count_zero_for_each_type(shared_sitl):
@@ -91,7 +102,8 @@ def test_with_signing_unsigned_packets_are_dropped_and_signed_ones_answered(tmp_
         assert g.command(511, 30, 100000) == 0
         assert g.wait("HEARTBEAT").get_signed()
         # signed with another key: dropped again
-        g.conn.setup_signing(os.urandom(32), sign_outgoing=True,
-                             allow_unsigned_callback=lambda *_: True)
+        g.conn.setup_signing(
+            os.urandom(32), sign_outgoing=True, allow_unsigned_callback=lambda *_: True
+        )
         g.conn.mav.command_long_send(1, 1, 511, 0, 33, 100000, 0, 0, 0, 0, 0)
         g.none_within("COMMAND_ACK", timeout=1.0)

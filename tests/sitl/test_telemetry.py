@@ -23,11 +23,14 @@ def test_set_message_interval_sets_the_rate_in_simulated_time(shared_sitl):
     assert _rate_hz(g, "ATTITUDE", 12) == pytest.approx(25.0, rel=0.15)
 
 
-@pytest.mark.parametrize("params, result", [
-    ((30, -2), DENIED),  # interval < -1
-    ((30, 1000, 1), DENIED),  # p3 != 0
-    ((9999, 1000), DENIED),  # unknown message id
-])
+@pytest.mark.parametrize(
+    "params, result",
+    [
+        ((30, -2), DENIED),  # interval < -1
+        ((30, 1000, 1), DENIED),  # p3 != 0
+        ((9999, 1000), DENIED),  # unknown message id
+    ],
+)
 def test_bad_set_message_interval_is_denied(shared_sitl, params, result):
     assert shared_sitl.gcs.command(511, *params) == result
 
@@ -79,7 +82,7 @@ def test_attitude_quaternion_is_in_no_group_but_comes_by_interval(shared_sitl):
     g.none_within("ATTITUDE_QUATERNION", timeout=0.5)
     assert g.command(511, 31, 100000) == ACCEPTED
     q = g.wait("ATTITUDE_QUATERNION")
-    assert math.isclose(q.q1 ** 2 + q.q2 ** 2 + q.q3 ** 2 + q.q4 ** 2, 1.0, abs_tol=1e-4)
+    assert math.isclose(q.q1**2 + q.q2**2 + q.q3**2 + q.q4**2, 1.0, abs_tol=1e-4)
 
 
 def test_units_of_position_home_and_gps_are_ardupilots(shared_sitl):

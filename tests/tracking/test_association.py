@@ -19,8 +19,7 @@ def test_pair_distances_equal_the_uncertainty_packages_dense_matrices_to_1e9():
     ti, oj = np.divmod(np.arange(35), 5)
     d2, bh = pair_distances(x, P, z, R, ti, oj)
     np.testing.assert_allclose(d2, mahalanobis_sq_matrix(x, P, z, R).ravel(), rtol=1e-9)
-    np.testing.assert_allclose(bh, bhattacharyya_matrix(x, P, z, R).ravel(), rtol=1e-9,
-                               atol=1e-12)
+    np.testing.assert_allclose(bh, bhattacharyya_matrix(x, P, z, R).ravel(), rtol=1e-9, atol=1e-12)
 
 
 def test_pre_gate_keeps_every_pair_that_passes_the_exact_gate():
@@ -62,4 +61,9 @@ def test_pd_mask_rejects_singular_non_finite_and_asymmetric_covariances():
     asym = np.eye(3) + np.array([[0, 0.5, 0], [0, 0, 0], [0, 0, 0]])
     neg = -np.eye(3)
     assert pd_mask(np.array([good, singular, nan, asym, neg])).tolist() == [
-        True, False, False, False, False]
+        True,
+        False,
+        False,
+        False,
+        False,
+    ]

@@ -20,8 +20,7 @@ def _hyps(steps, swap_at=None, offset=0.0):
 
 
 def test_a_recording_survives_the_round_trip_through_its_file(tmp_path):
-    steps = synthetic_recording(3, 20, np.random.default_rng(0), p_detect=0.7,
-                                clutter_per_step=1)
+    steps = synthetic_recording(3, 20, np.random.default_rng(0), p_detect=0.7, clutter_per_step=1)
     save(steps, tmp_path / "r.npz")
     back = load(tmp_path / "r.npz")
     assert len(back) == 20

@@ -16,8 +16,12 @@ def _step(trk, t, pts, boxes=None):
 
 def _two(trk, n=5):
     for k in range(n):
-        _step(trk, k / 10, [[0, 0, 0], [10, 0, 0]],
-              np.array([[100, 100, 20, 40], [300, 100, 20, 40]], float))
+        _step(
+            trk,
+            k / 10,
+            [[0, 0, 0], [10, 0, 0]],
+            np.array([[100, 100, 20, 40], [300, 100, 20, 40]], float),
+        )
 
 
 def test_the_operator_chooses_the_subject_by_track_id_and_an_unknown_id_is_refused():
@@ -42,6 +46,7 @@ def test_the_operator_chooses_the_subject_by_a_pixel_of_the_video():
 def test_the_subject_keeps_its_id_after_an_occlusion_beside_a_look_alike():
     rng = np.random.default_rng(4)
     trk = MultiTargetTracker(TrackerConfig(max_coast_s=1.0))
+
     def subj(t):
         return [1.5 * t, 0.0, -1.0]
 
@@ -61,8 +66,9 @@ def test_the_subject_keeps_its_id_after_an_occlusion_beside_a_look_alike():
 
 
 def test_a_new_track_near_the_lost_subjects_prediction_takes_over_its_id():
-    trk = MultiTargetTracker(TrackerConfig(accel_sigma_m_s2=0.3, gate_prob=0.99,
-                                           reid_gate_prob=0.9999999))
+    trk = MultiTargetTracker(
+        TrackerConfig(accel_sigma_m_s2=0.3, gate_prob=0.99, reid_gate_prob=0.9999999)
+    )
     for k in range(10):
         _step(trk, k / 10, [[k / 10, 0, -1]])
     sid = trk.subject.subject_id

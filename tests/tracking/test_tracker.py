@@ -59,8 +59,9 @@ def test_an_uncovered_track_coasts_then_is_deleted_after_max_coast():
 
 
 def test_a_track_whose_uncertainty_grows_past_the_bound_is_deleted():
-    trk = MultiTargetTracker(TrackerConfig(max_pos_sigma_m=2.0, max_coast_s=100.0,
-                                           auto_subject=False))
+    trk = MultiTargetTracker(
+        TrackerConfig(max_pos_sigma_m=2.0, max_coast_s=100.0, auto_subject=False)
+    )
     for k in range(5):
         _feed(trk, k / 10, [[0, 0, 0]])
     _feed(trk, 1.0, [])
@@ -124,8 +125,16 @@ def test_a_duplicate_young_track_is_fused_into_the_older_one():
 
 def test_step_on_messages_returns_six_state_tracks_with_full_covariance_for_ca_too():
     trk = MultiTargetTracker(TrackerConfig(motion_model="ca", accel_sigma_m_s2=0.5))
-    det = Detection(0.0, 0, np.array([10.0, 20]), np.eye(2), np.array([5.0, 10, 10, 20]), 1.0,
-                    "colour", np.array([1.0, 0, 0, 0, 0, 0, 0, 0]))
+    det = Detection(
+        0.0,
+        0,
+        np.array([10.0, 20]),
+        np.eye(2),
+        np.array([5.0, 10, 10, 20]),
+        1.0,
+        "colour",
+        np.array([1.0, 0, 0, 0, 0, 0, 0, 0]),
+    )
     for k in range(4):
         o = Observation(k / 10, np.array([k / 10, 0, -1]), R, "colour", det)
         ts = trk.step(ObservationSet(k / 10, (o,)))

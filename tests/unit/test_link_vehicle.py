@@ -118,3 +118,28 @@ def test_position_target_with_nan_altitude_makes_the_vehicle_hold():
     rig.vehicle.receive(msg.pack(mav))
     assert rig.received[-1].finite is False and rig.received[-1].pos_ned_m is None
     assert rig.vehicle.target.pos_ned_m is not None  # holding where it is
+
+
+def test_link_keeps_asking_for_a_stream_whose_request_was_lost():
+    rig = Rig()
+    parser = mavlink.MAVLink(None)
+    parser.robust_parsing = True
+
+    def is_gimbal_request(packet):
+        msgs = parser.parse_buffer(packet) or []
+        return any(m.get_type() == "COMMAND_LONG" and int(m.param1) == 285 for m in msgs)
+
+    # For the first 2 s every request for the gimbal stream is lost on the radio.
+    for _ in range(200):
+        rig.vehicle.step(0.01)
+        rig.clock.advance(0.01)
+        rig.link.receive(rig.vehicle.drain())
+        rig.link.tick(rig.clock.now_s())
+        rig.vehicle.receive(
+            b"".join(p for p in rig.link.drain_packets() if not is_gimbal_request(p))
+        )
+    assert 285 not in rig.vehicle.intervals_s
+    gimbal = []
+    rig.bus.subscribe(T.GIMBAL_STATE, gimbal.append)
+    rig.run(2.0)
+    assert 285 in rig.vehicle.intervals_s and gimbal

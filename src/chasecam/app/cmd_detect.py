@@ -62,26 +62,45 @@ def eval_scenario(name: str) -> Scenario:
     if name == "walk":
         return base
     if name == "run":
-        runner = replace(subj, speed_m_s=5.0, turn_max_deg=90.0, turn_interval_s=4.0,
-                         turn_rate_deg_s=120.0)
-        return replace(base, name="run", actors=[runner], vehicle=replace(
-            base.vehicle, params={**base.vehicle.params, "WPNAV_SPEED": 1000.0,
-                                  "WPNAV_ACCEL": 400.0}))
+        runner = replace(
+            subj, speed_m_s=5.0, turn_max_deg=90.0, turn_interval_s=4.0, turn_rate_deg_s=120.0
+        )
+        return replace(
+            base,
+            name="run",
+            actors=[runner],
+            vehicle=replace(
+                base.vehicle,
+                params={**base.vehicle.params, "WPNAV_SPEED": 1000.0, "WPNAV_ACCEL": 400.0},
+            ),
+        )
     if name == "crowd":
-        others = [ActorConfig(shirt=s, trousers=t, is_subject=False, start_n_m=n, start_e_m=e,
-                              heading_deg=h, speed_m_s=1.3)
-                  for s, t, n, e, h in (("red", "black", 12.0, 4.0, 40.0),
-                                        ("red", "blue", 18.0, -4.0, 20.0),
-                                        ("orange", "blue", 14.0, 6.0, 10.0),
-                                        ("yellow", "black", 20.0, 3.0, 60.0),
-                                        ("blue", "black", 11.0, -3.0, 30.0))]
+        others = [
+            ActorConfig(
+                shirt=s,
+                trousers=t,
+                is_subject=False,
+                start_n_m=n,
+                start_e_m=e,
+                heading_deg=h,
+                speed_m_s=1.3,
+            )
+            for s, t, n, e, h in (
+                ("red", "black", 12.0, 4.0, 40.0),
+                ("red", "blue", 18.0, -4.0, 20.0),
+                ("orange", "blue", 14.0, 6.0, 10.0),
+                ("yellow", "black", 20.0, 3.0, 60.0),
+                ("blue", "black", 11.0, -3.0, 30.0),
+            )
+        ]
         return replace(base, name="crowd", actors=[subj, *others])
     if name == "trees":
         return replace(base, name="trees")
     if name == "close":  # the walk; the video is taken through a 30° lens (zoom)
         return replace(base, name="close")
-    raise ConfigError(f"unknown evaluation scenario {name!r}; known: walk, run, crowd, "
-                      "trees, close")
+    raise ConfigError(
+        f"unknown evaluation scenario {name!r}; known: walk, run, crowd, trees, close"
+    )
 
 
 @dataclass
@@ -95,8 +114,9 @@ class Trees:
     trunk_w_m: float = 0.35
 
     @classmethod
-    def grid(cls, rng: np.random.Generator, spacing_m: float = 10.0, extent_m: float = 140.0
-             ) -> Trees:
+    def grid(
+        cls, rng: np.random.Generator, spacing_m: float = 10.0, extent_m: float = 140.0
+    ) -> Trees:
         """A grid of ``spacing_m`` with ±40 % jitter over ±``extent_m``."""
         g = np.arange(-extent_m, extent_m + 1e-9, spacing_m)
         nn, ee = np.meshgrid(g, g)
@@ -105,8 +125,9 @@ class Trees:
         return cls(pts)
 
 
-def _project(cam: PinholeCamera, R_CN: NDArray, t: NDArray, pts_ned: NDArray
-             ) -> tuple[NDArray, NDArray]:
+def _project(
+    cam: PinholeCamera, R_CN: NDArray, t: NDArray, pts_ned: NDArray
+) -> tuple[NDArray, NDArray]:
     pc = pts_ned @ R_CN.T + t
     px, front = cam.project(pc)
     return px, front & (pc[:, 2] > 0.3)
@@ -123,8 +144,13 @@ def _hull(cam: PinholeCamera, R_CN: NDArray, t: NDArray, actor: Any) -> NDArray 
 class Decorator:
     """Draws markers and trees into rendered frames and computes visible fractions."""
 
-    def __init__(self, sim: Simulation, markers: bool, trees: Trees | None,
-                 camera: PinholeCamera | None = None) -> None:
+    def __init__(
+        self,
+        sim: Simulation,
+        markers: bool,
+        trees: Trees | None,
+        camera: PinholeCamera | None = None,
+    ) -> None:
         self.sim = sim
         self.camera = camera or sim.camera
         self.markers = markers
@@ -170,8 +196,16 @@ class Decorator:
                 self._draw_marker(img, actors[i], i == subj, cam, R_CN, t, cam_pos)
         return fracs
 
-    def _draw_marker(self, img: NDArray, actor: Any, is_subject: bool, cam: PinholeCamera,
-                     R_CN: NDArray, t: NDArray, cam_pos: NDArray) -> None:
+    def _draw_marker(
+        self,
+        img: NDArray,
+        actor: Any,
+        is_subject: bool,
+        cam: PinholeCamera,
+        R_CN: NDArray,
+        t: NDArray,
+        cam_pos: NDArray,
+    ) -> None:
         h = actor.cfg.height_m
         zc = -0.655 * h
         half = MARKER_SIZE_M / 2 * (6 + 2) / 6  # black square plus a one-cell white border
@@ -185,10 +219,14 @@ class Decorator:
                 continue
             across = -right if normal @ fwd > 0 else right  # the viewer's right
             down = np.array([0.0, 0.0, 1.0])
-            quad = np.array([centre - across * half - down * half,
-                             centre + across * half - down * half,
-                             centre + across * half + down * half,
-                             centre - across * half + down * half])
+            quad = np.array(
+                [
+                    centre - across * half - down * half,
+                    centre + across * half - down * half,
+                    centre + across * half + down * half,
+                    centre - across * half + down * half,
+                ]
+            )
             px, front = _project(cam, R_CN, t, quad)
             if not front.all():
                 continue
@@ -198,14 +236,23 @@ class Decorator:
             Hh, Ww = img.shape[:2]
             warped = cv2.warpPerspective(mk, Hm, (Ww, Hh), flags=cv2.INTER_AREA)
             mask = cv2.warpPerspective(np.full_like(mk, 255), Hm, (Ww, Hh))
-            shade = 0.55 + 0.4 * max(0.0, float(normal @ (cam_pos - centre))
-                                     / float(np.linalg.norm(cam_pos - centre)))
+            shade = 0.55 + 0.4 * max(
+                0.0, float(normal @ (cam_pos - centre)) / float(np.linalg.norm(cam_pos - centre))
+            )
             val = (warped.astype(np.float32) * shade).astype(np.uint8)
             sel = mask > 127
             img[sel] = val[sel][:, None]
 
-    def _draw_trees(self, img: NDArray, occl: NDArray, cam: PinholeCamera, R_CN: NDArray,
-                    t: NDArray, cam_pos: NDArray, subj_dist_m: float) -> None:
+    def _draw_trees(
+        self,
+        img: NDArray,
+        occl: NDArray,
+        cam: PinholeCamera,
+        R_CN: NDArray,
+        t: NDArray,
+        cam_pos: NDArray,
+        subj_dist_m: float,
+    ) -> None:
         tr = self.trees
         assert tr is not None
         base = np.column_stack([tr.pos_ne_m, np.zeros(len(tr.pos_ne_m))])
@@ -220,16 +267,21 @@ class Decorator:
             if not front.all():
                 continue
             f = cam.fx_px * tr.trunk_w_m / float(np.linalg.norm(b - cam_pos))
-            quad = np.array([px[0] - [f / 2, 0], px[0] + [f / 2, 0], px[1] + [f / 2, 0],
-                             px[1] - [f / 2, 0]])
+            quad = np.array(
+                [px[0] - [f / 2, 0], px[0] + [f / 2, 0], px[1] + [f / 2, 0], px[1] - [f / 2, 0]]
+            )
             poly = np.round(quad).astype(np.int32)
             cv2.fillConvexPoly(img, poly, (30, 55, 85))
             cv2.fillConvexPoly(occl, poly, 255)
             c = b + [0, 0, -tr.canopy_z_m]
             sph = np.stack([np.cos(ang), np.sin(ang), np.zeros_like(ang)], 1)
-            pts = np.concatenate([c + tr.canopy_r_m * sph,
-                                  c + tr.canopy_r_m * sph[:, [0, 2, 1]],
-                                  c + tr.canopy_r_m * sph[:, [2, 0, 1]]])
+            pts = np.concatenate(
+                [
+                    c + tr.canopy_r_m * sph,
+                    c + tr.canopy_r_m * sph[:, [0, 2, 1]],
+                    c + tr.canopy_r_m * sph[:, [2, 0, 1]],
+                ]
+            )
             px, front = _project(cam, R_CN, t, pts)
             if not front.all():
                 continue
@@ -238,9 +290,17 @@ class Decorator:
             cv2.fillConvexPoly(occl, hull, 255)
 
 
-def render_eval_video(scenario: Scenario, seed: int, out_mp4: str | Path, start_s: float,
-                      end_s: float, markers: bool = True, trees: bool = False,
-                      stride: int = 1, video_hfov_deg: float | None = None) -> Path:
+def render_eval_video(
+    scenario: Scenario,
+    seed: int,
+    out_mp4: str | Path,
+    start_s: float,
+    end_s: float,
+    markers: bool = True,
+    trees: bool = False,
+    stride: int = 1,
+    video_hfov_deg: float | None = None,
+) -> Path:
     """Run a closed-loop chase and write frames from ``start_s`` to ``end_s`` to an MP4.
 
     The companion chases with its default colour detector; frames (decorated with markers
@@ -250,24 +310,28 @@ def render_eval_video(scenario: Scenario, seed: int, out_mp4: str | Path, start_
     (the companion still chases with the scenario's camera).
     """
     bus, clock = Bus(), SimClock()
-    sim = Simulation(scenario.home, scenario.actors, scenario.camera, scenario.vehicle, seed,
-                     bus)
-    comp = Companion(bus, clock, sim.camera, scenario.chase, scenario.envelope,
-                     scenario.ground, scenario.tracker)
+    sim = Simulation(scenario.home, scenario.actors, scenario.camera, scenario.vehicle, seed, bus)
+    comp = Companion(
+        bus, clock, sim.camera, scenario.chase, scenario.envelope, scenario.ground, scenario.tracker
+    )
     last: list[FrameTruth] = []
     bus.subscribe(T.TRUTH_FRAME, lambda ft: last.append(ft))
     tree_set = Trees.grid(np.random.default_rng(seed + 1000)) if trees else None
     deco = Decorator(sim, markers, tree_set)
     zoom = None
     if video_hfov_deg is not None:
-        zcam = PinholeCamera.from_hfov(scenario.camera.width_px, scenario.camera.height_px,
-                                       video_hfov_deg)
-        zoom = (Renderer(zcam, np.random.default_rng(seed + 2000), scenario.camera.noise_sigma),
-                Decorator(sim, markers, tree_set, zcam))
+        zcam = PinholeCamera.from_hfov(
+            scenario.camera.width_px, scenario.camera.height_px, video_hfov_deg
+        )
+        zoom = (
+            Renderer(zcam, np.random.default_rng(seed + 2000), scenario.camera.noise_sigma),
+            Decorator(sim, markers, tree_set, zcam),
+        )
     out = Path(out_mp4)
     cfg = scenario.camera
-    writer = cv2.VideoWriter(str(out), cv2.VideoWriter.fourcc(*"mp4v"), cfg.fps / stride,
-                             (cfg.width_px, cfg.height_px))
+    writer = cv2.VideoWriter(
+        str(out), cv2.VideoWriter.fourcc(*"mp4v"), cfg.fps / stride, (cfg.width_px, cfg.height_px)
+    )
     if not writer.isOpened():
         raise ConfigError(f"cannot write video {out}: cv2.VideoWriter (mp4v) did not open")
     records: list[dict[str, Any]] = []
@@ -304,17 +368,28 @@ def _zoom_view(sim: Simulation, renderer: Renderer) -> tuple[NDArray[np.uint8], 
     return renderer.render(s.pos_ned_m, R_NC, sim.world.actors)
 
 
-def _truth_record(k: int, ft: FrameTruth, sim: Simulation, fracs: list[float]
-                  ) -> dict[str, Any]:
+def _truth_record(k: int, ft: FrameTruth, sim: Simulation, fracs: list[float]) -> dict[str, Any]:
     actors = []
     for a, w, f in zip(ft.actors, sim.world.actors, fracs, strict=True):
         c = [round(float(v), 3) for v in a.centre_px] if a.in_front else None
-        actors.append({"id": a.actor_id, "kind": w.cfg.motion, "is_subject": a.is_subject,
-                       "centre_px": c, "in_image": a.in_image,
-                       "box_xywh_px": [round(float(v), 2) for v in a.box_xywh_px],
-                       "visible_fraction": round(f, 3)})
-    return {"frame": k, "stamp_s": round(ft.stamp_s, 4), "width_px": ft.width_px,
-            "height_px": ft.height_px, "actors": actors}
+        actors.append(
+            {
+                "id": a.actor_id,
+                "kind": w.cfg.motion,
+                "is_subject": a.is_subject,
+                "centre_px": c,
+                "in_image": a.in_image,
+                "box_xywh_px": [round(float(v), 2) for v in a.box_xywh_px],
+                "visible_fraction": round(f, 3),
+            }
+        )
+    return {
+        "frame": k,
+        "stamp_s": round(ft.stamp_s, 4),
+        "width_px": ft.width_px,
+        "height_px": ft.height_px,
+        "actors": actors,
+    }
 
 
 @dataclass
@@ -327,10 +402,17 @@ class DetectRun:
     metrics: dict[str, Any] | None
 
 
-def detect_source(uri: str, detector: str, truth: list[dict[str, Any]] | None = None,
-                  out_path: str | Path | None = None, box: list[float] | None = None,
-                  max_frames: int | None = None, min_visible: float = 0.8,
-                  log: Any = None, **detector_kw: Any) -> DetectRun:
+def detect_source(
+    uri: str,
+    detector: str,
+    truth: list[dict[str, Any]] | None = None,
+    out_path: str | Path | None = None,
+    box: list[float] | None = None,
+    max_frames: int | None = None,
+    min_visible: float = 0.8,
+    log: Any = None,
+    **detector_kw: Any,
+) -> DetectRun:
     """Run ``detector`` over the camera ``uri`` through the grabber; score it if ``truth``.
 
     Camera trouble is reported (one error line through ``log``, one Event) and ends the
@@ -389,13 +471,25 @@ def run_detect(args: argparse.Namespace) -> int:
     if args.max_frames is not None and args.max_frames < 1:
         raise ConfigError(f"--max-frames must be at least 1, got {args.max_frames}")
     try:
-        run = detect_source(args.camera, args.detector, truth, args.out, args.box,
-                            args.max_frames, args.min_visible, hfov_deg=args.hfov_deg,
-                            marker_ids=args.marker_id, marker_size_m=args.marker_size_m)
+        run = detect_source(
+            args.camera,
+            args.detector,
+            truth,
+            args.out,
+            args.box,
+            args.max_frames,
+            args.min_visible,
+            hfov_deg=args.hfov_deg,
+            marker_ids=args.marker_id,
+            marker_size_m=args.marker_size_m,
+        )
     except CameraError as exc:
         raise ConfigError(str(exc)) from exc
-    print(f"chasecam detect: {run.frames} frames from {args.camera!r} with {args.detector}, "
-          f"{run.dropped} dropped", file=sys.stderr)
+    print(
+        f"chasecam detect: {run.frames} frames from {args.camera!r} with {args.detector}, "
+        f"{run.dropped} dropped",
+        file=sys.stderr,
+    )
     if run.metrics is not None:
         print(json.dumps(run.metrics, indent=2))
         if args.json:
@@ -426,28 +520,57 @@ def _box(text: str) -> list[float]:
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``detect`` subcommand."""
     p = sub.add_parser(
-        "detect", help="run a detector over a camera, video file or stream",
+        "detect",
+        help="run a detector over a camera, video file or stream",
         description="Run one detector over any camera source and write its detections as "
         "JSONL. With --truth (a video's .truth.jsonl sidecar) print precision, recall and "
-        "localisation error of the subject.")
-    p.add_argument("--camera", required=True, metavar="URI",
-                   help="v4l2:/dev/video0, 0, clip.mp4, rtsp://host/stream, or "
-                   "'gst:PIPELINE ! appsink'")
-    p.add_argument("--detector", default="colour", choices=sorted(DETECTORS),
-                   help="detector to run (default: colour)")
+        "localisation error of the subject.",
+    )
+    p.add_argument(
+        "--camera",
+        required=True,
+        metavar="URI",
+        help="v4l2:/dev/video0, 0, clip.mp4, rtsp://host/stream, or 'gst:PIPELINE ! appsink'",
+    )
+    p.add_argument(
+        "--detector",
+        default="colour",
+        choices=sorted(DETECTORS),
+        help="detector to run (default: colour)",
+    )
     p.add_argument("--truth", metavar="FILE", help="truth sidecar JSONL to score against")
     p.add_argument("--out", metavar="FILE", help="write detections as JSONL to FILE")
     p.add_argument("--json", metavar="FILE", help="also write the scores as JSON to FILE")
-    p.add_argument("--box", type=_box, metavar="X,Y,W,H",
-                   help="operator's box around the subject in the first frame (seeds "
-                   "features and trackers; default: from --truth)")
-    p.add_argument("--hfov-deg", type=float, default=70.0,
-                   help="camera horizontal field of view for marker range (default: 70)")
-    p.add_argument("--marker-size-m", type=float, default=MARKER_SIZE_M,
-                   help=f"marker side, m (default: {MARKER_SIZE_M})")
-    p.add_argument("--marker-id", type=int, action="append",
-                   help=f"subject's marker id (repeatable; default: {SUBJECT_MARKER_ID})")
-    p.add_argument("--min-visible", type=float, default=0.8,
-                   help="visible fraction from which the subject counts for recall")
+    p.add_argument(
+        "--box",
+        type=_box,
+        metavar="X,Y,W,H",
+        help="operator's box around the subject in the first frame (seeds "
+        "features and trackers; default: from --truth)",
+    )
+    p.add_argument(
+        "--hfov-deg",
+        type=float,
+        default=70.0,
+        help="camera horizontal field of view for marker range (default: 70)",
+    )
+    p.add_argument(
+        "--marker-size-m",
+        type=float,
+        default=MARKER_SIZE_M,
+        help=f"marker side, m (default: {MARKER_SIZE_M})",
+    )
+    p.add_argument(
+        "--marker-id",
+        type=int,
+        action="append",
+        help=f"subject's marker id (repeatable; default: {SUBJECT_MARKER_ID})",
+    )
+    p.add_argument(
+        "--min-visible",
+        type=float,
+        default=0.8,
+        help="visible fraction from which the subject counts for recall",
+    )
     p.add_argument("--max-frames", type=int, default=None, help="stop after this many frames")
     p.set_defaults(func=run_detect)

@@ -41,18 +41,31 @@ def draw_truth(img: np.ndarray, ft: FrameTruth) -> np.ndarray:
             continue
         x, y, w, h = (float(v) for v in a.box_xywh_px)
         col = SUBJECT_BGR if a.is_subject else OTHER_BGR
-        cv2.rectangle(out, (int(x), int(y)), (int(math.ceil(x + w)), int(math.ceil(y + h))),
-                      col, 1)
+        cv2.rectangle(out, (int(x), int(y)), (int(math.ceil(x + w)), int(math.ceil(y + h))), col, 1)
         if a.in_image:
-            cv2.drawMarker(out, (int(round(a.centre_px[0])), int(round(a.centre_px[1]))), col,
-                           cv2.MARKER_CROSS, 8, 1)
-        cv2.putText(out, f"{a.actor_id} {a.kind} {a.visible_fraction:.2f}",
-                    (int(x), max(10, int(y) - 3)), cv2.FONT_HERSHEY_PLAIN, 0.8, col, 1)
+            cv2.drawMarker(
+                out,
+                (int(round(a.centre_px[0])), int(round(a.centre_px[1]))),
+                col,
+                cv2.MARKER_CROSS,
+                8,
+                1,
+            )
+        cv2.putText(
+            out,
+            f"{a.actor_id} {a.kind} {a.visible_fraction:.2f}",
+            (int(x), max(10, int(y) - 3)),
+            cv2.FONT_HERSHEY_PLAIN,
+            0.8,
+            col,
+            1,
+        )
     return out
 
 
-def closed_loop(scenario: Scenario, seed: int, duration_s: float
-                ) -> tuple[Simulation, Iterator[tuple[Frame, FrameTruth]]]:
+def closed_loop(
+    scenario: Scenario, seed: int, duration_s: float
+) -> tuple[Simulation, Iterator[tuple[Frame, FrameTruth]]]:
     """The simulation, and an iterator over its rendered frames and their truth.
 
     The drone is flown by the companion pipeline in lockstep, exactly as ``chasecam sim``
@@ -61,10 +74,18 @@ def closed_loop(scenario: Scenario, seed: int, duration_s: float
     """
     bus = Bus()
     clock = SimClock()
-    sim = Simulation(scenario.home, scenario.actors, scenario.camera, scenario.vehicle, seed,
-                     bus, world=scenario.world)
-    companion = Companion(bus, clock, sim.camera, scenario.chase, scenario.envelope,
-                          scenario.ground, scenario.tracker)
+    sim = Simulation(
+        scenario.home,
+        scenario.actors,
+        scenario.camera,
+        scenario.vehicle,
+        seed,
+        bus,
+        world=scenario.world,
+    )
+    companion = Companion(
+        bus, clock, sim.camera, scenario.chase, scenario.envelope, scenario.ground, scenario.tracker
+    )
     last: list[FrameTruth] = []
     bus.subscribe(T.TRUTH_FRAME, last.append)
 
@@ -98,8 +119,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
         if not Path(args.sdd_dir).is_dir():
             raise ConfigError(f"--sdd-dir {args.sdd_dir}: no such folder")
         sdd = dataclasses.replace(scenario.world.sdd, data_dir=args.sdd_dir)
-        scenario = dataclasses.replace(scenario,
-                                       world=dataclasses.replace(scenario.world, sdd=sdd))
+        scenario = dataclasses.replace(scenario, world=dataclasses.replace(scenario.world, sdd=sdd))
     seed = scenario.seed if args.seed is None else args.seed
     duration = scenario.duration_s if args.duration is None else args.duration
     if not (math.isfinite(duration) and duration > 0):
@@ -119,14 +139,20 @@ def _cmd_render(args: argparse.Namespace) -> int:
     writer = None
     if not still:
         fourcc = cv2.VideoWriter_fourcc(*("mp4v" if out.suffix.lower() == ".mp4" else "MJPG"))
-        writer = cv2.VideoWriter(str(out), fourcc, scenario.camera.fps,
-                                 (cam.width_px, cam.height_px))
+        writer = cv2.VideoWriter(
+            str(out), fourcc, scenario.camera.fps, (cam.width_px, cam.height_px)
+        )
         if not writer.isOpened():
             raise ConfigError(f"--out {out}: OpenCV cannot write this video format here")
     truth = TruthWriter(sidecar_path(out))
     frames = 0
-    bar = tqdm(total=round(duration), unit="sim s", disable=args.quiet, file=sys.stderr,
-               desc=f"render {scenario.name}")
+    bar = tqdm(
+        total=round(duration),
+        unit="sim s",
+        disable=args.quiet,
+        file=sys.stderr,
+        desc=f"render {scenario.name}",
+    )
     shown = 0
     try:
         for frame, ft in loop:
@@ -159,23 +185,46 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``render`` subcommand."""
     p = subparsers.add_parser(
-        "render", help="write the simulated camera's view of a scenario to a video",
+        "render",
+        help="write the simulated camera's view of a scenario to a video",
         description="Fly a scenario with the real closed loop and write what the drone's "
         "camera sees to FILE.mp4 (or one still to FILE.png), with the per-frame ground truth "
-        "in FILE.truth.jsonl beside it.")
-    p.add_argument("--scenario", default="walk",
-                   help="scenario name (see 'chasecam scenarios') or YAML path (default: walk)")
-    p.add_argument("--out", required=True, metavar="FILE",
-                   help="output video (.mp4, .avi) or still (.png)")
-    p.add_argument("--truth", action="store_true",
-                   help="draw the truth boxes, centres and visible fractions on the frames")
+        "in FILE.truth.jsonl beside it.",
+    )
+    p.add_argument(
+        "--scenario",
+        default="walk",
+        help="scenario name (see 'chasecam scenarios') or YAML path (default: walk)",
+    )
+    p.add_argument(
+        "--out", required=True, metavar="FILE", help="output video (.mp4, .avi) or still (.png)"
+    )
+    p.add_argument(
+        "--truth",
+        action="store_true",
+        help="draw the truth boxes, centres and visible fractions on the frames",
+    )
     p.add_argument("--seed", type=int, default=None, help="random seed (default: scenario's)")
-    p.add_argument("--duration", type=float, default=None, metavar="SECONDS",
-                   help="simulated seconds to render (default: the scenario's duration_s)")
-    p.add_argument("--still", type=float, default=None, metavar="SECONDS",
-                   help="with a .png output: the time of the still (default: mid-scenario)")
-    p.add_argument("--sdd-dir", default=None, metavar="DIR",
-                   help="Stanford Drone Dataset folder for the sdd-* scenarios (default: the "
-                   "scenario's world.sdd.data_dir, else ../shared/data/sdd beside the repo)")
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="simulated seconds to render (default: the scenario's duration_s)",
+    )
+    p.add_argument(
+        "--still",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="with a .png output: the time of the still (default: mid-scenario)",
+    )
+    p.add_argument(
+        "--sdd-dir",
+        default=None,
+        metavar="DIR",
+        help="Stanford Drone Dataset folder for the sdd-* scenarios (default: the "
+        "scenario's world.sdd.data_dir, else ../shared/data/sdd beside the repo)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     p.set_defaults(func=_cmd_render)

@@ -25,29 +25,65 @@ examples:
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``sitl`` subcommand."""
     p = subparsers.add_parser(
-        "sitl", help="run the simulated ArduPilot Copter as its own process (UDP/TCP MAVLink)",
+        "sitl",
+        help="run the simulated ArduPilot Copter as its own process (UDP/TCP MAVLink)",
         description="Run the built-in simulated vehicle, which behaves like ArduPilot Copter "
         "4.x on the wire, as a MAVLink server for ground stations and the companion.",
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", action="append", default=None, metavar="ENDPOINT",
-                   help="pymavlink connection string, may be repeated (default: "
-                   "udpout:127.0.0.1:14550)")
-    p.add_argument("--home", default=None, metavar="LAT,LON,ALT,HEADING",
-                   help="home position, degrees / metres AMSL / degrees (default: the "
-                   "scenario's home, else -35.363261,149.165230,584,353 as ArduPilot's SITL)")
-    p.add_argument("--speedup", type=float, default=1.0,
-                   help="simulated seconds per wall-clock second (default 1)")
-    p.add_argument("--params", metavar="FILE", default=None,
-                   help="ArduPilot .parm file (NAME VALUE per line) applied at boot")
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--out",
+        action="append",
+        default=None,
+        metavar="ENDPOINT",
+        help="pymavlink connection string, may be repeated (default: udpout:127.0.0.1:14550)",
+    )
+    p.add_argument(
+        "--home",
+        default=None,
+        metavar="LAT,LON,ALT,HEADING",
+        help="home position, degrees / metres AMSL / degrees (default: the "
+        "scenario's home, else -35.363261,149.165230,584,353 as ArduPilot's SITL)",
+    )
+    p.add_argument(
+        "--speedup",
+        type=float,
+        default=1.0,
+        help="simulated seconds per wall-clock second (default 1)",
+    )
+    p.add_argument(
+        "--params",
+        metavar="FILE",
+        default=None,
+        help="ArduPilot .parm file (NAME VALUE per line) applied at boot",
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--scenario", default=None,
-                   help="fly in this scenario's home with its vehicle parameters and faults")
-    p.add_argument("--radio-loss", type=float, default=None, metavar="PCT",
-                   help="simulated radio: percentage of packets lost each way")
-    p.add_argument("--radio-outage", default=None, metavar="START-END[,START-END]",
-                   help="simulated radio: windows of simulated seconds with no link")
-    p.add_argument("--duration", type=float, default=None, metavar="SECONDS",
-                   help="stop after this many simulated seconds (default: run until killed)")
+    p.add_argument(
+        "--scenario",
+        default=None,
+        help="fly in this scenario's home with its vehicle parameters and faults",
+    )
+    p.add_argument(
+        "--radio-loss",
+        type=float,
+        default=None,
+        metavar="PCT",
+        help="simulated radio: percentage of packets lost each way",
+    )
+    p.add_argument(
+        "--radio-outage",
+        default=None,
+        metavar="START-END[,START-END]",
+        help="simulated radio: windows of simulated seconds with no link",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="stop after this many simulated seconds (default: run until killed)",
+    )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=run)
 
@@ -86,10 +122,16 @@ def run(args: argparse.Namespace) -> int:
             outages = sitl.parse_outages(args.radio_outage)
         if args.duration is not None and not args.duration > 0:
             raise ConfigError(f"--duration must be positive, got {args.duration}")
-        cfg = sitl.SitlConfig(outs=args.out or ["udpout:127.0.0.1:14550"], home=home,
-                              seed=args.seed, speedup=args.speedup, params=params,
-                              radio_loss_pct=loss, radio_outages_s=outages,
-                              duration_s=args.duration)
+        cfg = sitl.SitlConfig(
+            outs=args.out or ["udpout:127.0.0.1:14550"],
+            home=home,
+            seed=args.seed,
+            speedup=args.speedup,
+            params=params,
+            radio_loss_pct=loss,
+            radio_outages_s=outages,
+            duration_s=args.duration,
+        )
         sim = sitl.Sitl(cfg)
     except (ValueError, KeyError) as exc:
         raise ConfigError(str(exc).strip("'\"")) from exc
@@ -100,9 +142,12 @@ def run(args: argparse.Namespace) -> int:
 
     signal.signal(signal.SIGTERM, _stop)
     if not args.quiet:
-        print(f"chasecam sitl: ArduCopter-compatible vehicle at {home.lat_deg:.6f},"
-              f"{home.lon_deg:.6f} alt {home.alt_amsl_m:.1f} m, speedup {args.speedup:g}, "
-              f"endpoints {', '.join(cfg.outs)}", flush=True)
+        print(
+            f"chasecam sitl: ArduCopter-compatible vehicle at {home.lat_deg:.6f},"
+            f"{home.lon_deg:.6f} alt {home.alt_amsl_m:.1f} m, speedup {args.speedup:g}, "
+            f"endpoints {', '.join(cfg.outs)}",
+            flush=True,
+        )
 
     def show(v: object) -> None:
         if args.quiet:
@@ -111,8 +156,11 @@ def run(args: argparse.Namespace) -> int:
 
         assert isinstance(v, SimVehicle)
         s = v.body.state
-        print(f"t={v.t_s:7.1f}s mode {v.mode:2d} {'ARMED' if v.armed else 'disarmed':8s} "
-              f"alt {-s.pos_ned_m[2]:6.1f} m  batt {v.battery_v:5.2f} V", flush=True)
+        print(
+            f"t={v.t_s:7.1f}s mode {v.mode:2d} {'ARMED' if v.armed else 'disarmed':8s} "
+            f"alt {-s.pos_ned_m[2]:6.1f} m  batt {v.battery_v:5.2f} V",
+            flush=True,
+        )
 
     try:
         sim.run(on_tick=show if sys.stdout.isatty() else None, should_stop=lambda: stop["now"])

@@ -102,15 +102,20 @@ class Companion:
         self.bus.publish(T.TRACKS, tracks)
         self.pipeline_ms.append((time.perf_counter() - t0) * 1e3)
 
-    def select_subject(self, track_id: int | None = None,
-                       pixel_xy: tuple[float, float] | None = None) -> int | None:
+    def select_subject(
+        self, track_id: int | None = None, pixel_xy: tuple[float, float] | None = None
+    ) -> int | None:
         """The operator chooses the subject by track id or by a pixel of the last frame.
 
         Returns the chosen track id, or None (the reason goes out as an Event).
         """
         chosen, text = self.tracker.select_subject(track_id, pixel_xy)
-        self.bus.publish(T.EVENT, Event(self.clock.now_s(), "operator", text,
-                                        "info" if chosen is not None else "warning"))
+        self.bus.publish(
+            T.EVENT,
+            Event(
+                self.clock.now_s(), "operator", text, "info" if chosen is not None else "warning"
+            ),
+        )
         return chosen
 
     def _control(self, now_s: float) -> None:

@@ -12,6 +12,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+
 from chasecam.app.companion import Companion
 from chasecam.app.scenario import Scenario
 from chasecam.bench import Metrics, Scorer
@@ -20,6 +22,9 @@ from chasecam.clock import SimClock
 from chasecam.msgs import SupervisorState
 from chasecam.msgs import topics as T
 from chasecam.sim.lockstep import Simulation
+from chasecam.sim.sitl import Radio
+
+RADIO_STREAM = 0x5AD10
 
 
 @dataclass
@@ -49,8 +54,15 @@ def run(
     duration = scenario.duration_s if duration_s is None else duration_s
     bus = Bus()
     clock = SimClock()
-    sim = Simulation(scenario.home, scenario.actors, scenario.camera, scenario.vehicle, seed, bus,
-                     world=scenario.world)
+    sim = Simulation(
+        scenario.home,
+        scenario.actors,
+        scenario.camera,
+        scenario.vehicle,
+        seed,
+        bus,
+        world=scenario.world,
+    )
     scorer = Scorer(
         bus,
         scenario.chase,
@@ -67,16 +79,31 @@ def run(
     bus.subscribe(T.SUPERVISOR, sup.append)
     vehicle = sim.vehicle
     link = companion.link
+    vc = scenario.vehicle
+    radio = None
+    if vc.radio_loss_pct > 0 or vc.radio_outages_s:
+        # The simulated radio between them loses whole packets, each way (own random stream).
+        radio = Radio(
+            vc.radio_loss_pct,
+            tuple(vc.radio_outages_s),
+            np.random.default_rng(np.random.SeedSequence([seed, RADIO_STREAM])),
+        )
     next_status = 0.0
     wall0 = time.perf_counter()
     while sim.t_s < duration - 1e-9:
         frame_due = sim.step()
         clock.set(sim.t_s)
-        link.receive(vehicle.drain())
+        if radio is None:
+            link.receive(vehicle.drain())
+        else:
+            link.receive(b"".join(p for p in vehicle.drain_packets() if radio.passes(sim.t_s)))
         if frame_due:
             bus.publish(T.FRAME, sim.render())
         companion.scheduler.run_due(clock.now_s())
-        vehicle.receive(link.drain())
+        if radio is None:
+            vehicle.receive(link.drain())
+        else:
+            vehicle.receive(b"".join(p for p in link.drain_packets() if radio.passes(sim.t_s)))
         if on_status is not None and sim.t_s >= next_status:
             next_status += status_period_s
             pct = 100.0 * scorer.in_frame / scorer.scored_frames if scorer.scored_frames else 0.0

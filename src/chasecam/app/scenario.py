@@ -66,13 +66,29 @@ class Scenario:
                 f"actors: exactly one actor must have is_subject: true, found {len(subjects)}"
             )
         if not 60.0 <= self.duration_s <= 180.0 and self.name in LIBRARY:
-            raise ConfigError(f"duration_s: library scenario {self.name!r} must last 60–180 s, "
-                              f"got {self.duration_s}")
+            raise ConfigError(
+                f"duration_s: library scenario {self.name!r} must last 60–180 s, "
+                f"got {self.duration_s}"
+            )
 
 
 # The scenario library (scenarios/*.yaml); each must last 60–180 s.
-LIBRARY = ("walk", "run", "bike", "ski", "crowd", "trees", "beacon-glitch", "drone-glitch",
-           "gusts", "lossy", "fence", "car", "sdd-roundabout", "sdd-gates")
+LIBRARY = (
+    "walk",
+    "run",
+    "bike",
+    "ski",
+    "crowd",
+    "trees",
+    "beacon-glitch",
+    "drone-glitch",
+    "gusts",
+    "lossy",
+    "fence",
+    "car",
+    "sdd-roundabout",
+    "sdd-gates",
+)
 
 
 def scenario_dirs() -> list[Path]:

@@ -89,14 +89,22 @@ def write_truth(path: str | Path, records: list[dict[str, Any]]) -> None:
 
 def detection_record(ds: DetectionSet) -> dict[str, Any]:
     """A DetectionSet as a JSON-able dict (the ``chasecam detect --out`` line format)."""
+
     def one(d: Detection) -> dict[str, Any]:
-        return {"centre_px": [round(float(v), 3) for v in d.centre_px],
-                "cov_px2": [[round(float(v), 4) for v in row] for row in d.cov_px2],
-                "box_xywh_px": [round(float(v), 2) for v in d.box_xywh_px],
-                "score": round(float(d.score), 4), "detector": d.detector,
-                "descriptor": [round(float(v), 4) for v in d.descriptor]}
-    return {"frame": ds.frame_seq, "stamp_s": round(ds.stamp_s, 4),
-            "detections": [one(d) for d in ds.detections]}
+        return {
+            "centre_px": [round(float(v), 3) for v in d.centre_px],
+            "cov_px2": [[round(float(v), 4) for v in row] for row in d.cov_px2],
+            "box_xywh_px": [round(float(v), 2) for v in d.box_xywh_px],
+            "score": round(float(d.score), 4),
+            "detector": d.detector,
+            "descriptor": [round(float(v), 4) for v in d.descriptor],
+        }
+
+    return {
+        "frame": ds.frame_seq,
+        "stamp_s": round(ds.stamp_s, 4),
+        "detections": [one(d) for d in ds.detections],
+    }
 
 
 def subject_of(rec: dict[str, Any]) -> dict[str, Any] | None:
@@ -164,8 +172,9 @@ class DetectionScorer:
     def __post_init__(self) -> None:
         self._m = DetectionMetrics(self.detector)
 
-    def add(self, truth: dict[str, Any], dets: DetectionSet, cost_ms: float | None = None
-            ) -> bool | None:
+    def add(
+        self, truth: dict[str, Any], dets: DetectionSet, cost_ms: float | None = None
+    ) -> bool | None:
         """Score one frame; returns whether the claim was correct (None: no claim)."""
         m = self._m
         m.frames += 1
@@ -206,15 +215,17 @@ class DetectionScorer:
     def metrics(self) -> DetectionMetrics:
         """The scores so far."""
         m = self._m
+
         def ratio(a: int, b: int) -> float:
             return round(a / b, 4) if b else math.nan
+
         m.precision = ratio(m.correct, m.claims)
         m.recall_visible = ratio(m.visible_correct, m.visible_frames)
         m.recall_any = ratio(m.any_visible_correct, m.any_visible_frames)
         if self._err:
             err = np.array(self._err)
             m.loc_err_median_px = round(float(np.median(err)), 3)
-            m.loc_err_rms_px = round(float(np.sqrt(np.mean(err ** 2))), 3)
+            m.loc_err_rms_px = round(float(np.sqrt(np.mean(err**2))), 3)
             m.nees = round(float(np.mean(self._nees)), 3)
             m.nees_median = round(float(np.median(self._nees)), 3)
         if self._ms:

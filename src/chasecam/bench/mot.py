@@ -49,12 +49,18 @@ class Hypotheses:
     @staticmethod
     def from_track_set(ts: TrackSet, keep_ids: set[int] | None = None) -> Hypotheses:
         """The non-tentative tracks of ``ts`` (only those in ``keep_ids`` if given)."""
-        tr = [t for t in ts.tracks if t.status != "tentative"
-              and (keep_ids is None or t.track_id in keep_ids)]
+        tr = [
+            t
+            for t in ts.tracks
+            if t.status != "tentative" and (keep_ids is None or t.track_id in keep_ids)
+        ]
         subj = next((t.track_id for t in tr if t.is_subject), None)
-        return Hypotheses(np.array([t.track_id for t in tr], dtype=np.int64),
-                          np.array([t.state for t in tr]).reshape(-1, 6),
-                          np.array([t.cov for t in tr]).reshape(-1, 6, 6), subj)
+        return Hypotheses(
+            np.array([t.track_id for t in tr], dtype=np.int64),
+            np.array([t.state for t in tr]).reshape(-1, 6),
+            np.array([t.cov for t in tr]).reshape(-1, 6, 6),
+            subj,
+        )
 
 
 @dataclass(frozen=True)
@@ -75,8 +81,13 @@ class MotResult:
     detection_recall: float
 
 
-def evaluate(steps: list[RecordedStep], hyps: list[Hypotheses], max_dist_m: float = 2.0,
-             truth_up_offset_m: float = 0.0, start_s: float = 0.0) -> MotResult:
+def evaluate(
+    steps: list[RecordedStep],
+    hyps: list[Hypotheses],
+    max_dist_m: float = 2.0,
+    truth_up_offset_m: float = 0.0,
+    start_s: float = 0.0,
+) -> MotResult:
     """MOT metrics of ``hyps`` (one per step) against the steps' truth.
 
     ``truth_up_offset_m`` raises the true point for the subject's NEES and RMSE: the
@@ -124,15 +135,19 @@ def evaluate(steps: list[RecordedStep], hyps: list[Hypotheses], max_dist_m: floa
     subj_id = steps[0].subject_id if steps else -1
     subj_sw = int(((ev["Type"] == "SWITCH") & (ev["OId"] == subj_id)).sum())
     return MotResult(
-        frames=int(summ["num_frames"].iloc[0]), mota=float(summ["mota"].iloc[0]),
-        idf1=float(summ["idf1"].iloc[0]), id_switches=int(summ["num_switches"].iloc[0]),
-        subject_id_switches=subj_sw, subject_frames=subj_frames,
+        frames=int(summ["num_frames"].iloc[0]),
+        mota=float(summ["mota"].iloc[0]),
+        idf1=float(summ["idf1"].iloc[0]),
+        id_switches=int(summ["num_switches"].iloc[0]),
+        subject_id_switches=subj_sw,
+        subject_frames=subj_frames,
         subject_flag_correct_pct=100.0 * subj_hits / subj_frames if subj_frames else 0.0,
         subject_distinct_ids=len(set(flagged_ids)),
         subject_nees_mean=float(np.mean(nees_vals)) if nees_vals else float("nan"),
         subject_vel_rmse_m_s=float(np.sqrt(np.mean(vel_err))) if vel_err else float("nan"),
         subject_pos_rmse_m=float(np.sqrt(np.mean(pos_err))) if pos_err else float("nan"),
-        detection_recall=n_gt_seen / n_gt if n_gt else float("nan"))
+        detection_recall=n_gt_seen / n_gt if n_gt else float("nan"),
+    )
 
 
 def _sq_dist_ne(gt: FloatArray, hyp: FloatArray, max_d2: float) -> FloatArray:
@@ -169,8 +184,13 @@ class RunCapture:
     image), not a report of one. ``hyps_all`` keeps every confirmed and coasting track.
     """
 
-    def __init__(self, bus: Bus, select: Callable[..., int | None] | None = None,
-                 tracker: Any = None, report_coast_s: float = 0.5) -> None:
+    def __init__(
+        self,
+        bus: Bus,
+        select: Callable[..., int | None] | None = None,
+        tracker: Any = None,
+        report_coast_s: float = 0.5,
+    ) -> None:
         from .recorder import Recorder
 
         self.recorder = Recorder(bus)
@@ -202,26 +222,33 @@ class RunCapture:
             return
         subj = next((a for a in self._frame.actors if a.is_subject and a.in_image), None)
         if subj is not None:
-            self.chosen = self.select(pixel_xy=(float(subj.centre_px[0]),
-                                                float(subj.centre_px[1])))
+            self.chosen = self.select(pixel_xy=(float(subj.centre_px[0]), float(subj.centre_px[1])))
 
-    def result(self, max_dist_m: float = 2.0, truth_up_offset_m: float = 0.0,
-               start_s: float = 0.0) -> MotResult:
+    def result(
+        self, max_dist_m: float = 2.0, truth_up_offset_m: float = 0.0, start_s: float = 0.0
+    ) -> MotResult:
         """MOT metrics of the captured run (arguments as :func:`evaluate`)."""
         n = min(len(self.hyps), len(self.recorder.steps))
-        return evaluate(self.recorder.steps[:n], self.hyps[:n], max_dist_m, truth_up_offset_m,
-                        start_s)
+        return evaluate(
+            self.recorder.steps[:n], self.hyps[:n], max_dist_m, truth_up_offset_m, start_s
+        )
 
-    def result_all(self, max_dist_m: float = 2.0, truth_up_offset_m: float = 0.0,
-                   start_s: float = 0.0) -> MotResult:
+    def result_all(
+        self, max_dist_m: float = 2.0, truth_up_offset_m: float = 0.0, start_s: float = 0.0
+    ) -> MotResult:
         """As :meth:`result`, scoring every confirmed and coasting track."""
         n = min(len(self.hyps_all), len(self.recorder.steps))
-        return evaluate(self.recorder.steps[:n], self.hyps_all[:n], max_dist_m,
-                        truth_up_offset_m, start_s)
+        return evaluate(
+            self.recorder.steps[:n], self.hyps_all[:n], max_dist_m, truth_up_offset_m, start_s
+        )
 
 
-def crossing_lookalikes(subject: ActorConfig, cross_times_s: tuple[float, ...],
-                        rng: np.random.Generator, shirt: str = "red") -> list[ActorConfig]:
+def crossing_lookalikes(
+    subject: ActorConfig,
+    cross_times_s: tuple[float, ...],
+    rng: np.random.Generator,
+    shirt: str = "red",
+) -> list[ActorConfig]:
     """Straight-walking look-alikes that cross the subject's nominal path at the given times.
 
     The subject's nominal path is its start point and initial heading at its speed; each
@@ -237,8 +264,18 @@ def crossing_lookalikes(subject: ActorConfig, cross_times_s: tuple[float, ...],
         ang = h + np.radians(rng.uniform(60, 120)) * rng.choice([-1.0, 1.0])
         v = float(rng.uniform(1.0, 2.0))
         s0 = p - v * tc * np.array([np.cos(ang), np.sin(ang)])
-        out.append(ActorConfig(
-            speed_m_s=v, turn_interval_s=600.0, turn_max_deg=0.0, start_n_m=float(s0[0]),
-            start_e_m=float(s0[1]), heading_deg=float(np.degrees(ang)), shirt=shirt,
-            trousers=subject.trousers, roam_radius_m=5000.0, is_subject=False))
+        out.append(
+            ActorConfig(
+                speed_m_s=v,
+                turn_interval_s=600.0,
+                turn_max_deg=0.0,
+                start_n_m=float(s0[0]),
+                start_e_m=float(s0[1]),
+                heading_deg=float(np.degrees(ang)),
+                shirt=shirt,
+                trousers=subject.trousers,
+                roam_radius_m=5000.0,
+                is_subject=False,
+            )
+        )
     return out

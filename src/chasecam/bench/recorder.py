@@ -90,21 +90,30 @@ class Recorder:
                     desc[i] = o.detection.descriptor
         actors = self._world.actors
         subject = next((a.actor_id for a in actors if a.is_subject), -1)
-        self.steps.append(RecordedStep(
-            obs.stamp_s, z, R, desc, box,
-            np.array([a.actor_id for a in actors], dtype=np.int64),
-            np.array([a.centre_ned_m for a in actors]).reshape(-1, 3),
-            np.array([a.vel_ned_m_s for a in actors]).reshape(-1, 3),
-            np.array([self._visible.get(a.actor_id, False) for a in actors], dtype=bool),
-            subject))
+        self.steps.append(
+            RecordedStep(
+                obs.stamp_s,
+                z,
+                R,
+                desc,
+                box,
+                np.array([a.actor_id for a in actors], dtype=np.int64),
+                np.array([a.centre_ned_m for a in actors]).reshape(-1, 3),
+                np.array([a.vel_ned_m_s for a in actors]).reshape(-1, 3),
+                np.array([self._visible.get(a.actor_id, False) for a in actors], dtype=bool),
+                subject,
+            )
+        )
 
 
 def save(steps: list[RecordedStep], path: str | Path) -> None:
     """Write ``steps`` to ``path`` (.npz)."""
+
     def ragged(name: str) -> tuple[NDArray[np.int64], FloatArray]:
         parts = [getattr(s, name) for s in steps]
         off = np.cumsum([0] + [len(p) for p in parts]).astype(np.int64)
         return off, (np.concatenate(parts) if parts else np.zeros(0))
+
     out: dict[str, NDArray[np.generic]] = {
         "stamp_s": np.array([s.stamp_s for s in steps]),
         "subject_id": np.array([s.subject_id for s in steps], dtype=np.int64),
@@ -134,19 +143,33 @@ def load(path: str | Path) -> list[RecordedStep]:
     steps = []
     for i, t in enumerate(d["stamp_s"]):
         a, b, c, e = oo[i], oo[i + 1], to[i], to[i + 1]
-        steps.append(RecordedStep(
-            float(t), d["z_m"][a:b].reshape(-1, 3), d["R_m2"][a:b].reshape(-1, 3, 3),
-            d["desc"][a:b].reshape(-1, DESC_DIM), d["box_px"][a:b].reshape(-1, 4),
-            d["truth_ids"][c:e], d["truth_pos_m"][c:e].reshape(-1, 3),
-            d["truth_vel_m_s"][c:e].reshape(-1, 3), d["truth_visible"][c:e].astype(bool),
-            int(d["subject_id"][i])))
+        steps.append(
+            RecordedStep(
+                float(t),
+                d["z_m"][a:b].reshape(-1, 3),
+                d["R_m2"][a:b].reshape(-1, 3, 3),
+                d["desc"][a:b].reshape(-1, DESC_DIM),
+                d["box_px"][a:b].reshape(-1, 4),
+                d["truth_ids"][c:e],
+                d["truth_pos_m"][c:e].reshape(-1, 3),
+                d["truth_vel_m_s"][c:e].reshape(-1, 3),
+                d["truth_visible"][c:e].astype(bool),
+                int(d["subject_id"][i]),
+            )
+        )
     return steps
 
 
-def synthetic_recording(n_targets: int, n_steps: int, rng: np.random.Generator,
-                        rate_hz: float = 10.0, sigma_m: float = 0.3, p_detect: float = 1.0,
-                        clutter_per_step: int = 0, spacing_m: float = 6.0,
-                        ) -> list[RecordedStep]:
+def synthetic_recording(
+    n_targets: int,
+    n_steps: int,
+    rng: np.random.Generator,
+    rate_hz: float = 10.0,
+    sigma_m: float = 0.3,
+    p_detect: float = 1.0,
+    clutter_per_step: int = 0,
+    spacing_m: float = 6.0,
+) -> list[RecordedStep]:
     """Walkers of the simulator observed directly with Gaussian position noise.
 
     ``n_targets`` walkers start on a grid ``spacing_m`` apart with random headings;
@@ -156,10 +179,16 @@ def synthetic_recording(n_targets: int, n_steps: int, rng: np.random.Generator,
     side = int(np.ceil(np.sqrt(n_targets)))
     actors = []
     for k in range(n_targets):
-        actors.append(ActorConfig(
-            start_n_m=spacing_m * (k // side), start_e_m=spacing_m * (k % side),
-            heading_deg=float(rng.uniform(-180, 180)), speed_m_s=float(rng.uniform(0.8, 2.0)),
-            is_subject=(k == 0), roam_radius_m=5000.0))
+        actors.append(
+            ActorConfig(
+                start_n_m=spacing_m * (k // side),
+                start_e_m=spacing_m * (k % side),
+                heading_deg=float(rng.uniform(-180, 180)),
+                speed_m_s=float(rng.uniform(0.8, 2.0)),
+                is_subject=(k == 0),
+                roam_radius_m=5000.0,
+            )
+        )
     world = World(actors, rng)
     dt = 1.0 / rate_hz
     R = np.eye(3) * sigma_m**2
@@ -172,14 +201,27 @@ def synthetic_recording(n_targets: int, n_steps: int, rng: np.random.Generator,
         det = rng.random(n_targets) < p_detect
         z = pos[det] + rng.normal(0.0, sigma_m, (int(det.sum()), 3))
         if clutter_per_step:
-            cl = np.column_stack([rng.uniform(-5, extent + 5, (clutter_per_step, 2)),
-                                  np.full(clutter_per_step, pos[0, 2])])
+            cl = np.column_stack(
+                [
+                    rng.uniform(-5, extent + 5, (clutter_per_step, 2)),
+                    np.full(clutter_per_step, pos[0, 2]),
+                ]
+            )
             z = np.vstack([z, cl])
         z = z[rng.permutation(len(z))]
         m = len(z)
-        steps.append(RecordedStep(
-            (i + 1) * dt, z, np.broadcast_to(R, (m, 3, 3)).copy(),
-            np.full((m, DESC_DIM), np.nan), np.full((m, 4), np.nan),
-            np.array([a.actor_id for a in truth], dtype=np.int64), pos,
-            np.array([a.vel_ned_m_s for a in truth]), np.ones(n_targets, dtype=bool), 1))
+        steps.append(
+            RecordedStep(
+                (i + 1) * dt,
+                z,
+                np.broadcast_to(R, (m, 3, 3)).copy(),
+                np.full((m, DESC_DIM), np.nan),
+                np.full((m, 4), np.nan),
+                np.array([a.actor_id for a in truth], dtype=np.int64),
+                pos,
+                np.array([a.vel_ned_m_s for a in truth]),
+                np.ones(n_targets, dtype=bool),
+                1,
+            )
+        )
     return steps

@@ -52,11 +52,13 @@ GIMBAL_SIGMA_RAD = math.radians(1.0)
 
 
 class _Sink:
+    """File-like object pymavlink writes into: one packet per write."""
+
     def __init__(self) -> None:
-        self.buf = bytearray()
+        self.packets: list[bytes] = []
 
     def write(self, data: bytes) -> None:
-        self.buf.extend(data)
+        self.packets.append(bytes(data))
 
 
 @dataclass
@@ -118,8 +120,12 @@ class MavLinkCore:
     # ------------------------------------------------------------- bytes
     def drain(self) -> bytes:
         """Bytes to send to the flight controller since the last call."""
-        out = bytes(self._sink.buf)
-        self._sink.buf.clear()
+        return b"".join(self.drain_packets())
+
+    def drain_packets(self) -> list[bytes]:
+        """The same, one MAVLink packet per item (for links that lose whole packets)."""
+        out = self._sink.packets
+        self._sink.packets = []
         return out
 
     def receive(self, data: bytes) -> None:
@@ -154,12 +160,12 @@ class MavLinkCore:
             self._next_hb_s = now_s + 1.0
         if self.heartbeat_seen_s is None:
             return
-        if now_s >= self._stream_next_s and len(self._streams_ok) < len(STREAMS):
-            for mid, interval in STREAMS:
-                if mid not in self._streams_ok:
-                    self._command_long(
-                        mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [mid, interval * 1e6, 0, 0, 0, 0, 0]
-                    )
+        missing = [(m, i) for m, i in STREAMS if m not in self._streams_ok]
+        if now_s >= self._stream_next_s and missing:
+            for mid, interval in missing:
+                self._command_long(
+                    mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [mid, interval * 1e6, 0, 0, 0, 0, 0]
+                )
             self._stream_next_s = now_s + RETRY_S
         if self.home is None and now_s >= self._home_next_s:
             self._command_long(

@@ -10,7 +10,19 @@ from chasecam.perception.sources import CameraError, CameraSource, SimSource, op
 from chasecam.perception.trackers import OpenCvTracker, ReseededTracker
 
 __all__ = [
-    "CameraError", "CameraNode", "CameraSource", "ColourBlobDetector", "Detector",
-    "FeatureDetector", "FiducialDetector", "Grabber", "HsvRange", "OpenCvTracker",
-    "ReseededTracker", "RoiSearch", "SimSource", "learn_hsv", "open_source",
+    "CameraError",
+    "CameraNode",
+    "CameraSource",
+    "ColourBlobDetector",
+    "Detector",
+    "FeatureDetector",
+    "FiducialDetector",
+    "Grabber",
+    "HsvRange",
+    "OpenCvTracker",
+    "ReseededTracker",
+    "RoiSearch",
+    "SimSource",
+    "learn_hsv",
+    "open_source",
 ]

@@ -46,8 +46,14 @@ class HsvRange:
     v_hi: int = 255
 
     def __post_init__(self) -> None:
-        for name, top in (("h_lo", 179), ("h_hi", 179), ("s_lo", 255), ("s_hi", 255),
-                          ("v_lo", 255), ("v_hi", 255)):
+        for name, top in (
+            ("h_lo", 179),
+            ("h_hi", 179),
+            ("s_lo", 255),
+            ("s_hi", 255),
+            ("v_lo", 255),
+            ("v_hi", 255),
+        ):
             v = getattr(self, name)
             if not 0 <= v <= top:
                 raise ValueError(f"HsvRange.{name}: {v} is outside 0..{top}")
@@ -58,8 +64,12 @@ class HsvRange:
 RED = HsvRange(170, 10, 120, 255, 70, 255)
 
 
-def learn_hsv(image: NDArray[np.uint8], box_xywh_px: NDArray[np.float64] | tuple,
-              min_saturation: int = 70, hue_margin: int = 4) -> HsvRange:
+def learn_hsv(
+    image: NDArray[np.uint8],
+    box_xywh_px: NDArray[np.float64] | tuple,
+    min_saturation: int = 70,
+    hue_margin: int = 4,
+) -> HsvRange:
     """Learn a colour range from the box an operator drew around the subject.
 
     The hue histogram of the box's saturated pixels is compared with that of a ring of
@@ -89,19 +99,25 @@ def learn_hsv(image: NDArray[np.uint8], box_xywh_px: NDArray[np.float64] | tuple
     x, y, w, h = (int(round(float(v))) for v in box_xywh_px)
     x0, y0, x1, y1 = max(0, x), max(0, y), min(W, x + w), min(H, y + h)
     if x1 - x0 < 2 or y1 - y0 < 2:
-        raise ValueError(f"learn_hsv: box {tuple(box_xywh_px)} is empty or outside the "
-                         f"{W}x{H} image; draw a box around the subject")
+        raise ValueError(
+            f"learn_hsv: box {tuple(box_xywh_px)} is empty or outside the "
+            f"{W}x{H} image; draw a box around the subject"
+        )
     hsv_all = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
     inside = hsv_all[y0:y1, x0:x1].reshape(-1, 3).astype(int)
     sat = inside[inside[:, 1] >= min_saturation]
     if len(sat) < 4:
-        raise ValueError("learn_hsv: the box holds no saturated colour to learn; draw it "
-                         "around a coloured part of the subject (shirt, jacket)")
+        raise ValueError(
+            "learn_hsv: the box holds no saturated colour to learn; draw it "
+            "around a coloured part of the subject (shirt, jacket)"
+        )
     pad_x, pad_y = max(4, x1 - x0), max(4, y1 - y0)
     ring = np.ones((H, W), bool)
     ring[y0:y1, x0:x1] = False
     ring_win = np.zeros((H, W), bool)
-    ring_win[max(0, y0 - pad_y):min(H, y1 + pad_y), max(0, x0 - pad_x):min(W, x1 + pad_x)] = True
+    ring_win[max(0, y0 - pad_y) : min(H, y1 + pad_y), max(0, x0 - pad_x) : min(W, x1 + pad_x)] = (
+        True
+    )
     ctx = hsv_all[ring & ring_win].astype(int)
     ctx = ctx[ctx[:, 1] >= min_saturation]
     k = np.exp(-0.5 * (np.arange(-6, 7) / 3.0) ** 2)
@@ -114,7 +130,7 @@ def learn_hsv(image: NDArray[np.uint8], box_xywh_px: NDArray[np.float64] | tuple
     area_ctx = max(1.0, float(np.count_nonzero(ring & ring_win)))
     h_ctx = smooth(np.bincount(ctx[:, 0], minlength=180).astype(float)) if len(ctx) else 0.0
     share = h_in / (h_in + h_ctx * (area_in / area_ctx) + 1e-9)
-    mode = int(np.argmax(h_in * share ** 2))
+    mode = int(np.argmax(h_in * share**2))
     d = (sat[:, 0] - mode + 90) % 180 - 90  # signed hue distance to the mode
     near = np.abs(d) <= 20
     spread = int(np.ceil(np.percentile(np.abs(d[near]), 80))) if near.any() else 5
@@ -158,12 +174,20 @@ class ColourBlobDetector:
 
     name = "colour"
 
-    def __init__(self, hsv: HsvRange = RED, min_area_px: int = 6, max_detections: int = 32,
-                 sigma_floor_px: float = 0.7, sigma_extent_frac: float = 0.08,
-                 scale: float = 1.0, body_offset_frac: float = 0.0,
-                 body_offset_sigma_frac: float = 0.0, learn_from_box: bool = False,
-                 sigma_v_extent_frac: float | None = None,
-                 body_offset_width_frac: float = 0.0) -> None:
+    def __init__(
+        self,
+        hsv: HsvRange = RED,
+        min_area_px: int = 6,
+        max_detections: int = 32,
+        sigma_floor_px: float = 0.7,
+        sigma_extent_frac: float = 0.08,
+        scale: float = 1.0,
+        body_offset_frac: float = 0.0,
+        body_offset_sigma_frac: float = 0.0,
+        learn_from_box: bool = False,
+        sigma_v_extent_frac: float | None = None,
+        body_offset_width_frac: float = 0.0,
+    ) -> None:
         if not 0.05 <= scale <= 1.0:
             raise ValueError(f"ColourBlobDetector.scale must be in [0.05, 1], got {scale}")
         self.hsv = hsv
@@ -176,8 +200,9 @@ class ColourBlobDetector:
         self.body_offset_sigma_frac = body_offset_sigma_frac
         self.learn_from_box = learn_from_box
         self.body_offset_width_frac = body_offset_width_frac
-        self.sigma_v_extent_frac = (sigma_extent_frac if sigma_v_extent_frac is None
-                                    else sigma_v_extent_frac)
+        self.sigma_v_extent_frac = (
+            sigma_extent_frac if sigma_v_extent_frac is None else sigma_v_extent_frac
+        )
 
     def seed(self, image: NDArray[np.uint8], box_xywh_px: NDArray[np.float64]) -> bool:
         """Learn the colour from the operator's box if ``learn_from_box``; True if usable."""
@@ -190,8 +215,11 @@ class ColourBlobDetector:
         keep, self.body_offset_frac = self.body_offset_frac, 0.0
         self.body_offset_width_frac = 0.0
         dets = self.detect(Frame(0.0, image, 0)).detections
-        inside = [d for d in dets if b[0] <= d.centre_px[0] <= b[0] + b[2]
-                  and b[1] <= d.centre_px[1] <= b[1] + b[3]]
+        inside = [
+            d
+            for d in dets
+            if b[0] <= d.centre_px[0] <= b[0] + b[2] and b[1] <= d.centre_px[1] <= b[1] + b[3]
+        ]
         if not inside:
             self.body_offset_frac = keep
             return False
@@ -200,8 +228,9 @@ class ColourBlobDetector:
         return True
 
     @classmethod
-    def from_box(cls, image: NDArray[np.uint8], box_xywh_px: NDArray[np.float64] | tuple,
-                 **kwargs: float) -> ColourBlobDetector:
+    def from_box(
+        cls, image: NDArray[np.uint8], box_xywh_px: NDArray[np.float64] | tuple, **kwargs: float
+    ) -> ColourBlobDetector:
         """A detector for the colour inside the operator's box (see :func:`learn_hsv`)."""
         return cls(learn_hsv(image, box_xywh_px), **kwargs)  # type: ignore[arg-type]
 
@@ -223,15 +252,17 @@ class ColourBlobDetector:
         s = self.scale
         work = img
         if s < 1.0:
-            work = cv2.resize(img, (max(1, round(W * s)), max(1, round(H * s))),
-                              interpolation=cv2.INTER_AREA)
+            work = cv2.resize(
+                img, (max(1, round(W * s)), max(1, round(H * s))), interpolation=cv2.INTER_AREA
+            )
         m = self.mask(work)
         # Label only the bounding rectangle of all in-range pixels (usually small).
         bx, by, bw, bh = cv2.boundingRect(m)
         if bw == 0 or bh == 0:
             return DetectionSet(frame.stamp_s, frame.seq, (), W, H)
-        n, _, stats, cents = cv2.connectedComponentsWithStats(m[by:by + bh, bx:bx + bw],
-                                                              connectivity=8)
+        n, _, stats, cents = cv2.connectedComponentsWithStats(
+            m[by : by + bh, bx : bx + bw], connectivity=8
+        )
         order = np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if n > 1 else []
         inv = 1.0 / s
         # INTER_AREA averages source pixels [i/s, (i+1)/s): pixel i's centre is at
@@ -252,14 +283,22 @@ class ColourBlobDetector:
             sy = self.sigma_floor_px + self.sigma_v_extent_frac * hf
             var_v = sy * sy + (self.body_offset_sigma_frac * hf) ** 2 + quant
             cv_ += self.body_offset_frac * hf + self.body_offset_width_frac * wf
-            roi = work[y + by:y + by + h, x + bx:x + bx + w]
+            roi = work[y + by : y + by + h, x + bx : x + bx + w]
             hsv_roi = cv2.cvtColor(roi, cv2.COLOR_BGR2HSV)
-            hist = cv2.calcHist([hsv_roi], [0], m[y + by:y + by + h, x + bx:x + bx + w], [8],
-                                [0, 180]).ravel()
+            hist = cv2.calcHist(
+                [hsv_roi], [0], m[y + by : y + by + h, x + bx : x + bx + w], [8], [0, 180]
+            ).ravel()
             hist = hist / max(1.0, float(hist.sum()))
-            dets.append(Detection(
-                stamp_s=frame.stamp_s, frame_seq=frame.seq, centre_px=np.array([cu, cv_]),
-                cov_px2=np.diag([sx * sx + quant, var_v]), box_xywh_px=box,
-                score=min(1.0, area * inv * inv / 200.0), detector=self.name,
-                descriptor=hist))
+            dets.append(
+                Detection(
+                    stamp_s=frame.stamp_s,
+                    frame_seq=frame.seq,
+                    centre_px=np.array([cu, cv_]),
+                    cov_px2=np.diag([sx * sx + quant, var_v]),
+                    box_xywh_px=box,
+                    score=min(1.0, area * inv * inv / 200.0),
+                    detector=self.name,
+                    descriptor=hist,
+                )
+            )
         return DetectionSet(frame.stamp_s, frame.seq, tuple(dets), W, H)

@@ -66,16 +66,32 @@ class FeatureDetector:
         steadier with the few inliers a small subject gives).
     """
 
-    def __init__(self, kind: str = "orb", ratio: float = 0.8, min_inliers: int = 6,
-                 ransac_px: float = 3.0, upscale: float = 2.0, refresh_inliers: int = 12,
-                 n_features: int = 500, sigma_floor_px: float = 1.0,
-                 sigma_scale: float = 1.0, upscale_max_px: int = 256,
-                 channel: str = "grey", model: str = "homography",
-                 sigma_extent_frac: float = 0.0) -> None:
+    def __init__(
+        self,
+        kind: str = "orb",
+        ratio: float = 0.8,
+        min_inliers: int = 6,
+        ransac_px: float = 3.0,
+        upscale: float = 2.0,
+        refresh_inliers: int = 12,
+        n_features: int = 500,
+        sigma_floor_px: float = 1.0,
+        sigma_scale: float = 1.0,
+        upscale_max_px: int = 256,
+        channel: str = "grey",
+        model: str = "homography",
+        sigma_extent_frac: float = 0.0,
+    ) -> None:
         kind = kind.lower()
         if kind == "orb":
-            self._fx = cv2.ORB_create(nfeatures=n_features, scaleFactor=1.2, nlevels=4,
-                                      edgeThreshold=9, patchSize=15, fastThreshold=8)
+            self._fx = cv2.ORB_create(
+                nfeatures=n_features,
+                scaleFactor=1.2,
+                nlevels=4,
+                edgeThreshold=9,
+                patchSize=15,
+                fastThreshold=8,
+            )
             self._matcher = cv2.BFMatcher(cv2.NORM_HAMMING)
         elif kind == "sift":
             self._fx = cv2.SIFT_create(nfeatures=n_features, contrastThreshold=0.02)
@@ -92,12 +108,14 @@ class FeatureDetector:
         self.upscale = upscale
         self.upscale_max_px = upscale_max_px
         if channel not in ("grey", "lab-a", "lab-ab"):
-            raise ValueError(f"FeatureDetector.channel must be grey, lab-a or lab-ab, got "
-                             f"{channel!r}")
+            raise ValueError(
+                f"FeatureDetector.channel must be grey, lab-a or lab-ab, got {channel!r}"
+            )
         self.channel = channel
         if model not in ("homography", "similarity"):
-            raise ValueError(f"FeatureDetector.model must be homography or similarity, got "
-                             f"{model!r}")
+            raise ValueError(
+                f"FeatureDetector.model must be homography or similarity, got {model!r}"
+            )
         self.model = model
         self.refresh_inliers = refresh_inliers
         self.sigma_floor_px = sigma_floor_px
@@ -116,16 +134,18 @@ class FeatureDetector:
         """Whether a usable template was captured."""
         return self._tdesc is not None and len(self._tdesc) >= self.min_inliers
 
-    def _extract(self, image: NDArray[np.uint8], mask: NDArray[np.uint8] | None = None
-                 ) -> tuple[NDArray[np.float32], NDArray | None]:
+    def _extract(
+        self, image: NDArray[np.uint8], mask: NDArray[np.uint8] | None = None
+    ) -> tuple[NDArray[np.float32], NDArray | None]:
         grey = self._grey(image)
         # Magnify small images (templates, RoI windows) only: a whole frame at 2x costs 4x.
         s = self.upscale if max(grey.shape) <= self.upscale_max_px else 1.0
         if s != 1.0:
             grey = cv2.resize(grey, None, fx=s, fy=s, interpolation=cv2.INTER_LINEAR)
             if mask is not None:
-                mask = cv2.resize(mask, (grey.shape[1], grey.shape[0]),
-                                  interpolation=cv2.INTER_NEAREST)
+                mask = cv2.resize(
+                    mask, (grey.shape[1], grey.shape[0]), interpolation=cv2.INTER_NEAREST
+                )
         kps, desc = self._fx.detectAndCompute(grey, mask)
         pts = np.array([k.pt for k in kps], np.float32).reshape(-1, 2)
         return (pts + 0.5) / s - 0.5, desc
@@ -141,8 +161,9 @@ class FeatureDetector:
         b = lab[:, :, 2].astype(np.int16) - 128
         return np.clip(128 + 2 * a - b, 0, 255).astype(np.uint8)
 
-    def set_template(self, image: NDArray[np.uint8], box_xywh_px: NDArray[np.float64] | tuple,
-                     margin_px: int = 8) -> int:
+    def set_template(
+        self, image: NDArray[np.uint8], box_xywh_px: NDArray[np.float64] | tuple, margin_px: int = 8
+    ) -> int:
         """Capture the template inside ``box_xywh_px`` of ``image``; returns keypoints kept.
 
         Raises
@@ -153,14 +174,16 @@ class FeatureDetector:
         H, W = image.shape[:2]
         x, y, w, h = (float(v) for v in box_xywh_px)
         if w < 2 or h < 2 or x >= W or y >= H or x + w <= 0 or y + h <= 0:
-            raise ValueError(f"FeatureDetector.set_template: box {(x, y, w, h)} is empty or "
-                             f"outside the {W}x{H} image")
+            raise ValueError(
+                f"FeatureDetector.set_template: box {(x, y, w, h)} is empty or "
+                f"outside the {W}x{H} image"
+            )
         x0, y0 = int(max(0, x - margin_px)), int(max(0, y - margin_px))
         x1, y1 = int(min(W, x + w + margin_px)), int(min(H, y + h + margin_px))
         crop = image[y0:y1, x0:x1]
         mask = np.zeros(crop.shape[:2], np.uint8)
         bx0, by0 = int(max(0, x - x0)), int(max(0, y - y0))
-        mask[by0:int(min(y1, y + h)) - y0, bx0:int(min(x1, x + w)) - x0] = 255
+        mask[by0 : int(min(y1, y + h)) - y0, bx0 : int(min(x1, x + w)) - x0] = 255
         pts, desc = self._extract(crop, mask)
         self._tkp = pts + np.array([x0, y0], np.float32)
         self._tdesc = desc
@@ -202,8 +225,9 @@ class FeatureDetector:
         src = self._tkp[[m.queryIdx for m in good]]
         dst = pts[[m.trainIdx for m in good]]
         if self.model == "similarity":
-            A, inl = cv2.estimateAffinePartial2D(src, dst, method=cv2.RANSAC,
-                                                 ransacReprojThreshold=self.ransac_px)
+            A, inl = cv2.estimateAffinePartial2D(
+                src, dst, method=cv2.RANSAC, ransacReprojThreshold=self.ransac_px
+            )
             Hm = None if A is None else np.vstack([A, [0.0, 0.0, 1.0]])
         else:
             Hm, inl = cv2.findHomography(src, dst, cv2.RANSAC, self.ransac_px)
@@ -212,8 +236,12 @@ class FeatureDetector:
         n = int(inl.sum())
         x, y, w, h = self.template_box
         quad = cv2.perspectiveTransform(
-            np.array([[[x, y], [x + w, y], [x + w, y + h], [x, y + h],
-                       [x + w / 2, y + h / 2]]], np.float64), Hm)[0]
+            np.array(
+                [[[x, y], [x + w, y], [x + w, y + h], [x, y + h], [x + w / 2, y + h / 2]]],
+                np.float64,
+            ),
+            Hm,
+        )[0]
         centre = quad[4]
         # The box keeps the template's shape, scaled (a rotated quad's bounding box would
         # grow at every template refresh).
@@ -231,13 +259,19 @@ class FeatureDetector:
                 return empty
         proj = cv2.perspectiveTransform(src[inl.ravel() > 0][None].astype(np.float64), Hm)[0]
         r2 = float(np.mean(np.sum((proj - dst[inl.ravel() > 0]) ** 2, axis=1)) / 2.0)
-        fit = self.sigma_floor_px ** 2 + r2 * 4.0 / n
-        var_u = self.sigma_scale ** 2 * (fit + (self.sigma_extent_frac * bw) ** 2)
-        var_v = self.sigma_scale ** 2 * (fit + (self.sigma_extent_frac * bh) ** 2)
+        fit = self.sigma_floor_px**2 + r2 * 4.0 / n
+        var_u = self.sigma_scale**2 * (fit + (self.sigma_extent_frac * bw) ** 2)
+        var_v = self.sigma_scale**2 * (fit + (self.sigma_extent_frac * bh) ** 2)
         det = Detection(
-            stamp_s=frame.stamp_s, frame_seq=frame.seq, centre_px=centre,
-            cov_px2=np.diag([var_u, var_v]), box_xywh_px=np.array([x0, y0, x1 - x0, y1 - y0]),
-            score=n / (n + 10.0), detector=self.name, descriptor=np.zeros(0))
+            stamp_s=frame.stamp_s,
+            frame_seq=frame.seq,
+            centre_px=centre,
+            cov_px2=np.diag([var_u, var_v]),
+            box_xywh_px=np.array([x0, y0, x1 - x0, y1 - y0]),
+            score=n / (n + 10.0),
+            detector=self.name,
+            descriptor=np.zeros(0),
+        )
         if self.refresh_inliers and n >= self.refresh_inliers:
             self._refresh(img, det.box_xywh_px)
         return DetectionSet(frame.stamp_s, frame.seq, (det,), W, H)

@@ -33,7 +33,8 @@ from chasecam.msgs import Detection, DetectionSet, Frame
 
 DICTIONARIES = {
     name.removeprefix("DICT_").lower(): getattr(cv2.aruco, name)
-    for name in dir(cv2.aruco) if name.startswith("DICT_") and name == name.upper()
+    for name in dir(cv2.aruco)
+    if name.startswith("DICT_") and name == name.upper()
 }
 
 
@@ -47,13 +48,15 @@ def dictionary(name: str) -> cv2.aruco.Dictionary:
     """
     key = name.lower().removeprefix("dict_")
     if key not in DICTIONARIES:
-        raise ValueError(f"unknown marker dictionary {name!r}; known: "
-                         f"{', '.join(sorted(DICTIONARIES))}")
+        raise ValueError(
+            f"unknown marker dictionary {name!r}; known: {', '.join(sorted(DICTIONARIES))}"
+        )
     return cv2.aruco.getPredefinedDictionary(DICTIONARIES[key])
 
 
-def marker_image(dict_name: str, marker_id: int, side_px: int, border_cells: int = 1
-                 ) -> NDArray[np.uint8]:
+def marker_image(
+    dict_name: str, marker_id: int, side_px: int, border_cells: int = 1
+) -> NDArray[np.uint8]:
     """A printable marker (grey, uint8) with a white quiet zone of ``border_cells`` cells."""
     d = dictionary(dict_name)
     img = cv2.aruco.generateImageMarker(d, marker_id, side_px)
@@ -83,10 +86,16 @@ class FiducialDetector:
         σ added per px of marker side when a body offset is projected.
     """
 
-    def __init__(self, dict_name: str = "4x4_50", ids: tuple[int, ...] | None = None,
-                 marker_size_m: float | None = None, camera: PinholeCamera | None = None,
-                 body_offset_m: tuple[float, float, float] | None = None,
-                 corner_sigma_px: float = 0.6, sigma_extent_frac: float = 0.1) -> None:
+    def __init__(
+        self,
+        dict_name: str = "4x4_50",
+        ids: tuple[int, ...] | None = None,
+        marker_size_m: float | None = None,
+        camera: PinholeCamera | None = None,
+        body_offset_m: tuple[float, float, float] | None = None,
+        corner_sigma_px: float = 0.6,
+        sigma_extent_frac: float = 0.1,
+    ) -> None:
         self.name = f"fiducial:{dict_name}"
         self.dict_name = dict_name
         params = cv2.aruco.DetectorParameters()
@@ -94,10 +103,8 @@ class FiducialDetector:
         params.minMarkerPerimeterRate = 0.01  # small markers: a drone's view is wide
         self._detector = cv2.aruco.ArucoDetector(dictionary(dict_name), params)
         self.ids = None if ids is None else {int(i) for i in ids}
-        if marker_size_m is not None and not (math.isfinite(marker_size_m)
-                                              and marker_size_m > 0):
-            raise ValueError(f"marker_size_m must be a positive length in m, got "
-                             f"{marker_size_m}")
+        if marker_size_m is not None and not (math.isfinite(marker_size_m) and marker_size_m > 0):
+            raise ValueError(f"marker_size_m must be a positive length in m, got {marker_size_m}")
         self.marker_size_m = marker_size_m
         self.camera = camera
         self.body_offset_m = None if body_offset_m is None else np.asarray(body_offset_m, float)
@@ -130,8 +137,7 @@ class FiducialDetector:
             h = size / 2
             obj = np.array([[-h, h, 0], [h, h, 0], [h, -h, 0], [-h, -h, 0]], float)
             # The aruco corner order is TL, TR, BR, BL with y up in IPPE_SQUARE's model.
-            ok, rvec, tvec = cv2.solvePnP(obj, c, cam.K, cam.dist,
-                                          flags=cv2.SOLVEPNP_IPPE_SQUARE)
+            ok, rvec, tvec = cv2.solvePnP(obj, c, cam.K, cam.dist, flags=cv2.SOLVEPNP_IPPE_SQUARE)
             if ok:
                 rng = float(np.linalg.norm(tvec))
                 rng_sigma = rng * (self.corner_sigma_px * math.sqrt(0.5)) / side
@@ -146,7 +152,12 @@ class FiducialDetector:
         x0, y0 = c.min(axis=0)
         x1, y1 = c.max(axis=0)
         return Detection(
-            stamp_s=frame.stamp_s, frame_seq=frame.seq, centre_px=centre,
-            cov_px2=np.diag([var, var]), box_xywh_px=np.array([x0, y0, x1 - x0, y1 - y0]),
-            score=float(min(1.0, side / 20.0)), detector=self.name,
-            descriptor=np.array([float(mid), rng, rng_sigma]))
+            stamp_s=frame.stamp_s,
+            frame_seq=frame.seq,
+            centre_px=centre,
+            cov_px2=np.diag([var, var]),
+            box_xywh_px=np.array([x0, y0, x1 - x0, y1 - y0]),
+            score=float(min(1.0, side / 20.0)),
+            detector=self.name,
+            descriptor=np.array([float(mid), rng, rng_sigma]),
+        )

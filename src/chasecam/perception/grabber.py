@@ -43,8 +43,9 @@ class Grabber:
         (wall time: this is about a real device).
     """
 
-    def __init__(self, source: CameraSource, camera_id: str = "main",
-                 stall_timeout_s: float = 2.0) -> None:
+    def __init__(
+        self, source: CameraSource, camera_id: str = "main", stall_timeout_s: float = 2.0
+    ) -> None:
         self.source = source
         self.camera_id = camera_id
         self.stall_timeout_s = stall_timeout_s
@@ -70,8 +71,9 @@ class Grabber:
         self.error = None
         self._stop.clear()
         self._last_frame_wall = time.monotonic()
-        self._thread = threading.Thread(target=self._run, name=f"grab-{self.source.uri}",
-                                        daemon=True)
+        self._thread = threading.Thread(
+            target=self._run, name=f"grab-{self.source.uri}", daemon=True
+        )
         self._thread.start()
 
     def stop(self) -> None:
@@ -103,12 +105,20 @@ class Grabber:
             if got is None:
                 failures += 1
                 if not self.source.is_live:
-                    self._fail(CameraError(self.source.uri, f"stopped delivering: end of "
-                                           f"stream after {self.captured} frames"))
+                    self._fail(
+                        CameraError(
+                            self.source.uri,
+                            f"stopped delivering: end of stream after {self.captured} frames",
+                        )
+                    )
                     break
                 if failures >= FAILED_READS_BEFORE_ERROR:
-                    self._fail(CameraError(self.source.uri, f"stopped delivering: "
-                                           f"{failures} reads failed in a row (unplugged?)"))
+                    self._fail(
+                        CameraError(
+                            self.source.uri,
+                            f"stopped delivering: {failures} reads failed in a row (unplugged?)",
+                        )
+                    )
                     break
                 continue
             failures = 0
@@ -138,10 +148,16 @@ class Grabber:
             if frame is not None:
                 self.delivered += 1
                 self._cv.notify_all()
-            elif (self.error is None and self.source.is_live and self.running
-                  and time.monotonic() - self._last_frame_wall > self.stall_timeout_s):
-                self.error = CameraError(self.source.uri, f"stopped delivering: no frame for "
-                                         f"{self.stall_timeout_s:.1f} s")
+            elif (
+                self.error is None
+                and self.source.is_live
+                and self.running
+                and time.monotonic() - self._last_frame_wall > self.stall_timeout_s
+            ):
+                self.error = CameraError(
+                    self.source.uri,
+                    f"stopped delivering: no frame for {self.stall_timeout_s:.1f} s",
+                )
             return frame
 
     def wait_captured(self, n: int, timeout_s: float) -> bool:
@@ -173,8 +189,14 @@ class CameraNode:
         A failed live source is reopened after this long, s (wall time); 0 never.
     """
 
-    def __init__(self, bus: Bus, grabber: Grabber, clock: Callable[[], float],
-                 log: Callable[[str], None] | None = None, reopen_s: float = 2.0) -> None:
+    def __init__(
+        self,
+        bus: Bus,
+        grabber: Grabber,
+        clock: Callable[[], float],
+        log: Callable[[str], None] | None = None,
+        reopen_s: float = 2.0,
+    ) -> None:
         self.bus = bus
         self.grabber = grabber
         self.clock = clock
@@ -206,9 +228,13 @@ class CameraNode:
             self.reported.append(err)
             self.log(f"chasecam: error: {err}")
             self.bus.publish(T.EVENT, Event(float(self.clock()), "camera", str(err), "error"))
-        elif (err is not None and self.grabber.source.is_live and self.reopen_s > 0
-              and not self.grabber.running
-              and time.monotonic() - self._failed_wall > self.reopen_s):
+        elif (
+            err is not None
+            and self.grabber.source.is_live
+            and self.reopen_s > 0
+            and not self.grabber.running
+            and time.monotonic() - self._failed_wall > self.reopen_s
+        ):
             self.grabber.start()
         return None
 

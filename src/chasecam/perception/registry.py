@@ -49,14 +49,22 @@ DETECTORS: dict[str, str] = {
 def body_colour(scale: float = 1.0) -> ColourBlobDetector:
     """Red blobs whose centre claims the wearer's body centre (the offset model)."""
     if scale < 1.0:  # the coarse grid quantises the blob's size and so the offset
-        return ColourBlobDetector(RED, scale=scale,
-                                  body_offset_width_frac=BODY_OFFSET_WIDTH_FRAC,
-                                  sigma_floor_px=0.3, sigma_extent_frac=0.1,
-                                  sigma_v_extent_frac=0.06)
-    return ColourBlobDetector(RED, scale=scale,
-                              body_offset_width_frac=BODY_OFFSET_WIDTH_FRAC,
-                              sigma_floor_px=0.3, sigma_extent_frac=0.078,
-                              sigma_v_extent_frac=0.022)
+        return ColourBlobDetector(
+            RED,
+            scale=scale,
+            body_offset_width_frac=BODY_OFFSET_WIDTH_FRAC,
+            sigma_floor_px=0.3,
+            sigma_extent_frac=0.1,
+            sigma_v_extent_frac=0.06,
+        )
+    return ColourBlobDetector(
+        RED,
+        scale=scale,
+        body_offset_width_frac=BODY_OFFSET_WIDTH_FRAC,
+        sigma_floor_px=0.3,
+        sigma_extent_frac=0.078,
+        sigma_v_extent_frac=0.022,
+    )
 
 
 # Tracker σ = 0.3 px + this × the box's shorter side (calibrated on walk seed 7, 40 s:
@@ -78,13 +86,26 @@ def features(kind: str) -> FeatureDetector:
     opponent image (a red shirt on grass has little luminance contrast), a 4-DOF
     similarity model (a few inliers suffice), loose ratio test, frequent template refresh.
     """
-    return FeatureDetector(kind, ratio=0.9, min_inliers=4, refresh_inliers=6,
-                           channel="lab-ab", model="similarity", sigma_extent_frac=0.2)
+    return FeatureDetector(
+        kind,
+        ratio=0.9,
+        min_inliers=4,
+        refresh_inliers=6,
+        channel="lab-ab",
+        model="similarity",
+        sigma_extent_frac=0.2,
+    )
 
 
-def make_detector(name: str, *, hfov_deg: float = 70.0, width_px: int = 640,
-                  height_px: int = 480, marker_ids: list[int] | None = None,
-                  marker_size_m: float | None = 0.36) -> Detector:
+def make_detector(
+    name: str,
+    *,
+    hfov_deg: float = 70.0,
+    width_px: int = 640,
+    height_px: int = 480,
+    marker_ids: list[int] | None = None,
+    marker_size_m: float | None = 0.36,
+) -> Detector:
     """A new detector called ``name`` (see :data:`DETECTORS`).
 
     Parameters
@@ -119,8 +140,14 @@ def make_detector(name: str, *, hfov_deg: float = 70.0, width_px: int = 640,
         return RoiSearch(c)
     if name in ("aruco", "aruco-roi", "apriltag"):
         dic = "apriltag_36h11" if name == "apriltag" else "4x4_50"
-        fid = FiducialDetector(dic, ids=ids, marker_size_m=marker_size_m, camera=cam,
-                               body_offset_m=MARKER_BODY_OFFSET_M, sigma_extent_frac=0.25)
+        fid = FiducialDetector(
+            dic,
+            ids=ids,
+            marker_size_m=marker_size_m,
+            camera=cam,
+            body_offset_m=MARKER_BODY_OFFSET_M,
+            sigma_extent_frac=0.25,
+        )
         return RoiSearch(fid, min_half_px=40, box_factor=3.0) if name == "aruco-roi" else fid
     if name in ("orb", "sift"):
         return features(name)
@@ -129,13 +156,18 @@ def make_detector(name: str, *, hfov_deg: float = 70.0, width_px: int = 640,
     if name in ("mosse", "kcf", "csrt"):
         return tracker(name)
     if name.endswith("+colour") and name.split("+")[0] in ("mosse", "kcf", "csrt"):
-        return ReseededTracker(tracker(name.split("+")[0], True), RoiSearch(body_colour()),
-                               reseed_every=15, box_grow=SHIRT_TO_PERSON)
+        return ReseededTracker(
+            tracker(name.split("+")[0], True),
+            RoiSearch(body_colour()),
+            reseed_every=15,
+            box_grow=SHIRT_TO_PERSON,
+        )
     raise ValueError(f"unknown detector {name!r}; known: {', '.join(sorted(DETECTORS))}")
 
 
-def seed_detector(det: Detector, image: NDArray[np.uint8], box_xywh_px: NDArray[np.float64]
-                  ) -> bool:
+def seed_detector(
+    det: Detector, image: NDArray[np.uint8], box_xywh_px: NDArray[np.float64]
+) -> bool:
     """Give ``det`` the operator's box around the subject in ``image``; True if it took it.
 
     Features capture their template, trackers start, a learnt colour learns its range,

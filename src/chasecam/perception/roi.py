@@ -47,8 +47,14 @@ class RoiSearch:
         so that a subject re-appearing elsewhere is found; the window's hits still lead.
     """
 
-    def __init__(self, detector: Detector, min_half_px: int = 48, box_factor: float = 1.5,
-                 lost_after: int = 15, full_every: int = 0) -> None:
+    def __init__(
+        self,
+        detector: Detector,
+        min_half_px: int = 48,
+        box_factor: float = 1.5,
+        lost_after: int = 15,
+        full_every: int = 0,
+    ) -> None:
         self.detector = detector
         self.name = f"{detector.name}+roi"
         self.min_half_px = min_half_px
@@ -104,11 +110,16 @@ class RoiSearch:
                 self.roi_hits += 1
         if not dets or (self.full_every and self._n % self.full_every == 0):
             self.full_searches += 1
-            full = [dataclasses.replace(d, detector=self.name)
-                    for d in self.detector.detect(frame).detections]
+            full = [
+                dataclasses.replace(d, detector=self.name)
+                for d in self.detector.detect(frame).detections
+            ]
             if dets:  # keep the window's hits first, add the others found elsewhere
-                dets = dets + [d for d in full if not any(
-                    np.allclose(d.centre_px, e.centre_px, atol=2.0) for e in dets)]
+                dets = dets + [
+                    d
+                    for d in full
+                    if not any(np.allclose(d.centre_px, e.centre_px, atol=2.0) for e in dets)
+                ]
             else:
                 dets = full
         if self.centre_px is not None and dets:
@@ -128,7 +139,8 @@ class RoiSearch:
             v = (best.centre_px - self.centre_px) / (seq - self.last_seq)
             self.vel_px = 0.5 * self.vel_px + 0.5 * v
         self.centre_px = best.centre_px.copy()
-        self.half_px = max(float(self.min_half_px),
-                           self.box_factor * float(max(best.box_xywh_px[2:])))
+        self.half_px = max(
+            float(self.min_half_px), self.box_factor * float(max(best.box_xywh_px[2:]))
+        )
         self.misses = 0
         self.last_seq = seq

@@ -84,8 +84,14 @@ class OpenCvSource:
         their own timeline (``CAP_PROP_POS_MSEC``) so replay is deterministic.
     """
 
-    def __init__(self, uri: str, target: str | int, api: int, is_live: bool,
-                 clock: Callable[[], float] | None = None) -> None:
+    def __init__(
+        self,
+        uri: str,
+        target: str | int,
+        api: int,
+        is_live: bool,
+        clock: Callable[[], float] | None = None,
+    ) -> None:
         self.uri = uri
         self.target = target
         self.api = api
@@ -99,12 +105,16 @@ class OpenCvSource:
         """Open the capture; CameraError with a reason the user can act on otherwise."""
         t = self.target
         if self.api == cv2.CAP_GSTREAMER and not gstreamer_available():
-            raise CameraError(self.uri, "this OpenCV build has no GStreamer support "
-                              "(cv2.getBuildInformation() says 'GStreamer: NO'); install an "
-                              "OpenCV built with GStreamer, or use a v4l2:, file or rtsp:// URI")
+            raise CameraError(
+                self.uri,
+                "this OpenCV build has no GStreamer support "
+                "(cv2.getBuildInformation() says 'GStreamer: NO'); install an "
+                "OpenCV built with GStreamer, or use a v4l2:, file or rtsp:// URI",
+            )
         if isinstance(t, str) and self.api == cv2.CAP_V4L2 and not Path(t).exists():
-            raise CameraError(self.uri, f"device {t} does not exist (unplugged? see "
-                              "'v4l2-ctl --list-devices')")
+            raise CameraError(
+                self.uri, f"device {t} does not exist (unplugged? see 'v4l2-ctl --list-devices')"
+            )
         if isinstance(t, str) and self.api == cv2.CAP_FFMPEG and "://" not in t:
             p = Path(t)
             if not p.is_file():
@@ -112,8 +122,11 @@ class OpenCvSource:
         cap = cv2.VideoCapture(t, self.api)
         if not cap.isOpened():
             cap.release()
-            raise CameraError(self.uri, "cv2.VideoCapture could not open it (wrong path, "
-                              "unsupported format, permission denied or device busy)")
+            raise CameraError(
+                self.uri,
+                "cv2.VideoCapture could not open it (wrong path, "
+                "unsupported format, permission denied or device busy)",
+            )
         self._cap = cap
         self.fps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
 
@@ -199,8 +212,11 @@ def open_source(uri: str, clock: Callable[[], float] | None = None) -> CameraSou
     """
     u = uri.strip()
     if not u:
-        raise CameraError(uri, "empty camera URI; give e.g. v4l2:/dev/video0, 0, clip.mp4, "
-                          "rtsp://host/stream, 'gst:videotestsrc ! appsink' or sim:")
+        raise CameraError(
+            uri,
+            "empty camera URI; give e.g. v4l2:/dev/video0, 0, clip.mp4, "
+            "rtsp://host/stream, 'gst:videotestsrc ! appsink' or sim:",
+        )
     if u == "sim:" or u.startswith("sim:"):
         return SimSource(u)
     if u.startswith("gst:"):

@@ -47,10 +47,14 @@ def make_tracker(kind: str) -> Any:
     legacy = getattr(cv2, "legacy", None)
     makers = {
         "mosse": [getattr(legacy, "TrackerMOSSE_create", None)],
-        "kcf": [getattr(cv2, "TrackerKCF_create", None),
-                getattr(legacy, "TrackerKCF_create", None)],
-        "csrt": [getattr(cv2, "TrackerCSRT_create", None),
-                 getattr(legacy, "TrackerCSRT_create", None)],
+        "kcf": [
+            getattr(cv2, "TrackerKCF_create", None),
+            getattr(legacy, "TrackerKCF_create", None),
+        ],
+        "csrt": [
+            getattr(cv2, "TrackerCSRT_create", None),
+            getattr(legacy, "TrackerCSRT_create", None),
+        ],
     }
     if k not in makers:
         raise ValueError(f"unknown tracker {kind!r}; known: {', '.join(KINDS)}")
@@ -61,8 +65,9 @@ def make_tracker(kind: str) -> Any:
                 params.detect_thresh = KCF_DETECT_THRESH
                 return make(params)
             return make()
-    raise ValueError(f"this OpenCV build has no {k.upper()} tracker; install "
-                     "opencv-contrib-python-headless")
+    raise ValueError(
+        f"this OpenCV build has no {k.upper()} tracker; install opencv-contrib-python-headless"
+    )
 
 
 class OpenCvTracker:
@@ -81,9 +86,14 @@ class OpenCvTracker:
         Smallest window side, px.
     """
 
-    def __init__(self, kind: str = "kcf", sigma_floor_px: float = 1.0,
-                 sigma_extent_frac: float = 0.1, pad: float = 1.0,
-                 min_window_px: float = 0.0) -> None:
+    def __init__(
+        self,
+        kind: str = "kcf",
+        sigma_floor_px: float = 1.0,
+        sigma_extent_frac: float = 0.1,
+        pad: float = 1.0,
+        min_window_px: float = 0.0,
+    ) -> None:
         self.kind = kind.lower()
         make_tracker(self.kind)  # fail now, not at the first seed
         self.name = self.kind
@@ -144,15 +154,21 @@ class OpenCvTracker:
         self.box = b
         sx = sy = self.sigma_floor_px + self.sigma_extent_frac * min(b[2], b[3])
         det = Detection(
-            stamp_s=frame.stamp_s, frame_seq=frame.seq,
+            stamp_s=frame.stamp_s,
+            frame_seq=frame.seq,
             centre_px=np.array([b[0] + b[2] / 2, b[1] + b[3] / 2]),
-            cov_px2=np.diag([sx * sx, sy * sy]), box_xywh_px=b, score=0.5,
-            detector=self.name, descriptor=np.zeros(0))
+            cov_px2=np.diag([sx * sx, sy * sy]),
+            box_xywh_px=b,
+            score=0.5,
+            detector=self.name,
+            descriptor=np.zeros(0),
+        )
         return DetectionSet(frame.stamp_s, frame.seq, (det,), W, H)
 
 
-def grow_box(box: NDArray[np.float64], grow: tuple[float, float, float, float]
-             ) -> NDArray[np.float64]:
+def grow_box(
+    box: NDArray[np.float64], grow: tuple[float, float, float, float]
+) -> NDArray[np.float64]:
     """``box`` extended by fractions of its size: (left, top, right, bottom)."""
     x, y, w, h = box
     gl, gt, gr, gb = grow
@@ -174,8 +190,13 @@ class ReseededTracker:
         Seeder box → tracker box growth (left, top, right, bottom fractions).
     """
 
-    def __init__(self, tracker: OpenCvTracker, seeder: Detector, reseed_every: int = 15,
-                 box_grow: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)) -> None:
+    def __init__(
+        self,
+        tracker: OpenCvTracker,
+        seeder: Detector,
+        reseed_every: int = 15,
+        box_grow: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
+    ) -> None:
         self.tracker = tracker
         self.seeder = seeder
         self.name = f"{tracker.name}<{seeder.name}"
@@ -203,15 +224,35 @@ class ReseededTracker:
         H, W = frame.image.shape[:2]
         if out is None:
             return DetectionSet(frame.stamp_s, frame.seq, (), W, H)
-        dets = tuple(Detection(d.stamp_s, d.frame_seq, d.centre_px, d.cov_px2, d.box_xywh_px,
-                               d.score, self.name, d.descriptor) for d in out.detections)
+        dets = tuple(
+            Detection(
+                d.stamp_s,
+                d.frame_seq,
+                d.centre_px,
+                d.cov_px2,
+                d.box_xywh_px,
+                d.score,
+                self.name,
+                d.descriptor,
+            )
+            for d in out.detections
+        )
         return DetectionSet(frame.stamp_s, frame.seq, dets, W, H)
 
-    def _as_tracker_detection(self, frame: Frame, seed: Detection, b: NDArray[np.float64]
-                              ) -> DetectionSet:
+    def _as_tracker_detection(
+        self, frame: Frame, seed: Detection, b: NDArray[np.float64]
+    ) -> DetectionSet:
         t = self.tracker
         sx = sy = t.sigma_floor_px + t.sigma_extent_frac * min(b[2], b[3])
-        det = Detection(frame.stamp_s, frame.seq, np.array([b[0] + b[2] / 2, b[1] + b[3] / 2]),
-                        np.diag([sx * sx, sy * sy]), b, seed.score, self.name, seed.descriptor)
+        det = Detection(
+            frame.stamp_s,
+            frame.seq,
+            np.array([b[0] + b[2] / 2, b[1] + b[3] / 2]),
+            np.diag([sx * sx, sy * sy]),
+            b,
+            seed.score,
+            self.name,
+            seed.descriptor,
+        )
         H, W = frame.image.shape[:2]
         return DetectionSet(frame.stamp_s, frame.seq, (det,), W, H)

@@ -41,10 +41,14 @@ class RecordedTrackConfig:
     """A real track from the Stanford Drone Dataset that an actor follows."""
 
     video: str = param("deathCircle/video2", doc="SDD scene/video, e.g. deathCircle/video2.")
-    track_id: int = param(-1, lo=-1, hi=100000,
-                          doc="Annotation track id; -1 picks the longest track of the label.")
-    label: str = param("Biker", choices=("Pedestrian", "Biker", "Skater", "Cart", "Car", "Bus"),
-                       doc="Label used when track_id is -1.")
+    track_id: int = param(
+        -1, lo=-1, hi=100000, doc="Annotation track id; -1 picks the longest track of the label."
+    )
+    label: str = param(
+        "Biker",
+        choices=("Pedestrian", "Biker", "Skater", "Cart", "Car", "Bus"),
+        doc="Label used when track_id is -1.",
+    )
 
 
 @dataclass(frozen=True)
@@ -54,27 +58,42 @@ class ActorConfig:
     motion: str = param("walker", choices=MOTIONS, doc="Motion model.")
     shape: str = param("auto", choices=SHAPES, doc="Body shape; auto picks it from the motion.")
     speed_m_s: float = param(1.5, unit="m/s", lo=0.0, hi=40.0, doc="Cruise speed.")
-    speed_spread_m_s: float = param(0.0, unit="m/s", lo=0.0, hi=20.0,
-                                    doc="Cruise speed varies by up to this much at each turn.")
+    speed_spread_m_s: float = param(
+        0.0, unit="m/s", lo=0.0, hi=20.0, doc="Cruise speed varies by up to this much at each turn."
+    )
     accel_m_s2: float = param(1.5, unit="m/s/s", lo=0.1, hi=10.0, doc="Largest speed-up.")
     brake_m_s2: float = param(3.0, unit="m/s/s", lo=0.1, hi=10.0, doc="Largest braking.")
-    lateral_accel_m_s2: float = param(3.0, unit="m/s/s", lo=0.1, hi=15.0,
-                                      doc="Road followers slow down to keep under this in bends.")
+    lateral_accel_m_s2: float = param(
+        3.0,
+        unit="m/s/s",
+        lo=0.1,
+        hi=15.0,
+        doc="Road followers slow down to keep under this in bends.",
+    )
     turn_interval_s: float = param(
         5.0, unit="s", lo=0.5, hi=600.0, doc="Mean time between random turns."
     )
     turn_max_deg: float = param(60.0, unit="deg", lo=0.0, hi=180.0, doc="Largest random turn.")
     turn_rate_deg_s: float = param(45.0, unit="deg/s", lo=1.0, hi=720.0, doc="Turning rate.")
-    carve_deg: float = param(45.0, unit="deg", lo=0.0, hi=80.0,
-                             doc="Skier: largest angle between the carve and the fall line.")
+    carve_deg: float = param(
+        45.0,
+        unit="deg",
+        lo=0.0,
+        hi=80.0,
+        doc="Skier: largest angle between the carve and the fall line.",
+    )
     carve_period_s: float = param(4.0, unit="s", lo=1.0, hi=30.0, doc="Skier: one S-turn.")
     start_n_m: float = param(15.0, unit="m", lo=-5000.0, hi=5000.0, doc="Start, north of home.")
     start_e_m: float = param(0.0, unit="m", lo=-5000.0, hi=5000.0, doc="Start, east of home.")
-    start_road_m: float = param(0.0, unit="m", lo=0.0, hi=100000.0,
-                                doc="Cyclist/car: start this far along the road.")
+    start_road_m: float = param(
+        0.0, unit="m", lo=0.0, hi=100000.0, doc="Cyclist/car: start this far along the road."
+    )
     heading_deg: float = param(0.0, unit="deg", lo=-360.0, hi=360.0, doc="Initial heading.")
-    shirt: str = param("red", choices=tuple(COLOURS_BGR),
-                       doc="Shirt colour (a car's body, a bike's frame uses trousers).")
+    shirt: str = param(
+        "red",
+        choices=tuple(COLOURS_BGR),
+        doc="Shirt colour (a car's body, a bike's frame uses trousers).",
+    )
     trousers: str = param("blue", choices=tuple(COLOURS_BGR), doc="Trouser colour.")
     height_m: float = param(1.75, unit="m", lo=0.5, hi=2.5, doc="Standing height.")
     width_m: float = param(0.5, unit="m", lo=0.1, hi=3.0, doc="Shoulder (or car) width.")
@@ -82,10 +101,20 @@ class ActorConfig:
     roam_radius_m: float = param(
         120.0, unit="m", lo=5.0, hi=5000.0, doc="Turns back toward home beyond this range."
     )
-    cross_pass_m: float = param(12.0, unit="m", lo=2.0, hi=200.0,
-                                doc="Crosser: walk on this far past the subject, then turn back.")
-    start_s: float = param(0.0, unit="s", lo=0.0, hi=3600.0,
-                           doc="Crosser: walks at random until this time, then crosses.")
+    cross_pass_m: float = param(
+        12.0,
+        unit="m",
+        lo=2.0,
+        hi=200.0,
+        doc="Crosser: walk on this far past the subject, then turn back.",
+    )
+    start_s: float = param(
+        0.0,
+        unit="s",
+        lo=0.0,
+        hi=3600.0,
+        doc="Crosser: walks at random until this time, then crosses.",
+    )
     marker_id: int = param(-1, lo=-1, hi=586, doc="Fiducial id worn on the back; -1 none.")
     marker_dict: str = param("4X4_50", choices=MARKER_DICTS, doc="Fiducial family (cv2.aruco).")
     marker_size_m: float = param(0.25, unit="m", lo=0.05, hi=1.0, doc="Fiducial side length.")
@@ -104,10 +133,12 @@ class TreesConfig:
     centre_e_m: float = param(0.0, unit="m", lo=-5000.0, hi=5000.0, doc="Disc centre east.")
     height_m: float = param(7.0, unit="m", lo=1.0, hi=40.0, doc="Mean tree height.")
     canopy_radius_m: float = param(2.2, unit="m", lo=0.3, hi=15.0, doc="Mean canopy radius.")
-    clear_radius_m: float = param(4.0, unit="m", lo=0.0, hi=500.0,
-                                  doc="No trees within this distance of home (take-off).")
+    clear_radius_m: float = param(
+        4.0, unit="m", lo=0.0, hi=500.0, doc="No trees within this distance of home (take-off)."
+    )
     at_ne_m: list[tuple[float, float]] = param(
-        default_factory=list, unit="m", doc="Extra trees at these (north, east) positions.")
+        default_factory=list, unit="m", doc="Extra trees at these (north, east) positions."
+    )
 
 
 @dataclass(frozen=True)
@@ -127,24 +158,40 @@ class RoadConfig:
 class SddConfig:
     """Where the Stanford Drone Dataset annotations are and how their scene is placed."""
 
-    data_dir: str = param("", doc="Folder holding estimated_scales.yaml and <scene>/<video>/; "
-                          "empty: ../shared/data/sdd relative to the repository.")
+    data_dir: str = param(
+        "",
+        doc="Folder holding estimated_scales.yaml and <scene>/<video>/; "
+        "empty: ../shared/data/sdd relative to the repository.",
+    )
     crowd_video: str = param("", doc="Scene/video whose tracks become crowd actors; empty none.")
-    crowd_labels: list[str] = param(default_factory=lambda: ["Pedestrian", "Biker"],
-                                    doc="Labels of tracks that become crowd actors.")
+    crowd_labels: list[str] = param(
+        default_factory=lambda: ["Pedestrian", "Biker"],
+        doc="Labels of tracks that become crowd actors.",
+    )
     crowd_max: int = param(20, lo=0, hi=200, doc="At most this many crowd actors.")
-    crowd_lookalikes: int = param(4, lo=0, hi=200,
-                                  doc="This many crowd actors wear the subject's colours.")
+    crowd_lookalikes: int = param(
+        4, lo=0, hi=200, doc="This many crowd actors wear the subject's colours."
+    )
     start_s: float = param(0.0, unit="s", lo=0.0, hi=3600.0, doc="Start this far into the video.")
-    origin_n_m: float = param(0.0, unit="m", lo=-5000.0, hi=5000.0,
-                              doc="Where the video's centre lies, north.")
-    origin_e_m: float = param(0.0, unit="m", lo=-5000.0, hi=5000.0,
-                              doc="Where the video's centre lies, east.")
-    rotation_deg: float = param(0.0, unit="deg", lo=-360.0, hi=360.0,
-                                doc="Rotation of the video's 'up' from north, clockwise.")
+    origin_n_m: float = param(
+        0.0, unit="m", lo=-5000.0, hi=5000.0, doc="Where the video's centre lies, north."
+    )
+    origin_e_m: float = param(
+        0.0, unit="m", lo=-5000.0, hi=5000.0, doc="Where the video's centre lies, east."
+    )
+    rotation_deg: float = param(
+        0.0,
+        unit="deg",
+        lo=-360.0,
+        hi=360.0,
+        doc="Rotation of the video's 'up' from north, clockwise.",
+    )
     smooth_s: float = param(0.5, unit="s", lo=0.0, hi=5.0, doc="Smoothing of annotation jitter.")
-    loop: bool = param(True, doc="Recorded actors walk their track back and forth after its "
-                       "end, so a short video fills a long scenario.")
+    loop: bool = param(
+        True,
+        doc="Recorded actors walk their track back and forth after its "
+        "end, so a short video fills a long scenario.",
+    )
 
 
 @dataclass(frozen=True)
@@ -164,16 +211,25 @@ class WorldConfig:
 
     terrain: str = param("flat", choices=("flat", "slope", "hills"), doc="Ground shape.")
     slope_deg: float = param(20.0, unit="deg", lo=0.0, hi=35.0, doc="Slope: inclination.")
-    downhill_deg: float = param(0.0, unit="deg", lo=-360.0, hi=360.0,
-                                doc="Slope: azimuth of the fall line (downhill), from north.")
-    slope_start_m: float = param(0.0, unit="m", lo=-1000.0, hi=1000.0,
-                                 doc="Slope: the ground is at home's height this far down the "
-                                 "fall line from home.")
+    downhill_deg: float = param(
+        0.0,
+        unit="deg",
+        lo=-360.0,
+        hi=360.0,
+        doc="Slope: azimuth of the fall line (downhill), from north.",
+    )
+    slope_start_m: float = param(
+        0.0,
+        unit="m",
+        lo=-1000.0,
+        hi=1000.0,
+        doc="Slope: the ground is at home's height this far down the fall line from home.",
+    )
     hills_amplitude_m: float = param(4.0, unit="m", lo=0.0, hi=50.0, doc="Hills: amplitude.")
-    hills_wavelength_m: float = param(80.0, unit="m", lo=10.0, hi=2000.0,
-                                      doc="Hills: wavelength.")
-    ground: str = param("grass", choices=("grass", "snow", "gravel", "asphalt"),
-                        doc="Ground texture.")
+    hills_wavelength_m: float = param(80.0, unit="m", lo=10.0, hi=2000.0, doc="Hills: wavelength.")
+    ground: str = param(
+        "grass", choices=("grass", "snow", "gravel", "asphalt"), doc="Ground texture."
+    )
     road: RoadConfig = field(default_factory=RoadConfig)
     trees: TreesConfig = field(default_factory=TreesConfig)
     sdd: SddConfig = field(default_factory=SddConfig)
@@ -188,8 +244,11 @@ class CameraConfig:
     height_px: int = param(480, unit="px", lo=48, hi=4096, doc="Image height.")
     fps: float = param(30.0, unit="Hz", lo=15.0, hi=60.0, doc="Frame rate.")
     hfov_deg: float = param(70.0, unit="deg", lo=10.0, hi=150.0, doc="Horizontal field of view.")
-    calibration_file: str = param("", doc="OpenCV calibration (camera_matrix, "
-                                  "distortion_coefficients); overrides hfov_deg and k1…k3.")
+    calibration_file: str = param(
+        "",
+        doc="OpenCV calibration (camera_matrix, "
+        "distortion_coefficients); overrides hfov_deg and k1…k3.",
+    )
     k1: float = param(0.0, lo=-1.0, hi=1.0, doc="Radial distortion k1 (OpenCV).")
     k2: float = param(0.0, lo=-1.0, hi=1.0, doc="Radial distortion k2.")
     p1: float = param(0.0, lo=-0.1, hi=0.1, doc="Tangential distortion p1.")
@@ -197,13 +256,19 @@ class CameraConfig:
     k3: float = param(0.0, lo=-1.0, hi=1.0, doc="Radial distortion k3.")
     noise_sigma: float = param(3.0, unit="DN", lo=0.0, hi=50.0, doc="Sensor noise, grey levels.")
     raster_edge_px: float = param(
-        0.75, unit="px", lo=0.0, hi=2.0,
+        0.75,
+        unit="px",
+        lo=0.0,
+        hi=2.0,
         doc="Shrink drawn shapes by this much: OpenCV's antialiased fill spreads ~0.75 px past "
-        "an edge, so 0.75 makes drawn area equal geometric area; 0 is the walking skeleton's.")
-    exposure_change: float = param(0.0, lo=0.0, hi=0.8,
-                                   doc="Auto-exposure swings the gain by up to ±this fraction.")
-    exposure_interval_s: float = param(6.0, unit="s", lo=0.5, hi=600.0,
-                                       doc="Mean time between exposure changes.")
+        "an edge, so 0.75 makes drawn area equal geometric area; 0 is the walking skeleton's.",
+    )
+    exposure_change: float = param(
+        0.0, lo=0.0, hi=0.8, doc="Auto-exposure swings the gain by up to ±this fraction."
+    )
+    exposure_interval_s: float = param(
+        6.0, unit="s", lo=0.5, hi=600.0, doc="Mean time between exposure changes."
+    )
     motion_blur: bool = param(False, doc="Blur along the image motion during the exposure.")
     exposure_s: float = param(0.01, unit="s", lo=0.0001, hi=0.1, doc="Exposure (blur length).")
     drop_pct: float = param(0.0, unit="%", lo=0.0, hi=90.0, doc="Share of frames dropped.")
@@ -218,15 +283,25 @@ class VehicleConfig:
     """The simulated vehicle: ArduPilot parameters a user would set for this chase."""
 
     params: dict[str, float] = param(
-        default_factory=dict, doc="ArduPilot parameter overrides (name: value, ArduPilot units), "
+        default_factory=dict,
+        doc="ArduPilot parameter overrides (name: value, ArduPilot units), "
         "including the fault parameters SIM_GPS1_ENABLE, SIM_GPS1_GLTCH_X/Y/Z, SIM_GPS1_NOISE, "
-        "SIM_GPS1_LAG_MS, SIM_WIND_SPD/DIR/TURB, SIM_BATT_VOLTAGE."
+        "SIM_GPS1_LAG_MS, SIM_WIND_SPD/DIR/TURB, SIM_BATT_VOLTAGE.",
     )
-    radio_loss_pct: float = param(0.0, unit="%", lo=0.0, hi=100.0,
-                                  doc="Simulated radio: chance that a packet is lost, each way.")
+    radio_loss_pct: float = param(
+        0.0,
+        unit="%",
+        lo=0.0,
+        hi=100.0,
+        doc="Simulated radio: chance that a packet is lost, each way.",
+    )
     radio_outages_s: list[tuple[float, float]] = param(
-        default_factory=list, unit="s", lo=0.0, hi=1e6, doc="Simulated radio: [start, end] "
-        "windows (simulated s) with no link at all.")
+        default_factory=list,
+        unit="s",
+        lo=0.0,
+        hi=1e6,
+        doc="Simulated radio: [start, end] windows (simulated s) with no link at all.",
+    )
 
     def __post_init__(self) -> None:
         from chasecam.sim.vehicle.params import DEFAULTS
@@ -239,5 +314,4 @@ class VehicleConfig:
             )
         for i, (a, b) in enumerate(self.radio_outages_s):
             if not a < b:
-                raise ConfigError(f"vehicle.radio_outages_s[{i}]: start {a} must be before "
-                                  f"end {b}")
+                raise ConfigError(f"vehicle.radio_outages_s[{i}]: start {a} must be before end {b}")

@@ -43,15 +43,26 @@ class Simulation:
         Terrain, road, trees, recorded crowd; default flat grass.
     """
 
-    def __init__(self, home: HomeConfig, actors: list[ActorConfig], camera: CameraConfig,
-                 vehicle: VehicleConfig, seed: int, bus: Bus,
-                 world: WorldConfig | None = None) -> None:
+    def __init__(
+        self,
+        home: HomeConfig,
+        actors: list[ActorConfig],
+        camera: CameraConfig,
+        vehicle: VehicleConfig,
+        seed: int,
+        bus: Bus,
+        world: WorldConfig | None = None,
+    ) -> None:
         self.bus = bus
         r_world, r_vehicle, r_camera, r_timing = (
-            np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4))
+            np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4)
+        )
         self.vehicle = SimVehicle(
-            Home(home.lat_deg, home.lon_deg, home.alt_amsl_m, home.heading_deg), r_vehicle,
-            vehicle.params, on_setpoint=lambda m: bus.publish(T.TRUTH_SETPOINT_RX, m))
+            Home(home.lat_deg, home.lon_deg, home.alt_amsl_m, home.heading_deg),
+            r_vehicle,
+            vehicle.params,
+            on_setpoint=lambda m: bus.publish(T.TRUTH_SETPOINT_RX, m),
+        )
         self.world_cfg = world or WorldConfig()
         self.world = World(actors, r_world, self.world_cfg)
         self.camera_cfg = camera
@@ -85,8 +96,13 @@ class Simulation:
         self._frame_k += 1
         jitter = 0.0
         if c.jitter_ms > 0:
-            jitter = float(np.clip(self._timing_rng.normal(0.0, c.jitter_ms / 1000.0),
-                                   -0.45 * self.frame_period_s, 0.45 * self.frame_period_s))
+            jitter = float(
+                np.clip(
+                    self._timing_rng.normal(0.0, c.jitter_ms / 1000.0),
+                    -0.45 * self.frame_period_s,
+                    0.45 * self.frame_period_s,
+                )
+            )
         self._next_frame_s = self._frame_k * self.frame_period_s + jitter
         if c.drop_pct > 0 and self._timing_rng.uniform() < c.drop_pct / 100.0:
             self.frame_seq += 1
@@ -97,8 +113,14 @@ class Simulation:
     def truth(self) -> WorldTruth:
         """True vehicle, gimbal and actors now."""
         s = self.vehicle.body.state
-        return WorldTruth(self.t_s, s.pos_ned_m.copy(), s.vel_ned_m_s.copy(), s.yaw_rad,
-                          self.vehicle.gimbal.pitch_rad, self.world.truth())
+        return WorldTruth(
+            self.t_s,
+            s.pos_ned_m.copy(),
+            s.vel_ned_m_s.copy(),
+            s.yaw_rad,
+            self.vehicle.gimbal.pitch_rad,
+            self.world.truth(),
+        )
 
     def camera_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Camera centre (NED, m) and camera→NED rotation now."""
@@ -111,9 +133,12 @@ class Simulation:
     def render(self) -> Frame:
         """Render the camera's view now; publishes its FrameTruth and returns the Frame."""
         pos, R_NC = self.camera_pose()
-        img, pix = self.renderer.render(pos, R_NC, self.world.present_actors(),
-                                        self.world.trees, self.t_s)
+        img, pix = self.renderer.render(
+            pos, R_NC, self.world.present_actors(), self.world.trees, self.t_s
+        )
         self.frame_seq += 1
-        self.bus.publish(T.TRUTH_FRAME, FrameTruth(self.t_s, self.frame_seq, self.camera.width_px,
-                                                   self.camera.height_px, pix))
+        self.bus.publish(
+            T.TRUTH_FRAME,
+            FrameTruth(self.t_s, self.frame_seq, self.camera.width_px, self.camera.height_px, pix),
+        )
         return Frame(self.t_s, img, self.frame_seq)

@@ -52,8 +52,9 @@ class Placement:
         n0, e0 = -xy_m[:, 1], xy_m[:, 0]
         a = math.radians(self.rotation_deg)
         c, s = math.cos(a), math.sin(a)
-        return np.stack([self.origin_n_m + c * n0 - s * e0,
-                         self.origin_e_m + s * n0 + c * e0], axis=1)
+        return np.stack(
+            [self.origin_n_m + c * n0 - s * e0, self.origin_e_m + s * n0 + c * e0], axis=1
+        )
 
 
 @dataclass
@@ -87,8 +88,9 @@ class SddVideo:
 
     def _get(self, track_id: int) -> SddTrack:
         if track_id not in self.tracks:
-            raise ConfigError(f"SDD {self.name}: no track {track_id} (ids "
-                              f"{min(self.tracks)}–{max(self.tracks)})")
+            raise ConfigError(
+                f"SDD {self.name}: no track {track_id} (ids {min(self.tracks)}–{max(self.tracks)})"
+            )
         return self.tracks[track_id]
 
     def longest(self, label: str) -> int:
@@ -98,21 +100,26 @@ class SddVideo:
             raise ConfigError(f"SDD {self.name}: no track labelled {label!r}")
         return max(cands, key=lambda t: (t.duration_s, -t.track_id)).track_id
 
-    def busy_tracks(self, labels: list[str], start_s: float, count: int,
-                    exclude: set[int]) -> list[int]:
+    def busy_tracks(
+        self, labels: list[str], start_s: float, count: int, exclude: set[int]
+    ) -> list[int]:
         """Up to ``count`` track ids with these labels present longest after ``start_s``."""
         f0 = start_s * VIDEO_FPS
 
         def after(t: SddTrack) -> float:
             return float(max(0.0, t.frames[-1] - max(f0, t.frames[0])))
 
-        cands = [t for t in self.tracks.values()
-                 if t.label in labels and t.track_id not in exclude and after(t) > 0]
+        cands = [
+            t
+            for t in self.tracks.values()
+            if t.label in labels and t.track_id not in exclude and after(t) > 0
+        ]
         cands.sort(key=lambda t: (-after(t), t.track_id))
         return [t.track_id for t in cands[:count]]
 
-    def path(self, track_id: int, placement: Placement, rate_hz: float, smooth_s: float,
-             start_s: float) -> RecordedPath:
+    def path(
+        self, track_id: int, placement: Placement, rate_hz: float, smooth_s: float, start_s: float
+    ) -> RecordedPath:
         """The track in world metres, resampled at ``rate_hz`` and smoothed.
 
         World time 0 corresponds to ``start_s`` into the video.
@@ -147,8 +154,9 @@ def parse_annotations(path: Path) -> dict[int, SddTrack]:
                 tid, x0, y0, x1, y1, frame, lost = (int(v) for v in parts[:7])
                 label = parts[9].strip('"')
             except (ValueError, IndexError) as exc:
-                raise ConfigError(f"{path}:{n}: not an SDD annotation row ({exc}): "
-                                  f"{line.strip()[:60]!r}") from exc
+                raise ConfigError(
+                    f"{path}:{n}: not an SDD annotation row ({exc}): {line.strip()[:60]!r}"
+                ) from exc
             if lost:
                 continue
             fr, xy, _ = rows.setdefault(tid, ([], [], label))
@@ -176,7 +184,8 @@ def load_scales(root: Path) -> dict[str, float]:
         raise SddDataMissing(
             f"Stanford Drone Dataset not found: {p} does not exist. The data's licence keeps "
             f"it out of the repository; give its folder with --sdd-dir or world.sdd.data_dir "
-            f"(it holds estimated_scales.yaml and <scene>/<video>/annotations.txt)")
+            f"(it holds estimated_scales.yaml and <scene>/<video>/annotations.txt)"
+        )
     data = yaml.safe_load(p.read_text()) or {}
     out = {}
     for scene, vids in data.items():
@@ -190,12 +199,16 @@ def _load_cached(root: str, video: str) -> SddVideo:
     r = Path(root)
     scales = load_scales(r)
     if video not in scales:
-        raise ConfigError(f"SDD video {video!r} has no scale in {r / 'estimated_scales.yaml'} "
-                          f"(known: {', '.join(sorted(scales))})")
+        raise ConfigError(
+            f"SDD video {video!r} has no scale in {r / 'estimated_scales.yaml'} "
+            f"(known: {', '.join(sorted(scales))})"
+        )
     p = r / video / "annotations.txt"
     if not p.is_file():
-        raise SddDataMissing(f"SDD annotations {p} not found; give the data folder with "
-                             f"--sdd-dir or world.sdd.data_dir")
+        raise SddDataMissing(
+            f"SDD annotations {p} not found; give the data folder with "
+            f"--sdd-dir or world.sdd.data_dir"
+        )
     tracks = parse_annotations(p)
     if not tracks:
         raise ConfigError(f"{p}: no tracks")

@@ -98,8 +98,10 @@ def open_endpoint(device: str) -> mavutil.mavfile:
     """A pymavlink connection for one ``--out`` string; ValueError with what is allowed."""
     kinds = ("udpout:", "udpin:", "tcpin:", "tcp:", "udp:")
     if not device.startswith(kinds):
-        raise ValueError(f"--out {device!r}: use one of udpout:HOST:PORT, udpin:HOST:PORT, "
-                         "tcpin:HOST:PORT, tcp:HOST:PORT")
+        raise ValueError(
+            f"--out {device!r}: use one of udpout:HOST:PORT, udpin:HOST:PORT, "
+            "tcpin:HOST:PORT, tcp:HOST:PORT"
+        )
     try:
         return mavutil.mavlink_connection(device, source_system=1, source_component=1)
     except (OSError, ValueError) as exc:
@@ -112,8 +114,9 @@ class Sitl:
     def __init__(self, cfg: SitlConfig) -> None:
         if not (math.isfinite(cfg.speedup) and 0 < cfg.speedup <= 1000):
             raise ValueError(f"--speedup must be in (0, 1000], got {cfg.speedup}")
-        r_vehicle, r_radio = (np.random.default_rng(s)
-                              for s in np.random.SeedSequence(cfg.seed).spawn(2))
+        r_vehicle, r_radio = (
+            np.random.default_rng(s) for s in np.random.SeedSequence(cfg.seed).spawn(2)
+        )
         self.cfg = cfg
         self.vehicle = SimVehicle(cfg.home, r_vehicle, cfg.params)
         self.radio = Radio(cfg.radio_loss_pct, tuple(cfg.radio_outages_s), r_radio)
@@ -148,8 +151,11 @@ class Sitl:
                 except OSError:
                     pass
 
-    def run(self, on_tick: Callable[[SimVehicle], None] | None = None,
-            should_stop: Callable[[], bool] | None = None) -> None:
+    def run(
+        self,
+        on_tick: Callable[[SimVehicle], None] | None = None,
+        should_stop: Callable[[], bool] | None = None,
+    ) -> None:
         """Step and pace until ``duration_s`` (if set) or ``should_stop()``."""
         v = self.vehicle
         wall0 = time.monotonic()

@@ -40,20 +40,29 @@ def frame_to_dict(ft: FrameTruth) -> dict[str, Any]:
     actors = []
     for a in ft.actors:
         c = a.centre_px
-        centre = ([round(float(c[0]), 3), round(float(c[1]), 3)]
-                  if a.in_front and math.isfinite(float(c[0])) and math.isfinite(float(c[1]))
-                  else None)
-        actors.append({
-            "id": int(a.actor_id),
-            "kind": a.kind,
-            "is_subject": bool(a.is_subject),
-            "centre_px": centre,
-            "in_image": bool(a.in_image),
-            "box_xywh_px": [round(float(v), 3) for v in a.box_xywh_px],
-            "visible_fraction": round(float(a.visible_fraction), 4),
-        })
-    return {"frame": int(ft.frame_seq), "stamp_s": round(float(ft.stamp_s), 6),
-            "width_px": int(ft.width_px), "height_px": int(ft.height_px), "actors": actors}
+        centre = (
+            [round(float(c[0]), 3), round(float(c[1]), 3)]
+            if a.in_front and math.isfinite(float(c[0])) and math.isfinite(float(c[1]))
+            else None
+        )
+        actors.append(
+            {
+                "id": int(a.actor_id),
+                "kind": a.kind,
+                "is_subject": bool(a.is_subject),
+                "centre_px": centre,
+                "in_image": bool(a.in_image),
+                "box_xywh_px": [round(float(v), 3) for v in a.box_xywh_px],
+                "visible_fraction": round(float(a.visible_fraction), 4),
+            }
+        )
+    return {
+        "frame": int(ft.frame_seq),
+        "stamp_s": round(float(ft.stamp_s), 6),
+        "width_px": int(ft.width_px),
+        "height_px": int(ft.height_px),
+        "actors": actors,
+    }
 
 
 def frame_from_dict(d: dict[str, Any], where: str = "truth") -> FrameTruth:
@@ -64,11 +73,25 @@ def frame_from_dict(d: dict[str, Any], where: str = "truth") -> FrameTruth:
             c = a["centre_px"]
             in_front = c is not None
             centre = np.array(c if in_front else [math.nan, math.nan], dtype=float)
-            actors.append(PixelTruth(int(a["id"]), bool(a["is_subject"]), centre, in_front,
-                                     bool(a["in_image"]), np.array(a["box_xywh_px"], float),
-                                     float(a["visible_fraction"]), str(a["kind"])))
-        return FrameTruth(float(d["stamp_s"]), int(d["frame"]), int(d["width_px"]),
-                          int(d["height_px"]), tuple(actors))
+            actors.append(
+                PixelTruth(
+                    int(a["id"]),
+                    bool(a["is_subject"]),
+                    centre,
+                    in_front,
+                    bool(a["in_image"]),
+                    np.array(a["box_xywh_px"], float),
+                    float(a["visible_fraction"]),
+                    str(a["kind"]),
+                )
+            )
+        return FrameTruth(
+            float(d["stamp_s"]),
+            int(d["frame"]),
+            int(d["width_px"]),
+            int(d["height_px"]),
+            tuple(actors),
+        )
     except KeyError as exc:
         raise ValueError(f"{where}: missing key {exc.args[0]!r}") from exc
     except (TypeError, ValueError) as exc:

@@ -16,8 +16,9 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 
 
-def descriptor_rows(descs: list[NDArray[np.float64] | None] | FloatArray | None, m: int,
-                    dim: int) -> FloatArray:
+def descriptor_rows(
+    descs: list[NDArray[np.float64] | None] | FloatArray | None, m: int, dim: int
+) -> FloatArray:
     """(m, dim) unit-sum rows from a list (entries may be None) or an (m, dim) array.
 
     Rows that are absent, of another length, negative, non-finite or all zero are NaN.

@@ -57,10 +57,16 @@ class Association:
     pair_d2: FloatArray
 
 
-def pair_distances(pos_m: FloatArray, pos_cov_m2: FloatArray, z_m: FloatArray,
-                   R_m2: FloatArray, ti: IntArray, oj: IntArray,
-                   logdet_P: FloatArray | None = None,
-                   logdet_R: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
+def pair_distances(
+    pos_m: FloatArray,
+    pos_cov_m2: FloatArray,
+    z_m: FloatArray,
+    R_m2: FloatArray,
+    ti: IntArray,
+    oj: IntArray,
+    logdet_P: FloatArray | None = None,
+    logdet_R: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray]:
     """(d², Bhattacharyya) for the pairs (ti[k], oj[k]); shapes as :func:`associate`.
 
     Non-positive-definite pair covariances give d² = inf.
@@ -81,9 +87,18 @@ def pair_distances(pos_m: FloatArray, pos_cov_m2: FloatArray, z_m: FloatArray,
     return d2, bhat
 
 
-def associate(pos_m: FloatArray, pos_cov_m2: FloatArray, z_m: FloatArray, R_m2: FloatArray,
-              gate_d2: float, use_bhattacharyya: bool, track_app: FloatArray | None,
-              obs_app: FloatArray | None, app_weight: float, app_gate: float) -> Association:
+def associate(
+    pos_m: FloatArray,
+    pos_cov_m2: FloatArray,
+    z_m: FloatArray,
+    R_m2: FloatArray,
+    gate_d2: float,
+    use_bhattacharyya: bool,
+    track_app: FloatArray | None,
+    obs_app: FloatArray | None,
+    app_weight: float,
+    app_gate: float,
+) -> Association:
     """Gate, score and assign; arguments are (N, 3), (N, 3, 3), (M, 3), (M, 3, 3).
 
     ``track_app`` (N, D) and ``obs_app`` (M, D) are unit-sum descriptors (NaN rows: none).
@@ -104,8 +119,13 @@ def associate(pos_m: FloatArray, pos_cov_m2: FloatArray, z_m: FloatArray, R_m2: 
     d2, bhat = pair_distances(pos_m, pos_cov_m2, z_m, R_m2, ti, oj)
     gate = d2 <= gate_d2
     cost = bhat if use_bhattacharyya else d2
-    if (track_app is not None and obs_app is not None and app_weight > 0.0
-            and not np.isnan(track_app[ti, 0]).all() and not np.isnan(obs_app[oj, 0]).all()):
+    if (
+        track_app is not None
+        and obs_app is not None
+        and app_weight > 0.0
+        and not np.isnan(track_app[ti, 0]).all()
+        and not np.isnan(obs_app[oj, 0]).all()
+    ):
         ta, ob = track_app[ti], obs_app[oj]
         have = ~(np.isnan(ta[:, 0]) | np.isnan(ob[:, 0]))
         # H² = 1 − Σ √(aᵢ bᵢ)
@@ -145,8 +165,9 @@ def pd_mask(R: FloatArray) -> NDArray[np.bool_]:
     Rf = R if finite.all() else np.where(finite[:, None, None], R, 0.0)
     a, b, c = Rf[:, 0, 0], Rf[:, 1, 1], Rf[:, 2, 2]
     d, e, f = Rf[:, 0, 1], Rf[:, 0, 2], Rf[:, 1, 2]
-    sym = ((np.abs(Rf[:, 1, 0] - d) + np.abs(Rf[:, 2, 0] - e) + np.abs(Rf[:, 2, 1] - f))
-           <= 1e-9 * np.abs(Rf).max(axis=(1, 2)))
+    sym = (
+        np.abs(Rf[:, 1, 0] - d) + np.abs(Rf[:, 2, 0] - e) + np.abs(Rf[:, 2, 1] - f)
+    ) <= 1e-9 * np.abs(Rf).max(axis=(1, 2))
     scale = np.abs(a + b + c) + 1e-300
     m2 = a * b - d * d
     m3 = a * (b * c - f * f) - d * (d * c - f * e) + e * (d * f - b * e)

@@ -11,48 +11,91 @@ from chasecam.schema import param
 class TrackerConfig:
     """Multi-target tracker tuning."""
 
-    motion_model: str = param("cv", choices=("cv", "ca"),
-                              doc="Motion model: constant velocity or constant acceleration.")
-    accel_sigma_m_s2: float = param(1.5, unit="m/s²", lo=0.01, hi=50.0,
-                                    doc="Process noise: white acceleration σ (CV), or σ of "
-                                        "the acceleration change over 1 s (CA).")
-    distance: str = param("bhattacharyya", choices=("bhattacharyya", "mahalanobis"),
-                          doc="Association cost between a prediction and an observation.")
-    gate_prob: float = param(0.999, lo=0.5, hi=0.999999,
-                             doc="χ²₃ gate probability on the innovation's Mahalanobis distance.")
-    appearance_weight: float = param(2.0, lo=0.0, hi=100.0,
-                                     doc="Weight of the squared Hellinger appearance distance "
-                                         "added to the geometric cost.")
-    appearance_gate: float = param(0.6, lo=0.0, hi=1.0,
-                                   doc="Pairs with squared Hellinger distance above this never "
-                                       "associate (a different-looking object).")
-    appearance_rate: float = param(0.1, lo=0.0, hi=1.0,
-                                   doc="Rate of the running mean of a track's descriptor.")
+    motion_model: str = param(
+        "cv", choices=("cv", "ca"), doc="Motion model: constant velocity or constant acceleration."
+    )
+    accel_sigma_m_s2: float = param(
+        1.5,
+        unit="m/s²",
+        lo=0.01,
+        hi=50.0,
+        doc="Process noise: white acceleration σ (CV), or σ of "
+        "the acceleration change over 1 s (CA).",
+    )
+    distance: str = param(
+        "bhattacharyya",
+        choices=("bhattacharyya", "mahalanobis"),
+        doc="Association cost between a prediction and an observation.",
+    )
+    gate_prob: float = param(
+        0.999,
+        lo=0.5,
+        hi=0.999999,
+        doc="χ²₃ gate probability on the innovation's Mahalanobis distance.",
+    )
+    appearance_weight: float = param(
+        2.0,
+        lo=0.0,
+        hi=100.0,
+        doc="Weight of the squared Hellinger appearance distance added to the geometric cost.",
+    )
+    appearance_gate: float = param(
+        0.6,
+        lo=0.0,
+        hi=1.0,
+        doc="Pairs with squared Hellinger distance above this never "
+        "associate (a different-looking object).",
+    )
+    appearance_rate: float = param(
+        0.1, lo=0.0, hi=1.0, doc="Rate of the running mean of a track's descriptor."
+    )
     confirm_hits: int = param(3, lo=1, hi=50, doc="M of M-of-N confirmation.")
     confirm_window: int = param(5, lo=1, hi=64, doc="N of M-of-N confirmation, steps.")
-    max_coast_s: float = param(3.0, unit="s", lo=0.1, hi=120.0,
-                               doc="Delete a track not updated for this long.")
-    subject_max_coast_s: float = param(12.0, unit="s", lo=0.1, hi=600.0,
-                                       doc="The subject's track survives longer, for re-id.")
-    max_pos_sigma_m: float = param(25.0, unit="m", lo=1.0, hi=1000.0,
-                                   doc="Delete a track whose position σ grows past this.")
-    init_vel_sigma_m_s: float = param(4.0, unit="m/s", lo=0.1, hi=100.0,
-                                      doc="Horizontal velocity σ of a new track.")
-    init_vert_vel_sigma_m_s: float = param(0.5, unit="m/s", lo=0.01, hi=100.0,
-                                           doc="Vertical velocity σ of a new track.")
-    birth_exclusion_prob: float = param(0.9, lo=0.0, hi=0.999999,
-                                        doc="No birth from an observation inside this χ²₃ "
-                                            "region of a confirmed track's prediction.")
-    merge_prob: float = param(0.5, lo=0.0, hi=0.999,
-                              doc="Two tracks whose positions are this close (χ²₃ of the "
-                                  "difference, both updated) are one: fused by covariance "
-                                  "intersection into the older.")
-    reid_gate_prob: float = param(0.9999, lo=0.5, hi=0.9999999,
-                                  doc="χ²₃ region of the lost subject's prediction in which a "
-                                      "new track may take over the subject's identity.")
-    max_observations: int = param(256, lo=1, hi=100000,
-                                  doc="Observations used per step; extra ones (nearest a "
-                                      "track first) are dropped and reported.")
+    max_coast_s: float = param(
+        3.0, unit="s", lo=0.1, hi=120.0, doc="Delete a track not updated for this long."
+    )
+    subject_max_coast_s: float = param(
+        12.0, unit="s", lo=0.1, hi=600.0, doc="The subject's track survives longer, for re-id."
+    )
+    max_pos_sigma_m: float = param(
+        25.0, unit="m", lo=1.0, hi=1000.0, doc="Delete a track whose position σ grows past this."
+    )
+    init_vel_sigma_m_s: float = param(
+        4.0, unit="m/s", lo=0.1, hi=100.0, doc="Horizontal velocity σ of a new track."
+    )
+    init_vert_vel_sigma_m_s: float = param(
+        0.5, unit="m/s", lo=0.01, hi=100.0, doc="Vertical velocity σ of a new track."
+    )
+    birth_exclusion_prob: float = param(
+        0.9,
+        lo=0.0,
+        hi=0.999999,
+        doc="No birth from an observation inside this χ²₃ "
+        "region of a confirmed track's prediction.",
+    )
+    merge_prob: float = param(
+        0.5,
+        lo=0.0,
+        hi=0.999,
+        doc="Two tracks whose positions are this close (χ²₃ of the "
+        "difference, both updated) are one: fused by covariance "
+        "intersection into the older.",
+    )
+    reid_gate_prob: float = param(
+        0.9999,
+        lo=0.5,
+        hi=0.9999999,
+        doc="χ²₃ region of the lost subject's prediction in which a "
+        "new track may take over the subject's identity.",
+    )
+    max_observations: int = param(
+        256,
+        lo=1,
+        hi=100000,
+        doc="Observations used per step; extra ones (nearest a "
+        "track first) are dropped and reported.",
+    )
     max_tracks: int = param(200, lo=1, hi=100000, doc="Live tracks at most; births stop there.")
-    auto_subject: bool = param(True, doc="Without an operator's choice, the first confirmed "
-                                         "track becomes the subject.")
+    auto_subject: bool = param(
+        True, doc="Without an operator's choice, the first confirmed track becomes the subject."
+    )

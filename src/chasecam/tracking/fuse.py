@@ -18,8 +18,9 @@ from chasecam.uncertainty import InfoGaussian
 FloatArray = NDArray[np.float64]
 
 
-def ci_fuse(x1: FloatArray, P1: FloatArray, x2: FloatArray,
-            P2: FloatArray) -> tuple[FloatArray, FloatArray]:
+def ci_fuse(
+    x1: FloatArray, P1: FloatArray, x2: FloatArray, P2: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """Covariance-intersection fusion of (x1, P1) and (x2, P2); returns (x, P).
 
     If either covariance is unusable (not positive definite), the other estimate is

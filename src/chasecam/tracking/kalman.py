@@ -22,8 +22,9 @@ def position_matrix(dim: int) -> FloatArray:
     return np.hstack([np.eye(3), np.zeros((3, dim - 3))])
 
 
-def kalman_update(x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray,
-                  H: FloatArray = H_POS) -> tuple[FloatArray, FloatArray, float]:
+def kalman_update(
+    x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray, H: FloatArray = H_POS
+) -> tuple[FloatArray, FloatArray, float]:
     """Kalman update with measurement z = H x + noise(R); returns (x⁺, P⁺, Mahalanobis²)."""
     # y = z − H x
     y = z - H @ x
@@ -40,8 +41,9 @@ def kalman_update(x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray,
     return x_new, 0.5 * (P_new + P_new.T), d2
 
 
-def kalman_update_batch(x: FloatArray, P: FloatArray, z: FloatArray,
-                        R: FloatArray) -> tuple[FloatArray, FloatArray]:
+def kalman_update_batch(
+    x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """Update K tracks with one position measurement each.
 
     Parameters

@@ -59,8 +59,7 @@ class ConstantVelocity(_Cached):
         Q = q * _kron3(np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]]))
         return F, Q
 
-    def predict(self, x: FloatArray, P: FloatArray,
-                dt_s: float) -> tuple[FloatArray, FloatArray]:
+    def predict(self, x: FloatArray, P: FloatArray, dt_s: float) -> tuple[FloatArray, FloatArray]:
         """Predicted (x, P) after ``dt_s`` seconds; x (d,) or (N, d), P (d, d) or (N, d, d)."""
         return _predict(self.transition(dt_s), x, P)
 
@@ -75,15 +74,18 @@ class ConstantAcceleration(_Cached):
     def _build(self, dt: float) -> tuple[FloatArray, FloatArray]:
         F = _kron3(np.array([[1.0, dt, dt * dt / 2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]]))
         q = self.accel_change_sigma_m_s2**2  # per 1 s reference interval
-        Q = q * _kron3(np.array([
-            [dt**5 / 20, dt**4 / 8, dt**3 / 6],
-            [dt**4 / 8, dt**3 / 3, dt**2 / 2],
-            [dt**3 / 6, dt**2 / 2, dt],
-        ]))
+        Q = q * _kron3(
+            np.array(
+                [
+                    [dt**5 / 20, dt**4 / 8, dt**3 / 6],
+                    [dt**4 / 8, dt**3 / 3, dt**2 / 2],
+                    [dt**3 / 6, dt**2 / 2, dt],
+                ]
+            )
+        )
         return F, Q
 
-    def predict(self, x: FloatArray, P: FloatArray,
-                dt_s: float) -> tuple[FloatArray, FloatArray]:
+    def predict(self, x: FloatArray, P: FloatArray, dt_s: float) -> tuple[FloatArray, FloatArray]:
         """Predicted (x, P) after ``dt_s`` seconds; x (d,) or (N, d), P (d, d) or (N, d, d)."""
         return _predict(self.transition(dt_s), x, P)
 
@@ -100,8 +102,9 @@ def make_model(name: str, sigma_m_s2: float) -> MotionModel:
     raise ValueError(f"motion model must be 'cv' or 'ca'; got {name!r}")
 
 
-def _predict(FQ: tuple[FloatArray, FloatArray], x: FloatArray,
-             P: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _predict(
+    FQ: tuple[FloatArray, FloatArray], x: FloatArray, P: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     F, Q = FQ
     # x⁻ = F x   (row-stacked: X⁻ = X Fᵀ)
     x_pred = x @ F.T
@@ -110,8 +113,13 @@ def _predict(FQ: tuple[FloatArray, FloatArray], x: FloatArray,
     return x_pred, 0.5 * (P_pred + np.swapaxes(P_pred, -1, -2))
 
 
-def initial_cov(dim: int, pos_cov_m2: FloatArray, vel_sigma_m_s: float,
-                vert_vel_sigma_m_s: float, acc_sigma_m_s2: float = 2.0) -> FloatArray:
+def initial_cov(
+    dim: int,
+    pos_cov_m2: FloatArray,
+    vel_sigma_m_s: float,
+    vert_vel_sigma_m_s: float,
+    acc_sigma_m_s2: float = 2.0,
+) -> FloatArray:
     """Covariance of a new track: observed position, broad velocity (and acceleration)."""
     P = np.zeros((dim, dim))
     P[:3, :3] = pos_cov_m2

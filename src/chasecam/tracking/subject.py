@@ -40,8 +40,9 @@ class SubjectKeeper:
         self.chosen_by = ""
         self.reid_d2 = float(chi2.ppf(cfg.reid_gate_prob, 3))
 
-    def select(self, trk: MultiTargetTracker, track_id: int | None,
-               pixel_xy: tuple[float, float] | None) -> tuple[int | None, str]:
+    def select(
+        self, trk: MultiTargetTracker, track_id: int | None, pixel_xy: tuple[float, float] | None
+    ) -> tuple[int | None, str]:
         """Operator's choice; returns (id or None, what happened)."""
         T = trk.tracks
         if track_id is not None:
@@ -57,16 +58,19 @@ class SubjectKeeper:
         if not len(rows):
             return None, "no track was detected in the last frame; subject unchanged"
         b = T.det_box_px[rows]
-        inside = ((b[:, 0] <= u) & (u <= b[:, 0] + b[:, 2])
-                  & (b[:, 1] <= v) & (v <= b[:, 1] + b[:, 3]))
+        inside = (
+            (b[:, 0] <= u) & (u <= b[:, 0] + b[:, 2]) & (b[:, 1] <= v) & (v <= b[:, 1] + b[:, 3])
+        )
         if inside.any():
             cand = np.flatnonzero(inside)
             pick = rows[cand[np.argmin(b[cand, 2] * b[cand, 3])]]
         else:
             dist = np.hypot(b[:, 0] + b[:, 2] / 2 - u, b[:, 1] + b[:, 3] / 2 - v)
             if dist.min() > PICK_RADIUS_PX:
-                return None, (f"no track within {PICK_RADIUS_PX:.0f} px of ({u:.0f}, {v:.0f}); "
-                              "subject unchanged")
+                return None, (
+                    f"no track within {PICK_RADIUS_PX:.0f} px of ({u:.0f}, {v:.0f}); "
+                    "subject unchanged"
+                )
             pick = rows[int(np.argmin(dist))]
         self.subject_id, self.chosen_by = int(T.ids[pick]), "operator"
         return self.subject_id, f"subject is track {self.subject_id} (picked at pixel)"
@@ -99,8 +103,7 @@ class SubjectKeeper:
         score = d2 + self.cfg.appearance_weight * h2
         j = int(cand[np.flatnonzero(ok)[np.argmin(score[ok])]])
         T.x[s], T.P[s] = ci_fuse(T.x[s], T.P[s], T.x[j], T.P[j])
-        for name in ("hist", "steps", "confirmed", "updated", "last_update_s", "app",
-                     "det_box_px"):
+        for name in ("hist", "steps", "confirmed", "updated", "last_update_s", "app", "det_box_px"):
             getattr(T, name)[s] = getattr(T, name)[j]
         keep = np.ones(len(T), dtype=bool)
         keep[j] = False

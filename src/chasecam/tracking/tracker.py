@@ -84,22 +84,49 @@ class TrackTable:
     def __len__(self) -> int:
         return len(self.ids)
 
-    _fields = ("x", "P", "ids", "hist", "steps", "confirmed", "updated", "born_s",
-               "last_update_s", "app", "det_box_px")
+    _fields = (
+        "x",
+        "P",
+        "ids",
+        "hist",
+        "steps",
+        "confirmed",
+        "updated",
+        "born_s",
+        "last_update_s",
+        "app",
+        "det_box_px",
+    )
 
     def keep(self, mask: NDArray[np.bool_]) -> None:
         """Keep the rows where ``mask`` is true."""
         for name in self._fields:
             setattr(self, name, getattr(self, name)[mask])
 
-    def append(self, x: FloatArray, P: FloatArray, ids: NDArray[np.int64], t_s: float,
-               app: FloatArray, box: FloatArray) -> None:
+    def append(
+        self,
+        x: FloatArray,
+        P: FloatArray,
+        ids: NDArray[np.int64],
+        t_s: float,
+        app: FloatArray,
+        box: FloatArray,
+    ) -> None:
         """Add new tentative tracks, one hit each."""
         k = len(ids)
-        new = {"x": x, "P": P, "ids": ids, "hist": np.ones(k, dtype=np.uint64),
-               "steps": np.ones(k, dtype=np.int64), "confirmed": np.zeros(k, dtype=bool),
-               "updated": np.ones(k, dtype=bool), "born_s": np.full(k, t_s),
-               "last_update_s": np.full(k, t_s), "app": app, "det_box_px": box}
+        new = {
+            "x": x,
+            "P": P,
+            "ids": ids,
+            "hist": np.ones(k, dtype=np.uint64),
+            "steps": np.ones(k, dtype=np.int64),
+            "confirmed": np.zeros(k, dtype=bool),
+            "updated": np.ones(k, dtype=bool),
+            "born_s": np.full(k, t_s),
+            "last_update_s": np.full(k, t_s),
+            "app": app,
+            "det_box_px": box,
+        }
         for name in self._fields:
             setattr(self, name, np.concatenate([getattr(self, name), new[name]]))
 
@@ -122,8 +149,9 @@ class MultiTargetTracker:
         self.t_s: float | None = None
         self.next_id = 1
         self.gate_d2 = float(chi2.ppf(c.gate_prob, 3))
-        self.birth_d2 = (float(chi2.ppf(c.birth_exclusion_prob, 3))
-                         if c.birth_exclusion_prob else 0.0)
+        self.birth_d2 = (
+            float(chi2.ppf(c.birth_exclusion_prob, 3)) if c.birth_exclusion_prob else 0.0
+        )
         self.merge_d2 = float(chi2.ppf(c.merge_prob, 3)) if c.merge_prob else 0.0
         self.window_mask = np.uint64((1 << c.confirm_window) - 1)
         self.subject = SubjectKeeper(c)
@@ -138,14 +166,20 @@ class MultiTargetTracker:
         R = np.array([o.cov_ned_m2 for o in obs.observations]).reshape(m, 3, 3)
         dets = [o.detection for o in obs.observations]
         descs = [d.descriptor if d is not None and d.descriptor.size else None for d in dets]
-        boxes = np.array([d.box_xywh_px if d is not None else np.full(4, np.nan)
-                          for d in dets]).reshape(m, 4)
+        boxes = np.array(
+            [d.box_xywh_px if d is not None else np.full(4, np.nan) for d in dets]
+        ).reshape(m, 4)
         self.step_arrays(obs.stamp_s, z, R, descs, boxes)
         return self.track_set()
 
-    def step_arrays(self, t_s: float, z_m: FloatArray, R_m2: FloatArray,
-                    descriptors: list[FloatArray | None] | FloatArray | None = None,
-                    boxes_px: FloatArray | None = None) -> StepReport:
+    def step_arrays(
+        self,
+        t_s: float,
+        z_m: FloatArray,
+        R_m2: FloatArray,
+        descriptors: list[FloatArray | None] | FloatArray | None = None,
+        boxes_px: FloatArray | None = None,
+    ) -> StepReport:
         """The core step on raw arrays: z (M, 3) NED positions, m; R (M, 3, 3), m².
 
         ``descriptors`` (M entries, each (D,) or None; or an (M, D) array, NaN rows for
@@ -171,9 +205,18 @@ class MultiTargetTracker:
             T.x, T.P = self.model.predict(T.x, T.P, dt)
         z, R, app, box = self._cap(z, R, app, box, rep)
         # 3. associate
-        a = associate(T.x[:, :3], T.P[:, :3, :3], z, R, self.gate_d2,
-                      c.distance == "bhattacharyya", T.app, app, c.appearance_weight,
-                      c.appearance_gate)
+        a = associate(
+            T.x[:, :3],
+            T.P[:, :3, :3],
+            z,
+            R,
+            self.gate_d2,
+            c.distance == "bhattacharyya",
+            T.app,
+            app,
+            c.appearance_weight,
+            c.appearance_gate,
+        )
         rep.assigned = len(a.track_idx)
         near_confirmed = np.zeros(len(z), dtype=bool)
         if len(a.pair_t):
@@ -203,8 +246,9 @@ class MultiTargetTracker:
         rep.reidentified = self.subject.update(self)
         return self._finish(rep)
 
-    def select_subject(self, track_id: int | None = None,
-                       pixel_xy: tuple[float, float] | None = None) -> tuple[int | None, str]:
+    def select_subject(
+        self, track_id: int | None = None, pixel_xy: tuple[float, float] | None = None
+    ) -> tuple[int | None, str]:
         """The operator's choice of subject: by track id, or by a pixel of the last frame.
 
         Returns (chosen id or None, message saying what happened).
@@ -218,25 +262,46 @@ class MultiTargetTracker:
         sid = self.subject.subject_id
         out = []
         for i in range(len(T)):
-            status = ("tentative" if not T.confirmed[i] else
-                      "confirmed" if T.updated[i] else "coasting")
-            out.append(Track(t, int(T.ids[i]), T.x[i, :6], T.P[i, :6, :6], status,
-                             is_subject=bool(T.ids[i] == sid) and bool(T.confirmed[i])))
+            status = (
+                "tentative" if not T.confirmed[i] else "confirmed" if T.updated[i] else "coasting"
+            )
+            out.append(
+                Track(
+                    t,
+                    int(T.ids[i]),
+                    T.x[i, :6],
+                    T.P[i, :6, :6],
+                    status,
+                    is_subject=bool(T.ids[i] == sid) and bool(T.confirmed[i]),
+                )
+            )
         return TrackSet(t, tuple(out))
 
     # ---------------------------------------------------------------- internals
     def _finish(self, rep: StepReport) -> StepReport:
         tot = self.totals
-        for name in ("observations_in", "invalid", "dropped_cap", "assigned", "births",
-                     "deleted", "merged", "reidentified"):
+        for name in (
+            "observations_in",
+            "invalid",
+            "dropped_cap",
+            "assigned",
+            "births",
+            "deleted",
+            "merged",
+            "reidentified",
+        ):
             setattr(tot, name, getattr(tot, name) + getattr(rep, name))
         tot.stale = tot.stale or rep.stale
         return rep
 
-    def _clean_input(self, z_m: FloatArray, R_m2: FloatArray,
-                     descriptors: list[FloatArray | None] | FloatArray | None,
-                     boxes_px: FloatArray | None,
-                     rep: StepReport) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    def _clean_input(
+        self,
+        z_m: FloatArray,
+        R_m2: FloatArray,
+        descriptors: list[FloatArray | None] | FloatArray | None,
+        boxes_px: FloatArray | None,
+        rep: StepReport,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         z = np.asarray(z_m, dtype=np.float64).reshape(-1, 3)
         R = np.asarray(R_m2, dtype=np.float64).reshape(-1, 3, 3)
         m = len(z)
@@ -246,21 +311,26 @@ class MultiTargetTracker:
             m = 0
             z, R = z[:0], R[:0]
         app = descriptor_rows(descriptors, m, self.tracks.app_dim)
-        box = (np.asarray(boxes_px, dtype=np.float64).reshape(-1, 4) if boxes_px is not None
-               and len(boxes_px) == m else np.full((m, 4), np.nan))
+        box = (
+            np.asarray(boxes_px, dtype=np.float64).reshape(-1, 4)
+            if boxes_px is not None and len(boxes_px) == m
+            else np.full((m, 4), np.nan)
+        )
         if _all_proper(z, R):
             return z, R, app, box
         ok = pd_mask(R) & np.all(np.isfinite(z), axis=1)
         if not ok.all():
             bad = int((~ok).sum())
             rep.invalid += bad
-            rep.notes.append(f"{bad} observations with non-finite values or a singular "
-                             "covariance dropped")
+            rep.notes.append(
+                f"{bad} observations with non-finite values or a singular covariance dropped"
+            )
             z, R, app, box = z[ok], R[ok], app[ok], box[ok]
         return z, R, app, box
 
-    def _cap(self, z: FloatArray, R: FloatArray, app: FloatArray, box: FloatArray,
-             rep: StepReport) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    def _cap(
+        self, z: FloatArray, R: FloatArray, app: FloatArray, box: FloatArray, rep: StepReport
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         cap = self.cfg.max_observations
         if len(z) <= cap:
             return z, R, app, box
@@ -273,12 +343,14 @@ class MultiTargetTracker:
             key = np.trace(R, axis1=1, axis2=2)  # most precise first
         keep = np.sort(np.argpartition(key, cap - 1)[:cap])
         rep.dropped_cap = len(z) - cap
-        rep.notes.append(f"{len(z)} observations exceed the cap of {cap}: kept the {cap} "
-                         "nearest a track")
+        rep.notes.append(
+            f"{len(z)} observations exceed the cap of {cap}: kept the {cap} nearest a track"
+        )
         return z[keep], R[keep], app[keep], box[keep]
 
-    def _merged_blob_noise(self, a: Association, hit: NDArray[np.bool_], z: FloatArray,
-                           R: FloatArray) -> FloatArray:
+    def _merged_blob_noise(
+        self, a: Association, hit: NDArray[np.bool_], z: FloatArray, R: FloatArray
+    ) -> FloatArray:
         """Observation covariances, widened where one observation may be two objects.
 
         When an observation assigned to a confirmed track also lies in the gate of another
@@ -307,8 +379,7 @@ class MultiTargetTracker:
         T, c = self.tracks, self.cfg
         if not len(T):
             return
-        max_coast = np.where(T.ids == self.subject.subject_id, c.subject_max_coast_s,
-                             c.max_coast_s)
+        max_coast = np.where(T.ids == self.subject.subject_id, c.subject_max_coast_s, c.max_coast_s)
         pos_var = np.max(np.diagonal(T.P[:, :3, :3], axis1=1, axis2=2), axis=1)
         doomed_tentative = ~T.confirmed & (T.steps >= c.confirm_window)
         stale = (self.t_s - T.last_update_s) > max_coast
@@ -341,25 +412,32 @@ class MultiTargetTracker:
         rep.merged += int(drop.sum())
         T.keep(~drop)
 
-    def _birth(self, z: FloatArray, R: FloatArray, app: FloatArray, box: FloatArray,
-               assigned_obs: NDArray[np.intp], near_confirmed: NDArray[np.bool_],
-               rep: StepReport) -> None:
+    def _birth(
+        self,
+        z: FloatArray,
+        R: FloatArray,
+        app: FloatArray,
+        box: FloatArray,
+        assigned_obs: NDArray[np.intp],
+        near_confirmed: NDArray[np.bool_],
+        rep: StepReport,
+    ) -> None:
         T, c = self.tracks, self.cfg
         free = ~near_confirmed
         free[assigned_obs] = False
         idx = np.flatnonzero(free)
         room = max(0, c.max_tracks - len(T))
         if len(idx) > room:
-            rep.notes.append(f"track limit {c.max_tracks} reached: {len(idx) - room} births "
-                             "refused")
+            rep.notes.append(
+                f"track limit {c.max_tracks} reached: {len(idx) - room} births refused"
+            )
             idx = idx[:room]
         if not len(idx):
             return
         k = len(idx)
         x = np.zeros((k, T.dim))
         x[:, :3] = z[idx]
-        base = initial_cov(T.dim, np.zeros((3, 3)), c.init_vel_sigma_m_s,
-                           c.init_vert_vel_sigma_m_s)
+        base = initial_cov(T.dim, np.zeros((3, 3)), c.init_vel_sigma_m_s, c.init_vert_vel_sigma_m_s)
         P = np.broadcast_to(base, (k, T.dim, T.dim)).copy()
         P[:, :3, :3] = R[idx]
         ids = np.arange(self.next_id, self.next_id + k, dtype=np.int64)

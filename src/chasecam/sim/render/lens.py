@@ -56,8 +56,9 @@ def load_calibration(path: str | Path) -> tuple[int, int, NDArray[np.float64], N
     if K is None:
         fs = cv2.FileStorage(str(p), cv2.FILE_STORAGE_READ)
         if not fs.isOpened():
-            raise ConfigError(f"camera.calibration_file: {p} is not an OpenCV or ROS "
-                              "calibration file")
+            raise ConfigError(
+                f"camera.calibration_file: {p} is not an OpenCV or ROS calibration file"
+            )
         kn, dn = fs.getNode("camera_matrix"), fs.getNode("distortion_coefficients")
         K = None if kn.empty() else kn.mat().reshape(-1)
         dist = None if dn.empty() else dn.mat().reshape(-1)
@@ -66,8 +67,9 @@ def load_calibration(path: str | Path) -> tuple[int, int, NDArray[np.float64], N
         h = int(hn.real()) if not hn.empty() else 0
         fs.release()
     if K is None or K.size != 9 or dist is None:
-        raise ConfigError(f"camera.calibration_file: {p} needs camera_matrix (3×3) and "
-                          "distortion_coefficients")
+        raise ConfigError(
+            f"camera.calibration_file: {p} needs camera_matrix (3×3) and distortion_coefficients"
+        )
     d5 = np.zeros(5)
     d5[: min(5, dist.size)] = dist[:5]
     return w, h, K.reshape(3, 3), d5
@@ -103,8 +105,9 @@ class Lens:
         W, H = camera.width_px, camera.height_px
         self.identity = not camera.has_distortion
         if self.identity:
-            self.virtual = PinholeCamera(W, H, camera.fx_px, camera.fy_px, camera.cx_px,
-                                         camera.cy_px)
+            self.virtual = PinholeCamera(
+                W, H, camera.fx_px, camera.fy_px, camera.cx_px, camera.cy_px
+            )
             self.valid_v: NDArray[np.uint8] | None = None
             return
         uu, vv = np.meshgrid(np.arange(W, dtype=np.float64), np.arange(H, dtype=np.float64))
@@ -136,12 +139,19 @@ class Lens:
         """The real camera's image from the virtual one (bilinear)."""
         if self.identity:
             return img_v
-        return cv2.remap(img_v, self._maps[0], self._maps[1], cv2.INTER_LINEAR,
-                         borderMode=cv2.BORDER_REPLICATE)
+        return cv2.remap(
+            img_v, self._maps[0], self._maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+        )
 
     def distort_labels(self, lab_v: NDArray[np.uint8]) -> NDArray[np.uint8]:
         """A label image carried through the lens (nearest neighbour)."""
         if self.identity:
             return lab_v
-        return cv2.remap(lab_v, self._maps[0], self._maps[1], cv2.INTER_NEAREST,
-                         borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        return cv2.remap(
+            lab_v,
+            self._maps[0],
+            self._maps[1],
+            cv2.INTER_NEAREST,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=0,
+        )

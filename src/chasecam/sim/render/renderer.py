@@ -41,8 +41,9 @@ TRUNK_BGR = (40, 60, 90)
 CANOPY_BGR = (40, 110, 45)
 OCCLUDER_LABEL = 255
 # Faces of a box by corner index (corners: 0–3 bottom, 4–7 top; see bodies.box_corners).
-_FACES = np.array([(0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6),
-                   (3, 0, 4, 7)])
+_FACES = np.array(
+    [(0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)]
+)
 _BACK = 5
 _LIGHT = np.array([0.4, 0.3, -0.866])
 
@@ -66,8 +67,16 @@ def _box_normals(heading_rad: float) -> NDArray[np.float64]:
     """Outward normals (NED) of the six faces of a box turned by ``heading_rad``, (6, 3)."""
     ch, sh = math.cos(heading_rad), math.sin(heading_rad)
     fwd, right = [ch, sh, 0.0], [-sh, ch, 0.0]
-    return np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [-right[0], -right[1], 0.0], fwd,
-                     right, [-fwd[0], -fwd[1], 0.0]])
+    return np.array(
+        [
+            [0.0, 0.0, 1.0],
+            [0.0, 0.0, -1.0],
+            [-right[0], -right[1], 0.0],
+            fwd,
+            right,
+            [-fwd[0], -fwd[1], 0.0],
+        ]
+    )
 
 
 _TRUNK_NORMALS = _box_normals(0.0)
@@ -88,14 +97,19 @@ class Renderer:
         Terrain, ground material and road; default flat grass.
     """
 
-    def __init__(self, camera: PinholeCamera, rng: np.random.Generator,
-                 cfg: CameraConfig | float | None = None,
-                 world_cfg: WorldConfig | None = None) -> None:
+    def __init__(
+        self,
+        camera: PinholeCamera,
+        rng: np.random.Generator,
+        cfg: CameraConfig | float | None = None,
+        world_cfg: WorldConfig | None = None,
+    ) -> None:
         self.camera = camera
         if cfg is None or isinstance(cfg, int | float):  # a bare number: the noise σ
             sigma = 3.0 if cfg is None else float(cfg)
-            cfg = CameraConfig(width_px=camera.width_px, height_px=camera.height_px,
-                               noise_sigma=sigma)
+            cfg = CameraConfig(
+                width_px=camera.width_px, height_px=camera.height_px, noise_sigma=sigma
+            )
         self.cfg = cfg
         self.world_cfg = world_cfg or WorldConfig()
         self.rng = rng
@@ -114,8 +128,9 @@ class Renderer:
         self._noise = []
         for _ in range(6 if sigma > 0 else 0):
             n = np.clip(np.round(rng.normal(0.0, sigma, shape)), -127, 127)
-            self._noise.append((np.maximum(n, 0).astype(np.uint8),
-                                np.maximum(-n, 0).astype(np.uint8)))
+            self._noise.append(
+                (np.maximum(n, 0).astype(np.uint8), np.maximum(-n, 0).astype(np.uint8))
+            )
         Wv, Hv = self.vcam.width_px, self.vcam.height_px
         self._small = (max(1, Wv // GROUND_SCALE), max(1, Hv // GROUND_SCALE))
         self._G = self.terrain.plane_G(TEXTURE_M_PER_PX)
@@ -123,9 +138,14 @@ class Renderer:
         gv = np.arange(0, Hv + HILL_GRID_PX, HILL_GRID_PX, dtype=float)
         uu, vv = np.meshgrid(gu, gv)
         self._grid_shape = uu.shape
-        self._grid_rays_C = np.stack([(uu.ravel() - self.vcam.cx_px) / self.vcam.fx_px,
-                                      (vv.ravel() - self.vcam.cy_px) / self.vcam.fy_px,
-                                      np.ones(uu.size)], axis=1)
+        self._grid_rays_C = np.stack(
+            [
+                (uu.ravel() - self.vcam.cx_px) / self.vcam.fx_px,
+                (vv.ravel() - self.vcam.cy_px) / self.vcam.fy_px,
+                np.ones(uu.size),
+            ],
+            axis=1,
+        )
         self._gain = 1.0
         self._gain_target = 1.0
         self._next_exposure_s = 0.0
@@ -134,9 +154,14 @@ class Renderer:
 
     # --- the frame ----------------------------------------------------------------------
 
-    def render(self, cam_pos_ned_m: NDArray[np.float64], R_NC: NDArray[np.float64],
-               actors: list[Actor], trees: list[Tree] | None = None, t_s: float = 0.0,
-               ) -> tuple[NDArray[np.uint8], tuple[PixelTruth, ...]]:
+    def render(
+        self,
+        cam_pos_ned_m: NDArray[np.float64],
+        R_NC: NDArray[np.float64],
+        actors: list[Actor],
+        trees: list[Tree] | None = None,
+        t_s: float = 0.0,
+    ) -> tuple[NDArray[np.uint8], tuple[PixelTruth, ...]]:
         """Render one frame and its per-actor ground truth.
 
         Parameters
@@ -177,24 +202,38 @@ class Renderer:
                 parts_of[-1 - j] = np.array([n + j])
         items: list[tuple[float, int]] = [
             (float(np.sum((a.centre_ned_m() - cam_pos_ned_m) ** 2)), k)
-            for k, a in enumerate(actors)]
-        items += [(float(np.sum((tr.canopy_centre_ned_m - cam_pos_ned_m) ** 2)), -1 - j)
-                  for j, tr in enumerate(in_view)]
+            for k, a in enumerate(actors)
+        ]
+        items += [
+            (float(np.sum((tr.canopy_centre_ned_m - cam_pos_ned_m) ** 2)), -1 - j)
+            for j, tr in enumerate(in_view)
+        ]
         items.sort(key=lambda it: -it[0])
         drawn: dict[int, list[NDArray[np.int32]]] = {}
         boxes: list[tuple[int, NDArray[np.float64]]] = []  # (item, virtual box) in draw order
         if corners:
             C = np.concatenate(corners)
-            pts, visible, colours, ok, depth = self._faces(C, np.concatenate(normals),
-                                                           np.array(bgr, float), cam_pos_ned_m,
-                                                           R_CN, t)
+            pts, visible, colours, ok, depth = self._faces(
+                C, np.concatenate(normals), np.array(bgr, float), cam_pos_ned_m, R_CN, t
+            )
             for _, k in items:
                 idx = parts_of[k]
                 if len(idx) > 1:
                     idx = idx[np.argsort(-depth[idx], kind="stable")]
                 label = min(k + 1, 254) if k >= 0 else OCCLUDER_LABEL
-                polys = self._draw_boxes(img, lab, idx, pts, visible, colours, ok, label,
-                                         actors[k] if k >= 0 else None, R_CN, t)
+                polys = self._draw_boxes(
+                    img,
+                    lab,
+                    idx,
+                    pts,
+                    visible,
+                    colours,
+                    ok,
+                    label,
+                    actors[k] if k >= 0 else None,
+                    R_CN,
+                    t,
+                )
                 if k < 0:
                     circle = self._draw_canopy(img, lab, in_view[-1 - k], R_CN, t)
                     if circle is not None:
@@ -212,9 +251,12 @@ class Renderer:
         truths = self._truths(actors, R_CN, t, hist, silhouettes)
         return out, truths
 
-    def _silhouettes(self, drawn: dict[int, list[NDArray[np.int32]]],
-                     boxes: list[tuple[int, NDArray[np.float64]]],
-                     hist: NDArray[np.float32]) -> dict[int, float]:
+    def _silhouettes(
+        self,
+        drawn: dict[int, list[NDArray[np.int32]]],
+        boxes: list[tuple[int, NDArray[np.float64]]],
+        hist: NDArray[np.float32],
+    ) -> dict[int, float]:
         """Whole-silhouette areas (virtual px²) of the drawn actors.
 
         An actor that no later-drawn (nearer) item overlaps and that lies inside the seen
@@ -229,18 +271,29 @@ class Renderer:
             inside = b[0] >= 0 and b[1] >= 0 and b[2] < vc.width_px - 1 and b[3] < vc.height_px - 1
             if inside and self.lens.valid_v is not None:
                 v = self.lens.valid_v
-                inside = bool(v[int(b[1]), int(b[0])] and v[int(b[1]), int(b[2])]
-                              and v[int(b[3]), int(b[0])] and v[int(b[3]), int(b[2])])
-            hidden = any(nb[0] < b[2] and nb[2] > b[0] and nb[1] < b[3] and nb[3] > b[1]
-                         for _, nb in boxes[i + 1:])
+                inside = bool(
+                    v[int(b[1]), int(b[0])]
+                    and v[int(b[1]), int(b[2])]
+                    and v[int(b[3]), int(b[0])]
+                    and v[int(b[3]), int(b[2])]
+                )
+            hidden = any(
+                nb[0] < b[2] and nb[2] > b[0] and nb[1] < b[3] and nb[3] > b[1]
+                for _, nb in boxes[i + 1 :]
+            )
             if inside and not hidden and k < 254:
                 out[k] = float(hist[k + 1])
             else:
                 out[k] = self._silhouette_area(drawn[k])
         return out
 
-    def _ground(self, cam_pos: NDArray[np.float64], R_NC: NDArray[np.float64],
-                R_CN: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.uint8]:
+    def _ground(
+        self,
+        cam_pos: NDArray[np.float64],
+        R_NC: NDArray[np.float64],
+        R_CN: NDArray[np.float64],
+        t: NDArray[np.float64],
+    ) -> NDArray[np.uint8]:
         vc = self.vcam
         Wv, Hv = vc.width_px, vc.height_px
         K = vc.K
@@ -250,8 +303,13 @@ class Renderer:
             sw, sh = self._small
             S = np.diag([sw / Wv, sh / Hv, 1.0])
             if abs(np.linalg.det(Hg)) > 1e-12:
-                small = cv2.warpPerspective(self.texture, S @ Hg, (sw, sh),
-                                            flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
+                small = cv2.warpPerspective(
+                    self.texture,
+                    S @ Hg,
+                    (sw, sh),
+                    flags=cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_WRAP,
+                )
                 img = cv2.resize(small, (Wv, Hv), interpolation=cv2.INTER_LINEAR)
             else:
                 img = np.empty((Hv, Wv, 3), np.uint8)
@@ -267,8 +325,9 @@ class Renderer:
             cv2.fillPoly(img, [np.round(np.array(sky)).astype(np.int32)], SKY_BGR)
         return img
 
-    def _heightfield(self, cam_pos: NDArray[np.float64], R_NC: NDArray[np.float64]
-                     ) -> NDArray[np.uint8]:
+    def _heightfield(
+        self, cam_pos: NDArray[np.float64], R_NC: NDArray[np.float64]
+    ) -> NDArray[np.uint8]:
         """Texture the height map: march grid rays to the first ground crossing, bisect."""
         d = self._grid_rays_C @ R_NC.T
         d /= np.linalg.norm(d, axis=1, keepdims=True)
@@ -296,14 +355,25 @@ class Renderer:
         mu = cv2.resize(mu, (W_full + 1, H_full + 1), interpolation=cv2.INTER_LINEAR)
         mv = cv2.resize(mv, (W_full + 1, H_full + 1), interpolation=cv2.INTER_LINEAR)
         mu, mv = mu[: vc.height_px, : vc.width_px], mv[: vc.height_px, : vc.width_px]
-        return cv2.remap(self.texture, np.ascontiguousarray(mu), np.ascontiguousarray(mv),
-                         cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
+        return cv2.remap(
+            self.texture,
+            np.ascontiguousarray(mu),
+            np.ascontiguousarray(mv),
+            cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_WRAP,
+        )
 
     # --- objects ------------------------------------------------------------------------
 
-    def _faces(self, corners: NDArray[np.float64], normals: NDArray[np.float64],
-               bgr: NDArray[np.float64], cam_pos: NDArray[np.float64],
-               R_CN: NDArray[np.float64], t: NDArray[np.float64]):
+    def _faces(
+        self,
+        corners: NDArray[np.float64],
+        normals: NDArray[np.float64],
+        bgr: NDArray[np.float64],
+        cam_pos: NDArray[np.float64],
+        R_CN: NDArray[np.float64],
+        t: NDArray[np.float64],
+    ):
         """Project boxes (P, 8, 3) with outward face normals (P, 6, 3) and colours (P, 3).
 
         Returns face polygons in virtual px ×16 (P, 6, 4, 2), face visibility (P, 6),
@@ -315,8 +385,9 @@ class Renderer:
         z = pc[..., 2]
         ok = np.all(z > NEAR_M, axis=1)
         zs = np.maximum(z, NEAR_M)
-        uv = np.stack([vc.fx_px * pc[..., 0] / zs + vc.cx_px,
-                       vc.fy_px * pc[..., 1] / zs + vc.cy_px], axis=-1)
+        uv = np.stack(
+            [vc.fx_px * pc[..., 0] / zs + vc.cx_px, vc.fy_px * pc[..., 1] / zs + vc.cy_px], axis=-1
+        )
         # OpenCV's polygon fill covers every pixel an edge touches (antialiased, about
         # 0.75 px beyond the true edge): shrink each box's projection by raster_edge_px about
         # its middle so the drawn area matches the geometric one (and the truth box).
@@ -333,11 +404,20 @@ class Renderer:
         depth = np.sum((corners.mean(axis=1) - cam_pos) ** 2, axis=1)
         return pts, visible, colours, ok, depth
 
-    def _draw_boxes(self, img: NDArray[np.uint8], lab: NDArray[np.uint8],
-                    idx: NDArray[np.int64], pts: NDArray[np.int32], visible: NDArray[np.bool_],
-                    colours: list, ok: NDArray[np.bool_], label: int,
-                    actor: Actor | None = None, R_CN: NDArray[np.float64] | None = None,
-                    t: NDArray[np.float64] | None = None) -> list[NDArray[np.int32]]:
+    def _draw_boxes(
+        self,
+        img: NDArray[np.uint8],
+        lab: NDArray[np.uint8],
+        idx: NDArray[np.int64],
+        pts: NDArray[np.int32],
+        visible: NDArray[np.bool_],
+        colours: list,
+        ok: NDArray[np.bool_],
+        label: int,
+        actor: Actor | None = None,
+        R_CN: NDArray[np.float64] | None = None,
+        t: NDArray[np.float64] | None = None,
+    ) -> list[NDArray[np.int32]]:
         """Draw boxes ``idx`` (far to near); returns the drawn face polygons (px ×16)."""
         drawn = []
         base = int(idx.min()) if len(idx) else 0
@@ -348,14 +428,25 @@ class Renderer:
                 cv2.fillConvexPoly(img, pts[p, k], colours[p][k], cv2.LINE_AA, 4)
                 cv2.fillConvexPoly(lab, pts[p, k], label, cv2.LINE_8, 4)
                 drawn.append(pts[p, k])
-                if (k == _BACK and actor is not None and actor.marker is not None
-                        and p - base == actor.marker_part and R_CN is not None
-                        and t is not None):
+                if (
+                    k == _BACK
+                    and actor is not None
+                    and actor.marker is not None
+                    and p - base == actor.marker_part
+                    and R_CN is not None
+                    and t is not None
+                ):
                     self._draw_marker(img, actor, actor.marker_part, R_CN, t)
         return drawn
 
-    def _draw_marker(self, img: NDArray[np.uint8], actor: Actor, p: int,
-                     R_CN: NDArray[np.float64], t: NDArray[np.float64]) -> None:
+    def _draw_marker(
+        self,
+        img: NDArray[np.uint8],
+        actor: Actor,
+        p: int,
+        R_CN: NDArray[np.float64],
+        t: NDArray[np.float64],
+    ) -> None:
         """The fiducial on the back face of part ``p``, cell by cell (white quiet zone)."""
         bits = actor.marker
         assert bits is not None
@@ -372,19 +463,31 @@ class Renderer:
         yy, zz = np.meshgrid(ys, zs)
         grid_b = np.stack([np.full(yy.shape, x), yy, zz], axis=-1).reshape(-1, 3)
         ch, sh = math.cos(actor.heading_rad), math.sin(actor.heading_rad)
-        ned = np.stack([actor.pos_ne_m[0] + ch * grid_b[:, 0] - sh * grid_b[:, 1],
-                        actor.pos_ne_m[1] + sh * grid_b[:, 0] + ch * grid_b[:, 1],
-                        -(actor.ground_m + grid_b[:, 2])], axis=1)
+        ned = np.stack(
+            [
+                actor.pos_ne_m[0] + ch * grid_b[:, 0] - sh * grid_b[:, 1],
+                actor.pos_ne_m[1] + sh * grid_b[:, 0] + ch * grid_b[:, 1],
+                -(actor.ground_m + grid_b[:, 2]),
+            ],
+            axis=1,
+        )
         n += 2
         pc = ned @ R_CN.T + t
         if np.any(pc[:, 2] <= NEAR_M):
             return
         vc = self.vcam
-        px = np.stack([vc.fx_px * pc[:, 0] / pc[:, 2] + vc.cx_px,
-                       vc.fy_px * pc[:, 1] / pc[:, 2] + vc.cy_px], axis=1).reshape(n + 1, n + 1, 2)
+        px = np.stack(
+            [vc.fx_px * pc[:, 0] / pc[:, 2] + vc.cx_px, vc.fy_px * pc[:, 1] / pc[:, 2] + vc.cy_px],
+            axis=1,
+        ).reshape(n + 1, n + 1, 2)
         q = np.round(px * 16).astype(np.int32)
-        cv2.fillConvexPoly(img, np.ascontiguousarray(q[[0, 0, -1, -1], [0, -1, -1, 0]]),
-                           (235, 235, 235), cv2.LINE_AA, 4)
+        cv2.fillConvexPoly(
+            img,
+            np.ascontiguousarray(q[[0, 0, -1, -1], [0, -1, -1, 0]]),
+            (235, 235, 235),
+            cv2.LINE_AA,
+            4,
+        )
         for i in range(1, n - 1):
             for j in range(1, n - 1):
                 if not bits[i - 1, j - 1]:
@@ -408,8 +511,9 @@ class Renderer:
             cv2.fillConvexPoly(buf, q, 1, cv2.LINE_8, 4)
         return float(cv2.countNonZero(buf)) * f * f
 
-    def _trees_in_view(self, trees: list[Tree], R_CN: NDArray[np.float64],
-                       t: NDArray[np.float64]) -> list[Tree]:
+    def _trees_in_view(
+        self, trees: list[Tree], R_CN: NDArray[np.float64], t: NDArray[np.float64]
+    ) -> list[Tree]:
         if not trees:
             return []
         c = np.array([tr.canopy_centre_ned_m for tr in trees]) @ R_CN.T + t
@@ -419,14 +523,24 @@ class Renderer:
         u = vc.fx_px * c[:, 0] / z + vc.cx_px
         v = vc.fy_px * c[:, 1] / z + vc.cy_px
         rad = vc.fx_px * r / z
-        keep = ((c[:, 2] > -r) & (u + rad > 0) & (u - rad < vc.width_px)
-                & (v + rad > 0) & (v - rad < vc.height_px))
+        keep = (
+            (c[:, 2] > -r)
+            & (u + rad > 0)
+            & (u - rad < vc.width_px)
+            & (v + rad > 0)
+            & (v - rad < vc.height_px)
+        )
         keep |= np.linalg.norm(c, axis=1) < 2 * r  # near trees: let the drawing clip them
         return [tr for tr, k in zip(trees, keep, strict=True) if k]
 
-    def _draw_canopy(self, img: NDArray[np.uint8], lab: NDArray[np.uint8], tree: Tree,
-                     R_CN: NDArray[np.float64], t: NDArray[np.float64]
-                     ) -> NDArray[np.int32] | None:
+    def _draw_canopy(
+        self,
+        img: NDArray[np.uint8],
+        lab: NDArray[np.uint8],
+        tree: Tree,
+        R_CN: NDArray[np.float64],
+        t: NDArray[np.float64],
+    ) -> NDArray[np.int32] | None:
         """The round canopy: a shaded disc (the sphere's outline) with a highlight.
 
         Returns the disc's bounding square (px ×16, 4×2) or None if not drawn.
@@ -446,13 +560,21 @@ class Renderer:
         cv2.circle(lab, centre, int(round(rad * 16)), OCCLUDER_LABEL, -1, cv2.LINE_8, 4)
         r16 = int(round(rad * 16))
         cx, cy = centre
-        return np.array([[cx - r16, cy - r16], [cx + r16, cy - r16], [cx + r16, cy + r16],
-                         [cx - r16, cy + r16]], np.int32)
+        return np.array(
+            [
+                [cx - r16, cy - r16],
+                [cx + r16, cy - r16],
+                [cx + r16, cy + r16],
+                [cx - r16, cy + r16],
+            ],
+            np.int32,
+        )
 
     # --- camera effects and truth -------------------------------------------------------
 
-    def _effects(self, img: NDArray[np.uint8], R_NC: NDArray[np.float64],
-                 t_s: float) -> NDArray[np.uint8]:
+    def _effects(
+        self, img: NDArray[np.uint8], R_NC: NDArray[np.float64], t_s: float
+    ) -> NDArray[np.uint8]:
         c = self.cfg
         if c.exposure_change > 0:
             if t_s >= self._next_exposure_s:
@@ -473,10 +595,13 @@ class Renderer:
                     kern = np.zeros((n, n), np.float32)
                     m = n // 2
                     ang = math.atan2(dv, du)
-                    cv2.line(kern, (int(round(m - m * math.cos(ang))),
-                                    int(round(m - m * math.sin(ang)))),
-                             (int(round(m + m * math.cos(ang))),
-                              int(round(m + m * math.sin(ang)))), 1.0, 1)
+                    cv2.line(
+                        kern,
+                        (int(round(m - m * math.cos(ang))), int(round(m - m * math.sin(ang)))),
+                        (int(round(m + m * math.cos(ang))), int(round(m + m * math.sin(ang)))),
+                        1.0,
+                        1,
+                    )
                     img = cv2.filter2D(img, -1, kern / kern.sum())
         self._prev_R_NC = R_NC.copy()
         if self._noise:
@@ -484,9 +609,14 @@ class Renderer:
             img = cv2.subtract(cv2.add(img, pos), neg)
         return img
 
-    def _truths(self, actors: list[Actor], R_CN: NDArray[np.float64],
-                t: NDArray[np.float64], hist: NDArray[np.float32],
-                silhouettes: dict[int, float]) -> tuple[PixelTruth, ...]:
+    def _truths(
+        self,
+        actors: list[Actor],
+        R_CN: NDArray[np.float64],
+        t: NDArray[np.float64],
+        hist: NDArray[np.float32],
+        silhouettes: dict[int, float],
+    ) -> tuple[PixelTruth, ...]:
         """Per-actor truth: centre and box through the real lens, visible fraction."""
         if not actors:
             return ()
@@ -515,6 +645,16 @@ class Renderer:
             if sil > 0 and box[2] > 0 and k < 254:
                 vis = min(1.0, float(hist[k + 1]) / sil)
             centre = cpx[k] if front[k] else np.array([math.nan, math.nan])
-            out.append(PixelTruth(a.actor_id, a.cfg.is_subject, centre, bool(front[k]),
-                                  bool(inimg[k]), box, vis, a.kind))
+            out.append(
+                PixelTruth(
+                    a.actor_id,
+                    a.cfg.is_subject,
+                    centre,
+                    bool(front[k]),
+                    bool(inimg[k]),
+                    box,
+                    vis,
+                    a.kind,
+                )
+            )
         return tuple(out)

@@ -52,14 +52,27 @@ def tile_px_for(road: RoadConfig) -> int:
     """Tile size in px: the base tile, or one large enough to hold the whole road loop."""
     if road.kind == "none":
         return BASE_TILE_PX
-    extent_m = 2 * (abs(road.centre_n_m) + abs(road.centre_e_m) + road.radius_m
-                    + road.wobble_m + road.width_m) + 20.0
+    extent_m = (
+        2
+        * (
+            abs(road.centre_n_m)
+            + abs(road.centre_e_m)
+            + road.radius_m
+            + road.wobble_m
+            + road.width_m
+        )
+        + 20.0
+    )
     px = int(math.ceil(extent_m / TEXTURE_M_PER_PX / 64.0)) * 64
     return max(BASE_TILE_PX, min(px, 4096))
 
 
-def ground_texture(material: str, road: RoadConfig, road_pts_ne_m: NDArray[np.float64] | None,
-                   rng: np.random.Generator) -> NDArray[np.uint8]:
+def ground_texture(
+    material: str,
+    road: RoadConfig,
+    road_pts_ne_m: NDArray[np.float64] | None,
+    rng: np.random.Generator,
+) -> NDArray[np.uint8]:
     """The ground tile with the road (if any) painted in asphalt with a centre line."""
     size = tile_px_for(road)
     tex = noise_texture(material, rng, size)
@@ -73,8 +86,9 @@ def ground_texture(material: str, road: RoadConfig, road_pts_ne_m: NDArray[np.fl
     for du in (-size, 0, size):
         for dv in (-size, 0, size):
             pts = np.round((base + [du, dv]) * 4).astype(np.int32)
-            cv2.polylines(mask, [pts], True, 255, max(1, int(road.width_m / s)),
-                          cv2.LINE_8, shift=2)
+            cv2.polylines(
+                mask, [pts], True, 255, max(1, int(road.width_m / s)), cv2.LINE_8, shift=2
+            )
             cv2.polylines(line, [pts], True, 255, 1, cv2.LINE_8, shift=2)
     asphalt = noise_texture("asphalt", rng, size)
     tex[mask > 0] = asphalt[mask > 0]

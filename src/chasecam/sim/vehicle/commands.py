@@ -25,16 +25,25 @@ R = mavlink
 ARM_FORCE_MAGIC = 21196
 
 
-def handle(v: SimVehicle, msg: mavlink.MAVLink_message, cmd: int, p: list[float],
-           frame: int = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT) -> None:
+def handle(
+    v: SimVehicle,
+    msg: mavlink.MAVLink_message,
+    cmd: int,
+    p: list[float],
+    frame: int = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+) -> None:
     """Execute one command and send its COMMAND_ACK."""
     result = _dispatch(v, msg, cmd, p, frame)
-    v.send(mavlink.MAVLink_command_ack_message(
-        cmd, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
+    v.send(
+        mavlink.MAVLink_command_ack_message(
+            cmd, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
+        )
+    )
 
 
-def _dispatch(v: SimVehicle, msg: mavlink.MAVLink_message, cmd: int, p: list[float],
-              frame: int) -> int:
+def _dispatch(
+    v: SimVehicle, msg: mavlink.MAVLink_message, cmd: int, p: list[float], frame: int
+) -> int:
     if cmd == R.MAV_CMD_COMPONENT_ARM_DISARM:
         return arm_disarm(v, p[0], p[1])
     if cmd == R.MAV_CMD_DO_SET_MODE:
@@ -50,8 +59,9 @@ def _dispatch(v: SimVehicle, msg: mavlink.MAVLink_message, cmd: int, p: list[flo
         return R.MAV_RESULT_ACCEPTED if v.set_mode(M.LAND) else R.MAV_RESULT_FAILED
     if cmd == R.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW:
         v.roi_ned_m = None
-        return v.gimbal.command_pitchyaw(p[0], p[1], p[2], p[3], int(p[4]) if math.isfinite(
-            p[4]) else 0)
+        return v.gimbal.command_pitchyaw(
+            p[0], p[1], p[2], p[3], int(p[4]) if math.isfinite(p[4]) else 0
+        )
     if cmd == R.MAV_CMD_DO_MOUNT_CONTROL:
         if not math.isfinite(p[6]):
             return R.MAV_RESULT_DENIED
@@ -131,8 +141,7 @@ def takeoff(v: SimVehicle, alt_m: float) -> int:
         return R.MAV_RESULT_DENIED
     pos = v.body.state.pos_ned_m
     est, _, _ = v.estimate()
-    v.target = Target(pos_ned_m=np.array([est[0], est[1], -alt_m]),
-                      yaw_rad=v.body.state.yaw_rad)
+    v.target = Target(pos_ned_m=np.array([est[0], est[1], -alt_m]), yaw_rad=v.body.state.yaw_rad)
     v.target_expires = False
     v.takeoff_alt_m = alt_m
     v.body.on_ground = False
@@ -140,8 +149,9 @@ def takeoff(v: SimVehicle, alt_m: float) -> int:
     return R.MAV_RESULT_ACCEPTED
 
 
-def condition_yaw(v: SimVehicle, angle_deg: float, rate_deg_s: float, direction: float,
-                  relative: float) -> int:
+def condition_yaw(
+    v: SimVehicle, angle_deg: float, rate_deg_s: float, direction: float, relative: float
+) -> int:
     """MAV_CMD_CONDITION_YAW: absolute or relative heading, optional rate, in GUIDED."""
     if not all(math.isfinite(x) for x in (angle_deg, rate_deg_s, direction, relative)):
         return R.MAV_RESULT_DENIED
@@ -162,7 +172,8 @@ def change_speed(v: SimVehicle, kind: float, speed: float) -> int:
     if not (math.isfinite(speed) and speed > 0 and math.isfinite(kind)):
         return R.MAV_RESULT_DENIED
     key = {0: "WPNAV_SPEED", 1: "WPNAV_SPEED", 2: "WPNAV_SPEED_UP", 3: "WPNAV_SPEED_DN"}.get(
-        int(kind))
+        int(kind)
+    )
     if key is None:
         return R.MAV_RESULT_DENIED
     v.params[key] = min(speed, 20.0 if key == "WPNAV_SPEED" else 10.0) * 100.0

@@ -128,8 +128,11 @@ class Multirotor:
         if target.vel_ned_m_s is None:
             v = [0.0, 0.0, 0.0]
         else:
-            v = [float(target.vel_ned_m_s[0]), float(target.vel_ned_m_s[1]),
-                 float(target.vel_ned_m_s[2])]
+            v = [
+                float(target.vel_ned_m_s[0]),
+                float(target.vel_ned_m_s[1]),
+                float(target.vel_ned_m_s[2]),
+            ]
         if target.pos_ned_m is not None:
             tp, pp = target.pos_ned_m, s.pos_ned_m
             ex, ey, ez = float(tp[0] - pp[0]), float(tp[1] - pp[1]), float(tp[2] - pp[2])
@@ -175,8 +178,11 @@ class Multirotor:
         vi = self._vel_i
         ex, ey, ez = vc[0] - vel[0], vc[1] - vel[1], vc[2] - vel[2]
         lim = VEL_I_LIMIT_M_S2
-        vi = [min(max(vi[0] + ki * ex * dt_s, -lim), lim),
-              min(max(vi[1] + ki * ey * dt_s, -lim), lim), 0.0]
+        vi = [
+            min(max(vi[0] + ki * ex * dt_s, -lim), lim),
+            min(max(vi[1] + ki * ey * dt_s, -lim), lim),
+            0.0,
+        ]
         self._vel_i = vi
         drag = [DRAG_PER_S * (vel[k] - wind[k]) for k in range(3)]
         ax = kxy * ex + vi[0] + drag[0]
@@ -191,8 +197,11 @@ class Multirotor:
         # 4. attitude/thrust lag (exact discretisation of a first-order lag)
         alpha = 1.0 - math.exp(-dt_s / ATTITUDE_TAU_S)
         acc = s.acc_ned_m_s2
-        acc = [acc[0] + alpha * (ax - acc[0]), acc[1] + alpha * (ay - acc[1]),
-               acc[2] + alpha * (az - acc[2])]
+        acc = [
+            acc[0] + alpha * (ax - acc[0]),
+            acc[1] + alpha * (ay - acc[1]),
+            acc[2] + alpha * (az - acc[2]),
+        ]
         # 5. drag on the achieved motion
         a = [acc[k] - drag[k] for k in range(3)]
         if self.on_ground and a[2] >= 0.0:

@@ -38,15 +38,26 @@ EKF_CHECK_ITERATIONS = 10
 # action code → mode to try first, then the fallback (SmartRTL is never available here:
 # it needs a recorded path, so ArduPilot falls back exactly like this)
 _GCS_ACTIONS: dict[int, tuple[int, ...]] = {
-    1: (M.RTL, M.LAND), 2: (M.RTL, M.LAND), 3: (M.RTL, M.LAND), 4: (M.LAND,), 5: (M.LAND,),
+    1: (M.RTL, M.LAND),
+    2: (M.RTL, M.LAND),
+    3: (M.RTL, M.LAND),
+    4: (M.LAND,),
+    5: (M.LAND,),
     7: (M.BRAKE, M.LAND),
 }
 _BATT_ACTIONS: dict[int, tuple[int, ...]] = {
-    1: (M.LAND,), 2: (M.RTL, M.LAND), 3: (M.RTL, M.LAND), 4: (M.LAND,), 6: (M.RTL, M.LAND),
+    1: (M.LAND,),
+    2: (M.RTL, M.LAND),
+    3: (M.RTL, M.LAND),
+    4: (M.LAND,),
+    6: (M.RTL, M.LAND),
     7: (M.BRAKE, M.LAND),
 }
 _FENCE_ACTIONS: dict[int, tuple[int, ...]] = {
-    1: (M.RTL, M.LAND), 2: (M.LAND,), 3: (M.RTL, M.LAND), 4: (M.BRAKE, M.LAND),
+    1: (M.RTL, M.LAND),
+    2: (M.LAND,),
+    3: (M.RTL, M.LAND),
+    4: (M.BRAKE, M.LAND),
     5: (M.LAND,),
 }
 
@@ -135,8 +146,12 @@ class Failsafes:
             self.ekf = True
             v.statustext(CRIT, "EKF variance")
             action = int(v.params["FS_EKF_ACTION"])
-            if v.armed and not v.body.on_ground and (
-                    v.mode in M.NEEDS_POSITION or action == 3) and v.mode != M.LAND:
+            if (
+                v.armed
+                and not v.body.on_ground
+                and (v.mode in M.NEEDS_POSITION or action == 3)
+                and v.mode != M.LAND
+            ):
                 v.set_mode(M.LAND, force=True)
         elif self.ekf and self._ekf_count == 0:
             self.ekf = False
@@ -148,13 +163,20 @@ class Failsafes:
         volt = sn.voltage_v
         remaining_mah = p["BATT_CAPACITY"] - sn.consumed_mah
         low = (p["BATT_LOW_VOLT"] > 0 and volt < p["BATT_LOW_VOLT"]) or (
-            p["BATT_LOW_MAH"] > 0 and remaining_mah < p["BATT_LOW_MAH"])
+            p["BATT_LOW_MAH"] > 0 and remaining_mah < p["BATT_LOW_MAH"]
+        )
         crt = p["BATT_CRT_VOLT"] > 0 and volt < p["BATT_CRT_VOLT"]
         timer = max(p["BATT_LOW_TIMER"], 0.0)
-        self._batt_low_since_s = (self._batt_low_since_s if self._batt_low_since_s is not None
-                                  else v.t_s) if low else None
-        self._batt_crt_since_s = (self._batt_crt_since_s if self._batt_crt_since_s is not None
-                                  else v.t_s) if crt else None
+        self._batt_low_since_s = (
+            (self._batt_low_since_s if self._batt_low_since_s is not None else v.t_s)
+            if low
+            else None
+        )
+        self._batt_crt_since_s = (
+            (self._batt_crt_since_s if self._batt_crt_since_s is not None else v.t_s)
+            if crt
+            else None
+        )
         level = 0
         if self._batt_crt_since_s is not None and v.t_s - self._batt_crt_since_s >= timer:
             level = 2

@@ -52,15 +52,27 @@ class Follow:
         self.using_follow_target = False
         self.offset_ned_m: np.ndarray | None = None
 
-    def handle(self, v: SimVehicle, src_sysid: int, lat: float, lon: float, alt_amsl: float,
-               rel_alt: float | None, vel: np.ndarray, heading_rad: float | None,
-               follow_target: bool) -> None:
+    def handle(
+        self,
+        v: SimVehicle,
+        src_sysid: int,
+        lat: float,
+        lon: float,
+        alt_amsl: float,
+        rel_alt: float | None,
+        vel: np.ndarray,
+        heading_rad: float | None,
+        follow_target: bool,
+    ) -> None:
         """A position report from ``src_sysid`` (GLOBAL_POSITION_INT or FOLLOW_TARGET)."""
         p = v.params
         if not p["FOLL_ENABLE"] or src_sysid == v.sysid or (lat == 0 and lon == 0):
             return
-        if not all(math.isfinite(x) for x in (lat, lon, alt_amsl, *vel)) or not (
-                -90 <= lat <= 90 and -180 <= lon <= 180) or np.any(np.abs(vel) > 200):
+        if (
+            not all(math.isfinite(x) for x in (lat, lon, alt_amsl, *vel))
+            or not (-90 <= lat <= 90 and -180 <= lon <= 180)
+            or np.any(np.abs(vel) > 200)
+        ):
             return
         want = int(p["FOLL_SYSID"])
         if want:
@@ -68,8 +80,11 @@ class Follow:
                 return
             self.sysid = want
         else:
-            if self.sysid is not None and self.last is not None and (
-                    v.t_s - self.last.t_s > SYSID_TIMEOUT_S):
+            if (
+                self.sysid is not None
+                and self.last is not None
+                and (v.t_s - self.last.t_s > SYSID_TIMEOUT_S)
+            ):
                 self.sysid = None
             if self.sysid is None:
                 self.sysid = src_sysid
@@ -138,8 +153,9 @@ class Follow:
             if along > vmax:
                 vel[:2] -= (along - vmax) * u
         vz_max = max(sqrt_controller(abs(err[2]), p["PSC_POSZ_P"], accel_z * 0.5), 0.0)
-        vel[2] = min(max(vel[2], -vz_max - abs(lead.vel_ned_m_s[2])),
-                     vz_max + abs(lead.vel_ned_m_s[2]))
+        vel[2] = min(
+            max(vel[2], -vz_max - abs(lead.vel_ned_m_s[2])), vz_max + abs(lead.vel_ned_m_s[2])
+        )
         behave = int(p["FOLL_YAW_BEHAVE"])
         yaw: float | None = att[2]
         if behave == 1 and math.hypot(dist_vec[0], dist_vec[1]) > 1.0:

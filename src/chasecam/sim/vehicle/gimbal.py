@@ -28,8 +28,14 @@ class Gimbal:
         self.target_roll_rad = 0.0
         self._rate_target_rad_s: float | None = None
 
-    def command_pitchyaw(self, pitch_deg: float, yaw_deg: float, pitch_rate_deg_s: float,
-                         yaw_rate_deg_s: float, flags: int = 0) -> int:
+    def command_pitchyaw(
+        self,
+        pitch_deg: float,
+        yaw_deg: float,
+        pitch_rate_deg_s: float,
+        yaw_rate_deg_s: float,
+        flags: int = 0,
+    ) -> int:
         """DO_GIMBAL_MANAGER_PITCHYAW: angles if finite, else rates; returns a MAV_RESULT.
 
         Pitch is clamped to MNT1_PITCH_MIN/MAX. Yaw is accepted and ignored (no pan axis:
@@ -58,19 +64,31 @@ class Gimbal:
         self._rate_target_rad_s = None
         return mavlink.MAV_RESULT_ACCEPTED
 
-    def set_pitchyaw_rad(self, pitch_rad: float, yaw_rad: float, pitch_rate_rad_s: float,
-                         yaw_rate_rad_s: float, flags: int = 0) -> None:
+    def set_pitchyaw_rad(
+        self,
+        pitch_rad: float,
+        yaw_rad: float,
+        pitch_rate_rad_s: float,
+        yaw_rate_rad_s: float,
+        flags: int = 0,
+    ) -> None:
         """GIMBAL_MANAGER_SET_PITCHYAW (rad, rad/s; no ACK)."""
-        self.command_pitchyaw(math.degrees(pitch_rad), math.degrees(yaw_rad),
-                              math.degrees(pitch_rate_rad_s), math.degrees(yaw_rate_rad_s), flags)
+        self.command_pitchyaw(
+            math.degrees(pitch_rad),
+            math.degrees(yaw_rad),
+            math.degrees(pitch_rate_rad_s),
+            math.degrees(yaw_rate_rad_s),
+            flags,
+        )
 
     def step(self, dt_s: float) -> None:
         """Move toward the target within the rate limit, through the lag."""
         lo = math.radians(self.params["MNT1_PITCH_MIN"])
         hi = math.radians(self.params["MNT1_PITCH_MAX"])
         if self._rate_target_rad_s is not None:
-            self.target_pitch_rad = min(max(self.target_pitch_rad + self._rate_target_rad_s
-                                            * dt_s, lo), hi)
+            self.target_pitch_rad = min(
+                max(self.target_pitch_rad + self._rate_target_rad_s * dt_s, lo), hi
+            )
         err = self.target_pitch_rad - self.pitch_rad
         rate = err / TAU_S
         rmax = math.radians(RATE_MAX_DEG_S)

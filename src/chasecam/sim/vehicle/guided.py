@@ -29,12 +29,17 @@ if TYPE_CHECKING:
     from chasecam.sim.vehicle.vehicle import SimVehicle
 
 _GLOBAL_AMSL = (mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_INT)
-_GLOBAL_REL = (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-               mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT, mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT)
+_GLOBAL_REL = (
+    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+)
 
 
-def global_to_ned(v: SimVehicle, lat: float, lon: float, alt: float,
-                  frame: int) -> np.ndarray | None:
+def global_to_ned(
+    v: SimVehicle, lat: float, lon: float, alt: float, frame: int
+) -> np.ndarray | None:
     """Local NED (m) of a geodetic point in a MAV_FRAME; None for a frame or value not allowed."""
     h = v.home
     if not all(math.isfinite(x) for x in (lat, lon, alt)) or abs(alt) > 1e5:
@@ -51,8 +56,9 @@ def global_to_ned(v: SimVehicle, lat: float, lon: float, alt: float,
     return np.array([n, e, d], dtype=float)
 
 
-def local_to_ned(v: SimVehicle, xyz: np.ndarray, frame: int, offset: bool = True
-                 ) -> np.ndarray | None:
+def local_to_ned(
+    v: SimVehicle, xyz: np.ndarray, frame: int, offset: bool = True
+) -> np.ndarray | None:
     """Local NED of a LOCAL_*/BODY_* position (``offset``) or direction (velocity)."""
     s = v.body.state
     if frame == mavlink.MAV_FRAME_LOCAL_NED:

@@ -106,15 +106,49 @@ DEFAULTS: dict[str, float] = {
 }
 
 # ArduPilot's storage type of each integer parameter (MAV_PARAM_TYPE); the rest REAL32.
-_INT8 = {"SYSID_THISMAV", "SYSID_MYGCS", "WP_YAW_BEHAVIOR", "ARMING_CHECK", "MNT1_TYPE",
-         "FENCE_ENABLE", "FENCE_TYPE", "FENCE_ACTION", "FS_GCS_ENABLE", "FS_EKF_ACTION",
-         "BATT_MONITOR", "BATT_FS_LOW_ACT", "BATT_FS_CRT_ACT", "FOLL_ENABLE", "FOLL_SYSID",
-         "FOLL_OFS_TYPE", "FOLL_YAW_BEHAVE", "FOLL_ALT_TYPE", "SIM_GPS1_ENABLE", "SIM_GPS1_HZ",
-         "SIM_GPS1_NUMSATS", "SR0_EXT_STAT", "SR0_POSITION", "SR0_EXTRA1", "SR0_EXTRA2",
-         "SR0_EXTRA3"}
-_INT16 = {"WPNAV_SPEED", "WPNAV_SPEED_UP", "WPNAV_SPEED_DN", "WPNAV_ACCEL", "WPNAV_ACCEL_Z",
-          "WPNAV_RADIUS", "ANGLE_MAX", "RTL_LOIT_TIME", "RTL_SPEED", "LAND_SPEED",
-          "LAND_ALT_LOW", "PILOT_TKOFF_ALT", "SIM_GPS1_LAG_MS"}
+_INT8 = {
+    "SYSID_THISMAV",
+    "SYSID_MYGCS",
+    "WP_YAW_BEHAVIOR",
+    "ARMING_CHECK",
+    "MNT1_TYPE",
+    "FENCE_ENABLE",
+    "FENCE_TYPE",
+    "FENCE_ACTION",
+    "FS_GCS_ENABLE",
+    "FS_EKF_ACTION",
+    "BATT_MONITOR",
+    "BATT_FS_LOW_ACT",
+    "BATT_FS_CRT_ACT",
+    "FOLL_ENABLE",
+    "FOLL_SYSID",
+    "FOLL_OFS_TYPE",
+    "FOLL_YAW_BEHAVE",
+    "FOLL_ALT_TYPE",
+    "SIM_GPS1_ENABLE",
+    "SIM_GPS1_HZ",
+    "SIM_GPS1_NUMSATS",
+    "SR0_EXT_STAT",
+    "SR0_POSITION",
+    "SR0_EXTRA1",
+    "SR0_EXTRA2",
+    "SR0_EXTRA3",
+}
+_INT16 = {
+    "WPNAV_SPEED",
+    "WPNAV_SPEED_UP",
+    "WPNAV_SPEED_DN",
+    "WPNAV_ACCEL",
+    "WPNAV_ACCEL_Z",
+    "WPNAV_RADIUS",
+    "ANGLE_MAX",
+    "RTL_LOIT_TIME",
+    "RTL_SPEED",
+    "LAND_SPEED",
+    "LAND_ALT_LOW",
+    "PILOT_TKOFF_ALT",
+    "SIM_GPS1_LAG_MS",
+}
 _INT32 = {"RTL_ALT", "BATT_CAPACITY", "BATT_LOW_MAH", "ATC_SLEW_YAW"}
 
 
@@ -134,8 +168,10 @@ def merged(overrides: dict[str, float] | None) -> dict[str, float]:
     params = dict(DEFAULTS)
     for name, value in (overrides or {}).items():
         if name not in DEFAULTS:
-            raise KeyError(f"vehicle.params.{name}: not a parameter this vehicle honours "
-                           f"(known: {', '.join(sorted(DEFAULTS))})")
+            raise KeyError(
+                f"vehicle.params.{name}: not a parameter this vehicle honours "
+                f"(known: {', '.join(sorted(DEFAULTS))})"
+            )
         params[name] = float(value)
     return params
 

@@ -42,7 +42,8 @@ class ParamServer:
     def value_msg(self, name: str, index: int) -> mavlink.MAVLink_message:
         """PARAM_VALUE of ``name`` (``index`` 65535 for a broadcast after PARAM_SET)."""
         return mavlink.MAVLink_param_value_message(
-            name.encode(), float(self.params[name]), param_type(name), len(self.names), index)
+            name.encode(), float(self.params[name]), param_type(name), len(self.names), index
+        )
 
     def handle(self, v: SimVehicle, msg: mavlink.MAVLink_message) -> None:
         """PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET."""
@@ -86,19 +87,35 @@ def mission(v: SimVehicle, msg: mavlink.MAVLink_message) -> None:
         v.send(mavlink.MAVLink_mission_count_message(src, comp, 0, msg.mission_type))
     elif t in ("MISSION_ITEM", "MISSION_ITEM_INT"):
         if int(msg.current) != 2:
-            v.send(mavlink.MAVLink_mission_ack_message(
-                src, comp, mavlink.MAV_MISSION_UNSUPPORTED, msg.mission_type))
+            v.send(
+                mavlink.MAVLink_mission_ack_message(
+                    src, comp, mavlink.MAV_MISSION_UNSUPPORTED, msg.mission_type
+                )
+            )
             return
         scale = 1e-7 if t == "MISSION_ITEM_INT" else 1.0
-        ok = (v.mode == M.GUIDED and v.armed and not v.body.on_ground
-              and guided.guided_waypoint(v, msg.x * scale, msg.y * scale, float(msg.z),
-                                         int(msg.frame)))
-        v.send(mavlink.MAVLink_mission_ack_message(
-            src, comp, mavlink.MAV_MISSION_ACCEPTED if ok else mavlink.MAV_MISSION_ERROR,
-            msg.mission_type))
+        ok = (
+            v.mode == M.GUIDED
+            and v.armed
+            and not v.body.on_ground
+            and guided.guided_waypoint(
+                v, msg.x * scale, msg.y * scale, float(msg.z), int(msg.frame)
+            )
+        )
+        v.send(
+            mavlink.MAVLink_mission_ack_message(
+                src,
+                comp,
+                mavlink.MAV_MISSION_ACCEPTED if ok else mavlink.MAV_MISSION_ERROR,
+                msg.mission_type,
+            )
+        )
     elif t == "MISSION_CLEAR_ALL":
-        v.send(mavlink.MAVLink_mission_ack_message(src, comp, mavlink.MAV_MISSION_ACCEPTED,
-                                                   msg.mission_type))
+        v.send(
+            mavlink.MAVLink_mission_ack_message(
+                src, comp, mavlink.MAV_MISSION_ACCEPTED, msg.mission_type
+            )
+        )
 
 
 def timesync(v: SimVehicle, msg: mavlink.MAVLink_message) -> None:
@@ -118,8 +135,11 @@ def ftp_nak(v: SimVehicle, msg: mavlink.MAVLink_message) -> None:
     payload[4] = 1  # size of data: one error byte
     payload[5] = req[3] if len(req) > 3 else 0  # req_opcode
     payload[12] = FTP_ERR_UNKNOWN_COMMAND
-    v.send(mavlink.MAVLink_file_transfer_protocol_message(0, msg.get_srcSystem(),
-                                                           msg.get_srcComponent(), list(payload)))
+    v.send(
+        mavlink.MAVLink_file_transfer_protocol_message(
+            0, msg.get_srcSystem(), msg.get_srcComponent(), list(payload)
+        )
+    )
 
 
 class Signing:
@@ -143,5 +163,7 @@ class Signing:
         mav.signing.timestamp = self.timestamp
         mav.signing.sign_outgoing = outgoing and self.key is not None
         mav.signing.allow_unsigned_callback = (
-            None if self.key is None else
-            (lambda _mav, msgid: msgid == mavlink.MAVLINK_MSG_ID_RADIO_STATUS))
+            None
+            if self.key is None
+            else (lambda _mav, msgid: msgid == mavlink.MAVLINK_MSG_ID_RADIO_STATUS)
+        )

@@ -57,8 +57,12 @@ class Sensors:
         (lat deg, lon deg, alt AMSL m) of the NED origin.
     """
 
-    def __init__(self, params: dict[str, float], rng: np.random.Generator,
-                 home_lla: tuple[float, float, float]) -> None:
+    def __init__(
+        self,
+        params: dict[str, float],
+        rng: np.random.Generator,
+        home_lla: tuple[float, float, float],
+    ) -> None:
         self.params = params
         self.rng = rng
         # velocity noise and gusts draw from a child stream, so the main stream's sequence
@@ -112,8 +116,9 @@ class Sensors:
                 sigma = max(p["SIM_GPS1_NOISE"], 0.0)
                 vnoise = self._aux_rng.standard_normal(3) * (0.25 * sigma)
                 lag = min(max(p["SIM_GPS1_LAG_MS"], 0.0), 1000.0) * 1e-3
-                self._queue.append((t_s + lag, pos + self.gps_err_ned_m + self._glitch_ned_m(),
-                                    vel + vnoise))
+                self._queue.append(
+                    (t_s + lag, pos + self.gps_err_ned_m + self._glitch_ned_m(), vel + vnoise)
+                )
         if not enabled:
             self._queue.clear()
         delivered = False
@@ -127,15 +132,23 @@ class Sensors:
         return delivered
 
     # ------------------------------------------------------------ estimate
-    def step(self, t_s: float, dt_s: float, pos: np.ndarray, vel: np.ndarray,
-             flying: bool, accel_demand_m_s2: float) -> list[str]:
+    def step(
+        self,
+        t_s: float,
+        dt_s: float,
+        pos: np.ndarray,
+        vel: np.ndarray,
+        flying: bool,
+        accel_demand_m_s2: float,
+    ) -> list[str]:
         """Advance all sensors by ``dt_s``; returns estimator events ("glitch", "cleared")."""
         events: list[str] = []
         # the receiver's error wanders continuously (first-order Gauss–Markov); fixes sample it
         sigma = max(self.params["SIM_GPS1_NOISE"], 0.0)
         a = math.exp(-dt_s / GPS_TAU_S)
         self.gps_err_ned_m = a * self.gps_err_ned_m + sigma * math.sqrt(1 - a * a) * (
-            self.rng.standard_normal(3) * _GPS_AXES)
+            self.rng.standard_normal(3) * _GPS_AXES
+        )
         acc = (vel - self._prev_vel) / dt_s if dt_s > 0 else np.zeros(3)
         self._prev_vel = vel.copy()
         # predict (ideal IMU)
@@ -153,8 +166,9 @@ class Sensors:
             ratio = math.hypot(innov[0], innov[1]) / gate
             self.pos_var = min(ratio, 10.0)
             self.hgt_var = min(abs(innov[2]) / (1.5 * gate), 10.0)
-            self.vel_var = min(float(np.linalg.norm(self.gps_vel_ned_m_s - self.est_vel_ned_m_s))
-                               / 5.0, 10.0)
+            self.vel_var = min(
+                float(np.linalg.norm(self.gps_vel_ned_m_s - self.est_vel_ned_m_s)) / 5.0, 10.0
+            )
             if ratio > 1.0:
                 if self._reject_since_s is None:
                     self._reject_since_s = t_s
@@ -171,14 +185,16 @@ class Sensors:
                     events.append("cleared")
                 self.est_pos_ned_m = self.est_pos_ned_m + K_POS * innov
                 self.est_vel_ned_m_s = self.est_vel_ned_m_s + K_VEL * (
-                    self.gps_vel_ned_m_s - self.est_vel_ned_m_s)
+                    self.gps_vel_ned_m_s - self.est_vel_ned_m_s
+                )
         elif self.last_fix_s is not None and t_s - self.last_fix_s > 0.5:
             age = t_s - self.last_fix_s
             self.vel_var = min(0.2 * age, 10.0)
             self.pos_var = min(0.25 * age, 10.0)
         b = math.exp(-dt_s / ATT_TAU_S)
         self.att_err_rad = b * self.att_err_rad + ATT_NOISE_RAD * math.sqrt(1 - b * b) * (
-            self.rng.standard_normal(3))
+            self.rng.standard_normal(3)
+        )
         self._wind(dt_s)
         self._battery(dt_s, flying, accel_demand_m_s2)
         return events
@@ -195,7 +211,8 @@ class Sensors:
         if turb > 0:
             a = math.exp(-dt_s / WIND_TAU_S)
             self.wind_gust_ned_m_s = a * self.wind_gust_ned_m_s + turb * math.sqrt(1 - a * a) * (
-                self._aux_rng.standard_normal(3) * np.array([1.0, 1.0, 1.0 / 3.0]))
+                self._aux_rng.standard_normal(3) * np.array([1.0, 1.0, 1.0 / 3.0])
+            )
         else:
             self.wind_gust_ned_m_s = np.zeros(3)
         spd = p["SIM_WIND_SPD"]

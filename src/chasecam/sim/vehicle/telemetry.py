@@ -72,8 +72,11 @@ class Streams:
 
 
 def heartbeat(v: SimVehicle) -> MSG:
-    base = (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
-            | mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED)
+    base = (
+        mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
+        | mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+    )
     if v.mode in M.POSITION_CONTROLLED:
         base |= mavlink.MAV_MODE_FLAG_GUIDED_ENABLED
     if v.armed:
@@ -85,7 +88,8 @@ def heartbeat(v: SimVehicle) -> MSG:
     else:
         status = mavlink.MAV_STATE_STANDBY
     return mavlink.MAVLink_heartbeat_message(
-        mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base, v.mode, status, 3)
+        mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base, v.mode, status, 3
+    )
 
 
 def global_position_int(v: SimVehicle) -> MSG:
@@ -93,9 +97,16 @@ def global_position_int(v: SimVehicle) -> MSG:
     lat, lon, alt = v.geodetic(pos)
     hdg = int(math.degrees(att[2]) % 360 * 100)
     return mavlink.MAVLink_global_position_int_message(
-        v.time_boot_ms, int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)),
-        int(round(-pos[2] * 1000)), int(round(vel[0] * 100)), int(round(vel[1] * 100)),
-        int(round(vel[2] * 100)), hdg)
+        v.time_boot_ms,
+        int(round(lat * 1e7)),
+        int(round(lon * 1e7)),
+        int(round(alt * 1000)),
+        int(round(-pos[2] * 1000)),
+        int(round(vel[0] * 100)),
+        int(round(vel[1] * 100)),
+        int(round(vel[2] * 100)),
+        hdg,
+    )
 
 
 def local_position_ned(v: SimVehicle) -> MSG | None:
@@ -103,22 +114,30 @@ def local_position_ned(v: SimVehicle) -> MSG | None:
         return None  # ArduPilot sends no local position without an estimate
     pos, vel, _ = v.estimate()
     return mavlink.MAVLink_local_position_ned_message(
-        v.time_boot_ms, float(pos[0]), float(pos[1]), float(pos[2]), float(vel[0]),
-        float(vel[1]), float(vel[2]))
+        v.time_boot_ms,
+        float(pos[0]),
+        float(pos[1]),
+        float(pos[2]),
+        float(vel[0]),
+        float(vel[1]),
+        float(vel[2]),
+    )
 
 
 def attitude(v: SimVehicle) -> MSG:
     _, _, att = v.estimate()
     s = v.body.state
-    return mavlink.MAVLink_attitude_message(v.time_boot_ms, att[0], att[1], att[2], 0.0, 0.0,
-                                            s.yaw_rate_rad_s)
+    return mavlink.MAVLink_attitude_message(
+        v.time_boot_ms, att[0], att[1], att[2], 0.0, 0.0, s.yaw_rate_rad_s
+    )
 
 
 def attitude_quaternion(v: SimVehicle) -> MSG:
     _, _, att = v.estimate()
     q = quat_from_R(R_NB_from_euler(*att))
     return mavlink.MAVLink_attitude_quaternion_message(
-        v.time_boot_ms, *(float(x) for x in q), 0.0, 0.0, v.body.state.yaw_rate_rad_s, [0.0] * 4)
+        v.time_boot_ms, *(float(x) for x in q), 0.0, 0.0, v.body.state.yaw_rate_rad_s, [0.0] * 4
+    )
 
 
 def gps_raw_int(v: SimVehicle) -> MSG:
@@ -131,11 +150,23 @@ def gps_raw_int(v: SimVehicle) -> MSG:
     h_acc = int(sigma * 1000)  # mm: one sigma of the fix (the estimate follows it)
     sats = int(v.params["SIM_GPS1_NUMSATS"]) if fix >= 3 else 0
     return mavlink.MAVLink_gps_raw_int_message(
-        int(v.t_s * 1e6), fix, int(round(lat * 1e7)), int(round(lon * 1e7)),
-        int(round(alt * 1000)), 121 if fix >= 3 else 9999, 200 if fix >= 3 else 9999,
+        int(v.t_s * 1e6),
+        fix,
+        int(round(lat * 1e7)),
+        int(round(lon * 1e7)),
+        int(round(alt * 1000)),
+        121 if fix >= 3 else 9999,
+        200 if fix >= 3 else 9999,
         int(math.hypot(gv[0], gv[1]) * 100),
         int(math.degrees(math.atan2(gv[1], gv[0])) % 360 * 100),
-        sats, int(round(alt * 1000)), h_acc, int(h_acc * 1.5), 300, 1000, 0)
+        sats,
+        int(round(alt * 1000)),
+        h_acc,
+        int(h_acc * 1.5),
+        300,
+        1000,
+        0,
+    )
 
 
 def sys_status(v: SimVehicle) -> MSG:
@@ -152,8 +183,20 @@ def sys_status(v: SimVehicle) -> MSG:
     if not v.failsafe.fence_breach:
         health |= GEOFENCE
     return mavlink.MAVLink_sys_status_message(
-        present, enabled, health, 200, int(v.sensors.voltage_v * 1000),
-        int(v.sensors.current_a * 100), v.sensors.remaining_pct, 0, 0, 0, 0, 0, 0)
+        present,
+        enabled,
+        health,
+        200,
+        int(v.sensors.voltage_v * 1000),
+        int(v.sensors.current_a * 100),
+        v.sensors.remaining_pct,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+    )
 
 
 def extended_sys_state(v: SimVehicle) -> MSG:
@@ -169,8 +212,18 @@ def extended_sys_state(v: SimVehicle) -> MSG:
 def home_position(v: SimVehicle) -> MSG:
     h = v.home
     return mavlink.MAVLink_home_position_message(
-        int(round(h.lat_deg * 1e7)), int(round(h.lon_deg * 1e7)), int(round(h.alt_amsl_m * 1000)),
-        0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, int(v.t_s * 1e6))
+        int(round(h.lat_deg * 1e7)),
+        int(round(h.lon_deg * 1e7)),
+        int(round(h.alt_amsl_m * 1000)),
+        0.0,
+        0.0,
+        0.0,
+        [1.0, 0.0, 0.0, 0.0],
+        0.0,
+        0.0,
+        0.0,
+        int(v.t_s * 1e6),
+    )
 
 
 def gimbal_status(v: SimVehicle) -> MSG:
@@ -178,7 +231,8 @@ def gimbal_status(v: SimVehicle) -> MSG:
     q = quat_from_R(R_NB_from_euler(g.roll_rad, g.pitch_rad, g.yaw_rad))
     flags = 4 | 8 | 32  # ROLL_LOCK | PITCH_LOCK | YAW_IN_VEHICLE_FRAME
     return mavlink.MAVLink_gimbal_device_attitude_status_message(
-        0, 0, v.time_boot_ms, flags, [float(x) for x in q], NAN, NAN, NAN, 0, 0.0, 0.0, 0)
+        0, 0, v.time_boot_ms, flags, [float(x) for x in q], NAN, NAN, NAN, 0, 0.0, 0.0, 0
+    )
 
 
 def vfr_hud(v: SimVehicle) -> MSG:
@@ -186,8 +240,9 @@ def vfr_hud(v: SimVehicle) -> MSG:
     spd = math.hypot(vel[0], vel[1])
     _, _, alt = v.geodetic(pos)
     thr = 50 if v.armed and not v.body.on_ground else 0
-    return mavlink.MAVLink_vfr_hud_message(spd, spd, int(math.degrees(att[2]) % 360), thr, alt,
-                                           -vel[2])
+    return mavlink.MAVLink_vfr_hud_message(
+        spd, spd, int(math.degrees(att[2]) % 360), thr, alt, -vel[2]
+    )
 
 
 def system_time(v: SimVehicle) -> MSG:
@@ -196,16 +251,22 @@ def system_time(v: SimVehicle) -> MSG:
 
 def autopilot_version(v: SimVehicle) -> MSG:
     R = mavlink
-    caps = (R.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | R.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
-            | R.MAV_PROTOCOL_CAPABILITY_MISSION_INT | R.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-            | R.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
-            | R.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-            | R.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | R.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
-            | R.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
+    caps = (
+        R.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+        | R.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+        | R.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+        | R.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+        | R.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+        | R.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+        | R.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+        | R.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+        | R.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+    )
     major, minor, patch = VERSION
     ver = (major << 24) | (minor << 16) | (patch << 8) | 255  # FIRMWARE_VERSION_TYPE_OFFICIAL
     return R.MAVLink_autopilot_version_message(
-        caps, ver, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0x1209, 0x5740, 1, [0] * 18)
+        caps, ver, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0x1209, 0x5740, 1, [0] * 18
+    )
 
 
 def nav_controller_output(v: SimVehicle) -> MSG:
@@ -213,11 +274,21 @@ def nav_controller_output(v: SimVehicle) -> MSG:
     t = v.target.pos_ned_m
     dist = 0 if t is None else int(math.hypot(t[0] - s.pos_ned_m[0], t[1] - s.pos_ned_m[1]))
     alt_err = 0.0 if t is None else float(s.pos_ned_m[2] - t[2])
-    brg = 0 if t is None else int(math.degrees(math.atan2(t[1] - s.pos_ned_m[1],
-                                                          t[0] - s.pos_ned_m[0])))
+    brg = (
+        0
+        if t is None
+        else int(math.degrees(math.atan2(t[1] - s.pos_ned_m[1], t[0] - s.pos_ned_m[0])))
+    )
     return mavlink.MAVLink_nav_controller_output_message(
-        math.degrees(s.roll_rad), math.degrees(s.pitch_rad), int(math.degrees(s.yaw_rad)), brg,
-        min(dist, 65535), alt_err, 0.0, 0.0)
+        math.degrees(s.roll_rad),
+        math.degrees(s.pitch_rad),
+        int(math.degrees(s.yaw_rad)),
+        brg,
+        min(dist, 65535),
+        alt_err,
+        0.0,
+        0.0,
+    )
 
 
 def position_target_global_int(v: SimVehicle) -> MSG | None:
@@ -226,8 +297,21 @@ def position_target_global_int(v: SimVehicle) -> MSG | None:
         return None
     lat, lon, _ = v.geodetic(t)
     return mavlink.MAVLink_position_target_global_int_message(
-        v.time_boot_ms, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0xFF8, int(lat * 1e7),
-        int(lon * 1e7), float(-t[2]), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        v.time_boot_ms,
+        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        0xFF8,
+        int(lat * 1e7),
+        int(lon * 1e7),
+        float(-t[2]),
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+    )
 
 
 def fence_status(v: SimVehicle) -> MSG | None:
@@ -235,17 +319,28 @@ def fence_status(v: SimVehicle) -> MSG | None:
         return None
     f = v.failsafe
     return mavlink.MAVLink_fence_status_message(
-        1 if f.fence_breach else 0, f.fence_breach_count, f.fence_breach_type,
-        int(f.fence_breach_t_s * 1000), 0)
+        1 if f.fence_breach else 0,
+        f.fence_breach_count,
+        f.fence_breach_type,
+        int(f.fence_breach_t_s * 1000),
+        0,
+    )
 
 
 def battery_status(v: SimVehicle) -> MSG:
     sn = v.sensors
     cell = min(int(sn.voltage_v * 1000 / 3), 65534)
     return mavlink.MAVLink_battery_status_message(
-        0, mavlink.MAV_BATTERY_FUNCTION_UNKNOWN, mavlink.MAV_BATTERY_TYPE_LIPO, 32767,
-        [cell, cell, cell] + [65535] * 7, int(sn.current_a * 100), int(sn.consumed_mah), -1,
-        sn.remaining_pct)
+        0,
+        mavlink.MAV_BATTERY_FUNCTION_UNKNOWN,
+        mavlink.MAV_BATTERY_TYPE_LIPO,
+        32767,
+        [cell, cell, cell] + [65535] * 7,
+        int(sn.current_a * 100),
+        int(sn.consumed_mah),
+        -1,
+        sn.remaining_pct,
+    )
 
 
 def ekf_status_report(v: SimVehicle) -> MSG:
@@ -256,7 +351,8 @@ def ekf_status_report(v: SimVehicle) -> MSG:
     if sn.glitching:
         flags |= 32768
     return mavlink.MAVLink_ekf_status_report_message(
-        flags, sn.vel_var, sn.pos_var, sn.hgt_var, 0.05, 0.0, 0.0)
+        flags, sn.vel_var, sn.pos_var, sn.hgt_var, 0.05, 0.0, 0.0
+    )
 
 
 def vibration(v: SimVehicle) -> MSG:
@@ -271,11 +367,25 @@ def wind(v: SimVehicle) -> MSG:
 
 
 ENCODERS: dict[int, Callable[[SimVehicle], MSG | None]] = {
-    0: heartbeat, 1: sys_status, 2: system_time, 24: gps_raw_int, 30: attitude,
-    31: attitude_quaternion, 32: local_position_ned, 33: global_position_int,
-    62: nav_controller_output, 74: vfr_hud, 87: position_target_global_int,
-    147: battery_status, 148: autopilot_version, 162: fence_status, 168: wind,
-    193: ekf_status_report, 241: vibration, 242: home_position, 245: extended_sys_state,
+    0: heartbeat,
+    1: sys_status,
+    2: system_time,
+    24: gps_raw_int,
+    30: attitude,
+    31: attitude_quaternion,
+    32: local_position_ned,
+    33: global_position_int,
+    62: nav_controller_output,
+    74: vfr_hud,
+    87: position_target_global_int,
+    147: battery_status,
+    148: autopilot_version,
+    162: fence_status,
+    168: wind,
+    193: ekf_status_report,
+    241: vibration,
+    242: home_position,
+    245: extended_sys_state,
     285: gimbal_status,
 }
 DEFAULT_INTERVAL_S: dict[int, float] = {0: 1.0}

@@ -85,9 +85,13 @@ class SimVehicle:
         the scorer; the companion never sees it).
     """
 
-    def __init__(self, home: Home, rng: np.random.Generator,
-                 params: dict[str, float] | None = None,
-                 on_setpoint: Callable[[SetpointReceived], None] | None = None) -> None:
+    def __init__(
+        self,
+        home: Home,
+        rng: np.random.Generator,
+        params: dict[str, float] | None = None,
+        on_setpoint: Callable[[SetpointReceived], None] | None = None,
+    ) -> None:
         self.home = home
         self.rng = rng
         self.params = merged(params)
@@ -211,13 +215,28 @@ class SimVehicle:
         if t in _GCS_LINK_MSGS and src == int(self.params["SYSID_MYGCS"]):
             self.failsafe.gcs_heartbeat(self.t_s)
         if t == "COMMAND_LONG":
-            commands.handle(self, msg, int(msg.command), [
-                msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6,
-                msg.param7])
+            commands.handle(
+                self,
+                msg,
+                int(msg.command),
+                [
+                    msg.param1,
+                    msg.param2,
+                    msg.param3,
+                    msg.param4,
+                    msg.param5,
+                    msg.param6,
+                    msg.param7,
+                ],
+            )
         elif t == "COMMAND_INT":
-            commands.handle(self, msg, int(msg.command), [
-                msg.param1, msg.param2, msg.param3, msg.param4, msg.x * 1e-7, msg.y * 1e-7,
-                msg.z], int(msg.frame))
+            commands.handle(
+                self,
+                msg,
+                int(msg.command),
+                [msg.param1, msg.param2, msg.param3, msg.param4, msg.x * 1e-7, msg.y * 1e-7, msg.z],
+                int(msg.frame),
+            )
         elif t == "SET_POSITION_TARGET_GLOBAL_INT":
             guided.position_target(self, msg, glob=True)
         elif t == "SET_POSITION_TARGET_LOCAL_NED":
@@ -229,8 +248,7 @@ class SimVehicle:
             self._request_data_stream(msg)
         elif t in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
             self.param_server.handle(self, msg)
-        elif t in ("MISSION_REQUEST_LIST", "MISSION_ITEM", "MISSION_ITEM_INT",
-                   "MISSION_CLEAR_ALL"):
+        elif t in ("MISSION_REQUEST_LIST", "MISSION_ITEM", "MISSION_ITEM_INT", "MISSION_CLEAR_ALL"):
             protocol.mission(self, msg)
         elif t == "TIMESYNC":
             protocol.timesync(self, msg)
@@ -240,19 +258,39 @@ class SimVehicle:
             self.signing.setup(self, bytes(msg.secret_key), int(msg.initial_timestamp))
         elif t == "GIMBAL_MANAGER_SET_PITCHYAW":
             self.roi_ned_m = None
-            self.gimbal.set_pitchyaw_rad(msg.pitch, msg.yaw, msg.pitch_rate, msg.yaw_rate,
-                                         int(msg.flags))
+            self.gimbal.set_pitchyaw_rad(
+                msg.pitch, msg.yaw, msg.pitch_rate, msg.yaw_rate, int(msg.flags)
+            )
         elif t == "GLOBAL_POSITION_INT" and src != self.sysid:
             hdg = None if msg.hdg == 65535 else math.radians(msg.hdg * 0.01)
-            self.follow.handle(self, src, msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3,
-                               msg.relative_alt * 1e-3,
-                               np.array([msg.vx, msg.vy, msg.vz], dtype=float) * 0.01, hdg,
-                               follow_target=False)
+            self.follow.handle(
+                self,
+                src,
+                msg.lat * 1e-7,
+                msg.lon * 1e-7,
+                msg.alt * 1e-3,
+                msg.relative_alt * 1e-3,
+                np.array([msg.vx, msg.vy, msg.vz], dtype=float) * 0.01,
+                hdg,
+                follow_target=False,
+            )
         elif t == "FOLLOW_TARGET" and src != self.sysid:
-            vel = np.array(list(msg.vel), dtype=float) if int(msg.est_capabilities) & 2 else (
-                np.zeros(3))
-            self.follow.handle(self, src, msg.lat * 1e-7, msg.lon * 1e-7, float(msg.alt), None,
-                               vel, None, follow_target=True)
+            vel = (
+                np.array(list(msg.vel), dtype=float)
+                if int(msg.est_capabilities) & 2
+                else (np.zeros(3))
+            )
+            self.follow.handle(
+                self,
+                src,
+                msg.lat * 1e-7,
+                msg.lon * 1e-7,
+                float(msg.alt),
+                None,
+                vel,
+                None,
+                follow_target=True,
+            )
 
     def _request_data_stream(self, msg: MSG) -> None:
         rate = float(msg.req_message_rate)
@@ -345,17 +383,20 @@ class SimVehicle:
         stop = est.copy()
         # the velocity command leads the vehicle (it is still accelerating toward it)
         cmd = self.body.vel_cmd_ned_m_s
-        vel = np.array([cmd[0], cmd[1], vel[2]]) if math.hypot(cmd[0], cmd[1]) > math.hypot(
-            vel[0], vel[1]) else vel
+        vel = (
+            np.array([cmd[0], cmd[1], vel[2]])
+            if math.hypot(cmd[0], cmd[1]) > math.hypot(vel[0], vel[1])
+            else vel
+        )
         v_xy = math.hypot(vel[0], vel[1])
         if v_xy > 1e-3 and not self.body.on_ground:
             d = stopping_distance(v_xy, p["PSC_POSXY_P"], BRAKE_MARGIN * accel_xy) + (
-                v_xy * ATTITUDE_TAU_S)
+                v_xy * ATTITUDE_TAU_S
+            )
             stop[0] += vel[0] / v_xy * d
             stop[1] += vel[1] / v_xy * d
         if abs(vel[2]) > 1e-3 and not self.body.on_ground:
-            stop[2] += math.copysign(stopping_distance(vel[2], p["PSC_POSZ_P"], accel_z),
-                                     vel[2])
+            stop[2] += math.copysign(stopping_distance(vel[2], p["PSC_POSZ_P"], accel_z), vel[2])
         self.target = Target(pos_ned_m=stop, yaw_rad=self.body.state.yaw_rad)
         self.target_expires = False
 
@@ -371,8 +412,13 @@ class SimVehicle:
         est_err = self.sensors.est_pos_ned_m - s.pos_ned_m if self.sensors.est_valid else None
         if target.pos_ned_m is not None and est_err is not None:
             # fly the estimate to the target: the true target is offset by the estimate error
-            target = Target(target.pos_ned_m - est_err, target.vel_ned_m_s, target.yaw_rad,
-                            target.yaw_rate_rad_s, target.face_travel)
+            target = Target(
+                target.pos_ned_m - est_err,
+                target.vel_ned_m_s,
+                target.yaw_rad,
+                target.yaw_rate_rad_s,
+                target.face_travel,
+            )
         if self.roi_ned_m is not None:
             target = self._point_at_roi(target)
         if not self.armed:
@@ -381,8 +427,14 @@ class SimVehicle:
         self.gimbal.step(dt_s)
         flying = self.armed and not self.body.on_ground
         acc = s.acc_ned_m_s2
-        events = self.sensors.step(self.t_s, dt_s, s.pos_ned_m, s.vel_ned_m_s, flying,
-                                   math.sqrt(acc[0] * acc[0] + acc[1] * acc[1]))
+        events = self.sensors.step(
+            self.t_s,
+            dt_s,
+            s.pos_ned_m,
+            s.vel_ned_m_s,
+            flying,
+            math.sqrt(acc[0] * acc[0] + acc[1] * acc[1]),
+        )
         for e in events:
             if e == "glitch":
                 self.statustext(mavlink.MAV_SEVERITY_CRITICAL, "GPS Glitch or Compass error")
@@ -412,19 +464,28 @@ class SimVehicle:
         s = self.body.state
         if not self.armed:
             return
-        if self.body.on_ground and self.mode in (M.LAND, M.RTL) and (
-                self.t_s - self.armed_t_s > 1.0):
+        if (
+            self.body.on_ground
+            and self.mode in (M.LAND, M.RTL)
+            and (self.t_s - self.armed_t_s > 1.0)
+        ):
             self.disarm("landed")
             return
-        if (self.body.on_ground and self.target.pos_ned_m is not None
-                and self.target.pos_ned_m[2] > -0.5
-                and self.t_s - self.armed_t_s > self.params["DISARM_DELAY"]
-                and self.params["DISARM_DELAY"] > 0):
+        if (
+            self.body.on_ground
+            and self.target.pos_ned_m is not None
+            and self.target.pos_ned_m[2] > -0.5
+            and self.t_s - self.armed_t_s > self.params["DISARM_DELAY"]
+            and self.params["DISARM_DELAY"] > 0
+        ):
             self.disarm("auto")  # auto-disarm on the ground, as DISARM_DELAY
             return
         est, _, att = self.estimate()
-        if self.mode == M.GUIDED and self.target_expires and (
-                self.t_s - self.target_t_s > self.params["GUID_TIMEOUT"]):
+        if (
+            self.mode == M.GUIDED
+            and self.target_expires
+            and (self.t_s - self.target_t_s > self.params["GUID_TIMEOUT"])
+        ):
             # velocity targets expire: decelerate to a hover; a yaw rate becomes a yaw hold
             yaw = self.target.yaw_rad if self.target.yaw_rad is not None else s.yaw_rad
             self.target = Target(None, np.zeros(3), yaw, None)
@@ -448,8 +509,11 @@ class SimVehicle:
         speed = p["LAND_SPEED"] if alt < p["LAND_ALT_LOW"] / 100.0 else p["WPNAV_SPEED_DN"]
         if self._land_xy is None:
             self._land_xy = (float(est[0]), float(est[1]))
-        self.target = Target(np.array([self._land_xy[0], self._land_xy[1], est[2]]),
-                             np.array([0.0, 0.0, speed / 100.0]), self.body.state.yaw_rad)
+        self.target = Target(
+            np.array([self._land_xy[0], self._land_xy[1], est[2]]),
+            np.array([0.0, 0.0, speed / 100.0]),
+            self.body.state.yaw_rad,
+        )
 
     def _rtl(self, est: np.ndarray) -> None:
         p = self.params
@@ -457,21 +521,25 @@ class SimVehicle:
         dist = math.hypot(est[0], est[1])
         if self._rtl_stage == "climb":
             target_alt = max(rtl_alt, -est[2])
-            self.target = Target(np.array([est[0], est[1], -target_alt]), None,
-                                 self.body.state.yaw_rad)
+            self.target = Target(
+                np.array([est[0], est[1], -target_alt]), None, self.body.state.yaw_rad
+            )
             self._rtl_target_alt = target_alt
             if -est[2] >= target_alt - 0.5 or dist < 2.0:
                 self._rtl_stage = "return"
         if self._rtl_stage == "return":
-            self.target = Target(np.array([0.0, 0.0, -self._rtl_target_alt]), None, None,
-                                 None, True)
+            self.target = Target(
+                np.array([0.0, 0.0, -self._rtl_target_alt]), None, None, None, True
+            )
             if dist < max(p["WPNAV_RADIUS"] / 100.0, 1.0):
                 self._rtl_stage = "loiter"
                 self._rtl_loiter_s = self.t_s
-                self.target = Target(np.array([0.0, 0.0, -self._rtl_target_alt]), None,
-                                     self.body.state.yaw_rad)
+                self.target = Target(
+                    np.array([0.0, 0.0, -self._rtl_target_alt]), None, self.body.state.yaw_rad
+                )
         if self._rtl_stage == "loiter" and (
-                self.t_s - self._rtl_loiter_s >= p["RTL_LOIT_TIME"] / 1000.0):
+            self.t_s - self._rtl_loiter_s >= p["RTL_LOIT_TIME"] / 1000.0
+        ):
             self._rtl_stage = "land"
         if self._rtl_stage == "land":
             self._land(est)
@@ -486,8 +554,11 @@ class SimVehicle:
                 pos, vel = sn.est_pos_ned_m, sn.est_vel_ned_m_s
             else:
                 pos, vel = s.pos_ned_m, s.vel_ned_m_s
-            att = (s.roll_rad + sn.att_err_rad[0], s.pitch_rad + sn.att_err_rad[1],
-                   (s.yaw_rad + sn.att_err_rad[2] + math.pi) % (2 * math.pi) - math.pi)
+            att = (
+                s.roll_rad + sn.att_err_rad[0],
+                s.pitch_rad + sn.att_err_rad[1],
+                (s.yaw_rad + sn.att_err_rad[2] + math.pi) % (2 * math.pi) - math.pi,
+            )
             self._est = (pos.copy(), vel.copy(), att)
         return self._est
 
@@ -512,8 +583,11 @@ class SimVehicle:
         if abs(n) < LINEAR_RANGE_M and abs(e) < LINEAR_RANGE_M and abs(d) < LINEAR_RANGE_M:
             (lat0, lon0, alt0), (dlat_n, dlon_e, c_n, c_e, c_ne) = self._lin
             k = 1.0 + d / EARTH_RADIUS_M  # fewer degrees per metre higher up
-            return (lat0 + (dlat_n * n + c_ne * e * e) * k, lon0 + (dlon_e * e + c_n * n * e) * k,
-                    alt0 - d + c_e * (n * n + e * e))
+            return (
+                lat0 + (dlat_n * n + c_ne * e * e) * k,
+                lon0 + (dlon_e * e + c_n * n * e) * k,
+                alt0 - d + c_e * (n * n + e * e),
+            )
         h = self.home
         lat, lon, alt = pymap3d.ned2geodetic(n, e, d, h.lat_deg, h.lon_deg, h.alt_amsl_m)
         return float(lat), float(lon), float(alt)

@@ -78,9 +78,15 @@ class Actor:
         For ``motion: recorded``.
     """
 
-    def __init__(self, actor_id: int, cfg: ActorConfig, rng: np.random.Generator,
-                 terrain: Terrain, road: Road | None = None,
-                 path: RecordedPath | None = None) -> None:
+    def __init__(
+        self,
+        actor_id: int,
+        cfg: ActorConfig,
+        rng: np.random.Generator,
+        terrain: Terrain,
+        road: Road | None = None,
+        path: RecordedPath | None = None,
+    ) -> None:
         self.actor_id = actor_id
         self.cfg = cfg
         self.rng = rng
@@ -186,7 +192,8 @@ class Actor:
         self.heading_rad += max(-max_turn, min(max_turn, err))
         self._change_speed(self.cruise_m_s, dt_s)
         self.pos_ne_m = self.pos_ne_m + self.speed_m_s * dt_s * np.array(
-            [math.cos(self.heading_rad), math.sin(self.heading_rad)])
+            [math.cos(self.heading_rad), math.sin(self.heading_rad)]
+        )
 
     def _follow_road(self, dt_s: float) -> None:
         c, road = self.cfg, self.road
@@ -210,13 +217,15 @@ class Actor:
         c = self.cfg
         fall = math.atan2(self.terrain.downhill_ne[1], self.terrain.downhill_ne[0])
         self.heading_rad = fall + math.radians(c.carve_deg) * math.sin(
-            2 * math.pi * self.t_s / c.carve_period_s)
+            2 * math.pi * self.t_s / c.carve_period_s
+        )
         if self.t_s >= self.next_turn_s:
             self.next_turn_s = self.t_s + float(self.rng.exponential(c.turn_interval_s))
             self._new_cruise()
         self._change_speed(self.cruise_m_s, dt_s)
         self.pos_ne_m = self.pos_ne_m + self.speed_m_s * dt_s * np.array(
-            [math.cos(self.heading_rad), math.sin(self.heading_rad)])
+            [math.cos(self.heading_rad), math.sin(self.heading_rad)]
+        )
 
     # --- geometry and truth -------------------------------------------------------------
 
@@ -242,7 +251,19 @@ class Actor:
         v = self.vel_ne_m_s
         shirt = self.parts[self.marker_part]
         ch, sh = math.cos(self.heading_rad), math.sin(self.heading_rad)
-        torso = np.array([self.pos_ne_m[0] + ch * shirt.x_off_m, self.pos_ne_m[1] + sh
-                          * shirt.x_off_m, -(self.ground_m + 0.5 * (shirt.z_lo_m + shirt.z_hi_m))])
-        return ActorTruth(self.actor_id, self.kind, self.cfg.is_subject, self.centre_ned_m(),
-                          np.array([v[0], v[1], 0.0]), self.heading_rad, torso)
+        torso = np.array(
+            [
+                self.pos_ne_m[0] + ch * shirt.x_off_m,
+                self.pos_ne_m[1] + sh * shirt.x_off_m,
+                -(self.ground_m + 0.5 * (shirt.z_lo_m + shirt.z_hi_m)),
+            ]
+        )
+        return ActorTruth(
+            self.actor_id,
+            self.kind,
+            self.cfg.is_subject,
+            self.centre_ned_m(),
+            np.array([v[0], v[1], 0.0]),
+            self.heading_rad,
+            torso,
+        )

@@ -18,8 +18,11 @@ from chasecam.sim.config import COLOURS_BGR, ActorConfig
 SKIN_BGR = (120, 150, 200)
 TYRE_BGR = (25, 25, 25)
 GLASS_BGR = (70, 60, 50)
-_ARUCO = {"4X4_50": cv2.aruco.DICT_4X4_50, "5X5_100": cv2.aruco.DICT_5X5_100,
-          "APRILTAG_36h11": cv2.aruco.DICT_APRILTAG_36h11}
+_ARUCO = {
+    "4X4_50": cv2.aruco.DICT_4X4_50,
+    "5X5_100": cv2.aruco.DICT_5X5_100,
+    "APRILTAG_36h11": cv2.aruco.DICT_APRILTAG_36h11,
+}
 
 
 @dataclass(frozen=True)
@@ -50,18 +53,24 @@ def body_parts(cfg: ActorConfig) -> tuple[Part, ...]:
         ln = max(d, 3.0) if cfg.depth_m == 0.3 else d  # a person's default depth means "a car"
         wd = max(w, 1.7) if cfg.width_m == 0.5 else w
         hh = max(h, 1.45) if cfg.height_m == 1.75 else h
-        return (Part(ln / 2, wd / 2, 0.3, 0.68 * hh, shirt),
-                Part(0.27 * ln, 0.45 * wd, 0.68 * hh, hh, GLASS_BGR, -0.05 * ln))
+        return (
+            Part(ln / 2, wd / 2, 0.3, 0.68 * hh, shirt),
+            Part(0.27 * ln, 0.45 * wd, 0.68 * hh, hh, GLASS_BGR, -0.05 * ln),
+        )
     if shape == "box":
         return (Part(d / 2, w / 2, 0.0, h, shirt),)
     if shape == "cyclist":
-        return (Part(0.85, 0.06, 0.0, 0.7, TYRE_BGR),  # wheels and frame
-                Part(0.12, 0.17, 0.7, 0.48 * h, trousers, -0.05),
-                Part(0.2, 0.22, 0.48 * h, 0.82 * h, shirt, 0.05),
-                Part(0.1, 0.1, 0.84 * h, h, SKIN_BGR, 0.1))
-    parts = (Part(d * 0.4, w * 0.4, 0.0, 0.47 * h, trousers),
-             Part(d * 0.5, w * 0.5, 0.47 * h, 0.84 * h, shirt),
-             Part(0.1, 0.1, 0.86 * h, h, SKIN_BGR))
+        return (
+            Part(0.85, 0.06, 0.0, 0.7, TYRE_BGR),  # wheels and frame
+            Part(0.12, 0.17, 0.7, 0.48 * h, trousers, -0.05),
+            Part(0.2, 0.22, 0.48 * h, 0.82 * h, shirt, 0.05),
+            Part(0.1, 0.1, 0.84 * h, h, SKIN_BGR, 0.1),
+        )
+    parts = (
+        Part(d * 0.4, w * 0.4, 0.0, 0.47 * h, trousers),
+        Part(d * 0.5, w * 0.5, 0.47 * h, 0.84 * h, shirt),
+        Part(0.1, 0.1, 0.86 * h, h, SKIN_BGR),
+    )
     if shape == "skier":
         parts = (Part(0.85, 0.14, 0.0, 0.05, TYRE_BGR),) + parts
     return parts

@@ -39,8 +39,9 @@ class Terrain:
         """True when one plane (flat, or the inclined part of the slope) is the whole ground."""
         return self.kind in ("flat", "slope")
 
-    def height_m(self, n_m: NDArray[np.float64] | float, e_m: NDArray[np.float64] | float
-                 ) -> NDArray[np.float64]:
+    def height_m(
+        self, n_m: NDArray[np.float64] | float, e_m: NDArray[np.float64] | float
+    ) -> NDArray[np.float64]:
         """Ground height above home at (n, e), m (vectorised)."""
         n = np.asarray(n_m, dtype=float)
         e = np.asarray(e_m, dtype=float)

@@ -20,8 +20,14 @@ SIM_RATE_HZ = 100.0  # recorded tracks are resampled to this rate
 
 
 @lru_cache(maxsize=4096)
-def _trunk_corners(n_m: float, e_m: float, ground_m: float, height_m: float,
-                   canopy_radius_m: float, trunk_half_m: float) -> NDArray[np.float64]:
+def _trunk_corners(
+    n_m: float,
+    e_m: float,
+    ground_m: float,
+    height_m: float,
+    canopy_radius_m: float,
+    trunk_half_m: float,
+) -> NDArray[np.float64]:
     top = max(height_m - 1.5 * canopy_radius_m, 0.5)
     c = box_corners((Part(trunk_half_m, trunk_half_m, 0.0, top, (0, 0, 0)),))[0]
     out = np.stack([n_m + c[:, 0], e_m + c[:, 1], -(ground_m + c[:, 2])], axis=1)
@@ -43,13 +49,20 @@ class Tree:
     @property
     def canopy_centre_ned_m(self) -> NDArray[np.float64]:
         """Centre of the canopy sphere, NED m."""
-        return np.array([self.n_m, self.e_m, -(self.ground_m + self.height_m
-                                                 - self.canopy_radius_m)])
+        return np.array(
+            [self.n_m, self.e_m, -(self.ground_m + self.height_m - self.canopy_radius_m)]
+        )
 
     def trunk_corners_ned(self) -> NDArray[np.float64]:
         """The trunk box's 8 corners (see ``bodies.box_corners``), NED m, shape (8, 3)."""
-        return _trunk_corners(self.n_m, self.e_m, self.ground_m, self.height_m,
-                              self.canopy_radius_m, self.trunk_half_m)
+        return _trunk_corners(
+            self.n_m,
+            self.e_m,
+            self.ground_m,
+            self.height_m,
+            self.canopy_radius_m,
+            self.trunk_half_m,
+        )
 
 
 class World:
@@ -65,8 +78,9 @@ class World:
         Terrain, road, trees, recorded crowd; default flat grass.
     """
 
-    def __init__(self, actors: list[ActorConfig], rng: np.random.Generator,
-                 cfg: WorldConfig | None = None) -> None:
+    def __init__(
+        self, actors: list[ActorConfig], rng: np.random.Generator, cfg: WorldConfig | None = None
+    ) -> None:
         self.cfg = cfg or WorldConfig()
         self.rng = rng
         self.terrain = Terrain(self.cfg)
@@ -75,8 +89,10 @@ class World:
         paths: list[RecordedPath | None] = [None] * len(actor_cfgs)
         if any(a.motion == "recorded" for a in actor_cfgs) or self.cfg.sdd.crowd_video:
             actor_cfgs, paths = self._recorded(actor_cfgs)
-        self.actors = [Actor(i + 1, c, rng, self.terrain, self.road, p)
-                       for i, (c, p) in enumerate(zip(actor_cfgs, paths, strict=True))]
+        self.actors = [
+            Actor(i + 1, c, rng, self.terrain, self.road, p)
+            for i, (c, p) in enumerate(zip(actor_cfgs, paths, strict=True))
+        ]
         for a in self.actors:
             if a.path is not None and self.cfg.sdd.loop:
                 a.pingpong = True
@@ -87,8 +103,9 @@ class World:
         self._beacon_err: NDArray[np.float64] | None = None  # drawn on first use
         self._glitch_dir = 0.0
 
-    def _recorded(self, cfgs: list[ActorConfig]) -> tuple[list[ActorConfig],
-                                                          list[RecordedPath | None]]:
+    def _recorded(
+        self, cfgs: list[ActorConfig]
+    ) -> tuple[list[ActorConfig], list[RecordedPath | None]]:
         from chasecam.sim import sdd  # only scenarios with recorded tracks need the data
 
         s = self.cfg.sdd
@@ -113,17 +130,26 @@ class World:
         if s.crowd_video:
             scene = sdd.load_video(root, s.crowd_video)
             subj = next((c for c in cfgs if c.is_subject), cfgs[0] if cfgs else ActorConfig())
-            ids = scene.busy_tracks(s.crowd_labels, s.start_s, s.crowd_max,
-                                    exclude=used.get(s.crowd_video, set()))
+            ids = scene.busy_tracks(
+                s.crowd_labels, s.start_s, s.crowd_max, exclude=used.get(s.crowd_video, set())
+            )
             for k, tid in enumerate(ids):
                 lab = scene.label(tid)
                 look = k < s.crowd_lookalikes
                 shirt = subj.shirt if look else ("white", "yellow", "green", "cyan")[k % 4]
                 motion_shape = "cyclist" if lab == "Biker" else "person"
-                out.append(ActorConfig(motion="recorded", shape=motion_shape, shirt=shirt,
-                                       trousers=subj.trousers if look else (
-                                           "brown", "purple", "white", "orange")[k % 4],
-                                       is_subject=False, kind=lab.lower()))
+                out.append(
+                    ActorConfig(
+                        motion="recorded",
+                        shape=motion_shape,
+                        shirt=shirt,
+                        trousers=subj.trousers
+                        if look
+                        else ("brown", "purple", "white", "orange")[k % 4],
+                        is_subject=False,
+                        kind=lab.lower(),
+                    )
+                )
                 paths.append(scene.path(tid, placement, SIM_RATE_HZ, s.smooth_s, s.start_s))
         return out, paths
 
@@ -180,11 +206,14 @@ class World:
         if self._beacon_err is None:  # first use: no draws (and no change to the motion) before
             self._beacon_err = self.rng.standard_normal(2) * b.noise_m
             self._glitch_dir = float(self.rng.uniform(0, 2 * math.pi))
-        self._beacon_err = 0.95 * self._beacon_err + math.sqrt(1 - 0.95**2) * b.noise_m * \
-            self.rng.standard_normal(2)
+        self._beacon_err = 0.95 * self._beacon_err + math.sqrt(
+            1 - 0.95**2
+        ) * b.noise_m * self.rng.standard_normal(2)
         fix = self.subject.pos_ne_m + self._beacon_err
-        if b.glitch_start_s >= 0 and b.glitch_start_s <= self.t_s < (b.glitch_start_s
-                                                                      + b.glitch_duration_s):
-            fix = fix + b.glitch_offset_m * np.array([math.cos(self._glitch_dir),
-                                                      math.sin(self._glitch_dir)])
+        if b.glitch_start_s >= 0 and b.glitch_start_s <= self.t_s < (
+            b.glitch_start_s + b.glitch_duration_s
+        ):
+            fix = fix + b.glitch_offset_m * np.array(
+                [math.cos(self._glitch_dir), math.sin(self._glitch_dir)]
+            )
         return fix
