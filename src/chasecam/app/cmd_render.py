@@ -19,10 +19,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from chasecam.app.companion import Companion
+from chasecam.app.run_sim import ClosedLoop
 from chasecam.app.scenario import Scenario
-from chasecam.bus import Bus
-from chasecam.clock import SimClock
 from chasecam.msgs import Frame
 from chasecam.msgs import topics as T
 from chasecam.msgs.truth import FrameTruth
@@ -72,40 +70,18 @@ def closed_loop(
     runs it (each physics step: world and vehicle, vehicle bytes to the companion, a due
     frame through the pipeline, the companion's periodic tasks, its bytes back).
     """
-    bus = Bus()
-    clock = SimClock()
-    sim = Simulation(
-        scenario.home,
-        scenario.actors,
-        scenario.camera,
-        scenario.vehicle,
-        seed,
-        bus,
-        world=scenario.world,
-    )
-    companion = Companion(
-        bus, clock, sim.camera, scenario.chase, scenario.envelope, scenario.ground, scenario.tracker
-    )
+    loop = ClosedLoop(scenario, seed)
     last: list[FrameTruth] = []
-    bus.subscribe(T.TRUTH_FRAME, last.append)
+    loop.bus.subscribe(T.TRUTH_FRAME, last.append)
 
     def frames() -> Iterator[tuple[Frame, FrameTruth]]:
-        while sim.t_s < duration_s - 1e-9:
-            frame_due = sim.step()
-            clock.set(sim.t_s)
-            companion.link.receive(sim.vehicle.drain())
-            out = None
-            if frame_due:
-                frame = sim.render()
-                bus.publish(T.FRAME, frame)
-                out = (frame, last.pop())
-            companion.scheduler.run_due(clock.now_s())
-            sim.vehicle.receive(companion.link.drain())
-            bus.raise_errors()
-            if out is not None:
-                yield out
+        while loop.sim.t_s < duration_s - 1e-9:
+            frame = loop.step()
+            loop.bus.raise_errors()
+            if frame is not None:
+                yield frame, last.pop()
 
-    return sim, frames()
+    return loop.sim, frames()
 
 
 def _cmd_render(args: argparse.Namespace) -> int:

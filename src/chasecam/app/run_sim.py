@@ -19,7 +19,7 @@ from chasecam.app.scenario import Scenario
 from chasecam.bench import Metrics, Scorer
 from chasecam.bus import Bus
 from chasecam.clock import SimClock
-from chasecam.msgs import SupervisorState
+from chasecam.msgs import Frame
 from chasecam.msgs import topics as T
 from chasecam.sim.lockstep import Simulation
 from chasecam.sim.sitl import Radio
@@ -39,6 +39,68 @@ class Status:
     setpoints: int
 
 
+class ClosedLoop:
+    """Simulation and companion joined in lockstep: one :meth:`step` is one physics step.
+
+    Each step: the world and vehicle advance; the vehicle's bytes go to the companion's link
+    (through the scenario's simulated radio, which loses whole packets); a due camera frame
+    runs through the pipeline; the companion's periodic tasks run; its bytes go back.
+    Subscribe to ``bus`` before stepping to see everything.
+    """
+
+    def __init__(self, scenario: Scenario, seed: int) -> None:
+        self.scenario = scenario
+        self.bus = Bus()
+        self.clock = SimClock()
+        self.sim = Simulation(
+            scenario.home,
+            scenario.actors,
+            scenario.camera,
+            scenario.vehicle,
+            seed,
+            self.bus,
+            world=scenario.world,
+        )
+        self.companion = Companion(
+            self.bus,
+            self.clock,
+            self.sim.camera,
+            scenario.chase,
+            scenario.envelope,
+            scenario.ground,
+            scenario.tracker,
+        )
+        vc = scenario.vehicle
+        self.radio: Radio | None = None
+        if vc.radio_loss_pct > 0 or vc.radio_outages_s:
+            # The radio's own random stream, so the rest of the run is unchanged by it.
+            self.radio = Radio(
+                vc.radio_loss_pct,
+                tuple(vc.radio_outages_s),
+                np.random.default_rng(np.random.SeedSequence([seed, RADIO_STREAM])),
+            )
+
+    def _carry(self, packets: list[bytes]) -> bytes:
+        radio = self.radio
+        if radio is None:
+            return b"".join(packets)
+        return b"".join(p for p in packets if radio.passes(self.sim.t_s))
+
+    def step(self) -> Frame | None:
+        """Advance one physics step; the camera frame rendered in it, if one was due."""
+        sim, link = self.sim, self.companion.link
+        frame_due = sim.step()
+        self.clock.set(sim.t_s)
+        link.receive(self._carry(sim.vehicle.drain_packets()))
+        frame = None
+        if frame_due:
+            frame = sim.render()
+            self.bus.publish(T.FRAME, frame)
+        self.companion.scheduler.run_due(self.clock.now_s())
+        sim.vehicle.receive(self._carry(link.drain_packets()))
+        return frame
+
+
 def run(
     scenario: Scenario,
     seed: int,
@@ -52,17 +114,8 @@ def run(
     Returns the ground-truth metrics, and the companion and simulation for inspection.
     """
     duration = scenario.duration_s if duration_s is None else duration_s
-    bus = Bus()
-    clock = SimClock()
-    sim = Simulation(
-        scenario.home,
-        scenario.actors,
-        scenario.camera,
-        scenario.vehicle,
-        seed,
-        bus,
-        world=scenario.world,
-    )
+    loop = ClosedLoop(scenario, seed)
+    bus, sim, companion = loop.bus, loop.sim, loop.companion
     scorer = Scorer(
         bus,
         scenario.chase,
@@ -70,40 +123,12 @@ def run(
         scenario.ground.target_height_m,
         scenario.scoring.warmup_s,
     )
-    companion = Companion(
-        bus, clock, sim.camera, scenario.chase, scenario.envelope, scenario.ground, scenario.tracker
-    )
     if on_start is not None:  # lets recorders and evaluators subscribe before the run
         on_start(bus, companion)
-    sup: list[SupervisorState] = []
-    bus.subscribe(T.SUPERVISOR, sup.append)
-    vehicle = sim.vehicle
-    link = companion.link
-    vc = scenario.vehicle
-    radio = None
-    if vc.radio_loss_pct > 0 or vc.radio_outages_s:
-        # The simulated radio between them loses whole packets, each way (own random stream).
-        radio = Radio(
-            vc.radio_loss_pct,
-            tuple(vc.radio_outages_s),
-            np.random.default_rng(np.random.SeedSequence([seed, RADIO_STREAM])),
-        )
     next_status = 0.0
     wall0 = time.perf_counter()
     while sim.t_s < duration - 1e-9:
-        frame_due = sim.step()
-        clock.set(sim.t_s)
-        if radio is None:
-            link.receive(vehicle.drain())
-        else:
-            link.receive(b"".join(p for p in vehicle.drain_packets() if radio.passes(sim.t_s)))
-        if frame_due:
-            bus.publish(T.FRAME, sim.render())
-        companion.scheduler.run_due(clock.now_s())
-        if radio is None:
-            vehicle.receive(link.drain())
-        else:
-            vehicle.receive(b"".join(p for p in link.drain_packets() if radio.passes(sim.t_s)))
+        loop.step()
         if on_status is not None and sim.t_s >= next_status:
             next_status += status_period_s
             pct = 100.0 * scorer.in_frame / scorer.scored_frames if scorer.scored_frames else 0.0
