@@ -7,7 +7,7 @@ import pytest
 from scipy.stats import chi2
 
 from chasecam.geometry import PinholeCamera, R_NC_from_gimbal
-from chasecam.localisation import CameraPose, FlatGroundLocaliser, GroundConfig
+from chasecam.localisation import CameraPose, GroundConfig, GroundLocaliser
 from chasecam.msgs import Detection, Frame, Observation, ObservationSet
 from chasecam.perception import ColourBlobDetector
 from chasecam.planning import ChaseConfig, Envelope, EnvelopeConfig, cone_vantage, framing
@@ -55,7 +55,7 @@ def _det_at(point_ned, pose):
 def test_ground_localiser_recovers_a_point_on_the_height_plane():
     pose = _pose()
     truth = np.array([14.0, 3.0, -1.15])
-    obs, bad = FlatGroundLocaliser(CAM).localise((_det_at(truth, pose),), pose)
+    obs, bad = GroundLocaliser(CAM).localise((_det_at(truth, pose),), pose)
     assert not bad
     assert np.allclose(obs[0].pos_ned_m, truth, atol=1e-6)
     assert np.all(np.linalg.eigvalsh(obs[0].cov_ned_m2) > 0)
@@ -65,7 +65,7 @@ def test_ground_localiser_refuses_rays_above_the_horizon_and_outside_pixels():
     pose = _pose(pitch=0.2)
     up = Detection(0.0, 1, np.array([320.0, 100.0]), np.eye(2), np.zeros(4), 1.0, "t")
     out = Detection(0.0, 1, np.array([-5.0, 100.0]), np.eye(2), np.zeros(4), 1.0, "t")
-    obs, bad = FlatGroundLocaliser(CAM).localise((up, out), pose)
+    obs, bad = GroundLocaliser(CAM).localise((up, out), pose)
     assert obs == []
     assert [b.reason.split()[0] for b in bad] == ["ray", "pixel"]
 
@@ -73,7 +73,7 @@ def test_ground_localiser_refuses_rays_above_the_horizon_and_outside_pixels():
 def test_ground_localiser_uncertainty_is_consistent_with_its_own_noise_model():
     # Perturb the inputs with the noise the localiser assumes; NEES must average ≈ 3.
     rng = np.random.default_rng(7)
-    loc = FlatGroundLocaliser(CAM, GroundConfig(target_height_m=1.15, target_height_sigma_m=0.1))
+    loc = GroundLocaliser(CAM, GroundConfig(target_height_m=1.15, target_height_sigma_m=0.1))
     base = _pose()
     nees = []
     for _ in range(400):

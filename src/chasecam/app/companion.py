@@ -14,7 +14,7 @@ from chasecam.clock import Clock
 from chasecam.control import Supervisor
 from chasecam.geometry import PinholeCamera
 from chasecam.link import MavLinkCore
-from chasecam.localisation import FlatGroundLocaliser, GroundConfig, PoseBuffer
+from chasecam.localisation import GroundConfig, GroundLocaliser, PoseBuffer
 from chasecam.msgs import (
     CommandResult,
     DetectionSet,
@@ -64,7 +64,7 @@ class Companion:
         self.link = MavLinkCore(bus, clock)
         self.poses = PoseBuffer()
         self.detector: Detector = detector or ColourBlobDetector()
-        self.localiser = FlatGroundLocaliser(camera, ground)
+        self.localiser = GroundLocaliser(camera, ground)
         self.tracker = MultiTargetTracker(tracker)
         self.supervisor = Supervisor(chase, Envelope(envelope))
         self.pipeline_ms: list[float] = []

@@ -16,14 +16,14 @@ import cv2
 import numpy as np
 
 from chasecam.geometry import R_NC_from_gimbal
-from chasecam.localisation import CameraPose, FlatGroundLocaliser
+from chasecam.localisation import CameraPose, GroundLocaliser
 from chasecam.msgs import Detection, Frame, Observation, ObservationSet
 from chasecam.perception import ColourBlobDetector
 from chasecam.sim.config import ActorConfig
 from chasecam.sim.render import Renderer
 from chasecam.sim.vehicle import Home, SimVehicle
 from chasecam.sim.world import World
-from chasecam.tracking import SingleTargetTracker
+from chasecam.tracking import MultiTargetTracker
 
 
 def _median_s(fn: Callable[[], object], repeats: int) -> float:
@@ -61,7 +61,7 @@ def run_perf(repeats: int = 200) -> dict[str, float]:
     )
     det = ColourBlobDetector()
     out["colour_detector_ms"] = _median_s(lambda: det.detect(frame), repeats) * 1e3
-    loc = FlatGroundLocaliser(cam)
+    loc = GroundLocaliser(cam)
     pose = CameraPose(0.0, pos, np.eye(3) * 0.09, 0.0, math.radians(-35), 0.0, 0.017, 0.017, 0.017)
     dets = tuple(
         Detection(
@@ -72,7 +72,7 @@ def run_perf(repeats: int = 200) -> dict[str, float]:
     out["localise_100_detections_us_per_det"] = (
         _median_s(lambda: loc.localise(dets, pose), max(20, repeats // 5)) * 1e6 / 100
     )
-    trk = SingleTargetTracker()
+    trk = MultiTargetTracker()  # the tracker the companion runs
     k = [0]
 
     def step() -> None:

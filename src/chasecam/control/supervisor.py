@@ -70,6 +70,7 @@ class Supervisor:
         self._retry_at = 0.0
         self._we_set_guided = False
         self._seen_guided = False
+        self._since = 0.0  # when the current state was entered, s
         self._hold: np.ndarray | None = None
         self._search_yaw: float | None = None
         self._out: list[Output] = []
@@ -256,8 +257,6 @@ class Supervisor:
             self._changed = True
         self.state = state
         self.reason = reason
-
-    _since = 0.0
 
     def _emit(self, msg: Output) -> None:
         self._out.append(msg)

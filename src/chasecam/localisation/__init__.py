@@ -5,7 +5,6 @@ bearings from two or more poses without any ground model.
 """
 
 from chasecam.localisation.ground import (
-    FlatGroundLocaliser,
     GroundConfig,
     GroundLocaliser,
     NoObservation,
@@ -15,7 +14,6 @@ from chasecam.localisation.pose_buffer import CameraPose, PoseBuffer
 
 __all__ = [
     "CameraPose",
-    "FlatGroundLocaliser",
     "GroundConfig",
     "GroundLocaliser",
     "NoObservation",

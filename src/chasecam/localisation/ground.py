@@ -221,5 +221,3 @@ class GroundLocaliser:
                 obs.append(Observation(det.stamp_s, P[j], cov[j], "camera", det))
         return obs, bad
 
-
-FlatGroundLocaliser = GroundLocaliser  # the name the skeleton used
