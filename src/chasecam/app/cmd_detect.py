@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from chasecam.app.companion import Companion
+from chasecam.app.run_sim import ClosedLoop
 from chasecam.app.scenario import Scenario, load_scenario
 from chasecam.bench.detection import (
     DetectionScorer,
@@ -37,8 +37,8 @@ from chasecam.bench.detection import (
     write_truth,
 )
 from chasecam.bus import Bus
-from chasecam.clock import SimClock
 from chasecam.geometry import PinholeCamera, R_NC_from_gimbal
+from chasecam.msgs import Frame
 from chasecam.msgs import topics as T
 from chasecam.msgs.truth import FrameTruth
 from chasecam.perception.fiducial import marker_image
@@ -309,13 +309,17 @@ def render_eval_video(
     ``video_hfov_deg`` films the video through a second, zoomed camera on the same gimbal
     (the companion still chases with the scenario's camera).
     """
-    bus, clock = Bus(), SimClock()
-    sim = Simulation(scenario.home, scenario.actors, scenario.camera, scenario.vehicle, seed, bus)
-    comp = Companion(
-        bus, clock, sim.camera, scenario.chase, scenario.envelope, scenario.ground, scenario.tracker
-    )
+    fracs: list[float] = []
+
+    def decorate(frame: Frame) -> Frame:
+        img = frame.image.copy()
+        fracs[:] = deco.apply(img)
+        return replace(frame, image=img)
+
+    loop = ClosedLoop(scenario, seed, frame_filter=decorate)
+    sim = loop.sim
     last: list[FrameTruth] = []
-    bus.subscribe(T.TRUTH_FRAME, lambda ft: last.append(ft))
+    loop.bus.subscribe(T.TRUTH_FRAME, last.append)
     tree_set = Trees.grid(np.random.default_rng(seed + 1000)) if trees else None
     deco = Decorator(sim, markers, tree_set)
     zoom = None
@@ -337,25 +341,18 @@ def render_eval_video(
     records: list[dict[str, Any]] = []
     n = 0
     while sim.t_s < end_s - 1e-9:
-        due = sim.step()
-        clock.set(sim.t_s)
-        comp.link.receive(sim.vehicle.drain())
-        if due:
-            frame = sim.render()
-            ft = last[-1]
-            img = frame.image.copy()
-            fracs = deco.apply(img)
-            bus.publish(T.FRAME, replace(frame, image=img))
-            n += 1
-            if sim.t_s >= start_s and n % stride == 0:
-                if zoom is not None:
-                    img, pix = _zoom_view(sim, zoom[0])
-                    fracs = zoom[1].apply(img)
-                    ft = replace(ft, actors=pix)
-                writer.write(img)
-                records.append(_truth_record(len(records), ft, sim, fracs))
-        comp.scheduler.run_due(clock.now_s())
-        sim.vehicle.receive(comp.link.drain())
+        frame = loop.step()
+        if frame is None:
+            continue
+        ft, img, frame_fracs = last[-1], frame.image, list(fracs)
+        n += 1
+        if sim.t_s >= start_s and n % stride == 0:
+            if zoom is not None:
+                img, pix = _zoom_view(sim, zoom[0])
+                frame_fracs = zoom[1].apply(img)
+                ft = replace(ft, actors=pix)
+            writer.write(img)
+            records.append(_truth_record(len(records), ft, sim, frame_fracs))
     writer.release()
     tpath = truth_path_for(out)
     write_truth(tpath, records)

@@ -48,8 +48,14 @@ class ClosedLoop:
     Subscribe to ``bus`` before stepping to see everything.
     """
 
-    def __init__(self, scenario: Scenario, seed: int) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        seed: int,
+        frame_filter: Callable[[Frame], Frame] | None = None,
+    ) -> None:
         self.scenario = scenario
+        self.frame_filter = frame_filter  # e.g. draw extra scenery into what the camera sees
         self.bus = Bus()
         self.clock = SimClock()
         self.sim = Simulation(
@@ -95,6 +101,8 @@ class ClosedLoop:
         frame = None
         if frame_due:
             frame = sim.render()
+            if self.frame_filter is not None:
+                frame = self.frame_filter(frame)
             self.bus.publish(T.FRAME, frame)
         self.companion.scheduler.run_due(self.clock.now_s())
         sim.vehicle.receive(self._carry(link.drain_packets()))
