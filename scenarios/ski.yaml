@@ -1,4 +1,6 @@
 # A skier carving S-turns at 10–15 m/s down a 20° snow slope; auto-exposure swings on snow.
+# The companion has a terrain map of the slope (surveyed from the world into a .npz file):
+# it localises on it and flies 15 m above the snow under the vantage, far below home.
 name: ski
 description: Skier carving at 10–15 m/s down a 20° snow slope; exposure changes on the snow.
 duration_s: 60
@@ -10,7 +12,11 @@ actors:
      is_subject: true}
 camera: {fps: 30, hfov_deg: 75, noise_sigma: 3.0, exposure_change: 0.15, exposure_interval_s: 5}
 vehicle:
-  params: {WPNAV_SPEED: 2000, WPNAV_ACCEL: 500}   # ≥ 1.25 × 15 m/s
+  # ≥ 1.25 × 15 m/s; the skier sinks ~4 m/s: descend at up to 5 m/s (ArduPilot's maximum)
+  params: {WPNAV_SPEED: 2000, WPNAV_ACCEL: 500, WPNAV_SPEED_DN: 500, WPNAV_SPEED_UP: 500,
+           WPNAV_ACCEL_Z: 250}
 chase: {altitude_m: 15, elevation_deg: 35, lead_s: 0.8}
-envelope: {fence_radius_m: 1000, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 100}
+envelope: {fence_radius_m: 1000, fence_margin_m: 5, alt_min_m: 6, alt_max_m: 60,
+           alt_reference: terrain}
+companion: {terrain_file: world, terrain_sigma_m: 0.5, terrain_spacing_m: 5}
 scoring: {warmup_s: 20}

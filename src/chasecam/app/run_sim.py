@@ -1,16 +1,25 @@
 """Lockstep closed-loop run: simulation and companion on one simulated clock.
 
-Each physics step: the world and vehicle advance; the vehicle's bytes go to the
-companion's link; a due camera frame runs through the pipeline; the companion's periodic
-tasks run; the companion's bytes go back to the vehicle. Nothing sleeps: the run goes as
-fast as the machine allows, and the same scenario and seed give the same result.
+Each physics step: the world and vehicle advance; the scenario's due faults are set on
+the vehicle (a tester's PARAM_SET); the vehicle's and the subject's phone's bytes go to
+the companion's link through the radio; a due camera frame runs through the pipeline; the
+companion's periodic tasks run; the companion's bytes go back to the vehicle. Nothing
+sleeps: the run goes as fast as the machine allows, and the same scenario and seed give
+the same result.
+
+``companion.terrain_file: world`` makes the simulator survey the scenario's terrain into
+a terrain-map file (as a user would download a DEM of the site) that the companion then
+loads; the airframe lands on (and is kept above) the world's terrain.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -19,10 +28,15 @@ from chasecam.app.scenario import Scenario
 from chasecam.bench import Metrics, Scorer
 from chasecam.bus import Bus
 from chasecam.clock import SimClock
+from chasecam.localisation.terrain_map import write_terrain_map
 from chasecam.msgs import Frame
 from chasecam.msgs import topics as T
 from chasecam.sim.lockstep import Simulation
-from chasecam.sim.sitl import Radio
+from chasecam.sim.phone import Phone
+from chasecam.sim.sitl import Fault, FaultSchedule, Radio
+from chasecam.sim.world import World
+
+PHONE_LINK = 2  # the vehicle parses the phone's packets on their own link
 
 RADIO_STREAM = 0x5AD10
 
@@ -67,6 +81,20 @@ class ClosedLoop:
             self.bus,
             world=scenario.world,
         )
+        ccfg = scenario.companion
+        self._tmp: tempfile.TemporaryDirectory[str] | None = None
+        if ccfg.terrain_file == "world":
+            self._tmp = tempfile.TemporaryDirectory(prefix="chasecam-terrain-")
+            path = survey_terrain(
+                self.sim.world,
+                scenario,
+                Path(self._tmp.name) / "terrain.npz",
+                ccfg.terrain_spacing_m,
+            )
+            ccfg = dataclasses.replace(ccfg, terrain_file=str(path))
+        if self.sim.world.terrain.kind != "flat":
+            terrain = self.sim.world.terrain
+            self.sim.vehicle.body.ground_fn = lambda n, e: float(terrain.height_m(n, e))
         self.companion = Companion(
             self.bus,
             self.clock,
@@ -75,7 +103,11 @@ class ClosedLoop:
             scenario.envelope,
             scenario.ground,
             scenario.tracker,
+            config=ccfg,
         )
+        self.faults = FaultSchedule([Fault(f.at_s, f.param, f.value) for f in scenario.faults])
+        beacon = scenario.world.beacon
+        self.phone = Phone(self.sim.world, scenario.home, beacon) if beacon.enabled else None
         vc = scenario.vehicle
         self.radio: Radio | None = None
         if vc.radio_loss_pct > 0 or vc.radio_outages_s:
@@ -96,8 +128,14 @@ class ClosedLoop:
         """Advance one physics step; the camera frame rendered in it, if one was due."""
         sim, link = self.sim, self.companion.link
         frame_due = sim.step()
+        self.faults.apply(sim.vehicle)
         self.clock.set(sim.t_s)
         link.receive(self._carry(sim.vehicle.drain_packets()))
+        if self.phone is not None:
+            phone = self.phone.step(sim.t_s)
+            if phone:
+                link.receive(self._carry(phone))
+                sim.vehicle.receive(self._carry(phone), link=PHONE_LINK)
         frame = None
         if frame_due:
             frame = sim.render()
@@ -107,6 +145,20 @@ class ClosedLoop:
         self.companion.scheduler.run_due(self.clock.now_s())
         sim.vehicle.receive(self._carry(link.drain_packets()))
         return frame
+
+
+def survey_terrain(world: World, scenario: Scenario, path: Path, spacing_m: float) -> Path:
+    """Write the world's terrain over the fence (plus 50 m) as a terrain-map file."""
+    import pymap3d
+
+    half = scenario.envelope.fence_radius_m + 50.0
+    k = int(round(2 * half / spacing_m)) + 1
+    ax = -half + spacing_m * np.arange(k)
+    nn, ee = np.meshgrid(ax, ax, indexing="ij")
+    h = scenario.home
+    heights = world.terrain.height_m(nn, ee) + h.alt_amsl_m
+    lat0, lon0, _ = pymap3d.ned2geodetic(-half, -half, 0.0, h.lat_deg, h.lon_deg, h.alt_amsl_m)
+    return write_terrain_map(path, heights, float(lat0), float(lon0), spacing_m)
 
 
 def run(
@@ -130,6 +182,7 @@ def run(
         scenario.envelope,
         scenario.ground.target_height_m,
         scenario.scoring.warmup_s,
+        sim.world.ground_height_m,
     )
     if on_start is not None:  # lets recorders and evaluators subscribe before the run
         on_start(bus, companion)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import yaml
 
+from chasecam.app.companion import CompanionConfig
 from chasecam.localisation import GroundConfig
 from chasecam.planning import ChaseConfig, EnvelopeConfig
 from chasecam.schema import ConfigError, load, param
@@ -38,6 +39,48 @@ class ScoringConfig:
     )
 
 
+_param = param  # FaultConfig has a field named "param"
+
+
+@dataclass(frozen=True)
+class FaultConfig:
+    """One scheduled fault: a vehicle parameter set in flight, as a tester does in SITL."""
+
+    at_s: float = _param(unit="s", lo=0.0, hi=3600.0, doc="Simulated time of the change.")
+    param: str = _param(
+        doc="ArduPilot parameter the simulated vehicle honours, e.g. SIM_GPS1_GLTCH_X."
+    )
+    value: float = _param(
+        lo=-1e7, hi=1e7, doc="New value in ArduPilot's units (GLTCH_X/Y: degrees)."
+    )
+
+
+# Glitch offsets are degrees of latitude/longitude in ArduPilot's simulator: 0.01° ≈ 1.1 km.
+_DEGREE_PARAMS = ("SIM_GPS1_GLTCH_X", "SIM_GPS1_GLTCH_Y")
+
+
+def _check_faults(faults: list[FaultConfig], duration_s: float) -> None:
+    from chasecam.sim.vehicle.params import DEFAULTS
+
+    for i, f in enumerate(faults):
+        if f.param not in DEFAULTS:
+            raise ConfigError(
+                f"faults[{i}].param: {f.param!r} is not a parameter the simulated vehicle "
+                "honours (see src/chasecam/sim/vehicle/params.py)"
+            )
+        if f.at_s > duration_s:
+            raise ConfigError(
+                f"faults[{i}].at_s: {f.at_s} s is after the end of the scenario "
+                f"(duration_s {duration_s}); move it earlier or lengthen the scenario"
+            )
+        if f.param in _DEGREE_PARAMS and abs(f.value) > 0.01:
+            raise ConfigError(
+                f"faults[{i}].value: {f.param} is in degrees of latitude/longitude as in "
+                f"ArduPilot's simulator; {f.value}° is {abs(f.value) * 111e3:.0f} m "
+                "(a 20 m glitch is 0.00018)"
+            )
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A whole simulated chase."""
@@ -57,6 +100,11 @@ class Scenario:
     envelope: EnvelopeConfig = field(default_factory=EnvelopeConfig)
     ground: GroundConfig = field(default_factory=GroundConfig)
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
+    companion: CompanionConfig = field(default_factory=CompanionConfig)
+    faults: list[FaultConfig] = param(
+        default_factory=list,
+        doc="Vehicle parameters set in flight at given times (GPS glitches, dropouts, wind).",
+    )
     scoring: ScoringConfig = field(default_factory=ScoringConfig)
 
     def __post_init__(self) -> None:
@@ -65,6 +113,7 @@ class Scenario:
             raise ConfigError(
                 f"actors: exactly one actor must have is_subject: true, found {len(subjects)}"
             )
+        _check_faults(self.faults, self.duration_s)
         if not 60.0 <= self.duration_s <= 180.0 and self.name in LIBRARY:
             raise ConfigError(
                 f"duration_s: library scenario {self.name!r} must last 60–180 s, "

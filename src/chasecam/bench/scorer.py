@@ -23,6 +23,7 @@ off the wire — never what the companion claims about itself.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -75,6 +76,9 @@ class Scorer:
         Height above ground of the point being framed by the cone (the tracked part).
     warmup_s : float
         Samples before this time are not scored.
+    ground_fn : callable, optional
+        True ground height above home (up, m) at (n, e): with the envelope's
+        ``alt_reference: terrain`` the altitude band is scored above it.
     """
 
     def __init__(
@@ -84,7 +88,9 @@ class Scorer:
         envelope: EnvelopeConfig,
         target_height_m: float,
         warmup_s: float,
+        ground_fn: Callable[[float, float], float] | None = None,
     ) -> None:
+        self.ground_fn = ground_fn if envelope.alt_reference == "terrain" else None
         self.chase = chase
         self.env = envelope
         self.warmup_s = warmup_s
@@ -146,13 +152,17 @@ class Scorer:
             )
             self.framing.append(err)
 
+    def _alt(self, pos: np.ndarray) -> float:
+        up = -float(pos[2])
+        return up if self.ground_fn is None else up - self.ground_fn(pos[0], pos[1])
+
     def _outside(self, pos: np.ndarray) -> bool:
         e = self.env
-        alt = -float(pos[2])
+        alt = self._alt(pos)
         return bool(math.hypot(pos[0], pos[1]) > e.fence_radius_m or alt > e.alt_max_m)
 
     def _on_world(self, wt: WorldTruth) -> None:
-        alt = -float(wt.vehicle_pos_ned_m[2])
+        alt = self._alt(wt.vehicle_pos_ned_m)
         if alt > self.env.alt_min_m:
             self._airborne = True
         if self._outside(wt.vehicle_pos_ned_m) or (
@@ -174,7 +184,7 @@ class Scorer:
         if not sp.finite:
             self.nonfinite += 1
         if sp.pos_ned_m is not None and (
-            self._outside(sp.pos_ned_m) or -float(sp.pos_ned_m[2]) < self.env.alt_min_m - 0.01
+            self._outside(sp.pos_ned_m) or self._alt(sp.pos_ned_m) < self.env.alt_min_m - 0.01
         ):
             self.fence_violations += 1
 

@@ -3,6 +3,7 @@
 States::
 
     WAIT_LINK ─▶ PREFLIGHT ─▶ TAKEOFF ─▶ ACQUIRE ⇄ FOLLOW ─▶ LOST ─▶ ACQUIRE
+                      ACQUIRE/FOLLOW/LOST ⇄ NAV_HOLD (vehicle position not trustworthy)
                                  any ─▶ YIELD (pilot or failsafe took over: stop commanding)
 
 PREFLIGHT asks for GUIDED, then arms, then takes off, each step waiting for its
@@ -13,6 +14,20 @@ the subject's prediction from where the vehicle is, for ``lost_hold_s``, then se
 Every position goes through the safety envelope. When the flight controller leaves
 GUIDED without being asked, or reports a critical state, the supervisor yields: it stops
 sending setpoints and says so.
+
+NAV_HOLD: while EKF_STATUS_REPORT says GPS_GLITCHING, or has no absolute horizontal
+position, or its position variance ratio exceeds ``nav_var_max`` (FS_EKF_THRESH's 0.8),
+the vehicle's position — and every subject position computed from it — may be wrong by
+the glitch, and after EKF3's 7 s retry the estimate jumps. The supervisor then stops
+translating: it holds where the fault began (shifted with any position reset, see
+:meth:`Supervisor.shift`) and keeps the camera on the subject's prediction by yaw and
+gimbal. It resumes after ``nav_resume_s`` of a good estimate. ArduPilot itself does not
+change mode on a glitch ("GPS Glitch or Compass error" only), so this is the companion's
+decision.
+
+A subject track kept alive by its beacon (the phone's GPS) counts as seen for
+``beacon_fresh_s`` after :meth:`Supervisor.on_beacon`, so the chase goes on when the
+camera loses the subject but the phone's fixes still agree with its track.
 
 The core is pure: inputs arrive through ``on_*`` methods, ``tick`` returns the messages to
 publish.
@@ -36,11 +51,15 @@ from chasecam.msgs import (
     VehicleState,
 )
 from chasecam.planning import ChaseConfig, Envelope, cone_vantage, framing
+from chasecam.planning.vantage import GroundFn
 
 GUIDED = 4
 RETRY_S = 2.0
 LINK_TIMEOUT_S = 3.0
 MAV_STATE_CRITICAL = 5
+EKF_POS_HORIZ_ABS = 16
+EKF_GPS_GLITCHING = 32768
+_NAV_STATES = ("ACQUIRE", "FOLLOW", "LOST")
 
 Output = Setpoint | GimbalCommand | CommandRequest | SupervisorState | Event
 
@@ -54,11 +73,22 @@ class Supervisor:
         Altitude, cone slope, lead and search behaviour.
     envelope : Envelope
         The safety envelope every position passes through.
+    ground_fn : callable, optional
+        Terrain height above home (up, m) at (north, east): the chase altitude is then
+        above the terrain under the vantage.
     """
 
-    def __init__(self, chase: ChaseConfig, envelope: Envelope) -> None:
+    def __init__(
+        self, chase: ChaseConfig, envelope: Envelope, ground_fn: GroundFn | None = None
+    ) -> None:
         self.chase = chase
         self.envelope = envelope
+        self.ground_fn = ground_fn
+        self.nav_bad = False
+        self._nav_good_since: float | None = -math.inf
+        self._nav_hold: np.ndarray | None = None
+        self._nav_resume_state = "ACQUIRE"
+        self.beacon_rx_s = -math.inf
         self.state = "WAIT_LINK"
         self.reason = "waiting for vehicle telemetry"
         self.vehicle: VehicleState | None = None
@@ -81,6 +111,37 @@ class Supervisor:
         """Latest vehicle state from the link."""
         self.vehicle = s
         self.vehicle_rx_s = now_s
+        f = s.ekf_flags
+        bad = f >= 0 and (
+            bool(f & EKF_GPS_GLITCHING)
+            or not f & EKF_POS_HORIZ_ABS
+            or s.ekf_pos_var > self.chase.nav_var_max
+        )
+        if bad:
+            self._nav_good_since = None
+        elif self._nav_good_since is None:
+            self._nav_good_since = now_s
+        self.nav_bad = bad
+
+    def nav_trusted(self, now_s: float) -> bool:
+        """Whether the vehicle's position has been good for ``nav_resume_s``."""
+        return (
+            self._nav_good_since is not None
+            and now_s - self._nav_good_since >= self.chase.nav_resume_s
+        )
+
+    def on_beacon(self, now_s: float) -> None:
+        """The subject's track was just updated by a gated beacon fix."""
+        self.beacon_rx_s = now_s
+
+    def shift(self, delta_ned_m: np.ndarray) -> None:
+        """The vehicle's navigation frame jumped by ``delta_ned_m`` (an EKF position reset):
+        move every held position with it, so the vehicle stays where it truly is."""
+        d = np.asarray(delta_ned_m, float)
+        for name in ("_hold", "_nav_hold"):
+            p = getattr(self, name)
+            if p is not None:
+                setattr(self, name, p + d)
 
     def on_tracks(self, ts: TrackSet, now_s: float) -> None:
         """Latest tracks; remembers the subject's."""
@@ -134,6 +195,22 @@ class Supervisor:
             self._yield("vehicle disarmed", now_s)
             self._report(now_s)
             return self._out
+        if (
+            self.chase.hold_on_nav_fault
+            and self.state in _NAV_STATES
+            and not self.nav_trusted(now_s)
+        ):
+            self._nav_resume_state = self.state
+            self._nav_hold = v.pos_ned_m.copy()
+            self._set("NAV_HOLD", "vehicle position not trustworthy (EKF): holding", now_s)
+            self._emit(
+                Event(
+                    now_s,
+                    "nav_hold",
+                    "vehicle position not trustworthy (GPS glitch/EKF): holding, framing",
+                    "warning",
+                )
+            )
         getattr(self, f"_state_{self.state.lower()}")(v, now_s)
         self._report(now_s)
         return self._out
@@ -167,8 +244,31 @@ class Supervisor:
             self._hold = v.pos_ned_m.copy()
             self._set("ACQUIRE", "searching for the subject", now_s)
 
+    def _state_nav_hold(self, v: VehicleState, now_s: float) -> None:
+        if self.nav_trusted(now_s):
+            back = "FOLLOW" if self._subject_fresh(now_s) else "ACQUIRE"
+            self._hold = v.pos_ned_m.copy()
+            self._set(back, "vehicle position good again: resuming", now_s)
+            self._emit(Event(now_s, "nav_resume", "vehicle position good again", "info"))
+            return
+        assert self._nav_hold is not None
+        yaw = v.yaw_rad
+        pitch = math.radians(self.chase.search_pitch_deg)
+        if self.subject is not None:
+            s = self.subject
+            pred = s.pos_ned_m + s.vel_ned_m_s * max(0.0, now_s - s.stamp_s)
+            yaw, pitch = framing(v.pos_ned_m, pred)
+        self._send_position(self._nav_hold, yaw, now_s)
+        self._emit(GimbalCommand(now_s, pitch))
+
     def _subject_fresh(self, now_s: float) -> bool:
-        return self.subject is not None and now_s - self.subject_rx_s <= 0.5
+        return self.subject is not None and (
+            now_s - self.subject_rx_s <= 0.5
+            or (
+                now_s - self.beacon_rx_s <= self.chase.beacon_fresh_s
+                and now_s - self.subject_rx_s <= self.chase.beacon_fresh_s
+            )
+        )
 
     def _state_acquire(self, v: VehicleState, now_s: float) -> None:
         if self._subject_fresh(now_s):
@@ -197,7 +297,7 @@ class Supervisor:
         dt = max(0.0, now_s - s.stamp_s)
         subj_now = s.pos_ned_m + s.vel_ned_m_s * dt
         led = subj_now + s.vel_ned_m_s * self.chase.lead_s
-        vantage = cone_vantage(led, v.pos_ned_m, self.chase)
+        vantage = cone_vantage(led, v.pos_ned_m, self.chase, self.ground_fn)
         yaw, pitch = framing(v.pos_ned_m, subj_now)
         self._send_position(vantage, yaw, now_s)
         self._emit(GimbalCommand(now_s, pitch))

@@ -8,6 +8,18 @@ with SET_MESSAGE_INTERVAL until each is acknowledged, turns telemetry into
 VehicleState / GimbalState, and turns Setpoint / GimbalCommand / CommandRequest messages
 into MAVLink with COMMAND_ACK handling and retries. Every outgoing field is checked:
 nothing non-finite or out of range leaves.
+
+EKF_STATUS_REPORT's flags and horizontal position variance ratio ride on VehicleState
+(``ekf_flags``, ``ekf_pos_var``), so the supervisor can tell when the vehicle's position
+is not to be trusted (GPS_GLITCHING, variance > 0.8).
+
+The subject's phone (a beacon) is another MAVLink system on the same radio, sending its
+GPS fix as FOLLOW_TARGET or GLOBAL_POSITION_INT as a follow-me app does for ArduPilot's
+FOLLOW mode. Its system id is ``beacon_sysid`` (0: any system other than the vehicle's,
+as FOLL_SYSID 0); lat = lon = 0 is ignored, as AP_Follow does. Each fix is published as a
+:class:`BeaconFix` on ``sensors/beacon`` with the accuracies the phone reports in
+FOLLOW_TARGET's ``position_cov`` (eph, epv in m, as the MAVLink field says) or, for
+GLOBAL_POSITION_INT (which carries none), ``beacon_h_acc_m`` and 1.5 × that vertically.
 """
 
 from __future__ import annotations
@@ -24,6 +36,7 @@ from chasecam.bus import Bus
 from chasecam.clock import Clock
 from chasecam.geometry import R_from_quat, euler_from_R_NB
 from chasecam.msgs import (
+    BeaconFix,
     CommandRequest,
     CommandResult,
     Event,
@@ -44,6 +57,7 @@ STREAMS: tuple[tuple[int, float], ...] = (
     (mavlink.MAVLINK_MSG_ID_GPS_RAW_INT, 0.2),
     (mavlink.MAVLINK_MSG_ID_SYS_STATUS, 0.5),
     (mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 0.5),
+    (mavlink.MAVLINK_MSG_ID_EKF_STATUS_REPORT, 0.2),
 )
 RETRY_S = 1.0
 MAX_TRIES = 5
@@ -81,10 +95,26 @@ class MavLinkCore:
         Pipeline time source.
     target_sysid : int
         The vehicle's system id (the companion shares it).
+    beacon_sysid : int
+        System id of the subject's phone; 0 any other system, −1 none.
+    beacon_h_acc_m : float
+        Horizontal accuracy assumed for fixes that report none, m (1σ).
     """
 
-    def __init__(self, bus: Bus, clock: Clock, target_sysid: int = 1) -> None:
+    def __init__(
+        self,
+        bus: Bus,
+        clock: Clock,
+        target_sysid: int = 1,
+        beacon_sysid: int = 0,
+        beacon_h_acc_m: float = 5.0,
+    ) -> None:
         self.bus = bus
+        self.beacon_sysid = beacon_sysid
+        self.beacon_h_acc_m = beacon_h_acc_m
+        self.beacon_fixes = 0
+        self._ekf_flags = -1
+        self._ekf_pos_var = 0.0
         self.clock = clock
         self.sysid = target_sysid
         self._sink = _Sink()
@@ -139,9 +169,12 @@ class MavLinkCore:
             if msg.get_type() == "BAD_DATA":
                 self.rx_bad += 1
                 continue
-            if msg.get_srcSystem() != self.sysid:
-                continue
+            src = msg.get_srcSystem()
             try:
+                if src != self.sysid:
+                    if self.beacon_sysid == 0 or src == self.beacon_sysid:
+                        self._handle_beacon(msg)
+                    continue
                 self._handle(msg)
             except (ValueError, OverflowError, TypeError):
                 self.rx_bad += 1
@@ -344,6 +377,10 @@ class MavLinkCore:
             self._landed = int(msg.landed_state) in (0, mavlink.MAV_LANDED_STATE_ON_GROUND)
         elif t == "SYS_STATUS":
             self._battery_pct = float(msg.battery_remaining)
+        elif t == "EKF_STATUS_REPORT":
+            if math.isfinite(msg.pos_horiz_variance):
+                self._ekf_flags = int(msg.flags)
+                self._ekf_pos_var = max(0.0, float(msg.pos_horiz_variance))
         elif t == "HOME_POSITION":
             self.home = (msg.latitude * 1e-7, msg.longitude * 1e-7, msg.altitude * 1e-3)
         elif t == "COMMAND_ACK":
@@ -411,5 +448,35 @@ class MavLinkCore:
                 gps_fix_type=self._fix,
                 battery_remaining_pct=self._battery_pct,
                 system_status=self.system_status,
+                ekf_flags=self._ekf_flags,
+                ekf_pos_var=self._ekf_pos_var,
             ),
+        )
+
+    def _handle_beacon(self, msg: mavlink.MAVLink_message) -> None:
+        """A position report from another system: the subject's phone, if it is one."""
+        if self.beacon_sysid < 0:
+            return
+        t = msg.get_type()
+        if t == "FOLLOW_TARGET":
+            if not int(msg.est_capabilities) & 1:
+                return  # no position in it
+            lat, lon, alt = msg.lat * 1e-7, msg.lon * 1e-7, float(msg.alt)
+            cov = list(msg.position_cov)
+            h = float(cov[0]) if cov[0] > 0 else self.beacon_h_acc_m
+            v = float(cov[1]) if cov[1] > 0 else 1.5 * h
+        elif t == "GLOBAL_POSITION_INT":
+            lat, lon, alt = msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3
+            h, v = self.beacon_h_acc_m, 1.5 * self.beacon_h_acc_m
+        else:
+            return
+        vals = (lat, lon, alt, h, v)
+        if (lat == 0 and lon == 0) or not all(math.isfinite(x) for x in vals):
+            return
+        if not (-90 <= lat <= 90 and -180 <= lon <= 180 and h > 0 and v > 0):
+            return
+        self.beacon_fixes += 1
+        self.bus.publish(
+            T.BEACON,
+            BeaconFix(self.clock.now_s(), lat, lon, alt, h, v, f"beacon:{msg.get_srcSystem()}"),
         )

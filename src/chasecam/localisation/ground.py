@@ -220,4 +220,3 @@ class GroundLocaliser:
             else:
                 obs.append(Observation(det.stamp_s, P[j], cov[j], "camera", det))
         return obs, bad
-

@@ -71,6 +71,10 @@ class VehicleState:
         Battery remaining, % (−1 unknown).
     system_status : int
         HEARTBEAT system_status (MAV_STATE: 3 standby, 4 active, 5 critical = failsafe).
+    ekf_flags : int
+        EKF_STATUS_REPORT flags (GPS_GLITCHING 32768, POS_HORIZ_ABS 16, …); −1 not reported.
+    ekf_pos_var : float
+        EKF_STATUS_REPORT horizontal position variance ratio (> 0.8 bad); 0 not reported.
     """
 
     stamp_s: float
@@ -92,6 +96,8 @@ class VehicleState:
     gps_fix_type: int
     battery_remaining_pct: float = -1.0
     system_status: int = 0
+    ekf_flags: int = -1
+    ekf_pos_var: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pos_ned_m", as_array(self.pos_ned_m, (3,), "pos_ned_m"))

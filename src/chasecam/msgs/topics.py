@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from chasecam.bus import Topic
 from chasecam.msgs.core import (
+    BeaconFix,
     CommandRequest,
     CommandResult,
     DetectionSet,
@@ -33,6 +34,8 @@ COMMAND_REQUEST = Topic("control/command", CommandRequest)
 COMMAND_RESULT = Topic("link/command_result", CommandResult)
 SUPERVISOR = Topic("control/supervisor", SupervisorState)
 EVENT = Topic("events", Event)
+# The subject's own GPS (its phone, over MAVLink from its own system id).
+BEACON = Topic("sensors/beacon", BeaconFix)
 
 # Ground truth from the simulator: for the scorer, recorder and debug overlays only.
 TRUTH_WORLD = Topic("truth/world", WorldTruth)

@@ -3,11 +3,18 @@
 A position target is pulled inside the geofence circle minus its margin, and into the
 altitude band; a non-finite wish becomes ``None`` (the caller holds instead). The limits
 are the companion's own, set at or inside the flight controller's fence.
+
+The altitude band is measured from home (``alt_reference: home``, the default) or from
+the terrain under the setpoint (``terrain``: the companion's terrain map, so a chase
+down a ski slope may go far below home but never closer than ``alt_min_m`` to the
+snow). With a terrain map and the home reference the setpoint is, in addition, kept
+``alt_min_m`` above the terrain. Setpoints stay relative-altitude to home on the wire.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,12 +37,32 @@ class EnvelopeConfig:
     alt_max_m: float = param(
         100.0, unit="m", lo=1.0, hi=10000.0, doc="Highest setpoint above home."
     )
+    alt_reference: str = param(
+        "home",
+        choices=("home", "terrain"),
+        doc="alt_min_m/alt_max_m are heights above home, or above the terrain under the "
+        "setpoint (needs the companion's terrain map).",
+    )
 
 
 class Envelope:
-    """Clamps position setpoints into the fence and the altitude band."""
+    """Clamps position setpoints into the fence and the altitude band.
 
-    def __init__(self, cfg: EnvelopeConfig) -> None:
+    Parameters
+    ----------
+    cfg : EnvelopeConfig
+    ground_fn : callable, optional
+        Terrain height above home (up, m) at (north, east); needed by ``terrain``.
+    """
+
+    def __init__(
+        self, cfg: EnvelopeConfig, ground_fn: Callable[[float, float], float] | None = None
+    ) -> None:
+        if cfg.alt_reference == "terrain" and ground_fn is None:
+            raise ValueError(
+                "envelope: alt_reference terrain needs a terrain map (companion.terrain_file)"
+            )
+        self.ground_fn = ground_fn
         if cfg.alt_min_m >= cfg.alt_max_m:
             raise ValueError("envelope: alt_min_m must be below alt_max_m")
         if cfg.fence_margin_m >= cfg.fence_radius_m:
@@ -53,15 +80,30 @@ class Envelope:
         out = p.copy()
         if r > r_max:
             out[:2] *= r_max / r
-        out[2] = -min(max(-p[2], c.alt_min_m), c.alt_max_m)
+        lo, hi = self.band_up_m(out[0], out[1])
+        out[2] = -max(min(max(-p[2], lo), hi), lo)
         return out
+
+    def band_up_m(self, n_m: float, e_m: float) -> tuple[float, float]:
+        """Lowest and highest allowed setpoint at (n, e), m up from home."""
+        c = self.cfg
+        if self.ground_fn is None:
+            return c.alt_min_m, c.alt_max_m
+        g = float(self.ground_fn(n_m, e_m))
+        if not math.isfinite(g):
+            g = 0.0
+        if c.alt_reference == "terrain":
+            return g + c.alt_min_m, g + c.alt_max_m
+        return max(c.alt_min_m, g + c.alt_min_m), c.alt_max_m
 
     def contains(self, pos_ned_m: NDArray[np.float64]) -> bool:
         """Whether ``pos_ned_m`` is inside the envelope (with a 1 cm tolerance)."""
         p = np.asarray(pos_ned_m, dtype=float)
         c = self.cfg
+        if not (np.all(np.isfinite(p)) and p.shape == (3,)):
+            return False
+        lo, hi = self.band_up_m(p[0], p[1])
         return bool(
-            np.all(np.isfinite(p))
-            and math.hypot(p[0], p[1]) <= c.fence_radius_m - c.fence_margin_m + 0.01
-            and c.alt_min_m - 0.01 <= -p[2] <= c.alt_max_m + 0.01
+            math.hypot(p[0], p[1]) <= c.fence_radius_m - c.fence_margin_m + 0.01
+            and lo - 0.01 <= -p[2] <= max(hi, lo) + 0.01
         )

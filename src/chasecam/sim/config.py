@@ -198,6 +198,7 @@ class SddConfig:
 class BeaconConfig:
     """The subject's phone GPS (a beacon): noise and a glitch."""
 
+    enabled: bool = param(False, doc="The subject carries a phone sending its fix (MAVLink).")
     noise_m: float = param(0.0, unit="m", lo=0.0, hi=100.0, doc="1-σ horizontal noise.")
     rate_hz: float = param(1.0, unit="Hz", lo=0.1, hi=20.0, doc="Fix rate.")
     glitch_start_s: float = param(-1.0, unit="s", lo=-1.0, hi=3600.0, doc="-1: no glitch.")

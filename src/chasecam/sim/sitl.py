@@ -7,6 +7,11 @@ time, paced to ``speedup`` × wall-clock time. Each ``--out`` endpoint is a pyma
 connects); every packet the vehicle sends goes to every endpoint, and what arrives on
 each is parsed separately. The simulated radio (:class:`Radio`) can drop a percentage of
 packets in each direction and go silent during scheduled outages (simulated seconds).
+
+A scenario's fault schedule (:class:`FaultSchedule`) changes vehicle parameters at given
+simulated times the way a tester does in ArduPilot's SITL: a PARAM_SET from the tester's
+ground station (MAVProxy's ``param set SIM_GPS1_GLTCH_X 0.0002``), on its own local link
+(the SITL console), so the radio's faults do not apply to it.
 """
 
 from __future__ import annotations
@@ -18,10 +23,63 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pymavlink import mavutil
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from chasecam.sim.vehicle import Home, SimVehicle
 
 STEP_S = 0.01
+TESTER_SYSID = 255  # the tester's ground station (MAVProxy)
+TESTER_COMPID = mavlink.MAV_COMP_ID_MISSIONPLANNER
+TESTER_LINK = 99  # the vehicle parses it separately from the radio links
+
+
+class _Packets:
+    def __init__(self) -> None:
+        self.packets: list[bytes] = []
+
+    def write(self, data: bytes) -> None:
+        self.packets.append(bytes(data))
+
+
+@dataclass(frozen=True)
+class Fault:
+    """Set vehicle parameter ``param`` to ``value`` (ArduPilot units) at ``at_s`` (sim s)."""
+
+    at_s: float
+    param: str
+    value: float
+
+
+class FaultSchedule:
+    """Scheduled parameter changes, delivered to the vehicle as a tester's PARAM_SET.
+
+    Parameters
+    ----------
+    faults : sequence of Fault
+        In any order; applied in time order (ties in the given order).
+    """
+
+    def __init__(self, faults: Sequence[Fault] = ()) -> None:
+        self.pending = sorted(faults, key=lambda f: f.at_s)
+        self.applied: list[Fault] = []
+        self._sink = _Packets()
+        self._mav = mavlink.MAVLink(self._sink, srcSystem=TESTER_SYSID, srcComponent=TESTER_COMPID)
+
+    def apply(self, vehicle: SimVehicle) -> list[Fault]:
+        """Send every fault due by the vehicle's time; returns those sent now."""
+        now: list[Fault] = []
+        while self.pending and self.pending[0].at_s <= vehicle.t_s + 1e-9:
+            f = self.pending.pop(0)
+            self._mav.param_set_send(
+                vehicle.sysid, 1, f.param.encode(), float(f.value), mavlink.MAV_PARAM_TYPE_REAL32
+            )
+            now.append(f)
+        if now:
+            data = b"".join(self._sink.packets)
+            self._sink.packets = []
+            vehicle.receive(data, link=TESTER_LINK)
+            self.applied.extend(now)
+        return now
 
 
 @dataclass
@@ -60,6 +118,7 @@ class SitlConfig:
     radio_loss_pct: float = 0.0
     radio_outages_s: list[tuple[float, float]] = field(default_factory=list)
     duration_s: float | None = None
+    faults: list[Fault] = field(default_factory=list)
 
 
 def parse_home(text: str) -> Home:
@@ -120,6 +179,7 @@ class Sitl:
         self.cfg = cfg
         self.vehicle = SimVehicle(cfg.home, r_vehicle, cfg.params)
         self.radio = Radio(cfg.radio_loss_pct, tuple(cfg.radio_outages_s), r_radio)
+        self.faults = FaultSchedule(cfg.faults)
         self.links = [open_endpoint(d) for d in cfg.outs]
 
     def poll(self) -> None:
@@ -165,6 +225,7 @@ class Sitl:
                 break
             self.poll()
             v.step(STEP_S)
+            self.faults.apply(v)
             if on_tick is not None and v.t_s >= next_tick:
                 next_tick += 1.0
                 on_tick(v)

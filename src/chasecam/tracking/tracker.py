@@ -255,6 +255,11 @@ class MultiTargetTracker:
         """
         return self.subject.select(self, track_id, pixel_xy)
 
+    def shift(self, delta_ned_m: FloatArray) -> None:
+        """The navigation frame moved by ``delta_ned_m`` (NED, m; an EKF position reset):
+        move every track with it, so new observations still meet their tracks."""
+        self.tracks.x[:, :3] += np.asarray(delta_ned_m, dtype=float).reshape(1, 3)
+
     def track_set(self) -> TrackSet:
         """Every live track as messages (6-state part of the estimate)."""
         T = self.tracks

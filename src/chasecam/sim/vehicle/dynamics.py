@@ -24,6 +24,7 @@ Nothing here reads a clock or a global RNG.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -105,6 +106,8 @@ class Multirotor:
         self._vel_i = [0.0, 0.0, 0.0]
         self.on_ground = True
         self.yaw_rate_max_rad_s: float | None = None  # CONDITION_YAW's rate, if given
+        # ground height above home (up, m) at (n, e); None: flat at home's height
+        self.ground_fn: Callable[[float, float], float] | None = None
 
     @property
     def vel_cmd_ned_m_s(self) -> tuple[float, float, float]:
@@ -215,11 +218,12 @@ class Multirotor:
             h = 0.5 * dt_s * dt_s
             pn = [float(pos[k]) + vel[k] * dt_s + a[k] * h for k in range(3)]
             vn = [vel[k] + a[k] * dt_s for k in range(3)]
-            if pn[2] >= 0.0:
-                pn[2] = 0.0
+            floor = 0.0 if self.ground_fn is None else -self.ground_fn(pn[0], pn[1])
+            if pn[2] >= floor:
+                pn[2] = floor
                 vn = [0.0, 0.0, 0.0]
                 self.on_ground = True
-            elif pn[2] < -0.05:
+            elif pn[2] < floor - 0.05:
                 self.on_ground = False
             s.pos_ned_m = np.array(pn)
             s.vel_ned_m_s = np.array(vn)

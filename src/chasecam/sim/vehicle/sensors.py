@@ -12,8 +12,9 @@ corrects toward each lag-compensated fix with gains K_POS = 0.35 and K_VEL = 0.4
 (time constant ≈ 0.5 s at 5 Hz), so GPS error and glitches reach the published position
 as they would. A fix whose horizontal innovation exceeds the gate
 (5·√(0.5² + σ²) m, at least 2.5 m) is rejected and flags GPS_GLITCHING; after
-GLITCH_RESET_S (10 s, EKF3's retry time without airspeed) of rejections the estimate is
-reset onto the GPS, so a persistent glitch jumps into the published position. Without
+GLITCH_RESET_S of rejections (7 s, EKF3's gpsRetryTimeNoTAS_ms: a copter has no airspeed
+sensor) the estimate is reset onto the GPS, so a persistent glitch jumps into the
+published position (and back again, 7 s after the glitch ends). Without
 fixes the estimate dead-reckons and its variance ratios grow (velocity 0.2/s, position
 0.25/s), which trips the EKF failsafe after ≈ 5 s.
 
@@ -37,7 +38,7 @@ GPS_TAU_S = 20.0
 _GPS_AXES = np.array([1.0, 1.0, 1.5])
 K_POS = 0.35
 K_VEL = 0.4
-GLITCH_RESET_S = 10.0
+GLITCH_RESET_S = 7.0
 WIND_TAU_S = 2.0
 BATT_R_OHM = 0.010
 ATT_NOISE_RAD = math.radians(0.2)
