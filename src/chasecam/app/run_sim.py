@@ -168,13 +168,15 @@ def run(
     on_status: Callable[[Status], None] | None = None,
     status_period_s: float = 1.0,
     on_start: Callable[[Bus, Companion], None] | None = None,
+    frame_filter: Callable[[Frame], Frame] | None = None,
 ) -> tuple[Metrics, Companion, Simulation]:
     """Run ``scenario`` with ``seed`` for ``duration_s`` (default: the scenario's).
 
+    ``frame_filter`` changes what the camera sees (e.g. blinds it for a while).
     Returns the ground-truth metrics, and the companion and simulation for inspection.
     """
     duration = scenario.duration_s if duration_s is None else duration_s
-    loop = ClosedLoop(scenario, seed)
+    loop = ClosedLoop(scenario, seed, frame_filter)
     bus, sim, companion = loop.bus, loop.sim, loop.companion
     scorer = Scorer(
         bus,
