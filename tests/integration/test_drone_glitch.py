@@ -59,10 +59,11 @@ def test_the_supervisor_holds_while_the_position_is_untrustworthy_and_resumes(gl
 
 
 def test_the_true_vehicle_stays_put_through_an_ekf_reset(glitch_run):
-    # without moving the hold with the reset, the vehicle would fly the jump (~20 m)
+    # without moving the hold with the reset the vehicle flies the jump: 4.1 m in these
+    # 2.3 s (position_jump_m 1000, same seed), then on toward the full ~17 m
     _, comp, probe, _ = glitch_run
     t_reset = comp.position_resets[0][0]
-    assert probe.vehicle_travel_m(t_reset - 0.3, t_reset + 2.0) < 3.0
+    assert probe.vehicle_travel_m(t_reset - 0.3, t_reset + 2.0) < 1.5
 
 
 def test_no_fence_violation_nothing_nonfinite_and_the_subject_in_frame_after_recovery(
