@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
 
     params: dict[str, float] = {}
     home = Home(-35.363261, 149.165230, 584.0, 353.0)
-    loss, outages = 0.0, []
+    loss, outages, faults = 0.0, [], []
     if args.scenario is not None:
         from chasecam.app.scenario import load_scenario
 
@@ -106,6 +106,7 @@ def run(args: argparse.Namespace) -> int:
         params.update(sc.vehicle.params)
         loss = sc.vehicle.radio_loss_pct
         outages = [tuple(w) for w in sc.vehicle.radio_outages_s]
+        faults = [sitl.Fault(f.at_s, f.param, f.value) for f in sc.faults]
     try:
         if args.home is not None:
             home = sitl.parse_home(args.home)
@@ -131,6 +132,7 @@ def run(args: argparse.Namespace) -> int:
             radio_loss_pct=loss,
             radio_outages_s=outages,
             duration_s=args.duration,
+            faults=faults,
         )
         sim = sitl.Sitl(cfg)
     except (ValueError, KeyError) as exc:
