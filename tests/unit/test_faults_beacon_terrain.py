@@ -249,3 +249,19 @@ def test_a_high_position_variance_alone_also_holds_and_a_reset_moves_the_hold():
     out = sup.tick(0.1)
     sp = [m for m in out if isinstance(m, Setpoint)]
     assert sp and np.allclose(sp[0].pos_ned_m, [20.0, 0.0, -12.0])
+
+
+def test_acquire_without_a_track_flies_to_a_checked_beacon_fix_and_looks_at_it():
+    sup = _following_supervisor()
+    sup.state = "ACQUIRE"
+    sup.on_vehicle(_v(0.0, [0.0, 0.0, -12.0], GOOD), 0.0)
+    sup.on_beacon_fix(np.array([40.0, 30.0, -1.0]), 0.0)
+    out = sup.tick(0.0)
+    sp = next(m for m in out if isinstance(m, Setpoint))
+    # the cone vantage of the fix, on the line from the fix toward the vehicle
+    r = (12.0 - 1.0) / math.tan(math.radians(35.0))
+    assert np.allclose(sp.pos_ned_m, [40.0 - 0.8 * r, 30.0 - 0.6 * r, -12.0], atol=1e-6)
+    assert sp.yaw_rad == pytest.approx(math.atan2(30.0, 40.0))
+    stale = sup.tick(3.0)  # beacon_fresh_s 2.5: back to turning on the spot
+    sp2 = next(m for m in stale if isinstance(m, Setpoint))
+    assert np.allclose(sp2.pos_ned_m, [0.0, 0.0, -12.0])

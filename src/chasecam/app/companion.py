@@ -221,8 +221,11 @@ class Companion:
             self.bus.publish(T.EVENT, Event(fix.stamp_s, "beacon_rejected", why, "warning"))
             return
         self.beacon_accepted += 1
+        checked = self._beacon_last is not None or self.supervisor.subject is not None
         self._beacon_last = o
         self._beacon_pending.append(o)
+        if checked:  # the very first fix, checked against nothing, is not flown to
+            self.supervisor.on_beacon_fix(o.pos_ned_m, self.clock.now_s())
 
     def _beacon_gate(self, o: Observation) -> str:
         """Why the fix ``o`` is refused ('' if accepted)."""

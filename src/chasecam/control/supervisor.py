@@ -27,7 +27,10 @@ decision.
 
 A subject track kept alive by its beacon (the phone's GPS) counts as seen for
 ``beacon_fresh_s`` after :meth:`Supervisor.on_beacon`, so the chase goes on when the
-camera loses the subject but the phone's fixes still agree with its track.
+camera loses the subject but the phone's fixes still agree with its track. With no track
+at all, ACQUIRE flies to the vantage of a fresh, checked beacon fix
+(:meth:`Supervisor.on_beacon_fix`) with the camera on it, instead of turning on the spot,
+so that the camera finds the subject again (GPS follow-me as the fallback).
 
 The core is pure: inputs arrive through ``on_*`` methods, ``tick`` returns the messages to
 publish.
@@ -89,6 +92,7 @@ class Supervisor:
         self._nav_hold: np.ndarray | None = None
         self._nav_resume_state = "ACQUIRE"
         self.beacon_rx_s = -math.inf
+        self._beacon_fix: tuple[float, np.ndarray] | None = None
         self.state = "WAIT_LINK"
         self.reason = "waiting for vehicle telemetry"
         self.vehicle: VehicleState | None = None
@@ -133,6 +137,10 @@ class Supervisor:
     def on_beacon(self, now_s: float) -> None:
         """The subject's track was just updated by a gated beacon fix."""
         self.beacon_rx_s = now_s
+
+    def on_beacon_fix(self, pos_ned_m: np.ndarray, now_s: float) -> None:
+        """A beacon fix that passed the companion's consistency checks."""
+        self._beacon_fix = (now_s, np.asarray(pos_ned_m, float).copy())
 
     def shift(self, delta_ned_m: np.ndarray) -> None:
         """The vehicle's navigation frame jumped by ``delta_ned_m`` (an EKF position reset):
@@ -274,6 +282,17 @@ class Supervisor:
         if self._subject_fresh(now_s):
             self._set("FOLLOW", f"following track {self.subject.track_id}", now_s)  # type: ignore[union-attr]
             self._state_follow(v, now_s)
+            return
+        fix = self._beacon_fix
+        if fix is not None and now_s - fix[0] <= self.chase.beacon_fresh_s:
+            target = fix[1]
+            vantage = cone_vantage(target, v.pos_ned_m, self.chase, self.ground_fn)
+            yaw, pitch = framing(v.pos_ned_m, target)
+            self.reason = "searching at the subject's beacon fix"
+            self._hold = None
+            self._search_yaw = None
+            self._send_position(vantage, yaw, now_s)
+            self._emit(GimbalCommand(now_s, pitch))
             return
         if self._hold is None:
             self._hold = v.pos_ned_m.copy()
