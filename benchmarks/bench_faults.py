@@ -5,7 +5,8 @@ configured by the scenario, and the ablations that show what each piece buys:
 
 - drone-glitch: as configured (NAV_HOLD + EKF-reset handling); without NAV_HOLD; without
   reset handling (``position_jump_m`` 1000).
-- beacon-glitch: as configured; the camera blinded 38–55 s (over the glitch) with and without the beacon.
+- beacon-glitch: as configured; the camera blinded 38–55 s (over the glitch), with and
+  without the beacon.
 - ski: with the terrain map (as configured); without it (flat ground, home-relative band).
 
     .venv/bin/python benchmarks/bench_faults.py [--seed 1] [--only drone-glitch]
