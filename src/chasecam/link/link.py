@@ -13,13 +13,7 @@ EKF_STATUS_REPORT's flags and horizontal position variance ratio ride on Vehicle
 (``ekf_flags``, ``ekf_pos_var``), so the supervisor can tell when the vehicle's position
 is not to be trusted (GPS_GLITCHING, variance > 0.8).
 
-The subject's phone (a beacon) is another MAVLink system on the same radio, sending its
-GPS fix as FOLLOW_TARGET or GLOBAL_POSITION_INT as a follow-me app does for ArduPilot's
-FOLLOW mode. Its system id is ``beacon_sysid`` (0: any system other than the vehicle's,
-as FOLL_SYSID 0); lat = lon = 0 is ignored, as AP_Follow does. Each fix is published as a
-:class:`BeaconFix` on ``sensors/beacon`` with the accuracies the phone reports in
-FOLLOW_TARGET's ``position_cov`` (eph, epv in m, as the MAVLink field says) or, for
-GLOBAL_POSITION_INT (which carries none), ``beacon_h_acc_m`` and 1.5 × that vertically.
+The subject's phone (a beacon) is decoded by :mod:`chasecam.link.beacon`.
 """
 
 from __future__ import annotations
@@ -35,8 +29,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from chasecam.bus import Bus
 from chasecam.clock import Clock
 from chasecam.geometry import R_from_quat, euler_from_R_NB
+from chasecam.link.beacon import decode_beacon
 from chasecam.msgs import (
-    BeaconFix,
     CommandRequest,
     CommandResult,
     Event,
@@ -457,26 +451,7 @@ class MavLinkCore:
         """A position report from another system: the subject's phone, if it is one."""
         if self.beacon_sysid < 0:
             return
-        t = msg.get_type()
-        if t == "FOLLOW_TARGET":
-            if not int(msg.est_capabilities) & 1:
-                return  # no position in it
-            lat, lon, alt = msg.lat * 1e-7, msg.lon * 1e-7, float(msg.alt)
-            cov = list(msg.position_cov)
-            h = float(cov[0]) if cov[0] > 0 else self.beacon_h_acc_m
-            v = float(cov[1]) if cov[1] > 0 else 1.5 * h
-        elif t == "GLOBAL_POSITION_INT":
-            lat, lon, alt = msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3
-            h, v = self.beacon_h_acc_m, 1.5 * self.beacon_h_acc_m
-        else:
-            return
-        vals = (lat, lon, alt, h, v)
-        if (lat == 0 and lon == 0) or not all(math.isfinite(x) for x in vals):
-            return
-        if not (-90 <= lat <= 90 and -180 <= lon <= 180 and h > 0 and v > 0):
-            return
-        self.beacon_fixes += 1
-        self.bus.publish(
-            T.BEACON,
-            BeaconFix(self.clock.now_s(), lat, lon, alt, h, v, f"beacon:{msg.get_srcSystem()}"),
-        )
+        fix = decode_beacon(msg, self.clock.now_s(), self.beacon_h_acc_m)
+        if fix is not None:
+            self.beacon_fixes += 1
+            self.bus.publish(T.BEACON, fix)

@@ -1,0 +1,42 @@
+"""The subject's phone on MAVLink: FOLLOW_TARGET / GLOBAL_POSITION_INT → BeaconFix.
+
+The subject's phone (a beacon) is another MAVLink system on the same radio, sending its
+GPS fix as FOLLOW_TARGET or GLOBAL_POSITION_INT as a follow-me app does for ArduPilot's
+FOLLOW mode. Its system id is ``beacon_sysid`` (0: any system other than the vehicle's,
+as FOLL_SYSID 0); lat = lon = 0 is ignored, as AP_Follow does. Each fix is published as a
+:class:`BeaconFix` on ``sensors/beacon`` with the accuracies the phone reports in
+FOLLOW_TARGET's ``position_cov`` (eph, epv in m, as the MAVLink field says) or, for
+GLOBAL_POSITION_INT (which carries none), ``beacon_h_acc_m`` and 1.5 × that vertically.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from chasecam.msgs import BeaconFix
+
+
+def decode_beacon(
+    msg: mavlink.MAVLink_message, stamp_s: float, default_h_acc_m: float
+) -> BeaconFix | None:
+    """The fix in ``msg`` (received at ``stamp_s``), or None when it carries none."""
+    t = msg.get_type()
+    if t == "FOLLOW_TARGET":
+        if not int(msg.est_capabilities) & 1:
+            return None  # no position in it
+        lat, lon, alt = msg.lat * 1e-7, msg.lon * 1e-7, float(msg.alt)
+        cov = list(msg.position_cov)
+        h = float(cov[0]) if cov[0] > 0 else default_h_acc_m
+        v = float(cov[1]) if cov[1] > 0 else 1.5 * h
+    elif t == "GLOBAL_POSITION_INT":
+        lat, lon, alt = msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3
+        h, v = default_h_acc_m, 1.5 * default_h_acc_m
+    else:
+        return None
+    if (lat == 0 and lon == 0) or not all(math.isfinite(x) for x in (lat, lon, alt, h, v)):
+        return None
+    if not (-90 <= lat <= 90 and -180 <= lon <= 180 and h > 0 and v > 0):
+        return None
+    return BeaconFix(stamp_s, lat, lon, alt, h, v, f"beacon:{msg.get_srcSystem()}")
