@@ -4,7 +4,7 @@ Each row is one closed-loop run (seeded, simulated clock) with the companion as
 configured by the scenario, and the ablations that show what each piece buys:
 
 - drone-glitch: as configured (NAV_HOLD + EKF-reset handling); without NAV_HOLD; without
-  reset handling (``position_jump_m`` 1000).
+  reset handling (``position_jump_m`` 1000); a 5 s glitch (40–45 s: refused, no reset).
 - beacon-glitch: as configured; the camera blinded 38–55 s (over the glitch), with and
   without the beacon.
 - ski: with the terrain map (as configured); without it (flat ground, home-relative band).
@@ -66,13 +66,17 @@ def drone_glitch(seed: int) -> None:
         "no_reset_handling": dataclasses.replace(
             base, companion=dataclasses.replace(base.companion, position_jump_m=1000.0)
         ),
+        "short_glitch_40_45": dataclasses.replace(
+            base, faults=[base.faults[0], dataclasses.replace(base.faults[1], at_s=45.0)]
+        ),
     }
     for name, sc in variants.items():
         r = _run(sc, seed)
         p: TruthProbe = r["probe"]  # type: ignore[assignment]
         comp = r["companion"]
-        resumes = p.state_times("FOLLOW")
-        last = max((t for t in resumes if t > 55.0), default=math.nan)
+        holds = p.state_times("NAV_HOLD")
+        after = [t for t in p.state_times("FOLLOW") if holds and t > max(holds)]
+        last = min(after, default=math.nan)
         row = dict(r["metrics"])  # type: ignore[arg-type]
         row.update(
             scenario="drone-glitch",
