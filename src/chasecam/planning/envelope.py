@@ -8,7 +8,9 @@ The altitude band is measured from home (``alt_reference: home``, the default) o
 the terrain under the setpoint (``terrain``: the companion's terrain map, so a chase
 down a ski slope may go far below home but never closer than ``alt_min_m`` to the
 snow). With a terrain map and the home reference the setpoint is, in addition, kept
-``alt_min_m`` above the terrain. Setpoints stay relative-altitude to home on the wire.
+``alt_min_m`` above the terrain; where that floor is above ``alt_max_m`` (a hill higher
+than the band) the floor wins: clearance from the ground before the ceiling. Setpoints
+stay relative-altitude to home on the wire.
 """
 
 from __future__ import annotations
