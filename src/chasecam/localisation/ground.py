@@ -220,3 +220,4 @@ class GroundLocaliser:
             else:
                 obs.append(Observation(det.stamp_s, P[j], cov[j], "camera", det))
         return obs, bad
+
