@@ -18,6 +18,10 @@ off the wire — never what the companion claims about itself.
   colour detector sees and the track estimates.
 - ``nees_mean``: mean normalised estimation error squared of that position (3 for an
   honest estimator).
+- ``velocity_rmse_m_s``: RMS 3-D error of the subject track's velocity against the
+  subject's true velocity.
+- ``nees6_mean``: mean NEES of the track's 6-state (position, velocity) estimate with its
+  full 6 × 6 covariance (6 for an honest estimator).
 """
 
 from __future__ import annotations
@@ -54,6 +58,8 @@ class Metrics:
     pipeline_ms_median: float
     geolocation_rmse_m: float = math.nan
     nees_mean: float = math.nan
+    velocity_rmse_m_s: float = math.nan
+    nees6_mean: float = math.nan
 
     def as_dict(self) -> dict[str, object]:
         """Plain dict for JSON."""
@@ -103,6 +109,8 @@ class Scorer:
         self._track: Track | None = None
         self.geo_err: list[float] = []
         self.nees: list[float] = []
+        self.vel_err: list[float] = []
+        self.nees6: list[float] = []
         bus.subscribe(T.TRACKS, self._on_tracks)
         bus.subscribe(T.TRUTH_FRAME, self._on_frame)
         bus.subscribe(T.TRUTH_WORLD, self._on_world)
@@ -111,21 +119,23 @@ class Scorer:
     def _on_tracks(self, ts: TrackSet) -> None:
         self._track = ts.subject()
 
-    def _score_track(self, t_s: float, torso: np.ndarray) -> None:
+    def _score_track(self, t_s: float, torso: np.ndarray, vel: np.ndarray) -> None:
         trk = self._track
         if trk is None or abs(t_s - trk.stamp_s) > 0.25:
             return
         dt = t_s - trk.stamp_s
-        # Predict to the truth sample's time: p + v·dt, Σ_p + dt(Σ_pv + Σ_vp) + dt² Σ_v.
-        pos = trk.pos_ned_m + dt * trk.vel_ned_m_s
-        P = trk.cov
-        cov = P[:3, :3] + dt * (P[:3, 3:] + P[3:, :3]) + dt * dt * P[3:, 3:]
-        e = pos - torso
+        # Predict to the truth sample's time: x = F x, Σ = F Σ Fᵀ with F = [[I, dt I], [0, I]]
+        # (position block: Σ_p + dt(Σ_pv + Σ_vp) + dt² Σ_v).
+        F = np.eye(6)
+        F[:3, 3:] = dt * np.eye(3)
+        x = F @ trk.state
+        cov6 = F @ trk.cov @ F.T
+        e6 = x - np.concatenate([torso, vel])
+        e = e6[:3]
         self.geo_err.append(float(e @ e))
-        try:
-            self.nees.append(float(e @ np.linalg.solve(cov, e)))
-        except np.linalg.LinAlgError:
-            self.nees.append(math.inf)
+        self.vel_err.append(float(e6[3:] @ e6[3:]))
+        self.nees.append(_nees(e, cov6[:3, :3]))
+        self.nees6.append(_nees(e6, cov6))
 
     def _on_frame(self, ft: FrameTruth) -> None:
         self.frames += 1
@@ -167,7 +177,7 @@ class Scorer:
         d = float(np.hypot(*(wt.vehicle_pos_ned_m[:2] - subj.centre_ned_m[:2])))
         self.standoff_err.append(d - self.r_des_m)
         if subj.torso_ned_m is not None:
-            self._score_track(wt.stamp_s, subj.torso_ned_m)
+            self._score_track(wt.stamp_s, subj.torso_ned_m, subj.vel_ned_m_s)
 
     def _on_setpoint(self, sp: SetpointReceived) -> None:
         self.received += 1
@@ -219,4 +229,16 @@ class Scorer:
                 math.sqrt(float(np.mean(self.geo_err))) if self.geo_err else math.nan, 3
             ),
             nees_mean=r(float(np.mean(self.nees)) if self.nees else math.nan, 3),
+            velocity_rmse_m_s=r(
+                math.sqrt(float(np.mean(self.vel_err))) if self.vel_err else math.nan, 3
+            ),
+            nees6_mean=r(float(np.mean(self.nees6)) if self.nees6 else math.nan, 3),
         )
+
+
+def _nees(e: np.ndarray, cov: np.ndarray) -> float:
+    """eᵀ Σ⁻¹ e (inf when Σ is singular)."""
+    try:
+        return float(e @ np.linalg.solve(cov, e))
+    except np.linalg.LinAlgError:
+        return math.inf

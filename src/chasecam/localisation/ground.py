@@ -19,6 +19,7 @@ horizon, too grazing, that miss the terrain, or beyond ``max_range_m`` give a
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -28,6 +29,7 @@ from numpy.typing import NDArray
 from chasecam.geometry import R_BC, PinholeCamera
 from chasecam.localisation.pose_buffer import CameraPose
 from chasecam.msgs import Detection, Observation
+from chasecam.msgs.core import COMMON_SOURCES
 from chasecam.schema import param
 
 HeightFn = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
@@ -51,6 +53,22 @@ class GroundConfig:
         doc="Rays flatter than this below the horizon are refused.",
     )
     max_range_m: float = param(400.0, unit="m", lo=10.0, hi=5000.0, doc="Longest accepted range.")
+    attitude_sigma_deg: float | None = param(
+        None,
+        unit="deg",
+        lo=0.0,
+        hi=30.0,
+        doc="One-sigma heading error of the flight controller (its spec); "
+        "None: the σ the link reports.",
+    )
+    gimbal_sigma_deg: float | None = param(
+        None,
+        unit="deg",
+        lo=0.0,
+        hi=30.0,
+        doc="One-sigma error of the gimbal's reported earth-frame pitch and roll (its "
+        "spec); None: the σ the link reports.",
+    )
 
 
 @dataclass(frozen=True)
@@ -180,16 +198,13 @@ class GroundLocaliser:
         down0 = down.reshape(2 * k + 1, n)[0]
         ok_all = ok.reshape(2 * k + 1, n).all(axis=0)
         J = np.transpose((pts[1 : 1 + k] - pts[1 + k :]) / (2 * _STEPS[:, None, None]), (1, 2, 0))
-        # Σ_in: pixel covariance, angle variances, height variance, camera position covariance.
-        S = np.zeros((n, k, k))
-        S[:, :2, :2] = np.array([d.cov_px2 for d in detections])
-        S[:, 2, 2] = pose.yaw_sigma_rad**2
-        S[:, 3, 3] = pose.pitch_sigma_rad**2
-        S[:, 4, 4] = pose.roll_sigma_rad**2
-        S[:, 5, 5] = cfg.target_height_sigma_m**2 + self.terrain.sigma_m**2
-        S[:, 6:9, 6:9] = pose.pos_cov_ned_m2
-        # Σ_P = J Σ_in Jᵀ
-        cov = np.einsum("nij,njk,nlk->nil", J, S, J)
+        # Σ_P = J Σ_in Jᵀ = J_px Σ_px J_pxᵀ + L Lᵀ: the pixel part is independent from
+        # frame to frame; the rest (camera position, angles, height) is common-mode, L its
+        # factor with one column per unit source (msgs.COMMON_SOURCES).
+        L = self._common_factor(J, pose)
+        S_px = np.array([d.cov_px2 for d in detections])
+        J_px = J[:, :, :2]
+        cov = np.einsum("nij,njk,nlk->nil", J_px, S_px, J_px) + L @ np.transpose(L, (0, 2, 1))
         cov = 0.5 * (cov + np.transpose(cov, (0, 2, 1)))
         P = pts[0]
         rng = np.linalg.norm(P - pose.pos_ned_m, axis=1)
@@ -218,6 +233,45 @@ class GroundLocaliser:
             elif not finite[j]:
                 bad.append(NoObservation("non-finite geometry", det))
             else:
-                obs.append(Observation(det.stamp_s, P[j], cov[j], "camera", det))
+                obs.append(Observation(det.stamp_s, P[j], cov[j], "camera", det, L[j]))
         return obs, bad
+
+    def _common_factor(self, J: NDArray[np.float64], pose: CameraPose) -> NDArray[np.float64]:
+        """L (n, 3, 7): the point's error per one-sigma error of each common source.
+
+        Sources in the order of ``COMMON_SOURCES``: the camera position along the columns
+        of the Cholesky factor of its covariance (the same directions every frame, so a
+        column means the same error over time), yaw, pitch, roll, and the tracked point's
+        height (target height σ and terrain σ combined).
+        """
+        cfg = self.cfg
+        yaw_s, pitch_s, roll_s = self._angle_sigmas(pose)
+        h_s = math.hypot(cfg.target_height_sigma_m, self.terrain.sigma_m)
+        sig = np.array([yaw_s, pitch_s, roll_s, h_s])
+        L = np.empty((len(J), 3, len(COMMON_SOURCES)))
+        L[:, :, :3] = J[:, :, 6:9] @ _cholesky_psd(pose.pos_cov_ned_m2)
+        L[:, :, 3:] = J[:, :, 2:6] * sig
+        return L
+
+    def _angle_sigmas(self, pose: CameraPose) -> tuple[float, float, float]:
+        """(yaw, pitch, roll) σ, rad: the configured specs where set, else the pose's."""
+        cfg = self.cfg
+        yaw = pose.yaw_sigma_rad
+        pitch, roll = pose.pitch_sigma_rad, pose.roll_sigma_rad
+        if cfg.attitude_sigma_deg is not None:
+            yaw = math.radians(cfg.attitude_sigma_deg)
+        if cfg.gimbal_sigma_deg is not None:
+            pitch = roll = math.radians(cfg.gimbal_sigma_deg)
+        return yaw, pitch, roll
+
+
+def _cholesky_psd(C: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Lower factor F with F Fᵀ = C for a PSD 3×3 C (zero rows where C has no variance)."""
+    d = np.sqrt(np.clip(np.diag(C), 0.0, None))
+    scale = np.where(d > 0, d, 1.0)
+    corr = C / np.outer(scale, scale) + np.diag(np.where(d > 0, 0.0, 1.0))
+    try:
+        return np.linalg.cholesky(corr + 1e-12 * np.eye(3)) * scale[:, None] * (d > 0)[:, None]
+    except np.linalg.LinAlgError:
+        return np.diag(d)
 

@@ -19,7 +19,8 @@ class CameraPose:
     """Everything localisation needs about the camera at one instant, with uncertainty.
 
     ``yaw_rad`` is the camera's heading (vehicle yaw plus any gimbal yaw); ``pitch_rad`` and
-    ``roll_rad`` are earth-frame gimbal angles.
+    ``roll_rad`` are earth-frame gimbal angles. Their σ: the vehicle's attitude σ for yaw,
+    the gimbal's σ for the earth-stabilised pitch and roll.
     """
 
     stamp_s: float
@@ -122,7 +123,7 @@ class PoseBuffer:
             math.remainder(yaw, 2 * math.pi),
             pitch,
             roll,
-            math.hypot(att_sigma, 0.0),
+            att_sigma,  # the camera's heading is the vehicle's (plus the gimbal's yaw)
+            g0.sigma_rad,  # earth-frame pitch and roll are the gimbal's own estimate
             g0.sigma_rad,
-            att_sigma,
         )

@@ -165,6 +165,22 @@ class Detection:
         check_finite(self.score, "Detection.score")
 
 
+#: The common-mode error sources of an observation (columns of ``Observation.common_ned_m``):
+#: the vehicle's position error along three independent directions (columns of the Cholesky
+#: factor of its covariance), the camera's yaw, pitch and roll errors, and the tracked
+#: point's height error (target height and terrain). Each is a unit-variance Gauss–Markov
+#: process in time; the tracker holds their time constants.
+COMMON_SOURCES: tuple[str, ...] = (
+    "vehicle_pos_1",
+    "vehicle_pos_2",
+    "vehicle_pos_3",
+    "camera_yaw",
+    "camera_pitch",
+    "camera_roll",
+    "target_height",
+)
+
+
 @dataclass(frozen=True, slots=True)
 class Observation:
     """A 3-D Gaussian position measurement of something, in local NED.
@@ -181,6 +197,13 @@ class Observation:
         "camera", "beacon", "rangefinder", ...
     detection : Detection or None
         The detection it came from, if any.
+    common_ned_m : ndarray, shape (3, len(COMMON_SOURCES)), or None
+        The common-mode part of the error: column j is the position error, NED m, caused
+        by a one-sigma error of common source ``COMMON_SOURCES[j]`` (vehicle position,
+        camera attitude, the target's height), errors shared by every observation of a
+        frame and correlated from frame to frame. ``cov_ned_m2`` is the *total*
+        covariance, so ``cov_ned_m2 − L Lᵀ`` (L = this matrix) is the independent part.
+        None (the default) means no common-mode part: all of the error is independent.
     """
 
     stamp_s: float
@@ -188,11 +211,15 @@ class Observation:
     cov_ned_m2: NDArray[np.float64]
     source: str
     detection: Detection | None = None
+    common_ned_m: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pos_ned_m", as_array(self.pos_ned_m, (3,), "pos_ned_m"))
         object.__setattr__(self, "cov_ned_m2", as_symmetric(self.cov_ned_m2, 3, "cov_ned_m2"))
         check_finite(self.stamp_s, "Observation.stamp_s")
+        if self.common_ned_m is not None:
+            L = as_array(self.common_ned_m, (3, len(COMMON_SOURCES)), "common_ned_m")
+            object.__setattr__(self, "common_ned_m", L)
 
 
 @dataclass(frozen=True, slots=True)

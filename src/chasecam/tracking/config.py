@@ -22,6 +22,35 @@ class TrackerConfig:
         doc="Process noise: white acceleration σ (CV), or σ of "
         "the acceleration change over 1 s (CA).",
     )
+    common_mode: bool = param(
+        True,
+        doc="Treat the common-mode part of each observation's error (vehicle position, camera "
+        "attitude, target height: Observation.common_ned_m) as considered Gauss–Markov "
+        "sources (Schmidt filter); false treats all of it as independent from frame to "
+        "frame, which is over-confident when frames share their errors.",
+    )
+    vehicle_position_error_tau_s: float = param(
+        30.0,
+        unit="s",
+        lo=0.1,
+        hi=1e6,
+        doc="Correlation time of the vehicle's published position error (GPS: tens of s).",
+    )
+    camera_attitude_error_tau_s: float = param(
+        3.0,
+        unit="s",
+        lo=0.01,
+        hi=1e6,
+        doc="Correlation time of the camera's heading, pitch and roll errors.",
+    )
+    target_height_error_tau_s: float = param(
+        1e4,
+        unit="s",
+        lo=0.1,
+        hi=1e6,
+        doc="Correlation time of the tracked point's height error (one person's height: "
+        "constant).",
+    )
     distance: str = param(
         "bhattacharyya",
         choices=("bhattacharyya", "mahalanobis"),

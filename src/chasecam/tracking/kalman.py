@@ -4,6 +4,8 @@ Measurement z = H x + v, v ~ N(0, R), H = [I₃ 0] picks the position. The batch
 updates K tracks with K measurements at once; each line sits under its equation. The
 covariance update is Joseph's form, which stays symmetric positive-definite in floating
 point (filterpy's ``KalmanFilter.update`` uses the same form, so the two agree to 1e-9).
+:func:`consider_update_batch` is the Schmidt (consider) form for measurements whose
+errors are partly shared from frame to frame.
 """
 
 from __future__ import annotations
@@ -71,3 +73,52 @@ def kalman_update_batch(
     KT = np.swapaxes(K, 1, 2)
     P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) + K @ R @ KT
     return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+
+
+def consider_update_batch(
+    x: FloatArray, P: FloatArray, C: FloatArray, z: FloatArray, R: FloatArray, L: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Schmidt (consider) update of K tracks with one position measurement each.
+
+    The measurement is z = H x + L β + v: v ~ N(0, R − L Lᵀ) independent from frame to
+    frame, β ~ N(0, I) the common-mode sources (vehicle position, camera attitude, target
+    height; ``msgs.core.COMMON_SOURCES``), correlated from frame to frame. β is not
+    estimated (it is not observable from the target's own observations) but *considered*:
+    the filter carries the cross-covariance C = E[e βᵀ] of its error e = x − x̂ with β, so
+    the gain knows that consecutive measurements share an error and P stays the true error
+    covariance instead of shrinking with every frame (docs/uncertainty.md, "Correlated
+    errors"). With L = 0 and C = 0 this is :func:`kalman_update_batch`.
+
+    Parameters
+    ----------
+    x : (K, d) states;  P : (K, d, d) their error covariances;  C : (K, d, m) cross-covariances.
+    z : (K, 3) measured positions, m;  R : (K, 3, 3) their *total* covariances, m².
+    L : (K, 3, m) common-mode factors, m per unit source.
+
+    Returns
+    -------
+    (x⁺ (K, d), P⁺ (K, d, d), C⁺ (K, d, m)).
+    """
+    d = x.shape[1]
+    HC = C[:, :3, :]  # H C, (K, 3, m)
+    LT = np.swapaxes(L, 1, 2)
+    # y = z − H x = H e + L β + v
+    y = z - x[:, :3]
+    # M = cov(e, y) = P Hᵀ + C Lᵀ
+    M = P[:, :, :3] + C @ LT
+    # S = cov(y) = H P Hᵀ + H C Lᵀ + L Cᵀ Hᵀ + R   (R = R_ind + L Lᵀ)
+    HCLT = HC @ LT
+    S = P[:, :3, :3] + HCLT + np.swapaxes(HCLT, 1, 2) + R
+    # K = M S⁻¹
+    K = M @ inv3(S)
+    # x⁺ = x + K y
+    x_new = x + np.einsum("kij,kj->ki", K, y)
+    # e⁺ = (I − K H) e − K L β − K v, so C⁺ = (I − K H) C − K L
+    C_new = C - K @ (HC + L)
+    # P⁺ = (I−KH) P (I−KH)ᵀ − (I−KH) C Lᵀ Kᵀ − K L Cᵀ (I−KH)ᵀ + K R Kᵀ   (Joseph form, any K)
+    IKH = np.broadcast_to(np.eye(d), P.shape).copy()
+    IKH[:, :, :3] -= K
+    KT = np.swapaxes(K, 1, 2)
+    X = IKH @ C @ LT @ KT
+    P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) - X - np.swapaxes(X, 1, 2) + K @ R @ KT
+    return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), C_new

@@ -132,3 +132,23 @@ def initial_cov(
 def sigma_from_variance(var: float) -> float:
     """√var for a variance that may be slightly negative from rounding."""
     return math.sqrt(max(0.0, var))
+
+
+def common_mode_taus(
+    vehicle_position_tau_s: float, camera_attitude_tau_s: float, target_height_tau_s: float
+) -> FloatArray:
+    """Time constants, s, of the common-mode sources in ``msgs.core.COMMON_SOURCES`` order."""
+    v, a, h = vehicle_position_tau_s, camera_attitude_tau_s, target_height_tau_s
+    return np.array([v, v, v, a, a, a, h])
+
+
+def consider_predict(F: FloatArray, C: FloatArray, taus_s: FloatArray, dt_s: float) -> FloatArray:
+    """Cross-covariances C (N, d, m) of track errors with the common sources, ``dt_s`` later.
+
+    Each source is a unit-variance first-order Gauss–Markov process,
+    β(t + dt) = a β(t) + √(1 − a²) w, a = exp(−dt/τ), and the track error goes e⁻ = F e + w_q,
+    so C⁻ = E[e⁻ β(t + dt)ᵀ] = F C diag(a). Its own covariance stays I (stationary), which
+    is why the tracker need not carry it.
+    """
+    a = np.exp(-max(0.0, float(dt_s)) / taus_s)
+    return (F @ C) * a

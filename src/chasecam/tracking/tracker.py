@@ -35,12 +35,13 @@ from numpy.typing import NDArray
 from scipy.stats import chi2
 
 from chasecam.msgs import ObservationSet, Track, TrackSet
+from chasecam.msgs.core import COMMON_SOURCES
 from chasecam.tracking.appearance import blend, descriptor_rows
 from chasecam.tracking.association import Association, associate, pd_mask
 from chasecam.tracking.config import TrackerConfig
 from chasecam.tracking.fuse import ci_fuse
-from chasecam.tracking.kalman import kalman_update_batch
-from chasecam.tracking.models import initial_cov, make_model
+from chasecam.tracking.kalman import consider_update_batch, kalman_update_batch
+from chasecam.tracking.models import common_mode_taus, consider_predict, initial_cov, make_model
 from chasecam.tracking.subject import SubjectKeeper
 
 FloatArray = NDArray[np.float64]
@@ -80,6 +81,8 @@ class TrackTable:
         self.last_update_s = np.zeros(0)
         self.app = np.zeros((0, app_dim))
         self.det_box_px = np.full((0, 4), np.nan)
+        # cross-covariance of each track's error with the common-mode sources (kalman.py)
+        self.C = np.zeros((0, dim, len(COMMON_SOURCES)))
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -96,6 +99,7 @@ class TrackTable:
         "last_update_s",
         "app",
         "det_box_px",
+        "C",
     )
 
     def keep(self, mask: NDArray[np.bool_]) -> None:
@@ -111,8 +115,9 @@ class TrackTable:
         t_s: float,
         app: FloatArray,
         box: FloatArray,
+        C: FloatArray | None = None,
     ) -> None:
-        """Add new tentative tracks, one hit each."""
+        """Add new tentative tracks, one hit each (C: their cross-covariances, default 0)."""
         k = len(ids)
         new = {
             "x": x,
@@ -126,6 +131,7 @@ class TrackTable:
             "last_update_s": np.full(k, t_s),
             "app": app,
             "det_box_px": box,
+            "C": np.zeros((k, *self.C.shape[1:])) if C is None else C,
         }
         for name in self._fields:
             setattr(self, name, np.concatenate([getattr(self, name), new[name]]))
@@ -145,6 +151,9 @@ class MultiTargetTracker:
     def __init__(self, cfg: TrackerConfig | None = None) -> None:
         self.cfg = c = cfg or TrackerConfig()
         self.model = make_model(c.motion_model, c.accel_sigma_m_s2)
+        self.cm_taus_s = common_mode_taus(
+            c.vehicle_position_error_tau_s, c.camera_attitude_error_tau_s, c.target_height_error_tau_s
+        )
         self.tracks = TrackTable(self.model.dim)
         self.t_s: float | None = None
         self.next_id = 1
@@ -169,7 +178,12 @@ class MultiTargetTracker:
         boxes = np.array(
             [d.box_xywh_px if d is not None else np.full(4, np.nan) for d in dets]
         ).reshape(m, 4)
-        self.step_arrays(obs.stamp_s, z, R, descs, boxes)
+        nc = len(COMMON_SOURCES)
+        zero = np.zeros((3, nc))
+        L = np.array(
+            [o.common_ned_m if o.common_ned_m is not None else zero for o in obs.observations]
+        ).reshape(m, 3, nc)
+        self.step_arrays(obs.stamp_s, z, R, descs, boxes, L)
         return self.track_set()
 
     def step_arrays(
@@ -179,11 +193,13 @@ class MultiTargetTracker:
         R_m2: FloatArray,
         descriptors: list[FloatArray | None] | FloatArray | None = None,
         boxes_px: FloatArray | None = None,
+        common_m: FloatArray | None = None,
     ) -> StepReport:
         """The core step on raw arrays: z (M, 3) NED positions, m; R (M, 3, 3), m².
 
         ``descriptors`` (M entries, each (D,) or None; or an (M, D) array, NaN rows for
-        none) and ``boxes_px`` (M, 4) are optional.
+        none), ``boxes_px`` (M, 4) and ``common_m`` (M, 3, len(COMMON_SOURCES)), the
+        common-mode factors L of the observations (R includes L Lᵀ), are optional.
         Never raises on bad values: they are dropped and counted in the returned report.
         """
         c, T = self.cfg, self.tracks
@@ -197,13 +213,14 @@ class MultiTargetTracker:
             rep.stale = True
             rep.notes.append(f"time went backwards ({t_s:.3f} < {self.t_s:.3f} s): set ignored")
             return self._finish(rep)
-        z, R, app, box = self._clean_input(z_m, R_m2, descriptors, boxes_px, rep)
+        z, R, app, box, L = self._clean_input(z_m, R_m2, descriptors, boxes_px, common_m, rep)
         # 2. predict
         dt = 0.0 if self.t_s is None else t_s - self.t_s
         self.t_s = float(t_s)
         if len(T) and dt > 0.0:
             T.x, T.P = self.model.predict(T.x, T.P, dt)
-        z, R, app, box = self._cap(z, R, app, box, rep)
+            T.C = consider_predict(self.model.transition(dt)[0], T.C, self.cm_taus_s, dt)
+        z, R, app, box, L = self._cap(z, R, app, box, L, rep)
         # 3. associate
         a = associate(
             T.x[:, :3],
@@ -228,7 +245,12 @@ class MultiTargetTracker:
         if len(a.track_idx):
             ti, oi = a.track_idx, a.obs_idx
             R_use = self._merged_blob_noise(a, hit, z, R)
-            T.x[ti], T.P[ti] = kalman_update_batch(T.x[ti], T.P[ti], z[oi], R_use[oi])
+            if c.common_mode:
+                T.x[ti], T.P[ti], T.C[ti] = consider_update_batch(
+                    T.x[ti], T.P[ti], T.C[ti], z[oi], R_use[oi], L[oi]
+                )
+            else:
+                T.x[ti], T.P[ti] = kalman_update_batch(T.x[ti], T.P[ti], z[oi], R_use[oi])
             T.app[ti] = blend(T.app[ti], app[oi], c.appearance_rate)
             T.det_box_px[ti] = box[oi]
             T.last_update_s[ti] = t_s
@@ -241,7 +263,7 @@ class MultiTargetTracker:
         # 6. merge duplicates of older tracks
         self._merge_tentative(rep)
         # 7. births
-        self._birth(z, R, app, box, a.obs_idx, near_confirmed, rep)
+        self._birth(z, R, app, box, L, a.obs_idx, near_confirmed, rep)
         # 8. the subject
         rep.reidentified = self.subject.update(self)
         return self._finish(rep)
@@ -300,11 +322,13 @@ class MultiTargetTracker:
         R_m2: FloatArray,
         descriptors: list[FloatArray | None] | FloatArray | None,
         boxes_px: FloatArray | None,
+        common_m: FloatArray | None,
         rep: StepReport,
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         z = np.asarray(z_m, dtype=np.float64).reshape(-1, 3)
         R = np.asarray(R_m2, dtype=np.float64).reshape(-1, 3, 3)
         m = len(z)
+        nc = len(COMMON_SOURCES)
         if len(R) != m:
             rep.invalid += m
             rep.notes.append(f"{m} positions but {len(R)} covariances: set ignored")
@@ -316,24 +340,33 @@ class MultiTargetTracker:
             if boxes_px is not None and len(boxes_px) == m
             else np.full((m, 4), np.nan)
         )
-        if _all_proper(z, R):
-            return z, R, app, box
-        ok = pd_mask(R) & np.all(np.isfinite(z), axis=1)
+        L = np.zeros((m, 3, nc))
+        if self.cfg.common_mode and common_m is not None and len(common_m) == m:
+            L = np.asarray(common_m, dtype=np.float64).reshape(m, 3, nc)
+        if _all_proper(z, R) and np.isfinite(L).all():
+            return z, R, app, box, L
+        ok = pd_mask(R) & np.all(np.isfinite(z), axis=1) & np.isfinite(L).all(axis=(1, 2))
         if not ok.all():
             bad = int((~ok).sum())
             rep.invalid += bad
             rep.notes.append(
                 f"{bad} observations with non-finite values or a singular covariance dropped"
             )
-            z, R, app, box = z[ok], R[ok], app[ok], box[ok]
-        return z, R, app, box
+            z, R, app, box, L = z[ok], R[ok], app[ok], box[ok], L[ok]
+        return z, R, app, box, L
 
     def _cap(
-        self, z: FloatArray, R: FloatArray, app: FloatArray, box: FloatArray, rep: StepReport
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        self,
+        z: FloatArray,
+        R: FloatArray,
+        app: FloatArray,
+        box: FloatArray,
+        L: FloatArray,
+        rep: StepReport,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         cap = self.cfg.max_observations
         if len(z) <= cap:
-            return z, R, app, box
+            return z, R, app, box, L
         T = self.tracks
         if len(T):
             # squared distance to the nearest predicted track: (N, M) with N ≤ max_tracks
@@ -346,7 +379,7 @@ class MultiTargetTracker:
         rep.notes.append(
             f"{len(z)} observations exceed the cap of {cap}: kept the {cap} nearest a track"
         )
-        return z[keep], R[keep], app[keep], box[keep]
+        return z[keep], R[keep], app[keep], box[keep], L[keep]
 
     def _merged_blob_noise(
         self, a: Association, hit: NDArray[np.bool_], z: FloatArray, R: FloatArray
@@ -418,6 +451,7 @@ class MultiTargetTracker:
         R: FloatArray,
         app: FloatArray,
         box: FloatArray,
+        L: FloatArray,
         assigned_obs: NDArray[np.intp],
         near_confirmed: NDArray[np.bool_],
         rep: StepReport,
@@ -440,9 +474,12 @@ class MultiTargetTracker:
         base = initial_cov(T.dim, np.zeros((3, 3)), c.init_vel_sigma_m_s, c.init_vert_vel_sigma_m_s)
         P = np.broadcast_to(base, (k, T.dim, T.dim)).copy()
         P[:, :3, :3] = R[idx]
+        # x̂ = z = x + L β + v, so the error e = x − x̂ has E[e βᵀ] = −L in position
+        C = np.zeros((k, T.dim, len(COMMON_SOURCES)))
+        C[:, :3, :] = -L[idx]
         ids = np.arange(self.next_id, self.next_id + k, dtype=np.int64)
         self.next_id += k
-        T.append(x, P, ids, self.t_s or 0.0, app[idx], box[idx])
+        T.append(x, P, ids, self.t_s or 0.0, app[idx], box[idx], C)
         rep.births += k
 
 
