@@ -199,8 +199,9 @@ def test_without_common_mode_the_consider_update_is_the_kalman_update():
     x, z = rng.normal(size=(K, 6)), rng.normal(size=(K, 3))
     x1, P1, C1 = consider_update_batch(x, P, np.zeros((K, 6, m)), z, R, np.zeros((K, 3, m)))
     x2, P2 = kalman_update_batch(x, P, z, R)
-    np.testing.assert_allclose(x1, x2, atol=1e-12)
-    np.testing.assert_allclose(P1, P2, atol=1e-12)
+    # equal up to the 1e-6 m² floor on the bias-blind innovation covariance
+    np.testing.assert_allclose(x1, x2, atol=1e-5)
+    np.testing.assert_allclose(P1, P2, atol=1e-5)
     assert not C1.any()
 
 

@@ -17,6 +17,7 @@ from chasecam.tracking.sym3 import inv3
 
 FloatArray = NDArray[np.float64]
 H_POS = np.hstack([np.eye(3), np.zeros((3, 3))])
+_S_FLOOR_M2 = 1e-6 * np.eye(3)
 
 
 def position_matrix(dim: int) -> FloatArray:
@@ -78,16 +79,22 @@ def kalman_update_batch(
 def consider_update_batch(
     x: FloatArray, P: FloatArray, C: FloatArray, z: FloatArray, R: FloatArray, L: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Schmidt (consider) update of K tracks with one position measurement each.
+    """Consider (Schmidt-type) update of K tracks with one position measurement each.
 
     The measurement is z = H x + L β + v: v ~ N(0, R − L Lᵀ) independent from frame to
     frame, β ~ N(0, I) the common-mode sources (vehicle position, camera attitude, target
     height; ``msgs.core.COMMON_SOURCES``), correlated from frame to frame. β is not
-    estimated (it is not observable from the target's own observations) but *considered*:
-    the filter carries the cross-covariance C = E[e βᵀ] of its error e = x − x̂ with β, so
-    the gain knows that consecutive measurements share an error and P stays the true error
-    covariance instead of shrinking with every frame (docs/uncertainty.md, "Correlated
-    errors"). With L = 0 and C = 0 this is :func:`kalman_update_batch`.
+    estimated (the target's own observations cannot tell it from the target's position)
+    but *considered*: the filter carries the cross-covariance C = E[e βᵀ] of its error
+    e = x − x̂ with β, and P is the covariance of the whole error, bias included, so it
+    no longer shrinks with every frame that repeats the same bias.
+
+    The gain is the bias-blind one, K = P_f Hᵀ (H P_f Hᵀ + R_ind)⁻¹ with P_f = P − C Cᵀ
+    (the error not explained by β) and R_ind = R − L Lᵀ: it filters the independent noise
+    and passes the bias through, never inferring β from frame-to-frame changes of L
+    (Schmidt's optimal gain does, and amplifies unmodelled jumps; docs/uncertainty.md).
+    The covariance update below is exact for any gain, so P and C stay honest. With
+    L = 0 and C = 0 this is :func:`kalman_update_batch`.
 
     Parameters
     ----------
@@ -104,13 +111,11 @@ def consider_update_batch(
     LT = np.swapaxes(L, 1, 2)
     # y = z − H x = H e + L β + v
     y = z - x[:, :3]
-    # M = cov(e, y) = P Hᵀ + C Lᵀ
-    M = P[:, :, :3] + C @ LT
-    # S = cov(y) = H P Hᵀ + H C Lᵀ + L Cᵀ Hᵀ + R   (R = R_ind + L Lᵀ)
-    HCLT = HC @ LT
-    S = P[:, :3, :3] + HCLT + np.swapaxes(HCLT, 1, 2) + R
-    # K = M S⁻¹
-    K = M @ inv3(S)
+    # P_f Hᵀ = (P − C Cᵀ) Hᵀ;  S_f = H P_f Hᵀ + R − L Lᵀ (+ 1 mm² so it is never singular)
+    PfHt = P[:, :, :3] - C @ np.swapaxes(HC, 1, 2)
+    S_f = PfHt[:, :3, :] + R - L @ LT + _S_FLOOR_M2
+    # K = P_f Hᵀ S_f⁻¹
+    K = PfHt @ inv3(0.5 * (S_f + np.swapaxes(S_f, 1, 2)))
     # x⁺ = x + K y
     x_new = x + np.einsum("kij,kj->ki", K, y)
     # e⁺ = (I − K H) e − K L β − K v, so C⁺ = (I − K H) C − K L
