@@ -161,9 +161,7 @@ def test_the_common_factor_is_the_observation_error_caused_by_each_pose_error():
         d[j] = s
         np.testing.assert_allclose(obs(dang=d).pos_ned_m - o.pos_ned_m, L[:, 3 + j], atol=5e-3)
     higher = GroundConfig(target_height_m=1.15 + 0.15, target_height_sigma_m=0.15)
-    np.testing.assert_allclose(
-        obs(cfg=higher).pos_ned_m - o.pos_ned_m, L[:, 6], atol=5e-3
-    )
+    np.testing.assert_allclose(obs(cfg=higher).pos_ned_m - o.pos_ned_m, L[:, 6], atol=5e-3)
 
 
 def test_configured_attitude_and_gimbal_specs_replace_the_reported_sigmas():

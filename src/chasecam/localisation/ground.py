@@ -274,4 +274,3 @@ def _cholesky_psd(C: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.linalg.cholesky(corr + 1e-12 * np.eye(3)) * scale[:, None] * (d > 0)[:, None]
     except np.linalg.LinAlgError:
         return np.diag(d)
-

@@ -7,12 +7,13 @@ current range r it is a rank-2 information matrix — a ray, nothing known along
 (:meth:`BearingCone.at_range`). Bearings from different places fuse by adding information
 (eq. 5–6) into a proper 3-D estimate; the ranges are then updated from the fused point and
 the fusion repeated. The camera position's covariance widens each ray across its axis.
+The fusion itself is :func:`chasecam.uncertainty.triangulate`; this module builds the
+cones from camera poses and detections (with lens distortion) and makes the message.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from functools import reduce
 
 import numpy as np
 
@@ -20,10 +21,11 @@ from chasecam.geometry import PinholeCamera, R_NC_from_gimbal
 from chasecam.localisation.ground import NoObservation
 from chasecam.localisation.pose_buffer import CameraPose
 from chasecam.msgs import Detection, Observation
-from chasecam.uncertainty import BearingCone, InfoGaussian
+from chasecam.uncertainty import BearingCone, NoObservationReason
+from chasecam.uncertainty import NoObservation as UncertaintyNoObservation
+from chasecam.uncertainty import triangulate as triangulate_cones
 
 MIN_ANGLE_RAD = np.radians(3.0)
-ITERATIONS = 4
 
 
 def _cone(pose: CameraPose, det: Detection, camera: PinholeCamera) -> BearingCone:
@@ -55,37 +57,31 @@ def _cone(pose: CameraPose, det: Detection, camera: PinholeCamera) -> BearingCon
 def triangulate(
     sightings: Sequence[tuple[CameraPose, Detection]], camera: PinholeCamera
 ) -> Observation | NoObservation:
-    """Fuse bearings of the same point seen from different poses into one observation."""
+    """Fuse bearings of the same point seen from different poses into one observation.
+
+    The fusion is :func:`chasecam.uncertainty.triangulate` (each cone linearised at its
+    range, widened by its camera's position covariance, information added, ranges
+    refined until the point settles); this adds the poses, the checks and the message.
+    """
     if len(sightings) < 2:
         return NoObservation("triangulation needs at least two bearings")
     try:
-        cones = [(_cone(p, d, camera), p.pos_cov_ned_m2) for p, d in sightings]
+        cones = [_cone(p, d, camera) for p, d in sightings]
     except ValueError as exc:
         return NoObservation(f"bad bearing: {exc}")
-    axes = np.array([c.axis for c, _ in cones])
+    axes = np.array([c.axis for c in cones])
     cosines = np.clip(axes @ axes.T, -1.0, 1.0)
     if np.max(np.arccos(cosines)) < MIN_ANGLE_RAD:
         return NoObservation("bearings are nearly parallel: no baseline to triangulate")
-    # First guess: the least-squares closest point of the rays.
-    A0 = sum(np.eye(3) - np.outer(a, a) for a in axes)
-    b0 = sum((np.eye(3) - np.outer(c.axis, c.axis)) @ c.apex_m for c, _ in cones)
-    x = np.linalg.solve(A0, b0)
-    fused: InfoGaussian | None = None
-    for _ in range(ITERATIONS):
-        parts = []
-        for cone, pos_cov in cones:
-            r = float(cone.axis @ (x - cone.apex_m))
-            if r <= 0.1:
-                return NoObservation("the bearings meet behind a camera")
-            P = cone.basis
-            widened = BearingCone(
-                cone.apex_m, cone.axis, cone.ang_cov_rad2 + P.T @ pos_cov @ P / r**2, P
-            )
-            parts.append(widened.at_range(r))
-        fused = reduce(InfoGaussian.fuse, parts)
-        if not fused.is_proper():
-            return NoObservation("bearings do not localise the point")
-        x = fused.mean()
-    assert fused is not None
+    fused = triangulate_cones(cones, apex_covs_m2=[p.pos_cov_ned_m2 for p, _ in sightings])
+    if isinstance(fused, UncertaintyNoObservation):
+        reasons = {
+            NoObservationReason.BEHIND_CAMERA: "the bearings meet behind a camera",
+            NoObservationReason.NO_INTERSECTION: "bearings do not localise the point",
+            NoObservationReason.DEGENERATE: "bearings do not localise the point",
+        }
+        return NoObservation(reasons.get(fused.reason, f"triangulation failed: {fused.detail}"))
+    if not fused.is_proper():
+        return NoObservation("bearings do not localise the point")
     stamp = max(d.stamp_s for _, d in sightings)
-    return Observation(stamp, x, fused.cov(), "triangulation", sightings[-1][1])
+    return Observation(stamp, fused.mean(), fused.cov(), "triangulation", sightings[-1][1])

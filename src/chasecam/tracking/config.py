@@ -48,8 +48,7 @@ class TrackerConfig:
         unit="s",
         lo=0.1,
         hi=1e6,
-        doc="Correlation time of the tracked point's height error (one person's height: "
-        "constant).",
+        doc="Correlation time of the tracked point's height error (one person's height: constant).",
     )
     distance: str = param(
         "bhattacharyya",

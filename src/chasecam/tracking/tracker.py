@@ -152,7 +152,9 @@ class MultiTargetTracker:
         self.cfg = c = cfg or TrackerConfig()
         self.model = make_model(c.motion_model, c.accel_sigma_m_s2)
         self.cm_taus_s = common_mode_taus(
-            c.vehicle_position_error_tau_s, c.camera_attitude_error_tau_s, c.target_height_error_tau_s
+            c.vehicle_position_error_tau_s,
+            c.camera_attitude_error_tau_s,
+            c.target_height_error_tau_s,
         )
         self.tracks = TrackTable(self.model.dim)
         self.t_s: float | None = None

@@ -86,6 +86,7 @@ def triangulate(
     prior: InfoGaussian | None = None,
     max_iter: int = 20,
     tol_m: float = 1e-6,
+    apex_covs_m2: Sequence[ArrayLike] | None = None,
 ) -> InfoGaussian | NoObservation:
     """Fuse bearings from several viewpoints (stereo, several drones) into a 3-D estimate.
 
@@ -93,6 +94,10 @@ def triangulate(
     (:meth:`BearingCone.at_range`) and the slices are fused, A = Σ Aᵢ (+ A_prior),
     η = Σ ηᵢ (+ η_prior), until the estimate moves less than ``tol_m``. The start is the
     same fusion with every slice at unit range (the weighted closest point of the axes).
+
+    ``apex_covs_m2`` (one (3, 3) covariance per cone, NED m²) is the uncertainty of each
+    camera's position: across the ray it is an angle of Pᵀ Σ_c P / r² at range r, so each
+    slice's angular covariance is widened by that before it is linearised.
 
     Returns NO_INTERSECTION when the bearings are parallel (and there is no prior to
     break the tie) and BEHIND_CAMERA when the estimate falls behind one of the cameras.
@@ -103,9 +108,22 @@ def triangulate(
     if base.dim != 3:
         raise ValueError(f"prior must be 3-D; got dim {base.dim}")
 
+    covs = (
+        [None] * len(cones)
+        if apex_covs_m2 is None
+        else [as_symmetric(c, "apex_covs_m2[i]", 3) for c in apex_covs_m2]
+    )
+    if len(covs) != len(cones):
+        raise ValueError(f"{len(cones)} cones but {len(covs)} apex covariances")
+
     def fused_at(ranges: list[float]) -> InfoGaussian:
         est = base
-        for cone, r in zip(cones, ranges, strict=True):
+        for cone, r, cov in zip(cones, ranges, covs, strict=True):
+            if cov is not None:
+                P = cone.basis
+                cone = BearingCone(
+                    cone.apex_m, cone.axis, cone.ang_cov_rad2 + P.T @ cov @ P / r**2, P
+                )
             est = est.fuse(cone.at_range(r))
         return est
 

@@ -11,6 +11,7 @@ Geodetic conversions go through pymap3d, never hand-written spherical maths.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,25 +28,54 @@ R_BC.setflags(write=False)
 
 def rot_x(angle_rad: ArrayLike) -> FloatArray:
     """Active rotation by ``angle_rad`` about x, shape (..., 3, 3)."""
-    c, s, o, z = _cs(angle_rad)
-    return _assemble([[o, z, z], [z, c, -s], [z, s, c]])
+    return _rot(angle_rad, 0, 1, 2)
 
 
 def rot_y(angle_rad: ArrayLike) -> FloatArray:
     """Active rotation by ``angle_rad`` about y, shape (..., 3, 3)."""
-    c, s, o, z = _cs(angle_rad)
-    return _assemble([[c, z, s], [z, o, z], [-s, z, c]])
+    return _rot(angle_rad, 1, 2, 0)
 
 
 def rot_z(angle_rad: ArrayLike) -> FloatArray:
     """Active rotation by ``angle_rad`` about z, shape (..., 3, 3)."""
-    c, s, o, z = _cs(angle_rad)
-    return _assemble([[c, -s, z], [s, c, z], [z, z, o]])
+    return _rot(angle_rad, 2, 0, 1)
 
 
 def R_NB_from_euler(roll_rad: ArrayLike, pitch_rad: ArrayLike, yaw_rad: ArrayLike) -> FloatArray:
-    """Body FRD → NED rotation from ZYX Euler angles: R_NB = R_z(ψ) R_y(θ) R_x(φ)."""
-    return rot_z(yaw_rad) @ rot_y(pitch_rad) @ rot_x(roll_rad)
+    """Body FRD → NED rotation from ZYX Euler angles: R_NB = R_z(ψ) R_y(θ) R_x(φ).
+
+    Written out element by element (the product of the three, multiplied through), so one
+    call costs a few array operations whatever the batch size.
+    """
+    if np.ndim(roll_rad) == np.ndim(pitch_rad) == np.ndim(yaw_rad) == 0:
+        # one rotation (the simulator's and the link's case): the same products in floats
+        a = (float(roll_rad), float(pitch_rad), float(yaw_rad))  # type: ignore[arg-type]
+        if not all(math.isfinite(v) for v in a):
+            raise ValueError("angle contains NaN or inf")
+        cr, sr, cp, sp = math.cos(a[0]), math.sin(a[0]), math.cos(a[1]), math.sin(a[1])
+        cy, sy = math.cos(a[2]), math.sin(a[2])
+        return np.array(
+            [
+                [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                [-sp, cp * sr, cp * cr],
+            ]
+        )
+    cr, sr = _cos_sin(roll_rad)
+    cp, sp = _cos_sin(pitch_rad)
+    cy, sy = _cos_sin(yaw_rad)
+    cr, sr, cp, sp, cy, sy = np.broadcast_arrays(cr, sr, cp, sp, cy, sy)
+    R = np.empty(cr.shape + (3, 3))
+    R[..., 0, 0] = cy * cp
+    R[..., 0, 1] = cy * sp * sr - sy * cr
+    R[..., 0, 2] = cy * sp * cr + sy * sr
+    R[..., 1, 0] = sy * cp
+    R[..., 1, 1] = sy * sp * sr + cy * cr
+    R[..., 1, 2] = sy * sp * cr - cy * sr
+    R[..., 2, 0] = -sp
+    R[..., 2, 1] = cp * sr
+    R[..., 2, 2] = cp * cr
+    return R
 
 
 def euler_from_R_NB(R_NB: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -55,6 +85,16 @@ def euler_from_R_NB(R_NB: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray
     roll and yaw are not separable; roll is then reported as 0.
     """
     r = _check_rot(R_NB, "R_NB")
+    if r.ndim == 2:  # one rotation: the same formulas in floats
+        (r00, r01, _), (r10, r11, _), (r20, r21, r22) = r.tolist()
+        p = -math.asin(min(1.0, max(-1.0, r20)))
+        if abs(r20) > 1.0 - 1e-12:
+            return np.float64(0.0), np.float64(p), np.float64(math.atan2(-r01, r11))
+        return (
+            np.float64(math.atan2(r21, r22)),
+            np.float64(p),
+            np.float64(math.atan2(r10, r00)),
+        )
     pitch = -np.arcsin(np.clip(r[..., 2, 0], -1.0, 1.0))
     locked = np.abs(r[..., 2, 0]) > 1.0 - 1e-12
     roll = np.where(locked, 0.0, np.arctan2(r[..., 2, 1], r[..., 2, 2]))
@@ -68,7 +108,8 @@ def euler_from_R_NB(R_NB: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray
 def quat_to_R(quat_wxyz: ArrayLike) -> FloatArray:
     """Rotation matrix (..., 3, 3) from quaternions (..., 4) ordered (w, x, y, z).
 
-    The quaternion is normalised first; a zero quaternion raises ``ValueError``.
+    The quaternion is normalised first; a zero quaternion raises ``ValueError``. R is
+    quadratic in q: its nine entries are a fixed linear map of the sixteen products qᵢqⱼ.
     """
     q = np.asarray(quat_wxyz, dtype=np.float64)
     if q.shape[-1:] != (4,):
@@ -76,43 +117,26 @@ def quat_to_R(quat_wxyz: ArrayLike) -> FloatArray:
     norm = np.linalg.norm(q, axis=-1, keepdims=True)
     if not np.all(np.isfinite(q)) or np.any(norm < 1e-12):
         raise ValueError("quaternion contains NaN/inf or has zero norm")
-    w, x, y, z = np.moveaxis(q / norm, -1, 0)
-    return _assemble(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    u = q / norm
+    qq = (u[..., :, None] * u[..., None, :]).reshape(q.shape[:-1] + (16,))
+    return (qq @ _QQ_TO_R.T).reshape(q.shape[:-1] + (3, 3))
 
 
 def R_to_quat(rotation: ArrayLike) -> FloatArray:
-    """Quaternion (..., 4) as (w, x, y, z) with w ≥ 0 from rotation matrices (..., 3, 3)."""
+    """Quaternion (..., 4) as (w, x, y, z) with w ≥ 0 from rotation matrices (..., 3, 3).
+
+    Shepperd's method: K = 4 q qᵀ is linear in R's entries; its row with the largest
+    diagonal entry (the largest of w², x², y², z²) is q scaled by 4 qₖ, the best
+    conditioned of the four, so normalising that row gives q.
+    """
     r = _check_rot(rotation, "R")
-    tr = np.trace(r, axis1=-2, axis2=-1)
-    # Shepperd: build from the largest of (w², x², y², z²) for numerical stability
-    cand = np.stack(
-        [1 + tr, 1 + 2 * r[..., 0, 0] - tr, 1 + 2 * r[..., 1, 1] - tr, 1 + 2 * r[..., 2, 2] - tr],
-        axis=-1,
-    )
-    pick = np.argmax(cand, axis=-1)
-    s = np.sqrt(np.maximum(np.take_along_axis(cand, pick[..., None], -1)[..., 0], 1e-300))
-    d21, d02, d10 = (
-        r[..., 2, 1] - r[..., 1, 2],
-        r[..., 0, 2] - r[..., 2, 0],
-        r[..., 1, 0] - r[..., 0, 1],
-    )
-    s21, s02, s10 = (
-        r[..., 2, 1] + r[..., 1, 2],
-        r[..., 0, 2] + r[..., 2, 0],
-        r[..., 1, 0] + r[..., 0, 1],
-    )
-    q_w = np.stack([s * s, d21, d02, d10], -1)
-    q_x = np.stack([d21, s * s, s10, s02], -1)
-    q_y = np.stack([d02, s10, s * s, s21], -1)
-    q_z = np.stack([d10, s02, s21, s * s], -1)
-    allq = np.stack([q_w, q_x, q_y, q_z], -2)
-    q = np.take_along_axis(allq, pick[..., None, None], -2)[..., 0, :] / (2.0 * s[..., None])
+    K = (r.reshape(r.shape[:-2] + (9,)) @ _R_TO_K.T + _K0).reshape(r.shape[:-2] + (4, 4))
+    if r.ndim == 2:
+        q1 = K[int(np.argmax(np.diagonal(K)))]
+        q1 = q1 / math.sqrt(float(q1 @ q1))
+        return -q1 if q1[0] < 0 else q1
+    pick = np.argmax(np.diagonal(K, axis1=-2, axis2=-1), axis=-1)
+    q = np.take_along_axis(K, pick[..., None, None], -2)[..., 0, :]
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     return np.where(q[..., :1] < 0, -q, q)
 
@@ -193,26 +217,88 @@ def ned_to_geodetic(
     return np.asarray(lat), np.asarray(lon), np.asarray(alt)
 
 
-def _cs(angle_rad: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+def _cos_sin(angle_rad: ArrayLike) -> tuple[FloatArray, FloatArray]:
     a = np.asarray(angle_rad, dtype=np.float64)
     if not np.all(np.isfinite(a)):
         raise ValueError("angle contains NaN or inf")
-    return np.cos(a), np.sin(a), np.ones_like(a), np.zeros_like(a)
+    return np.cos(a), np.sin(a)
 
 
-def _assemble(rows: list[list[FloatArray]]) -> FloatArray:
-    """Stack a 3×3 nested list of broadcastable arrays into (..., 3, 3)."""
-    parts = np.broadcast_arrays(*[e for row in rows for e in row])
-    return np.stack(parts, axis=-1).reshape(parts[0].shape + (3, 3))
+def _rot(angle_rad: ArrayLike, k: int, i: int, j: int) -> FloatArray:
+    """Rotation about axis k; (k, i, j) a cyclic order of (0, 1, 2)."""
+    c, s = _cos_sin(angle_rad)
+    R = np.zeros(c.shape + (3, 3))
+    R[..., k, k] = 1.0
+    R[..., i, i] = c
+    R[..., j, j] = c
+    R[..., i, j] = -s
+    R[..., j, i] = s
+    return R
+
+
+def _linear_maps() -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The fixed matrices of :func:`quat_to_R` (qqᵀ → R) and :func:`R_to_quat` (R → 4qqᵀ)."""
+    w, x, y, z = range(4)
+
+    def e(a: int, b: int) -> int:  # index of q_a q_b in the flattened outer product
+        return 4 * a + b
+
+    qq_to_r = np.zeros((9, 16))
+    # R = [[w²+x²−y²−z², 2(xy−wz), 2(xz+wy)], [2(xy+wz), w²−x²+y²−z², 2(yz−wx)],
+    #      [2(xz−wy), 2(yz+wx), w²−x²−y²+z²]]
+    terms = {
+        0: [(w, w, 1), (x, x, 1), (y, y, -1), (z, z, -1)],
+        1: [(x, y, 2), (w, z, -2)],
+        2: [(x, z, 2), (w, y, 2)],
+        3: [(x, y, 2), (w, z, 2)],
+        4: [(w, w, 1), (x, x, -1), (y, y, 1), (z, z, -1)],
+        5: [(y, z, 2), (w, x, -2)],
+        6: [(x, z, 2), (w, y, -2)],
+        7: [(y, z, 2), (w, x, 2)],
+        8: [(w, w, 1), (x, x, -1), (y, y, -1), (z, z, 1)],
+    }
+    for row, ts in terms.items():
+        for a, b, c in ts:
+            qq_to_r[row, e(a, b)] += c
+    # K = 4 q qᵀ = [[1+tr, r21−r12, r02−r20, r10−r01], [·, 1+2r00−tr, r10+r01, r02+r20],
+    #               [·, ·, 1+2r11−tr, r21+r12], [·, ·, ·, 1+2r22−tr]]  (symmetric)
+    r_to_k = np.zeros((16, 9))
+    k0 = np.zeros(16)
+
+    def rr(i: int, j: int) -> int:
+        return 3 * i + j
+
+    diag = {w: (1, 1, 1), x: (1, -1, -1), y: (-1, 1, -1), z: (-1, -1, 1)}
+    for a, signs in diag.items():
+        k0[e(a, a)] = 1.0
+        for i, sgn in enumerate(signs):
+            r_to_k[e(a, a), rr(i, i)] = sgn
+    off = {
+        (w, x): ((2, 1, 1), (1, 2, -1)),
+        (w, y): ((0, 2, 1), (2, 0, -1)),
+        (w, z): ((1, 0, 1), (0, 1, -1)),
+        (x, y): ((1, 0, 1), (0, 1, 1)),
+        (x, z): ((0, 2, 1), (2, 0, 1)),
+        (y, z): ((2, 1, 1), (1, 2, 1)),
+    }
+    for (a, b), parts in off.items():
+        for i, j, sgn in parts:
+            r_to_k[e(a, b), rr(i, j)] = sgn
+            r_to_k[e(b, a), rr(i, j)] = sgn
+    return qq_to_r, r_to_k, k0
+
+
+_QQ_TO_R, _R_TO_K, _K0 = _linear_maps()
+_I3 = np.eye(3)
 
 
 def _check_rot(rotation: ArrayLike, name: str) -> FloatArray:
     r = np.asarray(rotation, dtype=np.float64)
     if r.shape[-2:] != (3, 3):
         raise ValueError(f"{name} must have shape (..., 3, 3); got {r.shape}")
-    if not np.all(np.isfinite(r)):
+    err = np.abs(np.swapaxes(r, -1, -2) @ r - _I3)  # NaN/inf make err non-finite
+    if not np.isfinite(err).all():
         raise ValueError(f"{name} contains NaN or inf")
-    err = np.abs(np.swapaxes(r, -1, -2) @ r - np.eye(3))
-    if np.any(err > 1e-6):
+    if (err > 1e-6).any():
         raise ValueError(f"{name} is not a rotation matrix (RᵀR ≠ I by {float(err.max()):.3g})")
     return r
