@@ -23,6 +23,9 @@ vehicle:
   params:
     WPNAV_SPEED: 500      # cm/s: ≥ 1.25 × the walker's speed, with room to catch up
     WPNAV_ACCEL: 500      # cm/s/s
+# The simulated Copter's attitude estimate is good to 0.2° (sim/vehicle/sensors.py) and its
+# gimbal reports its encoder angles: the hardware's spec, as a user states theirs.
+ground: {attitude_sigma_deg: 0.2, gimbal_sigma_deg: 0.1}
 chase: {altitude_m: 12, elevation_deg: 35, lead_s: 0.6, setpoint_hz: 10}
 envelope: {fence_radius_m: 300, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 100}
 scoring: {warmup_s: 20}

@@ -141,5 +141,12 @@ def test_full_walk_geolocates_the_subject_within_a_metre_with_honest_uncertainty
     m = run(load_scenario("walk"), seed=1)[0]
     assert m.in_frame_pct >= 95.0 and m.fence_violations == 0 and m.nonfinite_setpoints == 0
     assert m.geolocation_rmse_m <= 1.0
-    # one 60 s run: the GPS error (tau 20 s) gives few independent samples
-    assert 2.0 <= m.nees_mean <= 4.0
+    assert m.velocity_rmse_m_s <= 0.4
+    # Honest, not tuned (docs/uncertainty.md, "Correlated errors"): the subject's height is
+    # exactly the assumed one and the flat ground is exact, so one of the three dimensions
+    # carries no error and an honest track's NEES averages 2 × (realised / reported
+    # variance of the vehicle's slowly wandering GPS error); on seed 1 that is ≈ 0.9.
+    # Fusing 30 frames/s as independent (main before the consider filter) gave 2.5 here
+    # and 9.1 on seed 4; the upper bound says "never over-confident".
+    assert 0.6 <= m.nees_mean <= 2.2
+    assert 0.7 <= m.nees6_mean <= 4.4
