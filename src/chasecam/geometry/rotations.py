@@ -17,24 +17,16 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from chasecam.uncertainty.frames import R_BC, R_NC, R_to_quat, quat_to_R, rot_x, rot_y, rot_z
+from chasecam.uncertainty.frames import R_BC as R_BC
+from chasecam.uncertainty.frames import R_NC, R_to_quat, quat_to_R
 from chasecam.uncertainty.frames import R_NB_from_euler as _R_NB_from_euler
 from chasecam.uncertainty.frames import euler_from_R_NB as _euler_from_R_NB
+from chasecam.uncertainty.frames import rot_x as rot_x
+from chasecam.uncertainty.frames import rot_y as rot_y
+from chasecam.uncertainty.frames import rot_z as rot_z
 
 Mat3 = NDArray[np.float64]
 
-__all__ = [
-    "R_BC",
-    "R_NB_from_euler",
-    "R_NC_from_gimbal",
-    "R_from_quat",
-    "euler_from_R_NB",
-    "quat_from_R",
-    "rot_x",
-    "rot_y",
-    "rot_z",
-    "wrap_pi",
-]
 
 
 def R_NB_from_euler(roll_rad: float, pitch_rad: float, yaw_rad: float) -> Mat3:
