@@ -17,6 +17,7 @@ from chasecam.msgs import Detection, Observation, ObservationSet
 from chasecam.msgs.core import COMMON_SOURCES
 from chasecam.planning import framing
 from chasecam.tracking import ConstantVelocity, MultiTargetTracker, TrackerConfig
+from chasecam.tracking.fuse import ci_fuse_consider
 from chasecam.tracking.kalman import consider_update_batch, kalman_update_batch
 from chasecam.tracking.models import common_mode_taus, consider_predict, initial_cov
 
@@ -221,3 +222,25 @@ def test_the_tracker_carries_the_common_mode_through_birth_and_update(data):
         out[cm] = np.mean(n3)
     assert 2.0 <= out[True] <= 4.2, out
     assert out[False] > 2.0 * out[True], out
+
+
+def test_merging_two_tracks_keeps_their_common_mode_cross_covariance_consistent():
+    rng = np.random.default_rng(4)
+    m = len(COMMON_SOURCES)
+    # two estimates of one state whose errors share the sources β (and more):
+    # e_i = G_i β + u_i, so C_i = G_i and P_i = G_i G_iᵀ + U_i
+    G1, G2 = rng.normal(0, 0.3, (6, m)), rng.normal(0, 0.3, (6, m))
+    U1, U2 = np.eye(6) * 0.2, np.eye(6) * 0.5
+    P1, P2 = G1 @ G1.T + U1, G2 @ G2.T + U2
+    x, P, C = ci_fuse_consider(np.zeros(6), P1, G1, np.ones(6), P2, G2)
+    assert np.linalg.eigvalsh(np.block([[P, C], [C.T, np.eye(m)]])).min() > -1e-9
+    # the fused error's cross-covariance, by sampling
+    n = 20000
+    beta = rng.normal(size=(n, m))
+    e1 = beta @ G1.T + rng.normal(size=(n, 6)) @ np.sqrt(U1)
+    e2 = beta @ G2.T + rng.normal(size=(n, 6)) @ np.sqrt(U2)
+    W1 = np.linalg.solve(P, np.eye(6))  # recover ω from A = ω A₁ + (1 − ω) A₂
+    A1, A2 = np.linalg.inv(P1), np.linalg.inv(P2)
+    w = float(np.sum((W1 - A2) * (A1 - A2)) / np.sum((A1 - A2) ** 2))
+    e = (e1 @ (w * A1).T + e2 @ ((1 - w) * A2).T) @ P.T
+    np.testing.assert_allclose(e.T @ beta / n, C, atol=0.03)

@@ -28,7 +28,6 @@ from chasecam.uncertainty.frames import rot_z as rot_z
 Mat3 = NDArray[np.float64]
 
 
-
 def R_NB_from_euler(roll_rad: float, pitch_rad: float, yaw_rad: float) -> Mat3:
     """Body→NED rotation from ZYX Euler angles: ``Rz(yaw) Ry(pitch) Rx(roll)``."""
     return _R_NB_from_euler(roll_rad, pitch_rad, yaw_rad)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from chasecam.uncertainty import InfoGaussian
+from chasecam.uncertainty import InfoGaussian, covariance_intersection_weight
 
 FloatArray = NDArray[np.float64]
 
@@ -38,3 +38,33 @@ def ci_fuse(
             return x1, P1
         except np.linalg.LinAlgError:
             return x2, P2
+
+
+def ci_fuse_consider(
+    x1: FloatArray,
+    P1: FloatArray,
+    C1: FloatArray,
+    x2: FloatArray,
+    P2: FloatArray,
+    C2: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`ci_fuse` for tracks that also carry cross-covariances C with the common sources.
+
+    The fused estimate is x = P (ω A₁ x₁ + (1 − ω) A₂ x₂), A = P⁻¹ = ω A₁ + (1 − ω) A₂, so
+    its error is the same combination of the two errors and C = P (ω A₁ C₁ + (1 − ω) A₂ C₂)
+    exactly. P bounds the error covariance whatever the correlation, and the true error
+    covariance is at least C Cᵀ, so P − C Cᵀ stays positive semi-definite. Unusable
+    inputs return the first estimate unchanged.
+    """
+    try:
+        A1, A2 = np.linalg.inv(P1), np.linalg.inv(P2)
+        w = covariance_intersection_weight(0.5 * (A1 + A1.T), 0.5 * (A2 + A2.T), "trace")
+        A = w * A1 + (1.0 - w) * A2
+        P = np.linalg.inv(A)
+        x = P @ (w * A1 @ x1 + (1.0 - w) * A2 @ x2)
+        C = P @ (w * A1 @ C1 + (1.0 - w) * A2 @ C2)
+    except (ValueError, np.linalg.LinAlgError):
+        return x1, P1, C1
+    if not (np.isfinite(x).all() and np.isfinite(P).all() and np.isfinite(C).all()):
+        return x1, P1, C1
+    return x, 0.5 * (P + P.T), C

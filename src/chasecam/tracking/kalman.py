@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from chasecam.tracking.sym3 import inv3
+from chasecam.tracking.sym3 import det3, inv3
 
 FloatArray = NDArray[np.float64]
 H_POS = np.hstack([np.eye(3), np.zeros((3, 3))])
@@ -114,6 +114,10 @@ def consider_update_batch(
     # P_f Hᵀ = (P − C Cᵀ) Hᵀ;  S_f = H P_f Hᵀ + R − L Lᵀ (+ 1 mm² so it is never singular)
     PfHt = P[:, :, :3] - C @ np.swapaxes(HC, 1, 2)
     S_f = PfHt[:, :3, :] + R - L @ LT + _S_FLOOR_M2
+    bad = ~_pd3(S_f)
+    if bad.any():  # P − C Cᵀ not a covariance (C kept through an unknown-correlation merge):
+        PfHt[bad] = P[bad][:, :, :3]  # that track takes the plain Kalman gain; P⁺ stays exact
+        S_f[bad] = P[bad][:, :3, :3] + R[bad]
     # K = P_f Hᵀ S_f⁻¹
     K = PfHt @ inv3(0.5 * (S_f + np.swapaxes(S_f, 1, 2)))
     # x⁺ = x + K y
@@ -127,3 +131,9 @@ def consider_update_batch(
     X = IKH @ C @ LT @ KT
     P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) - X - np.swapaxes(X, 1, 2) + K @ R @ KT
     return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), C_new
+
+
+def _pd3(S: FloatArray) -> NDArray[np.bool_]:
+    """Positive definiteness of symmetric S (K, 3, 3) by Sylvester's leading minors."""
+    a, d, b = S[:, 0, 0], S[:, 0, 1], S[:, 1, 1]
+    return (a > 0) & (a * b - d * d > 0) & (det3(S) > 0)

@@ -39,7 +39,7 @@ from chasecam.msgs.core import COMMON_SOURCES
 from chasecam.tracking.appearance import blend, descriptor_rows
 from chasecam.tracking.association import Association, associate, pd_mask
 from chasecam.tracking.config import TrackerConfig
-from chasecam.tracking.fuse import ci_fuse
+from chasecam.tracking.fuse import ci_fuse_consider
 from chasecam.tracking.kalman import consider_update_batch, kalman_update_batch
 from chasecam.tracking.models import common_mode_taus, consider_predict, initial_cov, make_model
 from chasecam.tracking.subject import SubjectKeeper
@@ -442,7 +442,9 @@ class MultiTargetTracker:
             return
         drop = np.zeros(len(T), dtype=bool)
         for yi, oi in zip(young[close], old[best[close]], strict=True):
-            T.x[oi], T.P[oi] = ci_fuse(T.x[oi], T.P[oi], T.x[yi], T.P[yi])
+            T.x[oi], T.P[oi], T.C[oi] = ci_fuse_consider(
+                T.x[oi], T.P[oi], T.C[oi], T.x[yi], T.P[yi], T.C[yi]
+            )
             drop[yi] = True
         rep.merged += int(drop.sum())
         T.keep(~drop)
