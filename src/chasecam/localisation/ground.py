@@ -12,6 +12,12 @@ estimates over-confident:
 
     P = f(u, v, ψ, θ, φ, h, c)          Σ_P = J Σ_in Jᵀ,   J = ∂f/∂(u, v, ψ, θ, φ, h, c)
 
+The covariance is reported in two parts, Σ_P = J_px Σ_px J_pxᵀ + L Lᵀ: the pixel noise,
+new in every frame, and the common-mode factor L (``Observation.common_ned_m``, one column
+per source of ``msgs.core.COMMON_SOURCES``: camera position, yaw, pitch, roll, height),
+errors shared by every observation of a frame and slowly varying, which the tracker fuses
+as considered Gauss–Markov sources (docs/uncertainty.md, "Correlated errors").
+
 On terrain the intersection is found by Newton iteration along the ray. Rays above the
 horizon, too grazing, that miss the terrain, or beyond ``max_range_m`` give a
 :class:`NoObservation` with a reason instead of an observation; nothing raises.
@@ -26,11 +32,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from chasecam.geometry import R_BC, PinholeCamera
+from chasecam.geometry import PinholeCamera
 from chasecam.localisation.pose_buffer import CameraPose
 from chasecam.msgs import Detection, Observation
 from chasecam.msgs.core import COMMON_SOURCES
 from chasecam.schema import param
+from chasecam.uncertainty.frames import R_NC
 
 HeightFn = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
 
@@ -101,26 +108,6 @@ _STEPS = np.array([0.5, 0.5, 1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-3, 1e-3])
 _NEWTON_ITERS = 8
 
 
-def euler_R_NC(
-    yaw: NDArray[np.float64], pitch: NDArray[np.float64], roll: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """Batched camera→NED rotations, shape (N, 3, 3): Rz(ψ) Ry(θ) Rx(φ) R_BC."""
-    cy, sy = np.cos(yaw), np.sin(yaw)
-    cp, sp = np.cos(pitch), np.sin(pitch)
-    cr, sr = np.cos(roll), np.sin(roll)
-    R = np.empty((len(yaw), 3, 3))
-    R[:, 0, 0] = cy * cp
-    R[:, 0, 1] = cy * sp * sr - sy * cr
-    R[:, 0, 2] = cy * sp * cr + sy * sr
-    R[:, 1, 0] = sy * cp
-    R[:, 1, 1] = sy * sp * sr + cy * cr
-    R[:, 1, 2] = sy * sp * cr - cy * sr
-    R[:, 2, 0] = -sp
-    R[:, 2, 1] = cp * sr
-    R[:, 2, 2] = cp * cr
-    return R @ R_BC
-
-
 class GroundLocaliser:
     """Turns detections into 3-D observations on a ground model (batched over detections).
 
@@ -147,7 +134,7 @@ class GroundLocaliser:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
         """Rows p = (u, v, ψ, θ, φ, h, cn, ce, cd) → (points (M, 3), ray down-part, converged)."""
         rays_C = self.camera.pixel_to_ray(p[:, :2])
-        rays_N = np.einsum("nij,nj->ni", euler_R_NC(p[:, 2], p[:, 3], p[:, 4]), rays_C)
+        rays_N = np.einsum("nij,nj->ni", R_NC(p[:, 2], p[:, 3], p[:, 4]), rays_C)
         cam = p[:, 6:9]
         down = rays_N[:, 2]
         safe = np.where(down > 1e-6, down, 1.0)
