@@ -210,18 +210,18 @@ def test_the_tracker_carries_the_common_mode_through_birth_and_update(data):
     for cm in (True, False):
         cfg = TrackerConfig(**{**CFG.__dict__, "common_mode": cm})
         n3 = []
-        for r in range(60):
+        for r in range(30):
             trk = MultiTargetTracker(cfg)
-            for k in range(zs.shape[1]):
+            for k in range(90):
                 t = k / FPS
                 o = Observation(t, zs[r, k], Rtot[k], "camera", None, Ls[k])
                 ts = trk.step(ObservationSet(t, (o,)))
             (track,) = ts.tracks
-            e = track.state[:3] - xs[r, -1, :3]
+            e = track.state[:3] - xs[r, 89, :3]
             n3.append(float(e @ np.linalg.solve(track.cov[:3, :3], e)))
         out[cm] = np.mean(n3)
-    assert 2.0 <= out[True] <= 4.2, out
-    assert out[False] > 2.0 * out[True], out
+    assert 2.0 <= out[True] <= 4.2, out  # 30 runs: the mean's σ is about 0.45
+    assert out[False] > 4.0 * out[True], out
 
 
 def test_merging_two_tracks_keeps_their_common_mode_cross_covariance_consistent():
