@@ -12,6 +12,12 @@ estimates over-confident:
 
     P = f(u, v, ψ, θ, φ, h, c)          Σ_P = J Σ_in Jᵀ,   J = ∂f/∂(u, v, ψ, θ, φ, h, c)
 
+The covariance is reported in two parts, Σ_P = J_px Σ_px J_pxᵀ + L Lᵀ: the pixel noise,
+new in every frame, and the common-mode factor L (``Observation.common_ned_m``, one column
+per source of ``msgs.core.COMMON_SOURCES``: camera position, yaw, pitch, roll, height),
+errors shared by every observation of a frame and slowly varying, which the tracker fuses
+as considered Gauss–Markov sources (docs/uncertainty.md, "Correlated errors").
+
 On terrain the intersection is found by Newton iteration along the ray. Rays above the
 horizon, too grazing, that miss the terrain, or beyond ``max_range_m`` give a
 :class:`NoObservation` with a reason instead of an observation; nothing raises.
@@ -19,16 +25,19 @@ horizon, too grazing, that miss the terrain, or beyond ``max_range_m`` give a
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from chasecam.geometry import R_BC, PinholeCamera
+from chasecam.geometry import PinholeCamera
 from chasecam.localisation.pose_buffer import CameraPose
 from chasecam.msgs import Detection, Observation
+from chasecam.msgs.core import COMMON_SOURCES
 from chasecam.schema import param
+from chasecam.uncertainty.frames import R_NC
 
 HeightFn = Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
 
@@ -51,6 +60,22 @@ class GroundConfig:
         doc="Rays flatter than this below the horizon are refused.",
     )
     max_range_m: float = param(400.0, unit="m", lo=10.0, hi=5000.0, doc="Longest accepted range.")
+    attitude_sigma_deg: float | None = param(
+        None,
+        unit="deg",
+        lo=0.0,
+        hi=30.0,
+        doc="One-sigma heading error of the flight controller (its spec); "
+        "None: the σ the link reports.",
+    )
+    gimbal_sigma_deg: float | None = param(
+        None,
+        unit="deg",
+        lo=0.0,
+        hi=30.0,
+        doc="One-sigma error of the gimbal's reported earth-frame pitch and roll (its "
+        "spec); None: the σ the link reports.",
+    )
 
 
 @dataclass(frozen=True)
@@ -83,26 +108,6 @@ _STEPS = np.array([0.5, 0.5, 1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-3, 1e-3])
 _NEWTON_ITERS = 8
 
 
-def euler_R_NC(
-    yaw: NDArray[np.float64], pitch: NDArray[np.float64], roll: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """Batched camera→NED rotations, shape (N, 3, 3): Rz(ψ) Ry(θ) Rx(φ) R_BC."""
-    cy, sy = np.cos(yaw), np.sin(yaw)
-    cp, sp = np.cos(pitch), np.sin(pitch)
-    cr, sr = np.cos(roll), np.sin(roll)
-    R = np.empty((len(yaw), 3, 3))
-    R[:, 0, 0] = cy * cp
-    R[:, 0, 1] = cy * sp * sr - sy * cr
-    R[:, 0, 2] = cy * sp * cr + sy * sr
-    R[:, 1, 0] = sy * cp
-    R[:, 1, 1] = sy * sp * sr + cy * cr
-    R[:, 1, 2] = sy * sp * cr - cy * sr
-    R[:, 2, 0] = -sp
-    R[:, 2, 1] = cp * sr
-    R[:, 2, 2] = cp * cr
-    return R @ R_BC
-
-
 class GroundLocaliser:
     """Turns detections into 3-D observations on a ground model (batched over detections).
 
@@ -129,7 +134,7 @@ class GroundLocaliser:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
         """Rows p = (u, v, ψ, θ, φ, h, cn, ce, cd) → (points (M, 3), ray down-part, converged)."""
         rays_C = self.camera.pixel_to_ray(p[:, :2])
-        rays_N = np.einsum("nij,nj->ni", euler_R_NC(p[:, 2], p[:, 3], p[:, 4]), rays_C)
+        rays_N = np.einsum("nij,nj->ni", R_NC(p[:, 2], p[:, 3], p[:, 4]), rays_C)
         cam = p[:, 6:9]
         down = rays_N[:, 2]
         safe = np.where(down > 1e-6, down, 1.0)
@@ -180,16 +185,13 @@ class GroundLocaliser:
         down0 = down.reshape(2 * k + 1, n)[0]
         ok_all = ok.reshape(2 * k + 1, n).all(axis=0)
         J = np.transpose((pts[1 : 1 + k] - pts[1 + k :]) / (2 * _STEPS[:, None, None]), (1, 2, 0))
-        # Σ_in: pixel covariance, angle variances, height variance, camera position covariance.
-        S = np.zeros((n, k, k))
-        S[:, :2, :2] = np.array([d.cov_px2 for d in detections])
-        S[:, 2, 2] = pose.yaw_sigma_rad**2
-        S[:, 3, 3] = pose.pitch_sigma_rad**2
-        S[:, 4, 4] = pose.roll_sigma_rad**2
-        S[:, 5, 5] = cfg.target_height_sigma_m**2 + self.terrain.sigma_m**2
-        S[:, 6:9, 6:9] = pose.pos_cov_ned_m2
-        # Σ_P = J Σ_in Jᵀ
-        cov = np.einsum("nij,njk,nlk->nil", J, S, J)
+        # Σ_P = J Σ_in Jᵀ = J_px Σ_px J_pxᵀ + L Lᵀ: the pixel part is independent from
+        # frame to frame; the rest (camera position, angles, height) is common-mode, L its
+        # factor with one column per unit source (msgs.COMMON_SOURCES).
+        L = self._common_factor(J, pose)
+        S_px = np.array([d.cov_px2 for d in detections])
+        J_px = J[:, :, :2]
+        cov = np.einsum("nij,njk,nlk->nil", J_px, S_px, J_px) + L @ np.transpose(L, (0, 2, 1))
         cov = 0.5 * (cov + np.transpose(cov, (0, 2, 1)))
         P = pts[0]
         rng = np.linalg.norm(P - pose.pos_ned_m, axis=1)
@@ -218,6 +220,44 @@ class GroundLocaliser:
             elif not finite[j]:
                 bad.append(NoObservation("non-finite geometry", det))
             else:
-                obs.append(Observation(det.stamp_s, P[j], cov[j], "camera", det))
+                obs.append(Observation(det.stamp_s, P[j], cov[j], "camera", det, L[j]))
         return obs, bad
 
+    def _common_factor(self, J: NDArray[np.float64], pose: CameraPose) -> NDArray[np.float64]:
+        """L (n, 3, 7): the point's error per one-sigma error of each common source.
+
+        Sources in the order of ``COMMON_SOURCES``: the camera position along the columns
+        of the Cholesky factor of its covariance (the same directions every frame, so a
+        column means the same error over time), yaw, pitch, roll, and the tracked point's
+        height (target height σ and terrain σ combined).
+        """
+        cfg = self.cfg
+        yaw_s, pitch_s, roll_s = self._angle_sigmas(pose)
+        h_s = math.hypot(cfg.target_height_sigma_m, self.terrain.sigma_m)
+        sig = np.array([yaw_s, pitch_s, roll_s, h_s])
+        L = np.empty((len(J), 3, len(COMMON_SOURCES)))
+        L[:, :, :3] = J[:, :, 6:9] @ _cholesky_psd(pose.pos_cov_ned_m2)
+        L[:, :, 3:] = J[:, :, 2:6] * sig
+        return L
+
+    def _angle_sigmas(self, pose: CameraPose) -> tuple[float, float, float]:
+        """(yaw, pitch, roll) σ, rad: the configured specs where set, else the pose's."""
+        cfg = self.cfg
+        yaw = pose.yaw_sigma_rad
+        pitch, roll = pose.pitch_sigma_rad, pose.roll_sigma_rad
+        if cfg.attitude_sigma_deg is not None:
+            yaw = math.radians(cfg.attitude_sigma_deg)
+        if cfg.gimbal_sigma_deg is not None:
+            pitch = roll = math.radians(cfg.gimbal_sigma_deg)
+        return yaw, pitch, roll
+
+
+def _cholesky_psd(C: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Lower factor F with F Fᵀ = C for a PSD 3×3 C (zero rows where C has no variance)."""
+    d = np.sqrt(np.clip(np.diag(C), 0.0, None))
+    scale = np.where(d > 0, d, 1.0)
+    corr = C / np.outer(scale, scale) + np.diag(np.where(d > 0, 0.0, 1.0))
+    try:
+        return np.linalg.cholesky(corr + 1e-12 * np.eye(3)) * scale[:, None] * (d > 0)[:, None]
+    except np.linalg.LinAlgError:
+        return np.diag(d)

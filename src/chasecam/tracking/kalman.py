@@ -4,6 +4,8 @@ Measurement z = H x + v, v ~ N(0, R), H = [I₃ 0] picks the position. The batch
 updates K tracks with K measurements at once; each line sits under its equation. The
 covariance update is Joseph's form, which stays symmetric positive-definite in floating
 point (filterpy's ``KalmanFilter.update`` uses the same form, so the two agree to 1e-9).
+:func:`consider_update_batch` is the Schmidt (consider) form for measurements whose
+errors are partly shared from frame to frame.
 """
 
 from __future__ import annotations
@@ -11,10 +13,11 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from chasecam.tracking.sym3 import inv3
+from chasecam.tracking.sym3 import det3, inv3
 
 FloatArray = NDArray[np.float64]
 H_POS = np.hstack([np.eye(3), np.zeros((3, 3))])
+_S_FLOOR_M2 = 1e-6 * np.eye(3)
 
 
 def position_matrix(dim: int) -> FloatArray:
@@ -71,3 +74,66 @@ def kalman_update_batch(
     KT = np.swapaxes(K, 1, 2)
     P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) + K @ R @ KT
     return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+
+
+def consider_update_batch(
+    x: FloatArray, P: FloatArray, C: FloatArray, z: FloatArray, R: FloatArray, L: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Consider (Schmidt-type) update of K tracks with one position measurement each.
+
+    The measurement is z = H x + L β + v: v ~ N(0, R − L Lᵀ) independent from frame to
+    frame, β ~ N(0, I) the common-mode sources (vehicle position, camera attitude, target
+    height; ``msgs.core.COMMON_SOURCES``), correlated from frame to frame. β is not
+    estimated (the target's own observations cannot tell it from the target's position)
+    but *considered*: the filter carries the cross-covariance C = E[e βᵀ] of its error
+    e = x − x̂ with β, and P is the covariance of the whole error, bias included, so it
+    no longer shrinks with every frame that repeats the same bias.
+
+    The gain is the bias-blind one, K = P_f Hᵀ (H P_f Hᵀ + R_ind)⁻¹ with P_f = P − C Cᵀ
+    (the error not explained by β) and R_ind = R − L Lᵀ: it filters the independent noise
+    and passes the bias through, never inferring β from frame-to-frame changes of L
+    (Schmidt's optimal gain does, and amplifies unmodelled jumps; docs/uncertainty.md).
+    The covariance update below is exact for any gain, so P and C stay honest. With
+    L = 0 and C = 0 this is :func:`kalman_update_batch`.
+
+    Parameters
+    ----------
+    x : (K, d) states;  P : (K, d, d) their error covariances;  C : (K, d, m) cross-covariances.
+    z : (K, 3) measured positions, m;  R : (K, 3, 3) their *total* covariances, m².
+    L : (K, 3, m) common-mode factors, m per unit source.
+
+    Returns
+    -------
+    (x⁺ (K, d), P⁺ (K, d, d), C⁺ (K, d, m)).
+    """
+    d = x.shape[1]
+    HC = C[:, :3, :]  # H C, (K, 3, m)
+    LT = np.swapaxes(L, 1, 2)
+    # y = z − H x = H e + L β + v
+    y = z - x[:, :3]
+    # P_f Hᵀ = (P − C Cᵀ) Hᵀ;  S_f = H P_f Hᵀ + R − L Lᵀ (+ 1 mm² so it is never singular)
+    PfHt = P[:, :, :3] - C @ np.swapaxes(HC, 1, 2)
+    S_f = PfHt[:, :3, :] + R - L @ LT + _S_FLOOR_M2
+    bad = ~_pd3(S_f)
+    if bad.any():  # P − C Cᵀ not a covariance (C kept through an unknown-correlation merge):
+        PfHt[bad] = P[bad][:, :, :3]  # that track takes the plain Kalman gain; P⁺ stays exact
+        S_f[bad] = P[bad][:, :3, :3] + R[bad]
+    # K = P_f Hᵀ S_f⁻¹
+    K = PfHt @ inv3(0.5 * (S_f + np.swapaxes(S_f, 1, 2)))
+    # x⁺ = x + K y
+    x_new = x + np.einsum("kij,kj->ki", K, y)
+    # e⁺ = (I − K H) e − K L β − K v, so C⁺ = (I − K H) C − K L
+    C_new = C - K @ (HC + L)
+    # P⁺ = (I−KH) P (I−KH)ᵀ − (I−KH) C Lᵀ Kᵀ − K L Cᵀ (I−KH)ᵀ + K R Kᵀ   (Joseph form, any K)
+    IKH = np.broadcast_to(np.eye(d), P.shape).copy()
+    IKH[:, :, :3] -= K
+    KT = np.swapaxes(K, 1, 2)
+    X = IKH @ C @ LT @ KT
+    P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) - X - np.swapaxes(X, 1, 2) + K @ R @ KT
+    return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), C_new
+
+
+def _pd3(S: FloatArray) -> NDArray[np.bool_]:
+    """Positive definiteness of symmetric S (K, 3, 3) by Sylvester's leading minors."""
+    a, d, b = S[:, 0, 0], S[:, 0, 1], S[:, 1, 1]
+    return (a > 0) & (a * b - d * d > 0) & (det3(S) > 0)
