@@ -14,6 +14,7 @@ actors:
     heading_deg: 30
     shirt: red
     trousers: blue
+    height_spread_m: 0.07   # an adult: stature varies by about 7 cm between people
     is_subject: true
 # raster_edge_px 0: the walking skeleton's rasterisation (shapes ~0.75 px fat), which the
 # colour detector's constants were calibrated on (docs/perception.md); 0.75 draws exact edges.
@@ -25,7 +26,9 @@ vehicle:
     WPNAV_ACCEL: 500      # cm/s/s
 # The simulated Copter's attitude estimate is good to 0.2° (sim/vehicle/sensors.py) and its
 # gimbal reports its encoder angles: the hardware's spec, as a user states theirs.
-ground: {attitude_sigma_deg: 0.2, gimbal_sigma_deg: 0.1}
+# The subject is an adult, so the shirt's centre (0.655 of the stature) is known to about
+# 0.655 × 7 cm ≈ 5 cm.
+ground: {attitude_sigma_deg: 0.2, gimbal_sigma_deg: 0.1, target_height_sigma_m: 0.05}
 chase: {altitude_m: 12, elevation_deg: 35, lead_s: 0.6, setpoint_hz: 10}
 envelope: {fence_radius_m: 300, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 100}
 scoring: {warmup_s: 20}

@@ -142,11 +142,11 @@ def test_full_walk_geolocates_the_subject_within_a_metre_with_honest_uncertainty
     assert m.in_frame_pct >= 95.0 and m.fence_violations == 0 and m.nonfinite_setpoints == 0
     assert m.geolocation_rmse_m <= 1.0
     assert m.velocity_rmse_m_s <= 0.4
-    # Honest, not tuned (docs/uncertainty.md, "Correlated errors"): the subject's height is
-    # exactly the assumed one and the flat ground is exact, so one of the three dimensions
-    # carries no error and an honest track's NEES averages 2 × (realised / reported
-    # variance of the vehicle's slowly wandering GPS error); on seed 1 that is ≈ 0.9.
-    # Fusing 30 frames/s as independent (main before the consider filter) gave 2.5 here
-    # and 9.1 on seed 4; the upper bound says "never over-confident".
+    # Honest, not tuned (docs/uncertainty.md, "Correlated errors"): one run's NEES is set by
+    # a few slow draws (the vehicle's GPS error wanders over 20 s, the subject's height is
+    # drawn once), so single seeds scatter widely — 0.7 to 8.2 over seeds 1-20, mean 2.53 —
+    # and seed 1 measures 0.87. The synthetic test in tests/tracking/test_common_mode.py
+    # checks the mean of 3 over many runs; here the bounds catch a gross regression either
+    # way (independent fusion of 30 frames/s was over-confident by 5-10x).
     assert 0.6 <= m.nees_mean <= 2.2
     assert 0.7 <= m.nees6_mean <= 4.4

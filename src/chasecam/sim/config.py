@@ -96,6 +96,14 @@ class ActorConfig:
     )
     trousers: str = param("blue", choices=tuple(COLOURS_BGR), doc="Trouser colour.")
     height_m: float = param(1.75, unit="m", lo=0.5, hi=2.5, doc="Standing height.")
+    height_spread_m: float = param(
+        0.0,
+        unit="m",
+        lo=0.0,
+        hi=0.5,
+        doc="Standard deviation of the actor's height, drawn once per run (people differ: "
+        "adult stature varies by about 0.07 m).",
+    )
     width_m: float = param(0.5, unit="m", lo=0.1, hi=3.0, doc="Shoulder (or car) width.")
     depth_m: float = param(0.3, unit="m", lo=0.1, hi=6.0, doc="Chest depth (or car length).")
     roam_radius_m: float = param(

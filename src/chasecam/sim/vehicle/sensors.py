@@ -70,7 +70,10 @@ class Sensors:
         # (GPS error, then attitude error, every step) does not depend on rates or faults
         self._aux_rng = rng.spawn(1)[0]
         self.home_lla = home_lla
-        self.gps_err_ned_m = np.zeros(3)
+        # the GPS error starts in its stationary distribution (a receiver that has been on
+        # a while), drawn from its own child stream so the main sequence is unchanged
+        sigma0 = max(params["SIM_GPS1_NOISE"], 0.0)
+        self.gps_err_ned_m = rng.spawn(1)[0].standard_normal(3) * _GPS_AXES * sigma0
         self.att_err_rad = np.zeros(3)
         self.wind_gust_ned_m_s = np.zeros(3)
         self.wind_ned_m_s = np.zeros(3)

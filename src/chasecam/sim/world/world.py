@@ -35,6 +35,15 @@ def _trunk_corners(
     return out
 
 
+def _drawn_height(cfg: ActorConfig, rng: np.random.Generator) -> ActorConfig:
+    """The actor with its height drawn around ``height_m`` (σ ``height_spread_m``)."""
+    z = float(rng.standard_normal())  # drawn for every actor: ids keep their draws
+    if cfg.height_spread_m <= 0.0:
+        return cfg
+    h = min(max(cfg.height_m + cfg.height_spread_m * z, 0.5), 2.5)
+    return dataclasses.replace(cfg, height_m=h)
+
+
 @dataclass(frozen=True)
 class Tree:
     """A tree: trunk (a box) under a round canopy (a sphere), NED about its foot."""
@@ -89,6 +98,10 @@ class World:
         paths: list[RecordedPath | None] = [None] * len(actor_cfgs)
         if any(a.motion == "recorded" for a in actor_cfgs) or self.cfg.sdd.crowd_video:
             actor_cfgs, paths = self._recorded(actor_cfgs)
+        # each actor's height is drawn from its own child stream, so the spread does not
+        # change the motion models' random sequence
+        hrng = rng.spawn(1)[0]
+        actor_cfgs = [_drawn_height(c, hrng) for c in actor_cfgs]
         self.actors = [
             Actor(i + 1, c, rng, self.terrain, self.road, p)
             for i, (c, p) in enumerate(zip(actor_cfgs, paths, strict=True))
