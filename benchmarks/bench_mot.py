@@ -1,13 +1,16 @@
 """Closed-loop MOT sweep: motmetrics MOTA, IDF1, ID switches and the subject's, per scenario.
 
-    .venv/bin/python benchmarks/bench_mot.py --scenarios walk run crowd --seeds 20
+    .venv/bin/python benchmarks/bench_mot.py --scenarios walk run crowd trees --seeds 20
 
-Scenarios are built from the walk scenario until the world branch's lands: ``walk`` as
-shipped; ``run`` with the subject at 3.5 m/s; ``crowd`` with five red-shirted look-alikes
-crossing the subject's path at 22, 30, 38, 46 and 54 s. Each run is 60 s; the first 20 s
-(take-off, acquisition: the scorer's warm-up) are not scored. The operator's choice of
-subject is played by clicking on the subject's true pixel at the first confirmed track.
-Prints one line per run and a summary table; ``--json`` writes every run's numbers.
+Scenarios are the shipped ones (``scenarios/<name>.yaml``: walk, run, crowd, trees, bike,
+sdd-roundabout, sdd-gates …), each run for its own duration; ``crowd5`` is the walk
+scenario with five red-shirted look-alikes crossing the subject's path at 22, 30, 38, 46
+and 54 s (the sweep of the tracker's first measurements). The first ``warmup_s`` (take-off,
+acquisition: the scorer's warm-up) are not scored. The operator's choice of subject is
+played by clicking on the subject's true pixel at the first confirmed track. Also counted
+per run: the subject's occlusions and how many ended with the same id re-acquired
+(:mod:`chasecam.bench.reacquire`). Prints one line per run and a summary table;
+``--json`` writes every run's numbers. SDD scenarios skip when the data is absent.
 """
 
 from __future__ import annotations
@@ -23,31 +26,23 @@ import numpy as np
 from chasecam.app.run_sim import run
 from chasecam.app.scenario import Scenario, load_scenario
 from chasecam.bench.mot import RunCapture, crossing_lookalikes
+from chasecam.bench.reacquire import reacquisitions
 
 SHIRT_UP_M = 0.155 * 1.75  # shirt centre above the body centre (what the detector sees)
 
 
 def build(name: str, seed: int) -> Scenario:
     """The evaluation scenario ``name`` for ``seed``."""
-    sc = load_scenario("walk")
-    subj = sc.actors[0]
-    if name == "walk":
-        return sc
-    if name == "run":
-        subj = dataclasses.replace(subj, speed_m_s=3.5)
-        params = dict(sc.vehicle.params, WPNAV_SPEED=1000.0, WPNAV_ACCEL=400.0)
-        return dataclasses.replace(sc, name="run", actors=[subj],
-                                   vehicle=dataclasses.replace(sc.vehicle, params=params))
-    if name == "crowd":
-        subj = dataclasses.replace(subj, turn_max_deg=20.0)
+    if name == "crowd5":
+        sc = load_scenario("walk")
+        subj = dataclasses.replace(sc.actors[0], turn_max_deg=20.0)
         la = crossing_lookalikes(subj, (22.0, 30.0, 38.0, 46.0, 54.0),
                                  np.random.default_rng(1000 + seed))
-        return dataclasses.replace(sc, name="crowd", actors=[subj, *la])
-    raise SystemExit(f"unknown scenario {name!r}: choose walk, run or crowd "
-                     "(trees and the SDD crowds come with the world branch)")
+        return dataclasses.replace(sc, name="crowd5", actors=[subj, *la])
+    return load_scenario(name)
 
 
-def one(name: str, seed: int, duration_s: float) -> dict[str, float]:
+def one(name: str, seed: int, duration_s: float | None) -> dict[str, float]:
     """Run and score one (scenario, seed)."""
     sc = build(name, seed)
     box: dict[str, RunCapture] = {}
@@ -61,8 +56,15 @@ def one(name: str, seed: int, duration_s: float) -> dict[str, float]:
                             start_s=sc.scoring.warmup_s)
     res_all = box["cap"].result_all(max_dist_m=2.0, truth_up_offset_m=SHIRT_UP_M,
                                     start_s=sc.scoring.warmup_s)
+    cap = box["cap"]
+    n = min(len(cap.hyps), len(cap.recorder.steps))
+    occ = reacquisitions(cap.recorder.steps[:n], cap.hyps[:n], start_s=sc.scoring.warmup_s)
     steps = np.array(companion.pipeline_ms)
     out = dict(dataclasses.asdict(res), scenario=name, seed=seed,
+               occlusions=occ.n, reacquired=occ.reacquired, occ_censored=occ.censored,
+               occ_untracked_before=occ.untracked_before,
+               occ_lost=[(o.start_s, o.end_s, o.id_before, o.id_after)
+                         for o in occ.occlusions if not o.reacquired],
                in_frame_pct=metrics.in_frame_pct, wall_s=time.perf_counter() - t0,
                mota_incl_coasting=res_all.mota, idf1_incl_coasting=res_all.idf1,
                pipeline_ms_median=float(np.median(steps)) if steps.size else float("nan"))
@@ -74,8 +76,8 @@ def summary(rows: list[dict[str, float]]) -> None:
     print("\n| scenario | seeds | MOTA mean (min) | IDF1 mean | ID switches (total) | "
           "subject ID switches = 0 | subject flag correct % | subject NEES mean | "
           "subject vel RMSE m/s | in_frame % min | detection recall | "
-          "MOTA incl. long coasting |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "MOTA incl. long coasting | occlusions re-acquired |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in dict.fromkeys(r["scenario"] for r in rows):
         rs = [r for r in rows if r["scenario"] == name]
         mota = np.array([r["mota"] for r in rs])
@@ -89,7 +91,22 @@ def summary(rows: list[dict[str, float]]) -> None:
               f"{np.nanmean([r['subject_vel_rmse_m_s'] for r in rs]):.3f} | "
               f"{min(r['in_frame_pct'] for r in rs):.1f} | "
               f"{np.mean([r['detection_recall'] for r in rs]):.3f} | "
-              f"{np.mean([r['mota_incl_coasting'] for r in rs]):.3f} |")
+              f"{np.mean([r['mota_incl_coasting'] for r in rs]):.3f} | "
+              f"{occ_cell(rs)} |")
+
+
+def occ_cell(rs: list[dict[str, float]]) -> str:
+    """'re-acquired/occlusions (pct)' over the runs, or '–' without occlusions."""
+    n = sum(int(r.get("occlusions", 0)) for r in rs)
+    k = sum(int(r.get("reacquired", 0)) for r in rs)
+    return f"{k}/{n} ({100.0 * k / n:.1f}%)" if n else "–"
+
+
+def sdd_available() -> bool:
+    """Whether the SDD annotations are where the scenarios look for them."""
+    from chasecam.sim import sdd
+
+    return (sdd.resolve_data_dir("") / "estimated_scales.yaml").is_file()
 
 
 def main() -> int:
@@ -97,7 +114,8 @@ def main() -> int:
     ap.add_argument("--scenarios", nargs="+", default=["walk", "run", "crowd"])
     ap.add_argument("--seeds", type=int, default=20, help="seeds 1..N per scenario")
     ap.add_argument("--first-seed", type=int, default=1)
-    ap.add_argument("--duration", type=float, default=60.0, help="simulated s per run")
+    ap.add_argument("--duration", type=float, default=None,
+                    help="simulated s per run (default: the scenario's)")
     ap.add_argument("--json", help="write every run's numbers here")
     ap.add_argument("--summarise", nargs="+", metavar="JSON",
                     help="print the table of earlier runs' JSON files and exit")
@@ -108,6 +126,9 @@ def main() -> int:
         return 0
     rows = []
     for name in args.scenarios:
+        if name.startswith("sdd") and not sdd_available():
+            print(f"{name}: skipped (no SDD data; see scenarios/{name}.yaml)")
+            continue
         for seed in range(args.first_seed, args.first_seed + args.seeds):
             r = one(name, seed, args.duration)
             rows.append(r)
@@ -115,6 +136,7 @@ def main() -> int:
                   f"IDsw {r['id_switches']} subject IDsw {r['subject_id_switches']} "
                   f"ids {r['subject_distinct_ids']} NEES {r['subject_nees_mean']:.2f} "
                   f"in_frame {r['in_frame_pct']:.1f} recall {r['detection_recall']:.3f} "
+                  f"occl {r['reacquired']}/{r['occlusions']} "
                   f"({r['wall_s']:.0f} s)", flush=True)
             if args.json:
                 with open(args.json, "w") as f:

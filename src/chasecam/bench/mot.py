@@ -39,12 +39,17 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class Hypotheses:
-    """One step's reported tracks: ids (H,), states (H, 6), covariances (H, 6, 6)."""
+    """One step's reported tracks: ids (H,), states (H, 6), covariances (H, 6, 6).
+
+    ``updated`` (H,) says which were associated with an observation this step (None:
+    unknown, taken as all).
+    """
 
     ids: NDArray[np.int64]
     state: FloatArray
     cov: FloatArray
     subject_id: int | None
+    updated: NDArray[np.bool_] | None = None
 
     @staticmethod
     def from_track_set(ts: TrackSet, keep_ids: set[int] | None = None) -> Hypotheses:
@@ -60,6 +65,7 @@ class Hypotheses:
             np.array([t.state for t in tr]).reshape(-1, 6),
             np.array([t.cov for t in tr]).reshape(-1, 6, 6),
             subj,
+            np.array([t.status == "confirmed" for t in tr], dtype=bool),
         )
 
 

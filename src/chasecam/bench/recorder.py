@@ -40,6 +40,8 @@ class RecordedStep:
     desc : (M, D) descriptors (NaN rows: none);  box_px : (M, 4) pixel boxes (NaN: none).
     truth_ids : (K,) actor ids;  truth_pos_m : (K, 3) centres;  truth_vel_m_s : (K, 3).
     truth_visible : (K,) bool, in the image this frame;  subject_id : int.
+    truth_vis_frac : (K,) share of each actor's silhouette seen this frame (inside the
+        image and not hidden by a nearer actor or a tree), 0–1; None: not recorded.
     """
 
     stamp_s: float
@@ -52,6 +54,13 @@ class RecordedStep:
     truth_vel_m_s: FloatArray
     truth_visible: NDArray[np.bool_]
     subject_id: int
+    truth_vis_frac: FloatArray | None = None
+
+    def visible_fraction(self) -> FloatArray:
+        """(K,) visible fractions (1 where in the image, 0 elsewhere, if not recorded)."""
+        if self.truth_vis_frac is not None:
+            return self.truth_vis_frac
+        return self.truth_visible.astype(np.float64)
 
     def descriptors(self) -> list[FloatArray | None]:
         """Descriptors as the tracker takes them (None where absent)."""
@@ -65,6 +74,7 @@ class Recorder:
         self.steps: list[RecordedStep] = []
         self._world: WorldTruth | None = None
         self._visible: dict[int, bool] = {}
+        self._vis_frac: dict[int, float] = {}
         bus.subscribe(T.TRUTH_WORLD, self._on_world)
         bus.subscribe(T.TRUTH_FRAME, self._on_frame_truth)
         bus.subscribe(T.OBSERVATIONS, self._on_obs)
@@ -74,6 +84,7 @@ class Recorder:
 
     def _on_frame_truth(self, f: FrameTruth) -> None:
         self._visible = {a.actor_id: bool(a.in_image) for a in f.actors}
+        self._vis_frac = {a.actor_id: float(a.visible_fraction) for a in f.actors}
 
     def _on_obs(self, obs: ObservationSet) -> None:
         if self._world is None:
@@ -102,6 +113,7 @@ class Recorder:
                 np.array([a.vel_ned_m_s for a in actors]).reshape(-1, 3),
                 np.array([self._visible.get(a.actor_id, False) for a in actors], dtype=bool),
                 subject,
+                np.array([self._vis_frac.get(a.actor_id, 0.0) for a in actors]),
             )
         )
 
@@ -122,6 +134,8 @@ def save(steps: list[RecordedStep], path: str | Path) -> None:
         out["obs_off"], out[name] = ragged(name)
     for name in ("truth_ids", "truth_pos_m", "truth_vel_m_s", "truth_visible"):
         out["truth_off"], out[name] = ragged(name)
+    if steps and all(s.truth_vis_frac is not None for s in steps):
+        out["truth_off"], out["truth_vis_frac"] = ragged("truth_vis_frac")
     np.savez_compressed(Path(path), **out)  # type: ignore[arg-type]
 
 
@@ -155,6 +169,7 @@ def load(path: str | Path) -> list[RecordedStep]:
                 d["truth_vel_m_s"][c:e].reshape(-1, 3),
                 d["truth_visible"][c:e].astype(bool),
                 int(d["subject_id"][i]),
+                d["truth_vis_frac"][c:e] if "truth_vis_frac" in d else None,
             )
         )
     return steps
