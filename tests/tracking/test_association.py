@@ -3,8 +3,8 @@
 import numpy as np
 from scipy.stats import chi2
 
-from chasecam.tracking.association import associate, pair_distances, pd_mask
-from chasecam.uncertainty import bhattacharyya_matrix, mahalanobis_sq_matrix
+from chasecam.tracking.association import associate, pd_mask
+from chasecam.uncertainty import mahalanobis_sq_matrix, pair_distances_3d
 
 
 def _covs(rng, n, scale=1.0):
@@ -12,14 +12,28 @@ def _covs(rng, n, scale=1.0):
     return a @ np.swapaxes(a, 1, 2) + 0.1 * np.eye(3)
 
 
-def test_pair_distances_equal_the_uncertainty_packages_dense_matrices_to_1e9():
+def test_pair_distances_equal_a_per_pair_linear_algebra_reference_to_1e9():
     rng = np.random.default_rng(0)
     P, R = _covs(rng, 7), _covs(rng, 5)
     x, z = rng.normal(size=(7, 3)) * 3, rng.normal(size=(5, 3)) * 3
     ti, oj = np.divmod(np.arange(35), 5)
-    d2, bh = pair_distances(x, P, z, R, ti, oj)
-    np.testing.assert_allclose(d2, mahalanobis_sq_matrix(x, P, z, R).ravel(), rtol=1e-9)
-    np.testing.assert_allclose(bh, bhattacharyya_matrix(x, P, z, R).ravel(), rtol=1e-9, atol=1e-12)
+    d2, bh = pair_distances_3d(x, P, z, R, ti, oj)
+    d2_only, none = pair_distances_3d(x, P, z, R, ti, oj, bhattacharyya=False)
+    ref_d2, ref_bh = [], []
+    for i, j in zip(ti, oj, strict=True):
+        S = P[i] + R[j]
+        dlt = z[j] - x[i]
+        ref_d2.append(dlt @ np.linalg.solve(S, dlt))
+        half = S / 2
+        ref_bh.append(
+            dlt @ np.linalg.solve(half, dlt) / 8
+            + 0.5 * (np.linalg.slogdet(half)[1]
+                     - 0.5 * np.linalg.slogdet(P[i])[1] - 0.5 * np.linalg.slogdet(R[j])[1])
+        )
+    np.testing.assert_allclose(d2, ref_d2, rtol=1e-9)
+    np.testing.assert_allclose(bh, ref_bh, rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(d2_only, d2)
+    assert none is None
 
 
 def test_pre_gate_keeps_every_pair_that_passes_the_exact_gate():

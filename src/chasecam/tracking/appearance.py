@@ -28,7 +28,7 @@ def descriptor_rows(
     if isinstance(descs, np.ndarray):
         if descs.shape != (m, dim):
             return np.full((m, dim), np.nan)
-        arr = descs.astype(np.float64)
+        arr = descs if descs.dtype == np.float64 else descs.astype(np.float64)
         if np.isnan(arr[:, 0]).all():
             return arr
     else:

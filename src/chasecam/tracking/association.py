@@ -3,39 +3,38 @@
 For predicted track positions (N, 3) with covariances Pᵢ and observations (M, 3) with
 covariances Rⱼ, all in stacked arrays (no Python loop over pairs):
 
-1. pre-gate: δᵀ(Pᵢ + Rⱼ)⁻¹δ ≥ |δ|² / λ_max ≥ |δ|² / tr(Pᵢ + Rⱼ), so a pair with
+1. candidates: for a small problem (N·M ≤ ``ALL_PAIRS_MAX``) every pair; otherwise a
+   pre-gate: δᵀ(Pᵢ + Rⱼ)⁻¹δ ≥ |δ|² / λ_max ≥ |δ|² / tr(Pᵢ + Rⱼ), so a pair with
    |δ|² > χ²·(tr Pᵢ + tr Rⱼ) cannot pass the gate; one (N, M) array test keeps the work
    proportional to the candidate pairs, not to N × M;
 2. gate: innovation Mahalanobis d² = δᵀ(Pᵢ + Rⱼ)⁻¹δ ≤ χ²₃(p) on the candidates, and the
    appearance distance H² ≤ its gate;
 3. cost: Bhattacharyya distance (thesis §4.2.5.8) of the two Gaussians, which from the
-   same factorisation is D = d²/4 + ½ ln(det((Pᵢ + Rⱼ)/2) / √(det Pᵢ det Rⱼ)); or d²;
+   same cofactors is D = d²/4 + ½ ln(det((Pᵢ + Rⱼ)/2) / √(det Pᵢ det Rⱼ)); or d²;
    plus w·H² for appearance;
 4. assignment: a pair that is the only candidate of both its track and its observation
    is its own component and is assigned directly; the rest go to
    :func:`scipy.optimize.linear_sum_assignment` on the rows and columns involved.
 
-:mod:`chasecam.uncertainty` offers the dense N × M matrices (``mahalanobis_sq_matrix``,
-``bhattacharyya_matrix``); this module evaluates the same formulas on a list of
-candidate pairs, both distances from one factorisation, without re-validating inputs the
-tracker has already checked (tests hold the two to 1e-9).
+The distances are :func:`chasecam.uncertainty.pair_distances_3d` (the one
+implementation, which the package's dense matrices use too), evaluated on the list of
+candidate pairs without re-validating what the tracker has already checked.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
-from chasecam.tracking.sym3 import det3, quad_det3
+from chasecam.uncertainty.distance import pair_distances_3d
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 BIG_COST = 1e9
-LN2 = math.log(2.0)
+ALL_PAIRS_MAX = 64  # up to this many pairs, skip the pre-gate: every pair is a candidate
 
 
 @dataclass(frozen=True)
@@ -57,34 +56,64 @@ class Association:
     pair_d2: FloatArray
 
 
-def pair_distances(
+_EMPTY_I = np.zeros(0, dtype=np.intp)
+EMPTY = Association(_EMPTY_I, _EMPTY_I, _EMPTY_I, _EMPTY_I, np.zeros(0))
+_ALL_PAIRS: dict[tuple[int, int], tuple[IntArray, IntArray]] = {}
+
+
+def _all_pairs(n: int, m: int) -> tuple[IntArray, IntArray]:
+    """(track, observation) index of every pair, row-major (cached per shape)."""
+    key = (n, m)
+    got = _ALL_PAIRS.get(key)
+    if got is None:
+        ti, oj = np.divmod(np.arange(n * m, dtype=np.intp), m)
+        got = _ALL_PAIRS[key] = (ti, oj)
+    return got
+
+
+_ONE = np.zeros(1, dtype=np.intp)
+
+
+def _associate_one(
     pos_m: FloatArray,
     pos_cov_m2: FloatArray,
     z_m: FloatArray,
     R_m2: FloatArray,
-    ti: IntArray,
-    oj: IntArray,
-    logdet_P: FloatArray | None = None,
-    logdet_R: FloatArray | None = None,
-) -> tuple[FloatArray, FloatArray]:
-    """(d², Bhattacharyya) for the pairs (ti[k], oj[k]); shapes as :func:`associate`.
+    gate_d2: float,
+    use_bhattacharyya: bool,
+    track_app: FloatArray | None,
+    obs_app: FloatArray | None,
+    app_weight: float,
+    app_gate: float,
+) -> Association:
+    """One track and one observation (the chase-cam's usual frame): the same formulas as
+    :func:`chasecam.uncertainty.pair_distances_3d` on Python floats, without the
+    per-call cost of a dozen numpy operations on one-element arrays."""
+    (a, d, e), (_, b, f), (_, _, c) = (pos_cov_m2[0] + R_m2[0]).tolist()
+    y0, y1, y2 = (z_m[0] - pos_m[0]).tolist()
+    A, B, C = b * c - f * f, e * f - d * c, d * f - b * e
+    D, E, F = a * c - e * e, d * e - a * f, a * b - d * d
+    det = a * A + d * B + e * C
+    if not det > 0.0:
+        return EMPTY
+    d2 = (
+        A * y0 * y0 + D * y1 * y1 + F * y2 * y2 + 2.0 * (B * y0 * y1 + C * y0 * y2 + E * y1 * y2)
+    ) / det
+    if not d2 <= gate_d2:
+        return EMPTY
+    if track_app is not None and obs_app is not None and app_weight > 0.0:
+        h2 = float(np.fmax(1.0 - np.sqrt(track_app[0] * obs_app[0]).sum(), 0.0))
+        if not h2 <= app_gate:
+            return EMPTY
+    d2_arr = np.array([d2])
+    return Association(_ONE, _ONE, _ONE, _ONE, d2_arr)
 
-    Non-positive-definite pair covariances give d² = inf.
-    """
-    S = pos_cov_m2[ti] + R_m2[oj]
-    y = z_m[oj] - pos_m[ti]
-    # d² = δᵀ S⁻¹ δ and det S from the cofactors (no LAPACK call per step)
-    d2, det_s = quad_det3(S, y)
-    ok = det_s > 0.0
-    d2 = np.where(ok, d2, np.inf)
-    if logdet_P is None:
-        logdet_P = np.log(np.maximum(det3(pos_cov_m2), 1e-300))
-    if logdet_R is None:
-        logdet_R = np.log(np.maximum(det3(R_m2), 1e-300))
-    logdet_s = np.log(np.where(ok, det_s, 1.0))
-    # D = ⅛ δᵀ(S/2)⁻¹δ + ½ (ln det(S/2) − ½ ln det Pᵢ − ½ ln det Rⱼ)
-    bhat = 0.25 * d2 + 0.5 * (logdet_s - 3 * LN2 - 0.5 * logdet_P[ti] - 0.5 * logdet_R[oj])
-    return d2, bhat
+
+def _compact(idx: IntArray, size: int) -> tuple[IntArray, IntArray]:
+    """(sorted distinct values of ``idx`` < size, position of each entry among them)."""
+    mark = np.zeros(size, dtype=bool)
+    mark[idx] = True
+    return np.flatnonzero(mark), (np.cumsum(mark) - 1)[idx]
 
 
 def associate(
@@ -101,55 +130,57 @@ def associate(
 ) -> Association:
     """Gate, score and assign; arguments are (N, 3), (N, 3, 3), (M, 3), (M, 3, 3).
 
-    ``track_app`` (N, D) and ``obs_app`` (M, D) are unit-sum descriptors (NaN rows: none).
+    ``track_app`` (N, D) and ``obs_app`` (M, D) are unit-sum descriptors (NaN rows:
+    none; ``obs_app`` None: no observation has one).
     """
     n, m = len(pos_m), len(z_m)
-    empty = np.zeros(0, dtype=np.intp)
     if n == 0 or m == 0:
-        return Association(empty, empty, empty, empty, np.zeros(0))
-    # 1. pre-gate on the trace bound
-    tr_p = pos_cov_m2[:, 0, 0] + pos_cov_m2[:, 1, 1] + pos_cov_m2[:, 2, 2]
-    tr_r = R_m2[:, 0, 0] + R_m2[:, 1, 1] + R_m2[:, 2, 2]
-    diff = pos_m[:, None, :] - z_m[None, :, :]
-    dist2 = np.einsum("nmk,nmk->nm", diff, diff)
-    ti, oj = np.nonzero(dist2 <= gate_d2 * (tr_p[:, None] + tr_r[None, :]))
-    if not len(ti):
-        return Association(empty, empty, empty, empty, np.zeros(0))
+        return EMPTY
+    if n == 1 and m == 1:
+        return _associate_one(
+            pos_m, pos_cov_m2, z_m, R_m2, gate_d2, use_bhattacharyya,
+            track_app, obs_app, app_weight, app_gate,
+        )  # fmt: skip
+    if n * m <= ALL_PAIRS_MAX:
+        ti, oj = _all_pairs(n, m)
+    else:
+        # 1. pre-gate on the trace bound
+        tr_p = np.einsum("nii->n", pos_cov_m2)
+        tr_r = np.einsum("mii->m", R_m2)
+        diff = pos_m[:, None, :] - z_m[None, :, :]
+        dist2 = np.einsum("nmk,nmk->nm", diff, diff)
+        ti, oj = np.nonzero(dist2 <= gate_d2 * (tr_p[:, None] + tr_r[None, :]))
+        if not len(ti):
+            return EMPTY
     # 2. exact gate and 3. cost on the candidates
-    d2, bhat = pair_distances(pos_m, pos_cov_m2, z_m, R_m2, ti, oj)
+    d2, bhat = pair_distances_3d(pos_m, pos_cov_m2, z_m, R_m2, ti, oj, use_bhattacharyya)
     gate = d2 <= gate_d2
-    cost = bhat if use_bhattacharyya else d2
-    if (
-        track_app is not None
-        and obs_app is not None
-        and app_weight > 0.0
-        and not np.isnan(track_app[ti, 0]).all()
-        and not np.isnan(obs_app[oj, 0]).all()
-    ):
-        ta, ob = track_app[ti], obs_app[oj]
-        have = ~(np.isnan(ta[:, 0]) | np.isnan(ob[:, 0]))
-        # H² = 1 − Σ √(aᵢ bᵢ)
-        h2 = np.where(have, 1.0 - np.sum(np.sqrt(np.nan_to_num(ta * ob)), axis=1), 0.0)
+    cost = d2 if bhat is None else bhat
+    if track_app is not None and obs_app is not None and app_weight > 0.0:
+        # H² = 1 − Σ √(aᵢ bᵢ); NaN (either has none) becomes 0: no evidence either way
+        h2 = np.fmax(1.0 - np.sqrt(track_app[ti] * obs_app[oj]).sum(axis=1), 0.0)
         gate &= h2 <= app_gate
         cost = cost + app_weight * h2
-    ti, oj, d2, cost = ti[gate], oj[gate], d2[gate], cost[gate]
-    if not len(ti):
-        return Association(empty, empty, empty, empty, np.zeros(0))
+    if not gate.all():
+        ti, oj, d2, cost = ti[gate], oj[gate], d2[gate], cost[gate]
+        if not len(ti):
+            return EMPTY
     # 4. trivial components directly, the rest by linear_sum_assignment
-    cnt_t = np.bincount(ti, minlength=n)
-    cnt_o = np.bincount(oj, minlength=m)
-    alone = (cnt_t[ti] == 1) & (cnt_o[oj] == 1)
+    if len(ti) == 1:
+        return Association(ti, oj, ti, oj, d2)
+    alone = (np.bincount(ti, minlength=n)[ti] == 1) & (np.bincount(oj, minlength=m)[oj] == 1)
+    if alone.all():
+        return Association(ti, oj, ti, oj, d2)
     at, ao = ti[alone], oj[alone]
-    if not alone.all():
-        rest = ~alone
-        rows, r_inv = np.unique(ti[rest], return_inverse=True)
-        cols, c_inv = np.unique(oj[rest], return_inverse=True)
-        sub = np.full((len(rows), len(cols)), BIG_COST)
-        sub[r_inv, c_inv] = cost[rest]
-        r, c = linear_sum_assignment(sub)
-        ok = sub[r, c] < BIG_COST
-        at = np.concatenate([at, rows[r[ok]]])
-        ao = np.concatenate([ao, cols[c[ok]]])
+    rest = ~alone
+    rows, r_inv = _compact(ti[rest], n)
+    cols, c_inv = _compact(oj[rest], m)
+    sub = np.full((len(rows), len(cols)), BIG_COST)
+    sub[r_inv, c_inv] = cost[rest]
+    r, c = linear_sum_assignment(sub)
+    ok = sub[r, c] < BIG_COST
+    at = np.concatenate([at, rows[r[ok]]])
+    ao = np.concatenate([ao, cols[c[ok]]])
     return Association(at, ao, ti, oj, d2)
 
 

@@ -44,6 +44,9 @@ from chasecam.tracking.models import initial_cov, make_model
 from chasecam.tracking.subject import SubjectKeeper
 
 FloatArray = NDArray[np.float64]
+ONE = np.uint64(1)
+_DIAG3 = np.arange(3)
+_NO_ROWS = np.zeros(0, dtype=np.intp)
 
 
 @dataclass
@@ -154,6 +157,13 @@ class MultiTargetTracker:
         )
         self.merge_d2 = float(chi2.ppf(c.merge_prob, 3)) if c.merge_prob else 0.0
         self.window_mask = np.uint64((1 << c.confirm_window) - 1)
+        self.max_pos_var = c.max_pos_sigma_m**2
+        self.use_bhattacharyya = c.distance == "bhattacharyya"
+        self.have_app = False  # set per step: does any observation carry a descriptor
+        base = initial_cov(
+            self.model.dim, np.zeros((3, 3)), c.init_vel_sigma_m_s, c.init_vert_vel_sigma_m_s
+        )
+        self.birth_cov = base[None]
         self.subject = SubjectKeeper(c)
         self.last_report = StepReport(0.0)
         self.totals = StepReport(0.0)
@@ -211,29 +221,18 @@ class MultiTargetTracker:
             z,
             R,
             self.gate_d2,
-            c.distance == "bhattacharyya",
+            self.use_bhattacharyya,
             T.app,
-            app,
+            app if self.have_app else None,
             c.appearance_weight,
             c.appearance_gate,
         )
         rep.assigned = len(a.track_idx)
-        near_confirmed = np.zeros(len(z), dtype=bool)
-        if len(a.pair_t):
-            close = T.confirmed[a.pair_t] & (a.pair_d2 <= self.birth_d2)
-            near_confirmed[a.pair_o[close]] = True
+        free = self._unclaimed(a, len(z))  # before deletions renumber the rows
         # 4. update and coast
-        hit = np.zeros(len(T), dtype=bool)
-        hit[a.track_idx] = True
-        if len(a.track_idx):
-            ti, oi = a.track_idx, a.obs_idx
-            R_use = self._merged_blob_noise(a, hit, z, R)
-            T.x[ti], T.P[ti] = kalman_update_batch(T.x[ti], T.P[ti], z[oi], R_use[oi])
-            T.app[ti] = blend(T.app[ti], app[oi], c.appearance_rate)
-            T.det_box_px[ti] = box[oi]
-            T.last_update_s[ti] = t_s
+        hit = self._update(a, z, R, app, box, float(t_s))
         T.updated = hit
-        T.hist = ((T.hist << np.uint64(1)) | hit.astype(np.uint64)) & self.window_mask
+        T.hist = ((T.hist << ONE) | hit.astype(np.uint64)) & self.window_mask
         T.steps += 1
         # 5. confirm and delete
         T.confirmed |= np.bitwise_count(T.hist) >= c.confirm_hits
@@ -241,7 +240,7 @@ class MultiTargetTracker:
         # 6. merge duplicates of older tracks
         self._merge_tentative(rep)
         # 7. births
-        self._birth(z, R, app, box, a.obs_idx, near_confirmed, rep)
+        self._birth(z, R, app, box, free, rep)
         # 8. the subject
         rep.reidentified = self.subject.update(self)
         return self._finish(rep)
@@ -311,6 +310,7 @@ class MultiTargetTracker:
             m = 0
             z, R = z[:0], R[:0]
         app = descriptor_rows(descriptors, m, self.tracks.app_dim)
+        self.have_app = bool(m) and not np.isnan(app[:, 0]).all()
         box = (
             np.asarray(boxes_px, dtype=np.float64).reshape(-1, 4)
             if boxes_px is not None and len(boxes_px) == m
@@ -348,6 +348,30 @@ class MultiTargetTracker:
         )
         return z[keep], R[keep], app[keep], box[keep]
 
+    def _update(
+        self,
+        a: Association,
+        z: FloatArray,
+        R: FloatArray,
+        app: FloatArray,
+        box: FloatArray,
+        t_s: float,
+    ) -> NDArray[np.bool_]:
+        """Kalman-update the assigned tracks; returns which rows were updated (hit)."""
+        T = self.tracks
+        hit = np.zeros(len(T), dtype=bool)
+        ti, oi = a.track_idx, a.obs_idx
+        if not len(ti):
+            return hit
+        hit[ti] = True
+        R_use = self._merged_blob_noise(a, hit, z, R)
+        T.x[ti], T.P[ti] = kalman_update_batch(T.x[ti], T.P[ti], z[oi], R_use[oi])
+        if self.have_app:
+            T.app[ti] = blend(T.app[ti], app[oi], self.cfg.appearance_rate)
+        T.det_box_px[ti] = box[oi]
+        T.last_update_s[ti] = t_s
+        return hit
+
     def _merged_blob_noise(
         self, a: Association, hit: NDArray[np.bool_], z: FloatArray, R: FloatArray
     ) -> FloatArray:
@@ -379,21 +403,28 @@ class MultiTargetTracker:
         T, c = self.tracks, self.cfg
         if not len(T):
             return
-        max_coast = np.where(T.ids == self.subject.subject_id, c.subject_max_coast_s, c.max_coast_s)
-        pos_var = np.max(np.diagonal(T.P[:, :3, :3], axis1=1, axis2=2), axis=1)
-        doomed_tentative = ~T.confirmed & (T.steps >= c.confirm_window)
-        stale = (self.t_s - T.last_update_s) > max_coast
-        vague = pos_var > c.max_pos_sigma_m**2
-        broken = ~(np.all(np.isfinite(T.x), axis=1) & np.all(np.isfinite(T.P), axis=(1, 2)))
-        dead = doomed_tentative | stale | vague | broken
+        since = self.t_s - T.last_update_s
+        if self.subject.subject_id is None:
+            stale = since > c.max_coast_s
+        else:
+            limit = np.where(T.ids == self.subject.subject_id, c.subject_max_coast_s, c.max_coast_s)
+            stale = since > limit
+        # a NaN variance fails the ≤ test too, so this also catches a covariance gone bad
+        dead = stale | ~(T.P[:, _DIAG3, _DIAG3].max(axis=1) <= self.max_pos_var)
+        if not T.confirmed.all():
+            dead |= ~T.confirmed & (T.steps >= c.confirm_window)
+        if not (np.isfinite(T.x).all() and np.isfinite(T.P).all()):
+            broken = ~(np.all(np.isfinite(T.x), axis=1) & np.all(np.isfinite(T.P), axis=(1, 2)))
+            rep.notes.append(f"{int(broken.sum())} tracks went non-finite: deleted")
+            dead |= broken
         if dead.any():
             rep.deleted += int(dead.sum())
-            if broken.any():
-                rep.notes.append(f"{int(broken.sum())} tracks went non-finite: deleted")
             T.keep(~dead)
 
     def _merge_tentative(self, rep: StepReport) -> None:
         T = self.tracks
+        if self.merge_d2 <= 0.0 or T.confirmed.all():
+            return
         young = np.flatnonzero(~T.confirmed & T.updated & (T.steps > 1))
         old = np.flatnonzero(T.confirmed & T.updated)
         if not len(young) or not len(old) or self.merge_d2 <= 0.0:
@@ -412,20 +443,30 @@ class MultiTargetTracker:
         rep.merged += int(drop.sum())
         T.keep(~drop)
 
+    def _unclaimed(self, a: Association, m: int) -> NDArray[np.intp]:
+        """Observations nobody took, outside every confirmed track's exclusion region."""
+        if len(a.obs_idx) == m:
+            return _NO_ROWS
+        free = np.ones(m, dtype=bool)
+        free[a.obs_idx] = False
+        if len(a.pair_t):
+            close = self.tracks.confirmed[a.pair_t] & (a.pair_d2 <= self.birth_d2)
+            free[a.pair_o[close]] = False
+        return np.flatnonzero(free)
+
     def _birth(
         self,
         z: FloatArray,
         R: FloatArray,
         app: FloatArray,
         box: FloatArray,
-        assigned_obs: NDArray[np.intp],
-        near_confirmed: NDArray[np.bool_],
+        idx: NDArray[np.intp],
         rep: StepReport,
     ) -> None:
+        """Tentative tracks from the unclaimed observations ``idx``, up to ``max_tracks``."""
         T, c = self.tracks, self.cfg
-        free = ~near_confirmed
-        free[assigned_obs] = False
-        idx = np.flatnonzero(free)
+        if not len(idx):
+            return
         room = max(0, c.max_tracks - len(T))
         if len(idx) > room:
             rep.notes.append(
@@ -435,11 +476,10 @@ class MultiTargetTracker:
         if not len(idx):
             return
         k = len(idx)
+        P = np.repeat(self.birth_cov, k, axis=0)
+        P[:, :3, :3] = R[idx]
         x = np.zeros((k, T.dim))
         x[:, :3] = z[idx]
-        base = initial_cov(T.dim, np.zeros((3, 3)), c.init_vel_sigma_m_s, c.init_vert_vel_sigma_m_s)
-        P = np.broadcast_to(base, (k, T.dim, T.dim)).copy()
-        P[:, :3, :3] = R[idx]
         ids = np.arange(self.next_id, self.next_id + k, dtype=np.int64)
         self.next_id += k
         T.append(x, P, ids, self.t_s or 0.0, app[idx], box[idx])

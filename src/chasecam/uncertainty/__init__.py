@@ -30,6 +30,7 @@ from chasecam.uncertainty.distance import (
     mahalanobis_sq_matrix_info,
     nees,
     nees_interval,
+    pair_distances_3d,
     stack_moments,
 )
 from chasecam.uncertainty.frames import (
@@ -80,6 +81,7 @@ __all__ = [
     "ned_to_geodetic",
     "nees",
     "nees_interval",
+    "pair_distances_3d",
     "quat_to_R",
     "rot_x",
     "rot_y",

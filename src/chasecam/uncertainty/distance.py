@@ -13,6 +13,12 @@ Definitions, for pair (i, j) with δ = μᵢ − μⱼ:
   d²ᵢⱼ = δᵀ (Σᵢ + Σⱼ)⁻¹ δ   (the innovation distance used for gating)
 - Bhattacharyya distance, with S = (Σᵢ + Σⱼ)/2:
   Dᵢⱼ = ⅛ δᵀ S⁻¹ δ + ½ ln( det S / √(det Σᵢ det Σⱼ) )
+
+For k = 3 (positions) the dense functions use the closed-form 3 × 3 kernels of
+:mod:`chasecam.uncertainty.sym3`, and :func:`pair_distances_3d` gives both distances on
+a *list* of pairs (a tracker's gated candidates) from one set of cofactors, without
+re-validating inputs its caller has checked: the one implementation of these formulas
+that the tracker's association uses too.
 """
 
 from __future__ import annotations
@@ -20,11 +26,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 from scipy.stats import chi2
 
 from chasecam.uncertainty._linalg import RTOL_SYMMETRY, FloatArray
 from chasecam.uncertainty.gaussian import InfoGaussian
+from chasecam.uncertainty.sym3 import cofactors6, pd_pivots_ok, quad_from_cofactors
+
+LN2 = float(np.log(2.0))
 
 
 def mahalanobis_sq_matrix(
@@ -38,6 +47,8 @@ def mahalanobis_sq_matrix(
     means_b : (M, k) means;  covs_b : (M, k, k) positive-definite covariances.
     """
     ma, ca, mb, cb = _check_sets(means_a, covs_a, means_b, covs_b)
+    if ma.shape[1] == 3:
+        return _dense_3d(ma, ca, mb, cb)[0]
     quad, _ = _chol_quad_logdet(_pair_sum(ca, cb), _pair_diff(ma, mb), need_logdet=False)
     return quad
 
@@ -50,6 +61,8 @@ def bhattacharyya_matrix(
     k = ma.shape[1]
     logdet_a = _logdet_stack(ca, "covs_a")
     logdet_b = _logdet_stack(cb, "covs_b")
+    if k == 3:
+        return _dense_3d(ma, ca, mb, cb)[1]
     # factorise T = Σᵢ + Σⱼ = 2S:  δᵀS⁻¹δ = 2 δᵀT⁻¹δ,  ln det S = ln det T − k ln 2
     quad_t, logdet_t = _chol_quad_logdet(_pair_sum(ca, cb), _pair_diff(ma, mb))
     assert logdet_t is not None  # requested above
@@ -61,6 +74,62 @@ def bhattacharyya_matrix(
     quad_t -= (0.25 * logdet_a + 0.5 * k * np.log(2.0))[:, None]
     quad_t -= (0.25 * logdet_b)[None, :]
     return quad_t
+
+
+def pair_distances_3d(
+    means_a: FloatArray,
+    covs_a: FloatArray,
+    means_b: FloatArray,
+    covs_b: FloatArray,
+    ia: NDArray[np.intp],
+    jb: NDArray[np.intp],
+    bhattacharyya: bool = True,
+) -> tuple[FloatArray, FloatArray | None]:
+    """(d², Bhattacharyya D or None) for the pairs (ia[k], jb[k]) of 3-D Gaussians.
+
+    ``means_a`` (N, 3), ``covs_a`` (N, 3, 3), ``means_b`` (M, 3), ``covs_b`` (M, 3, 3),
+    already checked by the caller (finite, symmetric, positive definite): nothing is
+    validated here. All determinants (pair sums, and for D each set's own) come from one
+    call of the cofactor kernel. A pair whose summed covariance is not positive definite
+    gets d² = D = inf.
+    """
+    k = len(ia)
+    T = covs_a[ia] + covs_b[jb]
+    y = means_b[jb] - means_a[ia]
+    if bhattacharyya:
+        cof, det = cofactors6(np.concatenate([T, covs_a, covs_b]))
+        cof, det_t = cof[:k], det[:k]
+    else:
+        cof, det_t = cofactors6(T)
+    # d² = δᵀ T⁻¹ δ from the cofactors (no LAPACK call)
+    d2 = quad_from_cofactors(cof, det_t, y)
+    bad = det_t <= 0.0
+    if bad.any():
+        d2[bad] = np.inf
+        det_t = np.where(bad, 1.0, det_t)
+    if not bhattacharyya:
+        return d2, None
+    # D = ¼ δᵀT⁻¹δ + ½ ln det T − ¼ ln det Σᵢ − ¼ ln det Σⱼ − (3/2) ln 2
+    n = len(covs_a)
+    det_ab = np.maximum(det[k:], 1e-300)
+    root = np.sqrt(det_ab[ia] * det_ab[n + jb])
+    return d2, 0.25 * d2 + 0.5 * np.log(det_t / root) - 1.5 * LN2
+
+
+def _dense_3d(
+    ma: FloatArray, ca: FloatArray, mb: FloatArray, cb: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """(d², D) matrices (N, M) of checked 3-D sets; raises if a pair sum is singular."""
+    n, m = len(ma), len(mb)
+    ia, jb = np.divmod(np.arange(n * m), max(m, 1))
+    if n * m:
+        T = ca[ia] + cb[jb]
+        cof, det_t = cofactors6(T)
+        if not pd_pivots_ok(T, cof, det_t).all():
+            raise ValueError("a pair covariance is singular or not positive definite")
+    d2, bhat = pair_distances_3d(ma, ca, mb, cb, ia, jb)
+    assert bhat is not None
+    return d2.reshape(n, m), bhat.reshape(n, m)
 
 
 def bhattacharyya(a: InfoGaussian, b: InfoGaussian) -> float:
