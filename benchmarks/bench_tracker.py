@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_tracker.py            # 1, 10, 100 targets
     .venv/bin/python benchmarks/bench_tracker.py --quick    # shorter sequences
+    .venv/bin/python benchmarks/bench_tracker.py --stages   # where a step's time goes
 
 Both trackers, in one process, get identical observation sequences written by
 :mod:`chasecam.bench.recorder` and read back from the file:
@@ -160,6 +161,62 @@ def case(name: str, steps: list[RecordedStep], rate_hz: float) -> None:
           f"{rmse_o:.3f} / {rmse_s:.3f} | {ospa_o:.3f} / {ospa_s:.3f} |", flush=True)
 
 
+def stages(n_targets: int, n_steps: int = 300) -> None:
+    """Print the CPU time per step of each stage of ``step_arrays`` (and a cProfile top)."""
+    import collections
+    import cProfile
+    import pstats
+
+    import chasecam.tracking.tracker as tm
+
+    rng = np.random.default_rng(7)
+    steps = synthetic_recording(n_targets, n_steps, rng, p_detect=0.95 if n_targets == 10 else 1.0,
+                                clutter_per_step=2 if n_targets == 10 else 0)
+    acc: collections.Counter[str] = collections.Counter()
+
+    def timed(name, f):  # type: ignore[no-untyped-def]
+        def g(*a, **k):  # type: ignore[no-untyped-def]
+            t0 = time.process_time()
+            try:
+                return f(*a, **k)
+            finally:
+                acc[name] += time.process_time() - t0
+        return g
+
+    saved = {n: getattr(tm, n) for n in ("associate", "kalman_update_batch")}
+    methods = ("_clean_input", "_cap", "_unclaimed", "_update", "_delete", "_merge_tentative",
+               "_birth", "_finish")
+    saved_m = {n: getattr(tm.MultiTargetTracker, n) for n in methods}
+    try:
+        for n, f in saved.items():
+            setattr(tm, n, timed(n, f))
+        for n, f in saved_m.items():
+            setattr(tm.MultiTargetTracker, n, timed(n, f))
+        trk = MultiTargetTracker(TrackerConfig(accel_sigma_m_s2=SIGMA_A))
+        object.__setattr__(trk.model, "predict", timed("predict", trk.model.predict))
+        trk.subject.update = timed("subject", trk.subject.update)  # type: ignore[method-assign]
+        t0 = time.process_time()
+        for s in steps:
+            trk.step_arrays(s.stamp_s, s.z_m, s.R_m2, s.desc, s.box_px)
+        total = time.process_time() - t0
+    finally:
+        for n, f in saved.items():
+            setattr(tm, n, f)
+        for n, f in saved_m.items():
+            setattr(tm.MultiTargetTracker, n, f)
+    per = {k: v / len(steps) * 1e6 for k, v in acc.most_common()}
+    print(f"{n_targets} targets: {total / len(steps) * 1e6:.0f} µs CPU per step (timers "
+          "included; _update includes kalman_update_batch): "
+          + ", ".join(f"{k} {v:.0f}" for k, v in per.items()))
+    trk = MultiTargetTracker(TrackerConfig(accel_sigma_m_s2=SIGMA_A))
+    prof = cProfile.Profile()
+    prof.enable()
+    for s in steps:
+        trk.step_arrays(s.stamp_s, s.z_m, s.R_m2, s.desc, s.box_px)
+    prof.disable()
+    pstats.Stats(prof).sort_stats("tottime").print_stats(12)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter sequences")
@@ -167,7 +224,13 @@ def main() -> int:
     ap.add_argument("--steps10", type=int, default=200, help="steps of the 10-target case")
     ap.add_argument("--steps100", type=int, default=40, help="steps of the 100-target case "
                     "(Stone Soup needs seconds per step there)")
+    ap.add_argument("--stages", action="store_true",
+                    help="per-stage CPU time and cProfile of the step at 1, 10, 100 targets")
     args = ap.parse_args()
+    if args.stages:
+        for n in (1, 10, 100):
+            stages(n, 100 if n == 100 else 300)
+        return 0
     n10 = 60 if args.quick else args.steps10
     n100 = 20 if args.quick else args.steps100
     rng = np.random.default_rng(7)

@@ -47,6 +47,8 @@ class Association:
         Assigned pairs (row of the track table, index of the observation).
     pair_t, pair_o, pair_d2 : (G,)
         Every gated pair and its innovation Mahalanobis d² (for birth exclusion).
+    one_to_one : bool
+        The only track took the only observation (lets the update skip indexing).
     """
 
     track_idx: IntArray
@@ -54,6 +56,7 @@ class Association:
     pair_t: IntArray
     pair_o: IntArray
     pair_d2: FloatArray
+    one_to_one: bool = False
 
 
 _EMPTY_I = np.zeros(0, dtype=np.intp)
@@ -105,8 +108,7 @@ def _associate_one(
         h2 = float(np.fmax(1.0 - np.sqrt(track_app[0] * obs_app[0]).sum(), 0.0))
         if not h2 <= app_gate:
             return EMPTY
-    d2_arr = np.array([d2])
-    return Association(_ONE, _ONE, _ONE, _ONE, d2_arr)
+    return Association(_ONE, _ONE, _ONE, _ONE, np.array([d2]), one_to_one=True)
 
 
 def _compact(idx: IntArray, size: int) -> tuple[IntArray, IntArray]:

@@ -28,6 +28,7 @@ Every step leaves a :class:`StepReport` saying what was dropped and why.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -359,6 +360,13 @@ class MultiTargetTracker:
     ) -> NDArray[np.bool_]:
         """Kalman-update the assigned tracks; returns which rows were updated (hit)."""
         T = self.tracks
+        if a.one_to_one:  # one track, one observation: no indexing, no other track to merge
+            T.x, T.P = kalman_update_batch(T.x, T.P, z, R)
+            if self.have_app:
+                T.app = blend(T.app, app, self.cfg.appearance_rate)
+            T.det_box_px[:] = box
+            T.last_update_s[:] = t_s
+            return np.ones(1, dtype=bool)
         hit = np.zeros(len(T), dtype=bool)
         ti, oi = a.track_idx, a.obs_idx
         if not len(ti):
@@ -413,10 +421,11 @@ class MultiTargetTracker:
         dead = stale | ~(T.P[:, _DIAG3, _DIAG3].max(axis=1) <= self.max_pos_var)
         if not T.confirmed.all():
             dead |= ~T.confirmed & (T.steps >= c.confirm_window)
-        if not (np.isfinite(T.x).all() and np.isfinite(T.P).all()):
+        if not math.isfinite(float(T.x.sum()) + float(T.P.sum())):  # rare: look closer
             broken = ~(np.all(np.isfinite(T.x), axis=1) & np.all(np.isfinite(T.P), axis=(1, 2)))
-            rep.notes.append(f"{int(broken.sum())} tracks went non-finite: deleted")
-            dead |= broken
+            if broken.any():
+                rep.notes.append(f"{int(broken.sum())} tracks went non-finite: deleted")
+                dead |= broken
         if dead.any():
             rep.deleted += int(dead.sum())
             T.keep(~dead)
@@ -488,7 +497,21 @@ class MultiTargetTracker:
 
 def _all_proper(z: FloatArray, R: FloatArray) -> bool:
     """Fast path: every position finite, every covariance exactly symmetric and PD."""
-    if not (np.isfinite(z).all() and np.isfinite(R).all() and (R == R.swapaxes(1, 2)).all()):
+    if not math.isfinite(float(z.sum()) + float(R.sum())):  # any NaN/inf (or overflow)
+        return False
+    if len(R) == 1:  # the usual frame: Sylvester's criterion on Python floats, as pd_mask
+        (a, d, e), (d_, b, f), (e_, f_, c) = R[0].tolist()
+        scale = abs(a + b + c) + 1e-300
+        m3 = a * (b * c - f * f) - d * (d * c - f * e) + e * (d * f - b * e)
+        return (
+            d == d_
+            and e == e_
+            and f == f_
+            and a > 1e-12 * scale
+            and a * b - d * d > 1e-12 * scale**2
+            and m3 > 1e-12 * scale**3
+        )
+    if not (R == R.swapaxes(1, 2)).all():
         return False
     try:
         np.linalg.cholesky(R)
