@@ -27,8 +27,12 @@ def test_pair_distances_equal_a_per_pair_linear_algebra_reference_to_1e9():
         half = S / 2
         ref_bh.append(
             dlt @ np.linalg.solve(half, dlt) / 8
-            + 0.5 * (np.linalg.slogdet(half)[1]
-                     - 0.5 * np.linalg.slogdet(P[i])[1] - 0.5 * np.linalg.slogdet(R[j])[1])
+            + 0.5
+            * (
+                np.linalg.slogdet(half)[1]
+                - 0.5 * np.linalg.slogdet(P[i])[1]
+                - 0.5 * np.linalg.slogdet(R[j])[1]
+            )
         )
     np.testing.assert_allclose(d2, ref_d2, rtol=1e-9)
     np.testing.assert_allclose(bh, ref_bh, rtol=1e-9, atol=1e-12)

@@ -1,5 +1,7 @@
 """The recorder's export format and the motmetrics evaluation, on known answers."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -30,6 +32,19 @@ def test_a_recording_survives_the_round_trip_through_its_file(tmp_path):
         np.testing.assert_array_equal(a.R_m2, b.R_m2)
         np.testing.assert_array_equal(a.truth_ids, b.truth_ids)
         np.testing.assert_array_equal(a.truth_pos_m, b.truth_pos_m)
+        assert b.truth_vis_frac is None  # not recorded: read back as absent
+        np.testing.assert_array_equal(b.visible_fraction(), a.truth_visible.astype(float))
+
+
+def test_recorded_visible_fractions_survive_the_round_trip(tmp_path):
+    steps = synthetic_recording(2, 5, np.random.default_rng(0))
+    steps = [
+        dataclasses.replace(s, truth_vis_frac=np.array([0.25 * i % 1, 0.5]))
+        for i, s in enumerate(steps)
+    ]
+    save(steps, tmp_path / "r.npz")
+    for a, b in zip(steps, load(tmp_path / "r.npz"), strict=True):
+        np.testing.assert_array_equal(a.truth_vis_frac, b.truth_vis_frac)
 
 
 def test_loading_a_file_that_is_not_a_recording_names_what_is_missing(tmp_path):

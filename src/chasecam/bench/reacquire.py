@@ -123,6 +123,7 @@ def reacquisitions(
             if updated and hyps[i].subject_id == id_before:
                 got, delay = True, float(t[i] - back)
                 break
-        res.occlusions.append(Occlusion(float(t[a]), float(back), int(id_before), got, delay,
-                                        id_after))
+        res.occlusions.append(
+            Occlusion(float(t[a]), float(back), int(id_before), got, delay, id_after)
+        )
     return res
