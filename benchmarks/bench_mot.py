@@ -20,6 +20,7 @@ import dataclasses
 import json
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -27,6 +28,7 @@ from chasecam.app.run_sim import run
 from chasecam.app.scenario import Scenario, load_scenario
 from chasecam.bench.mot import RunCapture, crossing_lookalikes
 from chasecam.bench.reacquire import reacquisitions
+from chasecam.bench.recorder import save
 
 SHIRT_UP_M = 0.155 * 1.75  # shirt centre above the body centre (what the detector sees)
 
@@ -42,8 +44,10 @@ def build(name: str, seed: int) -> Scenario:
     return load_scenario(name)
 
 
-def one(name: str, seed: int, duration_s: float | None) -> dict[str, float]:
-    """Run and score one (scenario, seed)."""
+def one(
+    name: str, seed: int, duration_s: float | None, save_dir: str | None = None
+) -> dict[str, float]:
+    """Run and score one (scenario, seed); with ``save_dir``, export its observations."""
     sc = build(name, seed)
     box: dict[str, RunCapture] = {}
 
@@ -59,6 +63,9 @@ def one(name: str, seed: int, duration_s: float | None) -> dict[str, float]:
     cap = box["cap"]
     n = min(len(cap.hyps), len(cap.recorder.steps))
     occ = reacquisitions(cap.recorder.steps[:n], cap.hyps[:n], start_s=sc.scoring.warmup_s)
+    if save_dir:
+        Path(save_dir).mkdir(parents=True, exist_ok=True)
+        save(cap.recorder.steps[:n], Path(save_dir) / f"{name}_{seed}.npz")
     steps = np.array(companion.pipeline_ms)
     out = dict(dataclasses.asdict(res), scenario=name, seed=seed,
                occlusions=occ.n, reacquired=occ.reacquired, occ_censored=occ.censored,
@@ -117,6 +124,8 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=None,
                     help="simulated s per run (default: the scenario's)")
     ap.add_argument("--json", help="write every run's numbers here")
+    ap.add_argument("--save-dir", help="export each run's observations and truth here "
+                    "(bench/recorder.py .npz; never commit those of SDD runs)")
     ap.add_argument("--summarise", nargs="+", metavar="JSON",
                     help="print the table of earlier runs' JSON files and exit")
     args = ap.parse_args()
@@ -130,7 +139,7 @@ def main() -> int:
             print(f"{name}: skipped (no SDD data; see scenarios/{name}.yaml)")
             continue
         for seed in range(args.first_seed, args.first_seed + args.seeds):
-            r = one(name, seed, args.duration)
+            r = one(name, seed, args.duration, args.save_dir)
             rows.append(r)
             print(f"{name} seed {seed}: MOTA {r['mota']:.3f} IDF1 {r['idf1']:.3f} "
                   f"IDsw {r['id_switches']} subject IDsw {r['subject_id_switches']} "

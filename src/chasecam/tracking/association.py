@@ -23,6 +23,7 @@ candidate pairs without re-validating what the tracker has already checked.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -77,38 +78,27 @@ def _all_pairs(n: int, m: int) -> tuple[IntArray, IntArray]:
 _ONE = np.zeros(1, dtype=np.intp)
 
 
-def _associate_one(
-    pos_m: FloatArray,
-    pos_cov_m2: FloatArray,
-    z_m: FloatArray,
-    R_m2: FloatArray,
-    gate_d2: float,
-    use_bhattacharyya: bool,
-    track_app: FloatArray | None,
-    obs_app: FloatArray | None,
-    app_weight: float,
-    app_gate: float,
-) -> Association:
-    """One track and one observation (the chase-cam's usual frame): the same formulas as
-    :func:`chasecam.uncertainty.pair_distances_3d` on Python floats, without the
-    per-call cost of a dozen numpy operations on one-element arrays."""
+def _d2_one(pos_m: FloatArray, pos_cov_m2: FloatArray, z_m: FloatArray, R_m2: FloatArray) -> float:
+    """d² of one track and one observation (the chase-cam's usual frame): the formula of
+    :func:`chasecam.uncertainty.pair_distances_3d` on Python floats, without the per-call
+    cost of a dozen numpy operations on one-element arrays; inf if not positive definite."""
     (a, d, e), (_, b, f), (_, _, c) = (pos_cov_m2[0] + R_m2[0]).tolist()
     y0, y1, y2 = (z_m[0] - pos_m[0]).tolist()
     A, B, C = b * c - f * f, e * f - d * c, d * f - b * e
     D, E, F = a * c - e * e, d * e - a * f, a * b - d * d
     det = a * A + d * B + e * C
     if not det > 0.0:
-        return EMPTY
-    d2 = (
-        A * y0 * y0 + D * y1 * y1 + F * y2 * y2 + 2.0 * (B * y0 * y1 + C * y0 * y2 + E * y1 * y2)
-    ) / det
-    if not d2 <= gate_d2:
-        return EMPTY
-    if track_app is not None and obs_app is not None and app_weight > 0.0:
-        h2 = float(np.fmax(1.0 - np.sqrt(track_app[0] * obs_app[0]).sum(), 0.0))
-        if not h2 <= app_gate:
-            return EMPTY
-    return Association(_ONE, _ONE, _ONE, _ONE, np.array([d2]), one_to_one=True)
+        return math.inf
+    quad = A * y0 * y0 + D * y1 * y1 + F * y2 * y2 + 2.0 * (B * y0 * y1 + C * y0 * y2 + E * y1 * y2)
+    return quad / det
+
+
+def _hellinger_sq(
+    track_app: FloatArray | None, obs_app: FloatArray | None, ti: IntArray, oj: IntArray
+) -> FloatArray:
+    """H² = 1 − Σ √(aᵢ bᵢ) of the pairs; NaN (either has no descriptor) becomes 0."""
+    assert track_app is not None and obs_app is not None
+    return np.fmax(1.0 - np.sqrt(track_app[ti] * obs_app[oj]).sum(axis=1), 0.0)
 
 
 def _compact(idx: IntArray, size: int) -> tuple[IntArray, IntArray]:
@@ -138,11 +128,14 @@ def associate(
     n, m = len(pos_m), len(z_m)
     if n == 0 or m == 0:
         return EMPTY
-    if n == 1 and m == 1:
-        return _associate_one(
-            pos_m, pos_cov_m2, z_m, R_m2, gate_d2, use_bhattacharyya,
-            track_app, obs_app, app_weight, app_gate,
-        )  # fmt: skip
+    with_app = track_app is not None and obs_app is not None and app_weight > 0.0
+    if n == 1 and m == 1:  # one pair: its gate decides, no cost needed
+        d2_one = _d2_one(pos_m, pos_cov_m2, z_m, R_m2)
+        if not d2_one <= gate_d2:
+            return EMPTY
+        if with_app and not _hellinger_sq(track_app, obs_app, _ONE, _ONE)[0] <= app_gate:
+            return EMPTY
+        return Association(_ONE, _ONE, _ONE, _ONE, np.array([d2_one]), one_to_one=True)
     if n * m <= ALL_PAIRS_MAX:
         ti, oj = _all_pairs(n, m)
     else:
@@ -158,9 +151,8 @@ def associate(
     d2, bhat = pair_distances_3d(pos_m, pos_cov_m2, z_m, R_m2, ti, oj, use_bhattacharyya)
     gate = d2 <= gate_d2
     cost = d2 if bhat is None else bhat
-    if track_app is not None and obs_app is not None and app_weight > 0.0:
-        # H² = 1 − Σ √(aᵢ bᵢ); NaN (either has none) becomes 0: no evidence either way
-        h2 = np.fmax(1.0 - np.sqrt(track_app[ti] * obs_app[oj]).sum(axis=1), 0.0)
+    if with_app:
+        h2 = _hellinger_sq(track_app, obs_app, ti, oj)
         gate &= h2 <= app_gate
         cost = cost + app_weight * h2
     if not gate.all():
