@@ -30,6 +30,8 @@ from chasecam.bench.mot import RunCapture, crossing_lookalikes
 from chasecam.bench.reacquire import reacquisitions
 from chasecam.bench.recorder import save
 
+ORDER = {n: i for i, n in enumerate(
+    ("walk", "run", "crowd", "trees", "bike", "sdd-roundabout", "sdd-gates", "crowd5"))}
 SHIRT_UP_M = 0.155 * 1.75  # shirt centre above the body centre (what the detector sees)
 
 
@@ -81,18 +83,20 @@ def one(
 def summary(rows: list[dict[str, float]]) -> None:
     """Print the per-scenario table (markdown)."""
     print("\n| scenario | seeds | MOTA mean (min) | IDF1 mean | ID switches (total) | "
-          "subject ID switches = 0 | subject flag correct % | subject NEES mean | "
+          "subject ID switches (total) | seeds with 0 subject ID switches | "
+          "subject flag correct % | subject NEES mean | "
           "subject vel RMSE m/s | in_frame % min | detection recall | "
           "MOTA incl. long coasting | occlusions re-acquired |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in dict.fromkeys(r["scenario"] for r in rows):
         rs = [r for r in rows if r["scenario"] == name]
         mota = np.array([r["mota"] for r in rs])
         zero = sum(1 for r in rs if r["subject_id_switches"] == 0 and
                    r["subject_distinct_ids"] <= 1)
+        sw = sum(int(r["subject_id_switches"]) for r in rs)
         print(f"| {name} | {len(rs)} | {mota.mean():.3f} ({mota.min():.3f}) | "
               f"{np.mean([r['idf1'] for r in rs]):.3f} | "
-              f"{sum(int(r['id_switches']) for r in rs)} | {zero}/{len(rs)} | "
+              f"{sum(int(r['id_switches']) for r in rs)} | {sw} | {zero}/{len(rs)} | "
               f"{np.mean([r['subject_flag_correct_pct'] for r in rs]):.1f} | "
               f"{np.nanmean([r['subject_nees_mean'] for r in rs]):.2f} | "
               f"{np.nanmean([r['subject_vel_rmse_m_s'] for r in rs]):.3f} | "
@@ -130,8 +134,12 @@ def main() -> int:
                     help="print the table of earlier runs' JSON files and exit")
     args = ap.parse_args()
     if args.summarise:
-        rows = [r for p in args.summarise for r in json.load(open(p))]
-        summary(rows)
+        seen: dict[tuple[str, int], dict[str, float]] = {}
+        for p in args.summarise:  # a (scenario, seed) run twice counts once
+            for r in json.load(open(p)):
+                seen.setdefault((str(r["scenario"]), int(r["seed"])), r)
+        summary(sorted(seen.values(), key=lambda r: (ORDER.get(str(r["scenario"]), 99),
+                                                     int(r["seed"]))))
         return 0
     rows = []
     for name in args.scenarios:
