@@ -23,7 +23,7 @@ from scipy.stats import chi2
 
 from chasecam.tracking.appearance import hellinger_sq_matrix
 from chasecam.tracking.config import TrackerConfig
-from chasecam.tracking.fuse import ci_fuse
+from chasecam.tracking.fuse import ci_fuse_consider
 
 if TYPE_CHECKING:
     from chasecam.tracking.tracker import MultiTargetTracker
@@ -102,7 +102,7 @@ class SubjectKeeper:
             return 0
         score = d2 + self.cfg.appearance_weight * h2
         j = int(cand[np.flatnonzero(ok)[np.argmin(score[ok])]])
-        T.x[s], T.P[s] = ci_fuse(T.x[s], T.P[s], T.x[j], T.P[j])
+        T.x[s], T.P[s], T.C[s] = ci_fuse_consider(T.x[s], T.P[s], T.C[s], T.x[j], T.P[j], T.C[j])
         for name in ("hist", "steps", "confirmed", "updated", "last_update_s", "app", "det_box_px"):
             getattr(T, name)[s] = getattr(T, name)[j]
         keep = np.ones(len(T), dtype=bool)
