@@ -15,4 +15,6 @@ vehicle:
   params: {WPNAV_SPEED: 900, WPNAV_ACCEL: 500}   # ≥ 1.25 × 6 m/s
 chase: {altitude_m: 12, elevation_deg: 35, lead_s: 0.6}
 envelope: {fence_radius_m: 300, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 100}
+# The companion has a terrain map of the hills (surveyed from the world into a .npz file).
+companion: {terrain_file: world, terrain_sigma_m: 0.3, terrain_spacing_m: 5}
 scoring: {warmup_s: 20}
