@@ -59,7 +59,10 @@ def test_guided_arm_takeoff_and_a_position_setpoint_fly_the_vehicle_there():
     assert rig.command("arm").accepted
     assert rig.command("takeoff", 10.0).accepted
     rig.run(8.0)
-    assert abs(-rig.vehicle.body.state.pos_ned_m[2] - 10.0) < 0.5
+    # ArduPilot flies its estimate to the target; the truth differs by the GPS error
+    # (SIM_GPS1_NOISE 0.3 m, vertical 1.5x that)
+    assert abs(-rig.vehicle.sensors.est_pos_ned_m[2] - 10.0) < 0.5
+    assert abs(-rig.vehicle.body.state.pos_ned_m[2] - 10.0) < 0.5 + 3 * 0.45
     target = np.array([20.0, -10.0, -15.0])
     for _ in range(150):  # 15 s of setpoints at 10 Hz
         rig.bus.publish(T.SETPOINT, Setpoint(rig.clock.now_s(), target, math.radians(90)))
