@@ -2,20 +2,21 @@
 
 Per frame, in the ideal *virtual* camera (see :mod:`.lens`):
 
-1. Ground: a plane (flat, ski slope) by one homography of the tileable texture
-   (``cv2.warpPerspective`` with wrap-around borders, at half resolution); a height map
-   (hills) by marching rays on a coarse grid to the terrain and remapping the texture.
-2. Sky: the region whose rays miss the ground plane, a clipped polygon.
-3. Actors (boxes, back faces culled, Lambert-like shading, an optional fiducial on the
-   back) and trees (trunk box, round canopy), far to near; each is drawn at once into a
-   label image (actor k → k+1, occluders 255) for the visible fractions.
-4. The lens: one remap to the real, distorted image; then exposure gain, motion blur and
-   sensor noise (from a bank of pre-drawn noise images chosen by the passed RNG, so one
-   seed gives byte-identical frames).
+1. Ground and sky (:mod:`.ground`): the plane by homographies of the pre-tiled texture,
+   the height map by ray-marched maps, mip level by depth band, at half resolution.
+2. Actors (boxes, back faces culled, Lambert-like shading, an optional fiducial on the
+   back) and trees (trunk box, round canopy): every box of every actor and tree in view
+   projected, culled and shaded in one vectorised pass, then drawn far to near by a tight
+   loop of ``cv2.fillConvexPoly`` calls; each is drawn at once into a label image
+   (actor k → k+1, occluders 255) for the visible fractions.
+3. The lens: one fixed-point remap to the real, distorted image; then exposure gain,
+   motion blur and sensor noise (from a bank of pre-drawn noise images chosen by the
+   passed RNG, so one seed gives byte-identical frames).
 
-Truth: the true centre projected with the real lens (``PinholeCamera.project``, which is
-OpenCV's model), the box of all body corners projected and clipped to the image, and the
-visible fraction = label pixels seen / the actor's whole silhouette drawn alone.
+Truth (:mod:`.truth`): the true centre projected with the real lens
+(``PinholeCamera.project``, which is OpenCV's model), the box of all body corners
+projected and clipped to the image, and the visible fraction = label pixels seen / the
+actor's whole silhouette drawn alone.
 """
 
 from __future__ import annotations
@@ -29,16 +30,19 @@ from numpy.typing import NDArray
 from chasecam.geometry import PinholeCamera
 from chasecam.msgs.truth import PixelTruth
 from chasecam.sim.config import CameraConfig, WorldConfig
+from chasecam.sim.render.effects import Effects
+from chasecam.sim.render.ground import SKY_BGR, Ground
 from chasecam.sim.render.lens import Lens
-from chasecam.sim.render.textures import TEXTURE_M_PER_PX, ground_texture
+from chasecam.sim.render.textures import ground_texture
+from chasecam.sim.render.truth import silhouette_area, truths
 from chasecam.sim.world import Actor, Terrain, Tree
 
-GROUND_SCALE = 2  # the planar ground is warped at 1/GROUND_SCALE resolution, then upsampled
-HILL_GRID_PX = 24  # rays marched to the height map every this many pixels
+__all__ = ["SKY_BGR", "Renderer"]
+
 NEAR_M = 0.05
-SKY_BGR = (235, 205, 170)
 TRUNK_BGR = (40, 60, 90)
 CANOPY_BGR = (40, 110, 45)
+HIGHLIGHT_BGR = (60, 150, 70)
 OCCLUDER_LABEL = 255
 # Faces of a box by corner index (corners: 0–3 bottom, 4–7 top; see bodies.box_corners).
 _FACES = np.array(
@@ -48,38 +52,53 @@ _BACK = 5
 _LIGHT = np.array([0.4, 0.3, -0.866])
 
 
-def _clip_halfplane(poly: list[tuple[float, float]], a: float, b: float, c: float) -> list:
-    """Sutherland–Hodgman: keep the part of ``poly`` where a·u + b·v + c ≤ 0."""
-    out: list[tuple[float, float]] = []
-    n = len(poly)
-    for i in range(n):
-        p, q = poly[i], poly[(i + 1) % n]
-        fp, fq = a * p[0] + b * p[1] + c, a * q[0] + b * q[1] + c
-        if fp <= 0:
-            out.append(p)
-        if (fp <= 0) != (fq <= 0):
-            t = fp / (fp - fq)
-            out.append((p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])))
+def _box_normals(heading_rad: float | NDArray[np.float64]) -> NDArray[np.float64]:
+    """Outward normals (NED) of the six faces of boxes turned by ``heading_rad``.
+
+    Shape (6, 3) for a number, (N, 6, 3) for N headings.
+    """
+    h = np.asarray(heading_rad, dtype=float)
+    ch, sh = np.cos(h), np.sin(h)
+    z, o = np.zeros_like(h), np.ones_like(h)
+    out = np.stack(
+        [
+            np.stack([z, z, o], -1),
+            np.stack([z, z, -o], -1),
+            np.stack([sh, -ch, z], -1),  # left: −right
+            np.stack([ch, sh, z], -1),  # forward
+            np.stack([-sh, ch, z], -1),  # right
+            np.stack([-ch, -sh, z], -1),  # back
+        ],
+        axis=-2,
+    )
     return out
 
 
-def _box_normals(heading_rad: float) -> NDArray[np.float64]:
-    """Outward normals (NED) of the six faces of a box turned by ``heading_rad``, (6, 3)."""
-    ch, sh = math.cos(heading_rad), math.sin(heading_rad)
-    fwd, right = [ch, sh, 0.0], [-sh, ch, 0.0]
-    return np.array(
-        [
-            [0.0, 0.0, 1.0],
-            [0.0, 0.0, -1.0],
-            [-right[0], -right[1], 0.0],
-            fwd,
-            right,
-            [-fwd[0], -fwd[1], 0.0],
-        ]
-    )
+_BASE_NORMALS = _box_normals(0.0)  # (6, 3): a box facing north
 
 
-_TRUNK_NORMALS = _box_normals(0.0)
+# Canopy discs are drawn as regular polygons whose sides sag < 0.3 px from the circle.
+_RINGS = {
+    n: np.stack([np.cos(2 * np.pi * np.arange(n) / n), np.sin(2 * np.pi * np.arange(n) / n)], 1)
+    for n in (8, 16, 32, 64)
+}
+
+
+def _ring_size(rad_px: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Vertices of the polygon drawn for discs of radius ``rad_px``: sag r(1 − cos(π/n)) ≤ 0.3."""
+    n = np.pi / np.arccos(np.clip(1 - 0.3 / np.maximum(rad_px, 0.3), -1, 1))
+    return np.select([n <= 8, n <= 16, n <= 32], [8, 16, 32], 64)
+
+
+class _TreeArrays:
+    """The static trees of a world as arrays (built once per list of trees)."""
+
+    def __init__(self, trees: list[Tree]) -> None:
+        self.key = (id(trees), len(trees), id(trees[0]) if trees else 0)
+        self.canopy = np.array([tr.canopy_centre_ned_m for tr in trees]).reshape(-1, 3)
+        self.radius = np.array([tr.canopy_radius_m for tr in trees], dtype=float)
+        self.height = np.array([tr.height_m for tr in trees], dtype=float)
+        self.trunks = np.array([tr.trunk_corners_ned() for tr in trees]).reshape(-1, 8, 3)
 
 
 class Renderer:
@@ -122,34 +141,9 @@ class Renderer:
 
             road_pts = Road(self.world_cfg.road).pts_ne_m
         self.texture = ground_texture(self.world_cfg.ground, self.world_cfg.road, road_pts, rng)
-        shape = (camera.height_px, camera.width_px, 3)
-        sigma = self.cfg.noise_sigma
-        # Signed noise as a (positive, negative) pair of uint8 images: two saturating adds.
-        self._noise = []
-        for _ in range(6 if sigma > 0 else 0):
-            n = np.clip(np.round(rng.normal(0.0, sigma, shape)), -127, 127)
-            self._noise.append(
-                (np.maximum(n, 0).astype(np.uint8), np.maximum(-n, 0).astype(np.uint8))
-            )
-        Wv, Hv = self.vcam.width_px, self.vcam.height_px
-        self._small = (max(1, Wv // GROUND_SCALE), max(1, Hv // GROUND_SCALE))
-        self._G = self.terrain.plane_G(TEXTURE_M_PER_PX)
-        gu = np.arange(0, Wv + HILL_GRID_PX, HILL_GRID_PX, dtype=float)
-        gv = np.arange(0, Hv + HILL_GRID_PX, HILL_GRID_PX, dtype=float)
-        uu, vv = np.meshgrid(gu, gv)
-        self._grid_shape = uu.shape
-        self._grid_rays_C = np.stack(
-            [
-                (uu.ravel() - self.vcam.cx_px) / self.vcam.fx_px,
-                (vv.ravel() - self.vcam.cy_px) / self.vcam.fy_px,
-                np.ones(uu.size),
-            ],
-            axis=1,
-        )
-        self._gain = 1.0
-        self._gain_target = 1.0
-        self._next_exposure_s = 0.0
-        self._prev_R_NC: NDArray[np.float64] | None = None
+        self.effects = Effects(camera, cfg, rng)
+        self.ground = Ground(self.texture, self.terrain, self.vcam)
+        self._trees: _TreeArrays | None = None
         self.last_labels: NDArray[np.uint8] | None = None
 
     # --- the frame ----------------------------------------------------------------------
@@ -178,266 +172,245 @@ class Renderer:
             Time of the frame, s (drives exposure changes).
         """
         vc = self.vcam
-        Wv, Hv = vc.width_px, vc.height_px
         R_CN = R_NC.T
         t = -R_CN @ cam_pos_ned_m
-        img = self._ground(cam_pos_ned_m, R_NC, R_CN, t)
-        lab = np.zeros((Hv, Wv), np.uint8)
-        in_view = self._trees_in_view(trees or [], R_CN, t)
-        # All boxes of all actors and tree trunks, projected in one batch.
-        corners, normals, bgr = [], [], []
-        parts_of: dict[int, NDArray[np.int64]] = {}
-        n = 0
-        for k, a in enumerate(actors):
-            corners.append(a.corners_ned())
-            normals.append(np.repeat(_box_normals(a.heading_rad)[None], len(a.parts), axis=0))
-            bgr.extend(p.bgr for p in a.parts)
-            parts_of[k] = np.arange(n, n + len(a.parts))
-            n += len(a.parts)
-        if in_view:
-            corners.append(np.array([tr.trunk_corners_ned() for tr in in_view]))
-            normals.append(np.repeat(_TRUNK_NORMALS[None], len(in_view), axis=0))
-            bgr.extend([TRUNK_BGR] * len(in_view))
-            for j in range(len(in_view)):
-                parts_of[-1 - j] = np.array([n + j])
-        items: list[tuple[float, int]] = [
-            (float(np.sum((a.centre_ned_m() - cam_pos_ned_m) ** 2)), k)
-            for k, a in enumerate(actors)
-        ]
-        items += [
-            (float(np.sum((tr.canopy_centre_ned_m - cam_pos_ned_m) ** 2)), -1 - j)
-            for j, tr in enumerate(in_view)
-        ]
-        items.sort(key=lambda it: -it[0])
-        drawn: dict[int, list[NDArray[np.int32]]] = {}
-        boxes: list[tuple[int, NDArray[np.float64]]] = []  # (item, virtual box) in draw order
-        if corners:
-            C = np.concatenate(corners)
-            pts, visible, colours, ok, depth = self._faces(
-                C, np.concatenate(normals), np.array(bgr, float), cam_pos_ned_m, R_CN, t
-            )
-            for _, k in items:
-                idx = parts_of[k]
-                if len(idx) > 1:
-                    idx = idx[np.argsort(-depth[idx], kind="stable")]
-                label = min(k + 1, 254) if k >= 0 else OCCLUDER_LABEL
-                polys = self._draw_boxes(
-                    img,
-                    lab,
-                    idx,
-                    pts,
-                    visible,
-                    colours,
-                    ok,
-                    label,
-                    actors[k] if k >= 0 else None,
-                    R_CN,
-                    t,
-                )
-                if k < 0:
-                    circle = self._draw_canopy(img, lab, in_view[-1 - k], R_CN, t)
-                    if circle is not None:
-                        polys.append(circle)
-                if k >= 0:
-                    drawn[k] = polys
-                if polys:
-                    allp = np.concatenate(polys) / 16.0
-                    boxes.append((k, np.concatenate([allp.min(axis=0), allp.max(axis=0)])))
+        img = self.ground.draw(cam_pos_ned_m, R_NC)
+        lab = np.zeros((vc.height_px, vc.width_px), np.uint8)
+        act_corners = [a.corners_ned() for a in actors]
+        centres = np.array([a.centre_ned_m() for a in actors]).reshape(-1, 3)
+        sil = self._objects(
+            img, lab, cam_pos_ned_m, R_CN, t, actors, act_corners, centres, trees or []
+        )
         out = self.lens.distort(img)
         self.last_labels = lab
-        out = self._effects(out, R_NC, t_s)
+        out = self.effects.apply(out, R_NC, t_s)
         hist = cv2.calcHist([lab], [0], self.lens.valid_v, [256], [0, 256]).ravel()
-        silhouettes = self._silhouettes(drawn, boxes, hist)
-        truths = self._truths(actors, R_CN, t, hist, silhouettes)
-        return out, truths
-
-    def _silhouettes(
-        self,
-        drawn: dict[int, list[NDArray[np.int32]]],
-        boxes: list[tuple[int, NDArray[np.float64]]],
-        hist: NDArray[np.float32],
-    ) -> dict[int, float]:
-        """Whole-silhouette areas (virtual px²) of the drawn actors.
-
-        An actor that no later-drawn (nearer) item overlaps and that lies inside the seen
-        area is wholly visible: its label count is its silhouette. Only the others are
-        drawn again alone.
-        """
-        vc = self.vcam
-        out: dict[int, float] = {}
-        for i, (k, b) in enumerate(boxes):
-            if k < 0:
-                continue
-            inside = b[0] >= 0 and b[1] >= 0 and b[2] < vc.width_px - 1 and b[3] < vc.height_px - 1
-            if inside and self.lens.valid_v is not None:
-                v = self.lens.valid_v
-                inside = bool(
-                    v[int(b[1]), int(b[0])]
-                    and v[int(b[1]), int(b[2])]
-                    and v[int(b[3]), int(b[0])]
-                    and v[int(b[3]), int(b[2])]
-                )
-            hidden = any(
-                nb[0] < b[2] and nb[2] > b[0] and nb[1] < b[3] and nb[3] > b[1]
-                for _, nb in boxes[i + 1 :]
-            )
-            if inside and not hidden and k < 254:
-                out[k] = float(hist[k + 1])
-            else:
-                out[k] = self._silhouette_area(drawn[k])
-        return out
-
-    def _ground(
-        self,
-        cam_pos: NDArray[np.float64],
-        R_NC: NDArray[np.float64],
-        R_CN: NDArray[np.float64],
-        t: NDArray[np.float64],
-    ) -> NDArray[np.uint8]:
-        vc = self.vcam
-        Wv, Hv = vc.width_px, vc.height_px
-        K = vc.K
-        if self.terrain.is_planar:
-            P = K @ np.column_stack([R_CN, t])
-            Hg = P @ self._G
-            sw, sh = self._small
-            S = np.diag([sw / Wv, sh / Hv, 1.0])
-            if abs(np.linalg.det(Hg)) > 1e-12:
-                small = cv2.warpPerspective(
-                    self.texture,
-                    S @ Hg,
-                    (sw, sh),
-                    flags=cv2.INTER_LINEAR,
-                    borderMode=cv2.BORDER_WRAP,
-                )
-                img = cv2.resize(small, (Wv, Hv), interpolation=cv2.INTER_LINEAR)
-            else:
-                img = np.empty((Hv, Wv, 3), np.uint8)
-                img[:] = SKY_BGR
-            n_down = self.terrain.plane_normal_down()
-        else:
-            img = self._heightfield(cam_pos, R_NC)
-            n_down = np.array([0.0, 0.0, 1.0])
-        row = n_down @ R_NC @ np.linalg.inv(K)
-        a, b, c = float(row[0]), float(row[1]), float(row[2]) + 1e-3
-        sky = _clip_halfplane([(0, 0), (Wv, 0), (Wv, Hv), (0, Hv)], a, b, c)
-        if len(sky) >= 3:
-            cv2.fillPoly(img, [np.round(np.array(sky)).astype(np.int32)], SKY_BGR)
-        return img
-
-    def _heightfield(
-        self, cam_pos: NDArray[np.float64], R_NC: NDArray[np.float64]
-    ) -> NDArray[np.uint8]:
-        """Texture the height map: march grid rays to the first ground crossing, bisect."""
-        d = self._grid_rays_C @ R_NC.T
-        d /= np.linalg.norm(d, axis=1, keepdims=True)
-        ts = np.geomspace(1.0, 1500.0, 28)
-        P = cam_pos[None, None, :] + ts[None, :, None] * d[:, None, :]
-        below = P[..., 2] > -self.terrain.height_m(P[..., 0], P[..., 1])
-        hit = below.any(axis=1)
-        first = np.where(hit, np.argmax(below, axis=1), len(ts) - 1)
-        hi = ts[first]
-        lo = np.where(first > 0, ts[np.maximum(first - 1, 0)], 0.0)
-        for _ in range(6):
-            mid = 0.5 * (lo + hi)
-            pm = cam_pos[None, :] + mid[:, None] * d
-            under = pm[:, 2] > -self.terrain.height_m(pm[:, 0], pm[:, 1])
-            hi = np.where(under, mid, hi)
-            lo = np.where(under, lo, mid)
-        g = cam_pos[None, :] + hi[:, None] * d
-        s = TEXTURE_M_PER_PX
-        gh, gw = self._grid_shape
-        mu = (g[:, 1] / s).reshape(gh, gw).astype(np.float32)
-        mv = (-g[:, 0] / s).reshape(gh, gw).astype(np.float32)
-        vc = self.vcam
-        # Grid node j sits at pixel j·HILL_GRID_PX; resize maps node centres to pixels.
-        W_full, H_full = (gw - 1) * HILL_GRID_PX, (gh - 1) * HILL_GRID_PX
-        mu = cv2.resize(mu, (W_full + 1, H_full + 1), interpolation=cv2.INTER_LINEAR)
-        mv = cv2.resize(mv, (W_full + 1, H_full + 1), interpolation=cv2.INTER_LINEAR)
-        mu, mv = mu[: vc.height_px, : vc.width_px], mv[: vc.height_px, : vc.width_px]
-        return cv2.remap(
-            self.texture,
-            np.ascontiguousarray(mu),
-            np.ascontiguousarray(mv),
-            cv2.INTER_LINEAR,
-            borderMode=cv2.BORDER_WRAP,
-        )
+        return out, truths(self.camera, actors, act_corners, centres, R_CN, t, hist, sil, NEAR_M)
 
     # --- objects ------------------------------------------------------------------------
+
+    def _tree_arrays(self, trees: list[Tree]) -> _TreeArrays:
+        key = (id(trees), len(trees), id(trees[0]) if trees else 0)
+        if self._trees is None or self._trees.key != key:
+            self._trees = _TreeArrays(trees)
+        return self._trees
+
+    def _trees_in_view(
+        self, ta: _TreeArrays, R_CN: NDArray[np.float64], t: NDArray[np.float64]
+    ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        """Indices of the trees that may show in the virtual image, and their canopy centres
+        in the camera frame (N, 3) m."""
+        if not len(ta.radius):
+            return np.zeros(0, np.int64), np.zeros((0, 3))
+        c = ta.canopy @ R_CN.T + t
+        r = ta.height
+        vc = self.vcam
+        z = np.maximum(c[:, 2], 1e-3)
+        u = vc.fx_px * c[:, 0] / z + vc.cx_px
+        v = vc.fy_px * c[:, 1] / z + vc.cy_px
+        rad = vc.fx_px * r / z
+        keep = (
+            (c[:, 2] > -r)
+            & (u + rad > 0)
+            & (u - rad < vc.width_px)
+            & (v + rad > 0)
+            & (v - rad < vc.height_px)
+        )
+        keep |= np.einsum("ij,ij->i", c, c) < 4 * r * r  # near trees: let the drawing clip
+        idx = np.flatnonzero(keep)
+        return idx, c[idx]
+
+    def _canopies(
+        self, ta: _TreeArrays, idx: NDArray[np.int64], c: NDArray[np.float64],
+        R_CN: NDArray[np.float64],
+    ) -> list:
+        """Per tree in view: None (too near to draw) or its canopy disc and highlight as
+        polygons (virtual px ×16, int32), the disc's outline of the canopy sphere."""
+        vc = self.vcam
+        r = ta.radius[idx]
+        z = c[:, 2]
+        draw = z > r + NEAR_M
+        zs = np.where(draw, z, 1.0)
+        u = vc.fx_px * c[:, 0] / zs + vc.cx_px
+        v = vc.fy_px * c[:, 1] / zs + vc.cy_px
+        rad = np.maximum(
+            0.5, vc.fx_px * r / np.sqrt(np.maximum(zs**2 - r * r, 1e-9)) - self.cfg.raster_edge_px
+        )
+        lit = R_CN @ (-_LIGHT)
+        out: list = [None] * len(idx)
+        for n_vert, ring in _RINGS.items():  # a polygon fine enough for the disc's size
+            sel = np.flatnonzero(draw & (_ring_size(rad) == n_vert))
+            if not len(sel):
+                continue
+            rs = rad[sel, None, None]
+            cen = np.stack([u[sel], v[sel]], axis=1)[:, None, :]
+            hl = cen + 0.3 * rs[:, :, 0:1] * lit[None, None, :2]
+            disc = np.round(16 * (cen + rs * ring)).astype(np.int32)
+            high = np.round(16 * (hl + 0.55 * rs * ring)).astype(np.int32)
+            for i, k in enumerate(sel.tolist()):
+                out[k] = (disc[i], high[i])
+        return out
+
+    def _objects(
+        self,
+        img: NDArray[np.uint8],
+        lab: NDArray[np.uint8],
+        cam_pos: NDArray[np.float64],
+        R_CN: NDArray[np.float64],
+        t: NDArray[np.float64],
+        actors: list[Actor],
+        act_corners: list[NDArray[np.float64]],
+        centres: NDArray[np.float64],
+        trees: list[Tree],
+    ) -> dict[int, float]:
+        """Draw actors and trees far to near into ``img`` and ``lab``.
+
+        Returns each drawn actor's whole silhouette (virtual px²): its label count just
+        after it is drawn (nothing nearer is drawn yet), or, for an actor that leaves the
+        image (or the part of it the real lens sees), its polygons drawn alone.
+        """
+        ta = self._tree_arrays(trees)
+        tv, tc = self._trees_in_view(ta, R_CN, t)
+        n_parts = [len(a.parts) for a in actors]
+        n_act = sum(n_parts)
+        if not n_act and not len(tv):
+            return {}
+        corners = list(act_corners)
+        if len(tv):
+            corners.append(ta.trunks[tv])
+        C = np.concatenate(corners) if len(corners) > 1 else corners[0]
+        heading = np.zeros(len(C))
+        bgr = np.empty((len(C), 3))
+        i = 0
+        for a, n in zip(actors, n_parts, strict=True):
+            heading[i : i + n] = a.heading_rad
+            bgr[i : i + n] = [p.bgr for p in a.parts]
+            i += n
+        bgr[n_act:] = TRUNK_BGR
+        pts, vis_faces, colours, ok, depth, lo, hi = self._faces(C, heading, bgr, cam_pos, R_CN, t)
+        canopies = self._canopies(ta, tv, tc, R_CN) if len(tv) else []
+        # Draw order: far to near by each actor's centre / each tree's canopy centre.
+        dist = np.concatenate(
+            [
+                np.einsum("ij,ij->i", centres - cam_pos, centres - cam_pos),
+                np.einsum("ij,ij->i", tc, tc),
+            ]
+        )
+        n_a = len(actors)
+        starts = np.concatenate([[0], np.cumsum(n_parts)]).astype(np.int64)
+        # Each actor's label window (virtual px) and whether it lies in the seen area.
+        vc = self.vcam
+        Wv, Hv = vc.width_px, vc.height_px
+        all_ok = np.ones(n_a, bool)
+        if n_a:
+            a_lo = np.floor(np.minimum.reduceat(lo, starts[:-1], axis=0)).astype(np.int64) - 1
+            a_hi = np.ceil(np.maximum.reduceat(hi, starts[:-1], axis=0)).astype(np.int64) + 2
+            all_ok = np.logical_and.reduceat(np.array(ok), starts[:-1])
+        inside = all_ok & (a_lo[:, 0] >= 0) & (a_lo[:, 1] >= 0) & (a_hi[:, 0] <= Wv) & (
+            a_hi[:, 1] <= Hv
+        ) if n_a else all_ok
+        valid = self.lens.valid_v
+        starts_l = starts.tolist()
+        sil: dict[int, float] = {}
+        fill = cv2.fillConvexPoly
+        AA, L8 = cv2.LINE_AA, cv2.LINE_8
+        for j in np.argsort(-dist, kind="stable").tolist():
+            if j >= n_a:  # a tree: trunk, then canopy
+                p = n_act + j - n_a
+                if ok[p]:
+                    pp, cc = pts[p], colours[p]
+                    for f in vis_faces[p]:
+                        fill(img, pp[f], cc[f], AA, 4)
+                        fill(lab, pp[f], OCCLUDER_LABEL, L8, 4)
+                cp = canopies[j - n_a]
+                if cp is not None:
+                    fill(img, cp[0], CANOPY_BGR, AA, 4)
+                    fill(img, cp[1], HIGHLIGHT_BGR, AA, 4)
+                    fill(lab, cp[0], OCCLUDER_LABEL, L8, 4)
+                continue
+            k = j
+            actor = actors[k]
+            label = min(k + 1, 254)
+            back_p = starts_l[k] + actor.marker_part if actor.marker is not None else -1
+            idx = list(range(starts_l[k], starts_l[k + 1]))
+            if len(idx) > 1:
+                idx.sort(key=lambda q: -depth[q])
+            polys = []
+            for p in idx:
+                if not ok[p]:
+                    continue
+                pp, cc = pts[p], colours[p]
+                for f in vis_faces[p]:
+                    q = pp[f]
+                    fill(img, q, cc[f], AA, 4)
+                    fill(lab, q, label, L8, 4)
+                    polys.append(q)
+                    if f == _BACK and p == back_p:
+                        self._draw_marker(img, actor, actor.marker_part, R_CN, t)
+            if not polys or k >= 254:
+                continue
+            x0, y0 = a_lo[k].tolist()
+            x1, y1 = a_hi[k].tolist()
+            seen = bool(inside[k]) and (
+                valid is None
+                or bool(valid[y0, x0] and valid[y0, x1 - 1] and valid[y1 - 1, x0]
+                        and valid[y1 - 1, x1 - 1])
+            )
+            if seen:
+                sil[k] = float(np.count_nonzero(lab[y0:y1, x0:x1] == label))
+            else:
+                sil[k] = silhouette_area(polys)
+        return sil
 
     def _faces(
         self,
         corners: NDArray[np.float64],
-        normals: NDArray[np.float64],
+        heading: NDArray[np.float64],
         bgr: NDArray[np.float64],
         cam_pos: NDArray[np.float64],
         R_CN: NDArray[np.float64],
         t: NDArray[np.float64],
     ):
-        """Project boxes (P, 8, 3) with outward face normals (P, 6, 3) and colours (P, 3).
+        """Project boxes (P, 8, 3) turned by ``heading`` (P,) rad, coloured ``bgr`` (P, 3).
 
-        Returns face polygons in virtual px ×16 (P, 6, 4, 2), face visibility (P, 6),
-        shaded colours as nested lists [P][6] of BGR, whether each box is wholly in front
-        of the camera (P,), and each box's squared distance (P,).
+        Returns face polygons in virtual px ×16 (P, 6, 4, 2), each box's visible faces
+        (lists; empty when the box is off the image), shaded colours as nested lists
+        [P][6] of BGR, whether each box is wholly in front of the camera (list of P),
+        each box's squared distance (list of P), and each box's projected extent lo, hi
+        (P, 2) virtual px.
         """
         vc = self.vcam
         pc = corners @ R_CN.T + t
         z = pc[..., 2]
         ok = np.all(z > NEAR_M, axis=1)
         zs = np.maximum(z, NEAR_M)
-        uv = np.stack(
-            [vc.fx_px * pc[..., 0] / zs + vc.cx_px, vc.fy_px * pc[..., 1] / zs + vc.cy_px], axis=-1
-        )
+        uv = np.empty(pc.shape[:2] + (2,))
+        uv[..., 0] = vc.fx_px * pc[..., 0] / zs + vc.cx_px
+        uv[..., 1] = vc.fy_px * pc[..., 1] / zs + vc.cy_px
         # OpenCV's polygon fill covers every pixel an edge touches (antialiased, about
         # 0.75 px beyond the true edge): shrink each box's projection by raster_edge_px about
         # its middle so the drawn area matches the geometric one (and the truth box).
-        lo, hi = uv.min(axis=1, keepdims=True), uv.max(axis=1, keepdims=True)
+        lo, hi = uv.min(axis=1), uv.max(axis=1)
         mid = 0.5 * (lo + hi)
         edge = self.cfg.raster_edge_px
         scale = np.maximum(0.0, 1.0 - 2 * edge / np.maximum(hi - lo, 1e-6))
-        uv = mid + (uv - mid) * scale
+        uv = mid[:, None] + (uv - mid[:, None]) * scale[:, None]
         pts = np.ascontiguousarray(np.round(uv * 16).astype(np.int32)[:, _FACES])
-        fcen = corners[:, _FACES].mean(axis=2)
-        visible = np.einsum("pfi,pfi->pf", normals, cam_pos - fcen) > 0
-        shade = 0.55 + 0.45 * np.maximum(0.0, -normals @ _LIGHT)
+        # Outward normals: the box's canonical normals turned by its heading.
+        ch, sh = np.cos(heading)[:, None], np.sin(heading)[:, None]
+        bx, by, bz = _BASE_NORMALS.T
+        nx, ny = ch * bx - sh * by, sh * bx + ch * by
+        fcen = corners[:, _FACES].mean(axis=2) - cam_pos
+        visible = nx * fcen[..., 0] + ny * fcen[..., 1] + bz * fcen[..., 2] < 0
+        on_image = (hi[:, 0] > -1) & (lo[:, 0] < vc.width_px + 1) & (hi[:, 1] > -1) & (
+            lo[:, 1] < vc.height_px + 1
+        )
+        visible &= (ok & on_image)[:, None]
+        vis_faces = [np.flatnonzero(v).tolist() if v.any() else [] for v in visible]
+        shade = 0.55 + 0.45 * np.maximum(0.0, -(nx * _LIGHT[0] + ny * _LIGHT[1] + bz * _LIGHT[2]))
         colours = np.minimum(255, bgr[:, None, :] * shade[..., None]).astype(np.int32).tolist()
-        depth = np.sum((corners.mean(axis=1) - cam_pos) ** 2, axis=1)
-        return pts, visible, colours, ok, depth
-
-    def _draw_boxes(
-        self,
-        img: NDArray[np.uint8],
-        lab: NDArray[np.uint8],
-        idx: NDArray[np.int64],
-        pts: NDArray[np.int32],
-        visible: NDArray[np.bool_],
-        colours: list,
-        ok: NDArray[np.bool_],
-        label: int,
-        actor: Actor | None = None,
-        R_CN: NDArray[np.float64] | None = None,
-        t: NDArray[np.float64] | None = None,
-    ) -> list[NDArray[np.int32]]:
-        """Draw boxes ``idx`` (far to near); returns the drawn face polygons (px ×16)."""
-        drawn = []
-        base = int(idx.min()) if len(idx) else 0
-        for p in idx:
-            if not ok[p]:
-                continue
-            for k in np.flatnonzero(visible[p]):
-                cv2.fillConvexPoly(img, pts[p, k], colours[p][k], cv2.LINE_AA, 4)
-                cv2.fillConvexPoly(lab, pts[p, k], label, cv2.LINE_8, 4)
-                drawn.append(pts[p, k])
-                if (
-                    k == _BACK
-                    and actor is not None
-                    and actor.marker is not None
-                    and p - base == actor.marker_part
-                    and R_CN is not None
-                    and t is not None
-                ):
-                    self._draw_marker(img, actor, actor.marker_part, R_CN, t)
-        return drawn
+        depth = np.sum((corners.mean(axis=1) - cam_pos) ** 2, axis=1).tolist()
+        return pts, vis_faces, colours, ok.tolist(), depth, lo, hi
 
     def _draw_marker(
         self,
@@ -488,173 +461,11 @@ class Renderer:
             cv2.LINE_AA,
             4,
         )
-        for i in range(1, n - 1):
-            for j in range(1, n - 1):
-                if not bits[i - 1, j - 1]:
-                    quad = np.array([q[i, j], q[i, j + 1], q[i + 1, j + 1], q[i + 1, j]])
-                    cv2.fillConvexPoly(img, quad, (20, 20, 20), cv2.LINE_AA, 4)
-
-    @staticmethod
-    def _silhouette_area(polys: list[NDArray[np.int32]]) -> float:
-        """Area of the union of fixed-point (×16) polygons, drawn alone in a small buffer."""
-        if not polys:
-            return 0.0
-        allp = np.concatenate(polys)
-        x0, y0 = allp.min(axis=0) // 16 - 1
-        x1, y1 = allp.max(axis=0) // 16 + 2
-        w, h = int(x1 - x0), int(y1 - y0)
-        f = max(1.0, math.sqrt(w * h / 65536.0))  # large silhouettes are counted scaled down
-        buf = np.zeros((int(h / f) + 2, int(w / f) + 2), np.uint8)
-        off = np.array([x0, y0]) * 16
-        for p in polys:
-            q = np.round((p - off) / f).astype(np.int32)
-            cv2.fillConvexPoly(buf, q, 1, cv2.LINE_8, 4)
-        return float(cv2.countNonZero(buf)) * f * f
-
-    def _trees_in_view(
-        self, trees: list[Tree], R_CN: NDArray[np.float64], t: NDArray[np.float64]
-    ) -> list[Tree]:
-        if not trees:
-            return []
-        c = np.array([tr.canopy_centre_ned_m for tr in trees]) @ R_CN.T + t
-        r = np.array([tr.height_m for tr in trees])
-        vc = self.vcam
-        z = np.maximum(c[:, 2], 1e-3)
-        u = vc.fx_px * c[:, 0] / z + vc.cx_px
-        v = vc.fy_px * c[:, 1] / z + vc.cy_px
-        rad = vc.fx_px * r / z
-        keep = (
-            (c[:, 2] > -r)
-            & (u + rad > 0)
-            & (u - rad < vc.width_px)
-            & (v + rad > 0)
-            & (v - rad < vc.height_px)
-        )
-        keep |= np.linalg.norm(c, axis=1) < 2 * r  # near trees: let the drawing clip them
-        return [tr for tr, k in zip(trees, keep, strict=True) if k]
-
-    def _draw_canopy(
-        self,
-        img: NDArray[np.uint8],
-        lab: NDArray[np.uint8],
-        tree: Tree,
-        R_CN: NDArray[np.float64],
-        t: NDArray[np.float64],
-    ) -> NDArray[np.int32] | None:
-        """The round canopy: a shaded disc (the sphere's outline) with a highlight.
-
-        Returns the disc's bounding square (px ×16, 4×2) or None if not drawn.
-        """
-        c = R_CN @ tree.canopy_centre_ned_m + t
-        r = tree.canopy_radius_m
-        if c[2] <= r + NEAR_M:
-            return None
-        vc = self.vcam
-        u, v = vc.fx_px * c[0] / c[2] + vc.cx_px, vc.fy_px * c[1] / c[2] + vc.cy_px
-        rad = max(0.5, vc.fx_px * r / math.sqrt(c[2] ** 2 - r * r) - self.cfg.raster_edge_px)
-        centre = (int(round(u * 16)), int(round(v * 16)))
-        cv2.circle(img, centre, int(round(rad * 16)), CANOPY_BGR, -1, cv2.LINE_AA, 4)
-        lit = R_CN @ (-_LIGHT)
-        hl = (int(round((u + 0.3 * rad * lit[0]) * 16)), int(round((v + 0.3 * rad * lit[1]) * 16)))
-        cv2.circle(img, hl, int(round(0.55 * rad * 16)), (60, 150, 70), -1, cv2.LINE_AA, 4)
-        cv2.circle(lab, centre, int(round(rad * 16)), OCCLUDER_LABEL, -1, cv2.LINE_8, 4)
-        r16 = int(round(rad * 16))
-        cx, cy = centre
-        return np.array(
-            [
-                [cx - r16, cy - r16],
-                [cx + r16, cy - r16],
-                [cx + r16, cy + r16],
-                [cx - r16, cy + r16],
-            ],
-            np.int32,
-        )
-
-    # --- camera effects and truth -------------------------------------------------------
-
-    def _effects(
-        self, img: NDArray[np.uint8], R_NC: NDArray[np.float64], t_s: float
-    ) -> NDArray[np.uint8]:
-        c = self.cfg
-        if c.exposure_change > 0:
-            if t_s >= self._next_exposure_s:
-                self._next_exposure_s = t_s + float(self.rng.exponential(c.exposure_interval_s))
-                self._gain_target = 1.0 + c.exposure_change * float(self.rng.uniform(-1, 1))
-            self._gain += (self._gain_target - self._gain) * min(1.0, 1.0 / (0.5 * c.fps))
-            img = cv2.convertScaleAbs(img, alpha=self._gain)
-        if c.motion_blur and self._prev_R_NC is not None:
-            cam = self.camera
-            ray = R_NC.T @ self._prev_R_NC @ np.array([0.0, 0.0, 1.0])
-            if ray[2] > 0.1:
-                du = cam.fx_px * ray[0] / ray[2]
-                dv = cam.fy_px * ray[1] / ray[2]
-                frac = c.exposure_s * c.fps
-                length = math.hypot(du, dv) * frac
-                if length > 0.7:
-                    n = min(31, int(math.ceil(length)) | 1)
-                    kern = np.zeros((n, n), np.float32)
-                    m = n // 2
-                    ang = math.atan2(dv, du)
-                    cv2.line(
-                        kern,
-                        (int(round(m - m * math.cos(ang))), int(round(m - m * math.sin(ang)))),
-                        (int(round(m + m * math.cos(ang))), int(round(m + m * math.sin(ang)))),
-                        1.0,
-                        1,
-                    )
-                    img = cv2.filter2D(img, -1, kern / kern.sum())
-        self._prev_R_NC = R_NC.copy()
-        if self._noise:
-            pos, neg = self._noise[int(self.rng.integers(len(self._noise)))]
-            img = cv2.subtract(cv2.add(img, pos), neg)
-        return img
-
-    def _truths(
-        self,
-        actors: list[Actor],
-        R_CN: NDArray[np.float64],
-        t: NDArray[np.float64],
-        hist: NDArray[np.float32],
-        silhouettes: dict[int, float],
-    ) -> tuple[PixelTruth, ...]:
-        """Per-actor truth: centre and box through the real lens, visible fraction."""
-        if not actors:
-            return ()
-        cam = self.camera
-        W, H = cam.width_px, cam.height_px
-        centres = np.array([a.centre_ned_m() for a in actors]) @ R_CN.T + t
-        cpx, front = cam.project(centres)
-        inimg = front & cam.in_image(cpx)
-        corners = [a.corners_ned().reshape(-1, 3) for a in actors]
-        counts = [len(c) for c in corners]
-        cc = np.concatenate(corners) @ R_CN.T + t
-        kpx, _ = cam.project(cc)
-        out = []
-        start = 0
-        for k, a in enumerate(actors):
-            sl = slice(start, start + counts[k])
-            start += counts[k]
-            box = np.zeros(4)
-            if np.all(cc[sl, 2] > NEAR_M):
-                x0, y0 = np.clip(kpx[sl].min(axis=0), 0, [W, H])
-                x1, y1 = np.clip(kpx[sl].max(axis=0), 0, [W, H])
-                if x1 > x0 and y1 > y0:
-                    box = np.array([x0, y0, x1 - x0, y1 - y0])
-            vis = 0.0
-            sil = silhouettes.get(k, 0.0)
-            if sil > 0 and box[2] > 0 and k < 254:
-                vis = min(1.0, float(hist[k + 1]) / sil)
-            centre = cpx[k] if front[k] else np.array([math.nan, math.nan])
-            out.append(
-                PixelTruth(
-                    a.actor_id,
-                    a.cfg.is_subject,
-                    centre,
-                    bool(front[k]),
-                    bool(inimg[k]),
-                    box,
-                    vis,
-                    a.kind,
-                )
-            )
-        return tuple(out)
+        black = [
+            np.array([q[i, j], q[i, j + 1], q[i + 1, j + 1], q[i + 1, j]])
+            for i in range(1, n - 1)
+            for j in range(1, n - 1)
+            if not bits[i - 1, j - 1]
+        ]
+        for quad in black:
+            cv2.fillConvexPoly(img, quad, (20, 20, 20), cv2.LINE_AA, 4)

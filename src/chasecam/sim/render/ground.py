@@ -1,0 +1,246 @@
+"""The ground of a frame: a textured plane or height map, sky above the horizon.
+
+Speed comes from three things:
+
+- **No wrap-around sampling.** OpenCV's ``BORDER_WRAP`` sends every sample through a slow
+  path (≈ 5× a plain warp). The tileable texture is instead tiled once into a big image
+  (``BIG_PX`` square) per level; each frame the texture origin is shifted by a whole
+  number of tiles (exact, the texture is periodic) so the big image is centred on the
+  ground the camera looks at, and samples beyond it take the texture's mean colour.
+- **Mip levels by depth band.** The texture is also kept at 1/2, 1/4 and 1/8 resolution
+  (``cv2.INTER_AREA``, still tileable). Image rows whose ground lies farther sample a
+  coarser level (band edges where one texel of the finer level would cover √2 ground
+  pixels across), so the far field is smooth rather than aliased and its samples stay in
+  cache. Each band is one ``warpPerspective`` (plane) or one fixed-point ``remap``
+  (height map) into those rows.
+- **Half resolution.** The ground is drawn at 1/``GROUND_SCALE`` and upsampled
+  (bilinear, pixel centres aligned), then the sky polygon is filled at full resolution.
+
+Height maps are ray-marched on a coarse grid of half-resolution pixels (nodes placed
+where ``cv2.resize`` puts source pixel centres, so the upsampled maps are exact at the
+nodes and linear between them).
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from chasecam.geometry import PinholeCamera
+from chasecam.sim.render.textures import TEXTURE_M_PER_PX
+from chasecam.sim.world import Terrain
+
+GROUND_SCALE = 2  # the ground is drawn at 1/GROUND_SCALE resolution, then upsampled
+HILL_GRID_PX = 12  # height-map rays every this many (half-resolution) pixels
+N_LEVELS = 4  # texture levels: full, 1/2, 1/4, 1/8 resolution
+BIG_PX = 2048  # each level is tiled into a square of this many texels (or one tile if larger)
+SKY_BGR = (235, 205, 170)
+
+
+def _clip_halfplane(poly: list[tuple[float, float]], a: float, b: float, c: float) -> list:
+    """Sutherland–Hodgman: keep the part of ``poly`` where a·u + b·v + c ≤ 0."""
+    out: list[tuple[float, float]] = []
+    n = len(poly)
+    for i in range(n):
+        p, q = poly[i], poly[(i + 1) % n]
+        fp, fq = a * p[0] + b * p[1] + c, a * q[0] + b * q[1] + c
+        if fp <= 0:
+            out.append(p)
+        if (fp <= 0) != (fq <= 0):
+            t = fp / (fp - fq)
+            out.append((p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])))
+    return out
+
+
+class Ground:
+    """Draws the ground and sky of the virtual camera's image.
+
+    Parameters
+    ----------
+    texture : ndarray, shape (S, S, 3), uint8
+        The tileable ground texture (``TEXTURE_M_PER_PX`` m per texel; S divisible by 8).
+    terrain : Terrain
+        Plane or height map.
+    vcam : PinholeCamera
+        The ideal virtual camera the scene is drawn in.
+    """
+
+    def __init__(self, texture: NDArray[np.uint8], terrain: Terrain, vcam: PinholeCamera) -> None:
+        self.terrain = terrain
+        self.vcam = vcam
+        self.period_px = texture.shape[0]
+        self.mean_bgr = tuple(float(x) for x in texture.reshape(-1, 3).mean(axis=0))
+        self.levels: list[NDArray[np.uint8]] = []
+        tex = texture
+        for lvl in range(N_LEVELS):
+            if lvl:
+                tex = cv2.resize(
+                    tex, (tex.shape[1] // 2, tex.shape[0] // 2), interpolation=cv2.INTER_AREA
+                )
+            m = max(1, BIG_PX // tex.shape[0])
+            self.levels.append(np.tile(tex, (m, m, 1)) if m > 1 else tex)
+        Wv, Hv = vcam.width_px, vcam.height_px
+        self.small = (max(1, Wv // GROUND_SCALE), max(1, Hv // GROUND_SCALE))
+        sw, sh = self.small
+        ax, ay = Wv / sw, Hv / sh  # full px per small px; full x = ax·xs + (ax − 1)/2
+        self._S = np.array([[1 / ax, 0, -(ax - 1) / (2 * ax)], [0, 1 / ay, -(ay - 1) / (2 * ay)],
+                            [0, 0, 1.0]])
+        self._Kinv = np.linalg.inv(vcam.K)
+        self._blank = np.empty((sh, sw, 3), np.uint8)
+        self._blank[:] = np.round(self.mean_bgr).astype(np.uint8)
+        # Camera depth at which level L+1 takes over: a level-L texel spans √2 small px.
+        f_small = min(vcam.fx_px / ax, vcam.fy_px / ay)
+        self.band_depth_m = [
+            f_small * TEXTURE_M_PER_PX * 2**lvl * math.sqrt(2) for lvl in range(N_LEVELS - 1)
+        ]
+        self._G = terrain.plane_G(TEXTURE_M_PER_PX)
+        self._n_down = terrain.plane_normal_down()
+        self._X0 = self._G[:3, 2] / self._G[3, 2]  # a point on the plane (texel 0, 0)
+        # Height-map rays: nodes at small px x_j = x0 + j·g, x0 = (g − 1)/2 − g.
+        g = HILL_GRID_PX
+        gw, gh = sw // g + 3, sh // g + 3
+        xs = (g - 1) / 2 - g + g * np.arange(gw)
+        ys = (g - 1) / 2 - g + g * np.arange(gh)
+        uu, vv = np.meshgrid(ax * xs + (ax - 1) / 2, ay * ys + (ay - 1) / 2)
+        self._grid_shape = (gh, gw)
+        self._grid_rays_C = np.stack(
+            [(uu.ravel() - vcam.cx_px) / vcam.fx_px, (vv.ravel() - vcam.cy_px) / vcam.fy_px,
+             np.ones(uu.size)], axis=1)
+
+    # --- texture placement --------------------------------------------------------------
+
+    def _level_T(self, lvl: int, target_ne_m: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Map from level-``lvl`` big-image texel to original texture texel, (3, 3).
+
+        Shifted by whole tiles so that ``target_ne_m`` lies at the big image's centre.
+        """
+        f = 2**lvl
+        s = self.period_px
+        B = self.levels[lvl].shape[0]
+        u0, v0 = target_ne_m[1] / TEXTURE_M_PER_PX, -target_ne_m[0] / TEXTURE_M_PER_PX
+        ku = round((u0 - f * B / 2) / s)
+        kv = round((v0 - f * B / 2) / s)
+        off = (f - 1) / 2
+        return np.array([[f, 0, off + ku * s], [0, f, off + kv * s], [0, 0, 1.0]])
+
+    def _targets(self, cam_pos: NDArray[np.float64], R_NC: NDArray[np.float64]) -> list:
+        """Where each level's big image is centred: ahead of the camera by ¼ of its span."""
+        ahead = R_NC[:2, 2]  # horizontal part of the optical axis (length cos of the pitch)
+        out = []
+        for lvl in range(N_LEVELS):
+            span_m = self.levels[lvl].shape[0] * 2**lvl * TEXTURE_M_PER_PX
+            out.append(cam_pos[:2] + 0.25 * span_m * ahead)
+        return out
+
+    def _bands(
+        self, R_NC: NDArray[np.float64], d_m: float
+    ) -> tuple[NDArray[np.float64], list[tuple[int, int, int]]]:
+        """The ground's row (n_C·K⁻¹) and its small-image row bands (level, r0, r1)."""
+        sw, sh = self.small
+        row = self._n_down @ R_NC @ self._Kinv  # row·(u, v, 1) = n·ray (> 0 on the ground)
+        if row[1] <= 1e-9 or d_m <= 0:  # horizon not a row-ordered band: one level
+            return row, [(0, 0, sh)]
+        Wv = self.vcam.width_px
+        S = self._S
+
+        def small_row(g: float, u: float) -> float:
+            """The small-image row where n·ray = g at full-resolution column u."""
+            return (g - row[2] - row[0] * u) / row[1] * S[1, 1] + S[1, 2]
+
+        top = min(small_row(0.0, 0.0), small_row(0.0, float(Wv)))  # the horizon's top
+        cuts = [small_row(d_m / D, 0.5 * Wv) for D in self.band_depth_m] + [top - 1]
+        bands = []
+        r1 = sh
+        for lvl, cut in enumerate(cuts):
+            r0 = int(min(max(math.floor(cut), 0), r1))
+            if r1 > r0:
+                bands.append((lvl, r0, r1))
+            r1 = r0
+        return row, bands
+
+    # --- drawing ------------------------------------------------------------------------
+
+    def draw(self, cam_pos: NDArray[np.float64], R_NC: NDArray[np.float64]) -> NDArray[np.uint8]:
+        """The ground and sky of the virtual image for a camera at ``cam_pos`` (NED m)."""
+        vc = self.vcam
+        Wv, Hv = vc.width_px, vc.height_px
+        sw, sh = self.small
+        small = self._blank.copy()
+        targets = self._targets(cam_pos, R_NC)
+        if self.terrain.is_planar:
+            d_m = float(self._n_down @ (self._X0 - cam_pos))
+            row, bands = self._bands(R_NC, d_m)
+            R_CN = R_NC.T
+            Hg = vc.K @ np.column_stack([R_CN, -R_CN @ cam_pos]) @ self._G
+            if abs(np.linalg.det(Hg)) > 1e-12:
+                for lvl, r0, r1 in bands:
+                    M = self._S @ Hg @ self._level_T(lvl, targets[lvl])
+                    M[1] -= r0 * M[2]
+                    cv2.warpPerspective(
+                        self.levels[lvl], M, (sw, r1 - r0), dst=small[r0:r1],
+                        flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                        borderValue=self.mean_bgr)
+        else:
+            row = np.array([0.0, 0.0, 1.0]) @ R_NC @ self._Kinv
+            self._heightfield(small, cam_pos, R_NC, targets)
+        img = cv2.resize(small, (Wv, Hv), interpolation=cv2.INTER_LINEAR)
+        a, b, c = float(row[0]), float(row[1]), float(row[2]) + 1e-3
+        sky = _clip_halfplane([(0, 0), (Wv, 0), (Wv, Hv), (0, Hv)], a, b, c)
+        if len(sky) >= 3:
+            cv2.fillPoly(img, [np.round(np.array(sky)).astype(np.int32)], SKY_BGR)
+        return img
+
+    def _heightfield(
+        self,
+        small: NDArray[np.uint8],
+        cam_pos: NDArray[np.float64],
+        R_NC: NDArray[np.float64],
+        targets: list,
+    ) -> None:
+        """Texture the height map: march grid rays to the first ground crossing, bisect."""
+        d = self._grid_rays_C @ R_NC.T
+        depth_per_m = 1.0 / np.linalg.norm(d, axis=1)  # camera depth per metre along the ray
+        d *= depth_per_m[:, None]
+        height = self.terrain.height_m
+        ts = np.geomspace(1.0, 1500.0, 24)
+        P = cam_pos[None, None, :] + ts[None, :, None] * d[:, None, :]
+        below = P[..., 2] > -height(P[..., 0], P[..., 1])
+        hit = below.any(axis=1)
+        first = np.where(hit, np.argmax(below, axis=1), len(ts) - 1)
+        hi = ts[first]
+        lo = np.where(first > 0, ts[np.maximum(first - 1, 0)], 0.0)
+        for _ in range(6):
+            mid = 0.5 * (lo + hi)
+            pm = cam_pos[None, :] + mid[:, None] * d
+            under = pm[:, 2] > -height(pm[:, 0], pm[:, 1])
+            hi = np.where(under, mid, hi)
+            lo = np.where(under, lo, mid)
+        g = cam_pos[None, :] + hi[:, None] * d
+        gh, gw = self._grid_shape
+        s = TEXTURE_M_PER_PX
+        # Texel coordinates relative to the camera's (small numbers: float32 is exact enough).
+        mu = ((g[:, 1] - cam_pos[1]) / s).reshape(gh, gw).astype(np.float32)
+        mv = ((cam_pos[0] - g[:, 0]) / s).reshape(gh, gw).astype(np.float32)
+        u_c, v_c = cam_pos[1] / s, -cam_pos[0] / s
+        sw, sh = self.small
+        gpx = HILL_GRID_PX
+        size = (gw * gpx, gh * gpx)
+        mu = cv2.resize(mu, size, interpolation=cv2.INTER_LINEAR)[gpx : gpx + sh, gpx : gpx + sw]
+        mv = cv2.resize(mv, size, interpolation=cv2.INTER_LINEAR)[gpx : gpx + sh, gpx : gpx + sw]
+        # Level of each small row: by the camera depth of its node row's middle node.
+        z_mid = (hi * depth_per_m).reshape(gh, gw)[:, gw // 2]
+        lvl_of_node_row = np.searchsorted(np.array(self.band_depth_m), z_mid)
+        lvl_row = np.repeat(lvl_of_node_row, gpx)[gpx : gpx + sh]
+        edges = np.concatenate([[0], np.flatnonzero(np.diff(lvl_row)) + 1, [sh]])
+        for r0, r1 in zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True):
+            lvl = int(lvl_row[r0])
+            Ti = np.linalg.inv(self._level_T(lvl, targets[lvl]))
+            bu = Ti[0, 0] * mu[r0:r1] + np.float32(Ti[0, 0] * u_c + Ti[0, 2])
+            bv = Ti[1, 1] * mv[r0:r1] + np.float32(Ti[1, 1] * v_c + Ti[1, 2])
+            m1, m2 = cv2.convertMaps(bu.astype(np.float32), bv.astype(np.float32), cv2.CV_16SC2)
+            cv2.remap(
+                self.levels[lvl], m1, m2, cv2.INTER_LINEAR, dst=small[r0:r1],
+                borderMode=cv2.BORDER_CONSTANT, borderValue=self.mean_bgr)

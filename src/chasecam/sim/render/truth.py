@@ -1,0 +1,104 @@
+"""Per-frame ground truth of the rendered actors: centre, box, visible fraction.
+
+The visible fraction is the actor's label pixels that the real image sees over its whole
+silhouette: its label count just after it was drawn (far to near, so nothing nearer hides
+it yet), or, for an actor that leaves the image, its polygons drawn alone in a small
+buffer (:func:`silhouette_area`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from chasecam.geometry import PinholeCamera
+from chasecam.msgs.truth import PixelTruth
+from chasecam.sim.world import Actor
+
+
+def silhouette_area(polys: list[NDArray[np.int32]]) -> float:
+    """Area of the union of fixed-point (×16) polygons, drawn alone in a small buffer, px²."""
+    if not polys:
+        return 0.0
+    allp = np.concatenate(polys)
+    x0, y0 = allp.min(axis=0) // 16 - 1
+    x1, y1 = allp.max(axis=0) // 16 + 2
+    w, h = int(x1 - x0), int(y1 - y0)
+    f = max(1.0, math.sqrt(w * h / 65536.0))  # large silhouettes are counted scaled down
+    buf = np.zeros((int(h / f) + 2, int(w / f) + 2), np.uint8)
+    off = np.array([x0, y0]) * 16
+    for p in polys:
+        q = np.round((p - off) / f).astype(np.int32)
+        cv2.fillConvexPoly(buf, q, 1, cv2.LINE_8, 4)
+    return float(cv2.countNonZero(buf)) * f * f
+
+
+def truths(
+    camera: PinholeCamera,
+    actors: list[Actor],
+    act_corners: list[NDArray[np.float64]],
+    centres_ned_m: NDArray[np.float64],
+    R_CN: NDArray[np.float64],
+    t: NDArray[np.float64],
+    hist: NDArray[np.float32],
+    sil: dict[int, float],
+    near_m: float,
+) -> tuple[PixelTruth, ...]:
+    """Per-actor truth: centre and box through the real lens, visible fraction.
+
+    Parameters
+    ----------
+    camera : PinholeCamera
+        The real camera.
+    actors : list of Actor
+        In the order truth is returned.
+    act_corners : list of ndarray, each (P, 8, 3)
+        Each actor's box corners, NED m (``Actor.corners_ned``).
+    centres_ned_m : ndarray, shape (N, 3)
+        Each actor's centre, NED m (``Actor.centre_ned_m``).
+    R_CN, t : ndarray
+        NED→camera rotation (3, 3) and translation (3,) m.
+    hist : ndarray, shape (256,)
+        Label counts seen by the real image (actor k is label k + 1).
+    sil : dict
+        Actor index → whole-silhouette area, virtual px² (drawn actors only).
+    near_m : float
+        Corners nearer than this (camera depth, m) leave the box empty.
+    """
+    if not actors:
+        return ()
+    W, H = camera.width_px, camera.height_px
+    centres = centres_ned_m @ R_CN.T + t
+    cpx, front = camera.project(centres)
+    inimg = front & camera.in_image(cpx)
+    counts = [8 * len(c) for c in act_corners]
+    cc = np.concatenate(act_corners).reshape(-1, 3) @ R_CN.T + t
+    kpx, _ = camera.project(cc)
+    starts = np.concatenate([[0], np.cumsum(counts)])
+    # Per actor: min/max over its corners, and whether all are in front.
+    lo = np.minimum.reduceat(kpx, starts[:-1], axis=0)
+    hi = np.maximum.reduceat(kpx, starts[:-1], axis=0)
+    all_front = np.minimum.reduceat(cc[:, 2], starts[:-1]) > near_m
+    lo = np.clip(lo, 0, [W, H])
+    hi = np.clip(hi, 0, [W, H])
+    size = hi - lo
+    has_box = all_front & (size[:, 0] > 0) & (size[:, 1] > 0)
+    box_all = np.where(has_box[:, None], np.concatenate([lo, size], axis=1), 0.0)
+    out = []
+    for k, a in enumerate(actors):
+        box = box_all[k]
+        vis = 0.0
+        s = sil.get(k, 0.0)
+        if s > 0 and has_box[k] and k < 254:
+            vis = min(1.0, float(hist[k + 1]) / s)
+        centre = cpx[k] if front[k] else np.array([math.nan, math.nan])
+        out.append(
+            PixelTruth(
+                a.actor_id, a.cfg.is_subject, centre, bool(front[k]), bool(inimg[k]), box, vis,
+                a.kind,
+            )
+        )
+    return tuple(out)
