@@ -86,8 +86,9 @@ class Ground:
         self.small = (max(1, Wv // GROUND_SCALE), max(1, Hv // GROUND_SCALE))
         sw, sh = self.small
         ax, ay = Wv / sw, Hv / sh  # full px per small px; full x = ax·xs + (ax − 1)/2
-        self._S = np.array([[1 / ax, 0, -(ax - 1) / (2 * ax)], [0, 1 / ay, -(ay - 1) / (2 * ay)],
-                            [0, 0, 1.0]])
+        self._S = np.array(
+            [[1 / ax, 0, -(ax - 1) / (2 * ax)], [0, 1 / ay, -(ay - 1) / (2 * ay)], [0, 0, 1.0]]
+        )
         self._Kinv = np.linalg.inv(vcam.K)
         self._blank = np.empty((sh, sw, 3), np.uint8)
         self._blank[:] = np.round(self.mean_bgr).astype(np.uint8)
@@ -107,8 +108,13 @@ class Ground:
         uu, vv = np.meshgrid(ax * xs + (ax - 1) / 2, ay * ys + (ay - 1) / 2)
         self._grid_shape = (gh, gw)
         self._grid_rays_C = np.stack(
-            [(uu.ravel() - vcam.cx_px) / vcam.fx_px, (vv.ravel() - vcam.cy_px) / vcam.fy_px,
-             np.ones(uu.size)], axis=1)
+            [
+                (uu.ravel() - vcam.cx_px) / vcam.fx_px,
+                (vv.ravel() - vcam.cy_px) / vcam.fy_px,
+                np.ones(uu.size),
+            ],
+            axis=1,
+        )
 
     # --- texture placement --------------------------------------------------------------
 
@@ -180,9 +186,14 @@ class Ground:
                     M = self._S @ Hg @ self._level_T(lvl, targets[lvl])
                     M[1] -= r0 * M[2]
                     cv2.warpPerspective(
-                        self.levels[lvl], M, (sw, r1 - r0), dst=small[r0:r1],
-                        flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
-                        borderValue=self.mean_bgr)
+                        self.levels[lvl],
+                        M,
+                        (sw, r1 - r0),
+                        dst=small[r0:r1],
+                        flags=cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_CONSTANT,
+                        borderValue=self.mean_bgr,
+                    )
         else:
             row = np.array([0.0, 0.0, 1.0]) @ R_NC @ self._Kinv
             self._heightfield(small, cam_pos, R_NC, targets)
@@ -242,5 +253,11 @@ class Ground:
             bv = Ti[1, 1] * mv[r0:r1] + np.float32(Ti[1, 1] * v_c + Ti[1, 2])
             m1, m2 = cv2.convertMaps(bu.astype(np.float32), bv.astype(np.float32), cv2.CV_16SC2)
             cv2.remap(
-                self.levels[lvl], m1, m2, cv2.INTER_LINEAR, dst=small[r0:r1],
-                borderMode=cv2.BORDER_CONSTANT, borderValue=self.mean_bgr)
+                self.levels[lvl],
+                m1,
+                m2,
+                cv2.INTER_LINEAR,
+                dst=small[r0:r1],
+                borderMode=cv2.BORDER_CONSTANT,
+                borderValue=self.mean_bgr,
+            )

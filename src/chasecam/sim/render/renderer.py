@@ -221,7 +221,10 @@ class Renderer:
         return idx, c[idx]
 
     def _canopies(
-        self, ta: _TreeArrays, idx: NDArray[np.int64], c: NDArray[np.float64],
+        self,
+        ta: _TreeArrays,
+        idx: NDArray[np.int64],
+        c: NDArray[np.float64],
         R_CN: NDArray[np.float64],
     ) -> list:
         """Per tree in view: None (too near to draw) or its canopy disc and highlight as
@@ -306,9 +309,11 @@ class Renderer:
             a_lo = np.floor(np.minimum.reduceat(lo, starts[:-1], axis=0)).astype(np.int64) - 1
             a_hi = np.ceil(np.maximum.reduceat(hi, starts[:-1], axis=0)).astype(np.int64) + 2
             all_ok = np.logical_and.reduceat(np.array(ok), starts[:-1])
-        inside = all_ok & (a_lo[:, 0] >= 0) & (a_lo[:, 1] >= 0) & (a_hi[:, 0] <= Wv) & (
-            a_hi[:, 1] <= Hv
-        ) if n_a else all_ok
+        inside = (
+            all_ok & (a_lo[:, 0] >= 0) & (a_lo[:, 1] >= 0) & (a_hi[:, 0] <= Wv) & (a_hi[:, 1] <= Hv)
+            if n_a
+            else all_ok
+        )
         valid = self.lens.valid_v
         starts_l = starts.tolist()
         sil: dict[int, float] = {}
@@ -353,8 +358,12 @@ class Renderer:
             x1, y1 = a_hi[k].tolist()
             seen = bool(inside[k]) and (
                 valid is None
-                or bool(valid[y0, x0] and valid[y0, x1 - 1] and valid[y1 - 1, x0]
-                        and valid[y1 - 1, x1 - 1])
+                or bool(
+                    valid[y0, x0]
+                    and valid[y0, x1 - 1]
+                    and valid[y1 - 1, x0]
+                    and valid[y1 - 1, x1 - 1]
+                )
             )
             if seen:
                 sil[k] = float(np.count_nonzero(lab[y0:y1, x0:x1] == label))
@@ -402,8 +411,11 @@ class Renderer:
         nx, ny = ch * bx - sh * by, sh * bx + ch * by
         fcen = corners[:, _FACES].mean(axis=2) - cam_pos
         visible = nx * fcen[..., 0] + ny * fcen[..., 1] + bz * fcen[..., 2] < 0
-        on_image = (hi[:, 0] > -1) & (lo[:, 0] < vc.width_px + 1) & (hi[:, 1] > -1) & (
-            lo[:, 1] < vc.height_px + 1
+        on_image = (
+            (hi[:, 0] > -1)
+            & (lo[:, 0] < vc.width_px + 1)
+            & (hi[:, 1] > -1)
+            & (lo[:, 1] < vc.height_px + 1)
         )
         visible &= (ok & on_image)[:, None]
         vis_faces = [np.flatnonzero(v).tolist() if v.any() else [] for v in visible]

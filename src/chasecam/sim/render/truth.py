@@ -97,7 +97,13 @@ def truths(
         centre = cpx[k] if front[k] else np.array([math.nan, math.nan])
         out.append(
             PixelTruth(
-                a.actor_id, a.cfg.is_subject, centre, bool(front[k]), bool(inimg[k]), box, vis,
+                a.actor_id,
+                a.cfg.is_subject,
+                centre,
+                bool(front[k]),
+                bool(inimg[k]),
+                box,
+                vis,
                 a.kind,
             )
         )
