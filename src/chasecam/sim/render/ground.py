@@ -38,6 +38,9 @@ HILL_GRID_PX = 12  # height-map rays every this many (half-resolution) pixels
 N_LEVELS = 4  # texture levels: full, 1/2, 1/4, 1/8 resolution
 BIG_PX = 2048  # each level is tiled into a square of this many texels (or one tile if larger)
 SKY_BGR = (235, 205, 170)
+MAX_RAY_M = 3000.0  # height-map rays end here
+MARCH_STEPS = 10  # samples of a ray across the height map's slab
+BISECT_STEPS = 6
 
 
 def _clip_halfplane(poly: list[tuple[float, float]], a: float, b: float, c: float) -> list:
@@ -216,14 +219,21 @@ class Ground:
         depth_per_m = 1.0 / np.linalg.norm(d, axis=1)  # camera depth per metre along the ray
         d *= depth_per_m[:, None]
         height = self.terrain.height_m
-        ts = np.geomspace(1.0, 1500.0, 24)
-        P = cam_pos[None, None, :] + ts[None, :, None] * d[:, None, :]
+        # The ground lies in the slab h_lo ≤ height ≤ h_hi: a ray enters it at t_in and is
+        # under all of it at t_out; march the first crossing between them, then bisect.
+        h_lo, h_hi = self.terrain.height_bounds_m()
+        dz = np.maximum(d[:, 2], 1e-6)  # NED: positive is down
+        t_in = np.clip((-h_hi - cam_pos[2]) / dz, 0.0, MAX_RAY_M)
+        t_out = np.clip((-h_lo - cam_pos[2]) / dz, 0.0, MAX_RAY_M)
+        ts = t_in[:, None] + (t_out - t_in)[:, None] * np.linspace(0.0, 1.0, MARCH_STEPS)[None]
+        P = cam_pos[None, None, :] + ts[..., None] * d[:, None, :]
         below = P[..., 2] > -height(P[..., 0], P[..., 1])
         hit = below.any(axis=1)
-        first = np.where(hit, np.argmax(below, axis=1), len(ts) - 1)
-        hi = ts[first]
-        lo = np.where(first > 0, ts[np.maximum(first - 1, 0)], 0.0)
-        for _ in range(6):
+        first = np.where(hit, np.argmax(below, axis=1), MARCH_STEPS - 1)
+        rows = np.arange(len(d))
+        hi = ts[rows, first]
+        lo = np.where(first > 0, ts[rows, np.maximum(first - 1, 0)], 0.0)
+        for _ in range(BISECT_STEPS):
             mid = 0.5 * (lo + hi)
             pm = cam_pos[None, :] + mid[:, None] * d
             under = pm[:, 2] > -height(pm[:, 0], pm[:, 1])

@@ -101,6 +101,38 @@ class _TreeArrays:
         self.trunks = np.array([tr.trunk_corners_ned() for tr in trees]).reshape(-1, 8, 3)
 
 
+class _ActorArrays:
+    """The static body data of a list of actors, concatenated (built once per cast)."""
+
+    def __init__(self, actors: list[Actor]) -> None:
+        self.key = tuple(map(id, actors))
+        self.n_parts = [len(a.parts) for a in actors]
+        self.starts = np.concatenate([[0], np.cumsum(self.n_parts)]).astype(np.int64)
+        self.owner = np.repeat(np.arange(len(actors)), self.n_parts)
+        self.body = np.concatenate([a.corners_body for a in actors] + [np.zeros((0, 8, 3))])
+        self.bgr = np.array([p.bgr for a in actors for p in a.parts], float).reshape(-1, 3)
+        self.half_top = np.array([float(a.corners_body[:, :, 2].max()) / 2 for a in actors])
+
+    def pose(
+        self, actors: list[Actor]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Box corners (P, 8, 3), their headings (P,) and actor centres (N, 3), NED m.
+
+        The same numbers as ``Actor.corners_ned`` and ``Actor.centre_ned_m``.
+        """
+        st = np.array([(a.pos_ne_m[0], a.pos_ne_m[1], a.heading_rad, a.ground_m) for a in actors])
+        st = st.reshape(-1, 4)
+        centres = np.stack([st[:, 0], st[:, 1], -(st[:, 3] + self.half_top)], axis=1)
+        per = st[self.owner]
+        ch, sh = np.cos(per[:, 2])[:, None], np.sin(per[:, 2])[:, None]
+        cb = self.body
+        out = np.empty_like(cb)
+        out[..., 0] = per[:, 0:1] + ch * cb[..., 0] - sh * cb[..., 1]
+        out[..., 1] = per[:, 1:2] + sh * cb[..., 0] + ch * cb[..., 1]
+        out[..., 2] = -(per[:, 3:4] + cb[..., 2])
+        return out, per[:, 2], centres
+
+
 class Renderer:
     """Renders frames of a world from a camera pose.
 
@@ -144,6 +176,7 @@ class Renderer:
         self.effects = Effects(camera, cfg, rng)
         self.ground = Ground(self.texture, self.terrain, self.vcam)
         self._trees: _TreeArrays | None = None
+        self._cast: _ActorArrays | None = None
         self.last_labels: NDArray[np.uint8] | None = None
 
     # --- the frame ----------------------------------------------------------------------
@@ -176,16 +209,31 @@ class Renderer:
         t = -R_CN @ cam_pos_ned_m
         img = self.ground.draw(cam_pos_ned_m, R_NC)
         lab = np.zeros((vc.height_px, vc.width_px), np.uint8)
-        act_corners = [a.corners_ned() for a in actors]
-        centres = np.array([a.centre_ned_m() for a in actors]).reshape(-1, 3)
+        key = tuple(map(id, actors))
+        if self._cast is None or self._cast.key != key:
+            self._cast = _ActorArrays(actors)
+        cast = self._cast
+        act_corners, heading, centres = cast.pose(actors)
         sil = self._objects(
-            img, lab, cam_pos_ned_m, R_CN, t, actors, act_corners, centres, trees or []
+            img,
+            lab,
+            cam_pos_ned_m,
+            R_CN,
+            t,
+            actors,
+            cast,
+            act_corners,
+            heading,
+            centres,
+            trees or [],
         )
         out = self.lens.distort(img)
         self.last_labels = lab
         out = self.effects.apply(out, R_NC, t_s)
         hist = cv2.calcHist([lab], [0], self.lens.valid_v, [256], [0, 256]).ravel()
-        return out, truths(self.camera, actors, act_corners, centres, R_CN, t, hist, sil, NEAR_M)
+        return out, truths(
+            self.camera, actors, cast.starts, act_corners, centres, R_CN, t, hist, sil, NEAR_M
+        )
 
     # --- objects ------------------------------------------------------------------------
 
@@ -262,7 +310,9 @@ class Renderer:
         R_CN: NDArray[np.float64],
         t: NDArray[np.float64],
         actors: list[Actor],
-        act_corners: list[NDArray[np.float64]],
+        cast: _ActorArrays,
+        act_corners: NDArray[np.float64],
+        act_heading: NDArray[np.float64],
         centres: NDArray[np.float64],
         trees: list[Tree],
     ) -> dict[int, float]:
@@ -274,22 +324,15 @@ class Renderer:
         """
         ta = self._tree_arrays(trees)
         tv, tc = self._trees_in_view(ta, R_CN, t)
-        n_parts = [len(a.parts) for a in actors]
-        n_act = sum(n_parts)
+        n_act = len(act_corners)
         if not n_act and not len(tv):
             return {}
-        corners = list(act_corners)
         if len(tv):
-            corners.append(ta.trunks[tv])
-        C = np.concatenate(corners) if len(corners) > 1 else corners[0]
-        heading = np.zeros(len(C))
-        bgr = np.empty((len(C), 3))
-        i = 0
-        for a, n in zip(actors, n_parts, strict=True):
-            heading[i : i + n] = a.heading_rad
-            bgr[i : i + n] = [p.bgr for p in a.parts]
-            i += n
-        bgr[n_act:] = TRUNK_BGR
+            C = np.concatenate([act_corners, ta.trunks[tv]])
+            heading = np.concatenate([act_heading, np.zeros(len(tv))])
+            bgr = np.concatenate([cast.bgr, np.broadcast_to(TRUNK_BGR, (len(tv), 3))])
+        else:
+            C, heading, bgr = act_corners, act_heading, cast.bgr
         pts, vis_faces, colours, ok, depth, lo, hi = self._faces(C, heading, bgr, cam_pos, R_CN, t)
         canopies = self._canopies(ta, tv, tc, R_CN) if len(tv) else []
         # Draw order: far to near by each actor's centre / each tree's canopy centre.
@@ -300,7 +343,7 @@ class Renderer:
             ]
         )
         n_a = len(actors)
-        starts = np.concatenate([[0], np.cumsum(n_parts)]).astype(np.int64)
+        starts = cast.starts
         # Each actor's label window (virtual px) and whether it lies in the seen area.
         vc = self.vcam
         Wv, Hv = vc.width_px, vc.height_px

@@ -39,7 +39,8 @@ def silhouette_area(polys: list[NDArray[np.int32]]) -> float:
 def truths(
     camera: PinholeCamera,
     actors: list[Actor],
-    act_corners: list[NDArray[np.float64]],
+    starts: NDArray[np.int64],
+    act_corners: NDArray[np.float64],
     centres_ned_m: NDArray[np.float64],
     R_CN: NDArray[np.float64],
     t: NDArray[np.float64],
@@ -55,8 +56,10 @@ def truths(
         The real camera.
     actors : list of Actor
         In the order truth is returned.
-    act_corners : list of ndarray, each (P, 8, 3)
-        Each actor's box corners, NED m (``Actor.corners_ned``).
+    starts : ndarray, shape (N + 1,)
+        Actor k owns boxes ``starts[k]:starts[k + 1]``.
+    act_corners : ndarray, shape (P, 8, 3)
+        All actors' box corners, NED m (``Actor.corners_ned``).
     centres_ned_m : ndarray, shape (N, 3)
         Each actor's centre, NED m (``Actor.centre_ned_m``).
     R_CN, t : ndarray
@@ -74,10 +77,9 @@ def truths(
     centres = centres_ned_m @ R_CN.T + t
     cpx, front = camera.project(centres)
     inimg = front & camera.in_image(cpx)
-    counts = [8 * len(c) for c in act_corners]
-    cc = np.concatenate(act_corners).reshape(-1, 3) @ R_CN.T + t
+    cc = act_corners.reshape(-1, 3) @ R_CN.T + t
     kpx, _ = camera.project(cc)
-    starts = np.concatenate([[0], np.cumsum(counts)])
+    starts = 8 * starts
     # Per actor: min/max over its corners, and whether all are in front.
     lo = np.minimum.reduceat(kpx, starts[:-1], axis=0)
     hi = np.maximum.reduceat(kpx, starts[:-1], axis=0)

@@ -54,6 +54,13 @@ class Terrain:
         h = np.sin(k * n) * np.cos(0.7 * k * e) + 0.5 * np.sin(0.6 * k * (n + e) + 1.0)
         return self.amp_m * (h - 0.5 * math.sin(1.0))
 
+    def height_bounds_m(self) -> tuple[float, float]:
+        """Lowest and highest ground of the height map, m (the slab a ray must cross)."""
+        if self.kind != "hills":
+            raise ValueError("height_bounds_m: only the hills terrain is a height map")
+        off = 0.5 * math.sin(1.0)
+        return self.amp_m * (-1.5 - off), self.amp_m * (1.5 - off)
+
     def plane_G(self, tex_m_per_px: float) -> NDArray[np.float64]:
         """4×3 map from texture pixel (u, v, 1) to homogeneous NED (n, e, z, 1) on the plane.
 
