@@ -15,10 +15,7 @@ actors:
     shirt: red
     trousers: blue
     is_subject: true
-# raster_edge_px 0: the walking skeleton's rasterisation (shapes ~0.75 px fat), which the
-# colour detector's constants were calibrated on (docs/perception.md); 0.75 draws exact edges.
-camera: {width_px: 640, height_px: 480, fps: 30, hfov_deg: 70, noise_sigma: 3.0,
-         raster_edge_px: 0}
+camera: {width_px: 640, height_px: 480, fps: 30, hfov_deg: 70, noise_sigma: 3.0}
 vehicle:
   params:
     WPNAV_SPEED: 500      # cm/s: ≥ 1.25 × the walker's speed, with room to catch up

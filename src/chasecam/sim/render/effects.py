@@ -63,7 +63,8 @@ class Effects:
         self._prev_R_NC = R_NC.copy()
         if self._noise:
             pos, neg = self._noise[int(self.rng.integers(len(self._noise)))]
-            img = cv2.subtract(cv2.add(img, pos), neg)
+            img = cv2.add(img, pos)
+            cv2.subtract(img, neg, dst=img)
         return img
 
     def _blur(self, img: NDArray[np.uint8], R_NC: NDArray[np.float64]) -> NDArray[np.uint8]:

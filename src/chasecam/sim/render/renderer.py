@@ -99,6 +99,9 @@ class _TreeArrays:
         self.radius = np.array([tr.canopy_radius_m for tr in trees], dtype=float)
         self.height = np.array([tr.height_m for tr in trees], dtype=float)
         self.trunks = np.array([tr.trunk_corners_ned() for tr in trees]).reshape(-1, 8, 3)
+        # Whether the trunk's top face lies inside the canopy sphere (always hidden by it).
+        gap = self.trunks[:, 4:] - self.canopy[:, None, :]
+        self.top_hidden = np.all(np.sum(gap**2, axis=2) < self.radius[:, None] ** 2, axis=1)
 
 
 class _ActorArrays:
@@ -289,17 +292,17 @@ class Renderer:
         )
         lit = R_CN @ (-_LIGHT)
         out: list = [None] * len(idx)
-        for n_vert, ring in _RINGS.items():  # a polygon fine enough for the disc's size
-            sel = np.flatnonzero(draw & (_ring_size(rad) == n_vert))
-            if not len(sel):
-                continue
-            rs = rad[sel, None, None]
-            cen = np.stack([u[sel], v[sel]], axis=1)[:, None, :]
-            hl = cen + 0.3 * rs[:, :, 0:1] * lit[None, None, :2]
-            disc = np.round(16 * (cen + rs * ring)).astype(np.int32)
-            high = np.round(16 * (hl + 0.55 * rs * ring)).astype(np.int32)
-            for i, k in enumerate(sel.tolist()):
-                out[k] = (disc[i], high[i])
+        sel = np.flatnonzero(draw)
+        if not len(sel):
+            return out
+        ring = _RINGS[int(_ring_size(rad[sel]).max())]  # fine enough for the largest disc
+        rs = rad[sel, None, None]
+        cen = np.stack([u[sel], v[sel]], axis=1)[:, None, :]
+        hl = cen + 0.3 * rs * lit[None, None, :2]
+        disc = np.round(16 * (cen + rs * ring)).astype(np.int32)
+        high = np.round(16 * (hl + 0.55 * rs * ring)).astype(np.int32)
+        for i, k in enumerate(sel.tolist()):
+            out[k] = (disc[i], high[i])
         return out
 
     def _objects(
@@ -333,7 +336,10 @@ class Renderer:
             bgr = np.concatenate([cast.bgr, np.broadcast_to(TRUNK_BGR, (len(tv), 3))])
         else:
             C, heading, bgr = act_corners, act_heading, cast.bgr
-        pts, vis_faces, colours, ok, depth, lo, hi = self._faces(C, heading, bgr, cam_pos, R_CN, t)
+        pts, q8, vis_faces, colours, ok, depth, lo, hi = self._faces(
+            C, heading, bgr, cam_pos, R_CN, t
+        )
+        top_hidden = ta.top_hidden[tv].tolist()
         canopies = self._canopies(ta, tv, tc, R_CN) if len(tv) else []
         # Draw order: far to near by each actor's centre / each tree's canopy centre.
         dist = np.concatenate(
@@ -360,16 +366,19 @@ class Renderer:
         valid = self.lens.valid_v
         starts_l = starts.tolist()
         sil: dict[int, float] = {}
-        fill = cv2.fillConvexPoly
+        fill, hull = cv2.fillConvexPoly, cv2.convexHull
         AA, L8 = cv2.LINE_AA, cv2.LINE_8
         for j in np.argsort(-dist, kind="stable").tolist():
             if j >= n_a:  # a tree: trunk, then canopy
                 p = n_act + j - n_a
-                if ok[p]:
+                faces = vis_faces[p]
+                if faces:
+                    if top_hidden[j - n_a]:  # the top lies inside the canopy: never seen
+                        faces = [f for f in faces if f != 1]
                     pp, cc = pts[p], colours[p]
-                    for f in vis_faces[p]:
+                    for f in faces:
                         fill(img, pp[f], cc[f], AA, 4)
-                        fill(lab, pp[f], OCCLUDER_LABEL, L8, 4)
+                    fill(lab, hull(q8[p]), OCCLUDER_LABEL, L8, 4)
                 cp = canopies[j - n_a]
                 if cp is not None:
                     fill(img, cp[0], CANOPY_BGR, AA, 4)
@@ -385,16 +394,17 @@ class Renderer:
                 idx.sort(key=lambda q: -depth[q])
             polys = []
             for p in idx:
-                if not ok[p]:
+                faces = vis_faces[p]
+                if not faces:
                     continue
                 pp, cc = pts[p], colours[p]
-                for f in vis_faces[p]:
-                    q = pp[f]
-                    fill(img, q, cc[f], AA, 4)
-                    fill(lab, q, label, L8, 4)
-                    polys.append(q)
+                for f in faces:
+                    fill(img, pp[f], cc[f], AA, 4)
                     if f == _BACK and p == back_p:
                         self._draw_marker(img, actor, actor.marker_part, R_CN, t)
+                outline = hull(q8[p])  # the union of a box's visible faces
+                fill(lab, outline, label, L8, 4)
+                polys.append(outline.reshape(-1, 2))
             if not polys or k >= 254:
                 continue
             x0, y0 = a_lo[k].tolist()
@@ -425,7 +435,8 @@ class Renderer:
     ):
         """Project boxes (P, 8, 3) turned by ``heading`` (P,) rad, coloured ``bgr`` (P, 3).
 
-        Returns face polygons in virtual px ×16 (P, 6, 4, 2), each box's visible faces
+        Returns face polygons in virtual px ×16 (P, 6, 4, 2), the corners ×16 (P, 8, 2),
+        each box's visible faces
         (lists; empty when the box is off the image), shaded colours as nested lists
         [P][6] of BGR, whether each box is wholly in front of the camera (list of P),
         each box's squared distance (list of P), and each box's projected extent lo, hi
@@ -447,7 +458,8 @@ class Renderer:
         edge = self.cfg.raster_edge_px
         scale = np.maximum(0.0, 1.0 - 2 * edge / np.maximum(hi - lo, 1e-6))
         uv = mid[:, None] + (uv - mid[:, None]) * scale[:, None]
-        pts = np.ascontiguousarray(np.round(uv * 16).astype(np.int32)[:, _FACES])
+        q8 = np.round(uv * 16).astype(np.int32)
+        pts = np.ascontiguousarray(q8[:, _FACES])
         # Outward normals: the box's canonical normals turned by its heading.
         ch, sh = np.cos(heading)[:, None], np.sin(heading)[:, None]
         bx, by, bz = _BASE_NORMALS.T
@@ -465,7 +477,7 @@ class Renderer:
         shade = 0.55 + 0.45 * np.maximum(0.0, -(nx * _LIGHT[0] + ny * _LIGHT[1] + bz * _LIGHT[2]))
         colours = np.minimum(255, bgr[:, None, :] * shade[..., None]).astype(np.int32).tolist()
         depth = np.sum((corners.mean(axis=1) - cam_pos) ** 2, axis=1).tolist()
-        return pts, vis_faces, colours, ok.tolist(), depth, lo, hi
+        return pts, q8, vis_faces, colours, ok.tolist(), depth, lo, hi
 
     def _draw_marker(
         self,
