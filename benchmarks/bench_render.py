@@ -7,7 +7,10 @@
    vehicle or companion: this is the renderer's share of a closed-loop run).
 
 Both wall-clock and CPU (process) time are printed: the CPU figure is the steadier one on
-a shared machine. Usage: ``python benchmarks/bench_render.py [--frames N]``.
+a shared machine. Each figure is also given as a ratio to a reference measured through the
+same run (as ``chasecam bench --perf`` does): the CPU time of one ``cv2.cvtColor``
+(BGR→HSV) of a 640×480 frame, timed between the frames, so that runs on a loaded or a
+different machine compare. Usage: ``python benchmarks/bench_render.py [--frames N]``.
 """
 
 from __future__ import annotations
@@ -34,6 +37,18 @@ def _pose_behind(target: np.ndarray, back_m: float = 14.0) -> tuple[np.ndarray, 
                                  math.atan2(-d[2], math.hypot(d[0], d[1])))
 
 
+_REF_IMG = np.full((480, 640, 3), 90, np.uint8)
+_ref_cpu: list[float] = []
+
+
+def _reference() -> None:
+    """Time the reference op (cvtColor BGR→HSV of 640×480) once, CPU s, into ``_ref_cpu``."""
+    c0 = time.process_time()
+    for _ in range(4):
+        cv2.cvtColor(_REF_IMG, cv2.COLOR_BGR2HSV)
+    _ref_cpu.append((time.process_time() - c0) / 4)
+
+
 def frame_times(k1: float, frames: int, n_actors: int = 10, n_trees: int = 60
                 ) -> tuple[float, float, int]:
     """Median wall and mean CPU ms per frame of ``n_actors`` among ``n_trees`` trees."""
@@ -54,6 +69,7 @@ def frame_times(k1: float, frames: int, n_actors: int = 10, n_trees: int = 60
         wall.append(time.perf_counter() - w0)
         cpu.append(time.process_time() - c0)
         in_view = sum(t.in_image for t in truths)
+        _reference()
     return statistics.median(wall) * 1e3, statistics.mean(cpu) * 1e3, in_view
 
 
@@ -75,6 +91,11 @@ def realtime_factor(name: str, seconds: float) -> tuple[float, float, int]:
             pos, R_NC = _pose_behind(world.subject.centre_ned_m())
             r.render(pos, R_NC, world.present_actors(), world.trees, t)
             frames += 1
+            if frames % 10 == 0:  # outside the timed loop's share: subtracted below
+                p0, q0 = time.perf_counter(), time.process_time()
+                _reference()
+                w0 += time.perf_counter() - p0
+                c0 += time.process_time() - q0
     return seconds / (time.perf_counter() - w0), seconds / (time.process_time() - c0), frames
 
 
@@ -84,17 +105,25 @@ def main() -> None:
     p.add_argument("--seconds", type=float, default=60.0, help="scenario seconds (default 60)")
     args = p.parse_args()
     cv2.setNumThreads(1)
+
+    def ref_ms() -> float:
+        return statistics.median(_ref_cpu) * 1e3
+
     for k1, lens in ((0.0, "ideal lens"), (-0.08, "distorted lens (k1 -0.08)")):
         wall, cpu, seen = frame_times(k1, args.frames)
         print(f"640x480, 10 actors ({seen} in view) + 60 trees, {lens}: median {wall:.2f} ms "
-              f"wall, mean {cpu:.2f} ms CPU per frame")
+              f"wall, mean {cpu:.2f} ms CPU per frame = {cpu / ref_ms():.1f} x reference")
     wall, cpu, _ = frame_times(0.0, args.frames, n_actors=1, n_trees=0)
     print(f"640x480, 1 actor, no trees (the walk): median {wall:.2f} ms wall, mean {cpu:.2f} ms "
-          "CPU per frame")
+          f"CPU per frame = {cpu / ref_ms():.1f} x reference")
     for name in ("walk", "trees", "crowd", "run"):
         rt_wall, rt_cpu, frames = realtime_factor(name, args.seconds)
+        per_frame = args.seconds / rt_cpu / frames * 1e3
         print(f"scenario {name!r}: {args.seconds:.0f} s at 30 fps ({frames} frames) rendered at "
-              f"{rt_wall:.1f}x real time wall, {rt_cpu:.1f}x CPU")
+              f"{rt_wall:.1f}x real time wall, {rt_cpu:.1f}x CPU ({per_frame:.2f} ms CPU a frame "
+              f"with the world's steps = {per_frame / ref_ms():.1f} x reference)")
+    print(f"reference (cvtColor BGR->HSV 640x480, CPU, median of {len(_ref_cpu)}): "
+          f"{ref_ms():.3f} ms")
 
 
 if __name__ == "__main__":

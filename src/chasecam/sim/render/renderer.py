@@ -217,7 +217,7 @@ class Renderer:
             self._cast = _ActorArrays(actors)
         cast = self._cast
         act_corners, heading, centres = cast.pose(actors)
-        sil = self._objects(
+        sil, windows = self._objects(
             img,
             lab,
             cam_pos_ned_m,
@@ -233,9 +233,16 @@ class Renderer:
         out = self.lens.distort(img)
         self.last_labels = lab
         out = self.effects.apply(out, R_NC, t_s)
-        hist = cv2.calcHist([lab], [0], self.lens.valid_v, [256], [0, 256]).ravel()
+        # Each drawn actor's label pixels left after all drawing, where the real image sees.
+        valid = self.lens.valid_v
+        seen: dict[int, float] = {}
+        for k, (x0, y0, x1, y1) in windows.items():
+            hit = lab[y0:y1, x0:x1] == k + 1
+            if valid is not None:
+                hit &= valid[y0:y1, x0:x1] > 0
+            seen[k] = float(np.count_nonzero(hit))
         return out, truths(
-            self.camera, actors, cast.starts, act_corners, centres, R_CN, t, hist, sil, NEAR_M
+            self.camera, actors, cast.starts, act_corners, centres, R_CN, t, seen, sil, NEAR_M
         )
 
     # --- objects ------------------------------------------------------------------------
@@ -318,18 +325,19 @@ class Renderer:
         act_heading: NDArray[np.float64],
         centres: NDArray[np.float64],
         trees: list[Tree],
-    ) -> dict[int, float]:
+    ) -> tuple[dict[int, float], dict[int, tuple[int, int, int, int]]]:
         """Draw actors and trees far to near into ``img`` and ``lab``.
 
         Returns each drawn actor's whole silhouette (virtual px²): its label count just
         after it is drawn (nothing nearer is drawn yet), or, for an actor that leaves the
-        image (or the part of it the real lens sees), its polygons drawn alone.
+        image (or the part of it the real lens sees), its polygons drawn alone; and the
+        window (x0, y0, x1, y1) of the virtual image that holds its label pixels.
         """
         ta = self._tree_arrays(trees)
         tv, tc = self._trees_in_view(ta, R_CN, t)
         n_act = len(act_corners)
         if not n_act and not len(tv):
-            return {}
+            return {}, {}
         if len(tv):
             C = np.concatenate([act_corners, ta.trunks[tv]])
             heading = np.concatenate([act_heading, np.zeros(len(tv))])
@@ -366,6 +374,7 @@ class Renderer:
         valid = self.lens.valid_v
         starts_l = starts.tolist()
         sil: dict[int, float] = {}
+        windows: dict[int, tuple[int, int, int, int]] = {}
         fill, hull = cv2.fillConvexPoly, cv2.convexHull
         AA, L8 = cv2.LINE_AA, cv2.LINE_8
         for j in np.argsort(-dist, kind="stable").tolist():
@@ -420,9 +429,11 @@ class Renderer:
             )
             if seen:
                 sil[k] = float(np.count_nonzero(lab[y0:y1, x0:x1] == label))
+                windows[k] = (x0, y0, x1, y1)
             else:
                 sil[k] = silhouette_area(polys)
-        return sil
+                windows[k] = (max(x0, 0), max(y0, 0), min(x1, Wv), min(y1, Hv))
+        return sil, windows
 
     def _faces(
         self,

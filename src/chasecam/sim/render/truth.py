@@ -44,7 +44,7 @@ def truths(
     centres_ned_m: NDArray[np.float64],
     R_CN: NDArray[np.float64],
     t: NDArray[np.float64],
-    hist: NDArray[np.float32],
+    seen: dict[int, float],
     sil: dict[int, float],
     near_m: float,
 ) -> tuple[PixelTruth, ...]:
@@ -64,8 +64,8 @@ def truths(
         Each actor's centre, NED m (``Actor.centre_ned_m``).
     R_CN, t : ndarray
         NED→camera rotation (3, 3) and translation (3,) m.
-    hist : ndarray, shape (256,)
-        Label counts seen by the real image (actor k is label k + 1).
+    seen : dict
+        Actor index → its label pixels seen by the real image (drawn actors only).
     sil : dict
         Actor index → whole-silhouette area, virtual px² (drawn actors only).
     near_m : float
@@ -95,7 +95,7 @@ def truths(
         vis = 0.0
         s = sil.get(k, 0.0)
         if s > 0 and has_box[k] and k < 254:
-            vis = min(1.0, float(hist[k + 1]) / s)
+            vis = min(1.0, seen.get(k, 0.0) / s)
         centre = cpx[k] if front[k] else np.array([math.nan, math.nan])
         out.append(
             PixelTruth(
