@@ -18,9 +18,10 @@ from chasecam.perception.fiducial import FiducialDetector
 from chasecam.perception.roi import RoiSearch
 from chasecam.perception.trackers import OpenCvTracker, ReseededTracker
 
-# Offset model of a person's body centre below the shirt blob's centroid: 0.39 × the blob
-# width (least squares on walk seeds 1 and 7, 2400 frames: residual 0.71 px rms).
-BODY_OFFSET_WIDTH_FRAC = 0.39
+# Offset model of a person's body centre below the shirt blob's centroid: 0.55 × the blob
+# width, σ below (least squares on walk seeds 1 and 7, 20–45 s, 1502 frames, exact-edge
+# rendering raster_edge_px 0.75: full resolution 0.54, half 0.58; residual 1.3 px rms).
+BODY_OFFSET_WIDTH_FRAC = 0.55
 # Shirt box → person box (left, top, right, bottom fractions of the shirt box).
 SHIRT_TO_PERSON = (0.0, 0.28, 0.0, 0.78)
 # Marker worn on the shirt: body centre in the marker frame (x right, y down, z in), m.
@@ -54,16 +55,16 @@ def body_colour(scale: float = 1.0) -> ColourBlobDetector:
             scale=scale,
             body_offset_width_frac=BODY_OFFSET_WIDTH_FRAC,
             sigma_floor_px=0.3,
-            sigma_extent_frac=0.1,
-            sigma_v_extent_frac=0.06,
+            sigma_extent_frac=0.094,
+            sigma_v_extent_frac=0.164,
         )
     return ColourBlobDetector(
         RED,
         scale=scale,
         body_offset_width_frac=BODY_OFFSET_WIDTH_FRAC,
         sigma_floor_px=0.3,
-        sigma_extent_frac=0.078,
-        sigma_v_extent_frac=0.022,
+        sigma_extent_frac=0.098,
+        sigma_v_extent_frac=0.086,
     )
 
 

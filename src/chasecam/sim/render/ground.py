@@ -92,13 +92,17 @@ class Ground:
         self._S = np.array(
             [[1 / ax, 0, -(ax - 1) / (2 * ax)], [0, 1 / ay, -(ay - 1) / (2 * ay)], [0, 0, 1.0]]
         )
-        self._Kinv = np.linalg.inv(vcam.K)
+        self._K = vcam.K
+        self._Kinv = np.linalg.inv(self._K)
         self._blank = np.empty((sh, sw, 3), np.uint8)
         self._blank[:] = np.round(self.mean_bgr).astype(np.uint8)
         # Camera depth at which level L+1 takes over: a level-L texel spans √2 small px.
         f_small = min(vcam.fx_px / ax, vcam.fy_px / ay)
         self.band_depth_m = [
             f_small * TEXTURE_M_PER_PX * 2**lvl * math.sqrt(2) for lvl in range(N_LEVELS - 1)
+        ]
+        self._quarter_span_m = [
+            0.25 * lv.shape[0] * 2**i * TEXTURE_M_PER_PX for i, lv in enumerate(self.levels)
         ]
         self._G = terrain.plane_G(TEXTURE_M_PER_PX)
         self._n_down = terrain.plane_normal_down()
@@ -128,21 +132,19 @@ class Ground:
         """
         f = 2**lvl
         s = self.period_px
-        B = self.levels[lvl].shape[0]
+        half = f * self.levels[lvl].shape[0] / 2
         u0, v0 = target_ne_m[1] / TEXTURE_M_PER_PX, -target_ne_m[0] / TEXTURE_M_PER_PX
-        ku = round((u0 - f * B / 2) / s)
-        kv = round((v0 - f * B / 2) / s)
         off = (f - 1) / 2
-        return np.array([[f, 0, off + ku * s], [0, f, off + kv * s], [0, 0, 1.0]])
+        T = np.eye(3)
+        T[0, 0] = T[1, 1] = f
+        T[0, 2] = off + round((u0 - half) / s) * s
+        T[1, 2] = off + round((v0 - half) / s) * s
+        return T
 
     def _targets(self, cam_pos: NDArray[np.float64], R_NC: NDArray[np.float64]) -> list:
         """Where each level's big image is centred: ahead of the camera by ¼ of its span."""
         ahead = R_NC[:2, 2]  # horizontal part of the optical axis (length cos of the pitch)
-        out = []
-        for lvl in range(N_LEVELS):
-            span_m = self.levels[lvl].shape[0] * 2**lvl * TEXTURE_M_PER_PX
-            out.append(cam_pos[:2] + 0.25 * span_m * ahead)
-        return out
+        return [cam_pos[:2] + q * ahead for q in self._quarter_span_m]
 
     def _bands(
         self, R_NC: NDArray[np.float64], d_m: float
@@ -183,10 +185,13 @@ class Ground:
             d_m = float(self._n_down @ (self._X0 - cam_pos))
             row, bands = self._bands(R_NC, d_m)
             R_CN = R_NC.T
-            Hg = vc.K @ np.column_stack([R_CN, -R_CN @ cam_pos]) @ self._G
-            if abs(np.linalg.det(Hg)) > 1e-12:
+            P = np.empty((3, 4))
+            P[:, :3] = R_CN
+            P[:, 3] = -R_CN @ cam_pos
+            SHg = self._S @ self._K @ P @ self._G
+            if abs(d_m) > 1e-9:  # else the camera lies in the plane: it sees no ground
                 for lvl, r0, r1 in bands:
-                    M = self._S @ Hg @ self._level_T(lvl, targets[lvl])
+                    M = SHg @ self._level_T(lvl, targets[lvl])
                     M[1] -= r0 * M[2]
                     cv2.warpPerspective(
                         self.levels[lvl],
