@@ -3,10 +3,11 @@
 Speed comes from three things:
 
 - **No wrap-around sampling.** OpenCV's ``BORDER_WRAP`` sends every sample through a slow
-  path (≈ 5× a plain warp). The tileable texture is instead tiled once into a big image
-  (``BIG_PX`` square) per level; each frame the texture origin is shifted by a whole
-  number of tiles (exact, the texture is periodic) so the big image is centred on the
-  ground the camera looks at, and samples beyond it take the texture's mean colour.
+  path (≈ 5× a plain warp). The tileable texture is instead padded once, per level, with
+  a wrapped-round margin (≥ ``MIN_MARGIN_PX``, the whole at least ``BIG_PX`` square);
+  each frame the texture origin is shifted by a whole number of tiles (exact, the texture
+  is periodic) so the ground the camera looks at lies in the central tile, and samples
+  beyond the big image take the texture's mean colour.
 - **Mip levels by depth band.** The texture is also kept at 1/2, 1/4 and 1/8 resolution
   (``cv2.INTER_AREA``, still tileable). Image rows whose ground lies farther sample a
   coarser level (band edges where one texel of the finer level would cover √2 ground
@@ -36,7 +37,8 @@ from chasecam.sim.world import Terrain
 GROUND_SCALE = 2  # the ground is drawn at 1/GROUND_SCALE resolution, then upsampled
 HILL_GRID_PX = 12  # height-map rays every this many (half-resolution) pixels
 N_LEVELS = 4  # texture levels: full, 1/2, 1/4, 1/8 resolution
-BIG_PX = 2048  # each level is tiled into a square of this many texels (or one tile if larger)
+BIG_PX = 2048  # each level is tiled into a square of at least this many texels
+MIN_MARGIN_PX = 512  # and at least this much texture round its central tile
 SKY_BGR = (235, 205, 170)
 MAX_RAY_M = 3000.0  # height-map rays end here
 MARCH_STEPS = 10  # samples of a ray across the height map's slab
@@ -77,14 +79,18 @@ class Ground:
         self.period_px = texture.shape[0]
         self.mean_bgr = tuple(float(x) for x in texture.reshape(-1, 3).mean(axis=0))
         self.levels: list[NDArray[np.uint8]] = []
+        self.margins_px: list[int] = []
         tex = texture
         for lvl in range(N_LEVELS):
             if lvl:
                 tex = cv2.resize(
                     tex, (tex.shape[1] // 2, tex.shape[0] // 2), interpolation=cv2.INTER_AREA
                 )
-            m = max(1, BIG_PX // tex.shape[0])
-            self.levels.append(np.tile(tex, (m, m, 1)) if m > 1 else tex)
+            # The tile with a wrapped-round margin: any point of the central tile has at
+            # least the margin of texture round it.
+            m = max(MIN_MARGIN_PX, -(-(BIG_PX - tex.shape[0]) // 2))
+            self.margins_px.append(m)
+            self.levels.append(np.pad(tex, ((m, m), (m, m), (0, 0)), mode="wrap"))
         Wv, Hv = vcam.width_px, vcam.height_px
         self.small = (max(1, Wv // GROUND_SCALE), max(1, Hv // GROUND_SCALE))
         sw, sh = self.small
@@ -101,8 +107,8 @@ class Ground:
         self.band_depth_m = [
             f_small * TEXTURE_M_PER_PX * 2**lvl * math.sqrt(2) for lvl in range(N_LEVELS - 1)
         ]
-        self._quarter_span_m = [
-            0.25 * lv.shape[0] * 2**i * TEXTURE_M_PER_PX for i, lv in enumerate(self.levels)
+        self._ahead_m = [
+            0.5 * m * 2**i * TEXTURE_M_PER_PX for i, m in enumerate(self.margins_px)
         ]
         self._G = terrain.plane_G(TEXTURE_M_PER_PX)
         self._n_down = terrain.plane_normal_down()
@@ -128,23 +134,25 @@ class Ground:
     def _level_T(self, lvl: int, target_ne_m: NDArray[np.float64]) -> NDArray[np.float64]:
         """Map from level-``lvl`` big-image texel to original texture texel, (3, 3).
 
-        Shifted by whole tiles so that ``target_ne_m`` lies at the big image's centre.
+        Big texel b holds level texel (b − margin) mod tile, that is original texel
+        f·(b − margin) + (f − 1)/2 + k·period; k is chosen so that ``target_ne_m`` falls in
+        the central tile (so at least the margin of texture surrounds it).
         """
         f = 2**lvl
         s = self.period_px
-        half = f * self.levels[lvl].shape[0] / 2
         u0, v0 = target_ne_m[1] / TEXTURE_M_PER_PX, -target_ne_m[0] / TEXTURE_M_PER_PX
         off = (f - 1) / 2
+        base = off - f * self.margins_px[lvl]
         T = np.eye(3)
         T[0, 0] = T[1, 1] = f
-        T[0, 2] = off + round((u0 - half) / s) * s
-        T[1, 2] = off + round((v0 - half) / s) * s
+        T[0, 2] = base + math.floor((u0 - off) / s) * s
+        T[1, 2] = base + math.floor((v0 - off) / s) * s
         return T
 
     def _targets(self, cam_pos: NDArray[np.float64], R_NC: NDArray[np.float64]) -> list:
-        """Where each level's big image is centred: ahead of the camera by ¼ of its span."""
+        """The point each level's central tile holds: ahead of the camera by half its margin."""
         ahead = R_NC[:2, 2]  # horizontal part of the optical axis (length cos of the pitch)
-        return [cam_pos[:2] + q * ahead for q in self._quarter_span_m]
+        return [cam_pos[:2] + q * ahead for q in self._ahead_m]
 
     def _bands(
         self, R_NC: NDArray[np.float64], d_m: float
@@ -176,11 +184,17 @@ class Ground:
 
     def draw(self, cam_pos: NDArray[np.float64], R_NC: NDArray[np.float64]) -> NDArray[np.uint8]:
         """The ground and sky of the virtual image for a camera at ``cam_pos`` (NED m)."""
-        vc = self.vcam
-        Wv, Hv = vc.width_px, vc.height_px
-        sw, sh = self.small
+        small, row = self.draw_small(cam_pos, R_NC)
+        return self.upsample(small, row)
+
+    def draw_small(
+        self, cam_pos: NDArray[np.float64], R_NC: NDArray[np.float64]
+    ) -> tuple[NDArray[np.uint8], NDArray[np.float64]]:
+        """The ground at 1/``GROUND_SCALE`` resolution (no sky yet), and the horizon's row
+        vector (row·(u, v, 1) > 0 below the horizon, full virtual px)."""
         small = self._blank.copy()
         targets = self._targets(cam_pos, R_NC)
+        sw = self.small[0]
         if self.terrain.is_planar:
             d_m = float(self._n_down @ (self._X0 - cam_pos))
             row, bands = self._bands(R_NC, d_m)
@@ -205,12 +219,55 @@ class Ground:
         else:
             row = np.array([0.0, 0.0, 1.0]) @ R_NC @ self._Kinv
             self._heightfield(small, cam_pos, R_NC, targets)
-        img = cv2.resize(small, (Wv, Hv), interpolation=cv2.INTER_LINEAR)
-        a, b, c = float(row[0]), float(row[1]), float(row[2]) + 1e-3
-        sky = _clip_halfplane([(0, 0), (Wv, 0), (Wv, Hv), (0, Hv)], a, b, c)
-        if len(sky) >= 3:
-            cv2.fillPoly(img, [np.round(np.array(sky)).astype(np.int32)], SKY_BGR)
+        return small, row
+
+    def sky_polygon(
+        self, row: NDArray[np.float64], m: float, k: tuple[float, float], size: tuple[int, int]
+    ) -> NDArray[np.int32] | None:
+        """The sky of a ``size`` (w, h) image whose pixel (x, y) is virtual px
+        (m·x + k₀, m·y + k₁): a polygon (int32 px), or None when no sky shows."""
+        w, h = size
+        a, b = float(row[0] * m), float(row[1] * m)
+        c = float(row[0] * k[0] + row[1] * k[1] + row[2]) + 1e-3
+        sky = _clip_halfplane([(0, 0), (w, 0), (w, h), (0, h)], a, b, c)
+        if len(sky) < 3:
+            return None
+        return np.round(np.array(sky)).astype(np.int32)
+
+    def upsample(self, small: NDArray[np.uint8], row: NDArray[np.float64]) -> NDArray[np.uint8]:
+        """The full virtual image from the small ground, sky filled at full resolution."""
+        vc = self.vcam
+        img = cv2.resize(small, (vc.width_px, vc.height_px), interpolation=cv2.INTER_LINEAR)
+        sky = self.sky_polygon(row, 1.0, (0.0, 0.0), (vc.width_px, vc.height_px))
+        if sky is not None:
+            cv2.fillPoly(img, [sky], SKY_BGR)
         return img
+
+    def block(
+        self, small: NDArray[np.uint8], row: NDArray[np.float64], roi: tuple[int, int, int, int]
+    ) -> tuple[NDArray[np.uint8], int, int]:
+        """Part of the full virtual image covering ``roi`` (x0, y0, x1, y1) virtual px: the
+        upsampled ground and sky there, and the block's origin (virtual px, even)."""
+        sw, sh = self.small
+        sx0, sy0 = max(roi[0] // GROUND_SCALE - 1, 0), max(roi[1] // GROUND_SCALE - 1, 0)
+        sx1 = min(-(-roi[2] // GROUND_SCALE) + 1, sw)
+        sy1 = min(-(-roi[3] // GROUND_SCALE) + 1, sh)
+        sub = small[sy0:sy1, sx0:sx1]
+        g = GROUND_SCALE
+        blk = cv2.resize(sub, (g * (sx1 - sx0), g * (sy1 - sy0)), interpolation=cv2.INTER_LINEAR)
+        ox, oy = g * sx0, g * sy0
+        sky = self.sky_polygon(row, 1.0, (ox, oy), (blk.shape[1], blk.shape[0]))
+        if sky is not None:
+            cv2.fillPoly(blk, [sky], SKY_BGR)
+        return blk, ox, oy
+
+    def sky_small(self, small: NDArray[np.uint8], row: NDArray[np.float64]) -> None:
+        """Fill the sky into the small ground image in place (its own resolution)."""
+        sw, sh = self.small
+        g = GROUND_SCALE
+        sky = self.sky_polygon(row, g, ((g - 1) / 2, (g - 1) / 2), (sw, sh))
+        if sky is not None:
+            cv2.fillPoly(small, [sky], SKY_BGR)
 
     def _heightfield(
         self,

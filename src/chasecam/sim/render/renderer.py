@@ -31,7 +31,7 @@ from chasecam.geometry import PinholeCamera
 from chasecam.msgs.truth import PixelTruth
 from chasecam.sim.config import CameraConfig, WorldConfig
 from chasecam.sim.render.effects import Effects
-from chasecam.sim.render.ground import SKY_BGR, Ground
+from chasecam.sim.render.ground import GROUND_SCALE, SKY_BGR, Ground
 from chasecam.sim.render.lens import Lens
 from chasecam.sim.render.textures import ground_texture
 from chasecam.sim.render.truth import silhouette_area, truths
@@ -40,6 +40,7 @@ from chasecam.sim.world import Actor, Terrain, Tree
 __all__ = ["SKY_BGR", "Renderer"]
 
 NEAR_M = 0.05
+BLOCK_MAX_SHARE = 0.5  # objects spread over more of the virtual image: draw it whole
 TRUNK_BGR = (40, 60, 90)
 CANOPY_BGR = (40, 110, 45)
 HIGHLIGHT_BGR = (60, 150, 70)
@@ -180,6 +181,7 @@ class Renderer:
         self.ground = Ground(self.texture, self.terrain, self.vcam)
         self._trees: _TreeArrays | None = None
         self._cast: _ActorArrays | None = None
+        self._lens_small: tuple[NDArray[np.int16], NDArray[np.uint16]] | None = None
         self.last_labels: NDArray[np.uint8] | None = None
 
     # --- the frame ----------------------------------------------------------------------
@@ -210,15 +212,42 @@ class Renderer:
         vc = self.vcam
         R_CN = R_NC.T
         t = -R_CN @ cam_pos_ned_m
-        img = self.ground.draw(cam_pos_ned_m, R_NC)
         lab = np.zeros((vc.height_px, vc.width_px), np.uint8)
         key = tuple(map(id, actors))
         if self._cast is None or self._cast.key != key:
             self._cast = _ActorArrays(actors)
         cast = self._cast
         act_corners, heading, centres = cast.pose(actors)
+        drawn: dict = {}
+        if self.lens.identity:
+            img = self.ground.draw(cam_pos_ned_m, R_NC)
+
+            def canvas(roi: tuple[int, int, int, int]) -> tuple[NDArray[np.uint8], int, int]:
+                return img, 0, 0
+        else:
+            small, row = self.ground.draw_small(cam_pos_ned_m, R_NC)
+
+            def canvas(roi: tuple[int, int, int, int]) -> tuple[NDArray[np.uint8], int, int]:
+                """Where to draw the objects: a block of the virtual image round them, or
+                the whole virtual image when they spread wide or reach its edge."""
+                x0, y0, x1, y1 = roi
+                Wv, Hv = vc.width_px, vc.height_px
+                m = 6
+                if (
+                    x0 < m
+                    or y0 < m
+                    or x1 > Wv - m
+                    or y1 > Hv - m
+                    or (x1 - x0) * (y1 - y0) > BLOCK_MAX_SHARE * Wv * Hv
+                ):
+                    drawn["full"] = self.ground.upsample(small, row)
+                    return drawn["full"], 0, 0
+                blk, ox, oy = self.ground.block(small, row, roi)
+                drawn["block"] = (blk, ox, oy)
+                return blk, ox, oy
+
         sil, windows = self._objects(
-            img,
+            canvas,
             lab,
             cam_pos_ned_m,
             R_CN,
@@ -230,7 +259,12 @@ class Renderer:
             centres,
             trees or [],
         )
-        out = self.lens.distort(img)
+        if self.lens.identity:
+            out = img
+        elif "full" in drawn:
+            out = self.lens.distort(drawn["full"])
+        else:
+            out = self._distort_small(small, row, drawn.get("block"))
         self.last_labels = lab
         out = self.effects.apply(out, R_NC, t_s)
         # Each drawn actor's label pixels left after all drawing, where the real image sees.
@@ -244,6 +278,69 @@ class Renderer:
         return out, truths(
             self.camera, actors, cast.starts, act_corners, centres, R_CN, t, seen, sil, NEAR_M
         )
+
+    # --- the lens -----------------------------------------------------------------------
+
+    def _small_lens_maps(self) -> tuple[NDArray[np.int16], NDArray[np.uint16]]:
+        """Fixed-point maps from the half-resolution real image to the small virtual ground."""
+        cam, vc = self.camera, self.vcam
+        W, H = cam.width_px, cam.height_px
+        sw, sh = W // GROUND_SCALE, H // GROUND_SCALE
+        ax, ay = W / sw, H / sh
+        xs, ys = np.meshgrid(ax * np.arange(sw) + (ax - 1) / 2, ay * np.arange(sh) + (ay - 1) / 2)
+        pts = np.stack([xs.ravel(), ys.ravel()], axis=1).reshape(-1, 1, 2)
+        crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-12)
+        und = cv2.undistortPoints(pts, cam.K, cam.dist, None, None, None, crit).reshape(-1, 2)
+        S = self.ground._S
+        u = S[0, 0] * (vc.fx_px * und[:, 0] + vc.cx_px) + S[0, 2]
+        v = S[1, 1] * (vc.fy_px * und[:, 1] + vc.cy_px) + S[1, 2]
+        return cv2.convertMaps(
+            u.reshape(sh, sw).astype(np.float32), v.reshape(sh, sw).astype(np.float32), cv2.CV_16SC2
+        )
+
+    def _distort_small(
+        self,
+        small: NDArray[np.uint8],
+        row: NDArray[np.float64],
+        block: tuple[NDArray[np.uint8], int, int] | None,
+    ) -> NDArray[np.uint8]:
+        """The real image from the small ground (remapped at half resolution, upsampled),
+        with the full-resolution block holding the objects remapped over it."""
+        if self._lens_small is None:
+            self._lens_small = self._small_lens_maps()
+        cam, vc = self.camera, self.vcam
+        W, H = cam.width_px, cam.height_px
+        self.ground.sky_small(small, row)
+        m1, m2 = self._lens_small
+        out_small = cv2.remap(small, m1, m2, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        out = cv2.resize(out_small, (W, H), interpolation=cv2.INTER_LINEAR)
+        if block is None:
+            return out
+        blk, ox, oy = block
+        bh, bw = blk.shape[:2]
+        # The block's outline through the real lens bounds the output pixels it covers.
+        n = 16
+        e = np.linspace(0.0, 1.0, n)
+        us = np.concatenate([e * bw, np.full(n, bw), e[::-1] * bw, np.zeros(n)]) + ox - 0.5
+        vs = np.concatenate([np.zeros(n), e * bh, np.full(n, bh), e[::-1] * bh]) + oy - 0.5
+        rays = np.stack([(us - vc.cx_px) / vc.fx_px, (vs - vc.cy_px) / vc.fy_px, np.ones(4 * n)], 1)
+        px, _ = cam.project(rays)
+        x0, y0 = np.clip(np.floor(px.min(axis=0)).astype(int) - 2, 0, [W, H])
+        x1, y1 = np.clip(np.ceil(px.max(axis=0)).astype(int) + 3, 0, [W, H])
+        if x1 <= x0 or y1 <= y0:
+            return out
+        mx, my = self.lens._maps_exact
+        sub = np.ascontiguousarray(out[y0:y1, x0:x1])
+        cv2.remap(
+            blk,
+            mx[y0:y1, x0:x1] - np.float32(ox),
+            my[y0:y1, x0:x1] - np.float32(oy),
+            cv2.INTER_LINEAR,
+            dst=sub,
+            borderMode=cv2.BORDER_TRANSPARENT,
+        )
+        out[y0:y1, x0:x1] = sub
+        return out
 
     # --- objects ------------------------------------------------------------------------
 
@@ -314,7 +411,7 @@ class Renderer:
 
     def _objects(
         self,
-        img: NDArray[np.uint8],
+        canvas,
         lab: NDArray[np.uint8],
         cam_pos: NDArray[np.float64],
         R_CN: NDArray[np.float64],
@@ -326,7 +423,9 @@ class Renderer:
         centres: NDArray[np.float64],
         trees: list[Tree],
     ) -> tuple[dict[int, float], dict[int, tuple[int, int, int, int]]]:
-        """Draw actors and trees far to near into ``img`` and ``lab``.
+        """Draw actors and trees far to near into ``lab`` and into the image that
+        ``canvas((x0, y0, x1, y1))`` gives for the virtual px the drawing spans (the image,
+        and its origin in virtual px).
 
         Returns each drawn actor's whole silhouette (virtual px²): its label count just
         after it is drawn (nothing nearer is drawn yet), or, for an actor that leaves the
@@ -349,6 +448,22 @@ class Renderer:
         )
         top_hidden = ta.top_hidden[tv].tolist()
         canopies = self._canopies(ta, tv, tc, R_CN) if len(tv) else []
+        # What gets drawn spans this virtual window: ask for the image to draw it in.
+        drawable = np.array([bool(f) for f in vis_faces])
+        spans = [np.concatenate([lo[drawable], hi[drawable]])] if drawable.any() else []
+        spans += [cp[0].reshape(-1, 2) / 16.0 for cp in canopies if cp is not None]
+        if not spans:
+            return {}, {}
+        allp = np.concatenate(spans)
+        roi = (
+            int(math.floor(allp[:, 0].min())) - 2,
+            int(math.floor(allp[:, 1].min())) - 2,
+            int(math.ceil(allp[:, 0].max())) + 3,
+            int(math.ceil(allp[:, 1].max())) + 3,
+        )
+        img, ox, oy = canvas(roi)
+        off = np.array([16 * ox, 16 * oy], np.int32)
+        pts_img = pts - off if ox or oy else pts
         # Draw order: far to near by each actor's centre / each tree's canopy centre.
         dist = np.concatenate(
             [
@@ -384,14 +499,14 @@ class Renderer:
                 if faces:
                     if top_hidden[j - n_a]:  # the top lies inside the canopy: never seen
                         faces = [f for f in faces if f != 1]
-                    pp, cc = pts[p], colours[p]
+                    pp, cc = pts_img[p], colours[p]
                     for f in faces:
                         fill(img, pp[f], cc[f], AA, 4)
                     fill(lab, hull(q8[p]), OCCLUDER_LABEL, L8, 4)
                 cp = canopies[j - n_a]
                 if cp is not None:
-                    fill(img, cp[0], CANOPY_BGR, AA, 4)
-                    fill(img, cp[1], HIGHLIGHT_BGR, AA, 4)
+                    fill(img, cp[0] - off, CANOPY_BGR, AA, 4)
+                    fill(img, cp[1] - off, HIGHLIGHT_BGR, AA, 4)
                     fill(lab, cp[0], OCCLUDER_LABEL, L8, 4)
                 continue
             k = j
@@ -406,11 +521,11 @@ class Renderer:
                 faces = vis_faces[p]
                 if not faces:
                     continue
-                pp, cc = pts[p], colours[p]
+                pp, cc = pts_img[p], colours[p]
                 for f in faces:
                     fill(img, pp[f], cc[f], AA, 4)
                     if f == _BACK and p == back_p:
-                        self._draw_marker(img, actor, actor.marker_part, R_CN, t)
+                        self._draw_marker(img, actor, actor.marker_part, R_CN, t, off)
                 outline = hull(q8[p])  # the union of a box's visible faces
                 fill(lab, outline, label, L8, 4)
                 polys.append(outline.reshape(-1, 2))
@@ -497,8 +612,10 @@ class Renderer:
         p: int,
         R_CN: NDArray[np.float64],
         t: NDArray[np.float64],
+        off: NDArray[np.int32],
     ) -> None:
-        """The fiducial on the back face of part ``p``, cell by cell (white quiet zone)."""
+        """The fiducial on the back face of part ``p``, cell by cell (white quiet zone);
+        ``img``'s origin is at virtual px ``off`` / 16."""
         bits = actor.marker
         assert bits is not None
         part = actor.parts[p]
@@ -531,7 +648,7 @@ class Renderer:
             [vc.fx_px * pc[:, 0] / pc[:, 2] + vc.cx_px, vc.fy_px * pc[:, 1] / pc[:, 2] + vc.cy_px],
             axis=1,
         ).reshape(n + 1, n + 1, 2)
-        q = np.round(px * 16).astype(np.int32)
+        q = np.round(px * 16).astype(np.int32) - off
         cv2.fillConvexPoly(
             img,
             np.ascontiguousarray(q[[0, 0, -1, -1], [0, -1, -1, 0]]),
