@@ -42,7 +42,7 @@ MIN_MARGIN_PX = 512  # and at least this much texture round its central tile
 SKY_BGR = (235, 205, 170)
 MAX_RAY_M = 3000.0  # height-map rays end here
 MARCH_STEPS = 10  # samples of a ray across the height map's slab
-BISECT_STEPS = 6
+REFINE_STEPS = 3  # regula falsi steps after the march
 
 
 def _clip_halfplane(poly: list[tuple[float, float]], a: float, b: float, c: float) -> list:
@@ -107,9 +107,7 @@ class Ground:
         self.band_depth_m = [
             f_small * TEXTURE_M_PER_PX * 2**lvl * math.sqrt(2) for lvl in range(N_LEVELS - 1)
         ]
-        self._ahead_m = [
-            0.5 * m * 2**i * TEXTURE_M_PER_PX for i, m in enumerate(self.margins_px)
-        ]
+        self._ahead_m = [0.5 * m * 2**i * TEXTURE_M_PER_PX for i, m in enumerate(self.margins_px)]
         self._G = terrain.plane_G(TEXTURE_M_PER_PX)
         self._n_down = terrain.plane_normal_down()
         self._X0 = self._G[:3, 2] / self._G[3, 2]  # a point on the plane (texel 0, 0)
@@ -278,7 +276,7 @@ class Ground:
     ) -> None:
         """Texture the height map: march grid rays to the first ground crossing, bisect."""
         d = self._grid_rays_C @ R_NC.T
-        depth_per_m = 1.0 / np.linalg.norm(d, axis=1)  # camera depth per metre along the ray
+        depth_per_m = 1.0 / np.sqrt(np.einsum("ij,ij->i", d, d))  # camera depth per metre of ray
         d *= depth_per_m[:, None]
         height = self.terrain.height_m
         # The ground lies in the slab h_lo ≤ height ≤ h_hi: a ray enters it at t_in and is
@@ -288,19 +286,27 @@ class Ground:
         t_in = np.clip((-h_hi - cam_pos[2]) / dz, 0.0, MAX_RAY_M)
         t_out = np.clip((-h_lo - cam_pos[2]) / dz, 0.0, MAX_RAY_M)
         ts = t_in[:, None] + (t_out - t_in)[:, None] * np.linspace(0.0, 1.0, MARCH_STEPS)[None]
-        P = cam_pos[None, None, :] + ts[..., None] * d[:, None, :]
-        below = P[..., 2] > -height(P[..., 0], P[..., 1])
+        pn = cam_pos[0] + ts * d[:, 0:1]
+        pe = cam_pos[1] + ts * d[:, 1:2]
+        depth_below = cam_pos[2] + ts * d[:, 2:3] + height(pn, pe)  # > 0: under the ground
+        below = depth_below > 0
         hit = below.any(axis=1)
         first = np.where(hit, np.argmax(below, axis=1), MARCH_STEPS - 1)
         rows = np.arange(len(d))
-        hi = ts[rows, first]
-        lo = np.where(first > 0, ts[rows, np.maximum(first - 1, 0)], 0.0)
-        for _ in range(BISECT_STEPS):
-            mid = 0.5 * (lo + hi)
-            pm = cam_pos[None, :] + mid[:, None] * d
-            under = pm[:, 2] > -height(pm[:, 0], pm[:, 1])
-            hi = np.where(under, mid, hi)
-            lo = np.where(under, lo, mid)
+        prev = np.maximum(first - 1, 0)
+        hi, lo = ts[rows, first], ts[rows, prev]
+        f_hi, f_lo = depth_below[rows, first], depth_below[rows, prev]
+        for _ in range(REFINE_STEPS):  # regula falsi inside the bracket
+            ok = hit & (f_hi > 0) & (f_lo <= 0) & (hi > lo)
+            mid = np.where(ok, lo - f_lo * (hi - lo) / np.where(ok, f_hi - f_lo, 1.0), hi)
+            f_mid = (
+                cam_pos[2]
+                + mid * d[:, 2]
+                + height(cam_pos[0] + mid * d[:, 0], cam_pos[1] + mid * d[:, 1])
+            )
+            under = f_mid > 0
+            hi, f_hi = np.where(under, mid, hi), np.where(under, f_mid, f_hi)
+            lo, f_lo = np.where(under, lo, mid), np.where(under, f_lo, f_mid)
         g = cam_pos[None, :] + hi[:, None] * d
         gh, gw = self._grid_shape
         s = TEXTURE_M_PER_PX
@@ -311,8 +317,9 @@ class Ground:
         sw, sh = self.small
         gpx = HILL_GRID_PX
         size = (gw * gpx, gh * gpx)
-        mu = cv2.resize(mu, size, interpolation=cv2.INTER_LINEAR)[gpx : gpx + sh, gpx : gpx + sw]
-        mv = cv2.resize(mv, size, interpolation=cv2.INTER_LINEAR)[gpx : gpx + sh, gpx : gpx + sw]
+        muv = cv2.resize(np.dstack([mu, mv]), size, interpolation=cv2.INTER_LINEAR)
+        muv = muv[gpx : gpx + sh, gpx : gpx + sw]
+        mu, mv = muv[..., 0], muv[..., 1]
         # Level of each small row: by the camera depth of its node row's middle node.
         z_mid = (hi * depth_per_m).reshape(gh, gw)[:, gw // 2]
         lvl_of_node_row = np.searchsorted(np.array(self.band_depth_m), z_mid)
@@ -320,10 +327,11 @@ class Ground:
         edges = np.concatenate([[0], np.flatnonzero(np.diff(lvl_row)) + 1, [sh]])
         for r0, r1 in zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True):
             lvl = int(lvl_row[r0])
-            Ti = np.linalg.inv(self._level_T(lvl, targets[lvl]))
-            bu = Ti[0, 0] * mu[r0:r1] + np.float32(Ti[0, 0] * u_c + Ti[0, 2])
-            bv = Ti[1, 1] * mv[r0:r1] + np.float32(Ti[1, 1] * v_c + Ti[1, 2])
-            m1, m2 = cv2.convertMaps(bu.astype(np.float32), bv.astype(np.float32), cv2.CV_16SC2)
+            T = self._level_T(lvl, targets[lvl])  # big texel = (original − T[:, 2]) / f
+            f = float(T[0, 0])
+            bu = mu[r0:r1] * np.float32(1 / f) + np.float32((u_c - T[0, 2]) / f)
+            bv = mv[r0:r1] * np.float32(1 / f) + np.float32((v_c - T[1, 2]) / f)
+            m1, m2 = cv2.convertMaps(bu, bv, cv2.CV_16SC2)
             cv2.remap(
                 self.levels[lvl],
                 m1,
