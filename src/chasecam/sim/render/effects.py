@@ -50,7 +50,9 @@ class Effects:
     def apply(
         self, img: NDArray[np.uint8], R_NC: NDArray[np.float64], t_s: float
     ) -> NDArray[np.uint8]:
-        """The image with this frame's exposure gain, blur and noise (``R_NC``: camera→NED)."""
+        """The image with this frame's exposure gain, blur and noise (``R_NC``: camera→NED).
+
+        ``img`` is modified in place (the caller hands over this frame's own image)."""
         c = self.cfg
         if c.exposure_change > 0:
             if t_s >= self._next_exposure_s:
@@ -63,7 +65,7 @@ class Effects:
         self._prev_R_NC = R_NC.copy()
         if self._noise:
             pos, neg = self._noise[int(self.rng.integers(len(self._noise)))]
-            img = cv2.add(img, pos)
+            cv2.add(img, pos, dst=img)  # the image is this frame's own: noise in place
             cv2.subtract(img, neg, dst=img)
         return img
 

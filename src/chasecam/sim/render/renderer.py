@@ -76,6 +76,8 @@ def _box_normals(heading_rad: float | NDArray[np.float64]) -> NDArray[np.float64
 
 
 _BASE_NORMALS = _box_normals(0.0)  # (6, 3): a box facing north
+_FACE_BITS = 1 << np.arange(6)
+_FACE_SETS = [[f for f in range(6) if c >> f & 1] for c in range(64)]  # bit set → faces
 
 
 # Canopy discs are drawn as regular polygons whose sides sag < 0.3 px from the circle.
@@ -85,10 +87,12 @@ _RINGS = {
 }
 
 
-def _ring_size(rad_px: NDArray[np.float64]) -> NDArray[np.int64]:
-    """Vertices of the polygon drawn for discs of radius ``rad_px``: sag r(1 − cos(π/n)) ≤ 0.3."""
-    n = np.pi / np.arccos(np.clip(1 - 0.3 / np.maximum(rad_px, 0.3), -1, 1))
-    return np.select([n <= 8, n <= 16, n <= 32], [8, 16, 32], 64)
+def _ring_size(rad_px: float) -> int:
+    """Vertices of the polygon drawn for a disc of radius ``rad_px``: sag r(1 − cos(π/n)) ≤ 0.3."""
+    for n in (8, 16, 32):
+        if rad_px * (1 - math.cos(math.pi / n)) <= 0.3:
+            return n
+    return 64
 
 
 class _TreeArrays:
@@ -381,9 +385,12 @@ class Renderer:
         idx: NDArray[np.int64],
         c: NDArray[np.float64],
         R_CN: NDArray[np.float64],
-    ) -> list:
-        """Per tree in view: None (too near to draw) or its canopy disc and highlight as
-        polygons (virtual px ×16, int32), the disc's outline of the canopy sphere."""
+    ) -> tuple[list, NDArray[np.int32] | None, NDArray[np.int32] | None]:
+        """Canopy discs of the trees in view, the outlines of their spheres, as polygons.
+
+        Returns whether each is drawn (list; a canopy the camera is inside is not), and
+        the discs and highlights as polygons (virtual px ×16, int32, (N, n, 2)).
+        """
         vc = self.vcam
         r = ta.radius[idx]
         z = c[:, 2]
@@ -394,20 +401,17 @@ class Renderer:
         rad = np.maximum(
             0.5, vc.fx_px * r / np.sqrt(np.maximum(zs**2 - r * r, 1e-9)) - self.cfg.raster_edge_px
         )
+        if not draw.any():
+            return draw.tolist(), None, None
+        ring = _RINGS[_ring_size(float(rad[draw].max()))]  # fine enough for the largest disc
         lit = R_CN @ (-_LIGHT)
-        out: list = [None] * len(idx)
-        sel = np.flatnonzero(draw)
-        if not len(sel):
-            return out
-        ring = _RINGS[int(_ring_size(rad[sel]).max())]  # fine enough for the largest disc
-        rs = rad[sel, None, None]
-        cen = np.stack([u[sel], v[sel]], axis=1)[:, None, :]
-        hl = cen + 0.3 * rs * lit[None, None, :2]
+        rs = rad[:, None, None]
+        cen = np.stack([u, v], axis=1)[:, None, :]
         disc = np.round(16 * (cen + rs * ring)).astype(np.int32)
-        high = np.round(16 * (hl + 0.55 * rs * ring)).astype(np.int32)
-        for i, k in enumerate(sel.tolist()):
-            out[k] = (disc[i], high[i])
-        return out
+        high = np.round(16 * (cen + rs * (0.3 * lit[None, None, :2] + 0.55 * ring))).astype(
+            np.int32
+        )
+        return draw.tolist(), disc, high
 
     def _objects(
         self,
@@ -447,11 +451,12 @@ class Renderer:
             C, heading, bgr, cam_pos, R_CN, t
         )
         top_hidden = ta.top_hidden[tv].tolist()
-        canopies = self._canopies(ta, tv, tc, R_CN) if len(tv) else []
+        can_draw, discs, highs = self._canopies(ta, tv, tc, R_CN) if len(tv) else ([], None, None)
         # What gets drawn spans this virtual window: ask for the image to draw it in.
         drawable = np.array([bool(f) for f in vis_faces])
         spans = [np.concatenate([lo[drawable], hi[drawable]])] if drawable.any() else []
-        spans += [cp[0].reshape(-1, 2) / 16.0 for cp in canopies if cp is not None]
+        if discs is not None:
+            spans.append(discs[np.array(can_draw)].reshape(-1, 2) / 16.0)
         if not spans:
             return {}, {}
         allp = np.concatenate(spans)
@@ -464,6 +469,9 @@ class Renderer:
         img, ox, oy = canvas(roi)
         off = np.array([16 * ox, 16 * oy], np.int32)
         pts_img = pts - off if ox or oy else pts
+        discs_img, highs_img = discs, highs
+        if discs is not None and (ox or oy):
+            discs_img, highs_img = discs - off, highs - off
         # Draw order: far to near by each actor's centre / each tree's canopy centre.
         dist = np.concatenate(
             [
@@ -503,11 +511,11 @@ class Renderer:
                     for f in faces:
                         fill(img, pp[f], cc[f], AA, 4)
                     fill(lab, hull(q8[p]), OCCLUDER_LABEL, L8, 4)
-                cp = canopies[j - n_a]
-                if cp is not None:
-                    fill(img, cp[0] - off, CANOPY_BGR, AA, 4)
-                    fill(img, cp[1] - off, HIGHLIGHT_BGR, AA, 4)
-                    fill(lab, cp[0], OCCLUDER_LABEL, L8, 4)
+                i = j - n_a
+                if can_draw[i]:
+                    fill(img, discs_img[i], CANOPY_BGR, AA, 4)
+                    fill(img, highs_img[i], HIGHLIGHT_BGR, AA, 4)
+                    fill(lab, discs[i], OCCLUDER_LABEL, L8, 4)
                 continue
             k = j
             actor = actors[k]
@@ -599,7 +607,7 @@ class Renderer:
             & (lo[:, 1] < vc.height_px + 1)
         )
         visible &= (ok & on_image)[:, None]
-        vis_faces = [np.flatnonzero(v).tolist() if v.any() else [] for v in visible]
+        vis_faces = [_FACE_SETS[c] for c in (visible @ _FACE_BITS).tolist()]
         shade = 0.55 + 0.45 * np.maximum(0.0, -(nx * _LIGHT[0] + ny * _LIGHT[1] + bz * _LIGHT[2]))
         colours = np.minimum(255, bgr[:, None, :] * shade[..., None]).astype(np.int32).tolist()
         depth = np.sum((corners.mean(axis=1) - cam_pos) ** 2, axis=1).tolist()

@@ -84,8 +84,9 @@ def truths(
     lo = np.minimum.reduceat(kpx, starts[:-1], axis=0)
     hi = np.maximum.reduceat(kpx, starts[:-1], axis=0)
     all_front = np.minimum.reduceat(cc[:, 2], starts[:-1]) > near_m
-    lo = np.clip(lo, 0, [W, H])
-    hi = np.clip(hi, 0, [W, H])
+    wh = np.array([W, H], float)
+    lo = np.minimum(np.maximum(lo, 0.0), wh)
+    hi = np.minimum(np.maximum(hi, 0.0), wh)
     size = hi - lo
     has_box = all_front & (size[:, 0] > 0) & (size[:, 1] > 0)
     box_all = np.where(has_box[:, None], np.concatenate([lo, size], axis=1), 0.0)
