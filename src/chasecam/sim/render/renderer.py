@@ -40,6 +40,7 @@ from chasecam.sim.world import Actor, Terrain, Tree
 __all__ = ["SKY_BGR", "Renderer"]
 
 NEAR_M = 0.05
+MIN_FACE_PX2 = 0.25  # faces whose projection covers less are not drawn
 BLOCK_MAX_SHARE = 0.5  # objects spread over more of the virtual image: draw it whole
 TRUNK_BGR = (40, 60, 90)
 CANOPY_BGR = (40, 110, 45)
@@ -607,6 +608,13 @@ class Renderer:
             & (lo[:, 1] < vc.height_px + 1)
         )
         visible &= (ok & on_image)[:, None]
+        # Faces seen almost edge on cover less than MIN_FACE_PX2 (sub-pixel slivers): skip.
+        x, y = pts[..., 0].astype(np.float64), pts[..., 1].astype(np.float64)
+        area16 = 0.5 * np.abs(
+            (x[..., 0] - x[..., 2]) * (y[..., 1] - y[..., 3])
+            - (x[..., 1] - x[..., 3]) * (y[..., 0] - y[..., 2])
+        )
+        visible &= area16 >= MIN_FACE_PX2 * 256.0
         vis_faces = [_FACE_SETS[c] for c in (visible @ _FACE_BITS).tolist()]
         shade = 0.55 + 0.45 * np.maximum(0.0, -(nx * _LIGHT[0] + ny * _LIGHT[1] + bz * _LIGHT[2]))
         colours = np.minimum(255, bgr[:, None, :] * shade[..., None]).astype(np.int32).tolist()
