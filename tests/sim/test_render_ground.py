@@ -124,3 +124,30 @@ def test_the_default_raster_edge_draws_an_actors_area_as_its_geometric_area():
     f = r.camera.fx_px
     area = (f * 1.0 / 9.9) * (f * 1.6 / 9.9)  # the near face, 9.9 m away
     assert alpha.sum() == pytest.approx(area, rel=0.03)
+
+
+def test_a_distorted_lens_draws_objects_in_a_block_as_in_the_whole_image(monkeypatch, look_at):
+    import chasecam.sim.render.renderer as renderer_mod
+
+    cam = CameraConfig(noise_sigma=0.0, hfov_deg=80, k1=-0.2, k2=0.05)
+    a = ActorConfig(start_n_m=20.0, start_e_m=5.0, marker_id=7, marker_size_m=0.3)
+    world = World([a], np.random.default_rng(1))
+    act = world.actors[0]
+    pos, R_NC = look_at(act.centre_ned_m(), back_m=9, up_m=4, from_deg=150)
+    r = _renderer(cam=cam)
+    calls = []
+    block = r.ground.block
+    monkeypatch.setattr(r.ground, "block", lambda *a: calls.append(1) or block(*a))
+    img_block, (t_block,) = r.render(pos, R_NC, world.actors)
+    assert calls  # the objects were drawn in a block
+    monkeypatch.setattr(renderer_mod, "BLOCK_MAX_SHARE", -1.0)  # always the whole image
+    img_full, (t_full,) = r.render(pos, R_NC, world.actors)
+    x, y, w, h = (int(round(v)) for v in t_full.box_xywh_px)
+    assert w > 10 and h > 20
+    box = (slice(y - 3, y + h + 3), slice(x - 3, x + w + 3))
+    diff = np.abs(img_block[box].astype(int) - img_full[box].astype(int))
+    assert diff.mean() < 1.0 and diff.max() <= 12
+    assert t_block.visible_fraction == t_full.visible_fraction
+    # Away from the horizon the two ground paths agree too.
+    rest = np.abs(img_block[240:].astype(int) - img_full[240:].astype(int))
+    assert rest.mean() < 1.0
