@@ -1,0 +1,322 @@
+"""The objects of a frame: actors' and trees' boxes posed, projected, culled and shaded in
+one vectorised pass, canopy discs and fiducial markers as polygons.
+
+Used by :class:`chasecam.sim.render.renderer.Renderer`, which draws the result far to near.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from chasecam.geometry import PinholeCamera
+from chasecam.sim.config import CameraConfig
+from chasecam.sim.world import Actor, Tree
+
+NEAR_M = 0.05
+MIN_FACE_PX2 = 0.25  # faces whose projection covers less are not drawn
+TRUNK_BGR = (40, 60, 90)
+CANOPY_BGR = (40, 110, 45)
+HIGHLIGHT_BGR = (60, 150, 70)
+OCCLUDER_LABEL = 255
+# Faces of a box by corner index (corners: 0–3 bottom, 4–7 top; see bodies.box_corners).
+_FACES = np.array(
+    [(0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)]
+)
+_BACK = 5
+_LIGHT = np.array([0.4, 0.3, -0.866])
+
+
+def _box_normals(heading_rad: float | NDArray[np.float64]) -> NDArray[np.float64]:
+    """Outward normals (NED) of the six faces of boxes turned by ``heading_rad``.
+
+    Shape (6, 3) for a number, (N, 6, 3) for N headings.
+    """
+    h = np.asarray(heading_rad, dtype=float)
+    ch, sh = np.cos(h), np.sin(h)
+    z, o = np.zeros_like(h), np.ones_like(h)
+    out = np.stack(
+        [
+            np.stack([z, z, o], -1),
+            np.stack([z, z, -o], -1),
+            np.stack([sh, -ch, z], -1),  # left: −right
+            np.stack([ch, sh, z], -1),  # forward
+            np.stack([-sh, ch, z], -1),  # right
+            np.stack([-ch, -sh, z], -1),  # back
+        ],
+        axis=-2,
+    )
+    return out
+
+
+_BASE_NORMALS = _box_normals(0.0)  # (6, 3): a box facing north
+_FACE_BITS = 1 << np.arange(6)
+_FACE_SETS = [[f for f in range(6) if c >> f & 1] for c in range(64)]  # bit set → faces
+
+
+# Canopy discs are drawn as regular polygons whose sides sag < 0.3 px from the circle.
+_RINGS = {
+    n: np.stack([np.cos(2 * np.pi * np.arange(n) / n), np.sin(2 * np.pi * np.arange(n) / n)], 1)
+    for n in (8, 16, 32, 64)
+}
+
+
+def _ring_size(rad_px: float) -> int:
+    """Vertices of the polygon drawn for a disc of radius ``rad_px``: sag r(1 − cos(π/n)) ≤ 0.3."""
+    for n in (8, 16, 32):
+        if rad_px * (1 - math.cos(math.pi / n)) <= 0.3:
+            return n
+    return 64
+
+
+class _TreeArrays:
+    """The static trees of a world as arrays (built once per list of trees)."""
+
+    def __init__(self, trees: list[Tree]) -> None:
+        self.key = (id(trees), len(trees), id(trees[0]) if trees else 0)
+        self.canopy = np.array([tr.canopy_centre_ned_m for tr in trees]).reshape(-1, 3)
+        self.radius = np.array([tr.canopy_radius_m for tr in trees], dtype=float)
+        self.height = np.array([tr.height_m for tr in trees], dtype=float)
+        self.trunks = np.array([tr.trunk_corners_ned() for tr in trees]).reshape(-1, 8, 3)
+        # Whether the trunk's top face lies inside the canopy sphere (always hidden by it).
+        gap = self.trunks[:, 4:] - self.canopy[:, None, :]
+        self.top_hidden = np.all(np.sum(gap**2, axis=2) < self.radius[:, None] ** 2, axis=1)
+
+
+class _ActorArrays:
+    """The static body data of a list of actors, concatenated (built once per cast)."""
+
+    def __init__(self, actors: list[Actor]) -> None:
+        self.key = tuple(map(id, actors))
+        self.n_parts = [len(a.parts) for a in actors]
+        self.starts = np.concatenate([[0], np.cumsum(self.n_parts)]).astype(np.int64)
+        self.owner = np.repeat(np.arange(len(actors)), self.n_parts)
+        self.body = np.concatenate([a.corners_body for a in actors] + [np.zeros((0, 8, 3))])
+        self.bgr = np.array([p.bgr for a in actors for p in a.parts], float).reshape(-1, 3)
+        self.half_top = np.array([float(a.corners_body[:, :, 2].max()) / 2 for a in actors])
+
+    def pose(
+        self, actors: list[Actor]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Box corners (P, 8, 3), their headings (P,) and actor centres (N, 3), NED m.
+
+        The same numbers as ``Actor.corners_ned`` and ``Actor.centre_ned_m``.
+        """
+        st = np.array([(a.pos_ne_m[0], a.pos_ne_m[1], a.heading_rad, a.ground_m) for a in actors])
+        st = st.reshape(-1, 4)
+        centres = np.stack([st[:, 0], st[:, 1], -(st[:, 3] + self.half_top)], axis=1)
+        per = st[self.owner]
+        ch, sh = np.cos(per[:, 2])[:, None], np.sin(per[:, 2])[:, None]
+        cb = self.body
+        out = np.empty_like(cb)
+        out[..., 0] = per[:, 0:1] + ch * cb[..., 0] - sh * cb[..., 1]
+        out[..., 1] = per[:, 1:2] + sh * cb[..., 0] + ch * cb[..., 1]
+        out[..., 2] = -(per[:, 3:4] + cb[..., 2])
+        return out, per[:, 2], centres
+
+
+class Scene:
+    """Projection of the objects into the virtual camera.
+
+    Parameters
+    ----------
+    vcam : PinholeCamera
+        The ideal virtual camera the objects are drawn in.
+    cfg : CameraConfig
+        ``raster_edge_px`` (the shrink of drawn shapes).
+    """
+
+    def __init__(self, vcam: PinholeCamera, cfg: CameraConfig) -> None:
+        self.vcam = vcam
+        self.cfg = cfg
+        self._trees: _TreeArrays | None = None
+
+    def tree_arrays(self, trees: list[Tree]) -> _TreeArrays:
+        key = (id(trees), len(trees), id(trees[0]) if trees else 0)
+        if self._trees is None or self._trees.key != key:
+            self._trees = _TreeArrays(trees)
+        return self._trees
+
+    def trees_in_view(
+        self, ta: _TreeArrays, R_CN: NDArray[np.float64], t: NDArray[np.float64]
+    ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        """Indices of the trees that may show in the virtual image, and their canopy centres
+        in the camera frame (N, 3) m."""
+        if not len(ta.radius):
+            return np.zeros(0, np.int64), np.zeros((0, 3))
+        c = ta.canopy @ R_CN.T + t
+        r = ta.height
+        vc = self.vcam
+        z = np.maximum(c[:, 2], 1e-3)
+        u = vc.fx_px * c[:, 0] / z + vc.cx_px
+        v = vc.fy_px * c[:, 1] / z + vc.cy_px
+        rad = vc.fx_px * r / z
+        keep = (
+            (c[:, 2] > -r)
+            & (u + rad > 0)
+            & (u - rad < vc.width_px)
+            & (v + rad > 0)
+            & (v - rad < vc.height_px)
+        )
+        keep |= np.einsum("ij,ij->i", c, c) < 4 * r * r  # near trees: let the drawing clip
+        idx = np.flatnonzero(keep)
+        return idx, c[idx]
+
+    def canopies(
+        self,
+        ta: _TreeArrays,
+        idx: NDArray[np.int64],
+        c: NDArray[np.float64],
+        R_CN: NDArray[np.float64],
+    ) -> tuple[list, NDArray[np.int32] | None, NDArray[np.int32] | None]:
+        """Canopy discs of the trees in view, the outlines of their spheres, as polygons.
+
+        Returns whether each is drawn (list; a canopy the camera is inside is not), and
+        the discs and highlights as polygons (virtual px ×16, int32, (N, n, 2)).
+        """
+        vc = self.vcam
+        r = ta.radius[idx]
+        z = c[:, 2]
+        draw = z > r + NEAR_M
+        zs = np.where(draw, z, 1.0)
+        u = vc.fx_px * c[:, 0] / zs + vc.cx_px
+        v = vc.fy_px * c[:, 1] / zs + vc.cy_px
+        rad = np.maximum(
+            0.5, vc.fx_px * r / np.sqrt(np.maximum(zs**2 - r * r, 1e-9)) - self.cfg.raster_edge_px
+        )
+        if not draw.any():
+            return draw.tolist(), None, None
+        ring = _RINGS[_ring_size(float(rad[draw].max()))]  # fine enough for the largest disc
+        lit = R_CN @ (-_LIGHT)
+        rs = rad[:, None, None]
+        cen = np.stack([u, v], axis=1)[:, None, :]
+        disc = np.round(16 * (cen + rs * ring)).astype(np.int32)
+        high = np.round(16 * (cen + rs * (0.3 * lit[None, None, :2] + 0.55 * ring))).astype(
+            np.int32
+        )
+        return draw.tolist(), disc, high
+
+    def faces(
+        self,
+        corners: NDArray[np.float64],
+        heading: NDArray[np.float64],
+        bgr: NDArray[np.float64],
+        cam_pos: NDArray[np.float64],
+        R_CN: NDArray[np.float64],
+        t: NDArray[np.float64],
+    ):
+        """Project boxes (P, 8, 3) turned by ``heading`` (P,) rad, coloured ``bgr`` (P, 3).
+
+        Returns face polygons in virtual px ×16 (P, 6, 4, 2), the corners ×16 (P, 8, 2),
+        each box's visible faces
+        (lists; empty when the box is off the image), shaded colours as nested lists
+        [P][6] of BGR, whether each box is wholly in front of the camera (list of P),
+        each box's squared distance (list of P), and each box's projected extent lo, hi
+        (P, 2) virtual px.
+        """
+        vc = self.vcam
+        pc = corners @ R_CN.T + t
+        z = pc[..., 2]
+        ok = np.all(z > NEAR_M, axis=1)
+        zs = np.maximum(z, NEAR_M)
+        uv = np.empty(pc.shape[:2] + (2,))
+        uv[..., 0] = vc.fx_px * pc[..., 0] / zs + vc.cx_px
+        uv[..., 1] = vc.fy_px * pc[..., 1] / zs + vc.cy_px
+        # OpenCV's polygon fill covers every pixel an edge touches (antialiased, about
+        # 0.75 px beyond the true edge): shrink each box's projection by raster_edge_px about
+        # its middle so the drawn area matches the geometric one (and the truth box).
+        lo, hi = uv.min(axis=1), uv.max(axis=1)
+        mid = 0.5 * (lo + hi)
+        edge = self.cfg.raster_edge_px
+        scale = np.maximum(0.0, 1.0 - 2 * edge / np.maximum(hi - lo, 1e-6))
+        uv = mid[:, None] + (uv - mid[:, None]) * scale[:, None]
+        q8 = np.round(uv * 16).astype(np.int32)
+        pts = np.ascontiguousarray(q8[:, _FACES])
+        # Outward normals: the box's canonical normals turned by its heading.
+        ch, sh = np.cos(heading)[:, None], np.sin(heading)[:, None]
+        bx, by, bz = _BASE_NORMALS.T
+        nx, ny = ch * bx - sh * by, sh * bx + ch * by
+        fcen = corners[:, _FACES].mean(axis=2) - cam_pos
+        visible = nx * fcen[..., 0] + ny * fcen[..., 1] + bz * fcen[..., 2] < 0
+        on_image = (
+            (hi[:, 0] > -1)
+            & (lo[:, 0] < vc.width_px + 1)
+            & (hi[:, 1] > -1)
+            & (lo[:, 1] < vc.height_px + 1)
+        )
+        visible &= (ok & on_image)[:, None]
+        # Faces seen almost edge on cover less than MIN_FACE_PX2 (sub-pixel slivers): skip.
+        x, y = pts[..., 0].astype(np.float64), pts[..., 1].astype(np.float64)
+        area16 = 0.5 * np.abs(
+            (x[..., 0] - x[..., 2]) * (y[..., 1] - y[..., 3])
+            - (x[..., 1] - x[..., 3]) * (y[..., 0] - y[..., 2])
+        )
+        visible &= area16 >= MIN_FACE_PX2 * 256.0
+        vis_faces = [_FACE_SETS[c] for c in (visible @ _FACE_BITS).tolist()]
+        shade = 0.55 + 0.45 * np.maximum(0.0, -(nx * _LIGHT[0] + ny * _LIGHT[1] + bz * _LIGHT[2]))
+        colours = np.minimum(255, bgr[:, None, :] * shade[..., None]).astype(np.int32).tolist()
+        depth = np.sum((corners.mean(axis=1) - cam_pos) ** 2, axis=1).tolist()
+        return pts, q8, vis_faces, colours, ok.tolist(), depth, lo, hi
+
+    def draw_marker(
+        self,
+        img: NDArray[np.uint8],
+        actor: Actor,
+        p: int,
+        R_CN: NDArray[np.float64],
+        t: NDArray[np.float64],
+        off: NDArray[np.int32],
+    ) -> None:
+        """The fiducial on the back face of part ``p``, cell by cell (white quiet zone);
+        ``img``'s origin is at virtual px ``off`` / 16."""
+        bits = actor.marker
+        assert bits is not None
+        part = actor.parts[p]
+        n = bits.shape[0]
+        side = actor.cfg.marker_size_m
+        zc = 0.5 * (part.z_lo_m + part.z_hi_m)
+        x = part.x_off_m - part.x_half_m - 0.005
+        cell = side / n
+        # One white cell of quiet zone all round; seen from behind, the marker's left is the
+        # body's left (−y).
+        ys = np.linspace(-side / 2 - cell, side / 2 + cell, n + 3)
+        zs = np.linspace(zc + side / 2 + cell, zc - side / 2 - cell, n + 3)
+        yy, zz = np.meshgrid(ys, zs)
+        grid_b = np.stack([np.full(yy.shape, x), yy, zz], axis=-1).reshape(-1, 3)
+        ch, sh = math.cos(actor.heading_rad), math.sin(actor.heading_rad)
+        ned = np.stack(
+            [
+                actor.pos_ne_m[0] + ch * grid_b[:, 0] - sh * grid_b[:, 1],
+                actor.pos_ne_m[1] + sh * grid_b[:, 0] + ch * grid_b[:, 1],
+                -(actor.ground_m + grid_b[:, 2]),
+            ],
+            axis=1,
+        )
+        n += 2
+        pc = ned @ R_CN.T + t
+        if np.any(pc[:, 2] <= NEAR_M):
+            return
+        vc = self.vcam
+        px = np.stack(
+            [vc.fx_px * pc[:, 0] / pc[:, 2] + vc.cx_px, vc.fy_px * pc[:, 1] / pc[:, 2] + vc.cy_px],
+            axis=1,
+        ).reshape(n + 1, n + 1, 2)
+        q = np.round(px * 16).astype(np.int32) - off
+        cv2.fillConvexPoly(
+            img,
+            np.ascontiguousarray(q[[0, 0, -1, -1], [0, -1, -1, 0]]),
+            (235, 235, 235),
+            cv2.LINE_AA,
+            4,
+        )
+        black = [
+            np.array([q[i, j], q[i, j + 1], q[i + 1, j + 1], q[i + 1, j]])
+            for i in range(1, n - 1)
+            for j in range(1, n - 1)
+            if not bits[i - 1, j - 1]
+        ]
+        for quad in black:
+            cv2.fillConvexPoly(img, quad, (20, 20, 20), cv2.LINE_AA, 4)
