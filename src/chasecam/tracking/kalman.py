@@ -106,6 +106,8 @@ def consider_update_batch(
     -------
     (x⁺ (K, d), P⁺ (K, d, d), C⁺ (K, d, m)).
     """
+    if len(x) == 1:  # the usual frame: the same equations on 2-D arrays (less overhead)
+        return _consider_update_one(x[0], P[0], C[0], z[0], R[0], L[0])
     d = x.shape[1]
     HC = C[:, :3, :]  # H C, (K, 3, m)
     LT = np.swapaxes(L, 1, 2)
@@ -131,6 +133,42 @@ def consider_update_batch(
     X = IKH @ C @ LT @ KT
     P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) - X - np.swapaxes(X, 1, 2) + K @ R @ KT
     return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), C_new
+
+
+def _consider_update_one(
+    x: FloatArray, P: FloatArray, C: FloatArray, z: FloatArray, R: FloatArray, L: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`consider_update_batch` for one track (x (d,), P (d, d), C (d, m), z (3,),
+    R (3, 3), L (3, m)); returns the stacked (1, ...) results. Same equations, same order."""
+    HC = C[:3]
+    LT = L.T
+    y = z - x[:3]
+    PfHt = P[:, :3] - C @ HC.T
+    S_f = PfHt[:3] + R - L @ LT + _S_FLOOR_M2
+    (a, d_, e), (_, b, f), (_, _, c) = S_f.tolist()
+    if not (a > 0 and a * b - d_ * d_ > 0 and _det3_upper(a, b, c, d_, e, f) > 0):
+        PfHt = P[:, :3]  # P − C Cᵀ not a covariance: the plain Kalman gain, as the batch
+        S_f = P[:3, :3] + R
+    S = 0.5 * (S_f + S_f.T)
+    (a, d_, e), (_, b, f), (_, _, c) = S.tolist()
+    A, B, Cc = b * c - f * f, e * f - d_ * c, d_ * f - b * e
+    D, E, F = a * c - e * e, d_ * e - a * f, a * b - d_ * d_
+    det = a * A + d_ * B + e * Cc
+    Sinv = np.array([[A, B, Cc], [B, D, E], [Cc, E, F]]) / det
+    K = PfHt @ Sinv
+    x_new = x + K @ y
+    C_new = C - K @ (HC + L)
+    IKH = np.eye(len(x))
+    IKH[:, :3] -= K
+    KT = K.T
+    X = IKH @ C @ LT @ KT
+    P_new = IKH @ P @ IKH.T - X - X.T + K @ R @ KT
+    return x_new[None], (0.5 * (P_new + P_new.T))[None], C_new[None]
+
+
+def _det3_upper(a: float, b: float, c: float, d: float, e: float, f: float) -> float:
+    """det of [[a, d, e], [d, b, f], [e, f, c]] as :func:`chasecam.tracking.sym3.det3`."""
+    return a * (b * c - f * f) + d * (e * f - d * c) + e * (d * f - b * e)
 
 
 def _pd3(S: FloatArray) -> NDArray[np.bool_]:
