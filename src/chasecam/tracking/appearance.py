@@ -10,6 +10,8 @@ distance 0: no evidence either way.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -31,6 +33,11 @@ def descriptor_rows(
         arr = descs if descs.dtype == np.float64 else descs.astype(np.float64)
         if np.isnan(arr[:, 0]).all():
             return arr
+        if m == 1:  # the usual frame: the same arithmetic without the masks
+            total = float(arr[0].sum())
+            if math.isfinite(total) and total > 0 and arr[0].min() >= 0:
+                return arr / total
+            return np.full((1, dim), np.nan)
     else:
         arr = np.full((m, dim), np.nan)
         for i, d in enumerate(descs):
@@ -52,6 +59,12 @@ def hellinger_sq_matrix(tracks: FloatArray, obs: FloatArray) -> FloatArray:
 
 def blend(track_rows: FloatArray, obs_rows: FloatArray, rate: float) -> FloatArray:
     """Running mean: (1 − rate)·track + rate·obs, taking obs where the track has none."""
+    if len(obs_rows) == 1 and len(track_rows) == 1:  # one track: decide on the scalars
+        if not math.isfinite(obs_rows[0, 0]):
+            return track_rows
+        if not math.isfinite(track_rows[0, 0]):
+            return obs_rows.copy()
+        return (1.0 - rate) * track_rows + rate * obs_rows
     have_o = np.isfinite(obs_rows[:, :1])
     if not have_o.any():
         return track_rows

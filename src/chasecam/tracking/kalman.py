@@ -141,29 +141,29 @@ def _consider_update_one(
     """:func:`consider_update_batch` for one track (x (d,), P (d, d), C (d, m), z (3,),
     R (3, 3), L (3, m)); returns the stacked (1, ...) results. Same equations, same order."""
     HC = C[:3]
-    LT = L.T
     y = z - x[:3]
     PfHt = P[:, :3] - C @ HC.T
-    S_f = PfHt[:3] + R - L @ LT + _S_FLOOR_M2
-    (a, d_, e), (_, b, f), (_, _, c) = S_f.tolist()
-    if not (a > 0 and a * b - d_ * d_ > 0 and _det3_upper(a, b, c, d_, e, f) > 0):
+    S_f = PfHt[:3] + R - L @ L.T + _S_FLOOR_M2
+    (a, d01, d02), (d10, b, f12), (d20, f21, c) = S_f.tolist()
+    if not (a > 0 and a * b - d01 * d01 > 0 and _det3_upper(a, b, c, d01, d02, f12) > 0):
         PfHt = P[:, :3]  # P − C Cᵀ not a covariance: the plain Kalman gain, as the batch
-        S_f = P[:3, :3] + R
-    S = 0.5 * (S_f + S_f.T)
-    (a, d_, e), (_, b, f), (_, _, c) = S.tolist()
+        (a, d01, d02), (d10, b, f12), (d20, f21, c) = (P[:3, :3] + R).tolist()
+    # S = (S_f + S_fᵀ)/2 entry by entry, then its closed-form inverse (sym3's cofactors)
+    d_, e, f = 0.5 * (d01 + d10), 0.5 * (d02 + d20), 0.5 * (f12 + f21)
     A, B, Cc = b * c - f * f, e * f - d_ * c, d_ * f - b * e
     D, E, F = a * c - e * e, d_ * e - a * f, a * b - d_ * d_
     det = a * A + d_ * B + e * Cc
-    Sinv = np.array([[A, B, Cc], [B, D, E], [Cc, E, F]]) / det
-    K = PfHt @ Sinv
+    A, B, Cc, D, E, F = A / det, B / det, Cc / det, D / det, E / det, F / det
+    K = PfHt @ np.array([[A, B, Cc], [B, D, E], [Cc, E, F]])
     x_new = x + K @ y
-    C_new = C - K @ (HC + L)
+    # M = (I − K H) C, N = K L: C⁺ = M − N and (I−KH) C Lᵀ Kᵀ = M Nᵀ
     IKH = np.eye(len(x))
     IKH[:, :3] -= K
-    KT = K.T
-    X = IKH @ C @ LT @ KT
-    P_new = IKH @ P @ IKH.T - X - X.T + K @ R @ KT
-    return x_new[None], (0.5 * (P_new + P_new.T))[None], C_new[None]
+    M = IKH @ C
+    N = K @ L
+    X = M @ N.T
+    P_new = IKH @ P @ IKH.T - X - X.T + K @ R @ K.T
+    return x_new[None], (0.5 * (P_new + P_new.T))[None], (M - N)[None]
 
 
 def _det3_upper(a: float, b: float, c: float, d: float, e: float, f: float) -> float:

@@ -459,6 +459,9 @@ class MultiTargetTracker:
         T, c = self.tracks, self.cfg
         if not len(T):
             return
+        if len(T) == 1:
+            self._delete_one(rep)
+            return
         since = self.t_s - T.last_update_s
         if self.subject.subject_id is None:
             stale = since > c.max_coast_s
@@ -477,6 +480,22 @@ class MultiTargetTracker:
         if dead.any():
             rep.deleted += int(dead.sum())
             T.keep(~dead)
+
+    def _delete_one(self, rep: StepReport) -> None:
+        """:meth:`_delete` for a table of one track, on Python scalars."""
+        T, c = self.tracks, self.cfg
+        sid = self.subject.subject_id
+        limit = c.subject_max_coast_s if sid is not None and T.ids[0] == sid else c.max_coast_s
+        dead = bool(self.t_s - T.last_update_s[0] > limit)
+        dead = dead or not (T.P[0, _DIAG3, _DIAG3].max() <= self.max_pos_var)
+        dead = dead or (not T.confirmed[0] and T.steps[0] >= c.confirm_window)
+        if not math.isfinite(float(T.x.sum()) + float(T.P.sum())):  # rare: look closer
+            if not (np.isfinite(T.x).all() and np.isfinite(T.P).all()):
+                rep.notes.append("1 tracks went non-finite: deleted")
+                dead = True
+        if dead:
+            rep.deleted += 1
+            T.keep(np.zeros(1, dtype=bool))
 
     def _merge_tentative(self, rep: StepReport) -> None:
         T = self.tracks
