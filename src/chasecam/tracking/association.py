@@ -133,8 +133,13 @@ def associate(
         d2_one = _d2_one(pos_m, pos_cov_m2, z_m, R_m2)
         if not d2_one <= gate_d2:
             return EMPTY
-        if with_app and not _hellinger_sq(track_app, obs_app, _ONE, _ONE)[0] <= app_gate:
-            return EMPTY
+        if with_app:
+            assert track_app is not None and obs_app is not None
+            h2 = 1.0 - float(np.sqrt(track_app[0] * obs_app[0]).sum())  # _hellinger_sq
+            if not h2 >= 0.0:  # negative from rounding, or NaN (a side without one): 0
+                h2 = 0.0
+            if not h2 <= app_gate:
+                return EMPTY
         return Association(_ONE, _ONE, _ONE, _ONE, np.array([d2_one]), one_to_one=True)
     if n * m <= ALL_PAIRS_MAX:
         ti, oj = _all_pairs(n, m)

@@ -344,9 +344,10 @@ class MultiTargetTracker:
             else np.full((m, 4), np.nan)
         )
         L = np.zeros((m, 3, nc))
-        if self.cfg.common_mode and common_m is not None and len(common_m) == m:
+        have_l = self.cfg.common_mode and common_m is not None and len(common_m) == m
+        if have_l:
             L = np.asarray(common_m, dtype=np.float64).reshape(m, 3, nc)
-        if _all_proper(z, R) and np.isfinite(L).all():
+        if _all_proper(z, R) and (not have_l or np.isfinite(L).all()):
             return z, R, app, box, L
         ok = pd_mask(R) & np.all(np.isfinite(z), axis=1) & np.isfinite(L).all(axis=(1, 2))
         if not ok.all():
