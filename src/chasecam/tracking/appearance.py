@@ -31,13 +31,15 @@ def descriptor_rows(
         if descs.shape != (m, dim):
             return np.full((m, dim), np.nan)
         arr = descs if descs.dtype == np.float64 else descs.astype(np.float64)
-        if np.isnan(arr[:, 0]).all():
-            return arr
         if m == 1:  # the usual frame: the same arithmetic without the masks
+            if math.isnan(arr[0, 0]):
+                return arr
             total = float(arr[0].sum())
-            if math.isfinite(total) and total > 0 and arr[0].min() >= 0:
+            if math.isfinite(total) and total > 0 and min(arr[0].tolist()) >= 0:
                 return arr / total
             return np.full((1, dim), np.nan)
+        if np.isnan(arr[:, 0]).all():
+            return arr
     else:
         arr = np.full((m, dim), np.nan)
         for i, d in enumerate(descs):

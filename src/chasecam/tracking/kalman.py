@@ -157,13 +157,22 @@ def _consider_update_one(
     K = PfHt @ np.array([[A, B, Cc], [B, D, E], [Cc, E, F]])
     x_new = x + K @ y
     # M = (I − K H) C, N = K L: C⁺ = M − N and (I−KH) C Lᵀ Kᵀ = M Nᵀ
-    IKH = np.eye(len(x))
+    IKH = _eye(len(x))
     IKH[:, :3] -= K
     M = IKH @ C
     N = K @ L
     X = M @ N.T
     P_new = IKH @ P @ IKH.T - X - X.T + K @ R @ K.T
     return x_new[None], (0.5 * (P_new + P_new.T))[None], (M - N)[None]
+
+
+_EYES = {6: np.eye(6), 9: np.eye(9)}
+
+
+def _eye(d: int) -> FloatArray:
+    """A fresh d × d identity (a copy of a kept one: cheaper than ``np.eye``)."""
+    got = _EYES.get(d)
+    return np.eye(d) if got is None else got.copy()
 
 
 def _det3_upper(a: float, b: float, c: float, d: float, e: float, f: float) -> float:

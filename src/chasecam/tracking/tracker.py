@@ -337,7 +337,9 @@ class MultiTargetTracker:
             m = 0
             z, R = z[:0], R[:0]
         app = descriptor_rows(descriptors, m, self.tracks.app_dim)
-        self.have_app = bool(m) and not np.isnan(app[:, 0]).all()
+        self.have_app = (
+            not math.isnan(app[0, 0]) if m == 1 else bool(m) and not np.isnan(app[:, 0]).all()
+        )
         box = (
             np.asarray(boxes_px, dtype=np.float64).reshape(-1, 4)
             if boxes_px is not None and len(boxes_px) == m
@@ -571,10 +573,10 @@ class MultiTargetTracker:
 
 def _all_proper(z: FloatArray, R: FloatArray) -> bool:
     """Fast path: every position finite, every covariance exactly symmetric and PD."""
-    if not math.isfinite(float(z.sum()) + float(R.sum())):  # any NaN/inf (or overflow)
-        return False
     if len(R) == 1:  # the usual frame: Sylvester's criterion on Python floats, as pd_mask
         (a, d, e), (d_, b, f), (e_, f_, c) = R[0].tolist()
+        if not math.isfinite(sum(z[0].tolist()) + a + b + c + d + e + f + d_ + e_ + f_):
+            return False  # any NaN/inf (or overflow)
         scale = abs(a + b + c) + 1e-300
         m3 = a * (b * c - f * f) - d * (d * c - f * e) + e * (d * f - b * e)
         return (
@@ -585,6 +587,8 @@ def _all_proper(z: FloatArray, R: FloatArray) -> bool:
             and a * b - d * d > 1e-12 * scale**2
             and m3 > 1e-12 * scale**3
         )
+    if not math.isfinite(float(z.sum()) + float(R.sum())):  # any NaN/inf (or overflow)
+        return False
     if not (R == R.swapaxes(1, 2)).all():
         return False
     try:
