@@ -78,6 +78,8 @@ class SubjectKeeper:
     def update(self, trk: MultiTargetTracker) -> int:
         """After a step: re-identify or choose the subject; returns re-identifications (0/1)."""
         T = trk.tracks
+        if len(T) == 1 and self.subject_id is not None and T.ids[0] == self.subject_id:
+            return 0  # the subject is the only track: nobody to re-identify it with
         rows = np.flatnonzero(T.ids == self.subject_id) if self.subject_id is not None else []
         if self.subject_id is not None and not len(rows):
             self.subject_id, self.chosen_by = None, ""

@@ -490,7 +490,8 @@ class MultiTargetTracker:
         sid = self.subject.subject_id
         limit = c.subject_max_coast_s if sid is not None and T.ids[0] == sid else c.max_coast_s
         dead = bool(self.t_s - T.last_update_s[0] > limit)
-        dead = dead or not (T.P[0, _DIAG3, _DIAG3].max() <= self.max_pos_var)
+        P, v = T.P[0], self.max_pos_var  # a NaN variance fails the ≤ test, as in _delete
+        dead = dead or not (P[0, 0] <= v and P[1, 1] <= v and P[2, 2] <= v)
         dead = dead or (not T.confirmed[0] and T.steps[0] >= c.confirm_window)
         if not math.isfinite(float(T.x.sum()) + float(T.P.sum())):  # rare: look closer
             if not (np.isfinite(T.x).all() and np.isfinite(T.P).all()):
@@ -502,7 +503,7 @@ class MultiTargetTracker:
 
     def _merge_tentative(self, rep: StepReport) -> None:
         T = self.tracks
-        if self.merge_d2 <= 0.0 or T.confirmed.all():
+        if len(T) < 2 or self.merge_d2 <= 0.0 or T.confirmed.all():  # needs a young and an old
             return
         young = np.flatnonzero(~T.confirmed & T.updated & (T.steps > 1))
         old = np.flatnonzero(T.confirmed & T.updated)
