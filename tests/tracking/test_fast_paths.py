@@ -3,6 +3,7 @@
 import numpy as np
 
 from chasecam.tracking.kalman import consider_update_batch
+from chasecam.tracking.models import consider_predict, make_model
 
 
 def _problem(rng: np.random.Generator, d: int, c_scale: float):  # type: ignore[no-untyped-def]
@@ -26,3 +27,21 @@ def test_one_track_consider_update_equals_the_batched_rows() -> None:
             for b, o in zip(both, one, strict=True):
                 assert o.shape == b[:1].shape
                 np.testing.assert_allclose(o, b[:1], rtol=1e-12, atol=1e-12)
+
+
+def test_one_track_predictions_equal_the_batched_rows() -> None:
+    rng = np.random.default_rng(4)
+    taus_s = np.arange(1.0, 8.0)
+    for name in ("cv", "ca"):
+        model = make_model(name, 3.0)
+        d = model.dim
+        A = rng.normal(size=(2, d, d))
+        P = A @ A.swapaxes(1, 2)
+        x, C = rng.normal(size=(2, d)), rng.normal(size=(2, d, 7))
+        x2, P2 = model.predict(x, P, 0.0333)
+        x1, P1 = model.predict(x[:1], P[:1], 0.0333)
+        np.testing.assert_allclose(x1, x2[:1], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(P1, P2[:1], rtol=1e-12, atol=1e-12)
+        F = model.transition(0.0333)[0]
+        C2 = consider_predict(F, C, taus_s, 0.0333)
+        np.testing.assert_allclose(consider_predict(F, C[:1], taus_s, 0.0333), C2[:1], atol=1e-12)

@@ -139,11 +139,12 @@ def _consider_update_one(
     x: FloatArray, P: FloatArray, C: FloatArray, z: FloatArray, R: FloatArray, L: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """:func:`consider_update_batch` for one track (x (d,), P (d, d), C (d, m), z (3,),
-    R (3, 3), L (3, m)); returns the stacked (1, ...) results. Same equations, same order."""
+    R (3, 3), L (3, m)); returns the stacked (1, ...) results. Same equations; ``.dot``
+    rather than ``@``, which costs three times as much on arrays this small."""
     HC = C[:3]
     y = z - x[:3]
-    PfHt = P[:, :3] - C @ HC.T
-    S_f = PfHt[:3] + R - L @ L.T + _S_FLOOR_M2
+    PfHt = P[:, :3] - C.dot(HC.T)
+    S_f = PfHt[:3] + R - L.dot(L.T) + _S_FLOOR_M2
     (a, d01, d02), (d10, b, f12), (d20, f21, c) = S_f.tolist()
     if not (a > 0 and a * b - d01 * d01 > 0 and _det3_upper(a, b, c, d01, d02, f12) > 0):
         PfHt = P[:, :3]  # P − C Cᵀ not a covariance: the plain Kalman gain, as the batch
@@ -154,15 +155,15 @@ def _consider_update_one(
     D, E, F = a * c - e * e, d_ * e - a * f, a * b - d_ * d_
     det = a * A + d_ * B + e * Cc
     A, B, Cc, D, E, F = A / det, B / det, Cc / det, D / det, E / det, F / det
-    K = PfHt @ np.array([[A, B, Cc], [B, D, E], [Cc, E, F]])
-    x_new = x + K @ y
+    K = PfHt.dot(np.array([[A, B, Cc], [B, D, E], [Cc, E, F]]))
+    x_new = x + K.dot(y)
     # M = (I − K H) C, N = K L: C⁺ = M − N and (I−KH) C Lᵀ Kᵀ = M Nᵀ
     IKH = _eye(len(x))
     IKH[:, :3] -= K
-    M = IKH @ C
-    N = K @ L
-    X = M @ N.T
-    P_new = IKH @ P @ IKH.T - X - X.T + K @ R @ K.T
+    M = IKH.dot(C)
+    N = K.dot(L)
+    X = M.dot(N.T)
+    P_new = IKH.dot(P).dot(IKH.T) - X - X.T + K.dot(R).dot(K.T)
     return x_new[None], (0.5 * (P_new + P_new.T))[None], (M - N)[None]
 
 

@@ -106,6 +106,9 @@ def _predict(
     FQ: tuple[FloatArray, FloatArray], x: FloatArray, P: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
     F, Q = FQ
+    if P.ndim == 3 and len(P) == 1:  # one track: 2-D ``.dot``, a third the cost of ``@``
+        P_one = F.dot(P[0]).dot(F.T) + Q
+        return x.dot(F.T), (0.5 * (P_one + P_one.T))[None]
     # x⁻ = F x   (row-stacked: X⁻ = X Fᵀ)
     x_pred = x @ F.T
     # P⁻ = F P Fᵀ + Q
@@ -151,4 +154,6 @@ def consider_predict(F: FloatArray, C: FloatArray, taus_s: FloatArray, dt_s: flo
     is why the tracker need not carry it.
     """
     a = np.exp(-max(0.0, float(dt_s)) / taus_s)
+    if C.ndim == 3 and len(C) == 1:  # one track (as in _predict)
+        return (F.dot(C[0]) * a)[None]
     return (F @ C) * a
