@@ -218,7 +218,7 @@ class MultiTargetTracker:
         c, T = self.cfg, self.tracks
         rep = StepReport(float(t_s), observations_in=len(z_m))
         self.last_report = rep
-        if not np.isfinite(t_s):
+        if not math.isfinite(t_s):
             rep.stale = True
             rep.notes.append("non-finite time stamp: set ignored")
             return self._finish(rep)
@@ -233,6 +233,9 @@ class MultiTargetTracker:
         if len(T) and dt > 0.0:
             T.x, T.P = self.model.predict(T.x, T.P, dt)
             T.C = consider_predict(self.model.transition(dt)[0], T.C, self.cm_taus_s, dt)
+        if not len(T) and not len(z):  # nothing tracked, nothing seen: only the subject
+            rep.reidentified = self.subject.update(self)
+            return self._finish(rep)
         z, R, app, box, L = self._cap(z, R, app, box, L, rep)
         # 3. associate
         a = associate(
