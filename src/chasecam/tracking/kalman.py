@@ -106,6 +106,8 @@ def consider_update_batch(
     -------
     (x⁺ (K, d), P⁺ (K, d, d), C⁺ (K, d, m)).
     """
+    if len(x) == 1:  # the usual frame: the same equations on 2-D arrays (less overhead)
+        return _consider_update_one(x[0], P[0], C[0], z[0], R[0], L[0])
     d = x.shape[1]
     HC = C[:, :3, :]  # H C, (K, 3, m)
     LT = np.swapaxes(L, 1, 2)
@@ -131,6 +133,52 @@ def consider_update_batch(
     X = IKH @ C @ LT @ KT
     P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) - X - np.swapaxes(X, 1, 2) + K @ R @ KT
     return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), C_new
+
+
+def _consider_update_one(
+    x: FloatArray, P: FloatArray, C: FloatArray, z: FloatArray, R: FloatArray, L: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`consider_update_batch` for one track (x (d,), P (d, d), C (d, m), z (3,),
+    R (3, 3), L (3, m)); returns the stacked (1, ...) results. Same equations; ``.dot``
+    rather than ``@``, which costs three times as much on arrays this small."""
+    HC = C[:3]
+    y = z - x[:3]
+    PfHt = P[:, :3] - C.dot(HC.T)
+    S_f = PfHt[:3] + R - L.dot(L.T) + _S_FLOOR_M2
+    (a, d01, d02), (d10, b, f12), (d20, f21, c) = S_f.tolist()
+    if not (a > 0 and a * b - d01 * d01 > 0 and _det3_upper(a, b, c, d01, d02, f12) > 0):
+        PfHt = P[:, :3]  # P − C Cᵀ not a covariance: the plain Kalman gain, as the batch
+        (a, d01, d02), (d10, b, f12), (d20, f21, c) = (P[:3, :3] + R).tolist()
+    # S = (S_f + S_fᵀ)/2 entry by entry, then its closed-form inverse (sym3's cofactors)
+    d_, e, f = 0.5 * (d01 + d10), 0.5 * (d02 + d20), 0.5 * (f12 + f21)
+    A, B, Cc = b * c - f * f, e * f - d_ * c, d_ * f - b * e
+    D, E, F = a * c - e * e, d_ * e - a * f, a * b - d_ * d_
+    det = a * A + d_ * B + e * Cc
+    A, B, Cc, D, E, F = A / det, B / det, Cc / det, D / det, E / det, F / det
+    K = PfHt.dot(np.array([[A, B, Cc], [B, D, E], [Cc, E, F]]))
+    x_new = x + K.dot(y)
+    # M = (I − K H) C, N = K L: C⁺ = M − N and (I−KH) C Lᵀ Kᵀ = M Nᵀ
+    IKH = _eye(len(x))
+    IKH[:, :3] -= K
+    M = IKH.dot(C)
+    N = K.dot(L)
+    X = M.dot(N.T)
+    P_new = IKH.dot(P).dot(IKH.T) - X - X.T + K.dot(R).dot(K.T)
+    return x_new[None], (0.5 * (P_new + P_new.T))[None], (M - N)[None]
+
+
+_EYES = {6: np.eye(6), 9: np.eye(9)}
+
+
+def _eye(d: int) -> FloatArray:
+    """A fresh d × d identity (a copy of a kept one: cheaper than ``np.eye``)."""
+    got = _EYES.get(d)
+    return np.eye(d) if got is None else got.copy()
+
+
+def _det3_upper(a: float, b: float, c: float, d: float, e: float, f: float) -> float:
+    """det of [[a, d, e], [d, b, f], [e, f, c]] as :func:`chasecam.tracking.sym3.det3`."""
+    return a * (b * c - f * f) + d * (e * f - d * c) + e * (d * f - b * e)
 
 
 def _pd3(S: FloatArray) -> NDArray[np.bool_]:

@@ -218,7 +218,7 @@ class MultiTargetTracker:
         c, T = self.cfg, self.tracks
         rep = StepReport(float(t_s), observations_in=len(z_m))
         self.last_report = rep
-        if not np.isfinite(t_s):
+        if not math.isfinite(t_s):
             rep.stale = True
             rep.notes.append("non-finite time stamp: set ignored")
             return self._finish(rep)
@@ -233,6 +233,9 @@ class MultiTargetTracker:
         if len(T) and dt > 0.0:
             T.x, T.P = self.model.predict(T.x, T.P, dt)
             T.C = consider_predict(self.model.transition(dt)[0], T.C, self.cm_taus_s, dt)
+        if not len(T) and not len(z):  # nothing tracked, nothing seen: only the subject
+            rep.reidentified = self.subject.update(self)
+            return self._finish(rep)
         z, R, app, box, L = self._cap(z, R, app, box, L, rep)
         # 3. associate
         a = associate(
@@ -337,16 +340,19 @@ class MultiTargetTracker:
             m = 0
             z, R = z[:0], R[:0]
         app = descriptor_rows(descriptors, m, self.tracks.app_dim)
-        self.have_app = bool(m) and not np.isnan(app[:, 0]).all()
+        self.have_app = (
+            not math.isnan(app[0, 0]) if m == 1 else bool(m) and not np.isnan(app[:, 0]).all()
+        )
         box = (
             np.asarray(boxes_px, dtype=np.float64).reshape(-1, 4)
             if boxes_px is not None and len(boxes_px) == m
             else np.full((m, 4), np.nan)
         )
         L = np.zeros((m, 3, nc))
-        if self.cfg.common_mode and common_m is not None and len(common_m) == m:
+        have_l = self.cfg.common_mode and common_m is not None and len(common_m) == m
+        if have_l:
             L = np.asarray(common_m, dtype=np.float64).reshape(m, 3, nc)
-        if _all_proper(z, R) and np.isfinite(L).all():
+        if _all_proper(z, R) and (not have_l or np.isfinite(L).all()):
             return z, R, app, box, L
         ok = pd_mask(R) & np.all(np.isfinite(z), axis=1) & np.isfinite(L).all(axis=(1, 2))
         if not ok.all():
@@ -459,6 +465,9 @@ class MultiTargetTracker:
         T, c = self.tracks, self.cfg
         if not len(T):
             return
+        if len(T) == 1:
+            self._delete_one(rep)
+            return
         since = self.t_s - T.last_update_s
         if self.subject.subject_id is None:
             stale = since > c.max_coast_s
@@ -478,9 +487,26 @@ class MultiTargetTracker:
             rep.deleted += int(dead.sum())
             T.keep(~dead)
 
+    def _delete_one(self, rep: StepReport) -> None:
+        """:meth:`_delete` for a table of one track, on Python scalars."""
+        T, c = self.tracks, self.cfg
+        sid = self.subject.subject_id
+        limit = c.subject_max_coast_s if sid is not None and T.ids[0] == sid else c.max_coast_s
+        dead = bool(self.t_s - T.last_update_s[0] > limit)
+        P, v = T.P[0], self.max_pos_var  # a NaN variance fails the ≤ test, as in _delete
+        dead = dead or not (P[0, 0] <= v and P[1, 1] <= v and P[2, 2] <= v)
+        dead = dead or (not T.confirmed[0] and T.steps[0] >= c.confirm_window)
+        if not math.isfinite(float(T.x.sum()) + float(T.P.sum())):  # rare: look closer
+            if not (np.isfinite(T.x).all() and np.isfinite(T.P).all()):
+                rep.notes.append("1 tracks went non-finite: deleted")
+                dead = True
+        if dead:
+            rep.deleted += 1
+            T.keep(np.zeros(1, dtype=bool))
+
     def _merge_tentative(self, rep: StepReport) -> None:
         T = self.tracks
-        if self.merge_d2 <= 0.0 or T.confirmed.all():
+        if len(T) < 2 or self.merge_d2 <= 0.0 or T.confirmed.all():  # needs a young and an old
             return
         young = np.flatnonzero(~T.confirmed & T.updated & (T.steps > 1))
         old = np.flatnonzero(T.confirmed & T.updated)
@@ -551,10 +577,10 @@ class MultiTargetTracker:
 
 def _all_proper(z: FloatArray, R: FloatArray) -> bool:
     """Fast path: every position finite, every covariance exactly symmetric and PD."""
-    if not math.isfinite(float(z.sum()) + float(R.sum())):  # any NaN/inf (or overflow)
-        return False
     if len(R) == 1:  # the usual frame: Sylvester's criterion on Python floats, as pd_mask
         (a, d, e), (d_, b, f), (e_, f_, c) = R[0].tolist()
+        if not math.isfinite(sum(z[0].tolist()) + a + b + c + d + e + f + d_ + e_ + f_):
+            return False  # any NaN/inf (or overflow)
         scale = abs(a + b + c) + 1e-300
         m3 = a * (b * c - f * f) - d * (d * c - f * e) + e * (d * f - b * e)
         return (
@@ -565,6 +591,8 @@ def _all_proper(z: FloatArray, R: FloatArray) -> bool:
             and a * b - d * d > 1e-12 * scale**2
             and m3 > 1e-12 * scale**3
         )
+    if not math.isfinite(float(z.sum()) + float(R.sum())):  # any NaN/inf (or overflow)
+        return False
     if not (R == R.swapaxes(1, 2)).all():
         return False
     try:
