@@ -4,7 +4,7 @@ When a young track turns out to duplicate an older one, or a re-identified track
 its estimate to the subject's, the two estimates may share observations or
 prior information in ways nobody tracked. Adding their information would then count it
 twice and make the result over-confident; covariance intersection (Julier & Uhlmann
-1997, via :meth:`chasecam.uncertainty.InfoGaussian.covariance_intersection`) is
+1997; ω from :func:`chasecam.uncertainty.covariance_intersection_weight`) is
 consistent whatever the correlation: A = ωA₁ + (1 − ω)A₂, η = ωη₁ + (1 − ω)η₂.
 """
 
@@ -13,31 +13,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from chasecam.uncertainty import InfoGaussian, covariance_intersection_weight
+from chasecam.uncertainty import covariance_intersection_weight
 
 FloatArray = NDArray[np.float64]
-
-
-def ci_fuse(
-    x1: FloatArray, P1: FloatArray, x2: FloatArray, P2: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """Covariance-intersection fusion of (x1, P1) and (x2, P2); returns (x, P).
-
-    If either covariance is unusable (not positive definite), the other estimate is
-    returned unchanged rather than raising.
-    """
-    try:
-        g1 = InfoGaussian.from_mean_cov(x1, P1)
-        g2 = InfoGaussian.from_mean_cov(x2, P2)
-        fused = g1.covariance_intersection(g2, "trace")
-        P = fused.cov()
-        return fused.mean(), 0.5 * (P + P.T)
-    except (ValueError, np.linalg.LinAlgError):
-        try:
-            np.linalg.cholesky(P1)
-            return x1, P1
-        except np.linalg.LinAlgError:
-            return x2, P2
 
 
 def ci_fuse_consider(
@@ -48,7 +26,8 @@ def ci_fuse_consider(
     P2: FloatArray,
     C2: FloatArray,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """:func:`ci_fuse` for tracks that also carry cross-covariances C with the common sources.
+    """Covariance intersection of (x1, P1) and (x2, P2) for tracks that also carry
+    cross-covariances C with the observations' common-mode sources; returns (x, P, C).
 
     The fused estimate is x = P (ω A₁ x₁ + (1 − ω) A₂ x₂), A = P⁻¹ = ω A₁ + (1 − ω) A₂, so
     its error is the same combination of the two errors and C = P (ω A₁ C₁ + (1 − ω) A₂ C₂)

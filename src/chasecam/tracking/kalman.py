@@ -20,11 +20,6 @@ H_POS = np.hstack([np.eye(3), np.zeros((3, 3))])
 _S_FLOOR_M2 = 1e-6 * np.eye(3)
 
 
-def position_matrix(dim: int) -> FloatArray:
-    """H (3, dim) selecting the position of a dim-state."""
-    return np.hstack([np.eye(3), np.zeros((3, dim - 3))])
-
-
 def kalman_update(
     x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray, H: FloatArray = H_POS
 ) -> tuple[FloatArray, FloatArray, float]:

@@ -16,7 +16,6 @@ CA x = [p(3), v(3), a(3)]. Process noise is set in m/s² units, as a user thinks
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,6 +44,10 @@ class _Cached:
     def _build(self, dt: float) -> tuple[FloatArray, FloatArray]:
         raise NotImplementedError
 
+    def predict(self, x: FloatArray, P: FloatArray, dt_s: float) -> tuple[FloatArray, FloatArray]:
+        """Predicted (x, P) after ``dt_s`` seconds; x (d,) or (N, d), P (d, d) or (N, d, d)."""
+        return _predict(self.transition(dt_s), x, P)
+
 
 @dataclass(frozen=True)
 class ConstantVelocity(_Cached):
@@ -58,10 +61,6 @@ class ConstantVelocity(_Cached):
         q = self.accel_sigma_m_s2**2
         Q = q * _kron3(np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]]))
         return F, Q
-
-    def predict(self, x: FloatArray, P: FloatArray, dt_s: float) -> tuple[FloatArray, FloatArray]:
-        """Predicted (x, P) after ``dt_s`` seconds; x (d,) or (N, d), P (d, d) or (N, d, d)."""
-        return _predict(self.transition(dt_s), x, P)
 
 
 @dataclass(frozen=True)
@@ -84,10 +83,6 @@ class ConstantAcceleration(_Cached):
             )
         )
         return F, Q
-
-    def predict(self, x: FloatArray, P: FloatArray, dt_s: float) -> tuple[FloatArray, FloatArray]:
-        """Predicted (x, P) after ``dt_s`` seconds; x (d,) or (N, d), P (d, d) or (N, d, d)."""
-        return _predict(self.transition(dt_s), x, P)
 
 
 MotionModel = ConstantVelocity | ConstantAcceleration
@@ -130,11 +125,6 @@ def initial_cov(
     if dim == 9:
         P[6:, 6:] = I3 * acc_sigma_m_s2**2
     return P
-
-
-def sigma_from_variance(var: float) -> float:
-    """√var for a variance that may be slightly negative from rounding."""
-    return math.sqrt(max(0.0, var))
 
 
 def common_mode_taus(
