@@ -21,9 +21,12 @@ from numpy.typing import NDArray
 from chasecam.bus import Bus
 from chasecam.msgs import ObservationSet
 from chasecam.msgs import topics as T
+from chasecam.msgs.core import COMMON_SOURCES
 from chasecam.msgs.truth import FrameTruth, WorldTruth
 from chasecam.sim.config import ActorConfig
 from chasecam.sim.world import World
+from chasecam.tracking import MultiTargetTracker
+from chasecam.tracking.tracker import StepReport
 
 FloatArray = NDArray[np.float64]
 DESC_DIM = 8
@@ -42,6 +45,9 @@ class RecordedStep:
     truth_visible : (K,) bool, in the image this frame;  subject_id : int.
     truth_vis_frac : (K,) share of each actor's silhouette seen this frame (inside the
         image and not hidden by a nearer actor or a tree), 0–1; None: not recorded.
+    common_m : (M, 3, len(COMMON_SOURCES)) the observations' common-mode factors L
+        (``Observation.common_ned_m``; zeros for an observation without one); None: not
+        recorded (the tracker then treats all of R as independent).
     """
 
     stamp_s: float
@@ -55,6 +61,7 @@ class RecordedStep:
     truth_visible: NDArray[np.bool_]
     subject_id: int
     truth_vis_frac: FloatArray | None = None
+    common_m: FloatArray | None = None
 
     def visible_fraction(self) -> FloatArray:
         """(K,) visible fractions (1 where in the image, 0 elsewhere, if not recorded)."""
@@ -65,6 +72,12 @@ class RecordedStep:
     def descriptors(self) -> list[FloatArray | None]:
         """Descriptors as the tracker takes them (None where absent)."""
         return [None if not np.all(np.isfinite(d)) else d for d in self.desc]
+
+    def feed(self, tracker: MultiTargetTracker) -> StepReport:
+        """Give this step's observations to ``tracker`` exactly as the companion did."""
+        return tracker.step_arrays(
+            self.stamp_s, self.z_m, self.R_m2, self.desc, self.box_px, self.common_m
+        )
 
 
 class Recorder:
@@ -94,7 +107,10 @@ class Recorder:
         R = np.array([o.cov_ned_m2 for o in obs.observations]).reshape(m, 3, 3)
         desc = np.full((m, DESC_DIM), np.nan)
         box = np.full((m, 4), np.nan)
+        common = np.zeros((m, 3, len(COMMON_SOURCES)))
         for i, o in enumerate(obs.observations):
+            if o.common_ned_m is not None:
+                common[i] = o.common_ned_m
             if o.detection is not None:
                 box[i] = o.detection.box_xywh_px
                 if o.detection.descriptor.shape == (DESC_DIM,):
@@ -114,6 +130,7 @@ class Recorder:
                 np.array([self._visible.get(a.actor_id, False) for a in actors], dtype=bool),
                 subject,
                 np.array([self._vis_frac.get(a.actor_id, 0.0) for a in actors]),
+                common,
             )
         )
 
@@ -136,6 +153,8 @@ def save(steps: list[RecordedStep], path: str | Path) -> None:
         out["truth_off"], out[name] = ragged(name)
     if steps and all(s.truth_vis_frac is not None for s in steps):
         out["truth_off"], out["truth_vis_frac"] = ragged("truth_vis_frac")
+    if steps and all(s.common_m is not None for s in steps):
+        out["obs_off"], out["common_m"] = ragged("common_m")
     np.savez_compressed(Path(path), **out)  # type: ignore[arg-type]
 
 
@@ -154,6 +173,7 @@ def load(path: str | Path) -> list[RecordedStep]:
             raise ValueError(f"{path}: not a chasecam recording (missing {', '.join(missing)})")
         d = {k: f[k] for k in f.files}
     oo, to = d["obs_off"], d["truth_off"]
+    k = len(COMMON_SOURCES)
     steps = []
     for i, t in enumerate(d["stamp_s"]):
         a, b, c, e = oo[i], oo[i + 1], to[i], to[i + 1]
@@ -170,6 +190,7 @@ def load(path: str | Path) -> list[RecordedStep]:
                 d["truth_visible"][c:e].astype(bool),
                 int(d["subject_id"][i]),
                 d["truth_vis_frac"][c:e] if "truth_vis_frac" in d else None,
+                d["common_m"][a:b].reshape(-1, 3, k) if "common_m" in d else None,
             )
         )
     return steps
