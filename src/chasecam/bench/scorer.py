@@ -117,6 +117,8 @@ class Scorer:
         self.nees: list[float] = []
         self.vel_err: list[float] = []
         self.nees6: list[float] = []
+        self.err6: list[np.ndarray] = []  # (6,) estimate − truth per scored sample
+        self.cov6: list[np.ndarray] = []  # (6, 6) the estimate's covariance
         bus.subscribe(T.TRACKS, self._on_tracks)
         bus.subscribe(T.TRUTH_FRAME, self._on_frame)
         bus.subscribe(T.TRUTH_WORLD, self._on_world)
@@ -142,6 +144,38 @@ class Scorer:
         self.vel_err.append(float(e6[3:] @ e6[3:]))
         self.nees.append(_nees(e, cov6[:3, :3]))
         self.nees6.append(_nees(e6, cov6))
+        self.err6.append(e6)
+        self.cov6.append(cov6)
+
+    def nees_parts(self) -> dict[str, float]:
+        """Mean NEES of each marginal of the subject's estimate (ideal: its dimension).
+
+        ``pos_h`` (north, east; ideal 2), ``pos_v`` (down; 1), ``vel_h`` (2), ``vel_v`` (1),
+        plus ``pos`` (3) and ``all`` (6), and the share of samples inside the χ² 95 %
+        bound of ``pos`` (7.81) and of ``all`` (12.59); NaN without samples.
+        """
+        if not self.err6:
+            keys = ("pos_h", "pos_v", "vel_h", "vel_v", "pos", "all", "pos_in95", "all_in95")
+            return dict.fromkeys(keys, math.nan)
+        E = np.array(self.err6)
+        P = np.array(self.cov6)
+
+        def part(idx: list[int]) -> np.ndarray:
+            e = E[:, idx]
+            S = P[:, idx][:, :, idx]
+            return np.einsum("ni,ni->n", e, np.linalg.solve(S, e[..., None])[..., 0])
+
+        pos, full = part([0, 1, 2]), part([0, 1, 2, 3, 4, 5])
+        return {
+            "pos_h": float(part([0, 1]).mean()),
+            "pos_v": float(part([2]).mean()),
+            "vel_h": float(part([3, 4]).mean()),
+            "vel_v": float(part([5]).mean()),
+            "pos": float(pos.mean()),
+            "all": float(full.mean()),
+            "pos_in95": float(np.mean(pos <= 7.815)),
+            "all_in95": float(np.mean(full <= 12.592)),
+        }
 
     def _on_frame(self, ft: FrameTruth) -> None:
         self.frames += 1
