@@ -44,7 +44,9 @@ def one_seed(scenario: str, seed: int) -> dict[str, float]:
     box: dict[str, Scorer] = {}
 
     def on_start(bus, companion):  # noqa: ANN001
-        box["s"] = Scorer(bus, sc.chase, sc.envelope, sc.ground.target_height_m, sc.scoring.warmup_s)
+        box["s"] = Scorer(
+            bus, sc.chase, sc.envelope, sc.ground.target_height_m, sc.scoring.warmup_s
+        )
 
     m, _, _ = run(sc, seed, on_start=on_start)
     out = {"seed": seed, **box["s"].nees_parts()}

@@ -38,7 +38,9 @@ def test_a_velocity_claimed_four_times_too_uncertain_shows_only_in_the_velocity_
     claimed = cov.copy()
     claimed[3:, 3:] *= 4.0
     p = _scorer(claimed, errors).nees_parts()
-    assert abs(p["pos"] - 3) < 0.15 and abs(p["vel_h"] - 0.5) < 0.05 and abs(p["vel_v"] - 0.25) < 0.03
+    assert (
+        abs(p["pos"] - 3) < 0.15 and abs(p["vel_h"] - 0.5) < 0.05 and abs(p["vel_v"] - 0.25) < 0.03
+    )
 
 
 def test_no_samples_give_nan_parts():
