@@ -7,7 +7,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from chasecam.msgs._check import as_array, as_symmetric, check_finite
+from chasecam.msgs._check import (
+    as_array,
+    as_array_stack,
+    as_symmetric,
+    as_symmetric_stack,
+    check_finite,
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -259,6 +265,45 @@ class Track:
         object.__setattr__(self, "state", as_array(self.state, (6,), "state"))
         object.__setattr__(self, "cov", as_symmetric(self.cov, 6, "cov"))
 
+    @classmethod
+    def many(
+        cls,
+        stamp_s: float,
+        track_ids: list[int],
+        states: NDArray[np.float64],
+        covs: NDArray[np.float64],
+        statuses: list[str],
+        is_subject: list[bool],
+    ) -> tuple[Track, ...]:
+        """N tracks from stacked arrays: states (N, 6), covs (N, 6, 6), and N ids,
+        statuses and subject flags. The arrays get the checks of the constructor once
+        for the whole stack (a tracker's step emits every live track at once), then
+        each message holds read-only rows of the checked copies."""
+        st = as_array_stack(states, (6,), "state")
+        cv = as_symmetric_stack(covs, 6, "cov")
+        if not len(st) == len(cv) == len(track_ids) == len(statuses) == len(is_subject):
+            raise ValueError(
+                f"Track.many: {len(st)} states, {len(cv)} covs, {len(track_ids)} ids, "
+                f"{len(statuses)} statuses and {len(is_subject)} subject flags; give N of each"
+            )
+        # the slots' own setters (what the frozen dataclass's __init__ does, minus the
+        # per-message checks just done for the stack): a tenth of the constructor's cost
+        s_t, s_id, s_x, s_p, s_st, s_su = _TRACK_SLOT_SETTERS
+        new = object.__new__
+        out = []
+        for tid, x, p, status, subj in zip(
+            track_ids, list(st), list(cv), statuses, is_subject, strict=True
+        ):
+            t = new(cls)
+            s_t(t, stamp_s)
+            s_id(t, tid)
+            s_x(t, x)
+            s_p(t, p)
+            s_st(t, status)
+            s_su(t, subj)
+            out.append(t)
+        return tuple(out)
+
     @property
     def pos_ned_m(self) -> NDArray[np.float64]:
         """Position part of the state, m."""
@@ -268,6 +313,12 @@ class Track:
     def vel_ned_m_s(self) -> NDArray[np.float64]:
         """Velocity part of the state, m/s."""
         return self.state[3:]
+
+
+_TRACK_SLOT_SETTERS = tuple(
+    Track.__dict__[n].__set__
+    for n in ("stamp_s", "track_id", "state", "cov", "status", "is_subject")
+)
 
 
 @dataclass(frozen=True, slots=True)

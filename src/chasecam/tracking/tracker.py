@@ -287,22 +287,14 @@ class MultiTargetTracker:
         T = self.tracks
         t = self.t_s if self.t_s is not None else 0.0
         sid = self.subject.subject_id
-        out = []
-        for i in range(len(T)):
-            status = (
-                "tentative" if not T.confirmed[i] else "confirmed" if T.updated[i] else "coasting"
-            )
-            out.append(
-                Track(
-                    t,
-                    int(T.ids[i]),
-                    T.x[i, :6],
-                    T.P[i, :6, :6],
-                    status,
-                    is_subject=bool(T.ids[i] == sid) and bool(T.confirmed[i]),
-                )
-            )
-        return TrackSet(t, tuple(out))
+        ids = T.ids.tolist()
+        conf = T.confirmed.tolist()
+        status = [
+            "tentative" if not c else "confirmed" if u else "coasting"
+            for c, u in zip(conf, T.updated.tolist(), strict=True)
+        ]
+        subj = [i == sid and c for i, c in zip(ids, conf, strict=True)]
+        return TrackSet(t, Track.many(t, ids, T.x[:, :6], T.P[:, :6, :6], status, subj))
 
     # ---------------------------------------------------------------- internals
     def _finish(self, rep: StepReport) -> StepReport:
