@@ -13,11 +13,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from chasecam.tracking.sym3 import det3, inv3
+from chasecam.tracking.sym3 import cofactors6, inv3
 
 FloatArray = NDArray[np.float64]
 H_POS = np.hstack([np.eye(3), np.zeros((3, 3))])
 _S_FLOOR_M2 = 1e-6 * np.eye(3)
+_SYM9 = np.array([0, 1, 2, 1, 3, 4, 2, 4, 5])  # [A B C; B D E; C E F] from cofactors6
 
 
 def kalman_update(
@@ -101,45 +102,67 @@ def consider_update_batch(
     -------
     (x⁺ (K, d), P⁺ (K, d, d), C⁺ (K, d, m)).
     """
+    no_bias = not L.any() and not C.any()  # nothing common-mode in play: C⁺ = C = 0
     if len(x) == 1:  # the usual frame: the same equations on 2-D arrays (less overhead)
-        return _consider_update_one(x[0], P[0], C[0], z[0], R[0], L[0])
-    d = x.shape[1]
-    HC = C[:, :3, :]  # H C, (K, 3, m)
-    LT = np.swapaxes(L, 1, 2)
+        return _consider_update_one(x[0], P[0], C[0], z[0], R[0], L[0], no_bias)
     # y = z − H x = H e + L β + v
     y = z - x[:, :3]
-    # P_f Hᵀ = (P − C Cᵀ) Hᵀ;  S_f = H P_f Hᵀ + R − L Lᵀ (+ 1 mm² so it is never singular)
-    PfHt = P[:, :, :3] - C @ np.swapaxes(HC, 1, 2)
-    S_f = PfHt[:, :3, :] + R - L @ LT + _S_FLOOR_M2
-    bad = ~_pd3(S_f)
+    if no_bias:  # the equations below with C = L = 0 dropped: the same numbers
+        PfHt = P[:, :, :3]
+        S_f = P[:, :3, :3] + R + _S_FLOOR_M2
+    else:
+        HC = C[:, :3, :]  # H C, (K, 3, m)
+        LT = np.swapaxes(L, 1, 2)
+        # P_f Hᵀ = (P − C Cᵀ) Hᵀ;  S_f = H P_f Hᵀ + R − L Lᵀ (+ 1 mm² so it is never singular)
+        PfHt = P[:, :, :3] - C @ np.swapaxes(HC, 1, 2)
+        S_f = PfHt[:, :3, :] + R - L @ LT + _S_FLOOR_M2
+    # S_f⁻¹ from the cofactors of its symmetric part, which also say whether it is PD
+    cof, det = cofactors6(0.5 * (S_f + np.swapaxes(S_f, 1, 2)))
+    bad = ~_pd_cof(S_f, cof, det)
     if bad.any():  # P − C Cᵀ not a covariance (C kept through an unknown-correlation merge):
+        PfHt = PfHt.copy()
         PfHt[bad] = P[bad][:, :, :3]  # that track takes the plain Kalman gain; P⁺ stays exact
         S_f[bad] = P[bad][:, :3, :3] + R[bad]
+        cof, det = cofactors6(0.5 * (S_f + np.swapaxes(S_f, 1, 2)))
     # K = P_f Hᵀ S_f⁻¹
-    K = PfHt @ inv3(0.5 * (S_f + np.swapaxes(S_f, 1, 2)))
+    K = PfHt @ (cof.take(_SYM9, axis=1) / det[:, None]).reshape(-1, 3, 3)
     # x⁺ = x + K y
     x_new = x + np.einsum("kij,kj->ki", K, y)
+    IKH = np.broadcast_to(_EYES.get(x.shape[1], np.eye(x.shape[1])), P.shape).copy()
+    IKH[:, :, :3] -= K
+    KT = np.swapaxes(K, 1, 2)
+    if no_bias:  # P⁺ = (I−KH) P (I−KH)ᵀ + K R Kᵀ
+        P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) + K @ R @ KT
+        return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), C
     # e⁺ = (I − K H) e − K L β − K v, so C⁺ = (I − K H) C − K L
     C_new = C - K @ (HC + L)
     # P⁺ = (I−KH) P (I−KH)ᵀ − (I−KH) C Lᵀ Kᵀ − K L Cᵀ (I−KH)ᵀ + K R Kᵀ   (Joseph form, any K)
-    IKH = np.broadcast_to(np.eye(d), P.shape).copy()
-    IKH[:, :, :3] -= K
-    KT = np.swapaxes(K, 1, 2)
     X = IKH @ C @ LT @ KT
     P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) - X - np.swapaxes(X, 1, 2) + K @ R @ KT
     return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), C_new
 
 
 def _consider_update_one(
-    x: FloatArray, P: FloatArray, C: FloatArray, z: FloatArray, R: FloatArray, L: FloatArray
+    x: FloatArray,
+    P: FloatArray,
+    C: FloatArray,
+    z: FloatArray,
+    R: FloatArray,
+    L: FloatArray,
+    no_bias: bool = False,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """:func:`consider_update_batch` for one track (x (d,), P (d, d), C (d, m), z (3,),
     R (3, 3), L (3, m)); returns the stacked (1, ...) results. Same equations; ``.dot``
-    rather than ``@``, which costs three times as much on arrays this small."""
+    rather than ``@``, which costs three times as much on arrays this small. ``no_bias``:
+    C = L = 0, whose terms are skipped."""
     HC = C[:3]
     y = z - x[:3]
-    PfHt = P[:, :3] - C.dot(HC.T)
-    S_f = PfHt[:3] + R - L.dot(L.T) + _S_FLOOR_M2
+    if no_bias:
+        PfHt = P[:, :3]
+        S_f = P[:3, :3] + R + _S_FLOOR_M2
+    else:
+        PfHt = P[:, :3] - C.dot(HC.T)
+        S_f = PfHt[:3] + R - L.dot(L.T) + _S_FLOOR_M2
     (a, d01, d02), (d10, b, f12), (d20, f21, c) = S_f.tolist()
     if not (a > 0 and a * b - d01 * d01 > 0 and _det3_upper(a, b, c, d01, d02, f12) > 0):
         PfHt = P[:, :3]  # P − C Cᵀ not a covariance: the plain Kalman gain, as the batch
@@ -155,6 +178,9 @@ def _consider_update_one(
     # M = (I − K H) C, N = K L: C⁺ = M − N and (I−KH) C Lᵀ Kᵀ = M Nᵀ
     IKH = _eye(len(x))
     IKH[:, :3] -= K
+    if no_bias:
+        P_new = IKH.dot(P).dot(IKH.T) + K.dot(R).dot(K.T)
+        return x_new[None], (0.5 * (P_new + P_new.T))[None], C[None]
     M = IKH.dot(C)
     N = K.dot(L)
     X = M.dot(N.T)
@@ -176,7 +202,7 @@ def _det3_upper(a: float, b: float, c: float, d: float, e: float, f: float) -> f
     return a * (b * c - f * f) + d * (e * f - d * c) + e * (d * f - b * e)
 
 
-def _pd3(S: FloatArray) -> NDArray[np.bool_]:
-    """Positive definiteness of symmetric S (K, 3, 3) by Sylvester's leading minors."""
-    a, d, b = S[:, 0, 0], S[:, 0, 1], S[:, 1, 1]
-    return (a > 0) & (a * b - d * d > 0) & (det3(S) > 0)
+def _pd_cof(S: FloatArray, cof: FloatArray, det: FloatArray) -> NDArray[np.bool_]:
+    """Positive definiteness of symmetric S (K, 3, 3) by Sylvester's leading minors
+    (a, ab − d² = cofactor F, det), from :func:`cofactors6` of S."""
+    return (S[:, 0, 0] > 0) & (cof[:, 5] > 0) & (det > 0)
