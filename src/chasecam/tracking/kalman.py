@@ -102,66 +102,85 @@ def consider_update_batch(
     -------
     (x⁺ (K, d), P⁺ (K, d, d), C⁺ (K, d, m)).
     """
-    no_bias = not L.any() and not C.any()  # nothing common-mode in play: C⁺ = C = 0
     if len(x) == 1:  # the usual frame: the same equations on 2-D arrays (less overhead)
-        return _consider_update_one(x[0], P[0], C[0], z[0], R[0], L[0], no_bias)
+        return _consider_update_one(x[0], P[0], C[0], z[0], R[0], L[0])
+    m = C.shape[2]
+    HC = C[:, :3, :]  # H C, (K, 3, m)
     # y = z − H x = H e + L β + v
     y = z - x[:, :3]
-    if no_bias:  # the equations below with C = L = 0 dropped: the same numbers
-        PfHt = P[:, :, :3]
-        S_f = P[:, :3, :3] + R + _S_FLOOR_M2
-    else:
-        HC = C[:, :3, :]  # H C, (K, 3, m)
-        LT = np.swapaxes(L, 1, 2)
-        # P_f Hᵀ = (P − C Cᵀ) Hᵀ;  S_f = H P_f Hᵀ + R − L Lᵀ (+ 1 mm² so it is never singular)
-        PfHt = P[:, :, :3] - C @ np.swapaxes(HC, 1, 2)
-        S_f = PfHt[:, :3, :] + R - L @ LT + _S_FLOOR_M2
+    # P_f Hᵀ = (P − C Cᵀ) Hᵀ;  S_f = H P_f Hᵀ + R − L Lᵀ (+ 1 mm² so it is never singular)
+    PfHt = P[:, :, :3] - C @ np.swapaxes(HC, 1, 2)
+    S_f = PfHt[:, :3, :] + R - L @ np.swapaxes(L, 1, 2) + _S_FLOOR_M2
     # S_f⁻¹ from the cofactors of its symmetric part, which also say whether it is PD
     cof, det = cofactors6(0.5 * (S_f + np.swapaxes(S_f, 1, 2)))
     bad = ~_pd_cof(S_f, cof, det)
     if bad.any():  # P − C Cᵀ not a covariance (C kept through an unknown-correlation merge):
-        PfHt = PfHt.copy()
         PfHt[bad] = P[bad][:, :, :3]  # that track takes the plain Kalman gain; P⁺ stays exact
         S_f[bad] = P[bad][:, :3, :3] + R[bad]
         cof, det = cofactors6(0.5 * (S_f + np.swapaxes(S_f, 1, 2)))
     # K = P_f Hᵀ S_f⁻¹
     K = PfHt @ (cof.take(_SYM9, axis=1) / det[:, None]).reshape(-1, 3, 3)
+    KT = np.swapaxes(K, 1, 2)
     # x⁺ = x + K y
     x_new = x + np.einsum("kij,kj->ki", K, y)
-    IKH = np.broadcast_to(_EYES.get(x.shape[1], np.eye(x.shape[1])), P.shape).copy()
-    IKH[:, :, :3] -= K
-    KT = np.swapaxes(K, 1, 2)
-    if no_bias:  # P⁺ = (I−KH) P (I−KH)ᵀ + K R Kᵀ
-        P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) + K @ R @ KT
-        return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), C
-    # e⁺ = (I − K H) e − K L β − K v, so C⁺ = (I − K H) C − K L
-    C_new = C - K @ (HC + L)
-    # P⁺ = (I−KH) P (I−KH)ᵀ − (I−KH) C Lᵀ Kᵀ − K L Cᵀ (I−KH)ᵀ + K R Kᵀ   (Joseph form, any K)
-    X = IKH @ C @ LT @ KT
-    P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) - X - np.swapaxes(X, 1, 2) + K @ R @ KT
-    return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), C_new
+    # K times [H C | L | H P | R] in one product
+    KG = K @ np.concatenate([HC, L, P[:, :3, :], R], axis=2)
+    # e⁺ = (I − K H) e − K L β − K v:  C⁺ = M − N,  M = (I − K H) C,  N = K L
+    M = C - KG[:, :, :m]
+    N = KG[:, :, m : 2 * m]
+    # P⁺ = (I−KH) P (I−KH)ᵀ − M Nᵀ − N Mᵀ + K R Kᵀ  (Joseph form, any K). With A = (I−KH) P
+    # and V = M Lᵀ:  (I−KH) P (I−KH)ᵀ = A − (A Hᵀ) Kᵀ,  M Nᵀ = V Kᵀ, so
+    # P⁺ = A − (A Hᵀ + V − K R) Kᵀ − K Vᵀ
+    A = P - KG[:, :, 2 * m : 2 * m + P.shape[2]]
+    V = M @ np.swapaxes(L, 1, 2)
+    P_new = A - (A[:, :, :3] + V - KG[:, :, 2 * m + P.shape[2] :]) @ KT - K @ np.swapaxes(V, 1, 2)
+    return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), M - N
+
+
+def floored_update_batch(
+    x: FloatArray, P: FloatArray, z: FloatArray, R: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`consider_update_batch` for tracks and measurements without common-mode
+    parts (C = 0, L = 0, so C stays 0): the Kalman update with the 1 mm² floor on S.
+
+    Shapes as :func:`kalman_update_batch`; R exactly symmetric (the tracker's input
+    check makes it so). S = H P Hᵀ + R + floor is PD whenever P is PSD, so the
+    fallback gain of :func:`consider_update_batch` never applies.
+    """
+    if len(x) == 1:
+        one = _consider_update_one(x[0], P[0], None, z[0], R[0], None)
+        return one[0], one[1]
+    y = z - x[:, :3]
+    PHt = P[:, :, :3]
+    cof, det = cofactors6(P[:, :3, :3] + R + _S_FLOOR_M2)
+    # K = P Hᵀ S⁻¹
+    K = PHt @ (cof.take(_SYM9, axis=1) / det[:, None]).reshape(-1, 3, 3)
+    x_new = x + np.einsum("kij,kj->ki", K, y)
+    KR = K @ np.concatenate([P[:, :3, :], R], axis=2)
+    # P⁺ = (I−KH) P (I−KH)ᵀ + K R Kᵀ = A − (A Hᵀ − K R) Kᵀ,  A = (I−KH) P
+    A = P - KR[:, :, : P.shape[2]]
+    P_new = A - (A[:, :, :3] - KR[:, :, P.shape[2] :]) @ np.swapaxes(K, 1, 2)
+    return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
 
 
 def _consider_update_one(
     x: FloatArray,
     P: FloatArray,
-    C: FloatArray,
+    C: FloatArray | None,
     z: FloatArray,
     R: FloatArray,
-    L: FloatArray,
-    no_bias: bool = False,
-) -> tuple[FloatArray, FloatArray, FloatArray]:
+    L: FloatArray | None,
+) -> tuple[FloatArray, FloatArray, FloatArray | None]:
     """:func:`consider_update_batch` for one track (x (d,), P (d, d), C (d, m), z (3,),
     R (3, 3), L (3, m)); returns the stacked (1, ...) results. Same equations; ``.dot``
-    rather than ``@``, which costs three times as much on arrays this small. ``no_bias``:
-    C = L = 0, whose terms are skipped."""
-    HC = C[:3]
+    rather than ``@``, which costs three times as much on arrays this small. C and L
+    None: both zero (:func:`floored_update_batch`), their terms skipped; C⁺ None."""
     y = z - x[:3]
-    if no_bias:
+    if C is None or L is None:
         PfHt = P[:, :3]
         S_f = P[:3, :3] + R + _S_FLOOR_M2
     else:
-        PfHt = P[:, :3] - C.dot(HC.T)
+        PfHt = P[:, :3] - C.dot(C[:3].T)
         S_f = PfHt[:3] + R - L.dot(L.T) + _S_FLOOR_M2
     (a, d01, d02), (d10, b, f12), (d20, f21, c) = S_f.tolist()
     if not (a > 0 and a * b - d01 * d01 > 0 and _det3_upper(a, b, c, d01, d02, f12) > 0):
@@ -175,12 +194,12 @@ def _consider_update_one(
     A, B, Cc, D, E, F = A / det, B / det, Cc / det, D / det, E / det, F / det
     K = PfHt.dot(np.array([[A, B, Cc], [B, D, E], [Cc, E, F]]))
     x_new = x + K.dot(y)
-    # M = (I − K H) C, N = K L: C⁺ = M − N and (I−KH) C Lᵀ Kᵀ = M Nᵀ
     IKH = _eye(len(x))
     IKH[:, :3] -= K
-    if no_bias:
+    if C is None or L is None:
         P_new = IKH.dot(P).dot(IKH.T) + K.dot(R).dot(K.T)
-        return x_new[None], (0.5 * (P_new + P_new.T))[None], C[None]
+        return x_new[None], (0.5 * (P_new + P_new.T))[None], None
+    # M = (I − K H) C, N = K L: C⁺ = M − N and (I−KH) C Lᵀ Kᵀ = M Nᵀ
     M = IKH.dot(C)
     N = K.dot(L)
     X = M.dot(N.T)

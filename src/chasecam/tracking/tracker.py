@@ -41,7 +41,11 @@ from chasecam.tracking.appearance import blend, descriptor_rows
 from chasecam.tracking.association import Association, associate, pd_mask
 from chasecam.tracking.config import TrackerConfig
 from chasecam.tracking.fuse import ci_fuse_consider
-from chasecam.tracking.kalman import consider_update_batch, kalman_update_batch
+from chasecam.tracking.kalman import (
+    consider_update_batch,
+    floored_update_batch,
+    kalman_update_batch,
+)
 from chasecam.tracking.models import common_mode_taus, consider_predict, initial_cov, make_model
 from chasecam.tracking.subject import SubjectKeeper
 
@@ -108,8 +112,9 @@ class TrackTable:
 
     def keep(self, mask: NDArray[np.bool_]) -> None:
         """Keep the rows where ``mask`` is true."""
+        rows = np.flatnonzero(mask)  # ``take`` of rows costs a third of boolean indexing
         for name in self._fields:
-            setattr(self, name, getattr(self, name)[mask])
+            setattr(self, name, getattr(self, name).take(rows, axis=0))
 
     def append(
         self,
@@ -161,6 +166,10 @@ class MultiTargetTracker:
             c.target_height_error_tau_s,
         )
         self.tracks = TrackTable(self.model.dim)
+        # True while no observation with common-mode factors has reached the tracks since
+        # the table was last empty: then every C is 0 and stays 0 (its terms are skipped)
+        self.c_zero = True
+        self._decay: tuple[float, FloatArray] = (-1.0, np.ones(len(COMMON_SOURCES)))
         self.t_s: float | None = None
         self.next_id = 1
         self.gate_d2 = float(chi2.ppf(c.gate_prob, 3))
@@ -193,9 +202,13 @@ class MultiTargetTracker:
         ).reshape(m, 4)
         nc = len(COMMON_SOURCES)
         zero = np.zeros((3, nc))
-        L = np.array(
-            [o.common_ned_m if o.common_ned_m is not None else zero for o in obs.observations]
-        ).reshape(m, 3, nc)
+        L = (
+            np.array(
+                [o.common_ned_m if o.common_ned_m is not None else zero for o in obs.observations]
+            ).reshape(m, 3, nc)
+            if any(o.common_ned_m is not None for o in obs.observations)
+            else None
+        )
         self.step_arrays(obs.stamp_s, z, R, descs, boxes, L)
         return self.track_set()
 
@@ -226,13 +239,18 @@ class MultiTargetTracker:
             rep.stale = True
             rep.notes.append(f"time went backwards ({t_s:.3f} < {self.t_s:.3f} s): set ignored")
             return self._finish(rep)
+        if not len(T):
+            self.c_zero = True
         z, R, app, box, L = self._clean_input(z_m, R_m2, descriptors, boxes_px, common_m, rep)
+        if L is not None and len(L):
+            self.c_zero = False
         # 2. predict
         dt = 0.0 if self.t_s is None else t_s - self.t_s
         self.t_s = float(t_s)
         if len(T) and dt > 0.0:
             T.x, T.P = self.model.predict(T.x, T.P, dt)
-            T.C = consider_predict(self.model.transition(dt)[0], T.C, self.cm_taus_s, dt)
+            if not self.c_zero:
+                T.C = consider_predict(self.model.transition(dt)[0], T.C, self.cm_taus_s, dt)
         if not len(T) and not len(z):  # nothing tracked, nothing seen: only the subject
             rep.reidentified = self.subject.update(self)
             return self._finish(rep)
@@ -321,7 +339,9 @@ class MultiTargetTracker:
         boxes_px: FloatArray | None,
         common_m: FloatArray | None,
         rep: StepReport,
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray | None]:
+        """The usable observations as arrays (z, R, app, box, L); L None: no common-mode
+        factors (with ``common_mode`` off, or none given). Every R is exactly symmetric."""
         z = np.asarray(z_m, dtype=np.float64).reshape(-1, 3)
         R = np.asarray(R_m2, dtype=np.float64).reshape(-1, 3, 3)
         m = len(z)
@@ -340,20 +360,23 @@ class MultiTargetTracker:
             if boxes_px is not None and len(boxes_px) == m
             else np.full((m, 4), np.nan)
         )
-        L = np.zeros((m, 3, nc))
-        have_l = self.cfg.common_mode and common_m is not None and len(common_m) == m
-        if have_l:
+        L = None
+        if self.cfg.common_mode and common_m is not None and len(common_m) == m:
             L = np.asarray(common_m, dtype=np.float64).reshape(m, 3, nc)
-        if _all_proper(z, R) and (not have_l or np.isfinite(L).all()):
+        if _all_proper(z, R) and (L is None or math.isfinite(float(L.sum()))):
             return z, R, app, box, L
-        ok = pd_mask(R) & np.all(np.isfinite(z), axis=1) & np.isfinite(L).all(axis=(1, 2))
+        ok = pd_mask(R) & np.all(np.isfinite(z), axis=1)
+        if L is not None:
+            ok &= np.isfinite(L).all(axis=(1, 2))
         if not ok.all():
             bad = int((~ok).sum())
             rep.invalid += bad
             rep.notes.append(
                 f"{bad} observations with non-finite values or a singular covariance dropped"
             )
-            z, R, app, box, L = z[ok], R[ok], app[ok], box[ok], L[ok]
+            z, R, app, box = z[ok], R[ok], app[ok], box[ok]
+            L = None if L is None else L[ok]
+        R = 0.5 * (R + R.swapaxes(1, 2))  # pd_mask allows round-off asymmetry: remove it
         return z, R, app, box, L
 
     def _cap(
@@ -362,9 +385,9 @@ class MultiTargetTracker:
         R: FloatArray,
         app: FloatArray,
         box: FloatArray,
-        L: FloatArray,
+        L: FloatArray | None,
         rep: StepReport,
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray | None]:
         cap = self.cfg.max_observations
         if len(z) <= cap:
             return z, R, app, box, L
@@ -380,7 +403,7 @@ class MultiTargetTracker:
         rep.notes.append(
             f"{len(z)} observations exceed the cap of {cap}: kept the {cap} nearest a track"
         )
-        return z[keep], R[keep], app[keep], box[keep], L[keep]
+        return z[keep], R[keep], app[keep], box[keep], None if L is None else L[keep]
 
     def _update(
         self,
@@ -389,20 +412,24 @@ class MultiTargetTracker:
         R: FloatArray,
         app: FloatArray,
         box: FloatArray,
-        L: FloatArray,
+        L: FloatArray | None,
         t_s: float,
     ) -> NDArray[np.bool_]:
         """Kalman-update the assigned tracks; returns which rows were updated (hit).
 
         With ``common_mode`` on, the update is the consider (Schmidt) form that also
-        carries each track's cross-covariance with the observations' common-mode sources.
+        carries each track's cross-covariance with the observations' common-mode sources
+        (:func:`floored_update_batch` when neither has any: the same numbers).
         """
         T = self.tracks
         if a.one_to_one:  # one track, one observation: no indexing, no other track to merge
-            if self.cfg.common_mode:
-                T.x, T.P, T.C = consider_update_batch(T.x, T.P, T.C, z, R, L)
-            else:
+            if not self.cfg.common_mode:
                 T.x, T.P = kalman_update_batch(T.x, T.P, z, R)
+            elif L is None and self.c_zero:
+                T.x, T.P = floored_update_batch(T.x, T.P, z, R)
+            else:
+                L = np.zeros((1, 3, T.C.shape[2])) if L is None else L
+                T.x, T.P, T.C = consider_update_batch(T.x, T.P, T.C, z, R, L)
             if self.have_app:
                 T.app = blend(T.app, app, self.cfg.appearance_rate)
             T.det_box_px[:] = box
@@ -414,15 +441,18 @@ class MultiTargetTracker:
             return hit
         hit[ti] = True
         R_use = self._merged_blob_noise(a, hit, z, R)
-        if self.cfg.common_mode:
-            T.x[ti], T.P[ti], T.C[ti] = consider_update_batch(
-                T.x[ti], T.P[ti], T.C[ti], z[oi], R_use[oi], L[oi]
-            )
+        # ``take`` of rows: a third of the cost of fancy indexing
+        x, P, zo, Ro = T.x.take(ti, 0), T.P.take(ti, 0), z.take(oi, 0), R_use.take(oi, 0)
+        if not self.cfg.common_mode:
+            T.x[ti], T.P[ti] = kalman_update_batch(x, P, zo, Ro)
+        elif L is None and self.c_zero:
+            T.x[ti], T.P[ti] = floored_update_batch(x, P, zo, Ro)
         else:
-            T.x[ti], T.P[ti] = kalman_update_batch(T.x[ti], T.P[ti], z[oi], R_use[oi])
+            Lo = np.zeros((len(oi), 3, T.C.shape[2])) if L is None else L.take(oi, 0)
+            T.x[ti], T.P[ti], T.C[ti] = consider_update_batch(x, P, T.C.take(ti, 0), zo, Ro, Lo)
         if self.have_app:
-            T.app[ti] = blend(T.app[ti], app[oi], self.cfg.appearance_rate)
-        T.det_box_px[ti] = box[oi]
+            T.app[ti] = blend(T.app.take(ti, 0), app.take(oi, 0), self.cfg.appearance_rate)
+        T.det_box_px[ti] = box.take(oi, 0)
         T.last_update_s[ti] = t_s
         return hit
 
@@ -537,7 +567,7 @@ class MultiTargetTracker:
         R: FloatArray,
         app: FloatArray,
         box: FloatArray,
-        L: FloatArray,
+        L: FloatArray | None,
         idx: NDArray[np.intp],
         rep: StepReport,
     ) -> None:
@@ -560,7 +590,8 @@ class MultiTargetTracker:
         x[:, :3] = z[idx]
         # x̂ = z = x + L β + v, so the error e = x − x̂ has E[e βᵀ] = −L in position
         C = np.zeros((k, T.dim, len(COMMON_SOURCES)))
-        C[:, :3, :] = -L[idx]
+        if L is not None:
+            C[:, :3, :] = -L[idx]
         ids = np.arange(self.next_id, self.next_id + k, dtype=np.int64)
         self.next_id += k
         T.append(x, P, ids, self.t_s or 0.0, app[idx], box[idx], C)
