@@ -12,9 +12,11 @@ covariances Rⱼ, all in stacked arrays (no Python loop over pairs):
 3. cost: Bhattacharyya distance (thesis §4.2.5.8) of the two Gaussians, which from the
    same cofactors is D = d²/4 + ½ ln(det((Pᵢ + Rⱼ)/2) / √(det Pᵢ det Rⱼ)); or d²;
    plus w·H² for appearance;
-4. assignment: a pair that is the only candidate of both its track and its observation
-   is its own component and is assigned directly; the rest go to
-   :func:`scipy.optimize.linear_sum_assignment` on the rows and columns involved.
+4. assignment: :func:`scipy.optimize.linear_sum_assignment` on the (N, M) cost matrix,
+   ``BIG_COST`` where the gate says no, for a small problem (N·M ≤ ``DENSE_MAX``: a few
+   µs, less than splitting it); for a large one, a pair that is the only candidate of
+   both its track and its observation is its own component and is assigned directly,
+   and the rest go to linear_sum_assignment on the rows and columns involved.
 
 The distances are :func:`chasecam.uncertainty.pair_distances_3d` (the one
 implementation, which the package's dense matrices use too), evaluated on the list of
@@ -36,6 +38,7 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 BIG_COST = 1e9
 ALL_PAIRS_MAX = 64  # up to this many pairs, skip the pre-gate: every pair is a candidate
+DENSE_MAX = 1024  # up to this many pairs, assign on the whole cost matrix
 
 
 @dataclass(frozen=True)
@@ -161,12 +164,19 @@ def associate(
         gate &= h2 <= app_gate
         cost = cost + app_weight * h2
     if not gate.all():
-        ti, oj, d2, cost = ti[gate], oj[gate], d2[gate], cost[gate]
-        if not len(ti):
+        keep = np.flatnonzero(gate)
+        if not len(keep):
             return EMPTY
+        ti, oj, d2, cost = ti.take(keep), oj.take(keep), d2.take(keep), cost.take(keep)
     # 4. trivial components directly, the rest by linear_sum_assignment
     if len(ti) == 1:
         return Association(ti, oj, ti, oj, d2)
+    if n * m <= DENSE_MAX:  # the whole matrix: a gated-out pair costs BIG_COST
+        full = np.full((n, m), BIG_COST)
+        full[ti, oj] = cost
+        r, c = linear_sum_assignment(full)
+        ok = full[r, c] < BIG_COST
+        return Association(r[ok], c[ok], ti, oj, d2)
     alone = (np.bincount(ti, minlength=n)[ti] == 1) & (np.bincount(oj, minlength=m)[oj] == 1)
     if alone.all():
         return Association(ti, oj, ti, oj, d2)

@@ -121,10 +121,10 @@ def consider_update_batch(
     # K = P_f Hᵀ S_f⁻¹
     K = PfHt @ (cof.take(_SYM9, axis=1) / det[:, None]).reshape(-1, 3, 3)
     KT = np.swapaxes(K, 1, 2)
+    # K times [H C | L | H P | R | y] in one product
+    KG = K @ np.concatenate([HC, L, P[:, :3, :], R, y[:, :, None]], axis=2)
     # x⁺ = x + K y
-    x_new = x + np.einsum("kij,kj->ki", K, y)
-    # K times [H C | L | H P | R] in one product
-    KG = K @ np.concatenate([HC, L, P[:, :3, :], R], axis=2)
+    x_new = x + KG[:, :, -1]
     # e⁺ = (I − K H) e − K L β − K v:  C⁺ = M − N,  M = (I − K H) C,  N = K L
     M = C - KG[:, :, :m]
     N = KG[:, :, m : 2 * m]
@@ -133,7 +133,8 @@ def consider_update_batch(
     # P⁺ = A − (A Hᵀ + V − K R) Kᵀ − K Vᵀ
     A = P - KG[:, :, 2 * m : 2 * m + P.shape[2]]
     V = M @ np.swapaxes(L, 1, 2)
-    P_new = A - (A[:, :, :3] + V - KG[:, :, 2 * m + P.shape[2] :]) @ KT - K @ np.swapaxes(V, 1, 2)
+    KR = KG[:, :, 2 * m + P.shape[2] : -1]
+    P_new = A - (A[:, :, :3] + V - KR) @ KT - K @ np.swapaxes(V, 1, 2)
     return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), M - N
 
 
@@ -155,11 +156,13 @@ def floored_update_batch(
     cof, det = cofactors6(P[:, :3, :3] + R + _S_FLOOR_M2)
     # K = P Hᵀ S⁻¹
     K = PHt @ (cof.take(_SYM9, axis=1) / det[:, None]).reshape(-1, 3, 3)
-    x_new = x + np.einsum("kij,kj->ki", K, y)
-    KR = K @ np.concatenate([P[:, :3, :], R], axis=2)
+    d = P.shape[2]
+    KG = K @ np.concatenate([P[:, :3, :], R, y[:, :, None]], axis=2)  # K [H P | R | y]
+    # x⁺ = x + K y
+    x_new = x + KG[:, :, -1]
     # P⁺ = (I−KH) P (I−KH)ᵀ + K R Kᵀ = A − (A Hᵀ − K R) Kᵀ,  A = (I−KH) P
-    A = P - KR[:, :, : P.shape[2]]
-    P_new = A - (A[:, :, :3] - KR[:, :, P.shape[2] :]) @ np.swapaxes(K, 1, 2)
+    A = P - KG[:, :, :d]
+    P_new = A - (A[:, :, :3] - KG[:, :, d : d + 3]) @ np.swapaxes(K, 1, 2)
     return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
 
 

@@ -51,7 +51,6 @@ from chasecam.tracking.subject import SubjectKeeper
 
 FloatArray = NDArray[np.float64]
 ONE = np.uint64(1)
-_DIAG3 = np.arange(3)
 _NO_ROWS = np.zeros(0, dtype=np.intp)
 
 
@@ -317,17 +316,14 @@ class MultiTargetTracker:
     # ---------------------------------------------------------------- internals
     def _finish(self, rep: StepReport) -> StepReport:
         tot = self.totals
-        for name in (
-            "observations_in",
-            "invalid",
-            "dropped_cap",
-            "assigned",
-            "births",
-            "deleted",
-            "merged",
-            "reidentified",
-        ):
-            setattr(tot, name, getattr(tot, name) + getattr(rep, name))
+        tot.observations_in += rep.observations_in
+        tot.invalid += rep.invalid
+        tot.dropped_cap += rep.dropped_cap
+        tot.assigned += rep.assigned
+        tot.births += rep.births
+        tot.deleted += rep.deleted
+        tot.merged += rep.merged
+        tot.reidentified += rep.reidentified
         tot.stale = tot.stale or rep.stale
         return rep
 
@@ -497,7 +493,9 @@ class MultiTargetTracker:
             limit = np.where(T.ids == self.subject.subject_id, c.subject_max_coast_s, c.max_coast_s)
             stale = since > limit
         # a NaN variance fails the ≤ test too, so this also catches a covariance gone bad
-        dead = stale | ~(T.P[:, _DIAG3, _DIAG3].max(axis=1) <= self.max_pos_var)
+        d = T.dim  # the position variances P[:, i, i], i < 3, as a strided view
+        pos_var = T.P.reshape(len(T), d * d)[:, : 2 * d + 3 : d + 1]
+        dead = stale | ~(pos_var.max(axis=1) <= self.max_pos_var)
         if not T.confirmed.all():
             dead |= ~T.confirmed & (T.steps >= c.confirm_window)
         if not math.isfinite(float(T.x.sum()) + float(T.P.sum())):  # rare: look closer
@@ -534,8 +532,9 @@ class MultiTargetTracker:
         old = np.flatnonzero(T.confirmed & T.updated)
         if not len(young) or not len(old) or self.merge_d2 <= 0.0:
             return
-        diff = T.x[young, None, :3] - T.x[None, old, :3]
-        S = T.P[young, None, :3, :3] + T.P[None, old, :3, :3]
+        x3, P3 = T.x[:, :3], T.P[:, :3, :3]
+        diff = x3.take(young, 0)[:, None] - x3.take(old, 0)[None]
+        S = P3.take(young, 0)[:, None] + P3.take(old, 0)[None]
         d2 = np.einsum("yoi,yoi->yo", diff, np.linalg.solve(S, diff[..., None])[..., 0])
         best = np.argmin(d2, axis=1)
         close = d2[np.arange(len(young)), best] <= self.merge_d2
@@ -585,16 +584,16 @@ class MultiTargetTracker:
             return
         k = len(idx)
         P = np.repeat(self.birth_cov, k, axis=0)
-        P[:, :3, :3] = R[idx]
+        P[:, :3, :3] = R.take(idx, 0)
         x = np.zeros((k, T.dim))
-        x[:, :3] = z[idx]
+        x[:, :3] = z.take(idx, 0)
         # x̂ = z = x + L β + v, so the error e = x − x̂ has E[e βᵀ] = −L in position
         C = np.zeros((k, T.dim, len(COMMON_SOURCES)))
         if L is not None:
             C[:, :3, :] = -L[idx]
         ids = np.arange(self.next_id, self.next_id + k, dtype=np.int64)
         self.next_id += k
-        T.append(x, P, ids, self.t_s or 0.0, app[idx], box[idx], C)
+        T.append(x, P, ids, self.t_s or 0.0, app.take(idx, 0), box.take(idx, 0), C)
         rep.births += k
 
 
