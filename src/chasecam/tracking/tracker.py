@@ -52,6 +52,10 @@ from chasecam.tracking.subject import SubjectKeeper
 FloatArray = NDArray[np.float64]
 ONE = np.uint64(1)
 _NO_ROWS = np.zeros(0, dtype=np.intp)
+_ONES_U64 = np.ones(16, dtype=np.uint64)  # one hit, one step: a new track's counters
+_ONES_U64.setflags(write=False)
+_FALSE = np.zeros(16, dtype=bool)
+_FALSE.setflags(write=False)
 
 
 @dataclass
@@ -127,22 +131,17 @@ class TrackTable:
     ) -> None:
         """Add new tentative tracks, one hit each (C: their cross-covariances, default 0)."""
         k = len(ids)
-        new = {
-            "x": x,
-            "P": P,
-            "ids": ids,
-            "hist": np.ones(k, dtype=np.uint64),
-            "steps": np.ones(k, dtype=np.int64),
-            "confirmed": np.zeros(k, dtype=bool),
-            "updated": np.ones(k, dtype=bool),
-            "born_s": np.full(k, t_s),
-            "last_update_s": np.full(k, t_s),
-            "app": app,
-            "det_box_px": box,
-            "C": np.zeros((k, *self.C.shape[1:])) if C is None else C,
-        }
-        for name in self._fields:
-            setattr(self, name, np.concatenate([getattr(self, name), new[name]]))
+        one, no, t = _ONES_U64[:k], _FALSE[:k], np.full(k, t_s)
+        if k > len(one):
+            one, no = np.ones(k, dtype=np.uint64), np.zeros(k, dtype=bool)
+        cat = np.concatenate  # concatenate copies: the shared constant rows stay as they are
+        self.x, self.P, self.ids = cat([self.x, x]), cat([self.P, P]), cat([self.ids, ids])
+        self.hist = cat([self.hist, one])
+        self.steps = cat([self.steps, one.view(np.int64)])
+        self.confirmed, self.updated = cat([self.confirmed, no]), cat([self.updated, ~no])
+        self.born_s, self.last_update_s = cat([self.born_s, t]), cat([self.last_update_s, t])
+        self.app, self.det_box_px = cat([self.app, app]), cat([self.det_box_px, box])
+        self.C = cat([self.C, np.zeros((k, *self.C.shape[1:])) if C is None else C])
 
 
 class MultiTargetTracker:
