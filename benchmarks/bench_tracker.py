@@ -10,7 +10,8 @@ Both trackers, in one process, get identical observation sequences written by
 - 1 target: a closed-loop run of the walk scenario (rendered camera, colour detector,
   localiser), exported with its truth;
 - 10 targets: simulator walkers observed at 10 Hz with 0.3 m noise, p_detect 0.95 and
-  2 false observations per step;
+  2 false observations per step (each starts a tentative track: ~17 live tracks);
+- 10 targets without false observations (≤ 10 live tracks);
 - 100 targets × 100 observations: 100 walkers, each detected every step.
 
 Stone Soup is set up as its tutorials do: per-axis ConstantVelocity (same q = σ_a²),
@@ -70,13 +71,17 @@ def accuracy(truth: list[np.ndarray], est: list[np.ndarray], skip: int) -> tuple
     return float(np.sqrt(np.mean(sq))) if sq else float("nan"), float(np.mean(osp))
 
 
-def run_chasecam(steps: list[RecordedStep]) -> tuple[np.ndarray, float, list[np.ndarray]]:
-    """(core step times s, mean message-building s, confirmed positions per step)."""
+def run_chasecam(
+    steps: list[RecordedStep],
+) -> tuple[np.ndarray, float, list[np.ndarray], float]:
+    """(core step times s, mean message-building s, confirmed positions per step,
+    mean live tracks per step)."""
     trk = MultiTargetTracker(TrackerConfig(accel_sigma_m_s2=SIGMA_A, gate_prob=GATE_PROB,
                                            max_coast_s=COAST_S))
     msg = 0.0
     core = []
     out = []
+    live = 0
     for s in steps:
         t0 = time.perf_counter()
         trk.step_arrays(s.stamp_s, s.z_m, s.R_m2, s.desc, s.box_px)
@@ -85,7 +90,8 @@ def run_chasecam(steps: list[RecordedStep]) -> tuple[np.ndarray, float, list[np.
         msg += time.perf_counter() - t1
         core.append(t1 - t0)
         out.append(trk.tracks.x[trk.tracks.confirmed, :3].copy())
-    return np.array(core), msg / len(steps), out
+        live += len(trk.tracks)
+    return np.array(core), msg / len(steps), out, live / len(steps)
 
 
 def run_stonesoup(steps: list[RecordedStep]) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -149,13 +155,14 @@ def case(name: str, steps: list[RecordedStep], rate_hz: float) -> None:
         save(steps, p)
         steps = load(p)
     truth = [s.truth_pos_m[s.truth_visible] for s in steps]
-    ours, msg, est_ours = run_chasecam(steps)
+    ours, msg, est_ours, live = run_chasecam(steps)
     theirs, est_theirs = run_stonesoup(steps)
     skip = int(rate_hz)
     rmse_o, ospa_o = accuracy(truth, est_ours, skip)
     rmse_s, ospa_s = accuracy(truth, est_theirs, skip)
     n_obs = np.mean([len(s.z_m) for s in steps])
-    print(f"| {name} | {n_obs:.1f} | {ours.mean() * 1e6:.0f} ({np.median(ours) * 1e6:.0f}) | "
+    print(f"| {name} | {n_obs:.1f} | {live:.1f} | "
+          f"{ours.mean() * 1e6:.0f} ({np.median(ours) * 1e6:.0f}) | "
           f"{msg * 1e6:.0f} | {theirs.mean() * 1e3:.2f} ({np.median(theirs) * 1e3:.2f}) | "
           f"{theirs.mean() / ours.mean():.0f}× ({np.median(theirs) / np.median(ours):.0f}×) | "
           f"{rmse_o:.3f} / {rmse_s:.3f} | {ospa_o:.3f} / {ospa_s:.3f} |", flush=True)
@@ -183,7 +190,8 @@ def stages(n_targets: int, n_steps: int = 300) -> None:
                 acc[name] += time.process_time() - t0
         return g
 
-    saved = {n: getattr(tm, n) for n in ("associate", "kalman_update_batch")}
+    saved = {n: getattr(tm, n) for n in ("associate", "floored_update_batch",
+                                          "consider_update_batch")}
     methods = ("_clean_input", "_cap", "_unclaimed", "_update", "_delete", "_merge_tentative",
                "_birth", "_finish")
     saved_m = {n: getattr(tm.MultiTargetTracker, n) for n in methods}
@@ -206,7 +214,7 @@ def stages(n_targets: int, n_steps: int = 300) -> None:
             setattr(tm.MultiTargetTracker, n, f)
     per = {k: v / len(steps) * 1e6 for k, v in acc.most_common()}
     print(f"{n_targets} targets: {total / len(steps) * 1e6:.0f} µs CPU per step (timers "
-          "included; _update includes kalman_update_batch): "
+          "included; _update includes the *_update_batch): "
           + ", ".join(f"{k} {v:.0f}" for k, v in per.items()))
     trk = MultiTargetTracker(TrackerConfig(accel_sigma_m_s2=SIGMA_A))
     prof = cProfile.Profile()
@@ -241,13 +249,16 @@ def main() -> int:
             p = Path(d) / "walk.npz"
             record_walk(p, 25.0 if args.quick else 45.0)
             walk = load(p)
-    print("| case | obs/step | chasecam step µs mean (median) | + Track messages µs | "
+    print("| case | obs/step | tracks/step | chasecam step µs mean (median) | "
+          "+ Track messages µs | "
           "Stone Soup step ms mean (median) | ratio mean (median) | "
           "position RMSE m chasecam / Stone Soup | OSPA m chasecam / Stone Soup |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     case("1 target (walk run)", walk[int(20 * 30):] if len(walk) > 900 else walk, 30.0)
     case("10 targets", synthetic_recording(10, n10, rng, p_detect=0.95, clutter_per_step=2),
          10.0)
+    case("10 targets, no false obs",  # own generator: the other cases' data stay as they were
+         synthetic_recording(10, n10, np.random.default_rng(8), p_detect=0.95), 10.0)
     case("100 targets x 100 obs", synthetic_recording(100, n100, rng), 10.0)
     return 0
 
