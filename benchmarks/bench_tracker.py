@@ -191,7 +191,7 @@ def stages(n_targets: int, n_steps: int = 300) -> None:
         return g
 
     saved = {n: getattr(tm, n) for n in ("associate", "floored_update_batch",
-                                          "consider_update_batch")}
+                                          "consider_update_batch") if hasattr(tm, n)}
     methods = ("_clean_input", "_cap", "_unclaimed", "_update", "_delete", "_merge_tentative",
                "_birth", "_finish")
     saved_m = {n: getattr(tm.MultiTargetTracker, n) for n in methods}
