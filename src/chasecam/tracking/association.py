@@ -152,7 +152,7 @@ def associate(
         tr_r = np.einsum("mii->m", R_m2)
         diff = pos_m[:, None, :] - z_m[None, :, :]
         dist2 = np.einsum("nmk,nmk->nm", diff, diff)
-        ti, oj = np.nonzero(dist2 <= gate_d2 * (tr_p[:, None] + tr_r[None, :]))
+        ti, oj = (dist2 <= gate_d2 * (tr_p[:, None] + tr_r[None, :])).nonzero()
         if not len(ti):
             return EMPTY
     # 2. exact gate and 3. cost on the candidates
@@ -164,7 +164,7 @@ def associate(
         gate &= h2 <= app_gate
         cost = cost + app_weight * h2
     if not gate.all():
-        keep = np.flatnonzero(gate)
+        keep = gate.nonzero()[0]
         if not len(keep):
             return EMPTY
         ti, oj, d2, cost = ti.take(keep), oj.take(keep), d2.take(keep), cost.take(keep)

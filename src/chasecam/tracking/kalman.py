@@ -67,9 +67,9 @@ def kalman_update_batch(
     # P⁺ = (I − K H) P (I − K H)ᵀ + K R Kᵀ
     IKH = np.broadcast_to(np.eye(d), P.shape).copy()
     IKH[:, :, :3] -= K
-    KT = np.swapaxes(K, 1, 2)
-    P_new = IKH @ P @ np.swapaxes(IKH, 1, 2) + K @ R @ KT
-    return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+    KT = K.swapaxes(1, 2)
+    P_new = IKH @ P @ IKH.swapaxes(1, 2) + K @ R @ KT
+    return x_new, 0.5 * (P_new + P_new.swapaxes(1, 2))
 
 
 def consider_update_batch(
@@ -109,18 +109,18 @@ def consider_update_batch(
     # y = z − H x = H e + L β + v
     y = z - x[:, :3]
     # P_f Hᵀ = (P − C Cᵀ) Hᵀ;  S_f = H P_f Hᵀ + R − L Lᵀ (+ 1 mm² so it is never singular)
-    PfHt = P[:, :, :3] - C @ np.swapaxes(HC, 1, 2)
-    S_f = PfHt[:, :3, :] + R - L @ np.swapaxes(L, 1, 2) + _S_FLOOR_M2
+    PfHt = P[:, :, :3] - C @ HC.swapaxes(1, 2)
+    S_f = PfHt[:, :3, :] + R - L @ L.swapaxes(1, 2) + _S_FLOOR_M2
     # S_f⁻¹ from the cofactors of its symmetric part, which also say whether it is PD
-    cof, det = cofactors6(0.5 * (S_f + np.swapaxes(S_f, 1, 2)))
+    cof, det = cofactors6(0.5 * (S_f + S_f.swapaxes(1, 2)))
     bad = ~_pd_cof(S_f, cof, det)
     if bad.any():  # P − C Cᵀ not a covariance (C kept through an unknown-correlation merge):
         PfHt[bad] = P[bad][:, :, :3]  # that track takes the plain Kalman gain; P⁺ stays exact
         S_f[bad] = P[bad][:, :3, :3] + R[bad]
-        cof, det = cofactors6(0.5 * (S_f + np.swapaxes(S_f, 1, 2)))
+        cof, det = cofactors6(0.5 * (S_f + S_f.swapaxes(1, 2)))
     # K = P_f Hᵀ S_f⁻¹
     K = PfHt @ (cof.take(_SYM9, axis=1) / det[:, None]).reshape(-1, 3, 3)
-    KT = np.swapaxes(K, 1, 2)
+    KT = K.swapaxes(1, 2)
     # K times [H C | L | H P | R | y] in one product
     KG = K @ np.concatenate([HC, L, P[:, :3, :], R, y[:, :, None]], axis=2)
     # x⁺ = x + K y
@@ -132,10 +132,10 @@ def consider_update_batch(
     # and V = M Lᵀ:  (I−KH) P (I−KH)ᵀ = A − (A Hᵀ) Kᵀ,  M Nᵀ = V Kᵀ, so
     # P⁺ = A − (A Hᵀ + V − K R) Kᵀ − K Vᵀ
     A = P - KG[:, :, 2 * m : 2 * m + P.shape[2]]
-    V = M @ np.swapaxes(L, 1, 2)
+    V = M @ L.swapaxes(1, 2)
     KR = KG[:, :, 2 * m + P.shape[2] : -1]
-    P_new = A - (A[:, :, :3] + V - KR) @ KT - K @ np.swapaxes(V, 1, 2)
-    return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2)), M - N
+    P_new = A - (A[:, :, :3] + V - KR) @ KT - K @ V.swapaxes(1, 2)
+    return x_new, 0.5 * (P_new + P_new.swapaxes(1, 2)), M - N
 
 
 def floored_update_batch(
@@ -162,8 +162,8 @@ def floored_update_batch(
     x_new = x + KG[:, :, -1]
     # P⁺ = (I−KH) P (I−KH)ᵀ + K R Kᵀ = A − (A Hᵀ − K R) Kᵀ,  A = (I−KH) P
     A = P - KG[:, :, :d]
-    P_new = A - (A[:, :, :3] - KG[:, :, d : d + 3]) @ np.swapaxes(K, 1, 2)
-    return x_new, 0.5 * (P_new + np.swapaxes(P_new, 1, 2))
+    P_new = A - (A[:, :, :3] - KG[:, :, d : d + 3]) @ K.swapaxes(1, 2)
+    return x_new, 0.5 * (P_new + P_new.swapaxes(1, 2))
 
 
 def _consider_update_one(

@@ -115,7 +115,7 @@ class TrackTable:
 
     def keep(self, mask: NDArray[np.bool_]) -> None:
         """Keep the rows where ``mask`` is true."""
-        rows = np.flatnonzero(mask)  # ``take`` of rows costs a third of boolean indexing
+        rows = mask.nonzero()[0]  # ``take`` of rows costs a third of boolean indexing
         for name in self._fields:
             setattr(self, name, getattr(self, name).take(rows, axis=0))
 
@@ -527,8 +527,8 @@ class MultiTargetTracker:
         T = self.tracks
         if len(T) < 2 or self.merge_d2 <= 0.0 or T.confirmed.all():  # needs a young and an old
             return
-        young = np.flatnonzero(~T.confirmed & T.updated & (T.steps > 1))
-        old = np.flatnonzero(T.confirmed & T.updated)
+        young = (~T.confirmed & T.updated & (T.steps > 1)).nonzero()[0]
+        old = (T.confirmed & T.updated).nonzero()[0]
         if not len(young) or not len(old) or self.merge_d2 <= 0.0:
             return
         x3, P3 = T.x[:, :3], T.P[:, :3, :3]
@@ -557,7 +557,7 @@ class MultiTargetTracker:
         if len(a.pair_t):
             close = self.tracks.confirmed[a.pair_t] & (a.pair_d2 <= self.birth_d2)
             free[a.pair_o[close]] = False
-        return np.flatnonzero(free)
+        return free.nonzero()[0]
 
     def _birth(
         self,
