@@ -271,7 +271,7 @@ class MultiTargetTracker:
         # 4. update and coast
         hit = self._update(a, z, R, app, box, L, float(t_s))
         T.updated = hit
-        T.hist = ((T.hist << ONE) | hit.astype(np.uint64)) & self.window_mask
+        T.hist = ((T.hist << ONE) | hit) & self.window_mask  # bool | uint64 is uint64
         T.steps += 1
         # 5. confirm and delete
         T.confirmed |= np.bitwise_count(T.hist) >= c.confirm_hits
