@@ -167,7 +167,6 @@ class MultiTargetTracker:
         # True while no observation with common-mode factors has reached the tracks since
         # the table was last empty: then every C is 0 and stays 0 (its terms are skipped)
         self.c_zero = True
-        self._decay: tuple[float, FloatArray] = (-1.0, np.ones(len(COMMON_SOURCES)))
         self.t_s: float | None = None
         self.next_id = 1
         self.gate_d2 = float(chi2.ppf(c.gate_prob, 3))
