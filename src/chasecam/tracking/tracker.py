@@ -41,14 +41,21 @@ from chasecam.tracking.appearance import blend, descriptor_rows
 from chasecam.tracking.association import Association, associate, pd_mask
 from chasecam.tracking.config import TrackerConfig
 from chasecam.tracking.fuse import ci_fuse_consider
-from chasecam.tracking.kalman import consider_update_batch, kalman_update_batch
+from chasecam.tracking.kalman import (
+    consider_update_batch,
+    floored_update_batch,
+    kalman_update_batch,
+)
 from chasecam.tracking.models import common_mode_taus, consider_predict, initial_cov, make_model
 from chasecam.tracking.subject import SubjectKeeper
 
 FloatArray = NDArray[np.float64]
 ONE = np.uint64(1)
-_DIAG3 = np.arange(3)
 _NO_ROWS = np.zeros(0, dtype=np.intp)
+_ONES_U64 = np.ones(16, dtype=np.uint64)  # one hit, one step: a new track's counters
+_ONES_U64.setflags(write=False)
+_FALSE = np.zeros(16, dtype=bool)
+_FALSE.setflags(write=False)
 
 
 @dataclass
@@ -108,8 +115,9 @@ class TrackTable:
 
     def keep(self, mask: NDArray[np.bool_]) -> None:
         """Keep the rows where ``mask`` is true."""
+        rows = mask.nonzero()[0]  # ``take`` of rows costs a third of boolean indexing
         for name in self._fields:
-            setattr(self, name, getattr(self, name)[mask])
+            setattr(self, name, getattr(self, name).take(rows, axis=0))
 
     def append(
         self,
@@ -123,22 +131,17 @@ class TrackTable:
     ) -> None:
         """Add new tentative tracks, one hit each (C: their cross-covariances, default 0)."""
         k = len(ids)
-        new = {
-            "x": x,
-            "P": P,
-            "ids": ids,
-            "hist": np.ones(k, dtype=np.uint64),
-            "steps": np.ones(k, dtype=np.int64),
-            "confirmed": np.zeros(k, dtype=bool),
-            "updated": np.ones(k, dtype=bool),
-            "born_s": np.full(k, t_s),
-            "last_update_s": np.full(k, t_s),
-            "app": app,
-            "det_box_px": box,
-            "C": np.zeros((k, *self.C.shape[1:])) if C is None else C,
-        }
-        for name in self._fields:
-            setattr(self, name, np.concatenate([getattr(self, name), new[name]]))
+        one, no, t = _ONES_U64[:k], _FALSE[:k], np.full(k, t_s)
+        if k > len(one):
+            one, no = np.ones(k, dtype=np.uint64), np.zeros(k, dtype=bool)
+        cat = np.concatenate  # concatenate copies: the shared constant rows stay as they are
+        self.x, self.P, self.ids = cat([self.x, x]), cat([self.P, P]), cat([self.ids, ids])
+        self.hist = cat([self.hist, one])
+        self.steps = cat([self.steps, one.view(np.int64)])
+        self.confirmed, self.updated = cat([self.confirmed, no]), cat([self.updated, ~no])
+        self.born_s, self.last_update_s = cat([self.born_s, t]), cat([self.last_update_s, t])
+        self.app, self.det_box_px = cat([self.app, app]), cat([self.det_box_px, box])
+        self.C = cat([self.C, np.zeros((k, *self.C.shape[1:])) if C is None else C])
 
 
 class MultiTargetTracker:
@@ -161,6 +164,9 @@ class MultiTargetTracker:
             c.target_height_error_tau_s,
         )
         self.tracks = TrackTable(self.model.dim)
+        # True while no observation with common-mode factors has reached the tracks since
+        # the table was last empty: then every C is 0 and stays 0 (its terms are skipped)
+        self.c_zero = True
         self.t_s: float | None = None
         self.next_id = 1
         self.gate_d2 = float(chi2.ppf(c.gate_prob, 3))
@@ -193,9 +199,13 @@ class MultiTargetTracker:
         ).reshape(m, 4)
         nc = len(COMMON_SOURCES)
         zero = np.zeros((3, nc))
-        L = np.array(
-            [o.common_ned_m if o.common_ned_m is not None else zero for o in obs.observations]
-        ).reshape(m, 3, nc)
+        L = (
+            np.array(
+                [o.common_ned_m if o.common_ned_m is not None else zero for o in obs.observations]
+            ).reshape(m, 3, nc)
+            if any(o.common_ned_m is not None for o in obs.observations)
+            else None
+        )
         self.step_arrays(obs.stamp_s, z, R, descs, boxes, L)
         return self.track_set()
 
@@ -226,13 +236,18 @@ class MultiTargetTracker:
             rep.stale = True
             rep.notes.append(f"time went backwards ({t_s:.3f} < {self.t_s:.3f} s): set ignored")
             return self._finish(rep)
+        if not len(T):
+            self.c_zero = True
         z, R, app, box, L = self._clean_input(z_m, R_m2, descriptors, boxes_px, common_m, rep)
+        if L is not None and len(L):
+            self.c_zero = False
         # 2. predict
         dt = 0.0 if self.t_s is None else t_s - self.t_s
         self.t_s = float(t_s)
         if len(T) and dt > 0.0:
             T.x, T.P = self.model.predict(T.x, T.P, dt)
-            T.C = consider_predict(self.model.transition(dt)[0], T.C, self.cm_taus_s, dt)
+            if not self.c_zero:
+                T.C = consider_predict(self.model.transition(dt)[0], T.C, self.cm_taus_s, dt)
         if not len(T) and not len(z):  # nothing tracked, nothing seen: only the subject
             rep.reidentified = self.subject.update(self)
             return self._finish(rep)
@@ -255,7 +270,7 @@ class MultiTargetTracker:
         # 4. update and coast
         hit = self._update(a, z, R, app, box, L, float(t_s))
         T.updated = hit
-        T.hist = ((T.hist << ONE) | hit.astype(np.uint64)) & self.window_mask
+        T.hist = ((T.hist << ONE) | hit) & self.window_mask  # bool | uint64 is uint64
         T.steps += 1
         # 5. confirm and delete
         T.confirmed |= np.bitwise_count(T.hist) >= c.confirm_hits
@@ -287,37 +302,26 @@ class MultiTargetTracker:
         T = self.tracks
         t = self.t_s if self.t_s is not None else 0.0
         sid = self.subject.subject_id
-        out = []
-        for i in range(len(T)):
-            status = (
-                "tentative" if not T.confirmed[i] else "confirmed" if T.updated[i] else "coasting"
-            )
-            out.append(
-                Track(
-                    t,
-                    int(T.ids[i]),
-                    T.x[i, :6],
-                    T.P[i, :6, :6],
-                    status,
-                    is_subject=bool(T.ids[i] == sid) and bool(T.confirmed[i]),
-                )
-            )
-        return TrackSet(t, tuple(out))
+        ids = T.ids.tolist()
+        conf = T.confirmed.tolist()
+        status = [
+            "tentative" if not c else "confirmed" if u else "coasting"
+            for c, u in zip(conf, T.updated.tolist(), strict=True)
+        ]
+        subj = [i == sid and c for i, c in zip(ids, conf, strict=True)]
+        return TrackSet(t, Track.many(t, ids, T.x[:, :6], T.P[:, :6, :6], status, subj))
 
     # ---------------------------------------------------------------- internals
     def _finish(self, rep: StepReport) -> StepReport:
         tot = self.totals
-        for name in (
-            "observations_in",
-            "invalid",
-            "dropped_cap",
-            "assigned",
-            "births",
-            "deleted",
-            "merged",
-            "reidentified",
-        ):
-            setattr(tot, name, getattr(tot, name) + getattr(rep, name))
+        tot.observations_in += rep.observations_in
+        tot.invalid += rep.invalid
+        tot.dropped_cap += rep.dropped_cap
+        tot.assigned += rep.assigned
+        tot.births += rep.births
+        tot.deleted += rep.deleted
+        tot.merged += rep.merged
+        tot.reidentified += rep.reidentified
         tot.stale = tot.stale or rep.stale
         return rep
 
@@ -329,7 +333,9 @@ class MultiTargetTracker:
         boxes_px: FloatArray | None,
         common_m: FloatArray | None,
         rep: StepReport,
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray | None]:
+        """The usable observations as arrays (z, R, app, box, L); L None: no common-mode
+        factors (with ``common_mode`` off, or none given). Every R is exactly symmetric."""
         z = np.asarray(z_m, dtype=np.float64).reshape(-1, 3)
         R = np.asarray(R_m2, dtype=np.float64).reshape(-1, 3, 3)
         m = len(z)
@@ -348,20 +354,23 @@ class MultiTargetTracker:
             if boxes_px is not None and len(boxes_px) == m
             else np.full((m, 4), np.nan)
         )
-        L = np.zeros((m, 3, nc))
-        have_l = self.cfg.common_mode and common_m is not None and len(common_m) == m
-        if have_l:
+        L = None
+        if self.cfg.common_mode and common_m is not None and len(common_m) == m:
             L = np.asarray(common_m, dtype=np.float64).reshape(m, 3, nc)
-        if _all_proper(z, R) and (not have_l or np.isfinite(L).all()):
+        if _all_proper(z, R) and (L is None or math.isfinite(float(L.sum()))):
             return z, R, app, box, L
-        ok = pd_mask(R) & np.all(np.isfinite(z), axis=1) & np.isfinite(L).all(axis=(1, 2))
+        ok = pd_mask(R) & np.all(np.isfinite(z), axis=1)
+        if L is not None:
+            ok &= np.isfinite(L).all(axis=(1, 2))
         if not ok.all():
             bad = int((~ok).sum())
             rep.invalid += bad
             rep.notes.append(
                 f"{bad} observations with non-finite values or a singular covariance dropped"
             )
-            z, R, app, box, L = z[ok], R[ok], app[ok], box[ok], L[ok]
+            z, R, app, box = z[ok], R[ok], app[ok], box[ok]
+            L = None if L is None else L[ok]
+        R = 0.5 * (R + R.swapaxes(1, 2))  # pd_mask allows round-off asymmetry: remove it
         return z, R, app, box, L
 
     def _cap(
@@ -370,9 +379,9 @@ class MultiTargetTracker:
         R: FloatArray,
         app: FloatArray,
         box: FloatArray,
-        L: FloatArray,
+        L: FloatArray | None,
         rep: StepReport,
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray | None]:
         cap = self.cfg.max_observations
         if len(z) <= cap:
             return z, R, app, box, L
@@ -388,7 +397,7 @@ class MultiTargetTracker:
         rep.notes.append(
             f"{len(z)} observations exceed the cap of {cap}: kept the {cap} nearest a track"
         )
-        return z[keep], R[keep], app[keep], box[keep], L[keep]
+        return z[keep], R[keep], app[keep], box[keep], None if L is None else L[keep]
 
     def _update(
         self,
@@ -397,20 +406,24 @@ class MultiTargetTracker:
         R: FloatArray,
         app: FloatArray,
         box: FloatArray,
-        L: FloatArray,
+        L: FloatArray | None,
         t_s: float,
     ) -> NDArray[np.bool_]:
         """Kalman-update the assigned tracks; returns which rows were updated (hit).
 
         With ``common_mode`` on, the update is the consider (Schmidt) form that also
-        carries each track's cross-covariance with the observations' common-mode sources.
+        carries each track's cross-covariance with the observations' common-mode sources
+        (:func:`floored_update_batch` when neither has any: the same numbers).
         """
         T = self.tracks
         if a.one_to_one:  # one track, one observation: no indexing, no other track to merge
-            if self.cfg.common_mode:
-                T.x, T.P, T.C = consider_update_batch(T.x, T.P, T.C, z, R, L)
-            else:
+            if not self.cfg.common_mode:
                 T.x, T.P = kalman_update_batch(T.x, T.P, z, R)
+            elif L is None and self.c_zero:
+                T.x, T.P = floored_update_batch(T.x, T.P, z, R)
+            else:
+                L = np.zeros((1, 3, T.C.shape[2])) if L is None else L
+                T.x, T.P, T.C = consider_update_batch(T.x, T.P, T.C, z, R, L)
             if self.have_app:
                 T.app = blend(T.app, app, self.cfg.appearance_rate)
             T.det_box_px[:] = box
@@ -422,15 +435,18 @@ class MultiTargetTracker:
             return hit
         hit[ti] = True
         R_use = self._merged_blob_noise(a, hit, z, R)
-        if self.cfg.common_mode:
-            T.x[ti], T.P[ti], T.C[ti] = consider_update_batch(
-                T.x[ti], T.P[ti], T.C[ti], z[oi], R_use[oi], L[oi]
-            )
+        # ``take`` of rows: a third of the cost of fancy indexing
+        x, P, zo, Ro = T.x.take(ti, 0), T.P.take(ti, 0), z.take(oi, 0), R_use.take(oi, 0)
+        if not self.cfg.common_mode:
+            T.x[ti], T.P[ti] = kalman_update_batch(x, P, zo, Ro)
+        elif L is None and self.c_zero:
+            T.x[ti], T.P[ti] = floored_update_batch(x, P, zo, Ro)
         else:
-            T.x[ti], T.P[ti] = kalman_update_batch(T.x[ti], T.P[ti], z[oi], R_use[oi])
+            Lo = np.zeros((len(oi), 3, T.C.shape[2])) if L is None else L.take(oi, 0)
+            T.x[ti], T.P[ti], T.C[ti] = consider_update_batch(x, P, T.C.take(ti, 0), zo, Ro, Lo)
         if self.have_app:
-            T.app[ti] = blend(T.app[ti], app[oi], self.cfg.appearance_rate)
-        T.det_box_px[ti] = box[oi]
+            T.app[ti] = blend(T.app.take(ti, 0), app.take(oi, 0), self.cfg.appearance_rate)
+        T.det_box_px[ti] = box.take(oi, 0)
         T.last_update_s[ti] = t_s
         return hit
 
@@ -475,7 +491,9 @@ class MultiTargetTracker:
             limit = np.where(T.ids == self.subject.subject_id, c.subject_max_coast_s, c.max_coast_s)
             stale = since > limit
         # a NaN variance fails the ≤ test too, so this also catches a covariance gone bad
-        dead = stale | ~(T.P[:, _DIAG3, _DIAG3].max(axis=1) <= self.max_pos_var)
+        d = T.dim  # the position variances P[:, i, i], i < 3, as a strided view
+        pos_var = T.P.reshape(len(T), d * d)[:, : 2 * d + 3 : d + 1]
+        dead = stale | ~(pos_var.max(axis=1) <= self.max_pos_var)
         if not T.confirmed.all():
             dead |= ~T.confirmed & (T.steps >= c.confirm_window)
         if not math.isfinite(float(T.x.sum()) + float(T.P.sum())):  # rare: look closer
@@ -508,12 +526,13 @@ class MultiTargetTracker:
         T = self.tracks
         if len(T) < 2 or self.merge_d2 <= 0.0 or T.confirmed.all():  # needs a young and an old
             return
-        young = np.flatnonzero(~T.confirmed & T.updated & (T.steps > 1))
-        old = np.flatnonzero(T.confirmed & T.updated)
+        young = (~T.confirmed & T.updated & (T.steps > 1)).nonzero()[0]
+        old = (T.confirmed & T.updated).nonzero()[0]
         if not len(young) or not len(old) or self.merge_d2 <= 0.0:
             return
-        diff = T.x[young, None, :3] - T.x[None, old, :3]
-        S = T.P[young, None, :3, :3] + T.P[None, old, :3, :3]
+        x3, P3 = T.x[:, :3], T.P[:, :3, :3]
+        diff = x3.take(young, 0)[:, None] - x3.take(old, 0)[None]
+        S = P3.take(young, 0)[:, None] + P3.take(old, 0)[None]
         d2 = np.einsum("yoi,yoi->yo", diff, np.linalg.solve(S, diff[..., None])[..., 0])
         best = np.argmin(d2, axis=1)
         close = d2[np.arange(len(young)), best] <= self.merge_d2
@@ -537,7 +556,7 @@ class MultiTargetTracker:
         if len(a.pair_t):
             close = self.tracks.confirmed[a.pair_t] & (a.pair_d2 <= self.birth_d2)
             free[a.pair_o[close]] = False
-        return np.flatnonzero(free)
+        return free.nonzero()[0]
 
     def _birth(
         self,
@@ -545,7 +564,7 @@ class MultiTargetTracker:
         R: FloatArray,
         app: FloatArray,
         box: FloatArray,
-        L: FloatArray,
+        L: FloatArray | None,
         idx: NDArray[np.intp],
         rep: StepReport,
     ) -> None:
@@ -563,15 +582,16 @@ class MultiTargetTracker:
             return
         k = len(idx)
         P = np.repeat(self.birth_cov, k, axis=0)
-        P[:, :3, :3] = R[idx]
+        P[:, :3, :3] = R.take(idx, 0)
         x = np.zeros((k, T.dim))
-        x[:, :3] = z[idx]
+        x[:, :3] = z.take(idx, 0)
         # x̂ = z = x + L β + v, so the error e = x − x̂ has E[e βᵀ] = −L in position
         C = np.zeros((k, T.dim, len(COMMON_SOURCES)))
-        C[:, :3, :] = -L[idx]
+        if L is not None:
+            C[:, :3, :] = -L[idx]
         ids = np.arange(self.next_id, self.next_id + k, dtype=np.int64)
         self.next_id += k
-        T.append(x, P, ids, self.t_s or 0.0, app[idx], box[idx], C)
+        T.append(x, P, ids, self.t_s or 0.0, app.take(idx, 0), box.take(idx, 0), C)
         rep.births += k
 
 
