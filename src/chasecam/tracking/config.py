@@ -116,6 +116,21 @@ class TrackerConfig:
         doc="χ²₃ region of the lost subject's prediction in which a "
         "new track may take over the subject's identity.",
     )
+    merged_blob: str = param(
+        "hold",
+        choices=("hold", "widen"),
+        doc="An observation that is probably two look-alikes seen as one blob: 'hold' "
+        "updates neither track (both keep their predictions and count as seen), "
+        "'widen' updates the assigned one with a widened covariance (tracking/merge.py).",
+    )
+    merge_radius_m: float = param(
+        2.0,
+        unit="m",
+        lo=0.0,
+        hi=50.0,
+        doc="A blob is taken for two objects only if the unassigned track's prediction "
+        "is this close to it (horizontally).",
+    )
     max_observations: int = param(
         256,
         lo=1,

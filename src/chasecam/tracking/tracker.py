@@ -46,6 +46,7 @@ from chasecam.tracking.kalman import (
     floored_update_batch,
     kalman_update_batch,
 )
+from chasecam.tracking.merge import merged_pairs, widened
 from chasecam.tracking.models import common_mode_taus, consider_predict, initial_cov, make_model
 from chasecam.tracking.subject import SubjectKeeper
 
@@ -434,7 +435,18 @@ class MultiTargetTracker:
         if not len(ti):
             return hit
         hit[ti] = True
-        R_use = self._merged_blob_noise(a, hit, z, R)
+        own, other, obs = merged_pairs(T, a, hit, z, self.cfg.merge_radius_m)
+        R_use = R
+        if self.cfg.merged_blob == "widen":
+            R_use = widened(T, R, own, other, obs)
+        elif len(obs):  # hold: neither track takes the blob; both are seen
+            held = np.isin(oi, obs)
+            seen = np.concatenate([ti[held], other])
+            T.last_update_s[seen] = t_s
+            hit[seen] = True
+            ti, oi = ti[~held], oi[~held]
+            if not len(ti):
+                return hit
         # ``take`` of rows: a third of the cost of fancy indexing
         x, P, zo, Ro = T.x.take(ti, 0), T.P.take(ti, 0), z.take(oi, 0), R_use.take(oi, 0)
         if not self.cfg.common_mode:
@@ -449,33 +461,6 @@ class MultiTargetTracker:
         T.det_box_px[ti] = box.take(oi, 0)
         T.last_update_s[ti] = t_s
         return hit
-
-    def _merged_blob_noise(
-        self, a: Association, hit: NDArray[np.bool_], z: FloatArray, R: FloatArray
-    ) -> FloatArray:
-        """Observation covariances, widened where one observation may be two objects.
-
-        When an observation assigned to a confirmed track also lies in the gate of another
-        confirmed track that got nothing this step, the two objects are probably seen as
-        one merged blob (look-alikes crossing): its centroid lies somewhere between them.
-        Its covariance becomes 4R + s sᵀ, s the separation of the two predictions, so the
-        update keeps both tracks' velocities instead of dragging them to the centroid.
-        """
-        T = self.tracks
-        if not len(a.pair_t) or hit.sum() == len(T):
-            return R
-        owner = np.full(len(z), -1)
-        owner[a.obs_idx] = a.track_idx
-        own = owner[a.pair_o]
-        m = T.confirmed[a.pair_t] & ~hit[a.pair_t] & (own >= 0)
-        m[m] &= T.confirmed[own[m]]
-        if not m.any():
-            return R
-        o = a.pair_o[m]
-        sep = T.x[own[m], :3] - T.x[a.pair_t[m], :3]
-        R = R.copy()
-        R[o] = 4.0 * R[o] + sep[:, :, None] * sep[:, None, :]
-        return R
 
     def _delete(self, rep: StepReport) -> None:
         T, c = self.tracks, self.cfg
