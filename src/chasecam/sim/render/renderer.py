@@ -309,7 +309,7 @@ class Renderer:
         drawable = np.array([bool(f) for f in vis_faces])
         spans = [np.concatenate([lo[drawable], hi[drawable]])] if drawable.any() else []
         if discs is not None:
-            spans.append(discs[np.array(can_draw)].reshape(-1, 2) / 16.0)
+            spans.append(np.concatenate([d for d in discs if d is not None]) / 16.0)
         if not spans:
             return {}, {}
         allp = np.concatenate(spans)
@@ -324,7 +324,8 @@ class Renderer:
         pts_img = pts - off if ox or oy else pts
         discs_img, highs_img = discs, highs
         if discs is not None and (ox or oy):
-            discs_img, highs_img = discs - off, highs - off
+            discs_img = [None if d is None else d - off for d in discs]
+            highs_img = [None if h is None else h - off for h in highs]
         # Draw order: far to near by each actor's centre / each tree's canopy centre.
         dist = np.concatenate(
             [

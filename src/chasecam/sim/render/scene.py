@@ -64,19 +64,11 @@ _RINGS = {
 }
 
 
-def _ring_size(rad_px: float) -> int:
-    """Vertices of the polygon drawn for a disc of radius ``rad_px``: sag r(1 − cos(π/n)) ≤ 0.3."""
-    for n in (8, 16, 32):
-        if rad_px * (1 - math.cos(math.pi / n)) <= 0.3:
-            return n
-    return 64
-
-
 class _TreeArrays:
     """The static trees of a world as arrays (built once per list of trees)."""
 
     def __init__(self, trees: list[Tree]) -> None:
-        self.key = (id(trees), len(trees), id(trees[0]) if trees else 0)
+        self.key = (id(trees), len(trees), id(trees[0])) if trees else (0, 0, 0)
         self.canopy = np.array([tr.canopy_centre_ned_m for tr in trees]).reshape(-1, 3)
         self.radius = np.array([tr.canopy_radius_m for tr in trees], dtype=float)
         self.height = np.array([tr.height_m for tr in trees], dtype=float)
@@ -133,9 +125,10 @@ class Scene:
         self.vcam = vcam
         self.cfg = cfg
         self._trees: _TreeArrays | None = None
+        self._marker_grids: dict = {}
 
     def tree_arrays(self, trees: list[Tree]) -> _TreeArrays:
-        key = (id(trees), len(trees), id(trees[0]) if trees else 0)
+        key = (id(trees), len(trees), id(trees[0])) if trees else (0, 0, 0)
         if self._trees is None or self._trees.key != key:
             self._trees = _TreeArrays(trees)
         return self._trees
@@ -175,7 +168,8 @@ class Scene:
         """Canopy discs of the trees in view, the outlines of their spheres, as polygons.
 
         Returns whether each is drawn (list; a canopy the camera is inside is not), and
-        the discs and highlights as polygons (virtual px ×16, int32, (N, n, 2)).
+        the discs and highlights as polygons (lists of (n, 2) int32 arrays, virtual px ×16,
+        None where not drawn).
         """
         vc = self.vcam
         r = ta.radius[idx]
@@ -189,15 +183,25 @@ class Scene:
         )
         if not draw.any():
             return draw.tolist(), None, None
-        ring = _RINGS[_ring_size(float(rad[draw].max()))]  # fine enough for the largest disc
+        # Each disc with the fewest vertices that keep its sides within 0.3 px of the circle.
+        sizes = np.array(sorted(_RINGS))
+        fine = rad[:, None] * (1 - np.cos(np.pi / sizes))[None, :] <= 0.3
+        ring_n = np.where(fine.any(axis=1), sizes[np.argmax(fine, axis=1)], sizes[-1])
         lit = R_CN @ (-_LIGHT)
-        rs = rad[:, None, None]
-        cen = np.stack([u, v], axis=1)[:, None, :]
-        disc = np.round(16 * (cen + rs * ring)).astype(np.int32)
-        high = np.round(16 * (cen + rs * (0.3 * lit[None, None, :2] + 0.55 * ring))).astype(
-            np.int32
-        )
-        return draw.tolist(), disc, high
+        shift = 0.3 * lit[:2]
+        cen = 16 * np.stack([u, v], axis=1)
+        rad16 = 16 * rad
+        discs: list = [None] * len(rad)
+        highs: list = [None] * len(rad)
+        for n in np.unique(ring_n[draw]).tolist():
+            idx = np.flatnonzero(draw & (ring_n == n))
+            ring = _RINGS[n]
+            c, r16 = cen[idx, None, :], rad16[idx, None, None]
+            d = np.round(c + r16 * ring).astype(np.int32)
+            h = np.round(c + r16 * (shift + 0.55 * ring)).astype(np.int32)
+            for k, i in enumerate(idx.tolist()):
+                discs[i], highs[i] = d[k], h[k]
+        return draw.tolist(), discs, highs
 
     def faces(
         self,
@@ -272,51 +276,53 @@ class Scene:
     ) -> None:
         """The fiducial on the back face of part ``p``, cell by cell (white quiet zone);
         ``img``'s origin is at virtual px ``off`` / 16."""
-        bits = actor.marker
-        assert bits is not None
-        part = actor.parts[p]
-        n = bits.shape[0]
-        side = actor.cfg.marker_size_m
-        zc = 0.5 * (part.z_lo_m + part.z_hi_m)
-        x = part.x_off_m - part.x_half_m - 0.005
-        cell = side / n
-        # One white cell of quiet zone all round; seen from behind, the marker's left is the
-        # body's left (−y).
-        ys = np.linspace(-side / 2 - cell, side / 2 + cell, n + 3)
-        zs = np.linspace(zc + side / 2 + cell, zc - side / 2 - cell, n + 3)
-        yy, zz = np.meshgrid(ys, zs)
-        grid_b = np.stack([np.full(yy.shape, x), yy, zz], axis=-1).reshape(-1, 3)
+        key = (id(actor), p)
+        grid = self._marker_grids.get(key)
+        if grid is None:
+            grid = self._marker_grids[key] = _marker_grid(actor, p)
+        grid_b, n, black = grid
         ch, sh = math.cos(actor.heading_rad), math.sin(actor.heading_rad)
-        ned = np.stack(
-            [
-                actor.pos_ne_m[0] + ch * grid_b[:, 0] - sh * grid_b[:, 1],
-                actor.pos_ne_m[1] + sh * grid_b[:, 0] + ch * grid_b[:, 1],
-                -(actor.ground_m + grid_b[:, 2]),
-            ],
-            axis=1,
-        )
-        n += 2
-        pc = ned @ R_CN.T + t
-        if np.any(pc[:, 2] <= NEAR_M):
+        R = np.array([[ch, -sh, 0.0], [sh, ch, 0.0], [0.0, 0.0, -1.0]])  # body → NED
+        o = np.array([actor.pos_ne_m[0], actor.pos_ne_m[1], -actor.ground_m])
+        pc = grid_b @ (R_CN @ R).T + (R_CN @ o + t)
+        z = pc[:, 2]
+        if z.min() <= NEAR_M:
             return
         vc = self.vcam
-        px = np.stack(
-            [vc.fx_px * pc[:, 0] / pc[:, 2] + vc.cx_px, vc.fy_px * pc[:, 1] / pc[:, 2] + vc.cy_px],
-            axis=1,
-        ).reshape(n + 1, n + 1, 2)
-        q = np.round(px * 16).astype(np.int32) - off
-        cv2.fillConvexPoly(
-            img,
-            np.ascontiguousarray(q[[0, 0, -1, -1], [0, -1, -1, 0]]),
-            (235, 235, 235),
-            cv2.LINE_AA,
-            4,
-        )
-        black = [
-            np.array([q[i, j], q[i, j + 1], q[i + 1, j + 1], q[i + 1, j]])
-            for i in range(1, n - 1)
-            for j in range(1, n - 1)
-            if not bits[i - 1, j - 1]
-        ]
-        for quad in black:
-            cv2.fillConvexPoly(img, quad, (20, 20, 20), cv2.LINE_AA, 4)
+        q = np.empty((len(pc), 2), np.int32)
+        q[:, 0] = np.round(16 * (vc.fx_px * pc[:, 0] / z + vc.cx_px)) - off[0]
+        q[:, 1] = np.round(16 * (vc.fy_px * pc[:, 1] / z + vc.cy_px)) - off[1]
+        m = n + 1
+        corners = q[[0, m - 1, m * m - 1, m * (m - 1)]]
+        cv2.fillConvexPoly(img, corners, (235, 235, 235), cv2.LINE_AA, 4)
+        if len(black):
+            # Black cells as one call: cells only touch, so none is filled twice.
+            cv2.fillPoly(img, list(q[black]), (20, 20, 20), cv2.LINE_AA, 4)
+
+
+def _marker_grid(actor: Actor, p: int) -> tuple[NDArray[np.float64], int, NDArray[np.int64]]:
+    """The marker's cell corners in the body frame (x fwd, y right, z up), m, (n+1)², the
+    cells across n (with the quiet zone) and the corner indices of its black cells (K, 4)."""
+    bits = actor.marker
+    assert bits is not None
+    part = actor.parts[p]
+    n = bits.shape[0]
+    side = actor.cfg.marker_size_m
+    zc = 0.5 * (part.z_lo_m + part.z_hi_m)
+    x = part.x_off_m - part.x_half_m - 0.005
+    cell = side / n
+    # One white cell of quiet zone all round; seen from behind, the marker's left is the
+    # body's left (−y).
+    ys = np.linspace(-side / 2 - cell, side / 2 + cell, n + 3)
+    zs = np.linspace(zc + side / 2 + cell, zc - side / 2 - cell, n + 3)
+    yy, zz = np.meshgrid(ys, zs)
+    grid_b = np.stack([np.full(yy.shape, x), yy, zz], axis=-1).reshape(-1, 3)
+    n += 2
+    m = n + 1
+    black = [
+        [i * m + j, i * m + j + 1, (i + 1) * m + j + 1, (i + 1) * m + j]
+        for i in range(1, n - 1)
+        for j in range(1, n - 1)
+        if not bits[i - 1, j - 1]
+    ]
+    return grid_b, n, np.array(black, np.int64).reshape(-1, 4)
