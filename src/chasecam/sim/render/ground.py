@@ -43,6 +43,7 @@ SKY_BGR = (235, 205, 170)
 MAX_RAY_M = 3000.0  # height-map rays end here
 MARCH_STEPS = 10  # samples of a ray across the height map's slab
 REFINE_STEPS = 3  # regula falsi steps after the march
+SKY_EDGE_STEPS = 24  # each edge of the sky polygon divided into this many before the lens
 
 
 def _clip_halfplane(poly: list[tuple[float, float]], a: float, b: float, c: float) -> list:
@@ -58,6 +59,40 @@ def _clip_halfplane(poly: list[tuple[float, float]], a: float, b: float, c: floa
             t = fp / (fp - fq)
             out.append((p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])))
     return out
+
+
+class _RayGrid:
+    """Height-map rays of one image: nodes every ``HILL_GRID_PX`` half-resolution px.
+
+    Nodes lie at small px x_j = x0 + j·g, x0 = (g − 1)/2 − g (where ``cv2.resize`` puts
+    source pixel centres, so maps upsampled from the nodes are exact there).
+
+    Parameters
+    ----------
+    W, H : int
+        Full image size, px.
+    to_ray : callable
+        Full px (u, v) arrays → normalised ray (x, y) arrays (camera frame, z = 1).
+    band_depth_m : list of float
+        Camera depths at which each coarser texture level takes over, m.
+    blank : ndarray, shape (H/2, W/2, 3)
+        The image to start from (the texture's mean colour).
+    """
+
+    def __init__(self, W: int, H: int, to_ray, band_depth_m: list, blank) -> None:
+        sw, sh = max(1, W // GROUND_SCALE), max(1, H // GROUND_SCALE)
+        self.small = (sw, sh)
+        ax, ay = W / sw, H / sh
+        g = HILL_GRID_PX
+        gw, gh = sw // g + 3, sh // g + 3
+        xs = (g - 1) / 2 - g + g * np.arange(gw)
+        ys = (g - 1) / 2 - g + g * np.arange(gh)
+        uu, vv = np.meshgrid(ax * xs + (ax - 1) / 2, ay * ys + (ay - 1) / 2)
+        x, y = to_ray(uu.ravel(), vv.ravel())
+        self.shape = (gh, gw)
+        self.rays_C = np.stack([x, y, np.ones(uu.size)], axis=1)
+        self.band_depth_m = np.array(band_depth_m)
+        self.blank = blank
 
 
 class Ground:
@@ -111,21 +146,35 @@ class Ground:
         self._G = terrain.plane_G(TEXTURE_M_PER_PX)
         self._n_down = terrain.plane_normal_down()
         self._X0 = self._G[:3, 2] / self._G[3, 2]  # a point on the plane (texel 0, 0)
-        # Height-map rays: nodes at small px x_j = x0 + j·g, x0 = (g − 1)/2 − g.
-        g = HILL_GRID_PX
-        gw, gh = sw // g + 3, sh // g + 3
-        xs = (g - 1) / 2 - g + g * np.arange(gw)
-        ys = (g - 1) / 2 - g + g * np.arange(gh)
-        uu, vv = np.meshgrid(ax * xs + (ax - 1) / 2, ay * ys + (ay - 1) / 2)
-        self._grid_shape = (gh, gw)
-        self._grid_rays_C = np.stack(
-            [
-                (uu.ravel() - vcam.cx_px) / vcam.fx_px,
-                (vv.ravel() - vcam.cy_px) / vcam.fy_px,
-                np.ones(uu.size),
-            ],
-            axis=1,
+        self._vgrid = _RayGrid(
+            Wv,
+            Hv,
+            lambda u, v: ((u - vcam.cx_px) / vcam.fx_px, (v - vcam.cy_px) / vcam.fy_px),
+            self.band_depth_m,
+            self._blank,
         )
+        self._rgrid: _RayGrid | None = None
+        self._real: PinholeCamera | None = None
+
+    def use_real_camera(self, camera: PinholeCamera) -> None:
+        """Let :meth:`draw_small_real` draw the height map straight into ``camera``'s (the
+        real, distorted camera's) half-resolution image: rays cast through its lens."""
+        W, H = camera.width_px, camera.height_px
+        crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-12)
+
+        def rays(u: NDArray[np.float64], v: NDArray[np.float64]) -> tuple:
+            pts = np.stack([u, v], axis=1).reshape(-1, 1, 2)
+            und = cv2.undistortPoints(pts, camera.K, camera.dist, None, None, None, crit)
+            und = und.reshape(-1, 2)
+            return und[:, 0], und[:, 1]
+
+        sw, sh = max(1, W // GROUND_SCALE), max(1, H // GROUND_SCALE)
+        f_small = min(camera.fx_px * sw / W, camera.fy_px * sh / H)
+        bands = [f_small * TEXTURE_M_PER_PX * 2**lvl * math.sqrt(2) for lvl in range(N_LEVELS - 1)]
+        blank = np.empty((sh, sw, 3), np.uint8)
+        blank[:] = self._blank[0, 0]
+        self._rgrid = _RayGrid(W, H, rays, bands, blank)
+        self._real = camera
 
     # --- texture placement --------------------------------------------------------------
 
@@ -216,8 +265,38 @@ class Ground:
                     )
         else:
             row = np.array([0.0, 0.0, 1.0]) @ R_NC @ self._Kinv
-            self._heightfield(small, cam_pos, R_NC, targets)
+            self._heightfield(small, cam_pos, R_NC, targets, self._vgrid)
         return small, row
+
+    def draw_small_real(
+        self, cam_pos: NDArray[np.float64], R_NC: NDArray[np.float64]
+    ) -> NDArray[np.uint8]:
+        """The height map and sky at half the real camera's resolution, through its lens
+        (see :meth:`use_real_camera`): no virtual image, no remap through the lens."""
+        grid, cam = self._rgrid, self._real
+        assert grid is not None and cam is not None, "use_real_camera first"
+        small = grid.blank.copy()
+        self._heightfield(small, cam_pos, R_NC, self._targets(cam_pos, R_NC), grid)
+        # The sky: the virtual image's sky polygon, its edges finely divided, through the lens.
+        vc = self.vcam
+        row = np.array([0.0, 0.0, 1.0]) @ R_NC @ self._Kinv
+        sky = self.sky_polygon(row, 1.0, (0.0, 0.0), (vc.width_px, vc.height_px))
+        if sky is not None:
+            a = sky.astype(np.float64)
+            b = np.roll(a, -1, axis=0)
+            f = np.linspace(0.0, 1.0, SKY_EDGE_STEPS, endpoint=False)[None, :, None]
+            pts = (a[:, None, :] + f * (b - a)[:, None, :]).reshape(-1, 2)
+            rays = np.stack(
+                [(pts[:, 0] - vc.cx_px) / vc.fx_px, (pts[:, 1] - vc.cy_px) / vc.fy_px], axis=1
+            )
+            px, _ = cam.project(np.concatenate([rays, np.ones((len(rays), 1))], axis=1))
+            sw, sh = grid.small
+            ax, ay = cam.width_px / sw, cam.height_px / sh
+            q = np.empty((len(px), 2), np.int32)  # small px ×16 (pixel centres aligned)
+            q[:, 0] = np.round(16 * (px[:, 0] - (ax - 1) / 2) / ax)
+            q[:, 1] = np.round(16 * (px[:, 1] - (ay - 1) / 2) / ay)
+            cv2.fillPoly(small, [q], SKY_BGR, cv2.LINE_8, 4)
+        return small
 
     def sky_polygon(
         self, row: NDArray[np.float64], m: float, k: tuple[float, float], size: tuple[int, int]
@@ -273,9 +352,11 @@ class Ground:
         cam_pos: NDArray[np.float64],
         R_NC: NDArray[np.float64],
         targets: list,
+        grid: _RayGrid,
     ) -> None:
-        """Texture the height map: march grid rays to the first ground crossing, bisect."""
-        d = self._grid_rays_C @ R_NC.T
+        """Texture the height map: march ``grid``'s rays to the first ground crossing, refine,
+        and remap the texture levels into ``small`` (the grid's half-resolution image)."""
+        d = grid.rays_C @ R_NC.T
         depth_per_m = 1.0 / np.sqrt(np.einsum("ij,ij->i", d, d))  # camera depth per metre of ray
         d *= depth_per_m[:, None]
         height = self.terrain.height_m
@@ -308,13 +389,13 @@ class Ground:
             hi, f_hi = np.where(under, mid, hi), np.where(under, f_mid, f_hi)
             lo, f_lo = np.where(under, lo, mid), np.where(under, f_lo, f_mid)
         g = cam_pos[None, :] + hi[:, None] * d
-        gh, gw = self._grid_shape
+        gh, gw = grid.shape
         s = TEXTURE_M_PER_PX
         # Texel coordinates relative to the camera's (small numbers: float32 is exact enough).
         mu = ((g[:, 1] - cam_pos[1]) / s).reshape(gh, gw).astype(np.float32)
         mv = ((cam_pos[0] - g[:, 0]) / s).reshape(gh, gw).astype(np.float32)
         u_c, v_c = cam_pos[1] / s, -cam_pos[0] / s
-        sw, sh = self.small
+        sw, sh = grid.small
         gpx = HILL_GRID_PX
         size = (gw * gpx, gh * gpx)
         muv = cv2.resize(np.dstack([mu, mv]), size, interpolation=cv2.INTER_LINEAR)
@@ -322,7 +403,7 @@ class Ground:
         mu, mv = muv[..., 0], muv[..., 1]
         # Level of each small row: by the camera depth of its node row's middle node.
         z_mid = (hi * depth_per_m).reshape(gh, gw)[:, gw // 2]
-        lvl_of_node_row = np.searchsorted(np.array(self.band_depth_m), z_mid)
+        lvl_of_node_row = np.searchsorted(grid.band_depth_m, z_mid)
         lvl_row = np.repeat(lvl_of_node_row, gpx)[gpx : gpx + sh]
         edges = np.concatenate([[0], np.flatnonzero(np.diff(lvl_row)) + 1, [sh]])
         for r0, r1 in zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True):

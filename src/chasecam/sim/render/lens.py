@@ -110,6 +110,7 @@ class Lens:
             )
             self.valid_v: NDArray[np.uint8] | None = None
             return
+        self._inverse: tuple[NDArray[np.float32], NDArray[np.float32]] | None = None
         uu, vv = np.meshgrid(np.arange(W, dtype=np.float64), np.arange(H, dtype=np.float64))
         pts = np.stack([uu.ravel(), vv.ravel()], axis=1).reshape(-1, 1, 2)
         crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-12)
@@ -155,3 +156,64 @@ class Lens:
             borderMode=cv2.BORDER_CONSTANT,
             borderValue=0,
         )
+
+    # --- objects drawn in a block of the virtual image ------------------------------------
+
+    def real_of_virtual(self) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """Maps (Hv, Wv) float32: the real image's px (x, y) that each virtual px shows
+        (built on first use)."""
+        if self._inverse is None:
+            vc, cam = self.virtual, self.camera
+            uu, vv = np.meshgrid(np.arange(vc.width_px, dtype=float), np.arange(vc.height_px))
+            rays = np.stack(
+                [(uu.ravel() - vc.cx_px) / vc.fx_px, (vv.ravel() - vc.cy_px) / vc.fy_px], axis=1
+            )
+            px, _ = cam.project(np.concatenate([rays, np.ones((len(rays), 1))], axis=1))
+            shape = (vc.height_px, vc.width_px)
+            self._inverse = (
+                px[:, 0].reshape(shape).astype(np.float32),
+                px[:, 1].reshape(shape).astype(np.float32),
+            )
+        return self._inverse
+
+    def block_region(self, bw: int, bh: int, ox: int, oy: int) -> tuple[int, int, int, int]:
+        """The real image's px (x0, y0, x1, y1) that a ``bw``×``bh`` block of the virtual
+        image at (``ox``, ``oy``) covers (its outline through the lens, 2 px margin)."""
+        cam, vc = self.camera, self.virtual
+        W, H = cam.width_px, cam.height_px
+        n = 16
+        e = np.linspace(0.0, 1.0, n)
+        us = np.concatenate([e * bw, np.full(n, bw), e[::-1] * bw, np.zeros(n)]) + ox - 0.5
+        vs = np.concatenate([np.zeros(n), e * bh, np.full(n, bh), e[::-1] * bh]) + oy - 0.5
+        rays = np.stack([(us - vc.cx_px) / vc.fx_px, (vs - vc.cy_px) / vc.fy_px, np.ones(4 * n)], 1)
+        px, _ = cam.project(rays)
+        x0, y0 = np.clip(np.floor(px.min(axis=0)).astype(int) - 2, 0, [W, H]).tolist()
+        x1, y1 = np.clip(np.ceil(px.max(axis=0)).astype(int) + 3, 0, [W, H]).tolist()
+        return x0, y0, x1, y1
+
+    def paste_block(
+        self,
+        out: NDArray[np.uint8],
+        blk: NDArray[np.uint8],
+        ox: int,
+        oy: int,
+        mask_v: NDArray[np.uint8] | None = None,
+    ) -> None:
+        """Remap a block of the virtual image (origin ``ox``, ``oy`` virtual px) through the
+        lens into ``out`` in place; with ``mask_v`` (the block's shape, uint8) only where
+        the mask is set."""
+        bh, bw = blk.shape[:2]
+        x0, y0, x1, y1 = self.block_region(bw, bh, ox, oy)
+        if x1 <= x0 or y1 <= y0:
+            return
+        mx, my = self._maps_exact
+        sx = mx[y0:y1, x0:x1] - np.float32(ox)
+        sy = my[y0:y1, x0:x1] - np.float32(oy)
+        sub = out[y0:y1, x0:x1].copy()
+        if mask_v is None:
+            cv2.remap(blk, sx, sy, cv2.INTER_LINEAR, dst=sub, borderMode=cv2.BORDER_TRANSPARENT)
+            out[y0:y1, x0:x1] = sub
+            return
+        cv2.remap(blk, sx, sy, cv2.INTER_LINEAR, dst=sub, borderMode=cv2.BORDER_TRANSPARENT)
+        m = cv2.remap(mask_v, sx, sy, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT)
+        np.copyto(out[y0:y1, x0:x1], sub, where=(m > 0)[..., None])

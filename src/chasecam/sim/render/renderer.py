@@ -33,16 +33,13 @@ from numpy.typing import NDArray
 from chasecam.geometry import PinholeCamera
 from chasecam.msgs.truth import PixelTruth
 from chasecam.sim.config import CameraConfig, WorldConfig
+from chasecam.sim.render.draw import FaceLists, draw_actor, draw_tree
 from chasecam.sim.render.effects import Effects
 from chasecam.sim.render.ground import GROUND_SCALE, SKY_BGR, Ground
 from chasecam.sim.render.lens import Lens
 from chasecam.sim.render.scene import (
-    _BACK,
     _LIGHT,
-    CANOPY_BGR,
-    HIGHLIGHT_BGR,
     NEAR_M,
-    OCCLUDER_LABEL,
     TRUNK_BGR,
     Scene,
     _ActorArrays,
@@ -55,6 +52,7 @@ from chasecam.sim.world import Actor, Terrain, Tree
 __all__ = ["SKY_BGR", "Renderer", "_LIGHT", "_box_normals"]
 
 BLOCK_MAX_SHARE = 0.5  # objects spread over more of the virtual image: draw it whole
+_DILATE = np.ones((3, 3), np.uint8)  # the pasted objects' mask grown by their antialiasing
 
 
 class Renderer:
@@ -99,6 +97,10 @@ class Renderer:
         self.texture = ground_texture(self.world_cfg.ground, self.world_cfg.road, road_pts, rng)
         self.effects = Effects(camera, cfg, rng)
         self.ground = Ground(self.texture, self.terrain, self.vcam)
+        # A height map seen through a distorted lens is cast straight into the real image.
+        self._real_ground = not self.lens.identity and not self.terrain.is_planar
+        if self._real_ground:
+            self.ground.use_real_camera(camera)
         self.scene = Scene(self.vcam, cfg)
         self._cast: _ActorArrays | None = None
         self._lens_small: tuple[NDArray[np.int16], NDArray[np.uint16]] | None = None
@@ -144,6 +146,17 @@ class Renderer:
 
             def canvas(roi: tuple[int, int, int, int]) -> tuple[NDArray[np.uint8], int, int]:
                 return img, 0, 0
+        elif self._real_ground:  # the height map straight into the real image
+            cam = self.camera
+            img = cv2.resize(
+                self.ground.draw_small_real(cam_pos_ned_m, R_NC),
+                (cam.width_px, cam.height_px),
+                interpolation=cv2.INTER_LINEAR,
+            )
+
+            def canvas(roi: tuple[int, int, int, int]) -> tuple[NDArray[np.uint8], int, int]:
+                drawn["block"] = self._real_block(img, roi)
+                return drawn["block"]
         else:
             small, row = self.ground.draw_small(cam_pos_ned_m, R_NC)
 
@@ -181,6 +194,14 @@ class Renderer:
         )
         if self.lens.identity:
             out = img
+        elif self._real_ground:
+            out = img
+            if "block" in drawn:  # only the objects' pixels (and 1 px round them) pasted
+                blk, ox, oy = drawn["block"]
+                bh, bw = blk.shape[:2]
+                m = cv2.compare(lab[oy : oy + bh, ox : ox + bw], 0, cv2.CMP_GT)
+                m = cv2.dilate(m, _DILATE)
+                self.lens.paste_block(out, blk, ox, oy, m)
         elif "full" in drawn:
             out = self.lens.distort(drawn["full"])
         else:
@@ -228,39 +249,33 @@ class Renderer:
         with the full-resolution block holding the objects remapped over it."""
         if self._lens_small is None:
             self._lens_small = self._small_lens_maps()
-        cam, vc = self.camera, self.vcam
+        cam = self.camera
         W, H = cam.width_px, cam.height_px
         self.ground.sky_small(small, row)
         m1, m2 = self._lens_small
         out_small = cv2.remap(small, m1, m2, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         out = cv2.resize(out_small, (W, H), interpolation=cv2.INTER_LINEAR)
-        if block is None:
-            return out
-        blk, ox, oy = block
-        bh, bw = blk.shape[:2]
-        # The block's outline through the real lens bounds the output pixels it covers.
-        n = 16
-        e = np.linspace(0.0, 1.0, n)
-        us = np.concatenate([e * bw, np.full(n, bw), e[::-1] * bw, np.zeros(n)]) + ox - 0.5
-        vs = np.concatenate([np.zeros(n), e * bh, np.full(n, bh), e[::-1] * bh]) + oy - 0.5
-        rays = np.stack([(us - vc.cx_px) / vc.fx_px, (vs - vc.cy_px) / vc.fy_px, np.ones(4 * n)], 1)
-        px, _ = cam.project(rays)
-        x0, y0 = np.clip(np.floor(px.min(axis=0)).astype(int) - 2, 0, [W, H])
-        x1, y1 = np.clip(np.ceil(px.max(axis=0)).astype(int) + 3, 0, [W, H])
-        if x1 <= x0 or y1 <= y0:
-            return out
-        mx, my = self.lens._maps_exact
-        sub = np.ascontiguousarray(out[y0:y1, x0:x1])
-        cv2.remap(
-            blk,
-            mx[y0:y1, x0:x1] - np.float32(ox),
-            my[y0:y1, x0:x1] - np.float32(oy),
-            cv2.INTER_LINEAR,
-            dst=sub,
-            borderMode=cv2.BORDER_TRANSPARENT,
-        )
-        out[y0:y1, x0:x1] = sub
+        if block is not None:
+            self.lens.paste_block(out, *block)
         return out
+
+    def _real_block(
+        self, ground: NDArray[np.uint8], roi: tuple[int, int, int, int]
+    ) -> tuple[NDArray[np.uint8], int, int]:
+        """The block of the virtual image covering ``roi`` (clipped to the image), its ground
+        and sky taken from the real image ``ground`` through the lens; and its origin."""
+        vc = self.vcam
+        x0, y0 = max(roi[0], 0), max(roi[1], 0)
+        x1, y1 = min(max(roi[2], x0 + 1), vc.width_px), min(max(roi[3], y0 + 1), vc.height_px)
+        imx, imy = self.lens.real_of_virtual()
+        blk = cv2.remap(
+            ground,
+            imx[y0:y1, x0:x1],
+            imy[y0:y1, x0:x1],
+            cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_REPLICATE,
+        )
+        return blk, x0, y0
 
     # --- objects ------------------------------------------------------------------------
 
@@ -290,112 +305,109 @@ class Renderer:
         ta = self.scene.tree_arrays(trees)
         tv, tc = self.scene.trees_in_view(ta, R_CN, t)
         n_act = len(act_corners)
-        if not n_act and not len(tv):
+        n_t = len(tv)
+        if not n_act and not n_t:
             return {}, {}
-        if len(tv):
+        if n_t:
             C = np.concatenate([act_corners, ta.trunks[tv]])
-            heading = np.concatenate([act_heading, np.zeros(len(tv))])
-            bgr = np.concatenate([cast.bgr, np.broadcast_to(TRUNK_BGR, (len(tv), 3))])
+            heading = np.concatenate([act_heading, np.zeros(n_t)])
+            bgr = np.concatenate([cast.bgr, np.broadcast_to(TRUNK_BGR, (n_t, 3))])
+            top_hidden = np.concatenate([cast.top_hidden, ta.top_hidden[tv]])
         else:
-            C, heading, bgr = act_corners, act_heading, cast.bgr
-        pts, q8, vis_faces, colours, ok, depth, lo, hi = self.scene.faces(
-            C, heading, bgr, cam_pos, R_CN, t
+            C, heading, bgr, top_hidden = act_corners, act_heading, cast.bgr, cast.top_hidden
+        pts, q8, visible, colours, ok, depth, lo, hi = self.scene.faces(
+            C, heading, bgr, cam_pos, R_CN, t, top_hidden
         )
-        top_hidden = ta.top_hidden[tv].tolist()
-        can_draw, discs, highs = (
-            self.scene.canopies(ta, tv, tc, R_CN) if len(tv) else ([], None, None)
-        )
+        can_draw, discs, highs = self.scene.canopies(ta, tv, tc, R_CN) if n_t else ([], None, None)
         # What gets drawn spans this virtual window: ask for the image to draw it in.
-        drawable = np.array([bool(f) for f in vis_faces])
-        spans = [np.concatenate([lo[drawable], hi[drawable]])] if drawable.any() else []
+        drawable = visible.any(axis=1)
+        spans = [lo[drawable], hi[drawable]] if drawable.any() else []
         if discs is not None:
-            spans.append(np.concatenate([d for d in discs if d is not None]) / 16.0)
+            spans.append(discs[np.array(can_draw)].reshape(-1, 2) / 16.0)
         if not spans:
             return {}, {}
         allp = np.concatenate(spans)
+        amin, amax = allp.min(axis=0).tolist(), allp.max(axis=0).tolist()
         roi = (
-            int(math.floor(allp[:, 0].min())) - 2,
-            int(math.floor(allp[:, 1].min())) - 2,
-            int(math.ceil(allp[:, 0].max())) + 3,
-            int(math.ceil(allp[:, 1].max())) + 3,
+            math.floor(amin[0]) - 2,
+            math.floor(amin[1]) - 2,
+            math.ceil(amax[0]) + 3,
+            math.ceil(amax[1]) + 3,
         )
         img, ox, oy = canvas(roi)
         off = np.array([16 * ox, 16 * oy], np.int32)
-        pts_img = pts - off if ox or oy else pts
+        moved = bool(ox or oy)
+        fl = FaceLists(pts - off if moved else pts, visible, colours)
         discs_img, highs_img = discs, highs
-        if discs is not None and (ox or oy):
-            discs_img = [None if d is None else d - off for d in discs]
-            highs_img = [None if h is None else h - off for h in highs]
+        if discs is not None and moved:
+            discs_img, highs_img = discs - off, highs - off
         # Draw order: far to near by each actor's centre / each tree's canopy centre.
-        dist = np.concatenate(
-            [
-                np.einsum("ij,ij->i", centres - cam_pos, centres - cam_pos),
-                np.einsum("ij,ij->i", tc, tc),
-            ]
-        )
+        dc = centres - cam_pos
+        dist = np.concatenate([np.einsum("ij,ij->i", dc, dc), np.einsum("ij,ij->i", tc, tc)])
         n_a = len(actors)
-        starts = cast.starts
+        starts_l = cast.starts.tolist()
         # Each actor's label window (virtual px) and whether it lies in the seen area.
         vc = self.vcam
         Wv, Hv = vc.width_px, vc.height_px
-        all_ok = np.ones(n_a, bool)
         if n_a:
-            a_lo = np.floor(np.minimum.reduceat(lo, starts[:-1], axis=0)).astype(np.int64) - 1
-            a_hi = np.ceil(np.maximum.reduceat(hi, starts[:-1], axis=0)).astype(np.int64) + 2
-            all_ok = np.logical_and.reduceat(np.array(ok), starts[:-1])
-        inside = (
-            all_ok & (a_lo[:, 0] >= 0) & (a_lo[:, 1] >= 0) & (a_hi[:, 0] <= Wv) & (a_hi[:, 1] <= Hv)
-            if n_a
-            else all_ok
-        )
+            first = cast.starts[:-1]
+            a_lo = np.floor(np.minimum.reduceat(lo, first, axis=0)).astype(np.int64) - 1
+            a_hi = np.ceil(np.maximum.reduceat(hi, first, axis=0)).astype(np.int64) + 2
+            inside = (
+                np.logical_and.reduceat(ok, first)
+                & (a_lo[:, 0] >= 0)
+                & (a_lo[:, 1] >= 0)
+                & (a_hi[:, 0] <= Wv)
+                & (a_hi[:, 1] <= Hv)
+            ).tolist()
+            a_box = np.concatenate([a_lo, a_hi], axis=1).tolist()
+        if n_t:  # each tree's image box, trunk and canopy, virtual px
+            t_lo, t_hi = lo[n_act:], hi[n_act:]
+            if discs is not None:
+                show = np.array(can_draw)[:, None]
+                t_lo = np.where(show, np.minimum(t_lo, discs.min(axis=1) / 16.0), t_lo)
+                t_hi = np.where(show, np.maximum(t_hi, discs.max(axis=1) / 16.0), t_hi)
+            t_box = np.concatenate([np.floor(t_lo) - 1, np.ceil(t_hi) + 2], axis=1).tolist()
         valid = self.lens.valid_v
-        starts_l = starts.tolist()
         sil: dict[int, float] = {}
         windows: dict[int, tuple[int, int, int, int]] = {}
-        fill, hull = cv2.fillConvexPoly, cv2.convexHull
-        AA, L8 = cv2.LINE_AA, cv2.LINE_8
+        drawn_windows: list[tuple[int, int, int, int]] = []
         for j in np.argsort(-dist, kind="stable").tolist():
             if j >= n_a:  # a tree: trunk, then canopy
-                p = n_act + j - n_a
-                faces = vis_faces[p]
-                if faces:
-                    if top_hidden[j - n_a]:  # the top lies inside the canopy: never seen
-                        faces = [f for f in faces if f != 1]
-                    pp, cc = pts_img[p], colours[p]
-                    for f in faces:
-                        fill(img, pp[f], cc[f], AA, 4)
-                    fill(lab, hull(q8[p]), OCCLUDER_LABEL, L8, 4)
                 i = j - n_a
-                if can_draw[i]:
-                    fill(img, discs_img[i], CANOPY_BGR, AA, 4)
-                    fill(img, highs_img[i], HIGHLIGHT_BGR, AA, 4)
-                    fill(lab, discs[i], OCCLUDER_LABEL, L8, 4)
+                shown = can_draw[i]
+                draw_tree(
+                    img,
+                    lab,
+                    n_act + i,
+                    fl,
+                    q8,
+                    discs_img[i] if shown else None,
+                    highs_img[i] if shown else None,
+                    discs[i] if shown else None,
+                    t_box[i],
+                    drawn_windows,
+                )
                 continue
             k = j
             actor = actors[k]
-            label = min(k + 1, 254)
-            back_p = starts_l[k] + actor.marker_part if actor.marker is not None else -1
             idx = list(range(starts_l[k], starts_l[k + 1]))
             if len(idx) > 1:
                 idx.sort(key=lambda q: -depth[q])
-            polys = []
-            for p in idx:
-                faces = vis_faces[p]
-                if not faces:
-                    continue
-                pp, cc = pts_img[p], colours[p]
-                for f in faces:
-                    fill(img, pp[f], cc[f], AA, 4)
-                    if f == _BACK and p == back_p:
-                        self.scene.draw_marker(img, actor, actor.marker_part, R_CN, t, off)
-                outline = hull(q8[p])  # the union of a box's visible faces
-                fill(lab, outline, label, L8, 4)
-                polys.append(outline.reshape(-1, 2))
+            marker = None
+            if actor.marker is not None:
+
+                def marker(actor=actor) -> None:
+                    self.scene.draw_marker(img, actor, actor.marker_part, R_CN, t, off)
+
+            label = min(k + 1, 254)
+            mbox = starts_l[k] + actor.marker_part
+            polys = draw_actor(img, lab, idx, fl, q8, label, mbox, marker)
             if not polys or k >= 254:
                 continue
-            x0, y0 = a_lo[k].tolist()
-            x1, y1 = a_hi[k].tolist()
-            seen = bool(inside[k]) and (
+            x0, y0, x1, y1 = a_box[k]
+            drawn_windows.append((x0, y0, x1, y1))
+            seen = inside[k] and (
                 valid is None
                 or bool(
                     valid[y0, x0]

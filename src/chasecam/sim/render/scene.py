@@ -27,6 +27,8 @@ _FACES = np.array(
     [(0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)]
 )
 _BACK = 5
+_FACE_MEAN = np.zeros((6, 8))  # face centres = _FACE_MEAN @ corners
+_FACE_MEAN[np.arange(6)[:, None], _FACES] = 0.25
 _LIGHT = np.array([0.4, 0.3, -0.866])
 
 
@@ -53,8 +55,6 @@ def _box_normals(heading_rad: float | NDArray[np.float64]) -> NDArray[np.float64
 
 
 _BASE_NORMALS = _box_normals(0.0)  # (6, 3): a box facing north
-_FACE_BITS = 1 << np.arange(6)
-_FACE_SETS = [[f for f in range(6) if c >> f & 1] for c in range(64)]  # bit set → faces
 
 
 # Canopy discs are drawn as regular polygons whose sides sag < 0.3 px from the circle.
@@ -62,6 +62,29 @@ _RINGS = {
     n: np.stack([np.cos(2 * np.pi * np.arange(n) / n), np.sin(2 * np.pi * np.arange(n) / n)], 1)
     for n in (8, 16, 32, 64)
 }
+
+
+def _covered_top(parts, i: int) -> bool:
+    """Whether the top face of box ``i`` lies inside the bottom face of another box of the
+    same body that stands on it (so it is never seen: the box above hides it)."""
+    p = parts[i]
+    for q in parts:
+        if (
+            q is not p
+            and abs(q.z_lo_m - p.z_hi_m) < 1e-9
+            and abs(q.x_off_m - p.x_off_m) + p.x_half_m <= q.x_half_m
+            and p.y_half_m <= q.y_half_m
+        ):
+            return True
+    return False
+
+
+def _ring_size(rad_px: float) -> int:
+    """Vertices of the polygon drawn for a disc of radius ``rad_px``: sag r(1 − cos(π/n)) ≤ 0.3."""
+    for n in (8, 16, 32):
+        if rad_px * (1 - math.cos(math.pi / n)) <= 0.3:
+            return n
+    return 64
 
 
 class _TreeArrays:
@@ -89,6 +112,9 @@ class _ActorArrays:
         self.body = np.concatenate([a.corners_body for a in actors] + [np.zeros((0, 8, 3))])
         self.bgr = np.array([p.bgr for a in actors for p in a.parts], float).reshape(-1, 3)
         self.half_top = np.array([float(a.corners_body[:, :, 2].max()) / 2 for a in actors])
+        self.top_hidden = np.array(
+            [_covered_top(a.parts, i) for a in actors for i in range(len(a.parts))], bool
+        )
 
     def pose(
         self, actors: list[Actor]
@@ -168,8 +194,7 @@ class Scene:
         """Canopy discs of the trees in view, the outlines of their spheres, as polygons.
 
         Returns whether each is drawn (list; a canopy the camera is inside is not), and
-        the discs and highlights as polygons (lists of (n, 2) int32 arrays, virtual px ×16,
-        None where not drawn).
+        the discs and highlights as polygons (virtual px ×16, int32, (N, n, 2)).
         """
         vc = self.vcam
         r = ta.radius[idx]
@@ -183,25 +208,15 @@ class Scene:
         )
         if not draw.any():
             return draw.tolist(), None, None
-        # Each disc with the fewest vertices that keep its sides within 0.3 px of the circle.
-        sizes = np.array(sorted(_RINGS))
-        fine = rad[:, None] * (1 - np.cos(np.pi / sizes))[None, :] <= 0.3
-        ring_n = np.where(fine.any(axis=1), sizes[np.argmax(fine, axis=1)], sizes[-1])
+        ring = _RINGS[_ring_size(float(rad[draw].max()))]  # fine enough for the largest disc
         lit = R_CN @ (-_LIGHT)
-        shift = 0.3 * lit[:2]
-        cen = 16 * np.stack([u, v], axis=1)
-        rad16 = 16 * rad
-        discs: list = [None] * len(rad)
-        highs: list = [None] * len(rad)
-        for n in np.unique(ring_n[draw]).tolist():
-            idx = np.flatnonzero(draw & (ring_n == n))
-            ring = _RINGS[n]
-            c, r16 = cen[idx, None, :], rad16[idx, None, None]
-            d = np.round(c + r16 * ring).astype(np.int32)
-            h = np.round(c + r16 * (shift + 0.55 * ring)).astype(np.int32)
-            for k, i in enumerate(idx.tolist()):
-                discs[i], highs[i] = d[k], h[k]
-        return draw.tolist(), discs, highs
+        rs = rad[:, None, None]
+        cen = np.stack([u, v], axis=1)[:, None, :]
+        disc = np.round(16 * (cen + rs * ring)).astype(np.int32)
+        high = np.round(16 * (cen + rs * (0.3 * lit[None, None, :2] + 0.55 * ring))).astype(
+            np.int32
+        )
+        return draw.tolist(), disc, high
 
     def faces(
         self,
@@ -211,15 +226,16 @@ class Scene:
         cam_pos: NDArray[np.float64],
         R_CN: NDArray[np.float64],
         t: NDArray[np.float64],
+        top_hidden: NDArray[np.bool_] | None = None,
     ):
-        """Project boxes (P, 8, 3) turned by ``heading`` (P,) rad, coloured ``bgr`` (P, 3).
+        """Project boxes (P, 8, 3) turned by ``heading`` (P,) rad, coloured ``bgr`` (P, 3);
+        ``top_hidden`` (P,) marks boxes whose top face is never seen (not drawn).
 
         Returns face polygons in virtual px ×16 (P, 6, 4, 2), the corners ×16 (P, 8, 2),
-        each box's visible faces
-        (lists; empty when the box is off the image), shaded colours as nested lists
-        [P][6] of BGR, whether each box is wholly in front of the camera (list of P),
-        each box's squared distance (list of P), and each box's projected extent lo, hi
-        (P, 2) virtual px.
+        which faces to draw (P, 6) bool (none when the box is off the image), shaded
+        colours (P, 6, 3) int32 BGR, whether each box is wholly in front of the camera
+        (P,) bool, each box's squared distance (list of P), and each box's projected
+        extent lo, hi (P, 2) virtual px.
         """
         vc = self.vcam
         pc = corners @ R_CN.T + t
@@ -243,7 +259,7 @@ class Scene:
         ch, sh = np.cos(heading)[:, None], np.sin(heading)[:, None]
         bx, by, bz = _BASE_NORMALS.T
         nx, ny = ch * bx - sh * by, sh * bx + ch * by
-        fcen = corners[:, _FACES].mean(axis=2) - cam_pos
+        fcen = _FACE_MEAN @ corners - cam_pos
         visible = nx * fcen[..., 0] + ny * fcen[..., 1] + bz * fcen[..., 2] < 0
         on_image = (
             (hi[:, 0] > -1)
@@ -259,11 +275,13 @@ class Scene:
             - (x[..., 1] - x[..., 3]) * (y[..., 0] - y[..., 2])
         )
         visible &= area16 >= MIN_FACE_PX2 * 256.0
-        vis_faces = [_FACE_SETS[c] for c in (visible @ _FACE_BITS).tolist()]
+        if top_hidden is not None:  # top faces always covered by what stands on them
+            visible[:, 1] &= ~top_hidden
         shade = 0.55 + 0.45 * np.maximum(0.0, -(nx * _LIGHT[0] + ny * _LIGHT[1] + bz * _LIGHT[2]))
-        colours = np.minimum(255, bgr[:, None, :] * shade[..., None]).astype(np.int32).tolist()
-        depth = np.sum((corners.mean(axis=1) - cam_pos) ** 2, axis=1).tolist()
-        return pts, q8, vis_faces, colours, ok.tolist(), depth, lo, hi
+        colours = np.minimum(255, bgr[:, None, :] * shade[..., None]).astype(np.int32)
+        dc = corners.mean(axis=1) - cam_pos
+        depth = np.einsum("ij,ij->i", dc, dc)
+        return pts, q8, visible, colours, ok, depth.tolist(), lo, hi
 
     def draw_marker(
         self,
