@@ -7,10 +7,12 @@
    vehicle or companion: this is the renderer's share of a closed-loop run).
 
 Both wall-clock and CPU (process) time are printed: the CPU figure is the steadier one on
-a shared machine. Each figure is also given as a ratio to a reference measured through the
-same run (as ``chasecam bench --perf`` does): the CPU time of one ``cv2.cvtColor``
-(BGR→HSV) of a 640×480 frame, timed between the frames, so that runs on a loaded or a
-different machine compare. Usage: ``python benchmarks/bench_render.py [--frames N]``.
+a shared machine (per frame both its mean and its median; the median is the goal's
+figure, the mean also carries the frames another process's load slowed). Each figure is
+also given as a ratio to a reference measured through the same run (as ``chasecam bench
+--perf`` does): the CPU time of one ``cv2.cvtColor`` (BGR→HSV) of a 640×480 frame, timed
+between the frames, so that runs on a loaded or a different machine compare.
+Usage: ``python benchmarks/bench_render.py [--frames N] [--seconds S]``.
 """
 
 from __future__ import annotations
@@ -50,8 +52,9 @@ def _reference() -> None:
 
 
 def frame_times(k1: float, frames: int, n_actors: int = 10, n_trees: int = 60
-                ) -> tuple[float, float, int]:
-    """Median wall and mean CPU ms per frame of ``n_actors`` among ``n_trees`` trees."""
+                ) -> tuple[float, float, float, int]:
+    """Median wall, mean CPU and median CPU ms per frame of ``n_actors`` among ``n_trees``
+    trees, and how many actors are in view."""
     cfg = WorldConfig(trees=TreesConfig(count=n_trees, radius_m=45.0, clear_radius_m=0.0))
     actors = [ActorConfig(start_n_m=15.0 + 2.0 * (i % 5), start_e_m=-6.0 + 3.0 * (i // 5),
                           heading_deg=36.0 * i, is_subject=i == 0) for i in range(n_actors)]
@@ -70,7 +73,8 @@ def frame_times(k1: float, frames: int, n_actors: int = 10, n_trees: int = 60
         cpu.append(time.process_time() - c0)
         in_view = sum(t.in_image for t in truths)
         _reference()
-    return statistics.median(wall) * 1e3, statistics.mean(cpu) * 1e3, in_view
+    return (statistics.median(wall) * 1e3, statistics.mean(cpu) * 1e3,
+            statistics.median(cpu) * 1e3, in_view)
 
 
 def realtime_factor(name: str, seconds: float) -> tuple[float, float, int]:
@@ -110,12 +114,13 @@ def main() -> None:
         return statistics.median(_ref_cpu) * 1e3
 
     for k1, lens in ((0.0, "ideal lens"), (-0.08, "distorted lens (k1 -0.08)")):
-        wall, cpu, seen = frame_times(k1, args.frames)
+        wall, cpu, cpu_med, seen = frame_times(k1, args.frames)
         print(f"640x480, 10 actors ({seen} in view) + 60 trees, {lens}: median {wall:.2f} ms "
-              f"wall, mean {cpu:.2f} ms CPU per frame = {cpu / ref_ms():.1f} x reference")
-    wall, cpu, _ = frame_times(0.0, args.frames, n_actors=1, n_trees=0)
+              f"wall, mean {cpu:.2f} ms CPU, median {cpu_med:.2f} ms CPU per frame = "
+              f"{cpu / ref_ms():.1f} x reference (mean), {cpu_med / ref_ms():.1f} x (median)")
+    wall, cpu, cpu_med, _ = frame_times(0.0, args.frames, n_actors=1, n_trees=0)
     print(f"640x480, 1 actor, no trees (the walk): median {wall:.2f} ms wall, mean {cpu:.2f} ms "
-          f"CPU per frame = {cpu / ref_ms():.1f} x reference")
+          f"CPU, median {cpu_med:.2f} ms CPU per frame = {cpu / ref_ms():.1f} x reference")
     for name in ("walk", "trees", "crowd", "run"):
         rt_wall, rt_cpu, frames = realtime_factor(name, args.seconds)
         per_frame = args.seconds / rt_cpu / frames * 1e3

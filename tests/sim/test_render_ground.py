@@ -3,6 +3,7 @@
 import dataclasses
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -151,3 +152,35 @@ def test_a_distorted_lens_draws_objects_in_a_block_as_in_the_whole_image(monkeyp
     # Away from the horizon the two ground paths agree too.
     rest = np.abs(img_block[240:].astype(int) - img_full[240:].astype(int))
     assert rest.mean() < 1.0
+
+
+def test_hills_through_a_distorted_lens_are_cast_into_the_real_image_as_remapped(look_at):
+    # The height map is ray-cast straight into the real (distorted) image; the reference is
+    # the virtual image's ground remapped through the lens. They sample the texture at
+    # different points, so compare them smoothed; the sky, and the actor pasted by its
+    # mask, must agree too.
+    cam = CameraConfig(noise_sigma=0.0, hfov_deg=80, k1=-0.2, k2=0.05)
+    wcfg = WorldConfig(terrain="hills", hills_amplitude_m=3.0, hills_wavelength_m=90.0)
+    a = ActorConfig(start_n_m=20.0, start_e_m=5.0, shirt="red", marker_id=7)
+    world = World([a], np.random.default_rng(1), wcfg)
+    act = world.actors[0]
+    pos, _ = look_at(act.centre_ned_m(), back_m=12, up_m=4, from_deg=200)
+    d = act.centre_ned_m() - pos
+    R_NC = R_NC_from_gimbal(math.atan2(d[1], d[0]), math.radians(-8))  # horizon in view
+    r = _renderer(wcfg, cam=cam)
+    assert r._real_ground
+    real, (t_real,) = r.render(pos, R_NC, world.actors)
+    r._real_ground = False
+    ref, (t_ref,) = r.render(pos, R_NC, world.actors)
+    assert t_real.in_image and t_real.visible_fraction == t_ref.visible_fraction
+    assert t_real.box_xywh_px.tolist() == t_ref.box_xywh_px.tolist()
+    sky_real, sky_ref = (np.all(im == SKY_BGR, axis=2) for im in (real, ref))
+    assert sky_real[:5].all() and not sky_real[-100:].any()
+    assert np.mean(sky_real != sky_ref) < 0.01  # only along the horizon
+    blur = [cv2.GaussianBlur(im, (9, 9), 3).astype(int) for im in (real, ref)]
+    ground = ~(sky_real | sky_ref)
+    ground[: np.flatnonzero(sky_real.any(axis=1))[-1] + 10] = False
+    assert np.abs(blur[0] - blur[1])[ground].mean() < 4.0
+    red = [(im[..., 2] > 120) & (im[..., 1] < 80) & (im[..., 0] < 80) for im in (real, ref)]
+    assert red[0].sum() > 50
+    assert (red[0] & red[1]).sum() / (red[0] | red[1]).sum() > 0.85

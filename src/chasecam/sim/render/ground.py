@@ -31,18 +31,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from chasecam.geometry import PinholeCamera
+from chasecam.sim.render.hills import GROUND_SCALE, RayGrid, heightfield
 from chasecam.sim.render.textures import TEXTURE_M_PER_PX
 from chasecam.sim.world import Terrain
 
-GROUND_SCALE = 2  # the ground is drawn at 1/GROUND_SCALE resolution, then upsampled
-HILL_GRID_PX = 12  # height-map rays every this many (half-resolution) pixels
 N_LEVELS = 4  # texture levels: full, 1/2, 1/4, 1/8 resolution
 BIG_PX = 2048  # each level is tiled into a square of at least this many texels
 MIN_MARGIN_PX = 512  # and at least this much texture round its central tile
 SKY_BGR = (235, 205, 170)
-MAX_RAY_M = 3000.0  # height-map rays end here
-MARCH_STEPS = 10  # samples of a ray across the height map's slab
-REFINE_STEPS = 3  # regula falsi steps after the march
 SKY_EDGE_STEPS = 24  # each edge of the sky polygon divided into this many before the lens
 
 
@@ -59,40 +55,6 @@ def _clip_halfplane(poly: list[tuple[float, float]], a: float, b: float, c: floa
             t = fp / (fp - fq)
             out.append((p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])))
     return out
-
-
-class _RayGrid:
-    """Height-map rays of one image: nodes every ``HILL_GRID_PX`` half-resolution px.
-
-    Nodes lie at small px x_j = x0 + j·g, x0 = (g − 1)/2 − g (where ``cv2.resize`` puts
-    source pixel centres, so maps upsampled from the nodes are exact there).
-
-    Parameters
-    ----------
-    W, H : int
-        Full image size, px.
-    to_ray : callable
-        Full px (u, v) arrays → normalised ray (x, y) arrays (camera frame, z = 1).
-    band_depth_m : list of float
-        Camera depths at which each coarser texture level takes over, m.
-    blank : ndarray, shape (H/2, W/2, 3)
-        The image to start from (the texture's mean colour).
-    """
-
-    def __init__(self, W: int, H: int, to_ray, band_depth_m: list, blank) -> None:
-        sw, sh = max(1, W // GROUND_SCALE), max(1, H // GROUND_SCALE)
-        self.small = (sw, sh)
-        ax, ay = W / sw, H / sh
-        g = HILL_GRID_PX
-        gw, gh = sw // g + 3, sh // g + 3
-        xs = (g - 1) / 2 - g + g * np.arange(gw)
-        ys = (g - 1) / 2 - g + g * np.arange(gh)
-        uu, vv = np.meshgrid(ax * xs + (ax - 1) / 2, ay * ys + (ay - 1) / 2)
-        x, y = to_ray(uu.ravel(), vv.ravel())
-        self.shape = (gh, gw)
-        self.rays_C = np.stack([x, y, np.ones(uu.size)], axis=1)
-        self.band_depth_m = np.array(band_depth_m)
-        self.blank = blank
 
 
 class Ground:
@@ -146,14 +108,14 @@ class Ground:
         self._G = terrain.plane_G(TEXTURE_M_PER_PX)
         self._n_down = terrain.plane_normal_down()
         self._X0 = self._G[:3, 2] / self._G[3, 2]  # a point on the plane (texel 0, 0)
-        self._vgrid = _RayGrid(
+        self._vgrid = RayGrid(
             Wv,
             Hv,
             lambda u, v: ((u - vcam.cx_px) / vcam.fx_px, (v - vcam.cy_px) / vcam.fy_px),
             self.band_depth_m,
             self._blank,
         )
-        self._rgrid: _RayGrid | None = None
+        self._rgrid: RayGrid | None = None
         self._real: PinholeCamera | None = None
 
     def use_real_camera(self, camera: PinholeCamera) -> None:
@@ -173,7 +135,7 @@ class Ground:
         bands = [f_small * TEXTURE_M_PER_PX * 2**lvl * math.sqrt(2) for lvl in range(N_LEVELS - 1)]
         blank = np.empty((sh, sw, 3), np.uint8)
         blank[:] = self._blank[0, 0]
-        self._rgrid = _RayGrid(W, H, rays, bands, blank)
+        self._rgrid = RayGrid(W, H, rays, bands, blank)
         self._real = camera
 
     # --- texture placement --------------------------------------------------------------
@@ -265,7 +227,7 @@ class Ground:
                     )
         else:
             row = np.array([0.0, 0.0, 1.0]) @ R_NC @ self._Kinv
-            self._heightfield(small, cam_pos, R_NC, targets, self._vgrid)
+            heightfield(self, small, cam_pos, R_NC, targets, self._vgrid)
         return small, row
 
     def draw_small_real(
@@ -276,7 +238,7 @@ class Ground:
         grid, cam = self._rgrid, self._real
         assert grid is not None and cam is not None, "use_real_camera first"
         small = grid.blank.copy()
-        self._heightfield(small, cam_pos, R_NC, self._targets(cam_pos, R_NC), grid)
+        heightfield(self, small, cam_pos, R_NC, self._targets(cam_pos, R_NC), grid)
         # The sky: the virtual image's sky polygon, its edges finely divided, through the lens.
         vc = self.vcam
         row = np.array([0.0, 0.0, 1.0]) @ R_NC @ self._Kinv
@@ -295,7 +257,7 @@ class Ground:
             q = np.empty((len(px), 2), np.int32)  # small px ×16 (pixel centres aligned)
             q[:, 0] = np.round(16 * (px[:, 0] - (ax - 1) / 2) / ax)
             q[:, 1] = np.round(16 * (px[:, 1] - (ay - 1) / 2) / ay)
-            cv2.fillPoly(small, [q], SKY_BGR, cv2.LINE_8, 4)
+            cv2.fillPoly(small, [q], SKY_BGR, cv2.LINE_AA, 4)
         return small
 
     def sky_polygon(
@@ -345,80 +307,3 @@ class Ground:
         sky = self.sky_polygon(row, g, ((g - 1) / 2, (g - 1) / 2), (sw, sh))
         if sky is not None:
             cv2.fillPoly(small, [sky], SKY_BGR)
-
-    def _heightfield(
-        self,
-        small: NDArray[np.uint8],
-        cam_pos: NDArray[np.float64],
-        R_NC: NDArray[np.float64],
-        targets: list,
-        grid: _RayGrid,
-    ) -> None:
-        """Texture the height map: march ``grid``'s rays to the first ground crossing, refine,
-        and remap the texture levels into ``small`` (the grid's half-resolution image)."""
-        d = grid.rays_C @ R_NC.T
-        depth_per_m = 1.0 / np.sqrt(np.einsum("ij,ij->i", d, d))  # camera depth per metre of ray
-        d *= depth_per_m[:, None]
-        height = self.terrain.height_m
-        # The ground lies in the slab h_lo ≤ height ≤ h_hi: a ray enters it at t_in and is
-        # under all of it at t_out; march the first crossing between them, then bisect.
-        h_lo, h_hi = self.terrain.height_bounds_m()
-        dz = np.maximum(d[:, 2], 1e-6)  # NED: positive is down
-        t_in = np.clip((-h_hi - cam_pos[2]) / dz, 0.0, MAX_RAY_M)
-        t_out = np.clip((-h_lo - cam_pos[2]) / dz, 0.0, MAX_RAY_M)
-        ts = t_in[:, None] + (t_out - t_in)[:, None] * np.linspace(0.0, 1.0, MARCH_STEPS)[None]
-        pn = cam_pos[0] + ts * d[:, 0:1]
-        pe = cam_pos[1] + ts * d[:, 1:2]
-        depth_below = cam_pos[2] + ts * d[:, 2:3] + height(pn, pe)  # > 0: under the ground
-        below = depth_below > 0
-        hit = below.any(axis=1)
-        first = np.where(hit, np.argmax(below, axis=1), MARCH_STEPS - 1)
-        rows = np.arange(len(d))
-        prev = np.maximum(first - 1, 0)
-        hi, lo = ts[rows, first], ts[rows, prev]
-        f_hi, f_lo = depth_below[rows, first], depth_below[rows, prev]
-        for _ in range(REFINE_STEPS):  # regula falsi inside the bracket
-            ok = hit & (f_hi > 0) & (f_lo <= 0) & (hi > lo)
-            mid = np.where(ok, lo - f_lo * (hi - lo) / np.where(ok, f_hi - f_lo, 1.0), hi)
-            f_mid = (
-                cam_pos[2]
-                + mid * d[:, 2]
-                + height(cam_pos[0] + mid * d[:, 0], cam_pos[1] + mid * d[:, 1])
-            )
-            under = f_mid > 0
-            hi, f_hi = np.where(under, mid, hi), np.where(under, f_mid, f_hi)
-            lo, f_lo = np.where(under, lo, mid), np.where(under, f_lo, f_mid)
-        g = cam_pos[None, :] + hi[:, None] * d
-        gh, gw = grid.shape
-        s = TEXTURE_M_PER_PX
-        # Texel coordinates relative to the camera's (small numbers: float32 is exact enough).
-        mu = ((g[:, 1] - cam_pos[1]) / s).reshape(gh, gw).astype(np.float32)
-        mv = ((cam_pos[0] - g[:, 0]) / s).reshape(gh, gw).astype(np.float32)
-        u_c, v_c = cam_pos[1] / s, -cam_pos[0] / s
-        sw, sh = grid.small
-        gpx = HILL_GRID_PX
-        size = (gw * gpx, gh * gpx)
-        muv = cv2.resize(np.dstack([mu, mv]), size, interpolation=cv2.INTER_LINEAR)
-        muv = muv[gpx : gpx + sh, gpx : gpx + sw]
-        mu, mv = muv[..., 0], muv[..., 1]
-        # Level of each small row: by the camera depth of its node row's middle node.
-        z_mid = (hi * depth_per_m).reshape(gh, gw)[:, gw // 2]
-        lvl_of_node_row = np.searchsorted(grid.band_depth_m, z_mid)
-        lvl_row = np.repeat(lvl_of_node_row, gpx)[gpx : gpx + sh]
-        edges = np.concatenate([[0], np.flatnonzero(np.diff(lvl_row)) + 1, [sh]])
-        for r0, r1 in zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True):
-            lvl = int(lvl_row[r0])
-            T = self._level_T(lvl, targets[lvl])  # big texel = (original − T[:, 2]) / f
-            f = float(T[0, 0])
-            bu = mu[r0:r1] * np.float32(1 / f) + np.float32((u_c - T[0, 2]) / f)
-            bv = mv[r0:r1] * np.float32(1 / f) + np.float32((v_c - T[1, 2]) / f)
-            m1, m2 = cv2.convertMaps(bu, bv, cv2.CV_16SC2)
-            cv2.remap(
-                self.levels[lvl],
-                m1,
-                m2,
-                cv2.INTER_LINEAR,
-                dst=small[r0:r1],
-                borderMode=cv2.BORDER_CONSTANT,
-                borderValue=self.mean_bgr,
-            )

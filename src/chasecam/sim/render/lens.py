@@ -217,3 +217,41 @@ class Lens:
         cv2.remap(blk, sx, sy, cv2.INTER_LINEAR, dst=sub, borderMode=cv2.BORDER_TRANSPARENT)
         m = cv2.remap(mask_v, sx, sy, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT)
         np.copyto(out[y0:y1, x0:x1], sub, where=(m > 0)[..., None])
+
+    def virtual_block(
+        self, real: NDArray[np.uint8], roi: tuple[int, int, int, int]
+    ) -> tuple[NDArray[np.uint8], int, int]:
+        """The block of the virtual image covering ``roi`` (x0, y0, x1, y1 virtual px,
+        clipped to the image) as the real image ``real`` shows it (bilinear), and its
+        origin (virtual px)."""
+        vc = self.virtual
+        x0, y0 = max(roi[0], 0), max(roi[1], 0)
+        x1, y1 = min(max(roi[2], x0 + 1), vc.width_px), min(max(roi[3], y0 + 1), vc.height_px)
+        imx, imy = self.real_of_virtual()
+        blk = cv2.remap(
+            real,
+            imx[y0:y1, x0:x1],
+            imy[y0:y1, x0:x1],
+            cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_REPLICATE,
+        )
+        return blk, x0, y0
+
+    def small_maps(
+        self, S: NDArray[np.float64], scale: int
+    ) -> tuple[NDArray[np.int16], NDArray[np.uint16]]:
+        """Fixed-point maps from the 1/``scale`` real image to the 1/``scale`` virtual
+        image, whose px = ``S`` (3, 3) · full virtual px."""
+        cam, vc = self.camera, self.virtual
+        W, H = cam.width_px, cam.height_px
+        sw, sh = W // scale, H // scale
+        ax, ay = W / sw, H / sh
+        xs, ys = np.meshgrid(ax * np.arange(sw) + (ax - 1) / 2, ay * np.arange(sh) + (ay - 1) / 2)
+        pts = np.stack([xs.ravel(), ys.ravel()], axis=1).reshape(-1, 1, 2)
+        crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-12)
+        und = cv2.undistortPoints(pts, cam.K, cam.dist, None, None, None, crit).reshape(-1, 2)
+        u = S[0, 0] * (vc.fx_px * und[:, 0] + vc.cx_px) + S[0, 2]
+        v = S[1, 1] * (vc.fy_px * und[:, 1] + vc.cy_px) + S[1, 2]
+        return cv2.convertMaps(
+            u.reshape(sh, sw).astype(np.float32), v.reshape(sh, sw).astype(np.float32), cv2.CV_16SC2
+        )

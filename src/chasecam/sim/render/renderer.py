@@ -7,14 +7,19 @@ Per frame, in the ideal *virtual* camera (see :mod:`.lens`):
 2. Actors (boxes, back faces culled, Lambert-like shading, an optional fiducial on the
    back) and trees (trunk box, round canopy): every box of every actor and tree in view
    posed, projected, culled and shaded in one vectorised pass (:mod:`.scene`), then drawn
-   far to near by a tight loop of ``cv2.fillConvexPoly`` calls; each is drawn at once
-   into a label image (actor k → k+1, occluders 255) for the visible fractions.
-3. The lens: none for an ideal lens; otherwise the ground remapped at half resolution
-   straight into the real image, and the objects drawn into a full-resolution block of the
-   virtual image round them and only that block remapped over it (or, for objects spread
-   wide, the whole virtual image and one fixed-point remap). Then exposure gain, motion
-   blur and sensor noise (:mod:`.effects`: a bank of pre-drawn noise images chosen by the
-   passed RNG, so one seed gives byte-identical frames).
+   far to near (:mod:`.draw`), one ``cv2.fillConvexPoly`` a face, each object also into a
+   label image (actor k → k+1; occluders 255 where they can hide an actor drawn before
+   them) for the visible fractions.
+3. The lens: none for an ideal lens. Otherwise, for a plane, the ground remapped at half
+   resolution straight into the real image, and the objects drawn into a full-resolution
+   block of the virtual image round them and only that block remapped over it (or, for
+   objects spread wide, the whole virtual image and one fixed-point remap); for a height
+   map, its rays are cast through the lens straight into the real image's half-resolution
+   grid (no virtual ground at all), and the objects' block, its ground taken back from the
+   real image, is pasted through the lens where the objects are (their label mask, grown
+   by a pixel for the antialiasing). Then exposure gain, motion blur and sensor noise
+   (:mod:`.effects`: a bank of pre-drawn noise images chosen by the passed RNG, so one
+   seed gives byte-identical frames).
 
 Truth (:mod:`.truth`): the true centre projected with the real lens
 (``PinholeCamera.project``, which is OpenCV's model), the box of all body corners
@@ -155,7 +160,7 @@ class Renderer:
             )
 
             def canvas(roi: tuple[int, int, int, int]) -> tuple[NDArray[np.uint8], int, int]:
-                drawn["block"] = self._real_block(img, roi)
+                drawn["block"] = self.lens.virtual_block(img, roi)
                 return drawn["block"]
         else:
             small, row = self.ground.draw_small(cam_pos_ned_m, R_NC)
@@ -222,23 +227,6 @@ class Renderer:
 
     # --- the lens -----------------------------------------------------------------------
 
-    def _small_lens_maps(self) -> tuple[NDArray[np.int16], NDArray[np.uint16]]:
-        """Fixed-point maps from the half-resolution real image to the small virtual ground."""
-        cam, vc = self.camera, self.vcam
-        W, H = cam.width_px, cam.height_px
-        sw, sh = W // GROUND_SCALE, H // GROUND_SCALE
-        ax, ay = W / sw, H / sh
-        xs, ys = np.meshgrid(ax * np.arange(sw) + (ax - 1) / 2, ay * np.arange(sh) + (ay - 1) / 2)
-        pts = np.stack([xs.ravel(), ys.ravel()], axis=1).reshape(-1, 1, 2)
-        crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-12)
-        und = cv2.undistortPoints(pts, cam.K, cam.dist, None, None, None, crit).reshape(-1, 2)
-        S = self.ground._S
-        u = S[0, 0] * (vc.fx_px * und[:, 0] + vc.cx_px) + S[0, 2]
-        v = S[1, 1] * (vc.fy_px * und[:, 1] + vc.cy_px) + S[1, 2]
-        return cv2.convertMaps(
-            u.reshape(sh, sw).astype(np.float32), v.reshape(sh, sw).astype(np.float32), cv2.CV_16SC2
-        )
-
     def _distort_small(
         self,
         small: NDArray[np.uint8],
@@ -248,7 +236,7 @@ class Renderer:
         """The real image from the small ground (remapped at half resolution, upsampled),
         with the full-resolution block holding the objects remapped over it."""
         if self._lens_small is None:
-            self._lens_small = self._small_lens_maps()
+            self._lens_small = self.lens.small_maps(self.ground._S, GROUND_SCALE)
         cam = self.camera
         W, H = cam.width_px, cam.height_px
         self.ground.sky_small(small, row)
@@ -258,24 +246,6 @@ class Renderer:
         if block is not None:
             self.lens.paste_block(out, *block)
         return out
-
-    def _real_block(
-        self, ground: NDArray[np.uint8], roi: tuple[int, int, int, int]
-    ) -> tuple[NDArray[np.uint8], int, int]:
-        """The block of the virtual image covering ``roi`` (clipped to the image), its ground
-        and sky taken from the real image ``ground`` through the lens; and its origin."""
-        vc = self.vcam
-        x0, y0 = max(roi[0], 0), max(roi[1], 0)
-        x1, y1 = min(max(roi[2], x0 + 1), vc.width_px), min(max(roi[3], y0 + 1), vc.height_px)
-        imx, imy = self.lens.real_of_virtual()
-        blk = cv2.remap(
-            ground,
-            imx[y0:y1, x0:x1],
-            imy[y0:y1, x0:x1],
-            cv2.INTER_LINEAR,
-            borderMode=cv2.BORDER_REPLICATE,
-        )
-        return blk, x0, y0
 
     # --- objects ------------------------------------------------------------------------
 
@@ -318,22 +288,26 @@ class Renderer:
         pts, q8, visible, colours, ok, depth, lo, hi = self.scene.faces(
             C, heading, bgr, cam_pos, R_CN, t, top_hidden
         )
-        can_draw, discs, highs = self.scene.canopies(ta, tv, tc, R_CN) if n_t else ([], None, None)
-        # What gets drawn spans this virtual window: ask for the image to draw it in.
-        drawable = visible.any(axis=1)
-        spans = [lo[drawable], hi[drawable]] if drawable.any() else []
-        if discs is not None:
-            spans.append(discs[np.array(can_draw)].reshape(-1, 2) / 16.0)
-        if not spans:
-            return {}, {}
-        allp = np.concatenate(spans)
-        amin, amax = allp.min(axis=0).tolist(), allp.max(axis=0).tolist()
-        roi = (
-            math.floor(amin[0]) - 2,
-            math.floor(amin[1]) - 2,
-            math.ceil(amax[0]) + 3,
-            math.ceil(amax[1]) + 3,
+        can_draw, discs, highs, dboxes = (
+            self.scene.canopies(ta, tv, tc, R_CN) if n_t else ([], None, None, None)
         )
+        drawable = visible.any(axis=1)
+        if not drawable.any() and not any(can_draw):
+            return {}, {}
+        roi = (0, 0, self.vcam.width_px, self.vcam.height_px)
+        if not self.lens.identity:  # what gets drawn spans this virtual window
+            spans = [lo[drawable], hi[drawable]]
+            if discs is not None:
+                show = np.array(can_draw)
+                spans += [dboxes[show, :2], dboxes[show, 2:]]
+            allp = np.concatenate(spans)
+            amin, amax = allp.min(axis=0).tolist(), allp.max(axis=0).tolist()
+            roi = (
+                math.floor(amin[0]) - 2,
+                math.floor(amin[1]) - 2,
+                math.ceil(amax[0]) + 3,
+                math.ceil(amax[1]) + 3,
+            )
         img, ox, oy = canvas(roi)
         off = np.array([16 * ox, 16 * oy], np.int32)
         moved = bool(ox or oy)
@@ -362,12 +336,12 @@ class Renderer:
             ).tolist()
             a_box = np.concatenate([a_lo, a_hi], axis=1).tolist()
         if n_t:  # each tree's image box, trunk and canopy, virtual px
-            t_lo, t_hi = lo[n_act:], hi[n_act:]
+            t_lo, t_hi = lo[n_act:] - 1, hi[n_act:] + 2
             if discs is not None:
                 show = np.array(can_draw)[:, None]
-                t_lo = np.where(show, np.minimum(t_lo, discs.min(axis=1) / 16.0), t_lo)
-                t_hi = np.where(show, np.maximum(t_hi, discs.max(axis=1) / 16.0), t_hi)
-            t_box = np.concatenate([np.floor(t_lo) - 1, np.ceil(t_hi) + 2], axis=1).tolist()
+                t_lo = np.where(show, np.minimum(t_lo, dboxes[:, :2]), t_lo)
+                t_hi = np.where(show, np.maximum(t_hi, dboxes[:, 2:]), t_hi)
+            t_box = np.concatenate([t_lo, t_hi], axis=1).tolist()
         valid = self.lens.valid_v
         sil: dict[int, float] = {}
         windows: dict[int, tuple[int, int, int, int]] = {}

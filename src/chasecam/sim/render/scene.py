@@ -193,8 +193,9 @@ class Scene:
     ) -> tuple[list, NDArray[np.int32] | None, NDArray[np.int32] | None]:
         """Canopy discs of the trees in view, the outlines of their spheres, as polygons.
 
-        Returns whether each is drawn (list; a canopy the camera is inside is not), and
-        the discs and highlights as polygons (virtual px ×16, int32, (N, n, 2)).
+        Returns whether each is drawn (list; a canopy the camera is inside is not), the
+        discs and highlights as polygons (virtual px ×16, int32, (N, n, 2)), and the discs'
+        boxes (x0, y0, x1, y1) virtual px (N, 4).
         """
         vc = self.vcam
         r = ta.radius[idx]
@@ -207,7 +208,7 @@ class Scene:
             0.5, vc.fx_px * r / np.sqrt(np.maximum(zs**2 - r * r, 1e-9)) - self.cfg.raster_edge_px
         )
         if not draw.any():
-            return draw.tolist(), None, None
+            return draw.tolist(), None, None, None
         ring = _RINGS[_ring_size(float(rad[draw].max()))]  # fine enough for the largest disc
         lit = R_CN @ (-_LIGHT)
         rs = rad[:, None, None]
@@ -216,7 +217,9 @@ class Scene:
         high = np.round(16 * (cen + rs * (0.3 * lit[None, None, :2] + 0.55 * ring))).astype(
             np.int32
         )
-        return draw.tolist(), disc, high
+        # Each disc's image box (virtual px): the circle's, 1 px more for the antialiasing.
+        box = np.concatenate([cen[:, 0] - rs[:, 0] - 1, cen[:, 0] + rs[:, 0] + 1], axis=1)
+        return draw.tolist(), disc, high, box
 
     def faces(
         self,
@@ -269,12 +272,10 @@ class Scene:
         )
         visible &= (ok & on_image)[:, None]
         # Faces seen almost edge on cover less than MIN_FACE_PX2 (sub-pixel slivers): skip.
-        x, y = pts[..., 0].astype(np.float64), pts[..., 1].astype(np.float64)
-        area16 = 0.5 * np.abs(
-            (x[..., 0] - x[..., 2]) * (y[..., 1] - y[..., 3])
-            - (x[..., 1] - x[..., 3]) * (y[..., 0] - y[..., 2])
-        )
-        visible &= area16 >= MIN_FACE_PX2 * 256.0
+        # (Twice a quad's area is the cross product of its diagonals; in px ×16 squared.)
+        d = (pts[:, :, 2:] - pts[:, :, :2]).astype(np.float64)  # diagonals 0→2, 1→3
+        cross = d[..., 0, 0] * d[..., 1, 1] - d[..., 0, 1] * d[..., 1, 0]
+        visible &= np.abs(cross) >= 2 * MIN_FACE_PX2 * 256
         if top_hidden is not None:  # top faces always covered by what stands on them
             visible[:, 1] &= ~top_hidden
         shade = 0.55 + 0.45 * np.maximum(0.0, -(nx * _LIGHT[0] + ny * _LIGHT[1] + bz * _LIGHT[2]))

@@ -18,6 +18,8 @@ from chasecam.geometry import PinholeCamera
 from chasecam.msgs.truth import PixelTruth
 from chasecam.sim.world import Actor
 
+SIL_PX2 = 16384.0  # silhouettes larger than this many px² are counted at a lower resolution
+
 
 def silhouette_area(polys: list[NDArray[np.int32]]) -> float:
     """Area of the union of fixed-point (×16) polygons, drawn alone in a small buffer, px²."""
@@ -27,7 +29,7 @@ def silhouette_area(polys: list[NDArray[np.int32]]) -> float:
     x0, y0 = allp.min(axis=0) // 16 - 1
     x1, y1 = allp.max(axis=0) // 16 + 2
     w, h = int(x1 - x0), int(y1 - y0)
-    f = max(1.0, math.sqrt(w * h / 65536.0))  # large silhouettes are counted scaled down
+    f = max(1.0, math.sqrt(w * h / SIL_PX2))  # large silhouettes are counted scaled down
     buf = np.zeros((int(h / f) + 2, int(w / f) + 2), np.uint8)
     off = np.array([x0, y0]) * 16
     for p in polys:

@@ -1,0 +1,137 @@
+"""The height map's ground: rays cast on a coarse grid of an image's half-resolution
+pixels, marched to the first ground crossing, refined, and the texture remapped there.
+
+Used by :class:`chasecam.sim.render.ground.Ground` for the virtual image, and for the real
+(distorted) image straight through its lens.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from chasecam.sim.render.textures import TEXTURE_M_PER_PX
+
+if TYPE_CHECKING:
+    from chasecam.sim.render.ground import Ground
+
+GROUND_SCALE = 2  # the ground is drawn at 1/GROUND_SCALE resolution, then upsampled
+HILL_GRID_PX = 16  # height-map rays every this many (half-resolution) pixels
+MAX_RAY_M = 3000.0  # height-map rays end here
+MARCH_STEPS = 8  # samples of a ray across the height map's slab
+REFINE_STEPS = 3  # regula falsi steps after the march
+
+
+class RayGrid:
+    """Height-map rays of one image: nodes every ``HILL_GRID_PX`` half-resolution px.
+
+    Nodes lie at small px x_j = x0 + j·g, x0 = (g − 1)/2 − g (where ``cv2.resize`` puts
+    source pixel centres, so maps upsampled from the nodes are exact there).
+
+    Parameters
+    ----------
+    W, H : int
+        Full image size, px.
+    to_ray : callable
+        Full px (u, v) arrays → normalised ray (x, y) arrays (camera frame, z = 1).
+    band_depth_m : list of float
+        Camera depths at which each coarser texture level takes over, m.
+    blank : ndarray, shape (H/2, W/2, 3)
+        The image to start from (the texture's mean colour).
+    """
+
+    def __init__(self, W: int, H: int, to_ray, band_depth_m: list, blank) -> None:
+        sw, sh = max(1, W // GROUND_SCALE), max(1, H // GROUND_SCALE)
+        self.small = (sw, sh)
+        ax, ay = W / sw, H / sh
+        g = HILL_GRID_PX
+        gw, gh = sw // g + 3, sh // g + 3
+        xs = (g - 1) / 2 - g + g * np.arange(gw)
+        ys = (g - 1) / 2 - g + g * np.arange(gh)
+        uu, vv = np.meshgrid(ax * xs + (ax - 1) / 2, ay * ys + (ay - 1) / 2)
+        x, y = to_ray(uu.ravel(), vv.ravel())
+        self.shape = (gh, gw)
+        self.rays_C = np.stack([x, y, np.ones(uu.size)], axis=1)
+        self.band_depth_m = np.array(band_depth_m)
+        self.blank = blank
+
+
+def heightfield(
+    ground: Ground,
+    small: NDArray[np.uint8],
+    cam_pos: NDArray[np.float64],
+    R_NC: NDArray[np.float64],
+    targets: list,
+    grid: RayGrid,
+) -> None:
+    """Texture the height map: march ``grid``'s rays to the first ground crossing, refine,
+    and remap the texture levels into ``small`` (the grid's half-resolution image)."""
+    d = grid.rays_C @ R_NC.T
+    depth_per_m = 1.0 / np.sqrt(np.einsum("ij,ij->i", d, d))  # camera depth per metre of ray
+    d *= depth_per_m[:, None]
+    height = ground.terrain.height_m
+    # The ground lies in the slab h_lo ≤ height ≤ h_hi: a ray enters it at t_in and is
+    # under all of it at t_out; march the first crossing between them, then bisect.
+    h_lo, h_hi = ground.terrain.height_bounds_m()
+    dz = np.maximum(d[:, 2], 1e-6)  # NED: positive is down
+    t_in = np.clip((-h_hi - cam_pos[2]) / dz, 0.0, MAX_RAY_M)
+    t_out = np.clip((-h_lo - cam_pos[2]) / dz, 0.0, MAX_RAY_M)
+    ts = t_in[:, None] + (t_out - t_in)[:, None] * np.linspace(0.0, 1.0, MARCH_STEPS)[None]
+    pn = cam_pos[0] + ts * d[:, 0:1]
+    pe = cam_pos[1] + ts * d[:, 1:2]
+    depth_below = cam_pos[2] + ts * d[:, 2:3] + height(pn, pe)  # > 0: under the ground
+    below = depth_below > 0
+    hit = below.any(axis=1)
+    first = np.where(hit, np.argmax(below, axis=1), MARCH_STEPS - 1)
+    rows = np.arange(len(d))
+    prev = np.maximum(first - 1, 0)
+    hi, lo = ts[rows, first], ts[rows, prev]
+    f_hi, f_lo = depth_below[rows, first], depth_below[rows, prev]
+    for _ in range(REFINE_STEPS):  # regula falsi inside the bracket
+        ok = hit & (f_hi > 0) & (f_lo <= 0) & (hi > lo)
+        mid = np.where(ok, lo - f_lo * (hi - lo) / np.where(ok, f_hi - f_lo, 1.0), hi)
+        f_mid = (
+            cam_pos[2]
+            + mid * d[:, 2]
+            + height(cam_pos[0] + mid * d[:, 0], cam_pos[1] + mid * d[:, 1])
+        )
+        under = f_mid > 0
+        hi, f_hi = np.where(under, mid, hi), np.where(under, f_mid, f_hi)
+        lo, f_lo = np.where(under, lo, mid), np.where(under, f_lo, f_mid)
+    g = cam_pos[None, :] + hi[:, None] * d
+    gh, gw = grid.shape
+    s = TEXTURE_M_PER_PX
+    # Texel coordinates relative to the camera's (small numbers: float32 is exact enough).
+    mu = ((g[:, 1] - cam_pos[1]) / s).reshape(gh, gw).astype(np.float32)
+    mv = ((cam_pos[0] - g[:, 0]) / s).reshape(gh, gw).astype(np.float32)
+    u_c, v_c = cam_pos[1] / s, -cam_pos[0] / s
+    sw, sh = grid.small
+    gpx = HILL_GRID_PX
+    size = (gw * gpx, gh * gpx)
+    muv = cv2.resize(np.dstack([mu, mv]), size, interpolation=cv2.INTER_LINEAR)
+    muv = muv[gpx : gpx + sh, gpx : gpx + sw]
+    mu, mv = muv[..., 0], muv[..., 1]
+    # Level of each small row: by the camera depth of its node row's middle node.
+    z_mid = (hi * depth_per_m).reshape(gh, gw)[:, gw // 2]
+    lvl_of_node_row = np.searchsorted(grid.band_depth_m, z_mid)
+    lvl_row = np.repeat(lvl_of_node_row, gpx)[gpx : gpx + sh]
+    edges = np.concatenate([[0], np.flatnonzero(np.diff(lvl_row)) + 1, [sh]])
+    for r0, r1 in zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True):
+        lvl = int(lvl_row[r0])
+        T = ground._level_T(lvl, targets[lvl])  # big texel = (original − T[:, 2]) / f
+        f = float(T[0, 0])
+        bu = mu[r0:r1] * np.float32(1 / f) + np.float32((u_c - T[0, 2]) / f)
+        bv = mv[r0:r1] * np.float32(1 / f) + np.float32((v_c - T[1, 2]) / f)
+        m1, m2 = cv2.convertMaps(bu, bv, cv2.CV_16SC2)
+        cv2.remap(
+            ground.levels[lvl],
+            m1,
+            m2,
+            cv2.INTER_LINEAR,
+            dst=small[r0:r1],
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=ground.mean_bgr,
+        )
