@@ -101,19 +101,24 @@ def heightfield(
         under = f_mid > 0
         hi, f_hi = np.where(under, mid, hi), np.where(under, f_mid, f_hi)
         lo, f_lo = np.where(under, lo, mid), np.where(under, f_lo, f_mid)
-    g = cam_pos[None, :] + hi[:, None] * d
     gh, gw = grid.shape
     s = TEXTURE_M_PER_PX
-    # Texel coordinates relative to the camera's (small numbers: float32 is exact enough).
-    mu = ((g[:, 1] - cam_pos[1]) / s).reshape(gh, gw).astype(np.float32)
-    mv = ((cam_pos[0] - g[:, 0]) / s).reshape(gh, gw).astype(np.float32)
+    # Texel offsets from the camera, interpolated perspective-correctly: the ray (camera
+    # depth 1) in texels and the inverse depth are what is linear between nodes (exactly so
+    # for a plane), so a far node (a ray that misses, at MAX_RAY_M) weighs little.
+    ray = d / depth_per_m[:, None]
+    node = np.empty((len(d), 3), np.float32)
+    node[:, 0] = ray[:, 1] / s
+    node[:, 1] = -ray[:, 0] / s
+    node[:, 2] = 1.0 / np.maximum(hi * depth_per_m, 1e-3)
     u_c, v_c = cam_pos[1] / s, -cam_pos[0] / s
     sw, sh = grid.small
     gpx = HILL_GRID_PX
     size = (gw * gpx, gh * gpx)
-    muv = cv2.resize(np.dstack([mu, mv]), size, interpolation=cv2.INTER_LINEAR)
-    muv = muv[gpx : gpx + sh, gpx : gpx + sw]
-    mu, mv = muv[..., 0], muv[..., 1]
+    m3 = cv2.resize(node.reshape(gh, gw, 3), size, interpolation=cv2.INTER_LINEAR)
+    m3 = m3[gpx : gpx + sh, gpx : gpx + sw]
+    z_px = 1.0 / m3[..., 2]
+    mu, mv = m3[..., 0] * z_px, m3[..., 1] * z_px
     # Level of each small row: by the camera depth of its node row's middle node.
     z_mid = (hi * depth_per_m).reshape(gh, gw)[:, gw // 2]
     lvl_of_node_row = np.searchsorted(grid.band_depth_m, z_mid)
