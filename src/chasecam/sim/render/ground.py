@@ -17,9 +17,10 @@ Speed comes from three things:
 - **Half resolution.** The ground is drawn at 1/``GROUND_SCALE`` and upsampled
   (bilinear, pixel centres aligned), then the sky polygon is filled at full resolution.
 
-Height maps are ray-marched on a coarse grid of half-resolution pixels (nodes placed
-where ``cv2.resize`` puts source pixel centres, so the upsampled maps are exact at the
-nodes and linear between them).
+Height maps are ray-marched on a coarse grid of half-resolution pixels (:mod:`.hills`;
+nodes placed where ``cv2.resize`` puts source pixel centres, so the upsampled maps are
+exact at the nodes; between them texel offsets are interpolated perspective-correctly),
+into the virtual image or, through a distorted lens, straight into the real one.
 """
 
 from __future__ import annotations
