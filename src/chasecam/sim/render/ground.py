@@ -17,9 +17,10 @@ Speed comes from three things:
 - **Half resolution.** The ground is drawn at 1/``GROUND_SCALE`` and upsampled
   (bilinear, pixel centres aligned), then the sky polygon is filled at full resolution.
 
-Height maps are ray-marched on a coarse grid of half-resolution pixels (nodes placed
-where ``cv2.resize`` puts source pixel centres, so the upsampled maps are exact at the
-nodes and linear between them).
+Height maps are ray-marched on a coarse grid of half-resolution pixels (:mod:`.hills`;
+nodes placed where ``cv2.resize`` puts source pixel centres, so the upsampled maps are
+exact at the nodes; between them texel offsets are interpolated perspective-correctly),
+into the virtual image or, through a distorted lens, straight into the real one.
 """
 
 from __future__ import annotations
@@ -31,18 +32,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from chasecam.geometry import PinholeCamera
+from chasecam.sim.render.hills import GROUND_SCALE, RayGrid, heightfield
 from chasecam.sim.render.textures import TEXTURE_M_PER_PX
 from chasecam.sim.world import Terrain
 
-GROUND_SCALE = 2  # the ground is drawn at 1/GROUND_SCALE resolution, then upsampled
-HILL_GRID_PX = 12  # height-map rays every this many (half-resolution) pixels
 N_LEVELS = 4  # texture levels: full, 1/2, 1/4, 1/8 resolution
 BIG_PX = 2048  # each level is tiled into a square of at least this many texels
 MIN_MARGIN_PX = 512  # and at least this much texture round its central tile
 SKY_BGR = (235, 205, 170)
-MAX_RAY_M = 3000.0  # height-map rays end here
-MARCH_STEPS = 10  # samples of a ray across the height map's slab
-REFINE_STEPS = 3  # regula falsi steps after the march
+SKY_EDGE_STEPS = 24  # each edge of the sky polygon divided into this many before the lens
 
 
 def _clip_halfplane(poly: list[tuple[float, float]], a: float, b: float, c: float) -> list:
@@ -111,21 +109,35 @@ class Ground:
         self._G = terrain.plane_G(TEXTURE_M_PER_PX)
         self._n_down = terrain.plane_normal_down()
         self._X0 = self._G[:3, 2] / self._G[3, 2]  # a point on the plane (texel 0, 0)
-        # Height-map rays: nodes at small px x_j = x0 + j·g, x0 = (g − 1)/2 − g.
-        g = HILL_GRID_PX
-        gw, gh = sw // g + 3, sh // g + 3
-        xs = (g - 1) / 2 - g + g * np.arange(gw)
-        ys = (g - 1) / 2 - g + g * np.arange(gh)
-        uu, vv = np.meshgrid(ax * xs + (ax - 1) / 2, ay * ys + (ay - 1) / 2)
-        self._grid_shape = (gh, gw)
-        self._grid_rays_C = np.stack(
-            [
-                (uu.ravel() - vcam.cx_px) / vcam.fx_px,
-                (vv.ravel() - vcam.cy_px) / vcam.fy_px,
-                np.ones(uu.size),
-            ],
-            axis=1,
+        self._vgrid = RayGrid(
+            Wv,
+            Hv,
+            lambda u, v: ((u - vcam.cx_px) / vcam.fx_px, (v - vcam.cy_px) / vcam.fy_px),
+            self.band_depth_m,
+            self._blank,
         )
+        self._rgrid: RayGrid | None = None
+        self._real: PinholeCamera | None = None
+
+    def use_real_camera(self, camera: PinholeCamera) -> None:
+        """Let :meth:`draw_small_real` draw the height map straight into ``camera``'s (the
+        real, distorted camera's) half-resolution image: rays cast through its lens."""
+        W, H = camera.width_px, camera.height_px
+        crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 200, 1e-12)
+
+        def rays(u: NDArray[np.float64], v: NDArray[np.float64]) -> tuple:
+            pts = np.stack([u, v], axis=1).reshape(-1, 1, 2)
+            und = cv2.undistortPoints(pts, camera.K, camera.dist, None, None, None, crit)
+            und = und.reshape(-1, 2)
+            return und[:, 0], und[:, 1]
+
+        sw, sh = max(1, W // GROUND_SCALE), max(1, H // GROUND_SCALE)
+        f_small = min(camera.fx_px * sw / W, camera.fy_px * sh / H)
+        bands = [f_small * TEXTURE_M_PER_PX * 2**lvl * math.sqrt(2) for lvl in range(N_LEVELS - 1)]
+        blank = np.empty((sh, sw, 3), np.uint8)
+        blank[:] = self._blank[0, 0]
+        self._rgrid = RayGrid(W, H, rays, bands, blank)
+        self._real = camera
 
     # --- texture placement --------------------------------------------------------------
 
@@ -216,8 +228,38 @@ class Ground:
                     )
         else:
             row = np.array([0.0, 0.0, 1.0]) @ R_NC @ self._Kinv
-            self._heightfield(small, cam_pos, R_NC, targets)
+            heightfield(self, small, cam_pos, R_NC, targets, self._vgrid)
         return small, row
+
+    def draw_small_real(
+        self, cam_pos: NDArray[np.float64], R_NC: NDArray[np.float64]
+    ) -> NDArray[np.uint8]:
+        """The height map and sky at half the real camera's resolution, through its lens
+        (see :meth:`use_real_camera`): no virtual image, no remap through the lens."""
+        grid, cam = self._rgrid, self._real
+        assert grid is not None and cam is not None, "use_real_camera first"
+        small = grid.blank.copy()
+        heightfield(self, small, cam_pos, R_NC, self._targets(cam_pos, R_NC), grid)
+        # The sky: the virtual image's sky polygon, its edges finely divided, through the lens.
+        vc = self.vcam
+        row = np.array([0.0, 0.0, 1.0]) @ R_NC @ self._Kinv
+        sky = self.sky_polygon(row, 1.0, (0.0, 0.0), (vc.width_px, vc.height_px))
+        if sky is not None:
+            a = sky.astype(np.float64)
+            b = np.roll(a, -1, axis=0)
+            f = np.linspace(0.0, 1.0, SKY_EDGE_STEPS, endpoint=False)[None, :, None]
+            pts = (a[:, None, :] + f * (b - a)[:, None, :]).reshape(-1, 2)
+            rays = np.stack(
+                [(pts[:, 0] - vc.cx_px) / vc.fx_px, (pts[:, 1] - vc.cy_px) / vc.fy_px], axis=1
+            )
+            px, _ = cam.project(np.concatenate([rays, np.ones((len(rays), 1))], axis=1))
+            sw, sh = grid.small
+            ax, ay = cam.width_px / sw, cam.height_px / sh
+            q = np.empty((len(px), 2), np.int32)  # small px ×16 (pixel centres aligned)
+            q[:, 0] = np.round(16 * (px[:, 0] - (ax - 1) / 2) / ax)
+            q[:, 1] = np.round(16 * (px[:, 1] - (ay - 1) / 2) / ay)
+            cv2.fillPoly(small, [q], SKY_BGR, cv2.LINE_AA, 4)
+        return small
 
     def sky_polygon(
         self, row: NDArray[np.float64], m: float, k: tuple[float, float], size: tuple[int, int]
@@ -266,78 +308,3 @@ class Ground:
         sky = self.sky_polygon(row, g, ((g - 1) / 2, (g - 1) / 2), (sw, sh))
         if sky is not None:
             cv2.fillPoly(small, [sky], SKY_BGR)
-
-    def _heightfield(
-        self,
-        small: NDArray[np.uint8],
-        cam_pos: NDArray[np.float64],
-        R_NC: NDArray[np.float64],
-        targets: list,
-    ) -> None:
-        """Texture the height map: march grid rays to the first ground crossing, bisect."""
-        d = self._grid_rays_C @ R_NC.T
-        depth_per_m = 1.0 / np.sqrt(np.einsum("ij,ij->i", d, d))  # camera depth per metre of ray
-        d *= depth_per_m[:, None]
-        height = self.terrain.height_m
-        # The ground lies in the slab h_lo ≤ height ≤ h_hi: a ray enters it at t_in and is
-        # under all of it at t_out; march the first crossing between them, then bisect.
-        h_lo, h_hi = self.terrain.height_bounds_m()
-        dz = np.maximum(d[:, 2], 1e-6)  # NED: positive is down
-        t_in = np.clip((-h_hi - cam_pos[2]) / dz, 0.0, MAX_RAY_M)
-        t_out = np.clip((-h_lo - cam_pos[2]) / dz, 0.0, MAX_RAY_M)
-        ts = t_in[:, None] + (t_out - t_in)[:, None] * np.linspace(0.0, 1.0, MARCH_STEPS)[None]
-        pn = cam_pos[0] + ts * d[:, 0:1]
-        pe = cam_pos[1] + ts * d[:, 1:2]
-        depth_below = cam_pos[2] + ts * d[:, 2:3] + height(pn, pe)  # > 0: under the ground
-        below = depth_below > 0
-        hit = below.any(axis=1)
-        first = np.where(hit, np.argmax(below, axis=1), MARCH_STEPS - 1)
-        rows = np.arange(len(d))
-        prev = np.maximum(first - 1, 0)
-        hi, lo = ts[rows, first], ts[rows, prev]
-        f_hi, f_lo = depth_below[rows, first], depth_below[rows, prev]
-        for _ in range(REFINE_STEPS):  # regula falsi inside the bracket
-            ok = hit & (f_hi > 0) & (f_lo <= 0) & (hi > lo)
-            mid = np.where(ok, lo - f_lo * (hi - lo) / np.where(ok, f_hi - f_lo, 1.0), hi)
-            f_mid = (
-                cam_pos[2]
-                + mid * d[:, 2]
-                + height(cam_pos[0] + mid * d[:, 0], cam_pos[1] + mid * d[:, 1])
-            )
-            under = f_mid > 0
-            hi, f_hi = np.where(under, mid, hi), np.where(under, f_mid, f_hi)
-            lo, f_lo = np.where(under, lo, mid), np.where(under, f_lo, f_mid)
-        g = cam_pos[None, :] + hi[:, None] * d
-        gh, gw = self._grid_shape
-        s = TEXTURE_M_PER_PX
-        # Texel coordinates relative to the camera's (small numbers: float32 is exact enough).
-        mu = ((g[:, 1] - cam_pos[1]) / s).reshape(gh, gw).astype(np.float32)
-        mv = ((cam_pos[0] - g[:, 0]) / s).reshape(gh, gw).astype(np.float32)
-        u_c, v_c = cam_pos[1] / s, -cam_pos[0] / s
-        sw, sh = self.small
-        gpx = HILL_GRID_PX
-        size = (gw * gpx, gh * gpx)
-        muv = cv2.resize(np.dstack([mu, mv]), size, interpolation=cv2.INTER_LINEAR)
-        muv = muv[gpx : gpx + sh, gpx : gpx + sw]
-        mu, mv = muv[..., 0], muv[..., 1]
-        # Level of each small row: by the camera depth of its node row's middle node.
-        z_mid = (hi * depth_per_m).reshape(gh, gw)[:, gw // 2]
-        lvl_of_node_row = np.searchsorted(np.array(self.band_depth_m), z_mid)
-        lvl_row = np.repeat(lvl_of_node_row, gpx)[gpx : gpx + sh]
-        edges = np.concatenate([[0], np.flatnonzero(np.diff(lvl_row)) + 1, [sh]])
-        for r0, r1 in zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True):
-            lvl = int(lvl_row[r0])
-            T = self._level_T(lvl, targets[lvl])  # big texel = (original − T[:, 2]) / f
-            f = float(T[0, 0])
-            bu = mu[r0:r1] * np.float32(1 / f) + np.float32((u_c - T[0, 2]) / f)
-            bv = mv[r0:r1] * np.float32(1 / f) + np.float32((v_c - T[1, 2]) / f)
-            m1, m2 = cv2.convertMaps(bu, bv, cv2.CV_16SC2)
-            cv2.remap(
-                self.levels[lvl],
-                m1,
-                m2,
-                cv2.INTER_LINEAR,
-                dst=small[r0:r1],
-                borderMode=cv2.BORDER_CONSTANT,
-                borderValue=self.mean_bgr,
-            )

@@ -27,6 +27,8 @@ _FACES = np.array(
     [(0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)]
 )
 _BACK = 5
+_FACE_MEAN = np.zeros((6, 8))  # face centres = _FACE_MEAN @ corners
+_FACE_MEAN[np.arange(6)[:, None], _FACES] = 0.25
 _LIGHT = np.array([0.4, 0.3, -0.866])
 
 
@@ -53,8 +55,6 @@ def _box_normals(heading_rad: float | NDArray[np.float64]) -> NDArray[np.float64
 
 
 _BASE_NORMALS = _box_normals(0.0)  # (6, 3): a box facing north
-_FACE_BITS = 1 << np.arange(6)
-_FACE_SETS = [[f for f in range(6) if c >> f & 1] for c in range(64)]  # bit set → faces
 
 
 # Canopy discs are drawn as regular polygons whose sides sag < 0.3 px from the circle.
@@ -62,6 +62,21 @@ _RINGS = {
     n: np.stack([np.cos(2 * np.pi * np.arange(n) / n), np.sin(2 * np.pi * np.arange(n) / n)], 1)
     for n in (8, 16, 32, 64)
 }
+
+
+def _covered_top(parts, i: int) -> bool:
+    """Whether the top face of box ``i`` lies inside the bottom face of another box of the
+    same body that stands on it (so it is never seen: the box above hides it)."""
+    p = parts[i]
+    for q in parts:
+        if (
+            q is not p
+            and abs(q.z_lo_m - p.z_hi_m) < 1e-9
+            and abs(q.x_off_m - p.x_off_m) + p.x_half_m <= q.x_half_m
+            and p.y_half_m <= q.y_half_m
+        ):
+            return True
+    return False
 
 
 def _ring_size(rad_px: float) -> int:
@@ -76,7 +91,7 @@ class _TreeArrays:
     """The static trees of a world as arrays (built once per list of trees)."""
 
     def __init__(self, trees: list[Tree]) -> None:
-        self.key = (id(trees), len(trees), id(trees[0]) if trees else 0)
+        self.key = (id(trees), len(trees), id(trees[0])) if trees else (0, 0, 0)
         self.canopy = np.array([tr.canopy_centre_ned_m for tr in trees]).reshape(-1, 3)
         self.radius = np.array([tr.canopy_radius_m for tr in trees], dtype=float)
         self.height = np.array([tr.height_m for tr in trees], dtype=float)
@@ -97,6 +112,9 @@ class _ActorArrays:
         self.body = np.concatenate([a.corners_body for a in actors] + [np.zeros((0, 8, 3))])
         self.bgr = np.array([p.bgr for a in actors for p in a.parts], float).reshape(-1, 3)
         self.half_top = np.array([float(a.corners_body[:, :, 2].max()) / 2 for a in actors])
+        self.top_hidden = np.array(
+            [_covered_top(a.parts, i) for a in actors for i in range(len(a.parts))], bool
+        )
 
     def pose(
         self, actors: list[Actor]
@@ -133,9 +151,10 @@ class Scene:
         self.vcam = vcam
         self.cfg = cfg
         self._trees: _TreeArrays | None = None
+        self._marker_grids: dict = {}
 
     def tree_arrays(self, trees: list[Tree]) -> _TreeArrays:
-        key = (id(trees), len(trees), id(trees[0]) if trees else 0)
+        key = (id(trees), len(trees), id(trees[0])) if trees else (0, 0, 0)
         if self._trees is None or self._trees.key != key:
             self._trees = _TreeArrays(trees)
         return self._trees
@@ -174,8 +193,9 @@ class Scene:
     ) -> tuple[list, NDArray[np.int32] | None, NDArray[np.int32] | None]:
         """Canopy discs of the trees in view, the outlines of their spheres, as polygons.
 
-        Returns whether each is drawn (list; a canopy the camera is inside is not), and
-        the discs and highlights as polygons (virtual px ×16, int32, (N, n, 2)).
+        Returns whether each is drawn (list; a canopy the camera is inside is not), the
+        discs and highlights as polygons (virtual px ×16, int32, (N, n, 2)), and the discs'
+        boxes (x0, y0, x1, y1) virtual px (N, 4).
         """
         vc = self.vcam
         r = ta.radius[idx]
@@ -188,7 +208,7 @@ class Scene:
             0.5, vc.fx_px * r / np.sqrt(np.maximum(zs**2 - r * r, 1e-9)) - self.cfg.raster_edge_px
         )
         if not draw.any():
-            return draw.tolist(), None, None
+            return draw.tolist(), None, None, None
         ring = _RINGS[_ring_size(float(rad[draw].max()))]  # fine enough for the largest disc
         lit = R_CN @ (-_LIGHT)
         rs = rad[:, None, None]
@@ -197,7 +217,9 @@ class Scene:
         high = np.round(16 * (cen + rs * (0.3 * lit[None, None, :2] + 0.55 * ring))).astype(
             np.int32
         )
-        return draw.tolist(), disc, high
+        # Each disc's image box (virtual px): the circle's, 1 px more for the antialiasing.
+        box = np.concatenate([cen[:, 0] - rs[:, 0] - 1, cen[:, 0] + rs[:, 0] + 1], axis=1)
+        return draw.tolist(), disc, high, box
 
     def faces(
         self,
@@ -207,15 +229,16 @@ class Scene:
         cam_pos: NDArray[np.float64],
         R_CN: NDArray[np.float64],
         t: NDArray[np.float64],
+        top_hidden: NDArray[np.bool_] | None = None,
     ):
-        """Project boxes (P, 8, 3) turned by ``heading`` (P,) rad, coloured ``bgr`` (P, 3).
+        """Project boxes (P, 8, 3) turned by ``heading`` (P,) rad, coloured ``bgr`` (P, 3);
+        ``top_hidden`` (P,) marks boxes whose top face is never seen (not drawn).
 
         Returns face polygons in virtual px ×16 (P, 6, 4, 2), the corners ×16 (P, 8, 2),
-        each box's visible faces
-        (lists; empty when the box is off the image), shaded colours as nested lists
-        [P][6] of BGR, whether each box is wholly in front of the camera (list of P),
-        each box's squared distance (list of P), and each box's projected extent lo, hi
-        (P, 2) virtual px.
+        which faces to draw (P, 6) bool (none when the box is off the image), shaded
+        colours (P, 6, 3) int32 BGR, whether each box is wholly in front of the camera
+        (P,) bool, each box's squared distance (list of P), and each box's projected
+        extent lo, hi (P, 2) virtual px.
         """
         vc = self.vcam
         pc = corners @ R_CN.T + t
@@ -239,7 +262,7 @@ class Scene:
         ch, sh = np.cos(heading)[:, None], np.sin(heading)[:, None]
         bx, by, bz = _BASE_NORMALS.T
         nx, ny = ch * bx - sh * by, sh * bx + ch * by
-        fcen = corners[:, _FACES].mean(axis=2) - cam_pos
+        fcen = _FACE_MEAN @ corners - cam_pos
         visible = nx * fcen[..., 0] + ny * fcen[..., 1] + bz * fcen[..., 2] < 0
         on_image = (
             (hi[:, 0] > -1)
@@ -249,17 +272,17 @@ class Scene:
         )
         visible &= (ok & on_image)[:, None]
         # Faces seen almost edge on cover less than MIN_FACE_PX2 (sub-pixel slivers): skip.
-        x, y = pts[..., 0].astype(np.float64), pts[..., 1].astype(np.float64)
-        area16 = 0.5 * np.abs(
-            (x[..., 0] - x[..., 2]) * (y[..., 1] - y[..., 3])
-            - (x[..., 1] - x[..., 3]) * (y[..., 0] - y[..., 2])
-        )
-        visible &= area16 >= MIN_FACE_PX2 * 256.0
-        vis_faces = [_FACE_SETS[c] for c in (visible @ _FACE_BITS).tolist()]
+        # (Twice a quad's area is the cross product of its diagonals; in px ×16 squared.)
+        d = (pts[:, :, 2:] - pts[:, :, :2]).astype(np.float64)  # diagonals 0→2, 1→3
+        cross = d[..., 0, 0] * d[..., 1, 1] - d[..., 0, 1] * d[..., 1, 0]
+        visible &= np.abs(cross) >= 2 * MIN_FACE_PX2 * 256
+        if top_hidden is not None:  # top faces always covered by what stands on them
+            visible[:, 1] &= ~top_hidden
         shade = 0.55 + 0.45 * np.maximum(0.0, -(nx * _LIGHT[0] + ny * _LIGHT[1] + bz * _LIGHT[2]))
-        colours = np.minimum(255, bgr[:, None, :] * shade[..., None]).astype(np.int32).tolist()
-        depth = np.sum((corners.mean(axis=1) - cam_pos) ** 2, axis=1).tolist()
-        return pts, q8, vis_faces, colours, ok.tolist(), depth, lo, hi
+        colours = np.minimum(255, bgr[:, None, :] * shade[..., None]).astype(np.int32)
+        dc = corners.mean(axis=1) - cam_pos
+        depth = np.einsum("ij,ij->i", dc, dc)
+        return pts, q8, visible, colours, ok, depth.tolist(), lo, hi
 
     def draw_marker(
         self,
@@ -272,51 +295,53 @@ class Scene:
     ) -> None:
         """The fiducial on the back face of part ``p``, cell by cell (white quiet zone);
         ``img``'s origin is at virtual px ``off`` / 16."""
-        bits = actor.marker
-        assert bits is not None
-        part = actor.parts[p]
-        n = bits.shape[0]
-        side = actor.cfg.marker_size_m
-        zc = 0.5 * (part.z_lo_m + part.z_hi_m)
-        x = part.x_off_m - part.x_half_m - 0.005
-        cell = side / n
-        # One white cell of quiet zone all round; seen from behind, the marker's left is the
-        # body's left (−y).
-        ys = np.linspace(-side / 2 - cell, side / 2 + cell, n + 3)
-        zs = np.linspace(zc + side / 2 + cell, zc - side / 2 - cell, n + 3)
-        yy, zz = np.meshgrid(ys, zs)
-        grid_b = np.stack([np.full(yy.shape, x), yy, zz], axis=-1).reshape(-1, 3)
+        key = (id(actor), p)
+        grid = self._marker_grids.get(key)
+        if grid is None:
+            grid = self._marker_grids[key] = _marker_grid(actor, p)
+        grid_b, n, black = grid
         ch, sh = math.cos(actor.heading_rad), math.sin(actor.heading_rad)
-        ned = np.stack(
-            [
-                actor.pos_ne_m[0] + ch * grid_b[:, 0] - sh * grid_b[:, 1],
-                actor.pos_ne_m[1] + sh * grid_b[:, 0] + ch * grid_b[:, 1],
-                -(actor.ground_m + grid_b[:, 2]),
-            ],
-            axis=1,
-        )
-        n += 2
-        pc = ned @ R_CN.T + t
-        if np.any(pc[:, 2] <= NEAR_M):
+        R = np.array([[ch, -sh, 0.0], [sh, ch, 0.0], [0.0, 0.0, -1.0]])  # body → NED
+        o = np.array([actor.pos_ne_m[0], actor.pos_ne_m[1], -actor.ground_m])
+        pc = grid_b @ (R_CN @ R).T + (R_CN @ o + t)
+        z = pc[:, 2]
+        if z.min() <= NEAR_M:
             return
         vc = self.vcam
-        px = np.stack(
-            [vc.fx_px * pc[:, 0] / pc[:, 2] + vc.cx_px, vc.fy_px * pc[:, 1] / pc[:, 2] + vc.cy_px],
-            axis=1,
-        ).reshape(n + 1, n + 1, 2)
-        q = np.round(px * 16).astype(np.int32) - off
-        cv2.fillConvexPoly(
-            img,
-            np.ascontiguousarray(q[[0, 0, -1, -1], [0, -1, -1, 0]]),
-            (235, 235, 235),
-            cv2.LINE_AA,
-            4,
-        )
-        black = [
-            np.array([q[i, j], q[i, j + 1], q[i + 1, j + 1], q[i + 1, j]])
-            for i in range(1, n - 1)
-            for j in range(1, n - 1)
-            if not bits[i - 1, j - 1]
-        ]
-        for quad in black:
-            cv2.fillConvexPoly(img, quad, (20, 20, 20), cv2.LINE_AA, 4)
+        q = np.empty((len(pc), 2), np.int32)
+        q[:, 0] = np.round(16 * (vc.fx_px * pc[:, 0] / z + vc.cx_px)) - off[0]
+        q[:, 1] = np.round(16 * (vc.fy_px * pc[:, 1] / z + vc.cy_px)) - off[1]
+        m = n + 1
+        corners = q[[0, m - 1, m * m - 1, m * (m - 1)]]
+        cv2.fillConvexPoly(img, corners, (235, 235, 235), cv2.LINE_AA, 4)
+        if len(black):
+            # Black cells as one call: cells only touch, so none is filled twice.
+            cv2.fillPoly(img, list(q[black]), (20, 20, 20), cv2.LINE_AA, 4)
+
+
+def _marker_grid(actor: Actor, p: int) -> tuple[NDArray[np.float64], int, NDArray[np.int64]]:
+    """The marker's cell corners in the body frame (x fwd, y right, z up), m, (n+1)², the
+    cells across n (with the quiet zone) and the corner indices of its black cells (K, 4)."""
+    bits = actor.marker
+    assert bits is not None
+    part = actor.parts[p]
+    n = bits.shape[0]
+    side = actor.cfg.marker_size_m
+    zc = 0.5 * (part.z_lo_m + part.z_hi_m)
+    x = part.x_off_m - part.x_half_m - 0.005
+    cell = side / n
+    # One white cell of quiet zone all round; seen from behind, the marker's left is the
+    # body's left (−y).
+    ys = np.linspace(-side / 2 - cell, side / 2 + cell, n + 3)
+    zs = np.linspace(zc + side / 2 + cell, zc - side / 2 - cell, n + 3)
+    yy, zz = np.meshgrid(ys, zs)
+    grid_b = np.stack([np.full(yy.shape, x), yy, zz], axis=-1).reshape(-1, 3)
+    n += 2
+    m = n + 1
+    black = [
+        [i * m + j, i * m + j + 1, (i + 1) * m + j + 1, (i + 1) * m + j]
+        for i in range(1, n - 1)
+        for j in range(1, n - 1)
+        if not bits[i - 1, j - 1]
+    ]
+    return grid_b, n, np.array(black, np.int64).reshape(-1, 4)
