@@ -7,10 +7,14 @@ States::
                                  any ─▶ YIELD (pilot or failsafe took over: stop commanding)
 
 PREFLIGHT asks for GUIDED, then arms, then takes off, each step waiting for its
-COMMAND_ACK (refusals are retried after ``RETRY_S``). ACQUIRE holds position and turns
-slowly with the gimbal pitched down until a confirmed subject track exists. FOLLOW sends
-the cone vantage with yaw and gimbal pitch framing the subject. LOST keeps pointing at
-the subject's prediction from where the vehicle is, for ``lost_hold_s``, then searches.
+COMMAND_ACK (refusals are retried after ``RETRY_S``). A subject confirmed during the
+climb is framed by the gimbal and, once above ``chase_climb_frac`` of the chase altitude,
+chased at once (the rest of the climb is flown on the way: a runner gains 5 m a second
+on a drone that waits). ACQUIRE holds position and turns slowly with the gimbal pitched
+down until a confirmed subject track exists. FOLLOW sends the cone vantage with yaw and
+gimbal pitch framing the subject. LOST keeps pointing at the subject's prediction for
+``lost_hold_s``, then searches: for the first ``lost_predict_s`` it flies on to the
+prediction's vantage (a subject missed for a few frames has not stopped), then holds.
 Every position goes through the safety envelope. When the flight controller leaves
 GUIDED without being asked, or reports a critical state, the supervisor yields: it stops
 sending setpoints and says so.
@@ -53,7 +57,14 @@ from chasecam.msgs import (
     TrackSet,
     VehicleState,
 )
-from chasecam.planning import ChaseConfig, Envelope, cone_vantage, framing
+from chasecam.planning import (
+    ChaseConfig,
+    Envelope,
+    cone_vantage,
+    framing,
+    predict_on_ground,
+    vantage_velocity,
+)
 from chasecam.planning.vantage import GroundFn
 
 GUIDED = 4
@@ -246,11 +257,30 @@ class Supervisor:
             self._set("TAKEOFF", "climbing to the chase altitude", now_s)
 
     def _state_takeoff(self, v: VehicleState, now_s: float) -> None:
-        self._emit(GimbalCommand(now_s, math.radians(self.chase.search_pitch_deg)))
-        if -v.pos_ned_m[2] >= 0.9 * self.chase.altitude_m:
+        climbed = -float(v.pos_ned_m[2])
+        fresh = self._subject_fresh(now_s)
+        if fresh and climbed >= self.chase.chase_climb_frac * self.chase.altitude_m:
+            # A subject on the move does not wait for the climb: chase it on the way up.
+            self._step = "climbing_done"
+            self._set("FOLLOW", f"following track {self.subject.track_id} while climbing", now_s)  # type: ignore[union-attr]
+            self._state_follow(v, now_s)
+            return
+        pitch = math.radians(self.chase.search_pitch_deg)
+        if fresh:
+            pitch = framing(v.pos_ned_m, self._predicted(now_s))[1]
+        self._emit(GimbalCommand(now_s, pitch))
+        if climbed >= 0.9 * self.chase.altitude_m:
             self._step = "climbing_done"
             self._hold = v.pos_ned_m.copy()
             self._set("ACQUIRE", "searching for the subject", now_s)
+
+    def _predicted(self, now_s: float, ahead_s: float = 0.0) -> np.ndarray:
+        """The subject track's position extrapolated to ``now_s`` + ``ahead_s`` on the
+        ground (:func:`chasecam.planning.predict_on_ground`)."""
+        s = self.subject
+        assert s is not None
+        dt = max(0.0, now_s - s.stamp_s) + ahead_s
+        return predict_on_ground(s.pos_ned_m, s.vel_ned_m_s, dt, self.ground_fn)
 
     def _state_nav_hold(self, v: VehicleState, now_s: float) -> None:
         if self.nav_trusted(now_s):
@@ -263,9 +293,7 @@ class Supervisor:
         yaw = v.yaw_rad
         pitch = math.radians(self.chase.search_pitch_deg)
         if self.subject is not None:
-            s = self.subject
-            pred = s.pos_ned_m + s.vel_ned_m_s * max(0.0, now_s - s.stamp_s)
-            yaw, pitch = framing(v.pos_ned_m, pred)
+            yaw, pitch = framing(v.pos_ned_m, self._predicted(now_s))
         self._send_position(self._nav_hold, yaw, now_s)
         self._emit(GimbalCommand(now_s, pitch))
 
@@ -313,12 +341,14 @@ class Supervisor:
             return
         s = self.subject
         assert s is not None
-        dt = max(0.0, now_s - s.stamp_s)
-        subj_now = s.pos_ned_m + s.vel_ned_m_s * dt
-        led = subj_now + s.vel_ned_m_s * self.chase.lead_s
+        subj_now = self._predicted(now_s)
+        led = self._predicted(now_s, self.chase.lead_s)
         vantage = cone_vantage(led, v.pos_ned_m, self.chase, self.ground_fn)
         yaw, pitch = framing(v.pos_ned_m, subj_now)
-        self._send_position(vantage, yaw, now_s)
+        ff = None
+        if self.chase.velocity_feedforward:
+            ff = vantage_velocity(led, s.vel_ned_m_s, v.pos_ned_m, self.chase, self.ground_fn)
+        self._send_position(vantage, yaw, now_s, ff)
         self._emit(GimbalCommand(now_s, pitch))
 
     def _state_lost(self, v: VehicleState, now_s: float) -> None:
@@ -333,15 +363,22 @@ class Supervisor:
                 Event(now_s, "subject_lost", "subject lost: holding and searching", "warning")
             )
             return
-        s = self.subject
-        pred = s.pos_ned_m + s.vel_ned_m_s * max(0.0, now_s - s.stamp_s)
+        pred = self._predicted(now_s)
         yaw, pitch = framing(v.pos_ned_m, pred)
-        assert self._hold is not None
-        self._send_position(self._hold, yaw, now_s)
+        if now_s - self._since < self.chase.lost_predict_s:
+            # Predict: fly on to the prediction's vantage; hold where this phase ends.
+            target = cone_vantage(pred, v.pos_ned_m, self.chase, self.ground_fn)
+            self._hold = v.pos_ned_m.copy()
+        else:
+            assert self._hold is not None
+            target = self._hold
+        self._send_position(target, yaw, now_s)
         self._emit(GimbalCommand(now_s, pitch))
 
     # --------------------------------------------------------------- helpers
-    def _send_position(self, pos: np.ndarray, yaw: float, now_s: float) -> None:
+    def _send_position(
+        self, pos: np.ndarray, yaw: float, now_s: float, vel: np.ndarray | None = None
+    ) -> None:
         safe = self.envelope.clamp(pos)
         if safe is None or not math.isfinite(yaw):
             self._emit(
@@ -358,7 +395,10 @@ class Supervisor:
             yaw = self.vehicle.yaw_rad
             if safe is None:
                 return
-        self._emit(Setpoint(now_s, safe, yaw))
+            vel = None
+        if vel is not None:
+            vel = self.envelope.feedforward(pos, safe, vel)
+        self._emit(Setpoint(now_s, safe, yaw, vel))
 
     def _ask(self, kind: str, value: float, now_s: float) -> None:
         self._awaiting = kind

@@ -295,8 +295,12 @@ class MavLinkCore:
                 ),
             )
             return
-        # Position + yaw (2552): velocity, acceleration and yaw-rate groups ignored.
-        mask = 2552 | (1024 if sp.yaw_rad is None else 0)
+        # Position + yaw (2552): velocity, acceleration and yaw-rate groups ignored; with a
+        # velocity feed-forward, pos+vel+yaw (2496: guided PosVel, expires after GUID_TIMEOUT).
+        vel = sp.vel_ned_m_s
+        ff = vel is not None and bool(np.all(np.abs(vel) < 100.0))
+        vx, vy, vz = (float(x) for x in vel) if vel is not None and ff else (0.0, 0.0, 0.0)
+        mask = (2496 if ff else 2552) | (1024 if sp.yaw_rad is None else 0)
         self.mav.set_position_target_global_int_send(
             0,
             self.sysid,
@@ -306,9 +310,9 @@ class MavLinkCore:
             int(round(lat * 1e7)),
             int(round(lon * 1e7)),
             rel_alt,
-            0,
-            0,
-            0,
+            vx,
+            vy,
+            vz,
             0,
             0,
             0,

@@ -24,6 +24,10 @@ from numpy.typing import NDArray
 
 from chasecam.schema import param
 
+# How far ahead a velocity feed-forward is projected: the vehicle's position loop
+# (PSC_POSXY_P ≈ 1/s) lets it run on about v × 1 s past a target that stops.
+FEEDFORWARD_LOOKAHEAD_S = 2.0
+
 
 @dataclass(frozen=True)
 class EnvelopeConfig:
@@ -85,6 +89,31 @@ class Envelope:
         lo, hi = self.band_up_m(out[0], out[1])
         out[2] = -max(min(max(-p[2], lo), hi), lo)
         return out
+
+    def feedforward(
+        self,
+        wished_ned_m: NDArray[np.float64],
+        safe_ned_m: NDArray[np.float64],
+        vel_ned_m_s: NDArray[np.float64] | None,
+        lookahead_s: float = FEEDFORWARD_LOOKAHEAD_S,
+    ) -> NDArray[np.float64] | None:
+        """The velocity to send with the position ``safe_ned_m`` (``clamp(wished_ned_m)``).
+
+        None when there is none, when it is not finite, when the position was clamped (at
+        the fence or the altitude band the vehicle must stop at the position, not run on
+        past it), or when the position projected ``lookahead_s`` ahead along it leaves
+        the envelope: velocity setpoints are projected ahead and checked too (DESIGN §6).
+        """
+        if vel_ned_m_s is None:
+            return None
+        v = np.asarray(vel_ned_m_s, dtype=float)
+        if v.shape != (3,) or not np.all(np.isfinite(v)):
+            return None
+        if not np.allclose(safe_ned_m, wished_ned_m, atol=0.01):
+            return None
+        if not self.contains(np.asarray(safe_ned_m, dtype=float) + lookahead_s * v):
+            return None
+        return v
 
     def band_up_m(self, n_m: float, e_m: float) -> tuple[float, float]:
         """Lowest and highest allowed setpoint at (n, e), m up from home."""

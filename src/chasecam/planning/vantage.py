@@ -56,8 +56,31 @@ class ChaseConfig:
     search_pitch_deg: float = param(
         -40.0, unit="deg", lo=-90.0, hi=0.0, doc="Gimbal pitch while searching."
     )
+    velocity_feedforward: bool = param(
+        True,
+        doc="Send the vantage's velocity with its position (ArduPilot's guided pos+vel "
+        "target): the vehicle keeps pace with the subject instead of trailing it by the "
+        "distance its position loop needs to run at the subject's speed (v²/2a or "
+        "v/PSC_POSXY_P: 6 m at 5 m/s, 20 m at 12 m/s).",
+    )
     lost_hold_s: float = param(
         3.0, unit="s", lo=0.0, hi=60.0, doc="Keep pointing at the prediction this long when lost."
+    )
+    lost_predict_s: float = param(
+        2.0,
+        unit="s",
+        lo=0.0,
+        hi=60.0,
+        doc="For the first this-long of lost_hold_s, keep flying to the vantage of the "
+        "subject's prediction (a subject that runs on is not left behind); then hold.",
+    )
+    chase_climb_frac: float = param(
+        0.5,
+        lo=0.0,
+        hi=1.0,
+        doc="During the climb after take-off, start chasing a confirmed subject once above "
+        "this share of altitude_m (the rest of the climb is flown on the way); 1 waits "
+        "for the climb to end.",
     )
     hold_on_nav_fault: bool = param(
         True,
@@ -108,6 +131,57 @@ def cone_vantage(
         xy = s_xy + r * u
         up = float(ground_fn(xy[0], xy[1])) + cfg.altitude_m
     return np.array([xy[0], xy[1], -up])
+
+
+def predict_on_ground(
+    subject_ned_m: NDArray[np.float64],
+    subject_vel_ned_m_s: NDArray[np.float64],
+    dt_s: float,
+    ground_fn: GroundFn | None = None,
+) -> NDArray[np.float64]:
+    """Where a subject on the ground will be ``dt_s`` seconds on (NED, m).
+
+    The horizontal position runs on along the horizontal velocity; the height follows
+    the ground (``ground_fn``: terrain height above home, up, m; flat without one), so
+    the tracked point keeps its height above the ground. A track's vertical velocity is
+    not extrapolated: seen from far at a grazing angle it can be wrong by tens of m/s,
+    and a person, a bike or a skier goes up and down only with the ground.
+    """
+    p = np.asarray(subject_ned_m, float)
+    v = np.asarray(subject_vel_ned_m_s, float)
+    out = p.copy()
+    out[:2] = p[:2] + v[:2] * dt_s
+    if ground_fn is not None:
+        rise = float(ground_fn(out[0], out[1])) - float(ground_fn(p[0], p[1]))
+        if math.isfinite(rise):
+            out[2] = p[2] - rise
+    return out
+
+
+def vantage_velocity(
+    subject_ned_m: NDArray[np.float64],
+    subject_vel_ned_m_s: NDArray[np.float64],
+    vehicle_ned_m: NDArray[np.float64],
+    cfg: ChaseConfig,
+    ground_fn: GroundFn | None = None,
+    dt_s: float = 0.5,
+) -> NDArray[np.float64]:
+    """How fast the cone vantage moves when the subject moves at ``subject_vel_ned_m_s``.
+
+    Horizontally it is the subject's horizontal velocity (the vantage keeps its offset
+    from the subject); vertically it is the rate of the vantage's own height, which over
+    terrain follows the ground under the vantage, not under the subject. A finite
+    difference over ``dt_s`` (s) of :func:`cone_vantage`, the subject moved by
+    :func:`predict_on_ground` and the vehicle by the same horizontal step (so the
+    direction from the subject is kept), gives both.
+    """
+    p = np.asarray(subject_ned_m, float)
+    v = np.asarray(subject_vel_ned_m_s, float)
+    veh = np.asarray(vehicle_ned_m, float)
+    a = cone_vantage(p, veh, cfg, ground_fn)
+    step = np.array([v[0] * dt_s, v[1] * dt_s, 0.0])
+    b = cone_vantage(predict_on_ground(p, v, dt_s, ground_fn), veh + step, cfg, ground_fn)
+    return (b - a) / dt_s
 
 
 def framing(

@@ -120,6 +120,7 @@ class Actor:
             self.pos_ne_m, self.present = path.at(0.0, pingpong=self.pingpong)
             self.pos_ne_m = self.pos_ne_m.copy()
         self.ground_m = float(terrain.height_m(*self.pos_ne_m))
+        self.vel_up_m_s = 0.0
 
     # --- motion -------------------------------------------------------------------------
 
@@ -147,7 +148,9 @@ class Actor:
                 self._random_turns()
             self._turn_and_go(dt_s)
         self.vel_ne_m_s = (self.pos_ne_m - prev) / dt_s
-        self.ground_m = float(self.terrain.height_m(*self.pos_ne_m))
+        ground_m = float(self.terrain.height_m(*self.pos_ne_m))
+        self.vel_up_m_s = (ground_m - self.ground_m) / dt_s  # climbing or sinking with the ground
+        self.ground_m = ground_m
 
     def _change_speed(self, target_m_s: float, dt_s: float) -> None:
         c = self.cfg
@@ -263,7 +266,7 @@ class Actor:
             self.kind,
             self.cfg.is_subject,
             self.centre_ned_m(),
-            np.array([v[0], v[1], 0.0]),
+            np.array([v[0], v[1], -self.vel_up_m_s]),
             self.heading_rad,
             torso,
         )
