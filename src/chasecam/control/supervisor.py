@@ -118,6 +118,7 @@ class Supervisor:
         self._since = 0.0  # when the current state was entered, s
         self._hold: np.ndarray | None = None
         self._search_yaw: float | None = None
+        self._pitch_cmd: tuple[float, float] | None = None  # (time s, last commanded pitch rad)
         self._out: list[Output] = []
         self._changed = True
 
@@ -268,7 +269,7 @@ class Supervisor:
         pitch = math.radians(self.chase.search_pitch_deg)
         if fresh:
             pitch = framing(v.pos_ned_m, self._predicted(now_s))[1]
-        self._emit(GimbalCommand(now_s, pitch))
+        self._point(pitch, now_s)
         if climbed >= 0.9 * self.chase.altitude_m:
             self._step = "climbing_done"
             self._hold = v.pos_ned_m.copy()
@@ -295,7 +296,7 @@ class Supervisor:
         if self.subject is not None:
             yaw, pitch = framing(v.pos_ned_m, self._predicted(now_s))
         self._send_position(self._nav_hold, yaw, now_s)
-        self._emit(GimbalCommand(now_s, pitch))
+        self._point(pitch, now_s)
 
     def _subject_fresh(self, now_s: float) -> bool:
         return self.subject is not None and (
@@ -320,7 +321,7 @@ class Supervisor:
             self._hold = None
             self._search_yaw = None
             self._send_position(vantage, yaw, now_s)
-            self._emit(GimbalCommand(now_s, pitch))
+            self._point(pitch, now_s)
             return
         if self._hold is None:
             self._hold = v.pos_ned_m.copy()
@@ -332,7 +333,7 @@ class Supervisor:
             2 * math.pi,
         )
         self._send_position(self._hold, self._search_yaw, now_s)
-        self._emit(GimbalCommand(now_s, math.radians(self.chase.search_pitch_deg)))
+        self._point(math.radians(self.chase.search_pitch_deg), now_s)
 
     def _state_follow(self, v: VehicleState, now_s: float) -> None:
         if not self._subject_fresh(now_s):
@@ -349,7 +350,7 @@ class Supervisor:
         if self.chase.velocity_feedforward:
             ff = vantage_velocity(led, s.vel_ned_m_s, v.pos_ned_m, self.chase, self.ground_fn)
         self._send_position(vantage, yaw, now_s, ff)
-        self._emit(GimbalCommand(now_s, pitch))
+        self._point(pitch, now_s)
 
     def _state_lost(self, v: VehicleState, now_s: float) -> None:
         if self._subject_fresh(now_s):
@@ -373,7 +374,7 @@ class Supervisor:
             assert self._hold is not None
             target = self._hold
         self._send_position(target, yaw, now_s)
-        self._emit(GimbalCommand(now_s, pitch))
+        self._point(pitch, now_s)
 
     # --------------------------------------------------------------- helpers
     def _send_position(
@@ -399,6 +400,20 @@ class Supervisor:
         if vel is not None:
             vel = self.envelope.feedforward(pos, safe, vel)
         self._emit(Setpoint(now_s, safe, yaw, vel))
+
+    def _point(self, pitch_rad: float, now_s: float) -> None:
+        """Command the gimbal's pitch toward ``pitch_rad``, slewed at ``gimbal_rate_max_deg_s``.
+
+        A fast slew (the jump from the search pitch to the subject's) makes every frame
+        taken during it localise with a stale gimbal angle (its attitude reports arrive at
+        25 Hz): near the horizon a few degrees move the ground point by tens of metres.
+        """
+        last = self._pitch_cmd
+        if last is not None and math.isfinite(pitch_rad):
+            step = math.radians(self.chase.gimbal_rate_max_deg_s) * max(0.0, now_s - last[0])
+            pitch_rad = last[1] + min(max(pitch_rad - last[1], -step), step)
+        self._pitch_cmd = (now_s, pitch_rad)
+        self._emit(GimbalCommand(now_s, pitch_rad))
 
     def _ask(self, kind: str, value: float, now_s: float) -> None:
         self._awaiting = kind

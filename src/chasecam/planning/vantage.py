@@ -50,6 +50,14 @@ class ChaseConfig:
         0.6, unit="s", lo=0.0, hi=5.0, doc="Lead the subject by this much of its velocity."
     )
     setpoint_hz: float = param(10.0, unit="Hz", lo=1.0, hi=50.0, doc="Setpoint rate.")
+    gimbal_rate_max_deg_s: float = param(
+        45.0,
+        unit="deg/s",
+        lo=1.0,
+        hi=1000.0,
+        doc="Fastest the gimbal's pitch is slewed: frames taken during a fast slew are "
+        "localised with a stale gimbal angle.",
+    )
     search_yaw_rate_deg_s: float = param(
         25.0, unit="deg/s", lo=0.0, hi=180.0, doc="Yaw rate while searching for the subject."
     )
