@@ -12,7 +12,9 @@ actors:
      is_subject: true}
 camera: {fps: 30, hfov_deg: 80, k1: -0.08, k2: 0.01, noise_sigma: 3.0}
 vehicle:
-  params: {WPNAV_SPEED: 900, WPNAV_ACCEL: 500}   # ≥ 1.25 × 6 m/s
+  # ≥ 1.25 × 6 m/s; climb at 5 m/s, 2.5 m/s²: the runner gains 5 m a second on a drone still
+  # climbing, and from low and far the bearings graze the hills (docs/planning.md)
+  params: {WPNAV_SPEED: 900, WPNAV_ACCEL: 500, WPNAV_SPEED_UP: 500, WPNAV_ACCEL_Z: 250}
 chase: {altitude_m: 12, elevation_deg: 35, lead_s: 0.6}
 envelope: {fence_radius_m: 300, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 100}
 # The companion has a terrain map of the hills (surveyed from the world into a .npz file).

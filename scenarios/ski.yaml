@@ -16,6 +16,11 @@ vehicle:
   params: {WPNAV_SPEED: 2000, WPNAV_ACCEL: 500, WPNAV_SPEED_DN: 500, WPNAV_SPEED_UP: 500,
            WPNAV_ACCEL_Z: 250}
 chase: {altitude_m: 15, elevation_deg: 35, lead_s: 0.8}
+# Carving S-turns (±45° every 4 s at 10–15 m/s) is acceleration of several m/s² most of the
+# time: the default white-acceleration σ of 1.5 m/s² (a walker's) leaves the velocity
+# 3.6 m/s wrong and claims a tenth of that. 2.5 m/s² is where the velocity's own NEES is
+# 3.3 ≈ its 3 degrees of freedom (replayed observations of seeds 1–2; docs/planning.md).
+tracker: {accel_sigma_m_s2: 2.5}
 envelope: {fence_radius_m: 1000, fence_margin_m: 5, alt_min_m: 6, alt_max_m: 60,
            alt_reference: terrain}
 companion: {terrain_file: world, terrain_sigma_m: 0.5, terrain_spacing_m: 5}
