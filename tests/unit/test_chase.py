@@ -8,7 +8,15 @@ from chasecam.bus import Bus
 from chasecam.clock import SimClock
 from chasecam.control import Supervisor
 from chasecam.link import MavLinkCore
-from chasecam.msgs import CommandRequest, GimbalCommand, Setpoint, Track, TrackSet, VehicleState
+from chasecam.msgs import (
+    CommandRequest,
+    CommandResult,
+    GimbalCommand,
+    Setpoint,
+    Track,
+    TrackSet,
+    VehicleState,
+)
 from chasecam.msgs import topics as T
 from chasecam.planning import (
     ChaseConfig,
@@ -26,7 +34,7 @@ def slope(n, e):
     return 0.2 * n
 
 
-def test_a_ground_prediction_runs_on_horizontally_and_follows_the_terrain_not_the_vertical_velocity():
+def test_a_ground_prediction_runs_on_horizontally_and_follows_the_terrain_not_vertical_velocity():
     p = np.array([10.0, 5.0, -1.0])
     v = np.array([4.0, -2.0, -30.0])  # a wild vertical velocity (grazing-angle track)
     flat = predict_on_ground(p, v, 0.5)
@@ -92,8 +100,6 @@ def _climbing(sup, alt):
         sup.on_vehicle(_state(t, 0.0, armed=True, landed=True), t)
         for m in sup.tick(t):
             if isinstance(m, CommandRequest):
-                from chasecam.msgs import CommandResult
-
                 sup.on_command_result(CommandResult(t, m.kind, True, 0))
         t += 0.1
     assert sup.state == "TAKEOFF"
@@ -141,7 +147,7 @@ def test_a_lost_subject_is_followed_to_its_predicted_vantage_for_lost_predict_s_
     assert "LOST" in states and states[-1] == "ACQUIRE"
     lost_at = t + 0.1 * (states.index("LOST") + 1)
     predicting = [n for tk, n, _ in targets if lost_at < tk < lost_at + 1.9]
-    assert len(predicting) > 5 and all(b > a for a, b in zip(predicting, predicting[1:]))
+    assert len(predicting) > 5 and all(np.diff(predicting) > 0)
     assert all(v is None for tk, _, v in targets if tk > lost_at)  # no feed-forward when lost
     held = [n for tk, n, _ in targets if lost_at + 2.1 < tk < lost_at + 2.9]
     assert held and max(held) - min(held) < 1e-9

@@ -19,22 +19,8 @@ Every position goes through the safety envelope. When the flight controller leav
 GUIDED without being asked, or reports a critical state, the supervisor yields: it stops
 sending setpoints and says so.
 
-NAV_HOLD: while EKF_STATUS_REPORT says GPS_GLITCHING, or has no absolute horizontal
-position, or its position variance ratio exceeds ``nav_var_max`` (FS_EKF_THRESH's 0.8),
-the vehicle's position — and every subject position computed from it — may be wrong by
-the glitch, and after EKF3's 7 s retry the estimate jumps. The supervisor then stops
-translating: it holds where the fault began (shifted with any position reset, see
-:meth:`Supervisor.shift`) and keeps the camera on the subject's prediction by yaw and
-gimbal. It resumes after ``nav_resume_s`` of a good estimate. ArduPilot itself does not
-change mode on a glitch ("GPS Glitch or Compass error" only), so this is the companion's
-decision.
-
-A subject track kept alive by its beacon (the phone's GPS) counts as seen for
-``beacon_fresh_s`` after :meth:`Supervisor.on_beacon`, so the chase goes on when the
-camera loses the subject but the phone's fixes still agree with its track. With no track
-at all, ACQUIRE flies to the vantage of a fresh, checked beacon fix
-(:meth:`Supervisor.on_beacon_fix`) with the camera on it, instead of turning on the spot,
-so that the camera finds the subject again (GPS follow-me as the fallback).
+NAV_HOLD (an untrustworthy EKF: hold, keep framing) and the beacon's part in the chase
+are described in ``docs/planning.md``.
 
 The core is pure: inputs arrive through ``on_*`` methods, ``tick`` returns the messages to
 publish.
@@ -46,6 +32,7 @@ import math
 
 import numpy as np
 
+from chasecam.control.pointing import PitchSlew
 from chasecam.msgs import (
     CommandRequest,
     CommandResult,
@@ -118,7 +105,7 @@ class Supervisor:
         self._since = 0.0  # when the current state was entered, s
         self._hold: np.ndarray | None = None
         self._search_yaw: float | None = None
-        self._pitch_cmd: tuple[float, float] | None = None  # (time s, last commanded pitch rad)
+        self._slew = PitchSlew(chase.gimbal_rate_max_deg_s)
         self._out: list[Output] = []
         self._changed = True
 
@@ -402,18 +389,8 @@ class Supervisor:
         self._emit(Setpoint(now_s, safe, yaw, vel))
 
     def _point(self, pitch_rad: float, now_s: float) -> None:
-        """Command the gimbal's pitch toward ``pitch_rad``, slewed at ``gimbal_rate_max_deg_s``.
-
-        A fast slew (the jump from the search pitch to the subject's) makes every frame
-        taken during it localise with a stale gimbal angle (its attitude reports arrive at
-        25 Hz): near the horizon a few degrees move the ground point by tens of metres.
-        """
-        last = self._pitch_cmd
-        if last is not None and math.isfinite(pitch_rad):
-            step = math.radians(self.chase.gimbal_rate_max_deg_s) * max(0.0, now_s - last[0])
-            pitch_rad = last[1] + min(max(pitch_rad - last[1], -step), step)
-        self._pitch_cmd = (now_s, pitch_rad)
-        self._emit(GimbalCommand(now_s, pitch_rad))
+        """Command the gimbal's pitch toward ``pitch_rad`` through the slew limit."""
+        self._emit(GimbalCommand(now_s, self._slew.step(pitch_rad, now_s)))
 
     def _ask(self, kind: str, value: float, now_s: float) -> None:
         self._awaiting = kind
