@@ -202,3 +202,20 @@ def test_a_velocity_feedforward_over_mavlink_keeps_the_vehicle_on_a_moving_targe
     with_ff = _trailing_distance(feedforward=True)
     assert behind > 4.0
     assert with_ff < 1.0
+
+
+def test_the_simulators_truth_velocity_of_a_skier_sinks_with_the_slope():
+    from chasecam.app.scenario import load_scenario
+    from chasecam.sim.world import World
+
+    sc = load_scenario("ski")
+    w = World(sc.actors, np.random.default_rng(7), sc.world)
+    dt, heights, vd = 0.01, [], []
+    for _ in range(300):
+        w.step(dt)
+        t = next(a for a in w.truth() if a.is_subject)
+        heights.append(-t.torso_ned_m[2])
+        vd.append(t.vel_ned_m_s[2])
+    sink = -np.diff(heights) / dt  # m/s down, from the torso's own height
+    assert np.allclose(vd[1:], sink, atol=1e-6)
+    assert np.mean(vd) > 2.5  # ≈ 10 m/s down a 20° slope, carving ±45°
