@@ -15,8 +15,12 @@ vehicle:
   # ≥ 1.25 × 6 m/s; climb at 5 m/s, 2.5 m/s²: the runner gains 5 m a second on a drone still
   # climbing, and from low and far the bearings graze the hills (docs/planning.md)
   params: {WPNAV_SPEED: 900, WPNAV_ACCEL: 500, WPNAV_SPEED_UP: 500, WPNAV_ACCEL_Z: 250}
-chase: {altitude_m: 12, elevation_deg: 35, lead_s: 0.6}
+chase: {altitude_m: 12, elevation_deg: 35, lead_s: 0.6, subject_speed_max_m_s: 7}
 envelope: {fence_radius_m: 300, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 100}
 # The companion has a terrain map of the hills (surveyed from the world into a .npz file).
 companion: {terrain_file: world, terrain_sigma_m: 0.3, terrain_spacing_m: 5}
+# No trees here to hide the runner: a subject track unseen for 4 s (20 m at 5 m/s) is a
+# bad start coasting away, not an occlusion; left for the default 12 s it keeps new tracks
+# of the runner from being born near it (docs/planning.md).
+tracker: {subject_max_coast_s: 4}
 scoring: {warmup_s: 20}

@@ -147,7 +147,9 @@ def test_a_lost_subject_is_followed_to_its_predicted_vantage_for_lost_predict_s_
     assert "LOST" in states and states[-1] == "ACQUIRE"
     lost_at = t + 0.1 * (states.index("LOST") + 1)
     predicting = [n for tk, n, _ in targets if lost_at < tk < lost_at + 1.9]
-    assert len(predicting) > 5 and all(np.diff(predicting) > 0)
+    # on north from the last sighting, for at most lost_predict_s after it
+    assert len(predicting) > 5 and all(np.diff(predicting) >= 0)
+    assert predicting[-1] - predicting[0] > 4.0
     assert all(v is None for tk, _, v in targets if tk > lost_at)  # no feed-forward when lost
     held = [n for tk, n, _ in targets if lost_at + 2.1 < tk < lost_at + 2.9]
     assert held and max(held) - min(held) < 1e-9

@@ -106,6 +106,7 @@ class Supervisor:
         self._hold: np.ndarray | None = None
         self._search_yaw: float | None = None
         self._slew = PitchSlew(chase.gimbal_rate_max_deg_s)
+        self._last_seen: Track | None = None  # the subject's track when last updated
         self._out: list[Output] = []
         self._changed = True
 
@@ -157,6 +158,7 @@ class Supervisor:
             self.subject = subj
             if subj.status == "confirmed":
                 self.subject_rx_s = now_s
+                self._last_seen = subj
 
     def on_command_result(self, r: CommandResult) -> None:
         """A COMMAND_ACK (or a timeout) for a command we asked for."""
@@ -270,6 +272,20 @@ class Supervisor:
         dt = max(0.0, now_s - s.stamp_s) + ahead_s
         return predict_on_ground(s.pos_ned_m, s.vel_ned_m_s, dt, self.ground_fn)
 
+    def _lost_prediction(self, now_s: float) -> np.ndarray:
+        """Where the lost subject is thought to be: from where its track was last updated,
+        on along its velocity (at most ``subject_speed_max_m_s``) for at most
+        ``lost_predict_s``. Not the coasting track itself, which the tracker extrapolates
+        without end — with whatever velocity a bad start gave it."""
+        s = self._last_seen or self.subject
+        assert s is not None
+        vel = np.array(s.vel_ned_m_s, dtype=float)
+        speed = math.hypot(vel[0], vel[1])
+        if speed > self.chase.subject_speed_max_m_s:
+            vel[:2] *= self.chase.subject_speed_max_m_s / speed
+        dt = min(max(0.0, now_s - s.stamp_s), self.chase.lost_predict_s)
+        return predict_on_ground(s.pos_ned_m, vel, dt, self.ground_fn)
+
     def _state_nav_hold(self, v: VehicleState, now_s: float) -> None:
         if self.nav_trusted(now_s):
             back = "FOLLOW" if self._subject_fresh(now_s) else "ACQUIRE"
@@ -351,7 +367,7 @@ class Supervisor:
                 Event(now_s, "subject_lost", "subject lost: holding and searching", "warning")
             )
             return
-        pred = self._predicted(now_s)
+        pred = self._lost_prediction(now_s)
         yaw, pitch = framing(v.pos_ned_m, pred)
         if now_s - self._since < self.chase.lost_predict_s:
             # Predict: fly on to the prediction's vantage; hold where this phase ends.

@@ -82,6 +82,14 @@ class ChaseConfig:
         doc="For the first this-long of lost_hold_s, keep flying to the vantage of the "
         "subject's prediction (a subject that runs on is not left behind); then hold.",
     )
+    subject_speed_max_m_s: float = param(
+        30.0,
+        unit="m/s",
+        lo=0.1,
+        hi=100.0,
+        doc="Fastest the subject goes: a lost subject's prediction never runs faster "
+        "(a track started from far away can carry a velocity several times too fast).",
+    )
     chase_climb_frac: float = param(
         0.5,
         lo=0.0,
