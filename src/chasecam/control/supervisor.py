@@ -7,30 +7,20 @@ States::
                                  any ─▶ YIELD (pilot or failsafe took over: stop commanding)
 
 PREFLIGHT asks for GUIDED, then arms, then takes off, each step waiting for its
-COMMAND_ACK (refusals are retried after ``RETRY_S``). ACQUIRE holds position and turns
-slowly with the gimbal pitched down until a confirmed subject track exists. FOLLOW sends
-the cone vantage with yaw and gimbal pitch framing the subject. LOST keeps pointing at
-the subject's prediction from where the vehicle is, for ``lost_hold_s``, then searches.
+COMMAND_ACK (refusals are retried after ``RETRY_S``). A subject confirmed during the
+climb is framed by the gimbal and, once above ``chase_climb_frac`` of the chase altitude,
+chased at once (the rest of the climb is flown on the way: a runner gains 5 m a second
+on a drone that waits). ACQUIRE holds position and turns slowly with the gimbal pitched
+down until a confirmed subject track exists. FOLLOW sends the cone vantage with yaw and
+gimbal pitch framing the subject. LOST keeps pointing at the subject's prediction for
+``lost_hold_s``, then searches: for the first ``lost_predict_s`` it flies on to the
+prediction's vantage (a subject missed for a few frames has not stopped), then holds.
 Every position goes through the safety envelope. When the flight controller leaves
 GUIDED without being asked, or reports a critical state, the supervisor yields: it stops
 sending setpoints and says so.
 
-NAV_HOLD: while EKF_STATUS_REPORT says GPS_GLITCHING, or has no absolute horizontal
-position, or its position variance ratio exceeds ``nav_var_max`` (FS_EKF_THRESH's 0.8),
-the vehicle's position — and every subject position computed from it — may be wrong by
-the glitch, and after EKF3's 7 s retry the estimate jumps. The supervisor then stops
-translating: it holds where the fault began (shifted with any position reset, see
-:meth:`Supervisor.shift`) and keeps the camera on the subject's prediction by yaw and
-gimbal. It resumes after ``nav_resume_s`` of a good estimate. ArduPilot itself does not
-change mode on a glitch ("GPS Glitch or Compass error" only), so this is the companion's
-decision.
-
-A subject track kept alive by its beacon (the phone's GPS) counts as seen for
-``beacon_fresh_s`` after :meth:`Supervisor.on_beacon`, so the chase goes on when the
-camera loses the subject but the phone's fixes still agree with its track. With no track
-at all, ACQUIRE flies to the vantage of a fresh, checked beacon fix
-(:meth:`Supervisor.on_beacon_fix`) with the camera on it, instead of turning on the spot,
-so that the camera finds the subject again (GPS follow-me as the fallback).
+NAV_HOLD (an untrustworthy EKF: hold, keep framing) and the beacon's part in the chase
+are described in ``docs/planning.md``.
 
 The core is pure: inputs arrive through ``on_*`` methods, ``tick`` returns the messages to
 publish.
@@ -42,6 +32,7 @@ import math
 
 import numpy as np
 
+from chasecam.control.pointing import PitchSlew
 from chasecam.msgs import (
     CommandRequest,
     CommandResult,
@@ -53,7 +44,14 @@ from chasecam.msgs import (
     TrackSet,
     VehicleState,
 )
-from chasecam.planning import ChaseConfig, Envelope, cone_vantage, framing
+from chasecam.planning import (
+    ChaseConfig,
+    Envelope,
+    cone_vantage,
+    framing,
+    predict_on_ground,
+    vantage_velocity,
+)
 from chasecam.planning.vantage import GroundFn
 
 GUIDED = 4
@@ -107,6 +105,8 @@ class Supervisor:
         self._since = 0.0  # when the current state was entered, s
         self._hold: np.ndarray | None = None
         self._search_yaw: float | None = None
+        self._slew = PitchSlew(chase.gimbal_rate_max_deg_s)
+        self._last_seen: Track | None = None  # the subject's track when last updated
         self._out: list[Output] = []
         self._changed = True
 
@@ -158,6 +158,7 @@ class Supervisor:
             self.subject = subj
             if subj.status == "confirmed":
                 self.subject_rx_s = now_s
+                self._last_seen = subj
 
     def on_command_result(self, r: CommandResult) -> None:
         """A COMMAND_ACK (or a timeout) for a command we asked for."""
@@ -246,11 +247,44 @@ class Supervisor:
             self._set("TAKEOFF", "climbing to the chase altitude", now_s)
 
     def _state_takeoff(self, v: VehicleState, now_s: float) -> None:
-        self._emit(GimbalCommand(now_s, math.radians(self.chase.search_pitch_deg)))
-        if -v.pos_ned_m[2] >= 0.9 * self.chase.altitude_m:
+        climbed = -float(v.pos_ned_m[2])
+        fresh = self._subject_fresh(now_s)
+        if fresh and climbed >= self.chase.chase_climb_frac * self.chase.altitude_m:
+            # A subject on the move does not wait for the climb: chase it on the way up.
+            self._step = "climbing_done"
+            self._set("FOLLOW", f"following track {self.subject.track_id} while climbing", now_s)  # type: ignore[union-attr]
+            self._state_follow(v, now_s)
+            return
+        pitch = math.radians(self.chase.search_pitch_deg)
+        if fresh:
+            pitch = framing(v.pos_ned_m, self._predicted(now_s))[1]
+        self._point(pitch, now_s)
+        if climbed >= 0.9 * self.chase.altitude_m:
             self._step = "climbing_done"
             self._hold = v.pos_ned_m.copy()
             self._set("ACQUIRE", "searching for the subject", now_s)
+
+    def _predicted(self, now_s: float, ahead_s: float = 0.0) -> np.ndarray:
+        """The subject track's position extrapolated to ``now_s`` + ``ahead_s`` on the
+        ground (:func:`chasecam.planning.predict_on_ground`)."""
+        s = self.subject
+        assert s is not None
+        dt = max(0.0, now_s - s.stamp_s) + ahead_s
+        return predict_on_ground(s.pos_ned_m, s.vel_ned_m_s, dt, self.ground_fn)
+
+    def _lost_prediction(self, now_s: float) -> np.ndarray:
+        """Where the lost subject is thought to be: from where its track was last updated,
+        on along its velocity (at most ``subject_speed_max_m_s``) for at most
+        ``lost_predict_s``. Not the coasting track itself, which the tracker extrapolates
+        without end — with whatever velocity a bad start gave it."""
+        s = self._last_seen or self.subject
+        assert s is not None
+        vel = np.array(s.vel_ned_m_s, dtype=float)
+        speed = math.hypot(vel[0], vel[1])
+        if speed > self.chase.subject_speed_max_m_s:
+            vel[:2] *= self.chase.subject_speed_max_m_s / speed
+        dt = min(max(0.0, now_s - s.stamp_s), self.chase.lost_predict_s)
+        return predict_on_ground(s.pos_ned_m, vel, dt, self.ground_fn)
 
     def _state_nav_hold(self, v: VehicleState, now_s: float) -> None:
         if self.nav_trusted(now_s):
@@ -263,11 +297,9 @@ class Supervisor:
         yaw = v.yaw_rad
         pitch = math.radians(self.chase.search_pitch_deg)
         if self.subject is not None:
-            s = self.subject
-            pred = s.pos_ned_m + s.vel_ned_m_s * max(0.0, now_s - s.stamp_s)
-            yaw, pitch = framing(v.pos_ned_m, pred)
+            yaw, pitch = framing(v.pos_ned_m, self._predicted(now_s))
         self._send_position(self._nav_hold, yaw, now_s)
-        self._emit(GimbalCommand(now_s, pitch))
+        self._point(pitch, now_s)
 
     def _subject_fresh(self, now_s: float) -> bool:
         return self.subject is not None and (
@@ -292,7 +324,7 @@ class Supervisor:
             self._hold = None
             self._search_yaw = None
             self._send_position(vantage, yaw, now_s)
-            self._emit(GimbalCommand(now_s, pitch))
+            self._point(pitch, now_s)
             return
         if self._hold is None:
             self._hold = v.pos_ned_m.copy()
@@ -304,7 +336,7 @@ class Supervisor:
             2 * math.pi,
         )
         self._send_position(self._hold, self._search_yaw, now_s)
-        self._emit(GimbalCommand(now_s, math.radians(self.chase.search_pitch_deg)))
+        self._point(math.radians(self.chase.search_pitch_deg), now_s)
 
     def _state_follow(self, v: VehicleState, now_s: float) -> None:
         if not self._subject_fresh(now_s):
@@ -313,13 +345,15 @@ class Supervisor:
             return
         s = self.subject
         assert s is not None
-        dt = max(0.0, now_s - s.stamp_s)
-        subj_now = s.pos_ned_m + s.vel_ned_m_s * dt
-        led = subj_now + s.vel_ned_m_s * self.chase.lead_s
+        subj_now = self._predicted(now_s)
+        led = self._predicted(now_s, self.chase.lead_s)
         vantage = cone_vantage(led, v.pos_ned_m, self.chase, self.ground_fn)
         yaw, pitch = framing(v.pos_ned_m, subj_now)
-        self._send_position(vantage, yaw, now_s)
-        self._emit(GimbalCommand(now_s, pitch))
+        ff = None
+        if self.chase.velocity_feedforward:
+            ff = vantage_velocity(led, s.vel_ned_m_s, v.pos_ned_m, self.chase, self.ground_fn)
+        self._send_position(vantage, yaw, now_s, ff)
+        self._point(pitch, now_s)
 
     def _state_lost(self, v: VehicleState, now_s: float) -> None:
         if self._subject_fresh(now_s):
@@ -333,15 +367,22 @@ class Supervisor:
                 Event(now_s, "subject_lost", "subject lost: holding and searching", "warning")
             )
             return
-        s = self.subject
-        pred = s.pos_ned_m + s.vel_ned_m_s * max(0.0, now_s - s.stamp_s)
+        pred = self._lost_prediction(now_s)
         yaw, pitch = framing(v.pos_ned_m, pred)
-        assert self._hold is not None
-        self._send_position(self._hold, yaw, now_s)
-        self._emit(GimbalCommand(now_s, pitch))
+        if now_s - self._since < self.chase.lost_predict_s:
+            # Predict: fly on to the prediction's vantage; hold where this phase ends.
+            target = cone_vantage(pred, v.pos_ned_m, self.chase, self.ground_fn)
+            self._hold = v.pos_ned_m.copy()
+        else:
+            assert self._hold is not None
+            target = self._hold
+        self._send_position(target, yaw, now_s)
+        self._point(pitch, now_s)
 
     # --------------------------------------------------------------- helpers
-    def _send_position(self, pos: np.ndarray, yaw: float, now_s: float) -> None:
+    def _send_position(
+        self, pos: np.ndarray, yaw: float, now_s: float, vel: np.ndarray | None = None
+    ) -> None:
         safe = self.envelope.clamp(pos)
         if safe is None or not math.isfinite(yaw):
             self._emit(
@@ -358,7 +399,14 @@ class Supervisor:
             yaw = self.vehicle.yaw_rad
             if safe is None:
                 return
-        self._emit(Setpoint(now_s, safe, yaw))
+            vel = None
+        if vel is not None:
+            vel = self.envelope.feedforward(pos, safe, vel)
+        self._emit(Setpoint(now_s, safe, yaw, vel))
+
+    def _point(self, pitch_rad: float, now_s: float) -> None:
+        """Command the gimbal's pitch toward ``pitch_rad`` through the slew limit."""
+        self._emit(GimbalCommand(now_s, self._slew.step(pitch_rad, now_s)))
 
     def _ask(self, kind: str, value: float, now_s: float) -> None:
         self._awaiting = kind
