@@ -32,6 +32,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from chasecam.msgs import Detection, DetectionSet, Frame
+from chasecam.perception.blobsplit import shirt_width_px, split_blob
+
+SPLIT_MIN_PX = 8  # a blob smaller than this on both axes is never split, px (working image)
 
 
 @dataclass(frozen=True)
@@ -170,6 +173,11 @@ class ColourBlobDetector:
         The vertical axis's share of the blob height (default: ``sigma_extent_frac``).
     learn_from_box : bool
         Whether :meth:`seed` (the operator's box) replaces ``hsv`` by a learnt range.
+    split_merged : bool
+        Whether a blob holding several people (look-alikes overlapping in the image) is
+        split into one detection per person (:mod:`chasecam.perception.blobsplit`).
+    split_sigma_frac : float
+        Extra σ of a split part's centre on each axis, as a fraction of one shirt's width.
     """
 
     name = "colour"
@@ -187,6 +195,8 @@ class ColourBlobDetector:
         learn_from_box: bool = False,
         sigma_v_extent_frac: float | None = None,
         body_offset_width_frac: float = 0.0,
+        split_merged: bool = True,
+        split_sigma_frac: float = 0.15,
     ) -> None:
         if not 0.05 <= scale <= 1.0:
             raise ValueError(f"ColourBlobDetector.scale must be in [0.05, 1], got {scale}")
@@ -200,6 +210,8 @@ class ColourBlobDetector:
         self.body_offset_sigma_frac = body_offset_sigma_frac
         self.learn_from_box = learn_from_box
         self.body_offset_width_frac = body_offset_width_frac
+        self.split_merged = split_merged
+        self.split_sigma_frac = split_sigma_frac
         self.sigma_v_extent_frac = (
             sigma_extent_frac if sigma_v_extent_frac is None else sigma_v_extent_frac
         )
@@ -260,45 +272,92 @@ class ColourBlobDetector:
         bx, by, bw, bh = cv2.boundingRect(m)
         if bw == 0 or bh == 0:
             return DetectionSet(frame.stamp_s, frame.seq, (), W, H)
-        n, _, stats, cents = cv2.connectedComponentsWithStats(
+        n, lab, stats, cents = cv2.connectedComponentsWithStats(
             m[by : by + bh, bx : bx + bw], connectivity=8
         )
         order = np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if n > 1 else []
+        min_area = self.min_area_px * s * s
+        blobs: list[tuple[int, int, int, int, int, float, float, float, NDArray | None]] = []
+        for i in order[: self.max_detections]:
+            x, y, w, h, area = (int(v) for v in stats[i])
+            if area < min_area:
+                break
+            parts = (
+                split_blob(lab[y : y + h, x : x + w] == i)
+                if self.split_merged and max(w, h) >= SPLIT_MIN_PX
+                else ()
+            )
+            if len(parts) < 2:
+                blobs.append((x, y, w, h, area, cents[i][0], cents[i][1], 0.0, None))
+                continue
+            ws = shirt_width_px(lab[y : y + h, x : x + w] == i)
+            for part in parts:
+                ys, xs = np.nonzero(part)
+                if len(ys) < min_area:
+                    continue
+                x0, y0 = int(xs.min()), int(ys.min())
+                blobs.append(
+                    (
+                        x + x0,
+                        y + y0,
+                        int(xs.max()) - x0 + 1,
+                        int(ys.max()) - y0 + 1,
+                        len(ys),
+                        x + float(xs.mean()),
+                        y + float(ys.mean()),
+                        ws,
+                        part[y0:, x0:],
+                    )
+                )
+        dets = [self._detection(frame, work, m, bx, by, b) for b in blobs[: self.max_detections]]
+        return DetectionSet(frame.stamp_s, frame.seq, tuple(dets), W, H)
+
+    def _detection(
+        self,
+        frame: Frame,
+        work: NDArray[np.uint8],
+        m: NDArray[np.uint8],
+        bx: int,
+        by: int,
+        blob: tuple[int, int, int, int, int, float, float, float, NDArray | None],
+    ) -> Detection:
+        """One detection from a blob (or a part of a split blob) of the working image.
+
+        ``blob`` is (x, y, w, h, area, centroid x, centroid y, shirt width, part mask)
+        in the labelled rectangle's pixels; a part (mask not None) gains the split's
+        σ ``split_sigma_frac`` × the shirt width on both axes (where the cut lies, and a
+        part hidden behind a nearer person has its centroid off its shirt's centre).
+        """
+        s = self.scale
         inv = 1.0 / s
         # INTER_AREA averages source pixels [i/s, (i+1)/s): pixel i's centre is at
         # (i + 0.5)/s − 0.5 in full-resolution pixels.
         quant = (inv * inv - 1.0) / 12.0 if s < 1.0 else 0.0
         half = 0.5 * inv - 0.5
-        min_area = self.min_area_px * s * s
-        dets = []
-        for i in order[: self.max_detections]:
-            x, y, w, h, area = (int(v) for v in stats[i])
-            if area < min_area:
-                break
-            cu = (cents[i][0] + bx) * inv + half
-            cv_ = (cents[i][1] + by) * inv + half
-            box = np.array([(x + bx) * inv, (y + by) * inv, w * inv, h * inv])
-            wf, hf = box[2], box[3]
-            sx = self.sigma_floor_px + self.sigma_extent_frac * wf
-            sy = self.sigma_floor_px + self.sigma_v_extent_frac * hf
-            var_v = sy * sy + (self.body_offset_sigma_frac * hf) ** 2 + quant
-            cv_ += self.body_offset_frac * hf + self.body_offset_width_frac * wf
-            roi = work[y + by : y + by + h, x + bx : x + bx + w]
-            hsv_roi = cv2.cvtColor(roi, cv2.COLOR_BGR2HSV)
-            hist = cv2.calcHist(
-                [hsv_roi], [0], m[y + by : y + by + h, x + bx : x + bx + w], [8], [0, 180]
-            ).ravel()
-            hist = hist / max(1.0, float(hist.sum()))
-            dets.append(
-                Detection(
-                    stamp_s=frame.stamp_s,
-                    frame_seq=frame.seq,
-                    centre_px=np.array([cu, cv_]),
-                    cov_px2=np.diag([sx * sx + quant, var_v]),
-                    box_xywh_px=box,
-                    score=min(1.0, area * inv * inv / 200.0),
-                    detector=self.name,
-                    descriptor=hist,
-                )
-            )
-        return DetectionSet(frame.stamp_s, frame.seq, tuple(dets), W, H)
+        x, y, w, h, area, cx, cy, ws, part = blob
+        cu = (cx + bx) * inv + half
+        cv_ = (cy + by) * inv + half
+        box = np.array([(x + bx) * inv, (y + by) * inv, w * inv, h * inv])
+        wf, hf = box[2], box[3]
+        sx = self.sigma_floor_px + self.sigma_extent_frac * wf
+        sy = self.sigma_floor_px + self.sigma_v_extent_frac * hf
+        var_split = (self.split_sigma_frac * ws * inv) ** 2 if part is not None else 0.0
+        var_v = sy * sy + (self.body_offset_sigma_frac * hf) ** 2 + quant + var_split
+        cv_ += self.body_offset_frac * hf + self.body_offset_width_frac * wf
+        roi = work[y + by : y + by + h, x + bx : x + bx + w]
+        hsv_roi = cv2.cvtColor(roi, cv2.COLOR_BGR2HSV)
+        sel = m[y + by : y + by + h, x + bx : x + bx + w]
+        if part is not None:
+            sel = np.where(part[:h, :w], sel, 0).astype(np.uint8)
+        hist = cv2.calcHist([hsv_roi], [0], sel, [8], [0, 180]).ravel()
+        hist = hist / max(1.0, float(hist.sum()))
+        return Detection(
+            stamp_s=frame.stamp_s,
+            frame_seq=frame.seq,
+            centre_px=np.array([cu, cv_]),
+            cov_px2=np.diag([sx * sx + quant + var_split, var_v]),
+            box_xywh_px=box,
+            score=min(1.0, area * inv * inv / 200.0),
+            detector=self.name,
+            descriptor=hist,
+        )
