@@ -137,21 +137,31 @@ def notch_rows(
     return tops
 
 
-def split_blob(sub: BoolArray) -> list[BoolArray]:
-    """The parts of one component's mask, one per person it seems to hold (≥ 1)."""
-    out: list[BoolArray] = []
+def split_blob(sub: BoolArray) -> list[tuple[BoolArray, float]]:
+    """The parts of one component's mask, one per person it seems to hold (≥ 1).
+
+    Returns (part mask, shirt height px) pairs. The height is 0 for a part seen whole,
+    and for a part cut off by a nearer person's notch below it (the further person,
+    whose lower shirt is hidden) the height of the shirt below it: its shirt's centre is
+    then half that height below the part's top, not the visible part's centroid.
+    """
+    out: list[tuple[BoolArray, float]] = []
     for part in column_parts(sub, shirt_width_px(sub)):
         rows = np.flatnonzero(part.any(axis=1))
         cols = np.flatnonzero(part.any(axis=0))
         r0, r1, c0, c1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
         tops = notch_rows(part[r0:r1, c0:c1])
         if not tops:
-            out.append(part)
+            out.append((part, 0.0))
             continue
         edges = [r0, *(r0 + t for t in tops), r1]
+        pieces = []
         for lo, hi in zip(edges[:-1], edges[1:], strict=True):
             piece = np.zeros_like(part)
             piece[lo:hi] = part[lo:hi]
+            pieces.append((piece, hi - lo))
+        for k, (piece, _) in enumerate(pieces):
+            below = float(pieces[k + 1][1]) if k + 1 < len(pieces) else 0.0
             if piece.any():
-                out.append(piece)
+                out.append((piece, below))
     return out

@@ -277,7 +277,7 @@ class ColourBlobDetector:
         )
         order = np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if n > 1 else []
         min_area = self.min_area_px * s * s
-        blobs: list[tuple[int, int, int, int, int, float, float, float, NDArray | None]] = []
+        blobs: list[tuple[int, int, int, int, int, float, float, float, float, NDArray | None]] = []
         for i in order[: self.max_detections]:
             x, y, w, h, area = (int(v) for v in stats[i])
             if area < min_area:
@@ -288,24 +288,30 @@ class ColourBlobDetector:
                 else ()
             )
             if len(parts) < 2:
-                blobs.append((x, y, w, h, area, cents[i][0], cents[i][1], 0.0, None))
+                blobs.append((x, y, w, h, area, cents[i][0], cents[i][1], 0.0, 0.0, None))
                 continue
             ws = shirt_width_px(lab[y : y + h, x : x + w] == i)
-            for part in parts:
+            for part, full_h in parts:
                 ys, xs = np.nonzero(part)
                 if len(ys) < min_area:
                     continue
-                x0, y0 = int(xs.min()), int(ys.min())
+                x0, y0, y1 = int(xs.min()), int(ys.min()), int(ys.max())
+                cy = float(ys.mean())
+                hidden = 0.0
+                if full_h > y1 - y0 + 1:  # lower shirt hidden: centre from the top
+                    hidden = full_h - (y1 - y0 + 1)
+                    cy = y0 + 0.5 * (full_h - 1)
                 blobs.append(
                     (
                         x + x0,
                         y + y0,
                         int(xs.max()) - x0 + 1,
-                        int(ys.max()) - y0 + 1,
+                        y1 - y0 + 1,
                         len(ys),
                         x + float(xs.mean()),
-                        y + float(ys.mean()),
+                        y + cy,
                         ws,
+                        hidden,
                         part[y0:, x0:],
                     )
                 )
@@ -319,14 +325,16 @@ class ColourBlobDetector:
         m: NDArray[np.uint8],
         bx: int,
         by: int,
-        blob: tuple[int, int, int, int, int, float, float, float, NDArray | None],
+        blob: tuple[int, int, int, int, int, float, float, float, float, NDArray | None],
     ) -> Detection:
         """One detection from a blob (or a part of a split blob) of the working image.
 
-        ``blob`` is (x, y, w, h, area, centroid x, centroid y, shirt width, part mask)
-        in the labelled rectangle's pixels; a part (mask not None) gains the split's
-        σ ``split_sigma_frac`` × the shirt width on both axes (where the cut lies, and a
-        part hidden behind a nearer person has its centroid off its shirt's centre).
+        ``blob`` is (x, y, w, h, area, centre x, centre y, shirt width, hidden height,
+        part mask) in the labelled rectangle's pixels; a part (mask not None) gains the
+        split's σ ``split_sigma_frac`` × the shirt width on both axes (where the cut
+        lies), and a part whose lower shirt is hidden by a nearer person (its centre
+        placed from its top, see :func:`~chasecam.perception.blobsplit.split_blob`) a
+        vertical σ of a quarter of the hidden height.
         """
         s = self.scale
         inv = 1.0 / s
@@ -334,7 +342,7 @@ class ColourBlobDetector:
         # (i + 0.5)/s − 0.5 in full-resolution pixels.
         quant = (inv * inv - 1.0) / 12.0 if s < 1.0 else 0.0
         half = 0.5 * inv - 0.5
-        x, y, w, h, area, cx, cy, ws, part = blob
+        x, y, w, h, area, cx, cy, ws, hidden, part = blob
         cu = (cx + bx) * inv + half
         cv_ = (cy + by) * inv + half
         box = np.array([(x + bx) * inv, (y + by) * inv, w * inv, h * inv])
@@ -343,6 +351,7 @@ class ColourBlobDetector:
         sy = self.sigma_floor_px + self.sigma_v_extent_frac * hf
         var_split = (self.split_sigma_frac * ws * inv) ** 2 if part is not None else 0.0
         var_v = sy * sy + (self.body_offset_sigma_frac * hf) ** 2 + quant + var_split
+        var_v += (0.25 * hidden * inv) ** 2
         cv_ += self.body_offset_frac * hf + self.body_offset_width_frac * wf
         roi = work[y + by : y + by + h, x + bx : x + bx + w]
         hsv_roi = cv2.cvtColor(roi, cv2.COLOR_BGR2HSV)
