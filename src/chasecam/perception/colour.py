@@ -277,14 +277,16 @@ class ColourBlobDetector:
         )
         order = np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if n > 1 else []
         min_area = self.min_area_px * s * s
+        mh, mw = m.shape
         blobs: list[tuple[int, int, int, int, int, float, float, float, float, NDArray | None]] = []
         for i in order[: self.max_detections]:
             x, y, w, h, area = (int(v) for v in stats[i])
             if area < min_area:
                 break
-            parts = (
+            inside = bx + x > 0 and by + y > 0 and bx + x + w < mw and by + y + h < mh
+            parts = (  # a blob cut by the image's edge has no shape to read
                 split_blob(lab[y : y + h, x : x + w] == i)
-                if self.split_merged and max(w, h) >= SPLIT_MIN_PX
+                if self.split_merged and inside and max(w, h) >= SPLIT_MIN_PX
                 else ()
             )
             if len(parts) < 2:
