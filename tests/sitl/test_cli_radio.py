@@ -123,8 +123,9 @@ def _attitude_stamps(g, hz: float, until_ms: int, timeout_s: float = 30.0) -> li
 
 def test_radio_loss_drops_about_that_share_of_packets(tmp_path):
     for s in start_sitl(tmp_path, extra=["--radio-loss", "50"]):
-        stamps = _attitude_stamps(s.gcs, 20, 15000)
-        stamps = [t for t in stamps if t >= stamps[0] + 1000]  # steady stream only
+        first = _attitude_stamps(s.gcs, 20, 0)[0]  # the stream may start late (lost requests)
+        stamps = _attitude_stamps(s.gcs, 20, first + 11000)
+        stamps = [t for t in stamps if t >= first + 1000]  # steady stream only: 10 s of it
         expected = (stamps[-1] - stamps[0]) / 1000.0 * 20 + 1
         assert 0.3 < len(stamps) / expected < 0.7, (len(stamps), expected)
 
