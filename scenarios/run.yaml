@@ -18,7 +18,9 @@ vehicle:
 chase: {altitude_m: 12, elevation_deg: 35, lead_s: 0.6, subject_speed_max_m_s: 7}
 envelope: {fence_radius_m: 300, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 100}
 # The companion has a terrain map of the hills (surveyed from the world into a .npz file).
-companion: {terrain_file: world, terrain_sigma_m: 0.3, terrain_spacing_m: 5}
+# The runner's back marker punches a hole in the shirt blob, and the blob splitter cuts the
+# runner in two (both of its rules fire: docs/tracking.md); no look-alikes here, so it is off.
+companion: {terrain_file: world, terrain_sigma_m: 0.3, terrain_spacing_m: 5, split_merged_blobs: false}
 # No trees here to hide the runner: a subject track unseen for 4 s (20 m at 5 m/s) is a
 # bad start coasting away, not an occlusion; left for the default 12 s it keeps new tracks
 # of the runner from being born near it (docs/planning.md).

@@ -91,6 +91,13 @@ class CompanionConfig:
         doc="With no recent track, a fix farther from the last good one than this speed "
         "allows (plus 3σ) is refused.",
     )
+    split_merged_blobs: bool = param(
+        True,
+        doc="Cut a colour blob that looks like several people into one detection each "
+        "(perception/blobsplit.py; look-alikes in a crowd). Off for a subject wearing a "
+        "marker on the shirt: the marker's hole makes the splitter cut the subject itself "
+        "(run, seed 1, 40 s: the column rule fired on 125 of 994 blobs, the notch rule on 106).",
+    )
     position_jump_m: float = param(
         5.0,
         unit="m",
@@ -138,7 +145,9 @@ class Companion:
             bus, clock, beacon_sysid=cfg.beacon_sysid, beacon_h_acc_m=cfg.beacon_h_acc_m
         )
         self.poses = PoseBuffer()
-        self.detector: Detector = detector or ColourBlobDetector()
+        self.detector: Detector = detector or ColourBlobDetector(
+            split_merged=cfg.split_merged_blobs
+        )
         self.terrain_map: TerrainMap | None = None
         if cfg.terrain_file:
             self.terrain_map = TerrainMap.load(Path(cfg.terrain_file))
