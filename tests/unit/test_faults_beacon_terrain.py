@@ -251,6 +251,17 @@ def test_a_high_position_variance_alone_also_holds_and_a_reset_moves_the_hold():
     assert sp and np.allclose(sp[0].pos_ned_m, [20.0, 0.0, -12.0])
 
 
+def test_a_reset_moves_the_remembered_subject_tracks_with_the_frame():
+    sup = _following_supervisor()
+    sup.on_vehicle(_v(0.0, [0.0, 0.0, -12.0], GOOD), 0.0)
+    sup.on_tracks(_track(0.0, 20.0), 0.0)
+    before = sup.subject.state.copy()
+    sup.shift(np.array([20.0, -5.0, 0.0]))
+    assert np.allclose(sup.subject.state[:3], before[:3] + [20.0, -5.0, 0.0])
+    assert np.allclose(sup.subject.state[3:], before[3:])
+    assert np.allclose(sup._last_seen.state[:3], before[:3] + [20.0, -5.0, 0.0])
+
+
 def test_acquire_without_a_track_flies_to_a_checked_beacon_fix_and_looks_at_it():
     sup = _following_supervisor()
     sup.state = "ACQUIRE"

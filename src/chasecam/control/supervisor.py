@@ -28,6 +28,7 @@ publish.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -150,6 +151,14 @@ class Supervisor:
             p = getattr(self, name)
             if p is not None:
                 setattr(self, name, p + d)
+        # the remembered subject tracks too: the lost subject's prediction starts from
+        # ``_last_seen``, which no new TrackSet replaces while the subject is unseen
+        for name in ("subject", "_last_seen"):
+            t = getattr(self, name)
+            if t is not None:
+                state = np.array(t.state, dtype=float)
+                state[:3] += d
+                setattr(self, name, dataclasses.replace(t, state=state))
 
     def on_tracks(self, ts: TrackSet, now_s: float) -> None:
         """Latest tracks; remembers the subject's."""
