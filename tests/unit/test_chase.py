@@ -3,11 +3,9 @@
 import math
 
 import numpy as np
+from link_rig import Rig
 
-from chasecam.bus import Bus
-from chasecam.clock import SimClock
 from chasecam.control import Supervisor
-from chasecam.link import MavLinkCore
 from chasecam.msgs import (
     CommandRequest,
     CommandResult,
@@ -26,7 +24,6 @@ from chasecam.planning import (
     predict_on_ground,
     vantage_velocity,
 )
-from chasecam.sim.vehicle import Home, SimVehicle
 
 
 def slope(n, e):
@@ -155,32 +152,11 @@ def test_a_lost_subject_is_followed_to_its_predicted_vantage_for_lost_predict_s_
     assert held and max(held) - min(held) < 1e-9
 
 
-class Rig:
-    """Vehicle and companion link joined by an in-memory byte pipe on a simulated clock."""
-
-    def __init__(self):
-        self.bus, self.clock = Bus(), SimClock()
-        self.vehicle = SimVehicle(Home(-31.98, 115.82, 20.0), np.random.default_rng(0))
-        self.vehicle.params["WPNAV_SPEED"] = 900.0
-        self.vehicle.params["WPNAV_ACCEL"] = 500.0
-        self.link = MavLinkCore(self.bus, self.clock)
-
-    def run(self, seconds, dt=0.01):
-        for _ in range(int(round(seconds / dt))):
-            self.vehicle.step(dt)
-            self.clock.advance(dt)
-            self.link.receive(self.vehicle.drain())
-            self.link.tick(self.clock.now_s())
-            self.vehicle.receive(self.link.drain())
-
-    def command(self, kind, value=0.0):
-        self.bus.publish(T.COMMAND_REQUEST, CommandRequest(self.clock.now_s(), kind, value))
-        self.run(0.5)
-
-
 def _trailing_distance(feedforward):
     """Chase a target moving east at 5 m/s for 15 s; how far behind the vehicle ends, m."""
     rig = Rig()
+    rig.vehicle.params["WPNAV_SPEED"] = 900.0
+    rig.vehicle.params["WPNAV_ACCEL"] = 500.0
     rig.run(1.0)
     for kind, value in (("set_mode", 4.0), ("arm", 1.0), ("takeoff", 10.0)):
         rig.command(kind, value)
