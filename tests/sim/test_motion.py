@@ -76,13 +76,52 @@ def test_a_car_drives_the_road_at_15_to_25_m_s():
 def test_look_alikes_cross_the_subjects_path_again_and_again():
     w, log = _run("crowd", 90)
     subj = np.array([s[0][0] for s in log])
+    crossings = []
     for k in (1, 2, 3):
         other = np.array([s[k][0] for s in log])
         d = np.hypot(*(other - subj).T)
-        close = d < 1.5
-        crossings = int(np.sum(close[1:] & ~close[:-1]))
-        assert crossings >= 2, (k, crossings)
+        close = d < 2.5  # passes ahead of or behind the subject at 0.7–2 m
+        crossings.append(int(np.sum(close[1:] & ~close[:-1])))
         assert w.actors[k].cfg.shirt == w.actors[0].cfg.shirt == "red"
+    # each one crosses (one may first have wandered far before its start_s), 6+ in all
+    assert min(crossings) >= 1 and sum(crossings) >= 6, crossings
+
+
+def _closest_approaches(miss_min_m: float, miss_max_m: float) -> np.ndarray:
+    """Local minima (< 3 m) of a crosser's distance to a subject walking straight, m."""
+    from chasecam.sim.config import ActorConfig
+
+    subject = ActorConfig(speed_m_s=1.5, turn_max_deg=0.0, heading_deg=0.0, roam_radius_m=5000)
+    crosser = ActorConfig(
+        motion="crosser", speed_m_s=2.2, start_n_m=20.0, start_e_m=15.0, heading_deg=200.0,
+        cross_pass_m=6.0, cross_miss_min_m=miss_min_m, cross_miss_max_m=miss_max_m,
+        is_subject=False,
+    )
+    w = World([subject, crosser], np.random.default_rng(3))
+    d = []
+    for _ in range(int(120 / DT)):
+        w.step(DT)
+        d.append(float(np.hypot(*(w.actors[1].pos_ne_m - w.actors[0].pos_ne_m))))
+    x = np.array(d)
+    k = np.flatnonzero((x[1:-1] <= x[:-2]) & (x[1:-1] < x[2:]) & (x[1:-1] < 3.0)) + 1
+    return x[k]
+
+
+def test_crossers_pass_the_subject_at_their_drawn_miss_distance_not_through_it():
+    mins = _closest_approaches(0.7, 2.0)
+    assert len(mins) >= 6  # crosses again and again
+    assert mins.min() >= 0.6 and mins.max() <= 2.3, mins
+    assert np.ptp(mins) > 0.4  # the miss is drawn anew for each crossing
+    through = _closest_approaches(0.0, 0.0)  # the walk-through stress test
+    assert len(through) >= 6 and np.median(through) < 0.3, through
+
+
+def test_a_crossers_miss_range_must_run_from_low_to_high():
+    from chasecam.schema import ConfigError
+    from chasecam.sim.config import ActorConfig
+
+    with pytest.raises(ConfigError, match="cross_miss_min_m"):
+        ActorConfig(motion="crosser", cross_miss_min_m=2.0, cross_miss_max_m=1.0)
 
 
 def test_trees_leave_the_take_off_spot_clear_and_include_the_listed_ones():

@@ -116,6 +116,22 @@ class ActorConfig:
         hi=200.0,
         doc="Crosser: walk on this far past the subject, then turn back.",
     )
+    cross_miss_min_m: float = param(
+        0.7,
+        unit="m",
+        lo=0.0,
+        hi=20.0,
+        doc="Crosser: closest it passes the subject, centre to centre (people keep their "
+        "bodies apart: shoulders are 0.5 m wide; 0 walks through the subject).",
+    )
+    cross_miss_max_m: float = param(
+        2.0,
+        unit="m",
+        lo=0.0,
+        hi=20.0,
+        doc="Crosser: farthest it passes; each crossing draws its miss distance uniformly "
+        "between the two and passes ahead or behind at random.",
+    )
     start_s: float = param(
         0.0,
         unit="s",
@@ -129,6 +145,13 @@ class ActorConfig:
     track: RecordedTrackConfig = field(default_factory=RecordedTrackConfig)
     is_subject: bool = param(True, doc="Whether this actor is the one to film.")
     kind: str = param("", doc="Class label in ground truth; default: the motion model's name.")
+
+    def __post_init__(self) -> None:
+        if self.cross_miss_min_m > self.cross_miss_max_m:
+            raise ConfigError(
+                f"actors[].cross_miss_min_m: {self.cross_miss_min_m} m is more than "
+                f"cross_miss_max_m ({self.cross_miss_max_m} m); set min ≤ max"
+            )
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,10 @@
   acceleration under ``lateral_accel_m_s2`` (looking 3 s ahead), brake at ``brake_m_s2``,
   and now and then brake hard for a hazard. Without a road they turn at random.
 - skier: carves S-turns of ±``carve_deg`` about the fall line of the slope.
-- crosser: a look-alike that walks at random until ``start_s``, then heads for the
-  subject, walks through its path ``cross_pass_m`` beyond it, and turns back to cross again.
+- crosser: a look-alike that walks at random until ``start_s``, then crosses the
+  subject's path, passing ahead of or behind it at a drawn miss distance
+  (``cross_miss_min_m``–``cross_miss_max_m``, centre to centre: people do not walk
+  through each other), walks on ``cross_pass_m`` beyond it, and turns back to cross again.
 - recorded: follows a real track (``sim.sdd``), played forward then backward.
 - static: stands still.
 """
@@ -111,8 +113,8 @@ class Actor:
         self.next_turn_s = float(rng.exponential(cfg.turn_interval_s))
         self.hazard_until_s = -1.0
         self.road_s_m = cfg.start_road_m
-        self._crossing = False
         self._passed_at: NDArray[np.float64] | None = None
+        self._miss_m: float | None = None  # this crossing's signed miss distance
         if self.road is not None:
             p, h, _ = self.road.pose(self.road_s_m)
             self.pos_ne_m, self.heading_rad = p.copy(), h
@@ -176,18 +178,41 @@ class Actor:
                 self.target_heading_rad = home_dir
 
     def _aim_at(self, subject: Actor) -> None:
-        d = subject.pos_ne_m - self.pos_ne_m
-        dist = float(np.hypot(*d))
-        lead_s = min(dist / max(self.speed_m_s, 0.1), 8.0)
-        aim = subject.pos_ne_m + subject.vel_ne_m_s * lead_s  # intercept its path
+        """Head across the subject's path so as to pass it at this crossing's miss distance.
+
+        Each crossing draws how close (``cross_miss_min_m``–``cross_miss_max_m``, centre to
+        centre) and on which side. In the subject's frame the crosser steers its relative
+        velocity along the tangent that passes the subject at that distance (re-aimed every
+        step), at its own speed; once the closest approach is behind it walks straight on.
+        """
+        c = self.cfg
+        r = self.pos_ne_m - subject.pos_ne_m  # subject → crosser
+        dist = float(np.hypot(*r))
         if self._passed_at is not None:
-            if float(np.hypot(*(self.pos_ne_m - self._passed_at))) > self.cfg.cross_pass_m:
+            far = max(4.0, 2.0 * c.cross_miss_max_m)  # room to turn without walking into it
+            if float(np.hypot(*(self.pos_ne_m - self._passed_at))) > c.cross_pass_m and dist > far:
                 self._passed_at = None  # far enough past: turn back for another crossing
             return
-        if dist < 1.0:
+        if self._miss_m is None:  # a new crossing: how close, and on which side
+            side = 1.0 if float(self.rng.uniform()) < 0.5 else -1.0
+            self._miss_m = side * float(self.rng.uniform(c.cross_miss_min_m, c.cross_miss_max_m))
+        miss = abs(self._miss_m)
+        closing = float(np.dot(r, self.vel_ne_m_s - subject.vel_ne_m_s))
+        if dist < miss + 1.5 and closing > 0.0:  # moving apart: closest approach is behind
             self._passed_at = self.pos_ne_m.copy()
+            self._miss_m = None
             return
-        self.target_heading_rad = math.atan2(aim[1] - self.pos_ne_m[1], aim[0] - self.pos_ne_m[0])
+        # relative direction u: from -r̂ turned by asin(miss / dist) toward this side, and
+        # inside the miss circle (the subject turned into it) on round to straight away
+        turn = math.asin(miss / dist) if dist > miss else math.pi / 2 * (2.0 - dist / miss)
+        a = math.atan2(-r[1], -r[0]) + math.copysign(turn, self._miss_m)
+        u = np.array([math.cos(a), math.sin(a)])
+        vs = subject.vel_ne_m_s
+        speed = max(self.cruise_m_s, 0.1)
+        b = float(np.dot(vs, u))
+        disc = b * b - float(np.dot(vs, vs)) + speed * speed
+        v = vs + (-b + math.sqrt(disc)) * u if disc >= 0.0 else u  # own speed, relative ∥ u
+        self.target_heading_rad = math.atan2(v[1], v[0])
 
     def _turn_and_go(self, dt_s: float) -> None:
         err = wrap_pi(self.target_heading_rad - self.heading_rad)
