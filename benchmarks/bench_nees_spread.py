@@ -48,18 +48,24 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
-    print(f"honest 3-D position errors, GPS τ {GPS_TAU_S:.0f} s, height one draw per run, "
-          f"{args.runs} runs each")
-    print("| scored window | fast share | ensemble mean | per-run sd | runs within 10 % of 3 "
-          "| per-run 5–95 % |")
+    print(
+        f"honest 3-D position errors, GPS τ {GPS_TAU_S:.0f} s, height one draw per run, "
+        f"{args.runs} runs each"
+    )
+    print(
+        "| scored window | fast share | ensemble mean | per-run sd | runs within 10 % of 3 "
+        "| per-run 5–95 % |"
+    )
     print("|---|---|---|---|---|---|")
     for fast in args.fast_share:
         for window in (40.0, 70.0, 160.0):
             m = per_run_means(rng, args.runs, window, 30.0, GPS_TAU_S, fast)
             share = float(np.mean(np.abs(m - 3.0) <= 0.3))
             lo, hi = np.percentile(m, [5, 95])
-            print(f"| {window:.0f} s | {fast:.1f} | {m.mean():.2f} | {m.std():.2f} | "
-                  f"{share:.1%} | {lo:.2f}–{hi:.2f} |")
+            print(
+                f"| {window:.0f} s | {fast:.1f} | {m.mean():.2f} | {m.std():.2f} | "
+                f"{share:.1%} | {lo:.2f}–{hi:.2f} |"
+            )
 
 
 if __name__ == "__main__":

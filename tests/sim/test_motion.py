@@ -93,8 +93,14 @@ def _closest_approaches(miss_min_m: float, miss_max_m: float) -> np.ndarray:
 
     subject = ActorConfig(speed_m_s=1.5, turn_max_deg=0.0, heading_deg=0.0, roam_radius_m=5000)
     crosser = ActorConfig(
-        motion="crosser", speed_m_s=2.2, start_n_m=20.0, start_e_m=15.0, heading_deg=200.0,
-        cross_pass_m=6.0, cross_miss_min_m=miss_min_m, cross_miss_max_m=miss_max_m,
+        motion="crosser",
+        speed_m_s=2.2,
+        start_n_m=20.0,
+        start_e_m=15.0,
+        heading_deg=200.0,
+        cross_pass_m=6.0,
+        cross_miss_min_m=miss_min_m,
+        cross_miss_max_m=miss_max_m,
         is_subject=False,
     )
     w = World([subject, crosser], np.random.default_rng(3))
