@@ -201,8 +201,10 @@ class Companion:
         jump = s.pos_ned_m - (prev.pos_ned_m + 0.5 * (prev.vel_ned_m_s + s.vel_ned_m_s) * dt)
         if math.hypot(jump[0], jump[1]) <= self.cfg.position_jump_m:
             return
-        self.tracker.shift(jump)
-        self.supervisor.shift(jump)
+        before = s.pos_ned_m - jump  # where the old frame had the vehicle at this sample
+        self.poses.shift(jump)
+        self.tracker.shift(jump, before, s.vel_ned_m_s)
+        self.supervisor.shift(jump, before, s.vel_ned_m_s)
         self.position_resets.append((s.stamp_s, jump.copy()))
         self.bus.publish(
             T.EVENT,

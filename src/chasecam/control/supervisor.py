@@ -54,6 +54,7 @@ from chasecam.planning import (
     vantage_velocity,
 )
 from chasecam.planning.vantage import GroundFn
+from chasecam.tracking.frame_reset import reset_transform, transform_cov
 
 GUIDED = 4
 RETRY_S = 2.0
@@ -143,22 +144,32 @@ class Supervisor:
         """A beacon fix that passed the companion's consistency checks."""
         self._beacon_fix = (now_s, np.asarray(pos_ned_m, float).copy())
 
-    def shift(self, delta_ned_m: np.ndarray) -> None:
-        """The vehicle's navigation frame jumped by ``delta_ned_m`` (an EKF position reset):
-        move every held position with it, so the vehicle stays where it truly is."""
+    def shift(
+        self,
+        delta_ned_m: np.ndarray,
+        from_ned_m: np.ndarray | None = None,
+        vel_ned_m_s: np.ndarray | None = None,
+    ) -> None:
+        """The vehicle's navigation frame jumped by ``delta_ned_m`` (an EKF position reset).
+
+        Every held position (where the vehicle is to stay) moves by the step, so the
+        vehicle stays where it truly is. The remembered subject tracks move as the
+        tracker's do (:func:`chasecam.tracking.frame_reset.reset_transform`, given the
+        vehicle's position ``from_ned_m`` before the step and its velocity): the lost
+        subject's prediction starts from ``_last_seen``, which no new TrackSet replaces
+        while the subject is unseen.
+        """
         d = np.asarray(delta_ned_m, float)
         for name in ("_hold", "_nav_hold"):
             p = getattr(self, name)
             if p is not None:
                 setattr(self, name, p + d)
-        # the remembered subject tracks too: the lost subject's prediction starts from
-        # ``_last_seen``, which no new TrackSet replaces while the subject is unseen
         for name in ("subject", "_last_seen"):
             t = getattr(self, name)
             if t is not None:
-                state = np.array(t.state, dtype=float)
-                state[:3] += d
-                setattr(self, name, dataclasses.replace(t, state=state))
+                x, J = reset_transform(t.state[None], d, from_ned_m, vel_ned_m_s)
+                cov = transform_cov(J, t.cov[None])[0]
+                setattr(self, name, dataclasses.replace(t, state=x[0], cov=cov))
 
     def on_tracks(self, ts: TrackSet, now_s: float) -> None:
         """Latest tracks; remembers the subject's."""

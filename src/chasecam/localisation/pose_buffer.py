@@ -64,6 +64,12 @@ class PoseBuffer:
             self._att.append((s.yaw_rad, s.att_sigma_rad))
         self._trim(s.stamp_s)
 
+    def shift(self, delta_ned_m: NDArray[np.float64]) -> None:
+        """The navigation frame jumped (EKF reset): move the stored positions with it, so a
+        frame exposed before the jump and localised after it is in the new frame too."""
+        d = np.asarray(delta_ned_m, dtype=float)
+        self._pos = [(p + d, v, c) for p, v, c in self._pos]
+
     def add_gimbal(self, g: GimbalState) -> None:
         """Record a gimbal attitude sample."""
         if not self._gim_t or g.stamp_s > self._gim_t[-1]:

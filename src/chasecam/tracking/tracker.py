@@ -40,6 +40,7 @@ from chasecam.msgs.core import COMMON_SOURCES
 from chasecam.tracking.appearance import blend, descriptor_rows
 from chasecam.tracking.association import Association, associate, pd_mask
 from chasecam.tracking.config import TrackerConfig
+from chasecam.tracking.frame_reset import reset_transform, transform_cov
 from chasecam.tracking.fuse import ci_fuse_consider
 from chasecam.tracking.kalman import (
     consider_update_batch,
@@ -293,10 +294,29 @@ class MultiTargetTracker:
         """
         return self.subject.select(self, track_id, pixel_xy)
 
-    def shift(self, delta_ned_m: FloatArray) -> None:
+    def shift(
+        self,
+        delta_ned_m: FloatArray,
+        from_ned_m: FloatArray | None = None,
+        vel_ned_m_s: FloatArray | None = None,
+    ) -> None:
         """The navigation frame moved by ``delta_ned_m`` (NED, m; an EKF position reset):
-        move every track with it, so new observations still meet their tracks."""
-        self.tracks.x[:, :3] += np.asarray(delta_ned_m, dtype=float).reshape(1, 3)
+        move every track to where the camera's next observation of it will be.
+
+        With the vehicle's position before the step (``from_ned_m``, old frame) and its
+        velocity, a track below the vehicle keeps its height and its bearing from the
+        camera (:func:`chasecam.tracking.frame_reset.reset_transform`: a vertical step
+        slides ground intersections along their rays); without, every track translates
+        by the step. Covariances (and common-mode cross-covariances) go through the
+        map's Jacobian.
+        """
+        T = self.tracks
+        if not len(T):
+            return
+        T.x, J = reset_transform(T.x, delta_ned_m, from_ned_m, vel_ned_m_s)
+        T.P = transform_cov(J, T.P)
+        if not self.c_zero:
+            T.C = J @ T.C
 
     def track_set(self) -> TrackSet:
         """Every live track as messages (6-state part of the estimate)."""
