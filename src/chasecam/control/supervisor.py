@@ -10,8 +10,12 @@ PREFLIGHT asks for GUIDED, then arms, then takes off, each step waiting for its
 COMMAND_ACK (refusals are retried after ``RETRY_S``). A subject confirmed during the
 climb is framed by the gimbal and, once above ``chase_climb_frac`` of the chase altitude,
 chased at once (the rest of the climb is flown on the way: a runner gains 5 m a second
-on a drone that waits). ACQUIRE holds position and turns slowly with the gimbal pitched
-down until a confirmed subject track exists. FOLLOW sends the cone vantage with yaw and
+on a drone that waits). ACQUIRE with a subject lost a moment ago (after LOST, or after a
+NAV_HOLD that lost it) flies to the vantage of its last known position predicted on
+(at most ``search_predict_s``) and looks there; otherwise — or after that — it holds
+position and turns slowly with the gimbal pitched down until a confirmed subject track
+exists (a new track there is re-identified as the subject by the tracker's
+SubjectKeeper). FOLLOW sends the cone vantage with yaw and
 gimbal pitch framing the subject. LOST keeps pointing at the subject's prediction for
 ``lost_hold_s``, then searches: for the first ``lost_predict_s`` it flies on to the
 prediction's vantage (a subject missed for a few frames has not stopped), then holds.
@@ -292,19 +296,32 @@ class Supervisor:
         dt = max(0.0, now_s - s.stamp_s) + ahead_s
         return predict_on_ground(s.pos_ned_m, s.vel_ned_m_s, dt, self.ground_fn)
 
-    def _lost_prediction(self, now_s: float) -> np.ndarray:
+    def _lost_prediction(self, now_s: float, horizon_s: float | None = None) -> np.ndarray:
         """Where the lost subject is thought to be: from where its track was last updated,
         on along its velocity (at most ``subject_speed_max_m_s``) for at most
-        ``lost_predict_s``. Not the coasting track itself, which the tracker extrapolates
-        without end — with whatever velocity a bad start gave it."""
+        ``horizon_s`` (default ``lost_predict_s``). Not the coasting track itself, which
+        the tracker extrapolates without end — with whatever velocity a bad start gave it."""
         s = self._last_seen or self.subject
         assert s is not None
         vel = np.array(s.vel_ned_m_s, dtype=float)
         speed = math.hypot(vel[0], vel[1])
         if speed > self.chase.subject_speed_max_m_s:
             vel[:2] *= self.chase.subject_speed_max_m_s / speed
-        dt = min(max(0.0, now_s - s.stamp_s), self.chase.lost_predict_s)
+        horizon = self.chase.lost_predict_s if horizon_s is None else horizon_s
+        dt = min(max(0.0, now_s - s.stamp_s), horizon)
         return predict_on_ground(s.pos_ned_m, vel, dt, self.ground_fn)
+
+    def _search_target(self, now_s: float) -> np.ndarray | None:
+        """Where ACQUIRE looks for a subject it had: its last known position predicted
+        on for at most ``search_predict_s``, while it was seen within ``search_predict_s``
+        + ``lost_hold_s``; None (turn on the spot) otherwise."""
+        s = self._last_seen
+        c = self.chase
+        if s is None or c.search_predict_s <= 0.0:
+            return None
+        if now_s - s.stamp_s > c.search_predict_s + c.lost_hold_s:
+            return None
+        return self._lost_prediction(now_s, c.search_predict_s)
 
     def _state_nav_hold(self, v: VehicleState, now_s: float) -> None:
         if self.nav_trusted(now_s):
@@ -346,6 +363,18 @@ class Supervisor:
             self._send_position(vantage, yaw, now_s)
             self._point(pitch, now_s)
             return
+        target = self._search_target(now_s)
+        if target is not None:
+            # A subject lost a moment ago is near where it was heading, not around us.
+            vantage = cone_vantage(target, v.pos_ned_m, self.chase, self.ground_fn)
+            yaw, pitch = framing(v.pos_ned_m, target)
+            self.reason = "searching at the subject's last known position, predicted on"
+            self._hold = None
+            self._search_yaw = None
+            self._send_position(vantage, yaw, now_s)
+            self._point(pitch, now_s)
+            return
+        self.reason = "searching for the subject: turning on the spot"
         if self._hold is None:
             self._hold = v.pos_ned_m.copy()
         if self._search_yaw is None:

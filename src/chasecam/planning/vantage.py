@@ -82,6 +82,16 @@ class ChaseConfig:
         doc="For the first this-long of lost_hold_s, keep flying to the vantage of the "
         "subject's prediction (a subject that runs on is not left behind); then hold.",
     )
+    search_predict_s: float = param(
+        6.0,
+        unit="s",
+        lo=0.0,
+        hi=60.0,
+        doc="Searching after losing the subject (or after a NAV_HOLD that lost it): fly to "
+        "the vantage of its last known position predicted on along its velocity for at "
+        "most this long, looking there, for this plus lost_hold_s after it was last seen; "
+        "then turn on the spot. 0: turn on the spot at once.",
+    )
     subject_speed_max_m_s: float = param(
         30.0,
         unit="m/s",
