@@ -53,7 +53,7 @@ def _run(sup, t0, t1, pos=(0.0, 0.0, -12.0), flags=lambda t: GOOD, tracks=None):
     return out
 
 
-def test_after_losing_the_subject_acquire_flies_to_its_prediction_then_turns_on_the_spot():
+def test_after_losing_the_subject_acquire_flies_to_its_prediction_then_sweeps_about_it():
     chase = ChaseConfig()
     sup, t = _airborne(chase)
     seen_until = t + 1.0
@@ -80,10 +80,12 @@ def test_after_losing_the_subject_acquire_flies_to_its_prediction_then_turns_on_
     assert directed[-1][1].pos_ned_m[0] == pytest.approx(
         cone_vantage(np.array([last_pos + 9.0, 0, -1.15]), np.zeros(3) + [0, 0, -12.0], chase)[0]
     )
-    # then it holds where it is and turns
-    yaws = [sp.yaw_rad for _, sp in turning]
+    # then it holds where it is and sweeps a sector about the prediction's bearing
+    # (north), ±90° widening by 3°/s
     assert all(np.allclose(sp.pos_ned_m, [0.0, 0.0, -12.0]) for _, sp in turning)
-    assert len(set(np.round(yaws, 3))) > 5
+    for tk, sp in turning:
+        assert abs(sp.yaw_rad) <= math.radians(90.0 + 3.0 * (tk - t_seen - horizon)) + 1e-6
+    assert max(abs(sp.yaw_rad) for _, sp in turning) > math.radians(80.0)
 
 
 def test_a_nav_hold_that_loses_the_subject_resumes_into_a_search_at_its_prediction():

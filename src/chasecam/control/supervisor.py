@@ -12,9 +12,10 @@ climb is framed by the gimbal and, once above ``chase_climb_frac`` of the chase 
 chased at once (the rest of the climb is flown on the way: a runner gains 5 m a second
 on a drone that waits). ACQUIRE with a subject lost a moment ago (after LOST, or after a
 NAV_HOLD that lost it) flies to the vantage of its last known position predicted on
-(at most ``search_predict_s``) and looks there; otherwise — or after that — it holds
-position and turns slowly with the gimbal pitched down until a confirmed subject track
-exists (a new track there is re-identified as the subject by the tracker's
+(at most ``search_predict_s``) and looks there, then holds and sweeps a sector about
+that prediction's bearing, widening to all round; without a subject it ever had it
+holds position and turns slowly with the gimbal pitched down until a confirmed subject
+track exists (a new track there is re-identified as the subject by the tracker's
 SubjectKeeper). FOLLOW sends the cone vantage with yaw and
 gimbal pitch framing the subject. LOST keeps pointing at the subject's prediction for
 ``lost_hold_s``, then searches: for the first ``lost_predict_s`` it flies on to the
@@ -67,6 +68,7 @@ MAV_STATE_CRITICAL = 5
 EKF_POS_HORIZ_ABS = 16
 EKF_GPS_GLITCHING = 32768
 _NAV_STATES = ("ACQUIRE", "FOLLOW", "LOST")
+SCAN_WIDEN_DEG_S = 3.0  # the lost subject's sector scan widens this fast (30 s: all round)
 
 Output = Setpoint | GimbalCommand | CommandRequest | SupervisorState | Event
 
@@ -111,6 +113,7 @@ class Supervisor:
         self._since = 0.0  # when the current state was entered, s
         self._hold: np.ndarray | None = None
         self._search_yaw: float | None = None
+        self._scan_rad = 0.0  # yaw travelled in the current sector scan
         self._slew = PitchSlew(chase.gimbal_rate_max_deg_s)
         self._last_seen: Track | None = None  # the subject's track when last updated
         self._out: list[Output] = []
@@ -374,18 +377,36 @@ class Supervisor:
             self._send_position(vantage, yaw, now_s)
             self._point(pitch, now_s)
             return
-        self.reason = "searching for the subject: turning on the spot"
         if self._hold is None:
             self._hold = v.pos_ned_m.copy()
+        step = math.radians(self.chase.search_yaw_rate_deg_s) / self.chase.setpoint_hz
+        if self._last_seen is not None and self.chase.search_predict_s > 0.0:
+            self._scan(v, step, now_s)
+            return
+        self.reason = "searching for the subject: turning on the spot"
         if self._search_yaw is None:
             self._search_yaw = v.yaw_rad
-        self._search_yaw = math.remainder(
-            self._search_yaw
-            + math.radians(self.chase.search_yaw_rate_deg_s) / self.chase.setpoint_hz,
-            2 * math.pi,
-        )
+        self._search_yaw = math.remainder(self._search_yaw + step, 2 * math.pi)
         self._send_position(self._hold, self._search_yaw, now_s)
         self._point(math.radians(self.chase.search_pitch_deg), now_s)
+
+    def _scan(self, v: VehicleState, step_rad: float, now_s: float) -> None:
+        """Hold and sweep the yaw back and forth about the bearing of the lost subject's
+        last prediction, the sector widening from ±90° by ``SCAN_WIDEN_DEG_S`` to a full
+        circle (where it is likeliest first, everywhere in the end)."""
+        assert self._hold is not None and self._last_seen is not None
+        c = self.chase
+        pred = self._lost_prediction(now_s, c.search_predict_s)
+        centre, pitch = framing(self._hold, pred)
+        since = max(0.0, now_s - self._last_seen.stamp_s - c.search_predict_s - c.lost_hold_s)
+        half = min(math.pi, math.radians(90.0 + SCAN_WIDEN_DEG_S * since))
+        self._scan_rad = (0.0 if self._search_yaw is None else self._scan_rad) + step_rad
+        p = self._scan_rad % (4.0 * half)
+        offset = p if p < half else 2.0 * half - p if p < 3.0 * half else p - 4.0 * half
+        self._search_yaw = math.remainder(centre + offset, 2 * math.pi)
+        self.reason = f"searching ±{math.degrees(half):.0f}° about the subject's prediction"
+        self._send_position(self._hold, self._search_yaw, now_s)
+        self._point(pitch, now_s)
 
     def _state_follow(self, v: VehicleState, now_s: float) -> None:
         if not self._subject_fresh(now_s):
