@@ -1,7 +1,8 @@
 """drone-glitch: the vehicle's GPS glitches 20 m in flight; the companion holds and recovers.
 
 The scenario's fault schedule, moved 20 s earlier to keep the run short: the glitch is
-set at 20 s and cleared at 35 s by a tester's PARAM_SET. The EKF refuses the glitched
+set at 20 s and cleared at 35 s by a tester's PARAM_SET, with a 3 m height glitch
+(SIM_GPS1_GLTCH_Z) alongside. The EKF refuses the glitched
 fixes (GPS_GLITCHING), resets onto them 7 s later (a position jump), and back again 7 s
 after the glitch ends. Everything is scored from ground truth.
 """
@@ -20,6 +21,12 @@ SHIFT_S = 20.0
 def glitch_run(run_probed):
     sc = load_scenario("drone-glitch")
     faults = [FaultConfig(f.at_s - SHIFT_S, f.param, f.value) for f in sc.faults]
+    # and 3 m of height with it, so each reset also steps the estimate's height (the full
+    # seed-1 run's resets carry 4.9 m and 0.8 m of GPS height noise)
+    faults += [
+        FaultConfig(20.0, "SIM_GPS1_GLTCH_Z", 3.0),
+        FaultConfig(35.0, "SIM_GPS1_GLTCH_Z", 0.0),
+    ]
     sc = dataclasses.replace(sc, faults=faults, scoring=ScoringConfig(warmup_s=10.0))
     events = []
     m, comp, probe = run_probed(sc, seed=1, duration_s=58.0)
@@ -74,3 +81,16 @@ def test_no_fence_violation_nothing_nonfinite_and_the_subject_in_frame_after_rec
     resumed = [t for t in probe.state_times("FOLLOW") if t > 36.0][0]
     assert probe.in_frame_pct(resumed) >= 95.0
     assert probe.in_frame_pct(20.0, resumed) >= 80.0
+
+
+def test_the_subject_keeps_its_track_across_both_resets(glitch_run):
+    # Each reset moves the vehicle's estimate by ~20 m and its height by ~3 m (the
+    # simulated EKF resets all three axes onto the GPS): the tracks slide along their rays
+    # and keep their height, so the walker's next observation meets the same track. When
+    # the tracks were translated by the whole step (main before s4-glitch, same run) the
+    # subject's track missed at both resets, coasted and was re-identified twice.
+    _, comp, _, _ = glitch_run
+    steps = [float(d[2]) for _, d in comp.position_resets]
+    assert len(steps) == 2 and all(2.0 < abs(z) < 5.0 for z in steps)
+    assert comp.tracker.subject.subject_id == 1
+    assert comp.tracker.totals.reidentified == 0
