@@ -16,7 +16,9 @@ Three inputs beyond the camera (docs/scenarios-faults.md):
   refused; an accepted fix updates the subject's track when the camera does not see it.
 - EKF resets: a vehicle position step beyond its velocity by more than
   ``position_jump_m`` is the EKF resetting onto a glitched (or recovered) GPS; the
-  tracks and the supervisor's held positions move with the frame.
+  supervisor's held positions and the pose buffer move with the frame, the tracks to
+  where the camera will next see them (a height step slides ground tracks along their
+  rays: ``chasecam.tracking.frame_reset``).
 """
 
 from __future__ import annotations
