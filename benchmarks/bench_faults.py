@@ -89,6 +89,11 @@ def drone_glitch(seed: int) -> None:
             in_frame_after_recovery_pct=round(p.in_frame_pct(last if last == last else 70.0), 2),
             max_vehicle_subject_m_40_70=round(p.max_vehicle_distance_m(40.0, 70.0), 1),
             vehicle_travel_across_reset1_m=round(p.vehicle_travel_m(47.0, 49.5), 2),
+            # what the companion's tracker did (not ground truth): a subject track carried
+            # across both resets is re-identified 0 times and ends with id 1
+            subject_reidentified=comp.tracker.totals.reidentified,
+            tracks_born=comp.tracker.totals.births,
+            subject_id_at_end=comp.tracker.subject.subject_id,
         )
         print(json.dumps(row))
 
