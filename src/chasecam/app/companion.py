@@ -16,7 +16,9 @@ Three inputs beyond the camera (docs/scenarios-faults.md):
   refused; an accepted fix updates the subject's track when the camera does not see it.
 - EKF resets: a vehicle position step beyond its velocity by more than
   ``position_jump_m`` is the EKF resetting onto a glitched (or recovered) GPS; the
-  tracks and the supervisor's held positions move with the frame.
+  supervisor's held positions and the pose buffer move with the frame, the tracks to
+  where the camera will next see them (a height step slides ground tracks along their
+  rays: ``chasecam.tracking.frame_reset``).
 """
 
 from __future__ import annotations
@@ -201,8 +203,10 @@ class Companion:
         jump = s.pos_ned_m - (prev.pos_ned_m + 0.5 * (prev.vel_ned_m_s + s.vel_ned_m_s) * dt)
         if math.hypot(jump[0], jump[1]) <= self.cfg.position_jump_m:
             return
-        self.tracker.shift(jump)
-        self.supervisor.shift(jump)
+        before = s.pos_ned_m - jump  # where the old frame had the vehicle at this sample
+        self.poses.shift(jump)
+        self.tracker.shift(jump, before, s.vel_ned_m_s)
+        self.supervisor.shift(jump, before, s.vel_ned_m_s)
         self.position_resets.append((s.stamp_s, jump.copy()))
         self.bus.publish(
             T.EVENT,

@@ -10,8 +10,13 @@ PREFLIGHT asks for GUIDED, then arms, then takes off, each step waiting for its
 COMMAND_ACK (refusals are retried after ``RETRY_S``). A subject confirmed during the
 climb is framed by the gimbal and, once above ``chase_climb_frac`` of the chase altitude,
 chased at once (the rest of the climb is flown on the way: a runner gains 5 m a second
-on a drone that waits). ACQUIRE holds position and turns slowly with the gimbal pitched
-down until a confirmed subject track exists. FOLLOW sends the cone vantage with yaw and
+on a drone that waits). ACQUIRE with a subject lost a moment ago (after LOST, or after a
+NAV_HOLD that lost it) flies to the vantage of its last known position predicted on
+(at most ``search_predict_s``) and looks there, then holds and sweeps a sector about
+that prediction's bearing, widening to all round; without a subject it ever had it
+holds position and turns slowly with the gimbal pitched down until a confirmed subject
+track exists (a new track there is re-identified as the subject by the tracker's
+SubjectKeeper). FOLLOW sends the cone vantage with yaw and
 gimbal pitch framing the subject. LOST keeps pointing at the subject's prediction for
 ``lost_hold_s``, then searches: for the first ``lost_predict_s`` it flies on to the
 prediction's vantage (a subject missed for a few frames has not stopped), then holds.
@@ -54,6 +59,7 @@ from chasecam.planning import (
     vantage_velocity,
 )
 from chasecam.planning.vantage import GroundFn
+from chasecam.tracking.frame_reset import reset_transform, transform_cov
 
 GUIDED = 4
 RETRY_S = 2.0
@@ -62,6 +68,7 @@ MAV_STATE_CRITICAL = 5
 EKF_POS_HORIZ_ABS = 16
 EKF_GPS_GLITCHING = 32768
 _NAV_STATES = ("ACQUIRE", "FOLLOW", "LOST")
+SCAN_WIDEN_DEG_S = 3.0  # the lost subject's sector scan widens this fast (30 s: all round)
 
 Output = Setpoint | GimbalCommand | CommandRequest | SupervisorState | Event
 
@@ -106,6 +113,7 @@ class Supervisor:
         self._since = 0.0  # when the current state was entered, s
         self._hold: np.ndarray | None = None
         self._search_yaw: float | None = None
+        self._scan_rad = 0.0  # yaw travelled in the current sector scan
         self._slew = PitchSlew(chase.gimbal_rate_max_deg_s)
         self._last_seen: Track | None = None  # the subject's track when last updated
         self._out: list[Output] = []
@@ -143,22 +151,32 @@ class Supervisor:
         """A beacon fix that passed the companion's consistency checks."""
         self._beacon_fix = (now_s, np.asarray(pos_ned_m, float).copy())
 
-    def shift(self, delta_ned_m: np.ndarray) -> None:
-        """The vehicle's navigation frame jumped by ``delta_ned_m`` (an EKF position reset):
-        move every held position with it, so the vehicle stays where it truly is."""
+    def shift(
+        self,
+        delta_ned_m: np.ndarray,
+        from_ned_m: np.ndarray | None = None,
+        vel_ned_m_s: np.ndarray | None = None,
+    ) -> None:
+        """The vehicle's navigation frame jumped by ``delta_ned_m`` (an EKF position reset).
+
+        Every held position (where the vehicle is to stay) moves by the step, so the
+        vehicle stays where it truly is. The remembered subject tracks move as the
+        tracker's do (:func:`chasecam.tracking.frame_reset.reset_transform`, given the
+        vehicle's position ``from_ned_m`` before the step and its velocity): the lost
+        subject's prediction starts from ``_last_seen``, which no new TrackSet replaces
+        while the subject is unseen.
+        """
         d = np.asarray(delta_ned_m, float)
         for name in ("_hold", "_nav_hold"):
             p = getattr(self, name)
             if p is not None:
                 setattr(self, name, p + d)
-        # the remembered subject tracks too: the lost subject's prediction starts from
-        # ``_last_seen``, which no new TrackSet replaces while the subject is unseen
         for name in ("subject", "_last_seen"):
             t = getattr(self, name)
             if t is not None:
-                state = np.array(t.state, dtype=float)
-                state[:3] += d
-                setattr(self, name, dataclasses.replace(t, state=state))
+                x, J = reset_transform(t.state[None], d, from_ned_m, vel_ned_m_s)
+                cov = transform_cov(J, t.cov[None])[0]
+                setattr(self, name, dataclasses.replace(t, state=x[0], cov=cov))
 
     def on_tracks(self, ts: TrackSet, now_s: float) -> None:
         """Latest tracks; remembers the subject's."""
@@ -281,19 +299,32 @@ class Supervisor:
         dt = max(0.0, now_s - s.stamp_s) + ahead_s
         return predict_on_ground(s.pos_ned_m, s.vel_ned_m_s, dt, self.ground_fn)
 
-    def _lost_prediction(self, now_s: float) -> np.ndarray:
+    def _lost_prediction(self, now_s: float, horizon_s: float | None = None) -> np.ndarray:
         """Where the lost subject is thought to be: from where its track was last updated,
         on along its velocity (at most ``subject_speed_max_m_s``) for at most
-        ``lost_predict_s``. Not the coasting track itself, which the tracker extrapolates
-        without end — with whatever velocity a bad start gave it."""
+        ``horizon_s`` (default ``lost_predict_s``). Not the coasting track itself, which
+        the tracker extrapolates without end — with whatever velocity a bad start gave it."""
         s = self._last_seen or self.subject
         assert s is not None
         vel = np.array(s.vel_ned_m_s, dtype=float)
         speed = math.hypot(vel[0], vel[1])
         if speed > self.chase.subject_speed_max_m_s:
             vel[:2] *= self.chase.subject_speed_max_m_s / speed
-        dt = min(max(0.0, now_s - s.stamp_s), self.chase.lost_predict_s)
+        horizon = self.chase.lost_predict_s if horizon_s is None else horizon_s
+        dt = min(max(0.0, now_s - s.stamp_s), horizon)
         return predict_on_ground(s.pos_ned_m, vel, dt, self.ground_fn)
+
+    def _search_target(self, now_s: float) -> np.ndarray | None:
+        """Where ACQUIRE looks for a subject it had: its last known position predicted
+        on for at most ``search_predict_s``, while it was seen within ``search_predict_s``
+        + ``lost_hold_s``; None (turn on the spot) otherwise."""
+        s = self._last_seen
+        c = self.chase
+        if s is None or c.search_predict_s <= 0.0:
+            return None
+        if now_s - s.stamp_s > c.search_predict_s + c.lost_hold_s:
+            return None
+        return self._lost_prediction(now_s, c.search_predict_s)
 
     def _state_nav_hold(self, v: VehicleState, now_s: float) -> None:
         if self.nav_trusted(now_s):
@@ -335,17 +366,47 @@ class Supervisor:
             self._send_position(vantage, yaw, now_s)
             self._point(pitch, now_s)
             return
+        target = self._search_target(now_s)
+        if target is not None:
+            # A subject lost a moment ago is near where it was heading, not around us.
+            vantage = cone_vantage(target, v.pos_ned_m, self.chase, self.ground_fn)
+            yaw, pitch = framing(v.pos_ned_m, target)
+            self.reason = "searching at the subject's last known position, predicted on"
+            self._hold = None
+            self._search_yaw = None
+            self._send_position(vantage, yaw, now_s)
+            self._point(pitch, now_s)
+            return
         if self._hold is None:
             self._hold = v.pos_ned_m.copy()
+        step = math.radians(self.chase.search_yaw_rate_deg_s) / self.chase.setpoint_hz
+        if self._last_seen is not None and self.chase.search_predict_s > 0.0:
+            self._scan(v, step, now_s)
+            return
+        self.reason = "searching for the subject: turning on the spot"
         if self._search_yaw is None:
             self._search_yaw = v.yaw_rad
-        self._search_yaw = math.remainder(
-            self._search_yaw
-            + math.radians(self.chase.search_yaw_rate_deg_s) / self.chase.setpoint_hz,
-            2 * math.pi,
-        )
+        self._search_yaw = math.remainder(self._search_yaw + step, 2 * math.pi)
         self._send_position(self._hold, self._search_yaw, now_s)
         self._point(math.radians(self.chase.search_pitch_deg), now_s)
+
+    def _scan(self, v: VehicleState, step_rad: float, now_s: float) -> None:
+        """Hold and sweep the yaw back and forth about the bearing of the lost subject's
+        last prediction, the sector widening from ±90° by ``SCAN_WIDEN_DEG_S`` to a full
+        circle (where it is likeliest first, everywhere in the end)."""
+        assert self._hold is not None and self._last_seen is not None
+        c = self.chase
+        pred = self._lost_prediction(now_s, c.search_predict_s)
+        centre, pitch = framing(self._hold, pred)
+        since = max(0.0, now_s - self._last_seen.stamp_s - c.search_predict_s - c.lost_hold_s)
+        half = min(math.pi, math.radians(90.0 + SCAN_WIDEN_DEG_S * since))
+        self._scan_rad = (0.0 if self._search_yaw is None else self._scan_rad) + step_rad
+        p = self._scan_rad % (4.0 * half)
+        offset = p if p < half else 2.0 * half - p if p < 3.0 * half else p - 4.0 * half
+        self._search_yaw = math.remainder(centre + offset, 2 * math.pi)
+        self.reason = f"searching ±{math.degrees(half):.0f}° about the subject's prediction"
+        self._send_position(self._hold, self._search_yaw, now_s)
+        self._point(pitch, now_s)
 
     def _state_follow(self, v: VehicleState, now_s: float) -> None:
         if not self._subject_fresh(now_s):
