@@ -36,6 +36,16 @@ class TrackerConfig:
         hi=1e6,
         doc="Correlation time of the vehicle's published position error (GPS: tens of s).",
     )
+    vehicle_position_error_smoothing_s: float = param(
+        0.0,
+        unit="s",
+        lo=0.0,
+        hi=60.0,
+        doc="Time constant with which the autopilot's position estimate follows its GPS "
+        "(the simulated EKF: 0.46 s); > 0 models the published position error as that lag "
+        "of the GPS error, smooth with a rate, instead of white increments "
+        "(models.CommonModeModel); 0: first-order Gauss–Markov.",
+    )
     camera_attitude_error_tau_s: float = param(
         3.0,
         unit="s",

@@ -16,6 +16,7 @@ CA x = [p(3), v(3), a(3)]. Process noise is set in m/s² units, as a user thinks
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -147,3 +148,88 @@ def consider_predict(F: FloatArray, C: FloatArray, taus_s: FloatArray, dt_s: flo
     if C.ndim == 3 and len(C) == 1:  # one track (as in _predict)
         return (F.dot(C[0]) * a)[None]
     return (F @ C) * a
+
+
+@dataclass(frozen=True)
+class CommonModeModel:
+    """How the observations' common-mode sources (``msgs.core.COMMON_SOURCES``) evolve.
+
+    Every source is a unit-variance first-order Gauss–Markov process with its time
+    constant (``taus_s``, :func:`common_mode_taus`), except, when ``smoothing_s`` > 0, the
+    vehicle's published position error: the autopilot's estimator follows its GPS through
+    a first-order lag, so that error is g (the GPS's own Gauss–Markov error, τ) seen
+    through ṗ = (g − p)/τ_f, τ_f = ``smoothing_s``. It is then smooth: over intervals
+    shorter than a few τ_f it drifts at a rate (σ_ṗ = σ/√(τ_f (τ + τ_f)) per unit source)
+    instead of jumping with white increments, which is what a short velocity-estimation
+    window sees.
+
+    The tracker carries the cross-covariance of each track's error with a unit-variance,
+    *uncorrelated* source vector u (stationary covariance I, as
+    :func:`chasecam.tracking.kalman.consider_update_batch` assumes). With smoothing, per
+    vehicle axis p̃ = p/√ρ (unit variance; ρ = Var p = τ/(τ + τ_f)) and g = u₁,
+    p̃ = r u₁ + √(1 − r²) u₂ with r = Corr(g, p̃) = √ρ; u₂ sits in the vehicle source's own
+    column and u₁ in one of three extra columns appended after ``COMMON_SOURCES``. An
+    observation's factor L (3, 7) on p̃ becomes (3, 10) on u by :meth:`lift`; u evolves as
+    u⁺ = Φ u + noise with Φ the exact discretisation (:meth:`transition`), so
+    C⁻ = F C Φᵀ (:meth:`predict`). With ``smoothing_s`` = 0 all of this is
+    :func:`consider_predict` on the 7 sources.
+    """
+
+    taus_s: FloatArray
+    smoothing_s: float = 0.0
+
+    @property
+    def m(self) -> int:
+        """Number of carried sources (columns of C)."""
+        return len(self.taus_s) + (3 if self.smoothing_s > 0.0 else 0)
+
+    def _mix(self) -> tuple[float, float]:
+        """(r, √(1 − r²)): the published error's weights on (u₁, u₂)."""
+        tau, tf = float(self.taus_s[0]), self.smoothing_s
+        rho = tau / (tau + tf)
+        return math.sqrt(rho), math.sqrt(1.0 - rho)
+
+    def lift(self, L: FloatArray) -> FloatArray:
+        """Factors on u, (M, 3, m), from the observations' factors L (M, 3, 7)."""
+        if self.smoothing_s <= 0.0:
+            return L
+        r, s = self._mix()
+        Lv = L[:, :, :3]
+        return np.concatenate([Lv * s, L[:, :, 3:], Lv * r], axis=2)
+
+    def transition(self, dt_s: float) -> FloatArray:
+        """Φ (m, m) of u over ``dt_s`` (clamped ≥ 0), cached for repeated intervals."""
+        dt = round(max(0.0, float(dt_s)), 9)
+        cache = self.__dict__.get("_cache")
+        if cache is None or cache[0] != dt:
+            cache = (dt, self._build(dt))
+            object.__setattr__(self, "_cache", cache)
+        return cache[1]
+
+    def _build(self, dt: float) -> FloatArray:
+        n = len(self.taus_s)
+        Phi = np.zeros((self.m, self.m))
+        Phi[:n, :n] = np.diag(np.exp(-dt / self.taus_s))
+        if self.smoothing_s <= 0.0:
+            return Phi
+        tau, tf = float(self.taus_s[0]), self.smoothing_s
+        a, b = math.exp(-dt / tau), math.exp(-dt / tf)
+        # p(t+dt) = b p + c g with c = τ (a − b)/(τ − τ_f)  (→ (dt/τ_f) e^(−dt/τ) as τ_f → τ)
+        c = tau * (a - b) / (tau - tf) if abs(tau - tf) > 1e-9 * tau else dt / tf * a
+        r, s = self._mix()
+        # on (g, p̃): [[a, 0], [c/√ρ, b]];  on (u₁, u₂): W⁻¹ Φ_s W with W = [[1, 0], [r, s]]
+        W = np.array([[1.0, 0.0], [r, s]])
+        Phi_u = np.linalg.solve(W, np.array([[a, 0.0], [c / r, b]]) @ W)
+        for j in range(3):  # axis j: u₂ in column j, u₁ in column n + j
+            Phi[n + j, n + j], Phi[n + j, j] = Phi_u[0, 0], Phi_u[0, 1]
+            Phi[j, n + j], Phi[j, j] = Phi_u[1, 0], Phi_u[1, 1]
+        return Phi
+
+    def predict(self, F: FloatArray, C: FloatArray, dt_s: float) -> FloatArray:
+        """C⁻ = F C Φᵀ for C (N, d, m) over ``dt_s`` seconds."""
+        if self.smoothing_s <= 0.0:
+            return consider_predict(F, C, self.taus_s, dt_s)
+        PhiT = self.transition(dt_s).T
+        if C.ndim == 3 and len(C) == 1:  # one track (as in _predict)
+            return F.dot(C[0]).dot(PhiT)[None]
+        return F @ C @ PhiT

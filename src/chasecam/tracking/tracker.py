@@ -47,7 +47,7 @@ from chasecam.tracking.kalman import (
     kalman_update_batch,
 )
 from chasecam.tracking.merge import merged_pairs, widened
-from chasecam.tracking.models import common_mode_taus, consider_predict, initial_cov, make_model
+from chasecam.tracking.models import CommonModeModel, common_mode_taus, initial_cov, make_model
 from chasecam.tracking.subject import SubjectKeeper
 
 FloatArray = NDArray[np.float64]
@@ -79,7 +79,7 @@ class StepReport:
 class TrackTable:
     """The live tracks as stacked arrays (row i is one track)."""
 
-    def __init__(self, dim: int, app_dim: int = 8) -> None:
+    def __init__(self, dim: int, app_dim: int = 8, n_common: int = len(COMMON_SOURCES)) -> None:
         self.dim = dim
         self.app_dim = app_dim
         self.x = np.zeros((0, dim))
@@ -94,7 +94,7 @@ class TrackTable:
         self.app = np.zeros((0, app_dim))
         self.det_box_px = np.full((0, 4), np.nan)
         # cross-covariance of each track's error with the common-mode sources (kalman.py)
-        self.C = np.zeros((0, dim, len(COMMON_SOURCES)))
+        self.C = np.zeros((0, dim, n_common))
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -159,12 +159,15 @@ class MultiTargetTracker:
     def __init__(self, cfg: TrackerConfig | None = None) -> None:
         self.cfg = c = cfg or TrackerConfig()
         self.model = make_model(c.motion_model, c.accel_sigma_m_s2)
-        self.cm_taus_s = common_mode_taus(
-            c.vehicle_position_error_tau_s,
-            c.camera_attitude_error_tau_s,
-            c.target_height_error_tau_s,
+        self.common = CommonModeModel(
+            common_mode_taus(
+                c.vehicle_position_error_tau_s,
+                c.camera_attitude_error_tau_s,
+                c.target_height_error_tau_s,
+            ),
+            c.vehicle_position_error_smoothing_s,
         )
-        self.tracks = TrackTable(self.model.dim)
+        self.tracks = TrackTable(self.model.dim, n_common=self.common.m)
         # True while no observation with common-mode factors has reached the tracks since
         # the table was last empty: then every C is 0 and stays 0 (its terms are skipped)
         self.c_zero = True
@@ -248,7 +251,7 @@ class MultiTargetTracker:
         if len(T) and dt > 0.0:
             T.x, T.P = self.model.predict(T.x, T.P, dt)
             if not self.c_zero:
-                T.C = consider_predict(self.model.transition(dt)[0], T.C, self.cm_taus_s, dt)
+                T.C = self.common.predict(self.model.transition(dt)[0], T.C, dt)
         if not len(T) and not len(z):  # nothing tracked, nothing seen: only the subject
             rep.reidentified = self.subject.update(self)
             return self._finish(rep)
@@ -359,7 +362,7 @@ class MultiTargetTracker:
         if self.cfg.common_mode and common_m is not None and len(common_m) == m:
             L = np.asarray(common_m, dtype=np.float64).reshape(m, 3, nc)
         if _all_proper(z, R) and (L is None or math.isfinite(float(L.sum()))):
-            return z, R, app, box, L
+            return z, R, app, box, self._lift(L)
         ok = pd_mask(R) & np.all(np.isfinite(z), axis=1)
         if L is not None:
             ok &= np.isfinite(L).all(axis=(1, 2))
@@ -372,7 +375,11 @@ class MultiTargetTracker:
             z, R, app, box = z[ok], R[ok], app[ok], box[ok]
             L = None if L is None else L[ok]
         R = 0.5 * (R + R.swapaxes(1, 2))  # pd_mask allows round-off asymmetry: remove it
-        return z, R, app, box, L
+        return z, R, app, box, self._lift(L)
+
+    def _lift(self, L: FloatArray | None) -> FloatArray | None:
+        """The factors L on the carried sources (:meth:`CommonModeModel.lift`)."""
+        return None if L is None else self.common.lift(L)
 
     def _cap(
         self,
@@ -571,7 +578,7 @@ class MultiTargetTracker:
         x = np.zeros((k, T.dim))
         x[:, :3] = z.take(idx, 0)
         # x̂ = z = x + L β + v, so the error e = x − x̂ has E[e βᵀ] = −L in position
-        C = np.zeros((k, T.dim, len(COMMON_SOURCES)))
+        C = np.zeros((k, T.dim, T.C.shape[2]))
         if L is not None:
             C[:, :3, :] = -L[idx]
         ids = np.arange(self.next_id, self.next_id + k, dtype=np.int64)
