@@ -46,6 +46,22 @@ class TrackerConfig:
         "of the GPS error, smooth with a rate, instead of white increments "
         "(models.CommonModeModel); 0: first-order Gauss–Markov.",
     )
+    detection_error_white_share: float = param(
+        1.0,
+        lo=0.0,
+        hi=1.0,
+        doc="Share of each observation's independent covariance (the detector's claim) "
+        "that is new in every frame; the rest is an error of the tracked object's detection "
+        "that persists (detection_error_tau_s), carried per track (models.CommonModeModel). "
+        "1: all white.",
+    )
+    detection_error_tau_s: float = param(
+        1e4,
+        unit="s",
+        lo=0.01,
+        hi=1e6,
+        doc="Correlation time of the persistent part of the detection error.",
+    )
     camera_attitude_error_tau_s: float = param(
         3.0,
         unit="s",

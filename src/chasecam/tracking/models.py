@@ -173,15 +173,32 @@ class CommonModeModel:
     u⁺ = Φ u + noise with Φ the exact discretisation (:meth:`transition`), so
     C⁻ = F C Φᵀ (:meth:`predict`). With ``smoothing_s`` = 0 all of this is
     :func:`consider_predict` on the 7 sources.
+
+    With ``detection_white_share`` f < 1, only f of each observation's independent
+    covariance R − L Lᵀ (the detector's claim) is new in every frame; the rest is an
+    error of the tracked object's detection (where a blob's centroid sits on the body,
+    which changes with its silhouette, not from frame to frame): a Gauss–Markov source of
+    time constant ``detection_tau_s`` *per track*, three last columns whose factor is the
+    Cholesky factor of (1 − f)(R − L Lᵀ) (continuous in the geometry, so a unit source
+    maps the same way from frame to frame). Like every carried source, the gain is
+    blind to it (it is passed through, not filtered), and P and C carry it exactly.
     """
 
     taus_s: FloatArray
     smoothing_s: float = 0.0
+    detection_white_share: float = 1.0
+    detection_tau_s: float = 1e4
+
+    @property
+    def detection(self) -> bool:
+        """Whether the detection error carries a correlated part (three last columns)."""
+        return self.detection_white_share < 1.0
 
     @property
     def m(self) -> int:
         """Number of carried sources (columns of C)."""
-        return len(self.taus_s) + (3 if self.smoothing_s > 0.0 else 0)
+        n = len(self.taus_s) + (3 if self.smoothing_s > 0.0 else 0)
+        return n + (3 if self.detection else 0)
 
     def _mix(self) -> tuple[float, float]:
         """(r, √(1 − r²)): the published error's weights on (u₁, u₂)."""
@@ -189,13 +206,27 @@ class CommonModeModel:
         rho = tau / (tau + tf)
         return math.sqrt(rho), math.sqrt(1.0 - rho)
 
-    def lift(self, L: FloatArray) -> FloatArray:
-        """Factors on u, (M, 3, m), from the observations' factors L (M, 3, 7)."""
-        if self.smoothing_s <= 0.0:
-            return L
-        r, s = self._mix()
-        Lv = L[:, :, :3]
-        return np.concatenate([Lv * s, L[:, :, 3:], Lv * r], axis=2)
+    def lift(self, L: FloatArray | None, R: FloatArray) -> FloatArray | None:
+        """Factors on u, (M, 3, m), from the observations' factors L (M, 3, 7; None:
+        zeros) and total covariances R (M, 3, 3); None when there is nothing to carry."""
+        if L is None:
+            if not self.detection:
+                return None
+            L = np.zeros((len(R), 3, len(self.taus_s)))
+        parts = [L]
+        if self.smoothing_s > 0.0:
+            r, s = self._mix()
+            Lv = L[:, :, :3]
+            parts = [Lv * s, L[:, :, 3:], Lv * r]
+        if self.detection:
+            Rind = R - L @ L.swapaxes(1, 2)
+            A = (1.0 - self.detection_white_share) * 0.5 * (Rind + Rind.swapaxes(1, 2))
+            A = A + 1e-12 * I3  # rank-deficient (no error along the ground normal): make PD
+            ok = np.linalg.eigvalsh(A)[:, 0] > 0.0  # round-off may leave it indefinite
+            Ld = np.zeros_like(A)
+            Ld[ok] = np.linalg.cholesky(A[ok])
+            parts.append(Ld)
+        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=2)
 
     def transition(self, dt_s: float) -> FloatArray:
         """Φ (m, m) of u over ``dt_s`` (clamped ≥ 0), cached for repeated intervals."""
@@ -210,6 +241,8 @@ class CommonModeModel:
         n = len(self.taus_s)
         Phi = np.zeros((self.m, self.m))
         Phi[:n, :n] = np.diag(np.exp(-dt / self.taus_s))
+        if self.detection:
+            Phi[-3:, -3:] = I3 * math.exp(-dt / self.detection_tau_s)
         if self.smoothing_s <= 0.0:
             return Phi
         tau, tf = float(self.taus_s[0]), self.smoothing_s
@@ -227,7 +260,7 @@ class CommonModeModel:
 
     def predict(self, F: FloatArray, C: FloatArray, dt_s: float) -> FloatArray:
         """C⁻ = F C Φᵀ for C (N, d, m) over ``dt_s`` seconds."""
-        if self.smoothing_s <= 0.0:
+        if self.m == len(self.taus_s):
             return consider_predict(F, C, self.taus_s, dt_s)
         PhiT = self.transition(dt_s).T
         if C.ndim == 3 and len(C) == 1:  # one track (as in _predict)

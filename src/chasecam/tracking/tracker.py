@@ -166,6 +166,8 @@ class MultiTargetTracker:
                 c.target_height_error_tau_s,
             ),
             c.vehicle_position_error_smoothing_s,
+            c.detection_error_white_share,
+            c.detection_error_tau_s,
         )
         self.tracks = TrackTable(self.model.dim, n_common=self.common.m)
         # True while no observation with common-mode factors has reached the tracks since
@@ -362,7 +364,7 @@ class MultiTargetTracker:
         if self.cfg.common_mode and common_m is not None and len(common_m) == m:
             L = np.asarray(common_m, dtype=np.float64).reshape(m, 3, nc)
         if _all_proper(z, R) and (L is None or math.isfinite(float(L.sum()))):
-            return z, R, app, box, self._lift(L)
+            return z, R, app, box, self._lift(L, R)
         ok = pd_mask(R) & np.all(np.isfinite(z), axis=1)
         if L is not None:
             ok &= np.isfinite(L).all(axis=(1, 2))
@@ -375,11 +377,11 @@ class MultiTargetTracker:
             z, R, app, box = z[ok], R[ok], app[ok], box[ok]
             L = None if L is None else L[ok]
         R = 0.5 * (R + R.swapaxes(1, 2))  # pd_mask allows round-off asymmetry: remove it
-        return z, R, app, box, self._lift(L)
+        return z, R, app, box, self._lift(L, R)
 
-    def _lift(self, L: FloatArray | None) -> FloatArray | None:
+    def _lift(self, L: FloatArray | None, R: FloatArray) -> FloatArray | None:
         """The factors L on the carried sources (:meth:`CommonModeModel.lift`)."""
-        return None if L is None else self.common.lift(L)
+        return self.common.lift(L, R) if self.cfg.common_mode and len(R) else L
 
     def _cap(
         self,
