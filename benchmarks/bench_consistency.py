@@ -34,8 +34,8 @@ from chasecam.app.run_sim import run
 from chasecam.app.scenario import load_scenario
 from chasecam.bench.scorer import Scorer
 
-IDEAL = {"pos_h": 2, "pos_v": 1, "vel_h": 2, "vel_v": 1, "pos": 3, "all": 6}
-COLS = ("pos_h", "pos_v", "vel_h", "vel_v", "pos", "all", "pos_in95", "all_in95")
+IDEAL = {"pos_h": 2, "pos_v": 1, "vel_h": 2, "vel_v": 1, "pos": 3, "all": 6, "free": 5}
+COLS = ("pos_h", "pos_v", "vel_h", "vel_v", "pos", "all", "free", "pos_in95", "all_in95")
 
 
 def one_seed(scenario: str, seed: int) -> dict[str, float]:

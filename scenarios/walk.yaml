@@ -28,4 +28,12 @@ vehicle:
 ground: {attitude_sigma_deg: 0.2, gimbal_sigma_deg: 0.1, target_height_sigma_m: 0.05}
 chase: {altitude_m: 12, elevation_deg: 35, lead_s: 0.6, setpoint_hz: 10}
 envelope: {fence_radius_m: 300, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 100}
+# Following this walker (docs/tracking.md, "Is the subject's estimate honest?"): it walks at
+# 1.5 m/s and turns by U(±60°) at 45°/s every 5 s on average, i.e. 0.30 m/s² per axis of
+# white acceleration both as its RMS acceleration and as its heading diffusion; the simulated
+# autopilot follows its GPS with a 0.46 s lag (K_POS 0.35 per 5 Hz fix); the colour
+# detector's frame-to-frame jitter is about 1 % of its claimed variance, the rest of its
+# error stays with the shirt's appearance.
+tracker: {accel_sigma_m_s2: 0.3, vehicle_position_error_smoothing_s: 0.46,
+          detection_error_white_share: 0.01}
 scoring: {warmup_s: 20}

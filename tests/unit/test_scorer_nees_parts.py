@@ -26,7 +26,15 @@ def test_an_honest_estimate_scores_each_marginal_at_its_dimension():
     cov = A @ A.T + 0.1 * np.eye(6)
     errors = rng.multivariate_normal(np.zeros(6), cov, size=20000)
     p = _scorer(cov, errors).nees_parts()
-    for k, dim in (("pos_h", 2), ("pos_v", 1), ("vel_h", 2), ("vel_v", 1), ("pos", 3), ("all", 6)):
+    for k, dim in (
+        ("pos_h", 2),
+        ("pos_v", 1),
+        ("vel_h", 2),
+        ("vel_v", 1),
+        ("pos", 3),
+        ("all", 6),
+        ("free", 5),
+    ):
         assert abs(p[k] - dim) < 0.05 * dim, (k, p[k])
     assert abs(p["pos_in95"] - 0.95) < 0.01 and abs(p["all_in95"] - 0.95) < 0.01
 

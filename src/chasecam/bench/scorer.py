@@ -151,11 +151,23 @@ class Scorer:
         """Mean NEES of each marginal of the subject's estimate (ideal: its dimension).
 
         ``pos_h`` (north, east; ideal 2), ``pos_v`` (down; 1), ``vel_h`` (2), ``vel_v`` (1),
-        plus ``pos`` (3) and ``all`` (6), and the share of samples inside the χ² 95 %
-        bound of ``pos`` (7.81) and of ``all`` (12.59); NaN without samples.
+        plus ``pos`` (3), ``all`` (6) and ``free`` (5: all but the vertical velocity, which
+        the ground fixes for a walker on flat ground: its error is then 0 whatever its
+        variance), and the share of samples inside the χ² 95 % bound of ``pos`` (7.81)
+        and of ``all`` (12.59); NaN without samples.
         """
         if not self.err6:
-            keys = ("pos_h", "pos_v", "vel_h", "vel_v", "pos", "all", "pos_in95", "all_in95")
+            keys = (
+                "pos_h",
+                "pos_v",
+                "vel_h",
+                "vel_v",
+                "pos",
+                "all",
+                "free",
+                "pos_in95",
+                "all_in95",
+            )
             return dict.fromkeys(keys, math.nan)
         E = np.array(self.err6)
         P = np.array(self.cov6)
@@ -173,6 +185,7 @@ class Scorer:
             "vel_v": float(part([5]).mean()),
             "pos": float(pos.mean()),
             "all": float(full.mean()),
+            "free": float(part([0, 1, 2, 3, 4]).mean()),
             "pos_in95": float(np.mean(pos <= 7.815)),
             "all_in95": float(np.mean(full <= 12.592)),
         }
