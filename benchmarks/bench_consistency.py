@@ -17,6 +17,7 @@ draws of it: single runs scatter widely around the ideal even for an honest esti
 and it is the ensemble mean that tests honesty.
 
     .venv/bin/python benchmarks/bench_consistency.py --scenario walk --seeds 40 [--json out.json]
+        [--set accel_sigma_m_s2=1.5 detection_error_white_share=1 ...]
 
 Takes about 15–25 s of CPU per 60 s seed.
 """
@@ -24,6 +25,7 @@ Takes about 15–25 s of CPU per 60 s seed.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 
@@ -33,14 +35,20 @@ from tqdm import tqdm
 from chasecam.app.run_sim import run
 from chasecam.app.scenario import load_scenario
 from chasecam.bench.scorer import Scorer
+from chasecam.tracking import TrackerConfig
 
 IDEAL = {"pos_h": 2, "pos_v": 1, "vel_h": 2, "vel_v": 1, "pos": 3, "all": 6, "free": 5}
 COLS = ("pos_h", "pos_v", "vel_h", "vel_v", "pos", "all", "free", "pos_in95", "all_in95")
 
 
-def one_seed(scenario: str, seed: int) -> dict[str, float]:
-    """NEES parts of one run, plus its position and velocity RMSE (truth-scored)."""
+def one_seed(
+    scenario: str, seed: int, tracker: dict[str, object] | None = None
+) -> dict[str, float]:
+    """NEES parts of one run, plus its position and velocity RMSE (truth-scored);
+    ``tracker`` overrides fields of the scenario's tracker settings."""
     sc = load_scenario(scenario)
+    if tracker:
+        sc = dataclasses.replace(sc, tracker=dataclasses.replace(sc.tracker, **tracker))
     box: dict[str, Scorer] = {}
 
     def on_start(bus, companion):  # noqa: ANN001
@@ -81,12 +89,29 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=10, help="seeds 1..N (10)")
     ap.add_argument("--first-seed", type=int, default=1, help="first seed (1)")
     ap.add_argument("--json", help="also write every seed's row to this JSON file")
+    ap.add_argument(
+        "--set",
+        nargs="+",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override tracker settings, e.g. accel_sigma_m_s2=1.5",
+    )
     a = ap.parse_args()
+    over: dict[str, object] = {}
+    known = {f.name for f in dataclasses.fields(TrackerConfig)}
+    for kv in a.set:
+        key, sep, val = kv.partition("=")
+        if not sep or key not in known:
+            ap.error(f"--set wants KEY=VALUE with KEY a tracker setting; got {kv!r}")
+        try:
+            over[key] = json.loads(val)
+        except json.JSONDecodeError:
+            over[key] = val  # a word: a choice such as motion_model=ca
     rows = []
     seeds = range(a.first_seed, a.first_seed + a.seeds)
     print("seed " + " ".join(f"{c:>8}" for c in (*COLS, "rmse_m", "vel_rmse")))
     for seed in tqdm(seeds, desc=a.scenario, unit="seed", leave=False):
-        r = one_seed(a.scenario, seed)
+        r = one_seed(a.scenario, seed, over)
         rows.append(r)
         vals = [r[c] for c in COLS] + [r["geolocation_rmse_m"], r["velocity_rmse_m_s"]]
         tqdm.write(f"{seed:4d} " + " ".join(f"{v:8.3f}" for v in vals))
