@@ -107,29 +107,35 @@ def heightfield(
     # depth 1) in texels and the inverse depth are what is linear between nodes (exactly so
     # for a plane), so a far node (a ray that misses, at MAX_RAY_M) weighs little.
     ray = d / depth_per_m[:, None]
-    node = np.empty((len(d), 3), np.float32)
-    node[:, 0] = ray[:, 1] / s
-    node[:, 1] = -ray[:, 0] / s
-    node[:, 2] = 1.0 / np.maximum(hi * depth_per_m, 1e-3)
+    inv_z = (1.0 / np.maximum(hi * depth_per_m, 1e-3)).reshape(gh, gw)
+    tu, tv = (ray[:, 1] / s).reshape(gh, gw), (-ray[:, 0] / s).reshape(gh, gw)
     u_c, v_c = cam_pos[1] / s, -cam_pos[0] / s
     sw, sh = grid.small
     gpx = HILL_GRID_PX
-    size = (gw * gpx, gh * gpx)
-    m3 = cv2.resize(node.reshape(gh, gw, 3), size, interpolation=cv2.INTER_LINEAR)
-    m3 = m3[gpx : gpx + sh, gpx : gpx + sw]
-    z_px = 1.0 / m3[..., 2]
-    mu, mv = m3[..., 0] * z_px, m3[..., 1] * z_px
     # Level of each small row: by the camera depth of its node row's middle node.
     z_mid = (hi * depth_per_m).reshape(gh, gw)[:, gw // 2]
     lvl_of_node_row = np.searchsorted(grid.band_depth_m, z_mid)
     lvl_row = np.repeat(lvl_of_node_row, gpx)[gpx : gpx + sh]
     edges = np.concatenate([[0], np.flatnonzero(np.diff(lvl_row)) + 1, [sh]])
+    # Each band's big-texel maps are (a, b) / w with a, b, w bilinear between the nodes
+    # (a level's texel transform is affine: folded into a and b at the nodes). The nodes
+    # are interpolated by warpAffine at exactly where cv2.resize by HILL_GRID_PX would put
+    # the small pixels (positions on a 1/32 px grid: exact in its fixed point).
+    w_nodes = inv_z.astype(np.float32)
+    flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
+    M = np.array([[1.0 / gpx, 0.0, 0.5 / gpx + 0.5], [0.0, 1.0 / gpx, 0.0]])
     for r0, r1 in zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True):
         lvl = int(lvl_row[r0])
         T = ground._level_T(lvl, targets[lvl])  # big texel = (original − T[:, 2]) / f
         f = float(T[0, 0])
-        bu = mu[r0:r1] * np.float32(1 / f) + np.float32((u_c - T[0, 2]) / f)
-        bv = mv[r0:r1] * np.float32(1 / f) + np.float32((v_c - T[1, 2]) / f)
+        cu, cv = (u_c - T[0, 2]) / f, (v_c - T[1, 2]) / f
+        a_nodes = (tu / f + cu * inv_z).astype(np.float32)
+        b_nodes = (tv / f + cv * inv_z).astype(np.float32)
+        M[1, 2] = (r0 + 0.5) / gpx + 0.5
+        size = (sw, r1 - r0)
+        w = cv2.warpAffine(w_nodes, M, size, flags=flags)
+        bu = cv2.divide(cv2.warpAffine(a_nodes, M, size, flags=flags), w)
+        bv = cv2.divide(cv2.warpAffine(b_nodes, M, size, flags=flags), w)
         m1, m2 = cv2.convertMaps(bu, bv, cv2.CV_16SC2)
         cv2.remap(
             ground.levels[lvl],
