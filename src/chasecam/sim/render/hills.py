@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from chasecam.sim.render.kernels import march_rays
 from chasecam.sim.render.textures import TEXTURE_M_PER_PX
 
 if TYPE_CHECKING:
@@ -59,23 +60,20 @@ class RayGrid:
         self.blank = blank
 
 
-def heightfield(
-    ground: Ground,
-    small: NDArray[np.uint8],
+def march_numpy(
+    d: NDArray[np.float64],
     cam_pos: NDArray[np.float64],
-    R_NC: NDArray[np.float64],
-    targets: list,
-    grid: RayGrid,
-) -> None:
-    """Texture the height map: march ``grid``'s rays to the first ground crossing, refine,
-    and remap the texture levels into ``small`` (the grid's half-resolution image)."""
-    d = grid.rays_C @ R_NC.T
-    depth_per_m = 1.0 / np.sqrt(np.einsum("ij,ij->i", d, d))  # camera depth per metre of ray
-    d *= depth_per_m[:, None]
-    height = ground.terrain.height_m
-    # The ground lies in the slab h_lo ≤ height ≤ h_hi: a ray enters it at t_in and is
-    # under all of it at t_out; march the first crossing between them, then bisect.
-    h_lo, h_hi = ground.terrain.height_bounds_m()
+    height,
+    h_lo: float,
+    h_hi: float,
+) -> NDArray[np.float64]:
+    """Distance along each unit ray ``d`` (N, 3) NED from ``cam_pos`` to its first ground
+    crossing, m, for any ``height(n, e)`` (vectorised, m up) between ``h_lo`` and ``h_hi``.
+
+    The ground lies in the slab h_lo ≤ height ≤ h_hi: a ray enters it at t_in and is under
+    all of it at t_out; march the first crossing between them, then regula falsi.
+    (:func:`chasecam.sim.render.kernels.march_rays` is the same for the hills, compiled.)
+    """
     dz = np.maximum(d[:, 2], 1e-6)  # NED: positive is down
     t_in = np.clip((-h_hi - cam_pos[2]) / dz, 0.0, MAX_RAY_M)
     t_out = np.clip((-h_lo - cam_pos[2]) / dz, 0.0, MAX_RAY_M)
@@ -101,6 +99,38 @@ def heightfield(
         under = f_mid > 0
         hi, f_hi = np.where(under, mid, hi), np.where(under, f_mid, f_hi)
         lo, f_lo = np.where(under, lo, mid), np.where(under, f_lo, f_mid)
+    return hi
+
+
+def heightfield(
+    ground: Ground,
+    small: NDArray[np.uint8],
+    cam_pos: NDArray[np.float64],
+    R_NC: NDArray[np.float64],
+    targets: list,
+    grid: RayGrid,
+) -> None:
+    """Texture the height map: march ``grid``'s rays to the first ground crossing, refine,
+    and remap the texture levels into ``small`` (the grid's half-resolution image)."""
+    d = grid.rays_C @ R_NC.T
+    depth_per_m = 1.0 / np.sqrt(np.einsum("ij,ij->i", d, d))  # camera depth per metre of ray
+    d *= depth_per_m[:, None]
+    terrain = ground.terrain
+    h_lo, h_hi = terrain.height_bounds_m()
+    if terrain.kind == "hills":  # the compiled march (same arithmetic, one pass)
+        hi = march_rays(
+            d,
+            np.asarray(cam_pos, dtype=np.float64),
+            h_lo,
+            h_hi,
+            terrain.amp_m,
+            terrain.k_rad_m,
+            MARCH_STEPS,
+            REFINE_STEPS,
+            MAX_RAY_M,
+        )
+    else:
+        hi = march_numpy(d, cam_pos, terrain.height_m, h_lo, h_hi)
     gh, gw = grid.shape
     s = TEXTURE_M_PER_PX
     # Texel offsets from the camera, interpolated perspective-correctly: the ray (camera

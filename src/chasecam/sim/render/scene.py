@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from chasecam.geometry import PinholeCamera
 from chasecam.sim.config import CameraConfig
+from chasecam.sim.render.kernels import BASE_NORMALS, FACES, project_boxes
 from chasecam.sim.world import Actor, Tree
 
 NEAR_M = 0.05
@@ -22,14 +23,8 @@ TRUNK_BGR = (40, 60, 90)
 CANOPY_BGR = (40, 110, 45)
 HIGHLIGHT_BGR = (60, 150, 70)
 OCCLUDER_LABEL = 255
-# Faces of a box by corner index (corners: 0–3 bottom, 4–7 top; see bodies.box_corners).
-_FACES = np.array(
-    [(0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)]
-)
-_BACK = 5
-_FACE_MEAN = np.zeros((6, 8))  # face centres = _FACE_MEAN @ corners
-_FACE_MEAN[np.arange(6)[:, None], _FACES] = 0.25
 _LIGHT = np.array([0.4, 0.3, -0.866])
+_BACK = 5  # the back face's index in kernels.FACES (the fiducial is printed on it)
 
 
 def _box_normals(heading_rad: float | NDArray[np.float64]) -> NDArray[np.float64]:
@@ -52,9 +47,6 @@ def _box_normals(heading_rad: float | NDArray[np.float64]) -> NDArray[np.float64
         axis=-2,
     )
     return out
-
-
-_BASE_NORMALS = _box_normals(0.0)  # (6, 3): a box facing north
 
 
 # Canopy discs are drawn as regular polygons whose sides sag < 0.3 px from the circle.
@@ -152,6 +144,21 @@ class Scene:
         self.cfg = cfg
         self._trees: _TreeArrays | None = None
         self._marker_grids: dict = {}
+        vc = vcam
+        self._cam = np.array(
+            [
+                vc.fx_px,
+                vc.fy_px,
+                vc.cx_px,
+                vc.cy_px,
+                vc.width_px,
+                vc.height_px,
+                cfg.raster_edge_px,
+                NEAR_M,
+                MIN_FACE_PX2,
+            ],
+            dtype=np.float64,
+        )
 
     def tree_arrays(self, trees: list[Tree]) -> _TreeArrays:
         key = (id(trees), len(trees), id(trees[0])) if trees else (0, 0, 0)
@@ -240,48 +247,21 @@ class Scene:
         (P,) bool, each box's squared distance (list of P), and each box's projected
         extent lo, hi (P, 2) virtual px.
         """
-        vc = self.vcam
-        pc = corners @ R_CN.T + t
-        z = pc[..., 2]
-        ok = np.all(z > NEAR_M, axis=1)
-        zs = np.maximum(z, NEAR_M)
-        uv = np.empty(pc.shape[:2] + (2,))
-        uv[..., 0] = vc.fx_px * pc[..., 0] / zs + vc.cx_px
-        uv[..., 1] = vc.fy_px * pc[..., 1] / zs + vc.cy_px
-        # OpenCV's polygon fill covers every pixel an edge touches (antialiased, about
-        # 0.75 px beyond the true edge): shrink each box's projection by raster_edge_px about
-        # its middle so the drawn area matches the geometric one (and the truth box).
-        lo, hi = uv.min(axis=1), uv.max(axis=1)
-        mid = 0.5 * (lo + hi)
-        edge = self.cfg.raster_edge_px
-        scale = np.maximum(0.0, 1.0 - 2 * edge / np.maximum(hi - lo, 1e-6))
-        uv = mid[:, None] + (uv - mid[:, None]) * scale[:, None]
-        q8 = np.round(uv * 16).astype(np.int32)
-        pts = np.ascontiguousarray(q8[:, _FACES])
-        # Outward normals: the box's canonical normals turned by its heading.
-        ch, sh = np.cos(heading)[:, None], np.sin(heading)[:, None]
-        bx, by, bz = _BASE_NORMALS.T
-        nx, ny = ch * bx - sh * by, sh * bx + ch * by
-        fcen = _FACE_MEAN @ corners - cam_pos
-        visible = nx * fcen[..., 0] + ny * fcen[..., 1] + bz * fcen[..., 2] < 0
-        on_image = (
-            (hi[:, 0] > -1)
-            & (lo[:, 0] < vc.width_px + 1)
-            & (hi[:, 1] > -1)
-            & (lo[:, 1] < vc.height_px + 1)
+        if top_hidden is None:
+            top_hidden = np.zeros(len(corners), bool)
+        pts, q8, visible, colours, ok, depth, lo, hi = project_boxes(
+            np.ascontiguousarray(corners, dtype=np.float64),
+            np.ascontiguousarray(heading, dtype=np.float64),
+            np.ascontiguousarray(bgr, dtype=np.float64),
+            np.asarray(cam_pos, dtype=np.float64),
+            np.ascontiguousarray(R_CN, dtype=np.float64),
+            np.asarray(t, dtype=np.float64),
+            np.ascontiguousarray(top_hidden, dtype=np.bool_),
+            self._cam,
+            _LIGHT,
+            FACES,
+            BASE_NORMALS,
         )
-        visible &= (ok & on_image)[:, None]
-        # Faces seen almost edge on cover less than MIN_FACE_PX2 (sub-pixel slivers): skip.
-        # (Twice a quad's area is the cross product of its diagonals; in px ×16 squared.)
-        d = (pts[:, :, 2:] - pts[:, :, :2]).astype(np.float64)  # diagonals 0→2, 1→3
-        cross = d[..., 0, 0] * d[..., 1, 1] - d[..., 0, 1] * d[..., 1, 0]
-        visible &= np.abs(cross) >= 2 * MIN_FACE_PX2 * 256
-        if top_hidden is not None:  # top faces always covered by what stands on them
-            visible[:, 1] &= ~top_hidden
-        shade = 0.55 + 0.45 * np.maximum(0.0, -(nx * _LIGHT[0] + ny * _LIGHT[1] + bz * _LIGHT[2]))
-        colours = np.minimum(255, bgr[:, None, :] * shade[..., None]).astype(np.int32)
-        dc = corners.mean(axis=1) - cam_pos
-        depth = np.einsum("ij,ij->i", dc, dc)
         return pts, q8, visible, colours, ok, depth.tolist(), lo, hi
 
     def draw_marker(

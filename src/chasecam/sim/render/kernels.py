@@ -1,0 +1,222 @@
+"""Compiled (numba) loops for the renderer's per-frame geometry.
+
+A frame's geometry is a few dozen boxes and a few hundred height-map rays: numpy spends
+most of its time there on the overhead of ~60 small array operations, not on arithmetic.
+These loops do the same arithmetic in one pass (``cache=True``: compiled once, then loaded
+from ``__pycache__``). Each mirrors a numpy formulation, and ``tests/sim/test_render_kernels.py``
+checks it against that formulation.
+
+- :func:`project_boxes`: boxes posed in the camera, projected, shrunk by the raster edge,
+  culled (back faces, off-image boxes, sub-pixel slivers, covered tops) and shaded.
+- :func:`march_rays`: height-map rays marched to their first ground crossing and refined
+  (regula falsi), on the hills of :class:`chasecam.sim.world.Terrain`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+# Faces of a box by corner index (corners: 0–3 bottom, 4–7 top; see bodies.box_corners),
+# and the box's outward face normals when it faces north (x, y, z NED): bottom, top, left,
+# forward, right, back.
+FACES = np.array(
+    [(0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)],
+    np.int64,
+)
+BASE_NORMALS = np.array(
+    [
+        (0.0, 0.0, 1.0),
+        (0.0, 0.0, -1.0),
+        (0.0, -1.0, 0.0),
+        (1.0, 0.0, 0.0),
+        (0.0, 1.0, 0.0),
+        (-1.0, 0.0, 0.0),
+    ]
+)
+
+_jit = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
+
+
+@_jit
+def project_boxes(
+    corners,
+    heading,
+    bgr,
+    cam_pos,
+    R_CN,
+    t,
+    top_hidden,
+    cam,
+    light,
+    faces,
+    base_normals,
+):  # pragma: no cover - compiled
+    """Project, cull and shade P boxes in one pass.
+
+    Parameters
+    ----------
+    corners : (P, 8, 3) float64
+        Box corners, NED m.
+    heading : (P,) float64
+        Each box's heading, rad (turns its face normals).
+    bgr : (P, 3) float64
+        Unshaded colours.
+    cam_pos : (3,) float64
+        Camera centre, NED m.
+    R_CN, t : (3, 3), (3,) float64
+        NED→camera rotation and translation.
+    top_hidden : (P,) bool
+        Boxes whose top face is never seen.
+    cam : (9,) float64
+        fx, fy, cx, cy (px), width, height (px), raster edge (px), near plane (m), the
+        smallest face area drawn (px²).
+    light : (3,) float64
+        Direction the light travels, NED.
+    faces, base_normals : (6, 4) int64, (6, 3) float64
+        :data:`FACES`, :data:`BASE_NORMALS`.
+
+    Returns
+    -------
+    pts (P, 6, 4, 2) int32, q8 (P, 8, 2) int32, visible (P, 6) bool, colours (P, 6, 3)
+    int32, ok (P,) bool, depth (P,) float64, lo (P, 2), hi (P, 2) float64: as
+    :meth:`chasecam.sim.render.scene.Scene.faces`.
+    """
+    P = corners.shape[0]
+    fx, fy, cx, cy = cam[0], cam[1], cam[2], cam[3]
+    W, H, edge, near, min_px2 = cam[4], cam[5], cam[6], cam[7], cam[8]
+    pts = np.empty((P, 6, 4, 2), np.int32)
+    q8 = np.empty((P, 8, 2), np.int32)
+    visible = np.zeros((P, 6), np.bool_)
+    colours = np.empty((P, 6, 3), np.int32)
+    ok = np.empty(P, np.bool_)
+    depth = np.empty(P)
+    lo = np.empty((P, 2))
+    hi = np.empty((P, 2))
+    uv = np.empty((8, 2))
+    for p in range(P):
+        all_front = True
+        for c in range(8):
+            X, Y, Z = corners[p, c, 0], corners[p, c, 1], corners[p, c, 2]
+            xc = R_CN[0, 0] * X + R_CN[0, 1] * Y + R_CN[0, 2] * Z + t[0]
+            yc = R_CN[1, 0] * X + R_CN[1, 1] * Y + R_CN[1, 2] * Z + t[1]
+            zc = R_CN[2, 0] * X + R_CN[2, 1] * Y + R_CN[2, 2] * Z + t[2]
+            if not zc > near:
+                all_front = False
+            zs = max(zc, near)
+            uv[c, 0] = fx * xc / zs + cx
+            uv[c, 1] = fy * yc / zs + cy
+        ok[p] = all_front
+        for k in range(2):
+            a, b = uv[0, k], uv[0, k]
+            for c in range(1, 8):
+                a = min(a, uv[c, k])
+                b = max(b, uv[c, k])
+            lo[p, k], hi[p, k] = a, b
+        # Shrink the projection by the raster edge about its middle (see Scene.faces).
+        for k in range(2):
+            mid = 0.5 * (lo[p, k] + hi[p, k])
+            scale = max(0.0, 1.0 - 2 * edge / max(hi[p, k] - lo[p, k], 1e-6))
+            for c in range(8):
+                q8[p, c, k] = np.int32(np.rint((mid + (uv[c, k] - mid) * scale) * 16))
+        for f in range(6):
+            for j in range(4):
+                pts[p, f, j, 0] = q8[p, faces[f, j], 0]
+                pts[p, f, j, 1] = q8[p, faces[f, j], 1]
+        on_image = hi[p, 0] > -1 and lo[p, 0] < W + 1 and hi[p, 1] > -1 and lo[p, 1] < H + 1
+        ch, sh = math.cos(heading[p]), math.sin(heading[p])
+        mx, my, mz = 0.0, 0.0, 0.0
+        for c in range(8):
+            mx += corners[p, c, 0]
+            my += corners[p, c, 1]
+            mz += corners[p, c, 2]
+        dx, dy, dz = mx / 8 - cam_pos[0], my / 8 - cam_pos[1], mz / 8 - cam_pos[2]
+        depth[p] = dx * dx + dy * dy + dz * dz
+        for f in range(6):
+            bx, by, bz = base_normals[f, 0], base_normals[f, 1], base_normals[f, 2]
+            nx, ny = ch * bx - sh * by, sh * bx + ch * by
+            shade = 0.55 + 0.45 * max(0.0, -(nx * light[0] + ny * light[1] + bz * light[2]))
+            for k in range(3):
+                colours[p, f, k] = np.int32(min(255.0, bgr[p, k] * shade))
+            if not (all_front and on_image) or (f == 1 and top_hidden[p]):
+                continue
+            fcx, fcy, fcz = 0.0, 0.0, 0.0
+            for j in range(4):
+                c = faces[f, j]
+                fcx += 0.25 * corners[p, c, 0]
+                fcy += 0.25 * corners[p, c, 1]
+                fcz += 0.25 * corners[p, c, 2]
+            fcx -= cam_pos[0]
+            fcy -= cam_pos[1]
+            fcz -= cam_pos[2]
+            if not nx * fcx + ny * fcy + bz * fcz < 0:
+                continue
+            # Twice the quad's area: the cross product of its diagonals (px ×16 squared).
+            d0x = float(pts[p, f, 2, 0] - pts[p, f, 0, 0])
+            d0y = float(pts[p, f, 2, 1] - pts[p, f, 0, 1])
+            d1x = float(pts[p, f, 3, 0] - pts[p, f, 1, 0])
+            d1y = float(pts[p, f, 3, 1] - pts[p, f, 1, 1])
+            visible[p, f] = abs(d0x * d1y - d0y * d1x) >= 2 * min_px2 * 256
+    return pts, q8, visible, colours, ok, depth, lo, hi
+
+
+@_jit
+def _hills(n_m, e_m, k):  # pragma: no cover - compiled
+    """The hills' shape at (n, e) m before amplitude and offset (``Terrain.height_m``)."""
+    return math.sin(k * n_m) * math.cos(0.7 * k * e_m) + 0.5 * math.sin(0.6 * k * (n_m + e_m) + 1.0)
+
+
+@_jit
+def march_rays(d, cam_pos, h_lo, h_hi, amp_m, k_rad_m, steps, refine, max_m):  # pragma: no cover
+    """Distance along each unit ray ``d`` (N, 3) NED to its first crossing of the hills.
+
+    The ground lies in the slab ``h_lo`` ≤ height ≤ ``h_hi`` (m up): a ray enters it at
+    t_in and is under all of it at t_out (both clipped to [0, ``max_m``]); ``steps``
+    evenly spaced samples from t_in to t_out find the first one under the ground, then
+    ``refine`` regula falsi steps inside its bracket. A ray that never gets under the
+    ground ends at t_out. The height is that of ``Terrain.height_m`` for hills of
+    amplitude ``amp_m`` and wavenumber ``k_rad_m`` (rad/m).
+    """
+    n = d.shape[0]
+    out = np.empty(n)
+    off = 0.5 * math.sin(1.0)
+    k = k_rad_m
+    for i in range(n):
+        dz = max(d[i, 2], 1e-6)
+        t_in = min(max((-h_hi - cam_pos[2]) / dz, 0.0), max_m)
+        t_out = min(max((-h_lo - cam_pos[2]) / dz, 0.0), max_m)
+        lo, f_lo, hi, f_hi = t_in, 0.0, t_out, 0.0
+        hit = False
+        for j in range(steps):
+            s = t_in + (t_out - t_in) * (j / (steps - 1))
+            pn, pe = cam_pos[0] + s * d[i, 0], cam_pos[1] + s * d[i, 1]
+            h = math.sin(k * pn) * math.cos(0.7 * k * pe) + 0.5 * math.sin(
+                0.6 * k * (pn + pe) + 1.0
+            )
+            f = cam_pos[2] + s * d[i, 2] + amp_m * (h - off)
+            if f > 0:
+                hi, f_hi, hit = s, f, True
+                if j == 0:
+                    lo, f_lo = s, f
+                break
+            lo, f_lo = s, f
+        if not hit:
+            out[i] = t_out
+            continue
+        for _ in range(refine):
+            if not (f_hi > 0 and f_lo <= 0 and hi > lo):
+                break
+            mid = lo - f_lo * (hi - lo) / (f_hi - f_lo)
+            pn, pe = cam_pos[0] + mid * d[i, 0], cam_pos[1] + mid * d[i, 1]
+            h = math.sin(k * pn) * math.cos(0.7 * k * pe) + 0.5 * math.sin(
+                0.6 * k * (pn + pe) + 1.0
+            )
+            f = cam_pos[2] + mid * d[i, 2] + amp_m * (h - off)
+            if f > 0:
+                hi, f_hi = mid, f
+            else:
+                lo, f_lo = mid, f
+        out[i] = hi
+    return out
