@@ -220,3 +220,77 @@ def march_rays(d, cam_pos, h_lo, h_hi, amp_m, k_rad_m, steps, refine, max_m):  #
                 lo, f_lo = mid, f
         out[i] = hi
     return out
+
+
+@_jit
+def trees_in_view(canopy, height, cam):  # pragma: no cover - compiled
+    """Which trees may show in the virtual image: their canopy centres ``canopy`` (T, 3)
+    already in the camera frame, m, each seen within its ``height`` (T,) m of its centre.
+    ``cam`` as in :func:`project_boxes`. Returns the indices (K,) int64."""
+    fx, fy, cx, cy, W, H = cam[0], cam[1], cam[2], cam[3], cam[4], cam[5]
+    keep = np.empty(canopy.shape[0], np.int64)
+    n = 0
+    for i in range(canopy.shape[0]):
+        x, y, zc = canopy[i, 0], canopy[i, 1], canopy[i, 2]
+        r = height[i]
+        z = max(zc, 1e-3)
+        u = fx * x / z + cx
+        v = fy * y / z + cy
+        rad = fx * r / z
+        seen = zc > -r and u + rad > 0 and u - rad < W and v + rad > 0 and v - rad < H
+        if seen or x * x + y * y + zc * zc < 4 * r * r:  # near trees: let the drawing clip
+            keep[n] = i
+            n += 1
+    return keep[:n]
+
+
+@_jit
+def canopy_discs(c, radius, cam, near, lit, rings, ring_sizes):  # pragma: no cover - compiled
+    """Canopy discs (the outlines of spheres of ``radius`` (N,) m centred at ``c`` (N, 3),
+    camera frame m) and their highlights as polygons of the ring fine enough for the
+    largest disc; see :meth:`chasecam.sim.render.scene.Scene.canopies`.
+
+    ``rings`` (R, n_max, 2) are unit circles of ``ring_sizes`` (R,) vertices (ascending),
+    the first whose sag r(1 − cos(π/n)) ≤ 0.3 px for the largest radius r is used (else the
+    last). Returns draw (N,) bool, discs and highlights (N, n, 2) int32 (px ×16) and boxes
+    (N, 4) px (x0, y0, x1, y1); with nothing drawn, n is 0.
+    """
+    fx, fy, cx, cy, edge = cam[0], cam[1], cam[2], cam[3], cam[6]
+    N = c.shape[0]
+    draw = np.empty(N, np.bool_)
+    u = np.empty(N)
+    v = np.empty(N)
+    rad = np.empty(N)
+    r_max = -1.0
+    for i in range(N):
+        r = radius[i]
+        z = c[i, 2]
+        draw[i] = z > r + near
+        zs = z if draw[i] else 1.0
+        u[i] = fx * c[i, 0] / zs + cx
+        v[i] = fy * c[i, 1] / zs + cy
+        rad[i] = max(0.5, fx * r / math.sqrt(max(zs * zs - r * r, 1e-9)) - edge)
+        if draw[i] and rad[i] > r_max:
+            r_max = rad[i]
+    if r_max < 0:
+        return draw, np.empty((N, 0, 2), np.int32), np.empty((N, 0, 2), np.int32), np.empty((N, 4))
+    ri = len(ring_sizes) - 1
+    for j in range(len(ring_sizes)):
+        if r_max * (1 - math.cos(math.pi / ring_sizes[j])) <= 0.3:
+            ri = j
+            break
+    n = ring_sizes[ri]
+    disc = np.empty((N, n, 2), np.int32)
+    high = np.empty((N, n, 2), np.int32)
+    box = np.empty((N, 4))
+    for i in range(N):
+        rs = rad[i]
+        for k in range(n):
+            ex, ey = rings[ri, k, 0], rings[ri, k, 1]
+            disc[i, k, 0] = np.int32(np.rint(16 * (u[i] + rs * ex)))
+            disc[i, k, 1] = np.int32(np.rint(16 * (v[i] + rs * ey)))
+            high[i, k, 0] = np.int32(np.rint(16 * (u[i] + rs * (0.3 * lit[0] + 0.55 * ex))))
+            high[i, k, 1] = np.int32(np.rint(16 * (v[i] + rs * (0.3 * lit[1] + 0.55 * ey))))
+        box[i, 0], box[i, 1] = u[i] - rs - 1, v[i] - rs - 1
+        box[i, 2], box[i, 3] = u[i] + rs + 1, v[i] + rs + 1
+    return draw, disc, high, box

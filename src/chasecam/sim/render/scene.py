@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from chasecam.geometry import PinholeCamera
 from chasecam.sim.config import CameraConfig
+from chasecam.sim.render import kernels
 from chasecam.sim.render.kernels import BASE_NORMALS, FACES, project_boxes
 from chasecam.sim.world import Actor, Tree
 
@@ -49,11 +50,13 @@ def _box_normals(heading_rad: float | NDArray[np.float64]) -> NDArray[np.float64
     return out
 
 
-# Canopy discs are drawn as regular polygons whose sides sag < 0.3 px from the circle.
-_RINGS = {
-    n: np.stack([np.cos(2 * np.pi * np.arange(n) / n), np.sin(2 * np.pi * np.arange(n) / n)], 1)
-    for n in (8, 16, 32, 64)
-}
+# Canopy discs are drawn as regular polygons whose sides sag < 0.3 px from the circle:
+# unit circles of 8, 16, 32 and 64 vertices (padded to 64 rows).
+_RING_SIZES = np.array([8, 16, 32, 64], np.int64)
+_RING_ARRAY = np.zeros((len(_RING_SIZES), 64, 2))
+for _i, _n in enumerate(_RING_SIZES.tolist()):
+    _a = 2 * np.pi * np.arange(_n) / _n
+    _RING_ARRAY[_i, :_n] = np.stack([np.cos(_a), np.sin(_a)], 1)
 
 
 def _covered_top(parts, i: int) -> bool:
@@ -69,14 +72,6 @@ def _covered_top(parts, i: int) -> bool:
         ):
             return True
     return False
-
-
-def _ring_size(rad_px: float) -> int:
-    """Vertices of the polygon drawn for a disc of radius ``rad_px``: sag r(1 − cos(π/n)) ≤ 0.3."""
-    for n in (8, 16, 32):
-        if rad_px * (1 - math.cos(math.pi / n)) <= 0.3:
-            return n
-    return 64
 
 
 class _TreeArrays:
@@ -174,21 +169,7 @@ class Scene:
         if not len(ta.radius):
             return np.zeros(0, np.int64), np.zeros((0, 3))
         c = ta.canopy @ R_CN.T + t
-        r = ta.height
-        vc = self.vcam
-        z = np.maximum(c[:, 2], 1e-3)
-        u = vc.fx_px * c[:, 0] / z + vc.cx_px
-        v = vc.fy_px * c[:, 1] / z + vc.cy_px
-        rad = vc.fx_px * r / z
-        keep = (
-            (c[:, 2] > -r)
-            & (u + rad > 0)
-            & (u - rad < vc.width_px)
-            & (v + rad > 0)
-            & (v - rad < vc.height_px)
-        )
-        keep |= np.einsum("ij,ij->i", c, c) < 4 * r * r  # near trees: let the drawing clip
-        idx = np.flatnonzero(keep)
+        idx = kernels.trees_in_view(c, ta.height, self._cam)
         return idx, c[idx]
 
     def canopies(
@@ -204,28 +185,12 @@ class Scene:
         discs and highlights as polygons (virtual px ×16, int32, (N, n, 2)), and the discs'
         boxes (x0, y0, x1, y1) virtual px (N, 4).
         """
-        vc = self.vcam
-        r = ta.radius[idx]
-        z = c[:, 2]
-        draw = z > r + NEAR_M
-        zs = np.where(draw, z, 1.0)
-        u = vc.fx_px * c[:, 0] / zs + vc.cx_px
-        v = vc.fy_px * c[:, 1] / zs + vc.cy_px
-        rad = np.maximum(
-            0.5, vc.fx_px * r / np.sqrt(np.maximum(zs**2 - r * r, 1e-9)) - self.cfg.raster_edge_px
-        )
-        if not draw.any():
-            return draw.tolist(), None, None, None
-        ring = _RINGS[_ring_size(float(rad[draw].max()))]  # fine enough for the largest disc
         lit = R_CN @ (-_LIGHT)
-        rs = rad[:, None, None]
-        cen = np.stack([u, v], axis=1)[:, None, :]
-        disc = np.round(16 * (cen + rs * ring)).astype(np.int32)
-        high = np.round(16 * (cen + rs * (0.3 * lit[None, None, :2] + 0.55 * ring))).astype(
-            np.int32
+        draw, disc, high, box = kernels.canopy_discs(
+            c, ta.radius[idx], self._cam, NEAR_M, lit, _RING_ARRAY, _RING_SIZES
         )
-        # Each disc's image box (virtual px): the circle's, 1 px more for the antialiasing.
-        box = np.concatenate([cen[:, 0] - rs[:, 0] - 1, cen[:, 0] + rs[:, 0] + 1], axis=1)
+        if not disc.shape[1]:
+            return draw.tolist(), None, None, None
         return draw.tolist(), disc, high, box
 
     def faces(
