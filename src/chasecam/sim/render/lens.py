@@ -178,17 +178,22 @@ class Lens:
 
     def block_region(self, bw: int, bh: int, ox: int, oy: int) -> tuple[int, int, int, int]:
         """The real image's px (x0, y0, x1, y1) that a ``bw``×``bh`` block of the virtual
-        image at (``ox``, ``oy``) covers (its outline through the lens, 2 px margin)."""
-        cam, vc = self.camera, self.virtual
-        W, H = cam.width_px, cam.height_px
-        n = 16
-        e = np.linspace(0.0, 1.0, n)
-        us = np.concatenate([e * bw, np.full(n, bw), e[::-1] * bw, np.zeros(n)]) + ox - 0.5
-        vs = np.concatenate([np.zeros(n), e * bh, np.full(n, bh), e[::-1] * bh]) + oy - 0.5
-        rays = np.stack([(us - vc.cx_px) / vc.fx_px, (vs - vc.cy_px) / vc.fy_px, np.ones(4 * n)], 1)
-        px, _ = cam.project(rays)
-        x0, y0 = np.clip(np.floor(px.min(axis=0)).astype(int) - 2, 0, [W, H]).tolist()
-        x1, y1 = np.clip(np.ceil(px.max(axis=0)).astype(int) + 3, 0, [W, H]).tolist()
+        image at (``ox``, ``oy``) covers: where :meth:`real_of_virtual` sends its outline
+        (the pixel centres one px outside it), 2 px margin. (The lens is one smooth map, so
+        the block's image is bounded by its outline's.)"""
+        imx, imy = self.real_of_virtual()
+        Hv, Wv = imx.shape
+        W, H = self.camera.width_px, self.camera.height_px
+        xa, xb = max(ox - 1, 0), min(ox + bw, Wv - 1) + 1
+        ya, yb = max(oy - 1, 0), min(oy + bh, Hv - 1) + 1
+        lo_x = min(imx[ya, xa:xb].min(), imx[yb - 1, xa:xb].min(), imx[ya:yb, xa].min())
+        hi_x = max(imx[ya, xa:xb].max(), imx[yb - 1, xa:xb].max(), imx[ya:yb, xb - 1].max())
+        lo_y = min(imy[ya, xa:xb].min(), imy[ya:yb, xa].min(), imy[ya:yb, xb - 1].min())
+        hi_y = max(imy[yb - 1, xa:xb].max(), imy[ya:yb, xa].max(), imy[ya:yb, xb - 1].max())
+        x0 = min(max(math.floor(lo_x) - 2, 0), W)
+        y0 = min(max(math.floor(lo_y) - 2, 0), H)
+        x1 = min(max(math.ceil(hi_x) + 3, 0), W)
+        y1 = min(max(math.ceil(hi_y) + 3, 0), H)
         return x0, y0, x1, y1
 
     def paste_block(
@@ -216,7 +221,7 @@ class Lens:
             return
         cv2.remap(blk, sx, sy, cv2.INTER_LINEAR, dst=sub, borderMode=cv2.BORDER_TRANSPARENT)
         m = cv2.remap(mask_v, sx, sy, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT)
-        np.copyto(out[y0:y1, x0:x1], sub, where=(m > 0)[..., None])
+        cv2.copyTo(sub, m, out[y0:y1, x0:x1])  # in place: a view of ``out``
 
     def virtual_block(
         self, real: NDArray[np.uint8], roi: tuple[int, int, int, int]
