@@ -294,3 +294,65 @@ def canopy_discs(c, radius, cam, near, lit, rings, ring_sizes):  # pragma: no co
         box[i, 0], box[i, 1] = u[i] - rs - 1, v[i] - rs - 1
         box[i, 2], box[i, 3] = u[i] + rs + 1, v[i] + rs + 1
     return draw, disc, high, box
+
+
+@_jit
+def _project(X, Y, Z, R_CN, t, lens):  # pragma: no cover - compiled
+    """One NED point through the real lens (``PinholeCamera.project``): u, v px, z m."""
+    xc = R_CN[0, 0] * X + R_CN[0, 1] * Y + R_CN[0, 2] * Z + t[0]
+    yc = R_CN[1, 0] * X + R_CN[1, 1] * Y + R_CN[1, 2] * Z + t[1]
+    zc = R_CN[2, 0] * X + R_CN[2, 1] * Y + R_CN[2, 2] * Z + t[2]
+    zs = zc if zc > 0.01 else 1.0
+    x, y = xc / zs, yc / zs
+    k1, k2, p1, p2, k3 = lens[4], lens[5], lens[6], lens[7], lens[8]
+    r2 = x * x + y * y
+    radial = 1 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2
+    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+    return lens[0] * xd + lens[2], lens[1] * yd + lens[3], zc
+
+
+@_jit
+def truth_geometry(centres, corners, starts, R_CN, t, lens, near):  # pragma: no cover
+    """Per actor: its centre through the real lens and the extent of its box corners.
+
+    Parameters
+    ----------
+    centres : (N, 3) float64
+        Actor centres, NED m.
+    corners : (P, 8, 3) float64
+        All actors' box corners, NED m; actor k owns boxes ``starts[k]:starts[k + 1]``.
+    R_CN, t : (3, 3), (3,) float64
+        NED→camera rotation and translation.
+    lens : (9,) float64
+        fx, fy, cx, cy (px) and OpenCV's k1, k2, p1, p2, k3.
+    near : float
+        Corners nearer than this (camera depth, m) make ``all_front`` false.
+
+    Returns
+    -------
+    centre_px (N, 2), centre in front (z > 1 cm) (N,) bool, corner extent lo, hi (N, 2) px
+    and whether all the actor's corners are nearer than ``near`` (N,) bool.
+    """
+    N = centres.shape[0]
+    cpx = np.empty((N, 2))
+    front = np.empty(N, np.bool_)
+    lo = np.empty((N, 2))
+    hi = np.empty((N, 2))
+    all_front = np.empty(N, np.bool_)
+    for k in range(N):
+        u, v, z = _project(centres[k, 0], centres[k, 1], centres[k, 2], R_CN, t, lens)
+        cpx[k, 0], cpx[k, 1], front[k] = u, v, z > 0.01
+        lo[k, 0] = lo[k, 1] = np.inf
+        hi[k, 0] = hi[k, 1] = -np.inf
+        zmin = np.inf
+        for p in range(starts[k], starts[k + 1]):
+            for c in range(8):
+                u, v, z = _project(
+                    corners[p, c, 0], corners[p, c, 1], corners[p, c, 2], R_CN, t, lens
+                )
+                lo[k, 0], hi[k, 0] = min(lo[k, 0], u), max(hi[k, 0], u)
+                lo[k, 1], hi[k, 1] = min(lo[k, 1], v), max(hi[k, 1], v)
+                zmin = min(zmin, z)
+        all_front[k] = zmin > near
+    return cpx, front, lo, hi, all_front

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from chasecam.geometry import PinholeCamera
 from chasecam.msgs.truth import PixelTruth
+from chasecam.sim.render.kernels import truth_geometry
 from chasecam.sim.world import Actor
 
 SIL_PX2 = 16384.0  # silhouettes larger than this many px² are counted at a lower resolution
@@ -76,16 +77,17 @@ def truths(
     if not actors:
         return ()
     W, H = camera.width_px, camera.height_px
-    centres = centres_ned_m @ R_CN.T + t
-    cpx, front = camera.project(centres)
+    lens = np.array([camera.fx_px, camera.fy_px, camera.cx_px, camera.cy_px, *camera.dist.tolist()])
+    cpx, front, lo, hi, all_front = truth_geometry(
+        np.ascontiguousarray(centres_ned_m, dtype=np.float64),
+        np.ascontiguousarray(act_corners, dtype=np.float64),
+        np.asarray(starts, dtype=np.int64),
+        np.ascontiguousarray(R_CN, dtype=np.float64),
+        np.asarray(t, dtype=np.float64),
+        lens,
+        near_m,
+    )
     inimg = front & camera.in_image(cpx)
-    cc = act_corners.reshape(-1, 3) @ R_CN.T + t
-    kpx, _ = camera.project(cc)
-    starts = 8 * starts
-    # Per actor: min/max over its corners, and whether all are in front.
-    lo = np.minimum.reduceat(kpx, starts[:-1], axis=0)
-    hi = np.maximum.reduceat(kpx, starts[:-1], axis=0)
-    all_front = np.minimum.reduceat(cc[:, 2], starts[:-1]) > near_m
     wh = np.array([W, H], float)
     lo = np.minimum(np.maximum(lo, 0.0), wh)
     hi = np.minimum(np.maximum(hi, 0.0), wh)
