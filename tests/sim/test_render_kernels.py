@@ -153,7 +153,7 @@ def test_the_compiled_trees_in_view_and_canopy_discs_match_numpy():
     R_CN = R_NC_from_gimbal(0.3, -0.3).T
     c = canopy_ned @ R_CN.T - R_CN @ cam_pos
     scene = Scene(VCAM, CameraConfig(width_px=800, height_px=600))
-    idx = kernels.trees_in_view(c, height, scene._cam)
+    idx = kernels.compiled().trees_in_view(c, height, scene._cam)
     w_idx, w_draw, w_disc, w_high, w_box = _trees_numpy(
         c, height, radius, VCAM, scene.cfg.raster_edge_px, R_CN
     )
@@ -176,7 +176,7 @@ def test_the_compiled_hills_march_finds_the_crossings_of_the_numpy_march():
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     cam_pos = np.array([5.0, -3.0, -12.0])
     h_lo, h_hi = terrain.height_bounds_m()
-    got = kernels.march_rays(
+    got = kernels.compiled().march_rays(
         d, cam_pos, h_lo, h_hi, terrain.amp_m, terrain.k_rad_m, MARCH_STEPS, REFINE_STEPS, MAX_RAY_M
     )
     want = march_numpy(d, cam_pos, terrain.height_m, h_lo, h_hi)

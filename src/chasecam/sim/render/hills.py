@@ -13,7 +13,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from chasecam.sim.render.kernels import march_rays
+from chasecam.sim.render import kernels
 from chasecam.sim.render.textures import TEXTURE_M_PER_PX
 
 if TYPE_CHECKING:
@@ -118,7 +118,7 @@ def heightfield(
     terrain = ground.terrain
     h_lo, h_hi = terrain.height_bounds_m()
     if terrain.kind == "hills":  # the compiled march (same arithmetic, one pass)
-        hi = march_rays(
+        hi = kernels.compiled().march_rays(
             d,
             np.asarray(cam_pos, dtype=np.float64),
             h_lo,

@@ -2,8 +2,9 @@
 
 A frame's geometry is a few dozen boxes and a few hundred height-map rays: numpy spends
 most of its time there on the overhead of ~60 small array operations, not on arithmetic.
-These loops do the same arithmetic in one pass (``cache=True``: compiled once, then loaded
-from ``__pycache__``). Each mirrors a numpy formulation, and ``tests/sim/test_render_kernels.py``
+These loops do the same arithmetic in one pass. They are plain Python here; :func:`compiled`
+gives them compiled by numba (``cache=True``: compiled once, then loaded from
+``__pycache__``). Each mirrors a numpy formulation, and ``tests/sim/test_render_kernels.py``
 checks it against that formulation.
 
 - :func:`project_boxes`: boxes posed in the camera, projected, shrunk by the raster edge,
@@ -15,8 +16,8 @@ checks it against that formulation.
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
-import numba
 import numpy as np
 
 # Faces of a box by corner index (corners: 0–3 bottom, 4–7 top; see bodies.box_corners),
@@ -37,10 +38,29 @@ BASE_NORMALS = np.array(
     ]
 )
 
-_jit = numba.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
+_HELPERS = ("_hills", "_project")  # compiled first: the kernels call them
+_KERNELS = ("project_boxes", "march_rays", "trees_in_view", "canopy_discs", "truth_geometry")
+_compiled: SimpleNamespace | None = None
 
 
-@_jit
+def compiled() -> SimpleNamespace:
+    """The compiled kernels (attributes named as the functions here).
+
+    numba is imported, and the loops compiled or loaded from the cache, on first use, so
+    that processes that never render (most CLI commands) do not pay for it.
+    """
+    global _compiled
+    if _compiled is None:
+        import numba
+
+        jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+        g = globals()
+        for name in _HELPERS:
+            g[name] = jit(g[name])
+        _compiled = SimpleNamespace(**{name: jit(g[name]) for name in _KERNELS})
+    return _compiled
+
+
 def project_boxes(
     corners,
     heading,
@@ -162,13 +182,11 @@ def project_boxes(
     return pts, q8, visible, colours, ok, depth, lo, hi
 
 
-@_jit
 def _hills(n_m, e_m, k):  # pragma: no cover - compiled
     """The hills' shape at (n, e) m before amplitude and offset (``Terrain.height_m``)."""
     return math.sin(k * n_m) * math.cos(0.7 * k * e_m) + 0.5 * math.sin(0.6 * k * (n_m + e_m) + 1.0)
 
 
-@_jit
 def march_rays(d, cam_pos, h_lo, h_hi, amp_m, k_rad_m, steps, refine, max_m):  # pragma: no cover
     """Distance along each unit ray ``d`` (N, 3) NED to its first crossing of the hills.
 
@@ -222,7 +240,6 @@ def march_rays(d, cam_pos, h_lo, h_hi, amp_m, k_rad_m, steps, refine, max_m):  #
     return out
 
 
-@_jit
 def trees_in_view(canopy, height, cam):  # pragma: no cover - compiled
     """Which trees may show in the virtual image: their canopy centres ``canopy`` (T, 3)
     already in the camera frame, m, each seen within its ``height`` (T,) m of its centre.
@@ -244,7 +261,6 @@ def trees_in_view(canopy, height, cam):  # pragma: no cover - compiled
     return keep[:n]
 
 
-@_jit
 def canopy_discs(c, radius, cam, near, lit, rings, ring_sizes):  # pragma: no cover - compiled
     """Canopy discs (the outlines of spheres of ``radius`` (N,) m centred at ``c`` (N, 3),
     camera frame m) and their highlights as polygons of the ring fine enough for the
@@ -296,7 +312,6 @@ def canopy_discs(c, radius, cam, near, lit, rings, ring_sizes):  # pragma: no co
     return draw, disc, high, box
 
 
-@_jit
 def _project(X, Y, Z, R_CN, t, lens):  # pragma: no cover - compiled
     """One NED point through the real lens (``PinholeCamera.project``): u, v px, z m."""
     xc = R_CN[0, 0] * X + R_CN[0, 1] * Y + R_CN[0, 2] * Z + t[0]
@@ -312,7 +327,6 @@ def _project(X, Y, Z, R_CN, t, lens):  # pragma: no cover - compiled
     return lens[0] * xd + lens[2], lens[1] * yd + lens[3], zc
 
 
-@_jit
 def truth_geometry(centres, corners, starts, R_CN, t, lens, near):  # pragma: no cover
     """Per actor: its centre through the real lens and the extent of its box corners.
 

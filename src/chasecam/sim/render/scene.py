@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from chasecam.geometry import PinholeCamera
 from chasecam.sim.config import CameraConfig
 from chasecam.sim.render import kernels
-from chasecam.sim.render.kernels import BASE_NORMALS, FACES, project_boxes
+from chasecam.sim.render.kernels import BASE_NORMALS, FACES
 from chasecam.sim.world import Actor, Tree
 
 NEAR_M = 0.05
@@ -169,7 +169,7 @@ class Scene:
         if not len(ta.radius):
             return np.zeros(0, np.int64), np.zeros((0, 3))
         c = ta.canopy @ R_CN.T + t
-        idx = kernels.trees_in_view(c, ta.height, self._cam)
+        idx = kernels.compiled().trees_in_view(c, ta.height, self._cam)
         return idx, c[idx]
 
     def canopies(
@@ -186,7 +186,7 @@ class Scene:
         boxes (x0, y0, x1, y1) virtual px (N, 4).
         """
         lit = R_CN @ (-_LIGHT)
-        draw, disc, high, box = kernels.canopy_discs(
+        draw, disc, high, box = kernels.compiled().canopy_discs(
             c, ta.radius[idx], self._cam, NEAR_M, lit, _RING_ARRAY, _RING_SIZES
         )
         if not disc.shape[1]:
@@ -214,7 +214,7 @@ class Scene:
         """
         if top_hidden is None:
             top_hidden = np.zeros(len(corners), bool)
-        pts, q8, visible, colours, ok, depth, lo, hi = project_boxes(
+        pts, q8, visible, colours, ok, depth, lo, hi = kernels.compiled().project_boxes(
             np.ascontiguousarray(corners, dtype=np.float64),
             np.ascontiguousarray(heading, dtype=np.float64),
             np.ascontiguousarray(bgr, dtype=np.float64),

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from chasecam.geometry import PinholeCamera
 from chasecam.msgs.truth import PixelTruth
-from chasecam.sim.render.kernels import truth_geometry
+from chasecam.sim.render import kernels
 from chasecam.sim.world import Actor
 
 SIL_PX2 = 16384.0  # silhouettes larger than this many px² are counted at a lower resolution
@@ -78,7 +78,7 @@ def truths(
         return ()
     W, H = camera.width_px, camera.height_px
     lens = np.array([camera.fx_px, camera.fy_px, camera.cx_px, camera.cy_px, *camera.dist.tolist()])
-    cpx, front, lo, hi, all_front = truth_geometry(
+    cpx, front, lo, hi, all_front = kernels.compiled().truth_geometry(
         np.ascontiguousarray(centres_ned_m, dtype=np.float64),
         np.ascontiguousarray(act_corners, dtype=np.float64),
         np.asarray(starts, dtype=np.int64),
