@@ -12,7 +12,16 @@ figure, the mean also carries the frames another process's load slowed). Each fi
 also given as a ratio to a reference measured through the same run (as ``chasecam bench
 --perf`` does): the CPU time of one ``cv2.cvtColor`` (BGR→HSV) of a 640×480 frame, timed
 between the frames, so that runs on a loaded or a different machine compare.
-Usage: ``python benchmarks/bench_render.py [--frames N] [--seconds S]``.
+Each timing starts after one warm-up frame (the first frame of a renderer also loads the
+compiled loops of ``sim/render/kernels.py``: that one-off cost is printed on its own).
+
+``--against DIR`` instead compares this checkout's renderer with another checkout's (for
+example ``main``): both are loaded into this one process and timed alternately, ``--reps``
+times, so that the load of a shared machine falls on both alike; it prints each figure's
+median over the repeats for both and the median of the per-repeat ratios.
+
+Usage: ``python benchmarks/bench_render.py [--frames N] [--seconds S] [--against DIR
+[--reps R]]``.
 """
 
 from __future__ import annotations
@@ -35,8 +44,7 @@ from chasecam.sim.world import World
 def _pose_behind(target: np.ndarray, back_m: float = 14.0) -> tuple[np.ndarray, np.ndarray]:
     pos = target + np.array([-back_m, -4.0, -11.0])
     d = target - pos
-    return pos, R_NC_from_gimbal(math.atan2(d[1], d[0]),
-                                 math.atan2(-d[2], math.hypot(d[0], d[1])))
+    return pos, R_NC_from_gimbal(math.atan2(d[1], d[0]), math.atan2(-d[2], math.hypot(d[0], d[1])))
 
 
 _REF_IMG = np.full((480, 640, 3), 90, np.uint8)
@@ -51,18 +59,27 @@ def _reference() -> None:
     _ref_cpu.append((time.process_time() - c0) / 4)
 
 
-def frame_times(k1: float, frames: int, n_actors: int = 10, n_trees: int = 60
-                ) -> tuple[float, float, float, int]:
+def frame_times(
+    k1: float, frames: int, n_actors: int = 10, n_trees: int = 60
+) -> tuple[float, float, float, int]:
     """Median wall, mean CPU and median CPU ms per frame of ``n_actors`` among ``n_trees``
     trees, and how many actors are in view."""
     cfg = WorldConfig(trees=TreesConfig(count=n_trees, radius_m=45.0, clear_radius_m=0.0))
-    actors = [ActorConfig(start_n_m=15.0 + 2.0 * (i % 5), start_e_m=-6.0 + 3.0 * (i // 5),
-                          heading_deg=36.0 * i, is_subject=i == 0) for i in range(n_actors)]
+    actors = [
+        ActorConfig(
+            start_n_m=15.0 + 2.0 * (i % 5),
+            start_e_m=-6.0 + 3.0 * (i // 5),
+            heading_deg=36.0 * i,
+            is_subject=i == 0,
+        )
+        for i in range(n_actors)
+    ]
     world = World(actors, np.random.default_rng(1), cfg)
     cam_cfg = CameraConfig(k1=k1)
     r = Renderer(camera_from_config(cam_cfg), np.random.default_rng(2), cam_cfg, cfg)
     wall, cpu = [], []
     in_view = 0
+    r.render(*_pose_behind(np.zeros(3)), world.actors, world.trees)  # warm-up
     for _ in range(frames):
         world.step(1 / 30)
         middle = np.mean([a.centre_ned_m() for a in world.actors], axis=0)
@@ -73,8 +90,12 @@ def frame_times(k1: float, frames: int, n_actors: int = 10, n_trees: int = 60
         cpu.append(time.process_time() - c0)
         in_view = sum(t.in_image for t in truths)
         _reference()
-    return (statistics.median(wall) * 1e3, statistics.mean(cpu) * 1e3,
-            statistics.median(cpu) * 1e3, in_view)
+    return (
+        statistics.median(wall) * 1e3,
+        statistics.mean(cpu) * 1e3,
+        statistics.median(cpu) * 1e3,
+        in_view,
+    )
 
 
 def realtime_factor(name: str, seconds: float) -> tuple[float, float, int]:
@@ -83,6 +104,7 @@ def realtime_factor(name: str, seconds: float) -> tuple[float, float, int]:
     world = World(sc.actors, np.random.default_rng(1), sc.world)
     r = Renderer(camera_from_config(sc.camera), np.random.default_rng(2), sc.camera, sc.world)
     dt, fps = 0.01, sc.camera.fps
+    r.render(*_pose_behind(world.subject.centre_ned_m()), world.present_actors(), world.trees)
     w0, c0 = time.perf_counter(), time.process_time()
     frames = 0
     t = 0.0
@@ -103,32 +125,126 @@ def realtime_factor(name: str, seconds: float) -> tuple[float, float, int]:
     return seconds / (time.perf_counter() - w0), seconds / (time.process_time() - c0), frames
 
 
+def first_frame_s() -> float:
+    """CPU s of a new renderer's first frame beyond a later one's (the compiled loops
+    loaded from their cache, or compiled if there is none)."""
+    cfg = WorldConfig(terrain="hills", trees=TreesConfig(count=10, radius_m=20.0))
+    world = World([ActorConfig(start_n_m=10.0, is_subject=True)], np.random.default_rng(1), cfg)
+    cam_cfg = CameraConfig(k1=-0.08)
+    r = Renderer(camera_from_config(cam_cfg), np.random.default_rng(2), cam_cfg, cfg)
+    pose = _pose_behind(world.subject.centre_ned_m())
+    c0 = time.process_time()
+    r.render(*pose, world.actors, world.trees)
+    c1 = time.process_time()
+    r.render(*pose, world.actors, world.trees)
+    return (c1 - c0) - (time.process_time() - c1)
+
+
+def _load_other(root: str):
+    """This script's module as loaded from checkout ``root`` (its own chasecam package)."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    src = str(Path(root, "src").resolve())
+    here = {k: v for k, v in sys.modules.items() if k == "chasecam" or k.startswith("chasecam.")}
+    for k in here:
+        del sys.modules[k]
+    sys.path.insert(0, src)
+    try:
+        spec = importlib.util.spec_from_file_location(
+            "bench_render_other", Path(root, "benchmarks", "bench_render.py")
+        )
+        if spec is None or spec.loader is None:
+            raise SystemExit(f"--against: no benchmarks/bench_render.py under {root}")
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+    finally:
+        sys.path.remove(src)
+        for k in [k for k in sys.modules if k == "chasecam" or k.startswith("chasecam.")]:
+            del sys.modules[k]
+        sys.modules.update(here)
+    got = mod.Renderer.render.__code__.co_filename
+    if not got.startswith(src):
+        raise SystemExit(f"--against: loaded the renderer from {got}, not from {src}")
+    return mod
+
+
+def against(root: str, reps: int, frames: int, seconds: float) -> None:
+    """Time this checkout and ``root``'s alternately in this process; print medians."""
+    import sys
+
+    other = _load_other(root)
+    this = sys.modules[__name__]
+    tests = [
+        (
+            "640x480 10 actors + 60 trees, ideal lens",
+            "ms CPU",
+            lambda m: m.frame_times(0.0, frames)[2],
+        ),
+        ("same, distorted lens (k1 -0.08)", "ms CPU", lambda m: m.frame_times(-0.08, frames)[2]),
+        ("1 actor, no trees", "ms CPU", lambda m: m.frame_times(0.0, frames, 1, 0)[2]),
+    ] + [
+        (f"scenario {n!r}", "x real time CPU", lambda m, n=n: m.realtime_factor(n, seconds)[1])
+        for n in ("walk", "trees", "crowd", "run")
+    ]
+    got: dict[str, tuple[list[float], list[float]]] = {t[0]: ([], []) for t in tests}
+    for rep in range(reps):
+        pair = ((0, other), (1, this)) if rep % 2 == 0 else ((1, this), (0, other))
+        for k, mod in pair:
+            for name, _, fn in tests:
+                got[name][k].append(fn(mod))
+        print(f"repeat {rep + 1}/{reps} done", flush=True)
+    print(f"median of {reps} repeats, alternately in one process; other = {root}")
+    for name, unit, _ in tests:
+        a, b = got[name]
+        ratio = statistics.median(y / x for x, y in zip(a, b, strict=True))
+        print(
+            f"{name}: other {statistics.median(a):.2f} ({min(a):.2f}-{max(a):.2f}), "
+            f"this {statistics.median(b):.2f} ({min(b):.2f}-{max(b):.2f}) {unit}; "
+            f"this / other {ratio:.3f}"
+        )
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--frames", type=int, default=300, help="frames per timing (default 300)")
     p.add_argument("--seconds", type=float, default=60.0, help="scenario seconds (default 60)")
+    p.add_argument("--against", metavar="DIR", help="compare with the checkout at DIR")
+    p.add_argument("--reps", type=int, default=5, help="repeats with --against (default 5)")
     args = p.parse_args()
     cv2.setNumThreads(1)
+    if args.against:
+        against(args.against, args.reps, args.frames, args.seconds)
+        return
+    print(f"first frame of a renderer (compiled loops loaded): +{first_frame_s() * 1e3:.0f} ms CPU")
 
     def ref_ms() -> float:
         return statistics.median(_ref_cpu) * 1e3
 
     for k1, lens in ((0.0, "ideal lens"), (-0.08, "distorted lens (k1 -0.08)")):
         wall, cpu, cpu_med, seen = frame_times(k1, args.frames)
-        print(f"640x480, 10 actors ({seen} in view) + 60 trees, {lens}: median {wall:.2f} ms "
-              f"wall, mean {cpu:.2f} ms CPU, median {cpu_med:.2f} ms CPU per frame = "
-              f"{cpu / ref_ms():.1f} x reference (mean), {cpu_med / ref_ms():.1f} x (median)")
+        print(
+            f"640x480, 10 actors ({seen} in view) + 60 trees, {lens}: median {wall:.2f} ms "
+            f"wall, mean {cpu:.2f} ms CPU, median {cpu_med:.2f} ms CPU per frame = "
+            f"{cpu / ref_ms():.1f} x reference (mean), {cpu_med / ref_ms():.1f} x (median)"
+        )
     wall, cpu, cpu_med, _ = frame_times(0.0, args.frames, n_actors=1, n_trees=0)
-    print(f"640x480, 1 actor, no trees (the walk): median {wall:.2f} ms wall, mean {cpu:.2f} ms "
-          f"CPU, median {cpu_med:.2f} ms CPU per frame = {cpu / ref_ms():.1f} x reference")
+    print(
+        f"640x480, 1 actor, no trees (the walk): median {wall:.2f} ms wall, mean {cpu:.2f} ms "
+        f"CPU, median {cpu_med:.2f} ms CPU per frame = {cpu / ref_ms():.1f} x reference"
+    )
     for name in ("walk", "trees", "crowd", "run"):
         rt_wall, rt_cpu, frames = realtime_factor(name, args.seconds)
         per_frame = args.seconds / rt_cpu / frames * 1e3
-        print(f"scenario {name!r}: {args.seconds:.0f} s at 30 fps ({frames} frames) rendered at "
-              f"{rt_wall:.1f}x real time wall, {rt_cpu:.1f}x CPU ({per_frame:.2f} ms CPU a frame "
-              f"with the world's steps = {per_frame / ref_ms():.1f} x reference)")
-    print(f"reference (cvtColor BGR->HSV 640x480, CPU, median of {len(_ref_cpu)}): "
-          f"{ref_ms():.3f} ms")
+        print(
+            f"scenario {name!r}: {args.seconds:.0f} s at 30 fps ({frames} frames) rendered at "
+            f"{rt_wall:.1f}x real time wall, {rt_cpu:.1f}x CPU ({per_frame:.2f} ms CPU a frame "
+            f"with the world's steps = {per_frame / ref_ms():.1f} x reference)"
+        )
+    print(
+        f"reference (cvtColor BGR->HSV 640x480, CPU, median of {len(_ref_cpu)}): {ref_ms():.3f} ms"
+    )
 
 
 if __name__ == "__main__":
