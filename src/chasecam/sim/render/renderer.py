@@ -6,7 +6,8 @@ Per frame, in the ideal *virtual* camera (see :mod:`.lens`):
    the height map by ray-marched maps, mip level by depth band, at half resolution.
 2. Actors (boxes, back faces culled, Lambert-like shading, an optional fiducial on the
    back) and trees (trunk box, round canopy): every box of every actor and tree in view
-   posed, projected, culled and shaded in one vectorised pass (:mod:`.scene`), then drawn
+   posed, projected, culled and shaded in one compiled pass (:mod:`.scene`, the loops in
+   :mod:`.kernels`), then drawn
    far to near (:mod:`.draw`), one ``cv2.fillConvexPoly`` a face, each object also into a
    label image (actor k → k+1; occluders 255 where they can hide an actor drawn before
    them) for the visible fractions.
