@@ -210,7 +210,13 @@ class Scene:
         which faces to draw (P, 6) bool (none when the box is off the image), shaded
         colours (P, 6, 3) int32 BGR, whether each box is wholly in front of the camera
         (P,) bool, each box's squared distance (list of P), and each box's projected
-        extent lo, hi (P, 2) virtual px.
+        extent lo, hi (P, 2) virtual px (before the shrink).
+
+        OpenCV's antialiased polygon fill covers every pixel an edge touches (about
+        0.75 px beyond the true edge), so each box's projection is shrunk by
+        ``raster_edge_px`` about its middle: the drawn area matches the geometric one (and
+        the truth box). Faces seen almost edge on (< ``MIN_FACE_PX2``) are not drawn. The
+        loop is :func:`chasecam.sim.render.kernels.project_boxes`.
         """
         if top_hidden is None:
             top_hidden = np.zeros(len(corners), bool)
