@@ -16,12 +16,11 @@ Each timing starts after one warm-up frame (the first frame of a renderer also l
 compiled loops of ``sim/render/kernels.py``: that one-off cost is printed on its own).
 
 ``--against DIR`` instead compares this checkout's renderer with another checkout's (for
-example ``main``): both are loaded into this one process and timed alternately, ``--reps``
-times, so that the load of a shared machine falls on both alike; it prints each figure's
-median over the repeats for both and the median of the per-repeat ratios.
+example ``main``): both are loaded into this one process, build the same scenes, and render
+them frame by frame alternately (2 × ``--frames`` frames each), so that the load of a shared
+machine falls on both alike; it prints both medians (CPU ms a frame) and their ratio.
 
-Usage: ``python benchmarks/bench_render.py [--frames N] [--seconds S] [--against DIR
-[--reps R]]``.
+Usage: ``python benchmarks/bench_render.py [--frames N] [--seconds S] [--against DIR]``.
 """
 
 from __future__ import annotations
@@ -170,40 +169,82 @@ def _load_other(root: str):
     return mod
 
 
-def against(root: str, reps: int, frames: int, seconds: float) -> None:
-    """Time this checkout and ``root``'s alternately in this process; print medians."""
+def _scene(mod, what):
+    """A world and renderer built by ``mod`` (this script as loaded from one checkout):
+    ``what`` is (k1, actors, trees) for the benchmark scene, or a scenario name."""
+    if isinstance(what, str):
+        sc = mod.load_scenario(what)
+        world = mod.World(sc.actors, np.random.default_rng(1), sc.world)
+        cam_cfg, world_cfg = sc.camera, sc.world
+    else:
+        k1, n_actors, n_trees = what
+        world_cfg = mod.WorldConfig(
+            trees=mod.TreesConfig(count=n_trees, radius_m=45.0, clear_radius_m=0.0)
+        )
+        actors = [
+            mod.ActorConfig(
+                start_n_m=15.0 + 2.0 * (i % 5),
+                start_e_m=-6.0 + 3.0 * (i // 5),
+                heading_deg=36.0 * i,
+                is_subject=i == 0,
+            )
+            for i in range(n_actors)
+        ]
+        world = mod.World(actors, np.random.default_rng(1), world_cfg)
+        cam_cfg = mod.CameraConfig(k1=k1)
+    cam = mod.camera_from_config(cam_cfg)
+    return world, mod.Renderer(cam, np.random.default_rng(2), cam_cfg, world_cfg)
+
+
+def _step_and_render(mod, world, r, what, i: int) -> float:
+    """One frame of ``what`` (as :func:`frame_times` / :func:`realtime_factor` step and
+    render it), CPU s."""
+    c0 = time.thread_time()
+    if isinstance(what, str):
+        for _ in range(3):  # 100 Hz world, 30 fps camera
+            world.step(0.01)
+        pos, R_NC = mod._pose_behind(world.subject.centre_ned_m())
+        r.render(pos, R_NC, world.present_actors(), world.trees, i / 30)
+    else:
+        world.step(1 / 30)
+        middle = np.mean([a.centre_ned_m() for a in world.actors], axis=0)
+        pos, R_NC = mod._pose_behind(middle, back_m=24.0)
+        r.render(pos, R_NC, world.actors, world.trees)
+    return time.thread_time() - c0
+
+
+def against(root: str, frames: int) -> None:
+    """This checkout's renderer against ``root``'s, frame by frame: both build the same
+    scene, and each frame is rendered by one then the other (order alternating), so that
+    the load of a shared machine falls on both alike. Prints median CPU ms a frame (world
+    steps included) for both and their ratio."""
     import sys
 
     other = _load_other(root)
     this = sys.modules[__name__]
-    tests = [
-        (
-            "640x480 10 actors + 60 trees, ideal lens",
-            "ms CPU",
-            lambda m: m.frame_times(0.0, frames)[2],
-        ),
-        ("same, distorted lens (k1 -0.08)", "ms CPU", lambda m: m.frame_times(-0.08, frames)[2]),
-        ("1 actor, no trees", "ms CPU", lambda m: m.frame_times(0.0, frames, 1, 0)[2]),
+    cases = [
+        ("640x480 10 actors + 60 trees, ideal lens", (0.0, 10, 60)),
+        ("same, distorted lens (k1 -0.08)", (-0.08, 10, 60)),
+        ("1 actor, no trees", (0.0, 1, 0)),
     ] + [
-        (f"scenario {n!r}", "x real time CPU", lambda m, n=n: m.realtime_factor(n, seconds)[1])
-        for n in ("walk", "trees", "crowd", "run")
+        (f"scenario {n!r} (3 world steps + 1 frame)", n) for n in ("walk", "trees", "crowd", "run")
     ]
-    got: dict[str, tuple[list[float], list[float]]] = {t[0]: ([], []) for t in tests}
-    for rep in range(reps):
-        pair = ((0, other), (1, this)) if rep % 2 == 0 else ((1, this), (0, other))
-        for k, mod in pair:
-            for name, _, fn in tests:
-                got[name][k].append(fn(mod))
-        print(f"repeat {rep + 1}/{reps} done", flush=True)
-    print(f"median of {reps} repeats, alternately in one process; other = {root}")
-    for name, unit, _ in tests:
-        a, b = got[name]
-        ratio = statistics.median(y / x for x, y in zip(a, b, strict=True))
-        print(
-            f"{name}: other {statistics.median(a):.2f} ({min(a):.2f}-{max(a):.2f}), "
-            f"this {statistics.median(b):.2f} ({min(b):.2f}-{max(b):.2f}) {unit}; "
-            f"this / other {ratio:.3f}"
+    print(f"median CPU ms a frame over {frames} frames, rendered alternately; other = {root}")
+    for name, what in cases:
+        built = [(m, *_scene(m, what)) for m in (other, this)]
+        for m, world, r in built:  # warm-up (compiled loops loaded, lazy maps built)
+            _step_and_render(m, world, r, what, 0)
+        ts: list[list[float]] = [[], []]
+        for i in range(frames):
+            for k in (0, 1) if i % 2 == 0 else (1, 0):
+                ts[k].append(_step_and_render(*built[k], what, i + 1))
+        a, b = statistics.median(ts[0]) * 1e3, statistics.median(ts[1]) * 1e3
+        extra = (
+            f", {1e3 / 30 / b:.1f}x vs {1e3 / 30 / a:.1f}x real time"
+            if isinstance(what, str)
+            else ""
         )
+        print(f"{name}: other {a:.2f} ms, this {b:.2f} ms; this / other {b / a:.3f}{extra}")
 
 
 def main() -> None:
@@ -211,11 +252,10 @@ def main() -> None:
     p.add_argument("--frames", type=int, default=300, help="frames per timing (default 300)")
     p.add_argument("--seconds", type=float, default=60.0, help="scenario seconds (default 60)")
     p.add_argument("--against", metavar="DIR", help="compare with the checkout at DIR")
-    p.add_argument("--reps", type=int, default=5, help="repeats with --against (default 5)")
     args = p.parse_args()
     cv2.setNumThreads(1)
     if args.against:
-        against(args.against, args.reps, args.frames, args.seconds)
+        against(args.against, 2 * args.frames)
         return
     print(f"first frame of a renderer (compiled loops loaded): +{first_frame_s() * 1e3:.0f} ms CPU")
 
