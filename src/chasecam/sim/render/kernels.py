@@ -1,7 +1,7 @@
 """Compiled (numba) loops for the renderer's per-frame geometry.
 
 A frame's geometry is a few dozen boxes and a few hundred height-map rays: numpy spends
-most of its time there on the overhead of ~60 small array operations, not on arithmetic.
+most of its time there on the overhead of ~100 small array operations, not on arithmetic.
 These loops do the same arithmetic in one pass. They are plain Python here; :func:`compiled`
 gives them compiled by numba (``cache=True``: compiled once, then loaded from
 ``__pycache__``). Each mirrors a numpy formulation, and ``tests/sim/test_render_kernels.py``
@@ -11,6 +11,9 @@ checks it against that formulation.
   culled (back faces, off-image boxes, sub-pixel slivers, covered tops) and shaded.
 - :func:`march_rays`: height-map rays marched to their first ground crossing and refined
   (regula falsi), on the hills of :class:`chasecam.sim.world.Terrain`.
+- :func:`trees_in_view`, :func:`canopy_discs`: which trees may show, and their canopies as
+  polygons.
+- :func:`truth_geometry`: the truth centres and corner extents through the real lens.
 """
 
 from __future__ import annotations
