@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from chasecam.sim.render import kernels
 from chasecam.sim.render.textures import TEXTURE_M_PER_PX
 
 if TYPE_CHECKING:
@@ -59,23 +60,20 @@ class RayGrid:
         self.blank = blank
 
 
-def heightfield(
-    ground: Ground,
-    small: NDArray[np.uint8],
+def march_numpy(
+    d: NDArray[np.float64],
     cam_pos: NDArray[np.float64],
-    R_NC: NDArray[np.float64],
-    targets: list,
-    grid: RayGrid,
-) -> None:
-    """Texture the height map: march ``grid``'s rays to the first ground crossing, refine,
-    and remap the texture levels into ``small`` (the grid's half-resolution image)."""
-    d = grid.rays_C @ R_NC.T
-    depth_per_m = 1.0 / np.sqrt(np.einsum("ij,ij->i", d, d))  # camera depth per metre of ray
-    d *= depth_per_m[:, None]
-    height = ground.terrain.height_m
-    # The ground lies in the slab h_lo ≤ height ≤ h_hi: a ray enters it at t_in and is
-    # under all of it at t_out; march the first crossing between them, then bisect.
-    h_lo, h_hi = ground.terrain.height_bounds_m()
+    height,
+    h_lo: float,
+    h_hi: float,
+) -> NDArray[np.float64]:
+    """Distance along each unit ray ``d`` (N, 3) NED from ``cam_pos`` to its first ground
+    crossing, m, for any ``height(n, e)`` (vectorised, m up) between ``h_lo`` and ``h_hi``.
+
+    The ground lies in the slab h_lo ≤ height ≤ h_hi: a ray enters it at t_in and is under
+    all of it at t_out; march the first crossing between them, then regula falsi.
+    (:func:`chasecam.sim.render.kernels.march_rays` is the same for the hills, compiled.)
+    """
     dz = np.maximum(d[:, 2], 1e-6)  # NED: positive is down
     t_in = np.clip((-h_hi - cam_pos[2]) / dz, 0.0, MAX_RAY_M)
     t_out = np.clip((-h_lo - cam_pos[2]) / dz, 0.0, MAX_RAY_M)
@@ -101,35 +99,73 @@ def heightfield(
         under = f_mid > 0
         hi, f_hi = np.where(under, mid, hi), np.where(under, f_mid, f_hi)
         lo, f_lo = np.where(under, lo, mid), np.where(under, f_lo, f_mid)
+    return hi
+
+
+def heightfield(
+    ground: Ground,
+    small: NDArray[np.uint8],
+    cam_pos: NDArray[np.float64],
+    R_NC: NDArray[np.float64],
+    targets: list,
+    grid: RayGrid,
+) -> None:
+    """Texture the height map: march ``grid``'s rays to the first ground crossing, refine,
+    and remap the texture levels into ``small`` (the grid's half-resolution image)."""
+    d = grid.rays_C @ R_NC.T
+    depth_per_m = 1.0 / np.sqrt(np.einsum("ij,ij->i", d, d))  # camera depth per metre of ray
+    d *= depth_per_m[:, None]
+    terrain = ground.terrain
+    h_lo, h_hi = terrain.height_bounds_m()
+    if terrain.kind == "hills":  # the compiled march (same arithmetic, one pass)
+        hi = kernels.compiled().march_rays(
+            d,
+            np.asarray(cam_pos, dtype=np.float64),
+            h_lo,
+            h_hi,
+            terrain.amp_m,
+            terrain.k_rad_m,
+            MARCH_STEPS,
+            REFINE_STEPS,
+            MAX_RAY_M,
+        )
+    else:
+        hi = march_numpy(d, cam_pos, terrain.height_m, h_lo, h_hi)
     gh, gw = grid.shape
     s = TEXTURE_M_PER_PX
     # Texel offsets from the camera, interpolated perspective-correctly: the ray (camera
     # depth 1) in texels and the inverse depth are what is linear between nodes (exactly so
     # for a plane), so a far node (a ray that misses, at MAX_RAY_M) weighs little.
     ray = d / depth_per_m[:, None]
-    node = np.empty((len(d), 3), np.float32)
-    node[:, 0] = ray[:, 1] / s
-    node[:, 1] = -ray[:, 0] / s
-    node[:, 2] = 1.0 / np.maximum(hi * depth_per_m, 1e-3)
+    inv_z = (1.0 / np.maximum(hi * depth_per_m, 1e-3)).reshape(gh, gw)
+    tu, tv = (ray[:, 1] / s).reshape(gh, gw), (-ray[:, 0] / s).reshape(gh, gw)
     u_c, v_c = cam_pos[1] / s, -cam_pos[0] / s
     sw, sh = grid.small
     gpx = HILL_GRID_PX
-    size = (gw * gpx, gh * gpx)
-    m3 = cv2.resize(node.reshape(gh, gw, 3), size, interpolation=cv2.INTER_LINEAR)
-    m3 = m3[gpx : gpx + sh, gpx : gpx + sw]
-    z_px = 1.0 / m3[..., 2]
-    mu, mv = m3[..., 0] * z_px, m3[..., 1] * z_px
     # Level of each small row: by the camera depth of its node row's middle node.
     z_mid = (hi * depth_per_m).reshape(gh, gw)[:, gw // 2]
     lvl_of_node_row = np.searchsorted(grid.band_depth_m, z_mid)
     lvl_row = np.repeat(lvl_of_node_row, gpx)[gpx : gpx + sh]
     edges = np.concatenate([[0], np.flatnonzero(np.diff(lvl_row)) + 1, [sh]])
+    # Each band's big-texel maps are (a, b) / w with a, b, w bilinear between the nodes
+    # (a level's texel transform is affine: folded into a and b at the nodes). The nodes
+    # are interpolated by warpAffine at exactly where cv2.resize by HILL_GRID_PX would put
+    # the small pixels (positions on a 1/32 px grid: exact in its fixed point).
+    w_nodes = inv_z.astype(np.float32)
+    flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
+    M = np.array([[1.0 / gpx, 0.0, 0.5 / gpx + 0.5], [0.0, 1.0 / gpx, 0.0]])
     for r0, r1 in zip(edges[:-1].tolist(), edges[1:].tolist(), strict=True):
         lvl = int(lvl_row[r0])
         T = ground._level_T(lvl, targets[lvl])  # big texel = (original − T[:, 2]) / f
         f = float(T[0, 0])
-        bu = mu[r0:r1] * np.float32(1 / f) + np.float32((u_c - T[0, 2]) / f)
-        bv = mv[r0:r1] * np.float32(1 / f) + np.float32((v_c - T[1, 2]) / f)
+        cu, cv = (u_c - T[0, 2]) / f, (v_c - T[1, 2]) / f
+        a_nodes = (tu / f + cu * inv_z).astype(np.float32)
+        b_nodes = (tv / f + cv * inv_z).astype(np.float32)
+        M[1, 2] = (r0 + 0.5) / gpx + 0.5
+        size = (sw, r1 - r0)
+        w = cv2.warpAffine(w_nodes, M, size, flags=flags)
+        bu = cv2.divide(cv2.warpAffine(a_nodes, M, size, flags=flags), w)
+        bv = cv2.divide(cv2.warpAffine(b_nodes, M, size, flags=flags), w)
         m1, m2 = cv2.convertMaps(bu, bv, cv2.CV_16SC2)
         cv2.remap(
             ground.levels[lvl],

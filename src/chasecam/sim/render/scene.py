@@ -14,6 +14,8 @@ from numpy.typing import NDArray
 
 from chasecam.geometry import PinholeCamera
 from chasecam.sim.config import CameraConfig
+from chasecam.sim.render import kernels
+from chasecam.sim.render.kernels import BASE_NORMALS, FACES
 from chasecam.sim.world import Actor, Tree
 
 NEAR_M = 0.05
@@ -22,14 +24,8 @@ TRUNK_BGR = (40, 60, 90)
 CANOPY_BGR = (40, 110, 45)
 HIGHLIGHT_BGR = (60, 150, 70)
 OCCLUDER_LABEL = 255
-# Faces of a box by corner index (corners: 0–3 bottom, 4–7 top; see bodies.box_corners).
-_FACES = np.array(
-    [(0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)]
-)
-_BACK = 5
-_FACE_MEAN = np.zeros((6, 8))  # face centres = _FACE_MEAN @ corners
-_FACE_MEAN[np.arange(6)[:, None], _FACES] = 0.25
 _LIGHT = np.array([0.4, 0.3, -0.866])
+_BACK = 5  # the back face's index in kernels.FACES (the fiducial is printed on it)
 
 
 def _box_normals(heading_rad: float | NDArray[np.float64]) -> NDArray[np.float64]:
@@ -54,14 +50,13 @@ def _box_normals(heading_rad: float | NDArray[np.float64]) -> NDArray[np.float64
     return out
 
 
-_BASE_NORMALS = _box_normals(0.0)  # (6, 3): a box facing north
-
-
-# Canopy discs are drawn as regular polygons whose sides sag < 0.3 px from the circle.
-_RINGS = {
-    n: np.stack([np.cos(2 * np.pi * np.arange(n) / n), np.sin(2 * np.pi * np.arange(n) / n)], 1)
-    for n in (8, 16, 32, 64)
-}
+# Canopy discs are drawn as regular polygons whose sides sag < 0.3 px from the circle:
+# unit circles of 8, 16, 32 and 64 vertices (padded to 64 rows).
+_RING_SIZES = np.array([8, 16, 32, 64], np.int64)
+_RING_ARRAY = np.zeros((len(_RING_SIZES), 64, 2))
+for _i, _n in enumerate(_RING_SIZES.tolist()):
+    _a = 2 * np.pi * np.arange(_n) / _n
+    _RING_ARRAY[_i, :_n] = np.stack([np.cos(_a), np.sin(_a)], 1)
 
 
 def _covered_top(parts, i: int) -> bool:
@@ -77,14 +72,6 @@ def _covered_top(parts, i: int) -> bool:
         ):
             return True
     return False
-
-
-def _ring_size(rad_px: float) -> int:
-    """Vertices of the polygon drawn for a disc of radius ``rad_px``: sag r(1 − cos(π/n)) ≤ 0.3."""
-    for n in (8, 16, 32):
-        if rad_px * (1 - math.cos(math.pi / n)) <= 0.3:
-            return n
-    return 64
 
 
 class _TreeArrays:
@@ -152,6 +139,21 @@ class Scene:
         self.cfg = cfg
         self._trees: _TreeArrays | None = None
         self._marker_grids: dict = {}
+        vc = vcam
+        self._cam = np.array(
+            [
+                vc.fx_px,
+                vc.fy_px,
+                vc.cx_px,
+                vc.cy_px,
+                vc.width_px,
+                vc.height_px,
+                cfg.raster_edge_px,
+                NEAR_M,
+                MIN_FACE_PX2,
+            ],
+            dtype=np.float64,
+        )
 
     def tree_arrays(self, trees: list[Tree]) -> _TreeArrays:
         key = (id(trees), len(trees), id(trees[0])) if trees else (0, 0, 0)
@@ -167,21 +169,7 @@ class Scene:
         if not len(ta.radius):
             return np.zeros(0, np.int64), np.zeros((0, 3))
         c = ta.canopy @ R_CN.T + t
-        r = ta.height
-        vc = self.vcam
-        z = np.maximum(c[:, 2], 1e-3)
-        u = vc.fx_px * c[:, 0] / z + vc.cx_px
-        v = vc.fy_px * c[:, 1] / z + vc.cy_px
-        rad = vc.fx_px * r / z
-        keep = (
-            (c[:, 2] > -r)
-            & (u + rad > 0)
-            & (u - rad < vc.width_px)
-            & (v + rad > 0)
-            & (v - rad < vc.height_px)
-        )
-        keep |= np.einsum("ij,ij->i", c, c) < 4 * r * r  # near trees: let the drawing clip
-        idx = np.flatnonzero(keep)
+        idx = kernels.compiled().trees_in_view(c, ta.height, self._cam)
         return idx, c[idx]
 
     def canopies(
@@ -197,28 +185,12 @@ class Scene:
         discs and highlights as polygons (virtual px ×16, int32, (N, n, 2)), and the discs'
         boxes (x0, y0, x1, y1) virtual px (N, 4).
         """
-        vc = self.vcam
-        r = ta.radius[idx]
-        z = c[:, 2]
-        draw = z > r + NEAR_M
-        zs = np.where(draw, z, 1.0)
-        u = vc.fx_px * c[:, 0] / zs + vc.cx_px
-        v = vc.fy_px * c[:, 1] / zs + vc.cy_px
-        rad = np.maximum(
-            0.5, vc.fx_px * r / np.sqrt(np.maximum(zs**2 - r * r, 1e-9)) - self.cfg.raster_edge_px
-        )
-        if not draw.any():
-            return draw.tolist(), None, None, None
-        ring = _RINGS[_ring_size(float(rad[draw].max()))]  # fine enough for the largest disc
         lit = R_CN @ (-_LIGHT)
-        rs = rad[:, None, None]
-        cen = np.stack([u, v], axis=1)[:, None, :]
-        disc = np.round(16 * (cen + rs * ring)).astype(np.int32)
-        high = np.round(16 * (cen + rs * (0.3 * lit[None, None, :2] + 0.55 * ring))).astype(
-            np.int32
+        draw, disc, high, box = kernels.compiled().canopy_discs(
+            c, ta.radius[idx], self._cam, NEAR_M, lit, _RING_ARRAY, _RING_SIZES
         )
-        # Each disc's image box (virtual px): the circle's, 1 px more for the antialiasing.
-        box = np.concatenate([cen[:, 0] - rs[:, 0] - 1, cen[:, 0] + rs[:, 0] + 1], axis=1)
+        if not disc.shape[1]:
+            return draw.tolist(), None, None, None
         return draw.tolist(), disc, high, box
 
     def faces(
@@ -238,50 +210,29 @@ class Scene:
         which faces to draw (P, 6) bool (none when the box is off the image), shaded
         colours (P, 6, 3) int32 BGR, whether each box is wholly in front of the camera
         (P,) bool, each box's squared distance (list of P), and each box's projected
-        extent lo, hi (P, 2) virtual px.
+        extent lo, hi (P, 2) virtual px (before the shrink).
+
+        OpenCV's antialiased polygon fill covers every pixel an edge touches (about
+        0.75 px beyond the true edge), so each box's projection is shrunk by
+        ``raster_edge_px`` about its middle: the drawn area matches the geometric one (and
+        the truth box). Faces seen almost edge on (< ``MIN_FACE_PX2``) are not drawn. The
+        loop is :func:`chasecam.sim.render.kernels.project_boxes`.
         """
-        vc = self.vcam
-        pc = corners @ R_CN.T + t
-        z = pc[..., 2]
-        ok = np.all(z > NEAR_M, axis=1)
-        zs = np.maximum(z, NEAR_M)
-        uv = np.empty(pc.shape[:2] + (2,))
-        uv[..., 0] = vc.fx_px * pc[..., 0] / zs + vc.cx_px
-        uv[..., 1] = vc.fy_px * pc[..., 1] / zs + vc.cy_px
-        # OpenCV's polygon fill covers every pixel an edge touches (antialiased, about
-        # 0.75 px beyond the true edge): shrink each box's projection by raster_edge_px about
-        # its middle so the drawn area matches the geometric one (and the truth box).
-        lo, hi = uv.min(axis=1), uv.max(axis=1)
-        mid = 0.5 * (lo + hi)
-        edge = self.cfg.raster_edge_px
-        scale = np.maximum(0.0, 1.0 - 2 * edge / np.maximum(hi - lo, 1e-6))
-        uv = mid[:, None] + (uv - mid[:, None]) * scale[:, None]
-        q8 = np.round(uv * 16).astype(np.int32)
-        pts = np.ascontiguousarray(q8[:, _FACES])
-        # Outward normals: the box's canonical normals turned by its heading.
-        ch, sh = np.cos(heading)[:, None], np.sin(heading)[:, None]
-        bx, by, bz = _BASE_NORMALS.T
-        nx, ny = ch * bx - sh * by, sh * bx + ch * by
-        fcen = _FACE_MEAN @ corners - cam_pos
-        visible = nx * fcen[..., 0] + ny * fcen[..., 1] + bz * fcen[..., 2] < 0
-        on_image = (
-            (hi[:, 0] > -1)
-            & (lo[:, 0] < vc.width_px + 1)
-            & (hi[:, 1] > -1)
-            & (lo[:, 1] < vc.height_px + 1)
+        if top_hidden is None:
+            top_hidden = np.zeros(len(corners), bool)
+        pts, q8, visible, colours, ok, depth, lo, hi = kernels.compiled().project_boxes(
+            np.ascontiguousarray(corners, dtype=np.float64),
+            np.ascontiguousarray(heading, dtype=np.float64),
+            np.ascontiguousarray(bgr, dtype=np.float64),
+            np.asarray(cam_pos, dtype=np.float64),
+            np.ascontiguousarray(R_CN, dtype=np.float64),
+            np.asarray(t, dtype=np.float64),
+            np.ascontiguousarray(top_hidden, dtype=np.bool_),
+            self._cam,
+            _LIGHT,
+            FACES,
+            BASE_NORMALS,
         )
-        visible &= (ok & on_image)[:, None]
-        # Faces seen almost edge on cover less than MIN_FACE_PX2 (sub-pixel slivers): skip.
-        # (Twice a quad's area is the cross product of its diagonals; in px ×16 squared.)
-        d = (pts[:, :, 2:] - pts[:, :, :2]).astype(np.float64)  # diagonals 0→2, 1→3
-        cross = d[..., 0, 0] * d[..., 1, 1] - d[..., 0, 1] * d[..., 1, 0]
-        visible &= np.abs(cross) >= 2 * MIN_FACE_PX2 * 256
-        if top_hidden is not None:  # top faces always covered by what stands on them
-            visible[:, 1] &= ~top_hidden
-        shade = 0.55 + 0.45 * np.maximum(0.0, -(nx * _LIGHT[0] + ny * _LIGHT[1] + bz * _LIGHT[2]))
-        colours = np.minimum(255, bgr[:, None, :] * shade[..., None]).astype(np.int32)
-        dc = corners.mean(axis=1) - cam_pos
-        depth = np.einsum("ij,ij->i", dc, dc)
         return pts, q8, visible, colours, ok, depth.tolist(), lo, hi
 
     def draw_marker(
