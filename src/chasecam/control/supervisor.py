@@ -357,25 +357,13 @@ class Supervisor:
             return
         fix = self._beacon_fix
         if fix is not None and now_s - fix[0] <= self.chase.beacon_fresh_s:
-            target = fix[1]
-            vantage = cone_vantage(target, v.pos_ned_m, self.chase, self.ground_fn)
-            yaw, pitch = framing(v.pos_ned_m, target)
-            self.reason = "searching at the subject's beacon fix"
-            self._hold = None
-            self._search_yaw = None
-            self._send_position(vantage, yaw, now_s)
-            self._point(pitch, now_s)
+            self._search_at(v, fix[1], "searching at the subject's beacon fix", now_s)
             return
         target = self._search_target(now_s)
         if target is not None:
             # A subject lost a moment ago is near where it was heading, not around us.
-            vantage = cone_vantage(target, v.pos_ned_m, self.chase, self.ground_fn)
-            yaw, pitch = framing(v.pos_ned_m, target)
-            self.reason = "searching at the subject's last known position, predicted on"
-            self._hold = None
-            self._search_yaw = None
-            self._send_position(vantage, yaw, now_s)
-            self._point(pitch, now_s)
+            reason = "searching at the subject's last known position, predicted on"
+            self._search_at(v, target, reason, now_s)
             return
         if self._hold is None:
             self._hold = v.pos_ned_m.copy()
@@ -389,6 +377,16 @@ class Supervisor:
         self._search_yaw = math.remainder(self._search_yaw + step, 2 * math.pi)
         self._send_position(self._hold, self._search_yaw, now_s)
         self._point(math.radians(self.chase.search_pitch_deg), now_s)
+
+    def _search_at(self, v: VehicleState, target: np.ndarray, reason: str, now_s: float) -> None:
+        """Fly to the cone vantage of ``target`` (NED m) with the camera on it."""
+        vantage = cone_vantage(target, v.pos_ned_m, self.chase, self.ground_fn)
+        yaw, pitch = framing(v.pos_ned_m, target)
+        self.reason = reason
+        self._hold = None
+        self._search_yaw = None
+        self._send_position(vantage, yaw, now_s)
+        self._point(pitch, now_s)
 
     def _scan(self, v: VehicleState, step_rad: float, now_s: float) -> None:
         """Hold and sweep the yaw back and forth about the bearing of the lost subject's
