@@ -246,8 +246,6 @@ class MultiTargetTracker:
         if not len(T):
             self.c_zero = True
         z, R, app, box, L = self._clean_input(z_m, R_m2, descriptors, boxes_px, common_m, rep)
-        if L is not None and len(L):
-            self.c_zero = False
         # 2. predict
         dt = 0.0 if self.t_s is None else t_s - self.t_s
         self.t_s = float(t_s)
@@ -259,6 +257,9 @@ class MultiTargetTracker:
             rep.reidentified = self.subject.update(self)
             return self._finish(rep)
         z, R, app, box, L = self._cap(z, R, app, box, L, rep)
+        L = self._lift(L, R)  # after the cap: per observation, so only the kept ones
+        if L is not None and len(L):
+            self.c_zero = False  # (while it was True every C was 0: predicting them was moot)
         # 3. associate
         a = associate(
             T.x[:, :3],
@@ -384,7 +385,7 @@ class MultiTargetTracker:
         if self.cfg.common_mode and common_m is not None and len(common_m) == m:
             L = np.asarray(common_m, dtype=np.float64).reshape(m, 3, nc)
         if _all_proper(z, R) and (L is None or math.isfinite(float(L.sum()))):
-            return z, R, app, box, self._lift(L, R)
+            return z, R, app, box, L
         ok = pd_mask(R) & np.all(np.isfinite(z), axis=1)
         if L is not None:
             ok &= np.isfinite(L).all(axis=(1, 2))
@@ -397,7 +398,7 @@ class MultiTargetTracker:
             z, R, app, box = z[ok], R[ok], app[ok], box[ok]
             L = None if L is None else L[ok]
         R = 0.5 * (R + R.swapaxes(1, 2))  # pd_mask allows round-off asymmetry: remove it
-        return z, R, app, box, self._lift(L, R)
+        return z, R, app, box, L
 
     def _lift(self, L: FloatArray | None, R: FloatArray) -> FloatArray | None:
         """The factors L on the carried sources (:meth:`CommonModeModel.lift`)."""
