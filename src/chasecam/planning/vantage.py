@@ -90,7 +90,8 @@ class ChaseConfig:
         doc="Searching after losing the subject (or after a NAV_HOLD that lost it): fly to "
         "the vantage of its last known position predicted on along its velocity for at "
         "most this long, looking there, for this plus lost_hold_s after it was last seen; "
-        "then turn on the spot. 0: turn on the spot at once.",
+        "then hold and sweep a sector about that prediction's bearing (±90°, widening to "
+        "all round). 0: turn on the spot at once.",
     )
     subject_speed_max_m_s: float = param(
         30.0,
