@@ -151,3 +151,21 @@ def test_the_beacon_is_noisy_then_jumps_500_m_for_5_s():
     assert 1.0 < np.sqrt(np.mean(before**2)) < 6.0
     assert np.all(during > 480)
     assert np.all(after < 30)
+
+
+def test_a_walk_through_crosser_standing_on_the_subject_steps_away_without_an_error():
+    from chasecam.sim.config import ActorConfig
+
+    subject = ActorConfig(speed_m_s=0.0, speed_spread_m_s=0.0, turn_max_deg=0.0)
+    crosser = ActorConfig(
+        motion="crosser",
+        speed_m_s=2.0,
+        cross_miss_min_m=0.0,
+        cross_miss_max_m=0.0,
+        is_subject=False,
+    )
+    w = World([subject, crosser], np.random.default_rng(1))
+    for _ in range(100):
+        w.step(DT)
+    assert np.all(np.isfinite(w.actors[1].pos_ne_m))
+    assert np.hypot(*(w.actors[1].pos_ne_m - w.actors[0].pos_ne_m)) > 0.5

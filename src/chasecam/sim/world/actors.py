@@ -204,7 +204,10 @@ class Actor:
             return
         # relative direction u: from -r̂ turned by asin(miss / dist) toward this side, and
         # inside the miss circle (the subject turned into it) on round to straight away
-        turn = math.asin(miss / dist) if dist > miss else math.pi / 2 * (2.0 - dist / miss)
+        if dist > miss:
+            turn = math.asin(miss / dist)
+        else:  # (miss 0 and on the spot: straight away)
+            turn = math.pi / 2 * (2.0 - dist / miss) if miss > 0.0 else math.pi
         a = math.atan2(-r[1], -r[0]) + math.copysign(turn, self._miss_m)
         u = np.array([math.cos(a), math.sin(a)])
         vs = subject.vel_ne_m_s
