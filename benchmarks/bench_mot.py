@@ -30,8 +30,12 @@ from chasecam.bench.mot import RunCapture, crossing_lookalikes
 from chasecam.bench.reacquire import reacquisitions
 from chasecam.bench.recorder import save
 
-ORDER = {n: i for i, n in enumerate(
-    ("walk", "run", "crowd", "trees", "bike", "sdd-roundabout", "sdd-gates", "crowd5"))}
+ORDER = {
+    n: i
+    for i, n in enumerate(
+        ("walk", "run", "crowd", "trees", "bike", "sdd-roundabout", "sdd-gates", "crowd5")
+    )
+}
 SHIRT_UP_M = 0.155 * 1.75  # shirt centre above the body centre (what the detector sees)
 
 
@@ -40,8 +44,9 @@ def build(name: str, seed: int) -> Scenario:
     if name == "crowd5":
         sc = load_scenario("walk")
         subj = dataclasses.replace(sc.actors[0], turn_max_deg=20.0)
-        la = crossing_lookalikes(subj, (22.0, 30.0, 38.0, 46.0, 54.0),
-                                 np.random.default_rng(1000 + seed))
+        la = crossing_lookalikes(
+            subj, (22.0, 30.0, 38.0, 46.0, 54.0), np.random.default_rng(1000 + seed)
+        )
         return dataclasses.replace(sc, name="crowd5", actors=[subj, *la])
     return load_scenario(name)
 
@@ -58,10 +63,12 @@ def one(
 
     t0 = time.perf_counter()
     metrics, companion, _ = run(sc, seed, duration_s, on_start=on_start)
-    res = box["cap"].result(max_dist_m=2.0, truth_up_offset_m=SHIRT_UP_M,
-                            start_s=sc.scoring.warmup_s)
-    res_all = box["cap"].result_all(max_dist_m=2.0, truth_up_offset_m=SHIRT_UP_M,
-                                    start_s=sc.scoring.warmup_s)
+    res = box["cap"].result(
+        max_dist_m=2.0, truth_up_offset_m=SHIRT_UP_M, start_s=sc.scoring.warmup_s
+    )
+    res_all = box["cap"].result_all(
+        max_dist_m=2.0, truth_up_offset_m=SHIRT_UP_M, start_s=sc.scoring.warmup_s
+    )
     cap = box["cap"]
     n = min(len(cap.hyps), len(cap.recorder.steps))
     occ = reacquisitions(cap.recorder.steps[:n], cap.hyps[:n], start_s=sc.scoring.warmup_s)
@@ -69,41 +76,57 @@ def one(
         Path(save_dir).mkdir(parents=True, exist_ok=True)
         save(cap.recorder.steps[:n], Path(save_dir) / f"{name}_{seed}.npz")
     steps = np.array(companion.pipeline_ms)
-    out = dict(dataclasses.asdict(res), scenario=name, seed=seed,
-               occlusions=occ.n, reacquired=occ.reacquired, occ_censored=occ.censored,
-               occ_untracked_before=occ.untracked_before,
-               occ_lost=[(o.start_s, o.end_s, o.id_before, o.id_after)
-                         for o in occ.occlusions if not o.reacquired],
-               in_frame_pct=metrics.in_frame_pct, wall_s=time.perf_counter() - t0,
-               mota_incl_coasting=res_all.mota, idf1_incl_coasting=res_all.idf1,
-               pipeline_ms_median=float(np.median(steps)) if steps.size else float("nan"))
+    out = dict(
+        dataclasses.asdict(res),
+        scenario=name,
+        seed=seed,
+        occlusions=occ.n,
+        reacquired=occ.reacquired,
+        occ_censored=occ.censored,
+        occ_untracked_before=occ.untracked_before,
+        occ_lost=[
+            (o.start_s, o.end_s, o.id_before, o.id_after)
+            for o in occ.occlusions
+            if not o.reacquired
+        ],
+        in_frame_pct=metrics.in_frame_pct,
+        wall_s=time.perf_counter() - t0,
+        mota_incl_coasting=res_all.mota,
+        idf1_incl_coasting=res_all.idf1,
+        pipeline_ms_median=float(np.median(steps)) if steps.size else float("nan"),
+    )
     return out
 
 
 def summary(rows: list[dict[str, float]]) -> None:
     """Print the per-scenario table (markdown)."""
-    print("\n| scenario | seeds | MOTA mean (min) | IDF1 mean | ID switches (total) | "
-          "subject ID switches (total) | seeds with 0 subject ID switches | "
-          "subject flag correct % | subject NEES mean | "
-          "subject vel RMSE m/s | in_frame % min | detection recall | "
-          "MOTA incl. long coasting | occlusions re-acquired |")
+    print(
+        "\n| scenario | seeds | MOTA mean (min) | IDF1 mean | ID switches (total) | "
+        "subject ID switches (total) | seeds with 0 subject ID switches | "
+        "subject flag correct % | subject NEES mean | "
+        "subject vel RMSE m/s | in_frame % min | detection recall | "
+        "MOTA incl. long coasting | occlusions re-acquired |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in dict.fromkeys(r["scenario"] for r in rows):
         rs = [r for r in rows if r["scenario"] == name]
         mota = np.array([r["mota"] for r in rs])
-        zero = sum(1 for r in rs if r["subject_id_switches"] == 0 and
-                   r["subject_distinct_ids"] <= 1)
+        zero = sum(
+            1 for r in rs if r["subject_id_switches"] == 0 and r["subject_distinct_ids"] <= 1
+        )
         sw = sum(int(r["subject_id_switches"]) for r in rs)
-        print(f"| {name} | {len(rs)} | {mota.mean():.3f} ({mota.min():.3f}) | "
-              f"{np.mean([r['idf1'] for r in rs]):.3f} | "
-              f"{sum(int(r['id_switches']) for r in rs)} | {sw} | {zero}/{len(rs)} | "
-              f"{np.mean([r['subject_flag_correct_pct'] for r in rs]):.1f} | "
-              f"{np.nanmean([r['subject_nees_mean'] for r in rs]):.2f} | "
-              f"{np.nanmean([r['subject_vel_rmse_m_s'] for r in rs]):.3f} | "
-              f"{min(r['in_frame_pct'] for r in rs):.1f} | "
-              f"{np.mean([r['detection_recall'] for r in rs]):.3f} | "
-              f"{np.mean([r['mota_incl_coasting'] for r in rs]):.3f} | "
-              f"{occ_cell(rs)} |")
+        print(
+            f"| {name} | {len(rs)} | {mota.mean():.3f} ({mota.min():.3f}) | "
+            f"{np.mean([r['idf1'] for r in rs]):.3f} | "
+            f"{sum(int(r['id_switches']) for r in rs)} | {sw} | {zero}/{len(rs)} | "
+            f"{np.mean([r['subject_flag_correct_pct'] for r in rs]):.1f} | "
+            f"{np.nanmean([r['subject_nees_mean'] for r in rs]):.2f} | "
+            f"{np.nanmean([r['subject_vel_rmse_m_s'] for r in rs]):.3f} | "
+            f"{min(r['in_frame_pct'] for r in rs):.1f} | "
+            f"{np.mean([r['detection_recall'] for r in rs]):.3f} | "
+            f"{np.mean([r['mota_incl_coasting'] for r in rs]):.3f} | "
+            f"{occ_cell(rs)} |"
+        )
 
 
 def occ_cell(rs: list[dict[str, float]]) -> str:
@@ -125,21 +148,30 @@ def main() -> int:
     ap.add_argument("--scenarios", nargs="+", default=["walk", "run", "crowd"])
     ap.add_argument("--seeds", type=int, default=20, help="seeds 1..N per scenario")
     ap.add_argument("--first-seed", type=int, default=1)
-    ap.add_argument("--duration", type=float, default=None,
-                    help="simulated s per run (default: the scenario's)")
+    ap.add_argument(
+        "--duration", type=float, default=None, help="simulated s per run (default: the scenario's)"
+    )
     ap.add_argument("--json", help="write every run's numbers here")
-    ap.add_argument("--save-dir", help="export each run's observations and truth here "
-                    "(bench/recorder.py .npz; never commit those of SDD runs)")
-    ap.add_argument("--summarise", nargs="+", metavar="JSON",
-                    help="print the table of earlier runs' JSON files and exit")
+    ap.add_argument(
+        "--save-dir",
+        help="export each run's observations and truth here "
+        "(bench/recorder.py .npz; never commit those of SDD runs)",
+    )
+    ap.add_argument(
+        "--summarise",
+        nargs="+",
+        metavar="JSON",
+        help="print the table of earlier runs' JSON files and exit",
+    )
     args = ap.parse_args()
     if args.summarise:
         seen: dict[tuple[str, int], dict[str, float]] = {}
         for p in args.summarise:  # a (scenario, seed) run twice counts once
             for r in json.load(open(p)):
                 seen.setdefault((str(r["scenario"]), int(r["seed"])), r)
-        summary(sorted(seen.values(), key=lambda r: (ORDER.get(str(r["scenario"]), 99),
-                                                     int(r["seed"]))))
+        summary(
+            sorted(seen.values(), key=lambda r: (ORDER.get(str(r["scenario"]), 99), int(r["seed"])))
+        )
         return 0
     rows = []
     for name in args.scenarios:
@@ -149,12 +181,15 @@ def main() -> int:
         for seed in range(args.first_seed, args.first_seed + args.seeds):
             r = one(name, seed, args.duration, args.save_dir)
             rows.append(r)
-            print(f"{name} seed {seed}: MOTA {r['mota']:.3f} IDF1 {r['idf1']:.3f} "
-                  f"IDsw {r['id_switches']} subject IDsw {r['subject_id_switches']} "
-                  f"ids {r['subject_distinct_ids']} NEES {r['subject_nees_mean']:.2f} "
-                  f"in_frame {r['in_frame_pct']:.1f} recall {r['detection_recall']:.3f} "
-                  f"occl {r['reacquired']}/{r['occlusions']} "
-                  f"({r['wall_s']:.0f} s)", flush=True)
+            print(
+                f"{name} seed {seed}: MOTA {r['mota']:.3f} IDF1 {r['idf1']:.3f} "
+                f"IDsw {r['id_switches']} subject IDsw {r['subject_id_switches']} "
+                f"ids {r['subject_distinct_ids']} NEES {r['subject_nees_mean']:.2f} "
+                f"in_frame {r['in_frame_pct']:.1f} recall {r['detection_recall']:.3f} "
+                f"occl {r['reacquired']}/{r['occlusions']} "
+                f"({r['wall_s']:.0f} s)",
+                flush=True,
+            )
             if args.json:
                 with open(args.json, "w") as f:
                     json.dump(rows, f, indent=1)

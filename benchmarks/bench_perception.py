@@ -32,15 +32,21 @@ def video(dirpath: Path, name: str, seed: int) -> Path:
     out = dirpath / f"{name}_s{seed}.mp4"
     if not out.exists() or not truth_path_for(out).exists():
         t0 = time.perf_counter()
-        render_eval_video(eval_scenario(name), seed, out, 20.0, 60.0, markers=True,
-                          trees=(name == "trees"),
-                          video_hfov_deg=30.0 if name == "close" else None)
+        render_eval_video(
+            eval_scenario(name),
+            seed,
+            out,
+            20.0,
+            60.0,
+            markers=True,
+            trees=(name == "trees"),
+            video_hfov_deg=30.0 if name == "close" else None,
+        )
         print(f"rendered {out} in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     return out
 
 
-def cost(dirpath: Path, seed: int, names: list[str], n_frames: int = 300,
-         repeats: int = 3) -> None:
+def cost(dirpath: Path, seed: int, names: list[str], n_frames: int = 300, repeats: int = 3) -> None:
     """Per-frame cost of each detector on 640×480 frames: median and 10th percentile.
 
     Frames are read from the scenario's MP4 into memory first (so decoding is not timed);
@@ -85,8 +91,11 @@ def cost(dirpath: Path, seed: int, names: list[str], n_frames: int = 300,
                 times.append((time.perf_counter() - t0) * 1e3)
                 hits += bool(ds.detections)
         t = np.array(times)
-        print(f"| {name} | {sc} | {np.median(t):.3f} | {np.percentile(t, 10):.3f} | "
-              f"{hits / len(t):.2f} |", flush=True)
+        print(
+            f"| {name} | {sc} | {np.median(t):.3f} | {np.percentile(t, 10):.3f} | "
+            f"{hits / len(t):.2f} |",
+            flush=True,
+        )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -98,8 +107,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scenarios", default=",".join(SCENARIOS))
     p.add_argument("--max-frames", type=int, default=None)
     p.add_argument("--json", default=None)
-    p.add_argument("--cost", action="store_true",
-                   help="only measure per-frame cost (median and 10th percentile)")
+    p.add_argument(
+        "--cost",
+        action="store_true",
+        help="only measure per-frame cost (median and 10th percentile)",
+    )
     a = p.parse_args(argv)
     d = Path(a.dir)
     d.mkdir(parents=True, exist_ok=True)
@@ -107,21 +119,25 @@ def main(argv: list[str] | None = None) -> int:
         cost(d, a.seed, a.detectors.split(","))
         return 0
     rows = []
-    print("| scenario | detector | precision | recall (≥80 % visible) | recall (any) | "
-          "median err px | NEES | ms/frame |")
+    print(
+        "| scenario | detector | precision | recall (≥80 % visible) | recall (any) | "
+        "median err px | NEES | ms/frame |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for sc in a.scenarios.split(","):
         v = video(d, sc, a.seed)
         truth = read_truth(truth_path_for(v))
         for name in a.detectors.split(","):
-            run = detect_source(str(v), name, truth, max_frames=a.max_frames,
-                                log=lambda s: None)
+            run = detect_source(str(v), name, truth, max_frames=a.max_frames, log=lambda s: None)
             m = run.metrics or {}
             m["scenario"] = sc
             rows.append(m)
-            print(f"| {sc} | {name} | {m['precision']:.3f} | {m['recall_visible']:.3f} | "
-                  f"{m['recall_any']:.3f} | {m['loc_err_median_px']:.2f} | {m['nees']:.2f} | "
-                  f"{m['ms_per_frame']:.2f} |", flush=True)
+            print(
+                f"| {sc} | {name} | {m['precision']:.3f} | {m['recall_visible']:.3f} | "
+                f"{m['recall_any']:.3f} | {m['loc_err_median_px']:.2f} | {m['nees']:.2f} | "
+                f"{m['ms_per_frame']:.2f} |",
+                flush=True,
+            )
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=2) + "\n")
     return 0

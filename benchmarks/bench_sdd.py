@@ -71,8 +71,9 @@ def segments(frames: np.ndarray, pos: np.ndarray) -> list[np.ndarray]:
     return [s for s in np.split(p, cuts) if len(s) >= int(3.5 / DT)]
 
 
-def motion_check(tracks: list[np.ndarray], sigma_a: float, rng: np.random.Generator
-                 ) -> dict[int, tuple[float, float, float, float]]:
+def motion_check(
+    tracks: list[np.ndarray], sigma_a: float, rng: np.random.Generator
+) -> dict[int, tuple[float, float, float, float]]:
     """Horizon s → (tracker mean error m, plain CV mean error m, mean NEES, 95% coverage)."""
     model = ConstantVelocity(sigma_a)
     R = np.eye(3) * NOISE_M**2
@@ -96,8 +97,9 @@ def motion_check(tracks: list[np.ndarray], sigma_a: float, rng: np.random.Genera
                 nees = float(e @ np.linalg.solve(Pp[:2, :2], e))
                 back = z[k - int(round(1 / DT))]
                 plain = z[k] + (z[k] - back) * h
-                res[h].append((float(np.linalg.norm(e)), float(np.linalg.norm(plain - true[j])),
-                               nees))
+                res[h].append(
+                    (float(np.linalg.norm(e)), float(np.linalg.norm(plain - true[j])), nees)
+                )
     out = {}
     for h, v in res.items():
         a = np.array(v)
@@ -105,8 +107,11 @@ def motion_check(tracks: list[np.ndarray], sigma_a: float, rng: np.random.Genera
     return out
 
 
-def crowd_steps(tracks: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, str]],
-                rng: np.random.Generator, subject: int) -> list[RecordedStep]:
+def crowd_steps(
+    tracks: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, str]],
+    rng: np.random.Generator,
+    subject: int,
+) -> list[RecordedStep]:
     """The recorded crowd as observation steps with truth, at 10 Hz."""
     by_frame: dict[int, list[tuple[int, np.ndarray, bool]]] = defaultdict(list)
     for tid, (fr, pos, occ, _) in tracks.items():
@@ -121,10 +126,20 @@ def crowd_steps(tracks: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, str]
         seen = np.array([not o[2] for o in objs])
         z = pos[seen] + rng.normal(0, NOISE_M, (int(seen.sum()), 3))
         m = len(z)
-        steps.append(RecordedStep(
-            f / 30.0, z, np.tile(np.eye(3) * NOISE_M**2, (m, 1, 1)), np.full((m, DESC_DIM), np.nan),
-            np.full((m, 4), np.nan), ids, pos, np.zeros_like(pos), np.ones(len(ids), dtype=bool),
-            subject))
+        steps.append(
+            RecordedStep(
+                f / 30.0,
+                z,
+                np.tile(np.eye(3) * NOISE_M**2, (m, 1, 1)),
+                np.full((m, DESC_DIM), np.nan),
+                np.full((m, 4), np.nan),
+                ids,
+                pos,
+                np.zeros_like(pos),
+                np.ones(len(ids), dtype=bool),
+                subject,
+            )
+        )
     return steps
 
 
@@ -145,8 +160,9 @@ def track_crowd(steps: list[RecordedStep], sigma_a: float) -> list[Hypotheses]:
             if len(conf):
                 d = np.linalg.norm(T.x[conf, :2] - truth[:2], axis=1)
                 if d.min() < 1.0:
-                    chosen = trk.select_subject(track_id=int(T.ids[conf[np.argmin(d)]]))[0] \
-                        is not None
+                    chosen = (
+                        trk.select_subject(track_id=int(T.ids[conf[np.argmin(d)]]))[0] is not None
+                    )
         T = trk.tracks
         recent = set(T.ids[(s.stamp_s - T.last_update_s) <= 0.5].tolist())
         hyps.append(Hypotheses.from_track_set(trk.track_set(), recent))
@@ -157,32 +173,45 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default="/work/shared/data/sdd", help="SDD subset folder")
     ap.add_argument("--sigmas", type=float, nargs="+", default=[0.5, 0.7, 1.0, 1.5, 3.0])
-    ap.add_argument("--mot-sigmas", type=float, nargs="+", default=[3.0, 1.0],
-                    help="process noise for the crowd MOT runs (3.0 is the tracker default)")
+    ap.add_argument(
+        "--mot-sigmas",
+        type=float,
+        nargs="+",
+        default=[3.0, 1.0],
+        help="process noise for the crowd MOT runs (3.0 is the tracker default)",
+    )
     args = ap.parse_args()
     root = Path(args.data)
     if not (root / "estimated_scales.yaml").is_file():
-        print(f"no SDD data at {root} (need estimated_scales.yaml and <scene>/<video>/"
-              "annotations.txt); pass --data", file=sys.stderr)
+        print(
+            f"no SDD data at {root} (need estimated_scales.yaml and <scene>/<video>/"
+            "annotations.txt); pass --data",
+            file=sys.stderr,
+        )
         return 2
     parsed = {v: parse(root, v) for v in VIDEOS if (root / v / "annotations.txt").is_file()}
-    pieces = [s for tr in parsed.values() for fr, pos, _, _ in tr.values()
-              for s in segments(fr, pos)]
-    print(f"motion model: {len(pieces)} track pieces of ≥ 3.5 s from {len(parsed)} videos, "
-          f"{NOISE_M} m noise, 10 Hz")
-    print("| σ_a m/s² | horizon | tracker CV mean error m | plain CV mean error m | "
-          "mean NEES (ideal 2) | 95% coverage |")
+    pieces = [
+        s for tr in parsed.values() for fr, pos, _, _ in tr.values() for s in segments(fr, pos)
+    ]
+    print(
+        f"motion model: {len(pieces)} track pieces of ≥ 3.5 s from {len(parsed)} videos, "
+        f"{NOISE_M} m noise, 10 Hz"
+    )
+    print(
+        "| σ_a m/s² | horizon | tracker CV mean error m | plain CV mean error m | "
+        "mean NEES (ideal 2) | 95% coverage |"
+    )
     print("|---|---|---|---|---|---|")
     for sa in args.sigmas:
         r = motion_check(pieces, sa, np.random.default_rng(0))
         for h, (e, p, n, c) in r.items():
             print(f"| {sa} | {h} s | {e:.3f} | {p:.3f} | {n:.2f} | {100 * c:.1f}% |", flush=True)
     print("\nMOT on recorded crowds (0.3 m noise, 10 Hz, occluded frames unobserved)")
-    print("| video | σ_a m/s² | seed | MOTA | IDF1 | ID switches | subject | "
-          "subject ID switches |")
+    print("| video | σ_a m/s² | seed | MOTA | IDF1 | ID switches | subject | subject ID switches |")
     print("|---|---|---|---|---|---|---|---|")
-    for video, sa in [(v, sa) for sa in args.mot_sigmas
-                      for v in ("deathCircle/video2", "gates/video4")]:
+    for video, sa in [
+        (v, sa) for sa in args.mot_sigmas for v in ("deathCircle/video2", "gates/video4")
+    ]:
         if video not in parsed:
             continue
         tracks = parsed[video]
@@ -193,8 +222,11 @@ def main() -> int:
             subject = int(rng.choice(cands))
             steps = crowd_steps(tracks, rng, subject)
             r = evaluate(steps, track_crowd(steps, sa), max_dist_m=2.0)
-            print(f"| {video} | {sa} | {seed} | {r.mota:.3f} | {r.idf1:.3f} | {r.id_switches} | "
-                  f"{subject} ({tracks[subject][3]}) | {r.subject_id_switches} |", flush=True)
+            print(
+                f"| {video} | {sa} | {seed} | {r.mota:.3f} | {r.idf1:.3f} | {r.id_switches} | "
+                f"{subject} ({tracks[subject][3]}) | {r.subject_id_switches} |",
+                flush=True,
+            )
     return 0
 
 

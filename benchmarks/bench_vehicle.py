@@ -63,11 +63,32 @@ def flight(seconds: float, dt: float, seed: int) -> tuple[float, float, float, i
         if t >= 12.0 and t >= t_next_sp:
             t_next_sp = t + 0.1
             ang = 0.1 * (t - 12.0)
-            lat, lon, _ = pymap3d.ned2geodetic(20 * math.cos(ang), 20 * math.sin(ang), 0.0,
-                                               home.lat_deg, home.lon_deg, home.alt_amsl_m)
-            c.set_position_target_global_int_send(0, 1, 1, 6, 2552, int(lat * 1e7),
-                                                  int(lon * 1e7), 12.0, 0, 0, 0, 0, 0, 0,
-                                                  ang + math.pi, 0)
+            lat, lon, _ = pymap3d.ned2geodetic(
+                20 * math.cos(ang),
+                20 * math.sin(ang),
+                0.0,
+                home.lat_deg,
+                home.lon_deg,
+                home.alt_amsl_m,
+            )
+            c.set_position_target_global_int_send(
+                0,
+                1,
+                1,
+                6,
+                2552,
+                int(lat * 1e7),
+                int(lon * 1e7),
+                12.0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                ang + math.pi,
+                0,
+            )
             c.command_long_send(1, 1, 1000, 0, -30, 0, math.nan, math.nan, 0, 0, 0)
         if sink.buf:
             v.receive(bytes(sink.buf))
@@ -90,14 +111,18 @@ def main() -> None:
         wall, cpu, alt, got = flight(a.seconds, a.dt, i)
         walls.append(wall)
         cpus.append(cpu)
-        print(f"run {i}: {a.seconds:.0f} s simulated in {wall:.3f} s wall, {cpu:.3f} s CPU "
-              f"({a.seconds / cpu:.0f}x real time on one core), final alt {alt:.1f} m, "
-              f"{got} bytes out")
+        print(
+            f"run {i}: {a.seconds:.0f} s simulated in {wall:.3f} s wall, {cpu:.3f} s CPU "
+            f"({a.seconds / cpu:.0f}x real time on one core), final alt {alt:.1f} m, "
+            f"{got} bytes out"
+        )
     best, best_cpu = min(walls), min(cpus)
     steps = a.seconds / a.dt
-    print(f"vehicle lockstep: {a.seconds / best_cpu:.0f}x real time per CPU second "
-          f"({a.seconds / best:.0f}x by wall clock on this possibly shared machine), best of "
-          f"{a.repeat}, dt {a.dt} s, {steps:.0f} steps, {1e6 * best_cpu / steps:.0f} us/step")
+    print(
+        f"vehicle lockstep: {a.seconds / best_cpu:.0f}x real time per CPU second "
+        f"({a.seconds / best:.0f}x by wall clock on this possibly shared machine), best of "
+        f"{a.repeat}, dt {a.dt} s, {steps:.0f} steps, {1e6 * best_cpu / steps:.0f} us/step"
+    )
 
 
 if __name__ == "__main__":
