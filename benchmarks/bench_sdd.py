@@ -172,7 +172,7 @@ def track_crowd(steps: list[RecordedStep], sigma_a: float) -> list[Hypotheses]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default="/work/shared/data/sdd", help="SDD subset folder")
-    ap.add_argument("--sigmas", type=float, nargs="+", default=[0.5, 0.7, 1.0, 1.5, 3.0])
+    ap.add_argument("--sigmas", type=float, nargs="+", default=[0.5, 0.65, 0.7, 1.0, 1.5, 3.0])
     ap.add_argument(
         "--mot-sigmas",
         type=float,
