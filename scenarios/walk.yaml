@@ -23,9 +23,9 @@ vehicle:
     WPNAV_ACCEL: 500      # cm/s/s
 # The simulated Copter's attitude estimate is good to 0.2° (sim/vehicle/sensors.py) and its
 # gimbal reports its encoder angles: the hardware's spec, as a user states theirs.
-# The subject is an adult, so the shirt's centre (0.655 of the stature) is known to about
-# 0.655 × 7 cm ≈ 5 cm.
-ground: {attitude_sigma_deg: 0.2, gimbal_sigma_deg: 0.1, target_height_sigma_m: 0.05}
+# The subject is an adult, so the shirt's centre (0.655 of the stature) is known to
+# 0.655 × 7 cm = 4.6 cm.
+ground: {attitude_sigma_deg: 0.2, gimbal_sigma_deg: 0.1, target_height_sigma_m: 0.046}
 chase: {altitude_m: 12, elevation_deg: 35, lead_s: 0.6, setpoint_hz: 10}
 envelope: {fence_radius_m: 300, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 100}
 # Following this walker (docs/tracking.md, "Is the subject's estimate honest?"): it walks at
