@@ -32,6 +32,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from chasecam.tracking import kernels
+
 if TYPE_CHECKING:
     from chasecam.tracking.association import Association
     from chasecam.tracking.tracker import TrackTable
@@ -53,17 +55,9 @@ def merged_pairs(
     empty = np.zeros(0, dtype=np.intp)
     if not len(a.pair_t) or hit.all():
         return empty, empty, empty
-    owner = np.full(len(z), -1)
-    owner[a.obs_idx] = a.track_idx
-    own = owner[a.pair_o]
-    m = T.confirmed[a.pair_t] & ~hit[a.pair_t] & (own >= 0)
-    m[m] &= T.confirmed[own[m]]
-    if not m.any():
-        return empty, empty, empty
-    own, other, obs = own[m], a.pair_t[m], a.pair_o[m]
-    d = T.x[other, :2] - z[obs, :2]
-    near = np.einsum("ij,ij->i", d, d) <= radius_m * radius_m
-    return own[near], other[near], obs[near]
+    return kernels.compiled().merged_blobs(  # one compiled pass over the gated pairs
+        a.pair_t, a.pair_o, a.track_idx, a.obs_idx, hit, T.confirmed, T.x, z, radius_m
+    )
 
 
 def widened(

@@ -258,6 +258,13 @@ class CommonModeModel:
             Phi[j, n + j], Phi[j, j] = Phi_u[1, 0], Phi_u[1, 1]
         return Phi
 
+    def phi(self, dt_s: float) -> FloatArray:
+        """Φ (m, m) with C⁻ = F C Φᵀ over ``dt_s`` seconds: as :meth:`predict` uses it
+        (diag(exp(−dt/τ)) without smoothing or detection sources, else :meth:`transition`)."""
+        if self.m == len(self.taus_s):
+            return np.diag(np.exp(-max(0.0, float(dt_s)) / self.taus_s))
+        return self.transition(dt_s)
+
     def predict(self, F: FloatArray, C: FloatArray, dt_s: float) -> FloatArray:
         """C⁻ = F C Φᵀ for C (N, d, m) over ``dt_s`` seconds."""
         if self.m == len(self.taus_s):

@@ -37,27 +37,25 @@ from scipy.stats import chi2
 
 from chasecam.msgs import ObservationSet, Track, TrackSet
 from chasecam.msgs.core import COMMON_SOURCES
+from chasecam.tracking import kernels
 from chasecam.tracking.appearance import blend, descriptor_rows
-from chasecam.tracking.association import Association, associate, pd_mask
+from chasecam.tracking.association import Association, associate
 from chasecam.tracking.config import TrackerConfig
 from chasecam.tracking.frame_reset import reset_transform, transform_cov
 from chasecam.tracking.fuse import ci_fuse_consider
-from chasecam.tracking.kalman import (
-    consider_update_batch,
-    floored_update_batch,
-    kalman_update_batch,
-)
+from chasecam.tracking.kernels import FLOOR_M2
 from chasecam.tracking.merge import merged_pairs, widened
 from chasecam.tracking.models import CommonModeModel, common_mode_taus, initial_cov, make_model
 from chasecam.tracking.subject import SubjectKeeper
 
 FloatArray = NDArray[np.float64]
-ONE = np.uint64(1)
 _NO_ROWS = np.zeros(0, dtype=np.intp)
 _ONES_U64 = np.ones(16, dtype=np.uint64)  # one hit, one step: a new track's counters
 _ONES_U64.setflags(write=False)
 _FALSE = np.zeros(16, dtype=bool)
 _FALSE.setflags(write=False)
+_NO_C = np.zeros((0, 0, 0))  # C and L when the update has no common-mode terms
+_NO_L = np.zeros((0, 3, 0))
 
 
 @dataclass
@@ -190,6 +188,7 @@ class MultiTargetTracker:
         )
         self.birth_cov = base[None]
         self.subject = SubjectKeeper(c)
+        self.k = kernels.compiled()
         self.last_report = StepReport(0.0)
         self.totals = StepReport(0.0)
 
@@ -249,10 +248,11 @@ class MultiTargetTracker:
         # 2. predict
         dt = 0.0 if self.t_s is None else t_s - self.t_s
         self.t_s = float(t_s)
-        if len(T) and dt > 0.0:
-            T.x, T.P = self.model.predict(T.x, T.P, dt)
+        if len(T) and dt > 0.0:  # in place, compiled (the model's predict, row by row)
+            F, Q = self.model.transition(dt)
+            self.k.predict(T.x, T.P, F, Q)
             if not self.c_zero:
-                T.C = self.common.predict(self.model.transition(dt)[0], T.C, dt)
+                self.k.predict_cross(T.C, F, self.common.phi(dt))
         if not len(T) and not len(z):  # nothing tracked, nothing seen: only the subject
             rep.reidentified = self.subject.update(self)
             return self._finish(rep)
@@ -262,8 +262,8 @@ class MultiTargetTracker:
             self.c_zero = False  # (while it was True every C was 0: predicting them was moot)
         # 3. associate
         a = associate(
-            T.x[:, :3],
-            T.P[:, :3, :3],
+            T.x,
+            T.P,
             z,
             R,
             self.gate_d2,
@@ -276,12 +276,8 @@ class MultiTargetTracker:
         rep.assigned = len(a.track_idx)
         free = self._unclaimed(a, len(z))  # before deletions renumber the rows
         # 4. update and coast
-        hit = self._update(a, z, R, app, box, L, float(t_s))
-        T.updated = hit
-        T.hist = ((T.hist << ONE) | hit) & self.window_mask  # bool | uint64 is uint64
-        T.steps += 1
+        T.updated = self._update(a, z, R, app, box, L, float(t_s))
         # 5. confirm and delete
-        T.confirmed |= np.bitwise_count(T.hist) >= c.confirm_hits
         self._delete(rep)
         # 6. merge duplicates of older tracks
         self._merge_tentative(rep)
@@ -363,8 +359,8 @@ class MultiTargetTracker:
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray | None]:
         """The usable observations as arrays (z, R, app, box, L); L None: no common-mode
         factors (with ``common_mode`` off, or none given). Every R is exactly symmetric."""
-        z = np.asarray(z_m, dtype=np.float64).reshape(-1, 3)
-        R = np.asarray(R_m2, dtype=np.float64).reshape(-1, 3, 3)
+        z = np.ascontiguousarray(z_m, dtype=np.float64).reshape(-1, 3)
+        R = np.ascontiguousarray(R_m2, dtype=np.float64).reshape(-1, 3, 3)
         m = len(z)
         nc = len(COMMON_SOURCES)
         if len(R) != m:
@@ -383,22 +379,19 @@ class MultiTargetTracker:
         )
         L = None
         if self.cfg.common_mode and common_m is not None and len(common_m) == m:
-            L = np.asarray(common_m, dtype=np.float64).reshape(m, 3, nc)
-        if _all_proper(z, R) and (L is None or math.isfinite(float(L.sum()))):
-            return z, R, app, box, L
-        ok = pd_mask(R) & np.all(np.isfinite(z), axis=1)
-        if L is not None:
-            ok &= np.isfinite(L).all(axis=(1, 2))
+            L = np.ascontiguousarray(common_m, dtype=np.float64).reshape(m, 3, nc)
+        # finite, symmetric to round-off and PD; Rs = (R + Rᵀ)/2 (compiled, one pass)
+        Rs = np.empty_like(R)
+        ok = self.k.check_observations(z, R, _NO_L if L is None else L, L is not None, Rs)
         if not ok.all():
             bad = int((~ok).sum())
             rep.invalid += bad
             rep.notes.append(
                 f"{bad} observations with non-finite values or a singular covariance dropped"
             )
-            z, R, app, box = z[ok], R[ok], app[ok], box[ok]
+            z, Rs, app, box = z[ok], Rs[ok], app[ok], box[ok]
             L = None if L is None else L[ok]
-        R = 0.5 * (R + R.swapaxes(1, 2))  # pd_mask allows round-off asymmetry: remove it
-        return z, R, app, box, L
+        return z, Rs, app, box, L
 
     def _lift(self, L: FloatArray | None, R: FloatArray) -> FloatArray | None:
         """The factors L on the carried sources (:meth:`CommonModeModel.lift`)."""
@@ -447,19 +440,6 @@ class MultiTargetTracker:
         (:func:`floored_update_batch` when neither has any: the same numbers).
         """
         T = self.tracks
-        if a.one_to_one:  # one track, one observation: no indexing, no other track to merge
-            if not self.cfg.common_mode:
-                T.x, T.P = kalman_update_batch(T.x, T.P, z, R)
-            elif L is None and self.c_zero:
-                T.x, T.P = floored_update_batch(T.x, T.P, z, R)
-            else:
-                L = np.zeros((1, 3, T.C.shape[2])) if L is None else L
-                T.x, T.P, T.C = consider_update_batch(T.x, T.P, T.C, z, R, L)
-            if self.have_app:
-                T.app = blend(T.app, app, self.cfg.appearance_rate)
-            T.det_box_px[:] = box
-            T.last_update_s[:] = t_s
-            return np.ones(1, dtype=bool)
         hit = np.zeros(len(T), dtype=bool)
         ti, oi = a.track_idx, a.obs_idx
         if not len(ti):
@@ -477,15 +457,14 @@ class MultiTargetTracker:
             ti, oi = ti[~held], oi[~held]
             if not len(ti):
                 return hit
-        # ``take`` of rows: a third of the cost of fancy indexing
-        x, P, zo, Ro = T.x.take(ti, 0), T.P.take(ti, 0), z.take(oi, 0), R_use.take(oi, 0)
+        # the rows of the table updated in place (compiled; kalman.py's batched forms)
         if not self.cfg.common_mode:
-            T.x[ti], T.P[ti] = kalman_update_batch(x, P, zo, Ro)
-        elif L is None and self.c_zero:
-            T.x[ti], T.P[ti] = floored_update_batch(x, P, zo, Ro)
+            self.k.update_rows(T.x, T.P, _NO_C, ti, oi, z, R_use, _NO_L, False, 0.0)
+        elif L is None and self.c_zero:  # C = 0 stays 0: the floored Kalman update
+            self.k.update_rows(T.x, T.P, _NO_C, ti, oi, z, R_use, _NO_L, False, FLOOR_M2)
         else:
-            Lo = np.zeros((len(oi), 3, T.C.shape[2])) if L is None else L.take(oi, 0)
-            T.x[ti], T.P[ti], T.C[ti] = consider_update_batch(x, P, T.C.take(ti, 0), zo, Ro, Lo)
+            Lz = np.zeros((len(z), 3, T.C.shape[2])) if L is None else L
+            self.k.update_rows(T.x, T.P, T.C, ti, oi, z, R_use, Lz, True, FLOOR_M2)
         if self.have_app:
             T.app[ti] = blend(T.app.take(ti, 0), app.take(oi, 0), self.cfg.appearance_rate)
         T.det_box_px[ti] = box.take(oi, 0)
@@ -493,68 +472,29 @@ class MultiTargetTracker:
         return hit
 
     def _delete(self, rep: StepReport) -> None:
+        """Hit histories, confirmation (M of N) and deletion (:func:`kernels.bookkeep`)."""
         T, c = self.tracks, self.cfg
-        if not len(T):
-            return
-        if len(T) == 1:
-            self._delete_one(rep)
-            return
-        since = self.t_s - T.last_update_s
-        if self.subject.subject_id is None:
-            stale = since > c.max_coast_s
-        else:
-            limit = np.where(T.ids == self.subject.subject_id, c.subject_max_coast_s, c.max_coast_s)
-            stale = since > limit
-        # a NaN variance fails the ≤ test too, so this also catches a covariance gone bad
-        d = T.dim  # the position variances P[:, i, i], i < 3, as a strided view
-        pos_var = T.P.reshape(len(T), d * d)[:, : 2 * d + 3 : d + 1]
-        dead = stale | ~(pos_var.max(axis=1) <= self.max_pos_var)
-        if not T.confirmed.all():
-            dead |= ~T.confirmed & (T.steps >= c.confirm_window)
-        if not math.isfinite(float(T.x.sum()) + float(T.P.sum())):  # rare: look closer
-            broken = ~(np.all(np.isfinite(T.x), axis=1) & np.all(np.isfinite(T.P), axis=(1, 2)))
-            if broken.any():
-                rep.notes.append(f"{int(broken.sum())} tracks went non-finite: deleted")
-                dead |= broken
+        sid = self.subject.subject_id
+        dead, broken = self.k.bookkeep(
+            T.updated, T.hist, T.steps, T.confirmed, T.last_update_s, T.ids, T.x, T.P,
+            self.t_s, -1 if sid is None else sid, c.max_coast_s, c.subject_max_coast_s,
+            self.max_pos_var, self.window_mask, c.confirm_hits, c.confirm_window,
+        )
+        if broken:
+            rep.notes.append(f"{broken} tracks went non-finite: deleted")
         if dead.any():
             rep.deleted += int(dead.sum())
             T.keep(~dead)
-
-    def _delete_one(self, rep: StepReport) -> None:
-        """:meth:`_delete` for a table of one track, on Python scalars."""
-        T, c = self.tracks, self.cfg
-        sid = self.subject.subject_id
-        limit = c.subject_max_coast_s if sid is not None and T.ids[0] == sid else c.max_coast_s
-        dead = bool(self.t_s - T.last_update_s[0] > limit)
-        P, v = T.P[0], self.max_pos_var  # a NaN variance fails the ≤ test, as in _delete
-        dead = dead or not (P[0, 0] <= v and P[1, 1] <= v and P[2, 2] <= v)
-        dead = dead or (not T.confirmed[0] and T.steps[0] >= c.confirm_window)
-        if not math.isfinite(float(T.x.sum()) + float(T.P.sum())):  # rare: look closer
-            if not (np.isfinite(T.x).all() and np.isfinite(T.P).all()):
-                rep.notes.append("1 tracks went non-finite: deleted")
-                dead = True
-        if dead:
-            rep.deleted += 1
-            T.keep(np.zeros(1, dtype=bool))
 
     def _merge_tentative(self, rep: StepReport) -> None:
         T = self.tracks
         if len(T) < 2 or self.merge_d2 <= 0.0 or T.confirmed.all():  # needs a young and an old
             return
-        young = (~T.confirmed & T.updated & (T.steps > 1)).nonzero()[0]
-        old = (T.confirmed & T.updated).nonzero()[0]
-        if not len(young) or not len(old) or self.merge_d2 <= 0.0:
-            return
-        x3, P3 = T.x[:, :3], T.P[:, :3, :3]
-        diff = x3.take(young, 0)[:, None] - x3.take(old, 0)[None]
-        S = P3.take(young, 0)[:, None] + P3.take(old, 0)[None]
-        d2 = np.einsum("yoi,yoi->yo", diff, np.linalg.solve(S, diff[..., None])[..., 0])
-        best = np.argmin(d2, axis=1)
-        close = d2[np.arange(len(young)), best] <= self.merge_d2
-        if not close.any():
+        young, old = self.k.merge_pairs(T.x, T.P, T.confirmed, T.updated, T.steps, self.merge_d2)
+        if not len(young):
             return
         drop = np.zeros(len(T), dtype=bool)
-        for yi, oi in zip(young[close], old[best[close]], strict=True):
+        for yi, oi in zip(young.tolist(), old.tolist(), strict=True):
             T.x[oi], T.P[oi], T.C[oi] = ci_fuse_consider(
                 T.x[oi], T.P[oi], T.C[oi], T.x[yi], T.P[yi], T.C[yi]
             )
@@ -608,30 +548,3 @@ class MultiTargetTracker:
         self.next_id += k
         T.append(x, P, ids, self.t_s or 0.0, app.take(idx, 0), box.take(idx, 0), C)
         rep.births += k
-
-
-def _all_proper(z: FloatArray, R: FloatArray) -> bool:
-    """Fast path: every position finite, every covariance exactly symmetric and PD."""
-    if len(R) == 1:  # the usual frame: Sylvester's criterion on Python floats, as pd_mask
-        (a, d, e), (d_, b, f), (e_, f_, c) = R[0].tolist()
-        if not math.isfinite(sum(z[0].tolist()) + a + b + c + d + e + f + d_ + e_ + f_):
-            return False  # any NaN/inf (or overflow)
-        scale = abs(a + b + c) + 1e-300
-        m3 = a * (b * c - f * f) - d * (d * c - f * e) + e * (d * f - b * e)
-        return (
-            d == d_
-            and e == e_
-            and f == f_
-            and a > 1e-12 * scale
-            and a * b - d * d > 1e-12 * scale**2
-            and m3 > 1e-12 * scale**3
-        )
-    if not math.isfinite(float(z.sum()) + float(R.sum())):  # any NaN/inf (or overflow)
-        return False
-    if not (R == R.swapaxes(1, 2)).all():
-        return False
-    try:
-        np.linalg.cholesky(R)
-    except np.linalg.LinAlgError:
-        return False
-    return True
