@@ -26,7 +26,7 @@ evaluated without re-validating what the tracker has already checked.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,8 +41,7 @@ ALL_PAIRS_MAX = 64  # up to this many pairs, skip the pre-gate: every pair is a 
 DENSE_MAX = 1024  # up to this many pairs, assign on the whole cost matrix
 
 
-@dataclass(frozen=True)
-class Association:
+class Association(NamedTuple):
     """Result of one association step.
 
     Attributes
@@ -141,4 +140,4 @@ def pd_mask(R: FloatArray) -> NDArray[np.bool_]:
     R = _c64(R).reshape(-1, 3, 3)
     return kernels.compiled().check_observations(
         np.zeros((len(R), 3)), R, np.zeros((0, 3, 0)), False, np.empty_like(R)
-    )
+    )[0]

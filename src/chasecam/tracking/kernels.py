@@ -21,6 +21,8 @@ computes, and ``tests/tracking/test_kernels.py`` checks it against that formulat
   common-mode terms, with or without the 1 mm² floor on S.
 - :func:`bookkeep`: M-of-N histories, confirmation and the delete mask.
 - :func:`merge_pairs`: tentative tracks that duplicate an older one.
+- :func:`unclaimed`, :func:`birth_rows`: the observations that start tracks, and the
+  new tracks' states, covariances and cross-covariances.
 
 Arrays are float64 (int64 indices, uint64 histories) and C-contiguous; the 3 × 3 blocks
 read are the leading ones, so x (N, d) and P (N, d, d) are passed whole.
@@ -46,6 +48,8 @@ _KERNELS = (
     "update_rows",
     "bookkeep",
     "merge_pairs",
+    "unclaimed",
+    "birth_rows",
 )
 _HELPERS = ("_inv_sym3", "_quad3")  # compiled first: the kernels call them
 _compiled: SimpleNamespace | None = None
@@ -63,7 +67,31 @@ def compiled() -> SimpleNamespace:
         for name in _HELPERS:
             g[name] = jit(g[name])
         _compiled = SimpleNamespace(**{name: jit(g[name]) for name in _KERNELS})
+        _warm(_compiled)
     return _compiled
+
+
+def _warm(k: SimpleNamespace) -> None:
+    """Call every kernel once with the argument types the tracker uses, so that numba
+    compiles (or loads from its cache) each of them now, not inside some later step."""
+    x, P, C = np.zeros((1, 6)), np.eye(6)[None].copy(), np.zeros((1, 6, 1))
+    z, R, L = np.zeros((1, 3)), np.eye(3)[None].copy(), np.zeros((1, 3, 1))
+    i1, b1, no_app = np.zeros(1, np.int64), np.ones(1, np.bool_), np.zeros((0, 0))
+    k.check_observations(z, R, L, True, np.empty_like(R))
+    k.predict(x, P, np.eye(6), np.zeros((6, 6)))
+    k.predict_cross(C, np.eye(6), np.eye(1))
+    for bhattacharyya in (True, False):
+        k.pair_costs(x, P, z, R, 1.0, bhattacharyya, no_app, no_app, 0.0, 1.0, False, True)
+    k.merged_blobs(i1, i1, i1, i1, b1, b1, x, z, 1.0)
+    for consider in (True, False):
+        k.update_rows(x, P, C, i1, i1, z, R, L, consider, FLOOR_M2)
+    k.bookkeep(
+        b1, np.zeros(1, np.uint64), np.zeros(1, np.int64), b1.copy(), np.zeros(1), i1, x, P,
+        0.0, -1, 1.0, 1.0, 1.0, np.uint64(31), 3, 5,
+    )
+    k.merge_pairs(x, P, b1, b1, i1, 1.0)
+    k.unclaimed(1, i1, i1, i1, np.zeros(1), b1, 1.0)
+    k.birth_rows(z, R, L, True, i1, np.eye(6), 1)
 
 
 def _inv_sym3(a, b, c, d, e, f, out):  # pragma: no cover - compiled
@@ -100,10 +128,11 @@ def check_observations(z, R, L, have_L, R_out):  # pragma: no cover - compiled
     An observation is usable when z (and L) are finite and R is finite, symmetric to
     1e-9 of its largest entry and positive definite by Sylvester's leading minors, each
     above 1e-12 of the trace's power (a numerically singular R is refused). Writes
-    (R + Rᵀ)/2 into ``R_out`` (M, 3, 3); returns the (M,) mask.
+    (R + Rᵀ)/2 into ``R_out`` (M, 3, 3); returns the (M,) mask and how many are not.
     """
     M = z.shape[0]
     ok = np.empty(M, np.bool_)
+    n_bad = 0
     for j in range(M):
         good = True
         for k in range(3):
@@ -138,7 +167,8 @@ def check_observations(z, R, L, have_L, R_out):  # pragma: no cover - compiled
                 and m3 > eps * scale**3
             )
         ok[j] = good
-    return ok
+        n_bad += not good
+    return ok, n_bad
 
 
 def predict(x, P, F, Q):  # pragma: no cover - compiled
@@ -378,8 +408,8 @@ def bookkeep(
     hit, hist, steps, confirmed, last_update_s, ids, x, P, t_s, subject_id, max_coast_s,
     subject_max_coast_s, max_pos_var, window_mask, confirm_hits, confirm_window,
 ):  # pragma: no cover - compiled
-    """In place: hit histories (M-of-N), step counts, confirmation. Returns (dead mask,
-    how many of the dead went non-finite).
+    """In place: hit histories (M-of-N), step counts, confirmation. Returns (the rows
+    that live on, how many of the dead went non-finite).
 
     A track is dead when not updated for longer than its coast limit (the subject's,
     ``subject_id`` ≥ 0, is ``subject_max_coast_s``), when a position variance is not
@@ -387,7 +417,8 @@ def bookkeep(
     without ``confirm_hits`` hits, or when its state or covariance is not finite.
     """
     N, d = x.shape
-    dead = np.zeros(N, np.bool_)
+    keep = np.empty(N, np.int64)
+    kept = 0
     broken = 0
     for n in range(N):
         h = ((hist[n] << np.uint64(1)) | np.uint64(hit[n])) & window_mask
@@ -416,8 +447,10 @@ def bookkeep(
         if not finite:
             broken += 1
             out = True
-        dead[n] = out
-    return dead, broken
+        if not out:
+            keep[kept] = n
+            kept += 1
+    return keep[:kept], broken
 
 
 def merge_pairs(x, P, confirmed, updated, steps, merge_d2):  # pragma: no cover - compiled
@@ -446,3 +479,44 @@ def merge_pairs(x, P, confirmed, updated, steps, merge_d2):  # pragma: no cover 
             young[k], old[k] = yi, best
             k += 1
     return young[:k], old[:k]
+
+
+def unclaimed(m, obs_idx, pair_t, pair_o, pair_d2, confirmed, birth_d2):  # pragma: no cover
+    """Indices (ascending) of the ``m`` observations not assigned (``obs_idx``) and not
+    within d² ≤ ``birth_d2`` of a confirmed track (the gated pairs pair_t/pair_o/pair_d2)."""
+    free = np.ones(m, np.bool_)
+    for k in range(obs_idx.shape[0]):
+        free[obs_idx[k]] = False
+    for g in range(pair_t.shape[0]):
+        if confirmed[pair_t[g]] and pair_d2[g] <= birth_d2:
+            free[pair_o[g]] = False
+    out = np.empty(m, np.int64)
+    n = 0
+    for j in range(m):
+        if free[j]:
+            out[n] = j
+            n += 1
+    return out[:n]
+
+
+def birth_rows(z, R, L, have_L, idx, cov0, m):  # pragma: no cover - compiled
+    """(x (k, d), P (k, d, d), C (k, d, m)) of tracks started from observations ``idx``:
+    position z, its covariance R in P's position block, the rest of P from ``cov0``
+    (d, d); C's position rows −L (the estimate's error is −L β + …), else 0."""
+    k, d = idx.shape[0], cov0.shape[0]
+    x = np.zeros((k, d))
+    P = np.empty((k, d, d))
+    C = np.zeros((k, d, m))
+    for n in range(k):
+        j = idx[n]
+        for a in range(d):
+            for b in range(d):
+                P[n, a, b] = cov0[a, b]
+        for a in range(3):
+            x[n, a] = z[j, a]
+            for b in range(3):
+                P[n, a, b] = R[j, a, b]
+            if have_L:
+                for q in range(m):
+                    C[n, a, q] = -L[j, a, q]
+    return x, P, C

@@ -115,7 +115,10 @@ class TrackTable:
 
     def keep(self, mask: NDArray[np.bool_]) -> None:
         """Keep the rows where ``mask`` is true."""
-        rows = mask.nonzero()[0]  # ``take`` of rows costs a third of boolean indexing
+        self.take(mask.nonzero()[0])  # ``take`` of rows costs a third of boolean indexing
+
+    def take(self, rows: NDArray[np.intp]) -> None:
+        """Keep the rows ``rows`` (ascending), in that order."""
         for name in self._fields:
             setattr(self, name, getattr(self, name).take(rows, axis=0))
 
@@ -186,7 +189,7 @@ class MultiTargetTracker:
         base = initial_cov(
             self.model.dim, np.zeros((3, 3)), c.init_vel_sigma_m_s, c.init_vert_vel_sigma_m_s
         )
-        self.birth_cov = base[None]
+        self.birth_cov = base
         self.subject = SubjectKeeper(c)
         self.k = kernels.compiled()
         self.last_report = StepReport(0.0)
@@ -382,9 +385,8 @@ class MultiTargetTracker:
             L = np.ascontiguousarray(common_m, dtype=np.float64).reshape(m, 3, nc)
         # finite, symmetric to round-off and PD; Rs = (R + Rᵀ)/2 (compiled, one pass)
         Rs = np.empty_like(R)
-        ok = self.k.check_observations(z, R, _NO_L if L is None else L, L is not None, Rs)
-        if not ok.all():
-            bad = int((~ok).sum())
+        ok, bad = self.k.check_observations(z, R, _NO_L if L is None else L, L is not None, Rs)
+        if bad:
             rep.invalid += bad
             rep.notes.append(
                 f"{bad} observations with non-finite values or a singular covariance dropped"
@@ -475,16 +477,16 @@ class MultiTargetTracker:
         """Hit histories, confirmation (M of N) and deletion (:func:`kernels.bookkeep`)."""
         T, c = self.tracks, self.cfg
         sid = self.subject.subject_id
-        dead, broken = self.k.bookkeep(
+        rows, broken = self.k.bookkeep(
             T.updated, T.hist, T.steps, T.confirmed, T.last_update_s, T.ids, T.x, T.P,
             self.t_s, -1 if sid is None else sid, c.max_coast_s, c.subject_max_coast_s,
             self.max_pos_var, self.window_mask, c.confirm_hits, c.confirm_window,
         )
         if broken:
             rep.notes.append(f"{broken} tracks went non-finite: deleted")
-        if dead.any():
-            rep.deleted += int(dead.sum())
-            T.keep(~dead)
+        if len(rows) < len(T):
+            rep.deleted += len(T) - len(rows)
+            T.take(rows)
 
     def _merge_tentative(self, rep: StepReport) -> None:
         T = self.tracks
@@ -506,12 +508,9 @@ class MultiTargetTracker:
         """Observations nobody took, outside every confirmed track's exclusion region."""
         if len(a.obs_idx) == m:
             return _NO_ROWS
-        free = np.ones(m, dtype=bool)
-        free[a.obs_idx] = False
-        if len(a.pair_t):
-            close = self.tracks.confirmed[a.pair_t] & (a.pair_d2 <= self.birth_d2)
-            free[a.pair_o[close]] = False
-        return free.nonzero()[0]
+        return self.k.unclaimed(
+            m, a.obs_idx, a.pair_t, a.pair_o, a.pair_d2, self.tracks.confirmed, self.birth_d2
+        )
 
     def _birth(
         self,
@@ -536,14 +535,10 @@ class MultiTargetTracker:
         if not len(idx):
             return
         k = len(idx)
-        P = np.repeat(self.birth_cov, k, axis=0)
-        P[:, :3, :3] = R.take(idx, 0)
-        x = np.zeros((k, T.dim))
-        x[:, :3] = z.take(idx, 0)
         # x̂ = z = x + L β + v, so the error e = x − x̂ has E[e βᵀ] = −L in position
-        C = np.zeros((k, T.dim, T.C.shape[2]))
-        if L is not None:
-            C[:, :3, :] = -L[idx]
+        x, P, C = self.k.birth_rows(
+            z, R, _NO_L if L is None else L, L is not None, idx, self.birth_cov, T.C.shape[2]
+        )
         ids = np.arange(self.next_id, self.next_id + k, dtype=np.int64)
         self.next_id += k
         T.append(x, P, ids, self.t_s or 0.0, app.take(idx, 0), box.take(idx, 0), C)
