@@ -174,6 +174,9 @@ def stages(n_targets: int, n_steps: int = 300) -> None:
     import cProfile
     import pstats
 
+    from types import SimpleNamespace
+
+    import chasecam.tracking.association as am
     import chasecam.tracking.tracker as tm
 
     rng = np.random.default_rng(7)
@@ -190,31 +193,36 @@ def stages(n_targets: int, n_steps: int = 300) -> None:
                 acc[name] += time.process_time() - t0
         return g
 
-    saved = {n: getattr(tm, n) for n in ("associate", "floored_update_batch",
-                                          "consider_update_batch") if hasattr(tm, n)}
-    methods = ("_clean_input", "_cap", "_unclaimed", "_update", "_delete", "_merge_tentative",
-               "_birth", "_finish")
+    saved = {n: getattr(tm, n) for n in ("associate", "linear_sum_assignment")
+             if hasattr(tm, n)}
+    methods = ("_clean_input", "_cap", "_lift", "_unclaimed", "_update", "_delete",
+               "_merge_tentative", "_birth", "_finish")
     saved_m = {n: getattr(tm.MultiTargetTracker, n) for n in methods}
     try:
         for n, f in saved.items():
             setattr(tm, n, timed(n, f))
+        lsa = am.linear_sum_assignment
+        am.linear_sum_assignment = timed("linear_sum_assignment", lsa)
         for n, f in saved_m.items():
             setattr(tm.MultiTargetTracker, n, timed(n, f))
         trk = MultiTargetTracker(TrackerConfig(accel_sigma_m_s2=SIGMA_A))
-        object.__setattr__(trk.model, "predict", timed("predict", trk.model.predict))
+        # the compiled kernels, each timed (a copy of the shared namespace)
+        trk.k = SimpleNamespace(**{n: timed("k." + n, f) for n, f in vars(trk.k).items()})
         trk.subject.update = timed("subject", trk.subject.update)  # type: ignore[method-assign]
         t0 = time.process_time()
         for s in steps:
             trk.step_arrays(s.stamp_s, s.z_m, s.R_m2, s.desc, s.box_px)
         total = time.process_time() - t0
     finally:
+        am.linear_sum_assignment = lsa
         for n, f in saved.items():
             setattr(tm, n, f)
         for n, f in saved_m.items():
             setattr(tm.MultiTargetTracker, n, f)
     per = {k: v / len(steps) * 1e6 for k, v in acc.most_common()}
     print(f"{n_targets} targets: {total / len(steps) * 1e6:.0f} µs CPU per step (timers "
-          "included; _update includes the *_update_batch): "
+          "included; a stage includes the kernels k.* it calls, associate includes "
+          "linear_sum_assignment): "
           + ", ".join(f"{k} {v:.0f}" for k, v in per.items()))
     trk = MultiTargetTracker(TrackerConfig(accel_sigma_m_s2=SIGMA_A))
     prof = cProfile.Profile()

@@ -442,23 +442,25 @@ class MultiTargetTracker:
         (:func:`floored_update_batch` when neither has any: the same numbers).
         """
         T = self.tracks
-        hit = np.zeros(len(T), dtype=bool)
+        n = len(T)
+        hit = np.zeros(n, dtype=bool)
         ti, oi = a.track_idx, a.obs_idx
         if not len(ti):
             return hit
         hit[ti] = True
-        own, other, obs = merged_pairs(T, a, hit, z, self.cfg.merge_radius_m)
         R_use = R
-        if self.cfg.merged_blob == "widen":
-            R_use = widened(T, R, own, other, obs)
-        elif len(obs):  # hold: neither track takes the blob; both are seen
-            held = np.isin(oi, obs)
-            seen = np.concatenate([ti[held], other])
-            T.last_update_s[seen] = t_s
-            hit[seen] = True
-            ti, oi = ti[~held], oi[~held]
-            if not len(ti):
-                return hit
+        if len(ti) < n:  # a merged blob needs a track that got nothing
+            own, other, obs = merged_pairs(T, a, hit, z, self.cfg.merge_radius_m)
+            if self.cfg.merged_blob == "widen":
+                R_use = widened(T, R, own, other, obs)
+            elif len(obs):  # hold: neither track takes the blob; both are seen
+                held = np.isin(oi, obs)
+                seen = np.concatenate([ti[held], other])
+                T.last_update_s[seen] = t_s
+                hit[seen] = True
+                ti, oi = ti[~held], oi[~held]
+                if not len(ti):
+                    return hit
         # the rows of the table updated in place (compiled; kalman.py's batched forms)
         if not self.cfg.common_mode:
             self.k.update_rows(T.x, T.P, _NO_C, ti, oi, z, R_use, _NO_L, False, 0.0)
