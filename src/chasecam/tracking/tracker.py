@@ -2,8 +2,10 @@
 
 The loop reads like the algorithm (Stone Soup's shape, numpy's speed). All live tracks
 sit in one table of stacked arrays — states x (N, d), covariances P (N, d, d), ids,
-M-of-N hit histories, appearance rows — so every stage is a handful of array operations
-on all tracks at once, with no Python loop over tracks × observations:
+M-of-N hit histories, appearance rows — so every stage is one pass over all tracks at
+once, with no Python loop over tracks × observations: the passes are compiled loops
+(:mod:`chasecam.tracking.kernels`, numba), in place on the table where they can be, since
+at a few dozen tracks numpy's per-call overhead, not the arithmetic, would be the cost:
 
 1. reject bad input: a stale set (time going backwards), observations with non-finite
    or singular covariance; cap the number of observations (nearest a track first);
@@ -439,7 +441,9 @@ class MultiTargetTracker:
 
         With ``common_mode`` on, the update is the consider (Schmidt) form that also
         carries each track's cross-covariance with the observations' common-mode sources
-        (:func:`floored_update_batch` when neither has any: the same numbers).
+        (:func:`chasecam.tracking.kalman.consider_update_batch`; the floored Kalman update
+        when neither has any: the same numbers), in place on the assigned rows
+        (:func:`chasecam.tracking.kernels_table.update_rows`).
         """
         T = self.tracks
         n = len(T)
