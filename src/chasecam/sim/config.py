@@ -139,6 +139,23 @@ class ActorConfig:
         hi=3600.0,
         doc="Crosser: walks at random until this time, then crosses.",
     )
+    personal_radius_m: float = param(
+        0.7,
+        unit="m",
+        lo=0.0,
+        hi=10.0,
+        doc="Walker, runner, crosser: keeps at least this far from every other actor, centre "
+        "to centre (more from a car or bike by its extra size), steering and slowing around "
+        "predicted collisions; a crosser passes the subject at its drawn miss all the same; "
+        "0 walks through people.",
+    )
+    avoid_horizon_s: float = param(
+        4.0,
+        unit="s",
+        lo=0.5,
+        hi=30.0,
+        doc="Walker, runner, crosser: how far ahead a predicted collision makes it steer.",
+    )
     marker_id: int = param(-1, lo=-1, hi=586, doc="Fiducial id worn on the back; -1 none.")
     marker_dict: str = param("4X4_50", choices=MARKER_DICTS, doc="Fiducial family (cv2.aruco).")
     marker_size_m: float = param(0.25, unit="m", lo=0.05, hi=1.0, doc="Fiducial side length.")

@@ -26,8 +26,11 @@ from numpy.typing import NDArray
 from chasecam.geometry import wrap_pi
 from chasecam.msgs.truth import ActorTruth
 from chasecam.sim.config import COLOURS_BGR, ActorConfig
+from chasecam.sim.world.avoid import PERSON_HALF_M, Crowd, Mover, steer
 from chasecam.sim.world.bodies import Part, body_parts, box_corners, marker_bits
 from chasecam.sim.world.terrain import Road, Terrain
+
+PEDESTRIANS = ("walker", "runner", "crosser")  # the motion models that keep a personal radius
 
 
 class RecordedPath:
@@ -100,6 +103,8 @@ class Actor:
         self.parts = body_parts(cfg)
         self.corners_body = box_corners(self.parts)
         self.marker = marker_bits(cfg)
+        # how far the body reaches beyond half a person's width, m (what others keep extra)
+        self.extra_m = max(0.0, float(np.abs(self.corners_body[..., :2]).max()) - PERSON_HALF_M)
         shirt = COLOURS_BGR[cfg.shirt]
         self.marker_part = next((i for i, p in enumerate(self.parts) if p.bgr == shirt), 0)
         self.pos_ne_m = np.array([cfg.start_n_m, cfg.start_e_m], dtype=float)
@@ -126,8 +131,12 @@ class Actor:
 
     # --- motion -------------------------------------------------------------------------
 
-    def step(self, dt_s: float, subject: Actor | None) -> None:
-        """Advance the actor by ``dt_s``; ``subject`` is what crossers aim at."""
+    def step(self, dt_s: float, subject: Actor | None, crowd: Crowd | None = None) -> None:
+        """Advance the actor by ``dt_s``.
+
+        ``subject`` is what crossers aim at; ``crowd``, every present actor at the start of
+        the step, is what a pedestrian keeps its personal radius from (None: no one to avoid).
+        """
         self.t_s += dt_s
         prev = self.pos_ne_m.copy()
         m = self.cfg.motion
@@ -148,7 +157,12 @@ class Actor:
                 self._aim_at(subject)
             else:
                 self._random_turns()
-            self._turn_and_go(dt_s)
+            heading, speed = self.target_heading_rad, self.cruise_m_s
+            if crowd is not None and self.cfg.personal_radius_m > 0.0:
+                dodge = self._dodge(crowd, subject)
+                if dodge is not None:  # (none while the way is clear: the walk is unchanged)
+                    heading, speed = dodge
+            self._turn_and_go(dt_s, heading, speed)
         self.vel_ne_m_s = (self.pos_ne_m - prev) / dt_s
         ground_m = float(self.terrain.height_m(*self.pos_ne_m))
         self.vel_up_m_s = (ground_m - self.ground_m) / dt_s  # climbing or sinking with the ground
@@ -217,11 +231,49 @@ class Actor:
         v = vs + (-b + math.sqrt(disc)) * u if disc >= 0.0 else u  # own speed, relative ∥ u
         self.target_heading_rad = math.atan2(v[1], v[0])
 
-    def _turn_and_go(self, dt_s: float) -> None:
-        err = wrap_pi(self.target_heading_rad - self.heading_rad)
+    def crossing(self, subject: Actor | None, dt_s: float) -> bool:
+        """Whether, in the step of ``dt_s`` about to be taken, this crosser aims at the subject."""
+        return (
+            self.cfg.motion == "crosser"
+            and subject is not None
+            and subject is not self
+            and self.t_s + dt_s >= self.cfg.start_s
+            and self._passed_at is None
+        )
+
+    def _dodge(self, crowd: Crowd, subject: Actor | None) -> tuple[float, float] | None:
+        """Heading and speed that keep the personal radius (``avoid.steer``), or None."""
+        c = self.cfg
+        # on its way across, a crosser passes the subject at the drawn miss (keeping less
+        # from it), and the subject leaves that spacing to the crosser
+        miss = abs(self._miss_m) if self._miss_m is not None and subject is not None else None
+        n, e = float(self.pos_ne_m[0]), float(self.pos_ne_m[1])
+        rows = []
+        for k, i in enumerate(crowd.ids):
+            if i == self.actor_id or (c.is_subject and crowd.crossing[k]):
+                continue
+            keep = c.personal_radius_m + crowd.extra_m[k]
+            if miss is not None and subject is not None and i == subject.actor_id:
+                keep = min(keep, 0.9 * miss)
+            (p_n, p_e), (v_n, v_e) = crowd.pos_ne_m[k], crowd.vel_ne_m_s[k]
+            rows.append((p_n - n, p_e - e, v_n, v_e, keep))
+        me = Mover(
+            self.heading_rad,
+            self.speed_m_s,
+            self.target_heading_rad,
+            self.cruise_m_s,
+            math.radians(c.turn_rate_deg_s),
+            c.accel_m_s2,
+            c.brake_m_s2,
+            c.avoid_horizon_s,
+        )
+        return steer(me, rows)
+
+    def _turn_and_go(self, dt_s: float, heading_rad: float, speed_m_s: float) -> None:
+        err = wrap_pi(heading_rad - self.heading_rad)
         max_turn = math.radians(self.cfg.turn_rate_deg_s) * dt_s
         self.heading_rad += max(-max_turn, min(max_turn, err))
-        self._change_speed(self.cruise_m_s, dt_s)
+        self._change_speed(speed_m_s, dt_s)
         self.pos_ne_m = self.pos_ne_m + self.speed_m_s * dt_s * np.array(
             [math.cos(self.heading_rad), math.sin(self.heading_rad)]
         )

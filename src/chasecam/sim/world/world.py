@@ -12,7 +12,8 @@ from numpy.typing import NDArray
 
 from chasecam.msgs.truth import ActorTruth
 from chasecam.sim.config import ActorConfig, WorldConfig
-from chasecam.sim.world.actors import Actor, RecordedPath
+from chasecam.sim.world.actors import PEDESTRIANS, Actor, RecordedPath
+from chasecam.sim.world.avoid import Crowd
 from chasecam.sim.world.bodies import Part, box_corners
 from chasecam.sim.world.terrain import Road, Terrain
 
@@ -111,6 +112,9 @@ class World:
                 a.pingpong = True
                 a.pos_ne_m, a.present = a.path.at(0.0, True)
         self.subject = next((a for a in self.actors if a.cfg.is_subject), None)
+        self._avoiders = len(self.actors) > 1 and any(
+            a.cfg.motion in PEDESTRIANS and a.cfg.personal_radius_m > 0.0 for a in self.actors
+        )
         self.trees = self._trees()
         self.t_s = 0.0
         self._beacon_err: NDArray[np.float64] | None = None  # drawn on first use
@@ -190,10 +194,29 @@ class World:
         return trees
 
     def step(self, dt_s: float) -> None:
-        """Advance every actor by ``dt_s``."""
+        """Advance every actor by ``dt_s``.
+
+        Pedestrians that keep a personal radius decide from where everyone is at the start
+        of the step (a :class:`~chasecam.sim.world.avoid.Crowd`), so the order in which the
+        actors are stepped does not matter to them.
+        """
         self.t_s += dt_s
+        crowd = self._crowd(dt_s) if self._avoiders else None
         for a in self.actors:
-            a.step(dt_s, self.subject)
+            a.step(dt_s, self.subject, crowd)
+
+    def _crowd(self, dt_s: float) -> Crowd | None:
+        """Every present actor now, or None when no pedestrian has anyone to avoid."""
+        here = [a for a in self.actors if a.present]
+        if len(here) < 2:
+            return None
+        return Crowd(
+            tuple(a.actor_id for a in here),
+            tuple((float(a.pos_ne_m[0]), float(a.pos_ne_m[1])) for a in here),
+            tuple((float(a.vel_ne_m_s[0]), float(a.vel_ne_m_s[1])) for a in here),
+            tuple(a.extra_m for a in here),
+            tuple(a.crossing(self.subject, dt_s) for a in here),
+        )
 
     def present_actors(self) -> list[Actor]:
         """Actors in the scene now (recorded crowd members come and go)."""
