@@ -14,6 +14,21 @@
   through each other), walks on ``cross_pass_m`` beyond it, and turns back to cross again.
 - recorded: follows a real track (``sim.sdd``), played forward then backward.
 - static: stands still.
+
+Personal space (``sim.world.avoid``): a walker, runner or crosser keeps
+``personal_radius_m`` (default 0.7 m, centre to centre; more from a car or bike by its
+extra size; 0 off) from every other present actor. When the velocity its motion model
+wants would, on its turn-rate- and accel-limited path, come that close to someone within
+``avoid_horizon_s`` (others assumed to keep their velocity), it aims this step for the
+nearest collision-free heading and speed instead (turning before slowing, passing on the
+right on a tie); the motion model's own target is untouched. Recorded, static, road and
+skier actors follow their own paths and do not yield: they are obstacles. A crosser on its
+way across passes the subject at its drawn miss (it keeps min(``personal_radius_m``,
+0.9 × miss) from it, so the tangent it aims along stays free), and the subject leaves that
+spacing to it. Everyone decides from the world
+as it was at the start of the step (``world.World.step``), so the stepping order does not
+matter; no random numbers are drawn, and with no one within reach nothing changes (a
+scenario with one pedestrian is byte-identical to one without personal space).
 """
 
 from __future__ import annotations

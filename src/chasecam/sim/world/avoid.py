@@ -1,26 +1,27 @@
 """Personal space: modelled pedestrians steer around predicted collisions (a velocity obstacle).
 
 A walker, runner or crosser with ``personal_radius_m`` R > 0 looks ``avoid_horizon_s`` T
-ahead. Every other present actor j is a disc of radius d_j = R + (j's half size − a
-person's half size) (a person is kept R away centre to centre, a car its extra length
-more) moving on at its velocity at the start of the step. The time to collision of an own
-velocity v with j, the first t ≥ 0 with |p_j − p − (v − v_j) t| = d_j, is
+ahead. Every other present actor j is to be kept d_j = R + e_j away, centre to centre,
+where e_j is how far j's body reaches beyond half a person's width (0 for a person, about
+1.25 m for a car); j is assumed to move on at its velocity of the start of the step.
 
-    t = (b − √(b² − a c)) / a,   a = |w|²,  b = (p_j − p)·w,  c = |p_j − p|² − d_j²,  w = v − v_j
+A candidate (heading, speed) is followed the way the actor would follow it: turning at
+its turn rate, speeding up or braking within its limits (:func:`first_collisions`,
+sampled every ``STEP_S``). It collides when it first comes nearer than d_j to some j
+while closing in (so one already too close may walk away, never further in).
 
-(none when b ≤ 0 or b² < a c; already inside the disc, c < 0, a velocity that closes in,
-b > 0, collides now and one that opens the gap is free). When the velocity the motion
-model wants (its target heading at its cruise speed) has no collision within T, nothing
-changes. Otherwise the pedestrian picks, from headings all round in 7.5° steps and
-speeds of ¼, ½, ¾ and 1 × cruise (and standing still), the collision-free velocity
-nearest the wanted one, a slowed one costing a little more than a turned one, passing
-on the right when left and right cost the same; when every velocity collides within T,
-the one whose collision is latest. The choice is a target heading and speed for this
-step only: the actor's turn-rate and accel/brake limits still apply, and the motion
-model's own target is untouched. Every neighbour is assumed to keep its velocity (it
-may dodge too: both then take the full share, and pass a little wider), so a recorded,
-static or road actor, which does not yield, is avoided all the same. Deterministic and
-draw-free: no random numbers.
+When the velocity the motion model wants (its target heading at its cruise speed) has
+no collision within T, nothing changes; a cheap screen decides most steps
+(:func:`steer`: straight-line times to collision, :func:`straight_collision_s`).
+Otherwise the pedestrian picks, from headings all round in 7.5° steps and speeds of ¼,
+½, ¾ and 1 × cruise (and standing still), the collision-free candidate nearest the
+wanted velocity, a slowed one costing a little more than a turned one, passing on the
+right when left and right cost the same; when every candidate collides within T, the one
+whose collision is latest. The choice is a target heading and speed for this step only:
+the turn-rate and accel/brake limits still apply, and the motion model's own target is
+untouched. Every neighbour is assumed to keep its velocity (it may dodge too: both then
+take the full share, and pass a little wider), so a recorded, static or road actor,
+which does not yield, is avoided all the same. Deterministic and draw-free.
 
 All actors decide from a :class:`Crowd` taken before any of them moves in the step, so
 the order in which the world steps them does not matter.
