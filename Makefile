@@ -20,6 +20,7 @@ demo: $(STAMP)  ## install, then run a simulated chase of the walk scenario
 
 test: $(STAMP)  ## install, then run lint, architecture contracts and the whole test suite
 	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/ruff format --check src tests benchmarks
 	$(VENV)/bin/lint-imports
 	$(PY) -m pytest
 

@@ -52,8 +52,12 @@ def record_walk(path: Path, duration_s: float) -> None:
     from chasecam.app.scenario import load_scenario
 
     box: dict[str, RunCapture] = {}
-    run(load_scenario("walk"), 1, duration_s,
-        on_start=lambda bus, comp: box.setdefault("c", RunCapture(bus)))
+    run(
+        load_scenario("walk"),
+        1,
+        duration_s,
+        on_start=lambda bus, comp: box.setdefault("c", RunCapture(bus)),
+    )
     save(box["c"].recorder.steps, path)
 
 
@@ -76,8 +80,9 @@ def run_chasecam(
 ) -> tuple[np.ndarray, float, list[np.ndarray], float]:
     """(core step times s, mean message-building s, confirmed positions per step,
     mean live tracks per step)."""
-    trk = MultiTargetTracker(TrackerConfig(accel_sigma_m_s2=SIGMA_A, gate_prob=GATE_PROB,
-                                           max_coast_s=COAST_S))
+    trk = MultiTargetTracker(
+        TrackerConfig(accel_sigma_m_s2=SIGMA_A, gate_prob=GATE_PROB, max_coast_s=COAST_S)
+    )
     msg = 0.0
     core = []
     out = []
@@ -124,18 +129,21 @@ def run_stonesoup(steps: list[RecordedStep]) -> tuple[np.ndarray, list[np.ndarra
     assoc = GNNWith2DAssignment(hyp)
     deleter = UpdateTimeDeleter(datetime.timedelta(seconds=COAST_S))
     prior = GaussianState(np.zeros((6, 1)), np.diag([1.0, 16.0, 1.0, 16.0, 1.0, 0.25]))
-    initiator = MultiMeasurementInitiator(prior, deleter, assoc, updater, default_mm,
-                                          min_points=3)
+    initiator = MultiMeasurementInitiator(prior, deleter, assoc, updater, default_mm, min_points=3)
     t0 = datetime.datetime(2026, 1, 1)
     feed = []
     for s in steps:
         ts = t0 + datetime.timedelta(seconds=s.stamp_s)
-        dets = {Detection(z.reshape(3, 1), timestamp=ts,
-                          measurement_model=LinearGaussian(6, mapping, R))
-                for z, R in zip(s.z_m, s.R_m2, strict=True)}
+        dets = {
+            Detection(
+                z.reshape(3, 1), timestamp=ts, measurement_model=LinearGaussian(6, mapping, R)
+            )
+            for z, R in zip(s.z_m, s.R_m2, strict=True)
+        }
         feed.append((ts, dets))
-    tracker = SSTracker(initiator=initiator, deleter=deleter, detector=feed,
-                        data_associator=assoc, updater=updater)
+    tracker = SSTracker(
+        initiator=initiator, deleter=deleter, detector=feed, data_associator=assoc, updater=updater
+    )
     it = iter(tracker)
     times = []
     out = []
@@ -143,8 +151,11 @@ def run_stonesoup(steps: list[RecordedStep]) -> tuple[np.ndarray, list[np.ndarra
         a = time.perf_counter()
         _, tracks = next(it)
         times.append(time.perf_counter() - a)
-        out.append(np.array([np.ravel(t.state_vector)[list(mapping)] for t in tracks],
-                            dtype=float).reshape(-1, 3))
+        out.append(
+            np.array(
+                [np.ravel(t.state_vector)[list(mapping)] for t in tracks], dtype=float
+            ).reshape(-1, 3)
+        )
     return np.array(times), out
 
 
@@ -161,11 +172,14 @@ def case(name: str, steps: list[RecordedStep], rate_hz: float) -> None:
     rmse_o, ospa_o = accuracy(truth, est_ours, skip)
     rmse_s, ospa_s = accuracy(truth, est_theirs, skip)
     n_obs = np.mean([len(s.z_m) for s in steps])
-    print(f"| {name} | {n_obs:.1f} | {live:.1f} | "
-          f"{ours.mean() * 1e6:.0f} ({np.median(ours) * 1e6:.0f}) | "
-          f"{msg * 1e6:.0f} | {theirs.mean() * 1e3:.2f} ({np.median(theirs) * 1e3:.2f}) | "
-          f"{theirs.mean() / ours.mean():.0f}× ({np.median(theirs) / np.median(ours):.0f}×) | "
-          f"{rmse_o:.3f} / {rmse_s:.3f} | {ospa_o:.3f} / {ospa_s:.3f} |", flush=True)
+    print(
+        f"| {name} | {n_obs:.1f} | {live:.1f} | "
+        f"{ours.mean() * 1e6:.0f} ({np.median(ours) * 1e6:.0f}) | "
+        f"{msg * 1e6:.0f} | {theirs.mean() * 1e3:.2f} ({np.median(theirs) * 1e3:.2f}) | "
+        f"{theirs.mean() / ours.mean():.0f}× ({np.median(theirs) / np.median(ours):.0f}×) | "
+        f"{rmse_o:.3f} / {rmse_s:.3f} | {ospa_o:.3f} / {ospa_s:.3f} |",
+        flush=True,
+    )
 
 
 def stages(n_targets: int, n_steps: int = 300) -> None:
@@ -173,15 +187,19 @@ def stages(n_targets: int, n_steps: int = 300) -> None:
     import collections
     import cProfile
     import pstats
-
     from types import SimpleNamespace
 
     import chasecam.tracking.association as am
     import chasecam.tracking.tracker as tm
 
     rng = np.random.default_rng(7)
-    steps = synthetic_recording(n_targets, n_steps, rng, p_detect=0.95 if n_targets == 10 else 1.0,
-                                clutter_per_step=2 if n_targets == 10 else 0)
+    steps = synthetic_recording(
+        n_targets,
+        n_steps,
+        rng,
+        p_detect=0.95 if n_targets == 10 else 1.0,
+        clutter_per_step=2 if n_targets == 10 else 0,
+    )
     acc: collections.Counter[str] = collections.Counter()
 
     def timed(name, f):  # type: ignore[no-untyped-def]
@@ -191,12 +209,21 @@ def stages(n_targets: int, n_steps: int = 300) -> None:
                 return f(*a, **k)
             finally:
                 acc[name] += time.process_time() - t0
+
         return g
 
-    saved = {n: getattr(tm, n) for n in ("associate", "linear_sum_assignment")
-             if hasattr(tm, n)}
-    methods = ("_clean_input", "_cap", "_lift", "_unclaimed", "_update", "_delete",
-               "_merge_tentative", "_birth", "_finish")
+    saved = {n: getattr(tm, n) for n in ("associate", "linear_sum_assignment") if hasattr(tm, n)}
+    methods = (
+        "_clean_input",
+        "_cap",
+        "_lift",
+        "_unclaimed",
+        "_update",
+        "_delete",
+        "_merge_tentative",
+        "_birth",
+        "_finish",
+    )
     saved_m = {n: getattr(tm.MultiTargetTracker, n) for n in methods}
     try:
         for n, f in saved.items():
@@ -220,10 +247,11 @@ def stages(n_targets: int, n_steps: int = 300) -> None:
         for n, f in saved_m.items():
             setattr(tm.MultiTargetTracker, n, f)
     per = {k: v / len(steps) * 1e6 for k, v in acc.most_common()}
-    print(f"{n_targets} targets: {total / len(steps) * 1e6:.0f} µs CPU per step (timers "
-          "included; a stage includes the kernels k.* it calls, associate includes "
-          "linear_sum_assignment): "
-          + ", ".join(f"{k} {v:.0f}" for k, v in per.items()))
+    print(
+        f"{n_targets} targets: {total / len(steps) * 1e6:.0f} µs CPU per step (timers "
+        "included; a stage includes the kernels k.* it calls, associate includes "
+        "linear_sum_assignment): " + ", ".join(f"{k} {v:.0f}" for k, v in per.items())
+    )
     trk = MultiTargetTracker(TrackerConfig(accel_sigma_m_s2=SIGMA_A))
     prof = cProfile.Profile()
     prof.enable()
@@ -238,10 +266,17 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="shorter sequences")
     ap.add_argument("--recording", help="a 1-target recording (.npz) instead of a walk run")
     ap.add_argument("--steps10", type=int, default=200, help="steps of the 10-target case")
-    ap.add_argument("--steps100", type=int, default=40, help="steps of the 100-target case "
-                    "(Stone Soup needs seconds per step there)")
-    ap.add_argument("--stages", action="store_true",
-                    help="per-stage CPU time and cProfile of the step at 1, 10, 100 targets")
+    ap.add_argument(
+        "--steps100",
+        type=int,
+        default=40,
+        help="steps of the 100-target case (Stone Soup needs seconds per step there)",
+    )
+    ap.add_argument(
+        "--stages",
+        action="store_true",
+        help="per-stage CPU time and cProfile of the step at 1, 10, 100 targets",
+    )
     args = ap.parse_args()
     if args.stages:
         for n in (1, 10, 100):
@@ -257,16 +292,20 @@ def main() -> int:
             p = Path(d) / "walk.npz"
             record_walk(p, 25.0 if args.quick else 45.0)
             walk = load(p)
-    print("| case | obs/step | tracks/step | chasecam step µs mean (median) | "
-          "+ Track messages µs | "
-          "Stone Soup step ms mean (median) | ratio mean (median) | "
-          "position RMSE m chasecam / Stone Soup | OSPA m chasecam / Stone Soup |")
+    print(
+        "| case | obs/step | tracks/step | chasecam step µs mean (median) | "
+        "+ Track messages µs | "
+        "Stone Soup step ms mean (median) | ratio mean (median) | "
+        "position RMSE m chasecam / Stone Soup | OSPA m chasecam / Stone Soup |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
-    case("1 target (walk run)", walk[int(20 * 30):] if len(walk) > 900 else walk, 30.0)
-    case("10 targets", synthetic_recording(10, n10, rng, p_detect=0.95, clutter_per_step=2),
-         10.0)
-    case("10 targets, no false obs",  # own generator: the other cases' data stay as they were
-         synthetic_recording(10, n10, np.random.default_rng(8), p_detect=0.95), 10.0)
+    case("1 target (walk run)", walk[int(20 * 30) :] if len(walk) > 900 else walk, 30.0)
+    case("10 targets", synthetic_recording(10, n10, rng, p_detect=0.95, clutter_per_step=2), 10.0)
+    case(
+        "10 targets, no false obs",  # own generator: the other cases' data stay as they were
+        synthetic_recording(10, n10, np.random.default_rng(8), p_detect=0.95),
+        10.0,
+    )
     case("100 targets x 100 obs", synthetic_recording(100, n100, rng), 10.0)
     return 0
 

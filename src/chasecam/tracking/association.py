@@ -99,8 +99,18 @@ def associate(
     dense = n * m <= DENSE_MAX
     # 1. pre-gate (n·m > ALL_PAIRS_MAX), 2. exact gate and 3. cost, in one compiled pass
     ti, oj, d2, cost, full = kernels.compiled().pair_costs(
-        _c64(pos_m), _c64(pos_cov_m2), _c64(z_m), _c64(R_m2), gate_d2, use_bhattacharyya,
-        ta, oa, app_weight, app_gate, n * m > ALL_PAIRS_MAX, dense,
+        _c64(pos_m),
+        _c64(pos_cov_m2),
+        _c64(z_m),
+        _c64(R_m2),
+        gate_d2,
+        use_bhattacharyya,
+        ta,
+        oa,
+        app_weight,
+        app_gate,
+        n * m > ALL_PAIRS_MAX,
+        dense,
     )
     # 4. trivial components directly, the rest by linear_sum_assignment
     if len(ti) <= 1:

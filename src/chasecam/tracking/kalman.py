@@ -58,8 +58,9 @@ def kalman_update_batch(
     :func:`chasecam.tracking.kernels.update_rows`).
     """
     x, P = _own(x), _own(P)
-    kernels.compiled().update_rows(x, P, _NO_C, _rows(len(x)), _rows(len(x)),
-                                   _c64(z), _c64(R), _NO_L, False, 0.0)
+    kernels.compiled().update_rows(
+        x, P, _NO_C, _rows(len(x)), _rows(len(x)), _c64(z), _c64(R), _NO_L, False, 0.0
+    )
     return x, P
 
 
@@ -99,8 +100,9 @@ def consider_update_batch(
     (x⁺ (K, d), P⁺ (K, d, d), C⁺ (K, d, m)).
     """
     x, P, C = _own(x), _own(P), _own(C)
-    kernels.compiled().update_rows(x, P, C, _rows(len(x)), _rows(len(x)),
-                                   _c64(z), _c64(R), _c64(L), True, FLOOR_M2)
+    kernels.compiled().update_rows(
+        x, P, C, _rows(len(x)), _rows(len(x)), _c64(z), _c64(R), _c64(L), True, FLOOR_M2
+    )
     return x, P, C
 
 
@@ -114,8 +116,9 @@ def floored_update_batch(
     PSD, so the fallback gain of :func:`consider_update_batch` never applies.
     """
     x, P = _own(x), _own(P)
-    kernels.compiled().update_rows(x, P, _NO_C, _rows(len(x)), _rows(len(x)),
-                                   _c64(z), _c64(R), _NO_L, False, FLOOR_M2)
+    kernels.compiled().update_rows(
+        x, P, _NO_C, _rows(len(x)), _rows(len(x)), _c64(z), _c64(R), _NO_L, False, FLOOR_M2
+    )
     return x, P
 
 

@@ -83,8 +83,22 @@ def _warm(k: SimpleNamespace) -> None:
     for consider in (True, False):
         k.update_rows(x, P, C, i1, i1, z, R, L, consider, FLOOR_M2)
     k.bookkeep(
-        b1, np.zeros(1, np.uint64), np.zeros(1, np.int64), b1.copy(), np.zeros(1), i1, x, P,
-        0.0, -1, 1.0, 1.0, 1.0, np.uint64(31), 3, 5,
+        b1,
+        np.zeros(1, np.uint64),
+        np.zeros(1, np.int64),
+        b1.copy(),
+        np.zeros(1),
+        i1,
+        x,
+        P,
+        0.0,
+        -1,
+        1.0,
+        1.0,
+        1.0,
+        np.uint64(31),
+        3,
+        5,
     )
     k.merge_pairs(x, P, b1, b1, i1, 1.0)
     k.unclaimed(1, i1, i1, i1, np.zeros(1), b1, 1.0)
@@ -244,11 +258,35 @@ def pair_costs(
     det_b = np.empty(M)
     if bhattacharyya:
         for i in range(N):
-            det_a[i] = max(sym3_quad(P[i, 0, 0], P[i, 1, 1], P[i, 2, 2], P[i, 0, 1], P[i, 0, 2],
-                                  P[i, 1, 2], 0.0, 0.0, 0.0)[1], 1e-300)
+            det_a[i] = max(
+                sym3_quad(
+                    P[i, 0, 0],
+                    P[i, 1, 1],
+                    P[i, 2, 2],
+                    P[i, 0, 1],
+                    P[i, 0, 2],
+                    P[i, 1, 2],
+                    0.0,
+                    0.0,
+                    0.0,
+                )[1],
+                1e-300,
+            )
         for j in range(M):
-            det_b[j] = max(sym3_quad(R[j, 0, 0], R[j, 1, 1], R[j, 2, 2], R[j, 0, 1], R[j, 0, 2],
-                                  R[j, 1, 2], 0.0, 0.0, 0.0)[1], 1e-300)
+            det_b[j] = max(
+                sym3_quad(
+                    R[j, 0, 0],
+                    R[j, 1, 1],
+                    R[j, 2, 2],
+                    R[j, 0, 1],
+                    R[j, 0, 2],
+                    R[j, 1, 2],
+                    0.0,
+                    0.0,
+                    0.0,
+                )[1],
+                1e-300,
+            )
     k = 0
     for i in range(N):
         tr_p = P[i, 0, 0] + P[i, 1, 1] + P[i, 2, 2]

@@ -100,17 +100,20 @@ def update_rows(x, P, C, rows, obs, z, R, L, consider, floor_m2):  # pragma: no 
             sym3_inv(a, b, c, dd, e, f, Sinv)
         for i in range(d):
             for j in range(3):
-                K[i, j] = (PfHt[i, 0] * Sinv[0, j] + PfHt[i, 1] * Sinv[1, j]
-                           + PfHt[i, 2] * Sinv[2, j])
+                K[i, j] = (
+                    PfHt[i, 0] * Sinv[0, j] + PfHt[i, 1] * Sinv[1, j] + PfHt[i, 2] * Sinv[2, j]
+                )
         y0, y1, y2 = z[o, 0] - x[r, 0], z[o, 1] - x[r, 1], z[o, 2] - x[r, 2]
         # A = (I − K H) P;  M = (I − K H) C;  C⁺ = M − K L
         for i in range(d):
             for j in range(d):
-                A[i, j] = P[r, i, j] - (K[i, 0] * P[r, 0, j] + K[i, 1] * P[r, 1, j]
-                                        + K[i, 2] * P[r, 2, j])
+                A[i, j] = P[r, i, j] - (
+                    K[i, 0] * P[r, 0, j] + K[i, 1] * P[r, 1, j] + K[i, 2] * P[r, 2, j]
+                )
             for q in range(m):
-                Mx[i, q] = C[r, i, q] - (K[i, 0] * C[r, 0, q] + K[i, 1] * C[r, 1, q]
-                                         + K[i, 2] * C[r, 2, q])
+                Mx[i, q] = C[r, i, q] - (
+                    K[i, 0] * C[r, 0, q] + K[i, 1] * C[r, 1, q] + K[i, 2] * C[r, 2, q]
+                )
         for i in range(d):
             x[r, i] += K[i, 0] * y0 + K[i, 1] * y1 + K[i, 2] * y2
             for j in range(3):
@@ -118,24 +121,48 @@ def update_rows(x, P, C, rows, obs, z, R, L, consider, floor_m2):  # pragma: no 
                 for q in range(m):
                     s += Mx[i, q] * L[o, j, q]
                 V[i, j] = s
-                G[i, j] = A[i, j] + s - (K[i, 0] * R[o, 0, j] + K[i, 1] * R[o, 1, j]
-                                         + K[i, 2] * R[o, 2, j])
+                G[i, j] = (
+                    A[i, j]
+                    + s
+                    - (K[i, 0] * R[o, 0, j] + K[i, 1] * R[o, 1, j] + K[i, 2] * R[o, 2, j])
+                )
             for q in range(m):
-                C[r, i, q] = Mx[i, q] - (K[i, 0] * L[o, 0, q] + K[i, 1] * L[o, 1, q]
-                                         + K[i, 2] * L[o, 2, q])
+                C[r, i, q] = Mx[i, q] - (
+                    K[i, 0] * L[o, 0, q] + K[i, 1] * L[o, 1, q] + K[i, 2] * L[o, 2, q]
+                )
         # P⁺ = A − G Kᵀ − K Vᵀ, exactly symmetric
         for i in range(d):
             for j in range(d):
-                A[i, j] -= (G[i, 0] * K[j, 0] + G[i, 1] * K[j, 1] + G[i, 2] * K[j, 2]
-                            + K[i, 0] * V[j, 0] + K[i, 1] * V[j, 1] + K[i, 2] * V[j, 2])
+                A[i, j] -= (
+                    G[i, 0] * K[j, 0]
+                    + G[i, 1] * K[j, 1]
+                    + G[i, 2] * K[j, 2]
+                    + K[i, 0] * V[j, 0]
+                    + K[i, 1] * V[j, 1]
+                    + K[i, 2] * V[j, 2]
+                )
         for i in range(d):
             for j in range(d):
                 P[r, i, j] = 0.5 * (A[i, j] + A[j, i])
 
 
 def bookkeep(
-    hit, hist, steps, confirmed, last_update_s, ids, x, P, t_s, subject_id, max_coast_s,
-    subject_max_coast_s, max_pos_var, window_mask, confirm_hits, confirm_window,
+    hit,
+    hist,
+    steps,
+    confirmed,
+    last_update_s,
+    ids,
+    x,
+    P,
+    t_s,
+    subject_id,
+    max_coast_s,
+    subject_max_coast_s,
+    max_pos_var,
+    window_mask,
+    confirm_hits,
+    confirm_window,
 ):  # pragma: no cover - compiled
     """In place: hit histories (M-of-N), step counts, confirmation. Returns (the rows
     that live on, how many of the dead went non-finite).
@@ -198,9 +225,15 @@ def merge_pairs(x, P, confirmed, updated, steps, merge_d2):  # pragma: no cover 
             if not (confirmed[oi] and updated[oi]):
                 continue
             d2 = sym3_quad(
-                P[yi, 0, 0] + P[oi, 0, 0], P[yi, 1, 1] + P[oi, 1, 1], P[yi, 2, 2] + P[oi, 2, 2],
-                P[yi, 0, 1] + P[oi, 0, 1], P[yi, 0, 2] + P[oi, 0, 2], P[yi, 1, 2] + P[oi, 1, 2],
-                x[yi, 0] - x[oi, 0], x[yi, 1] - x[oi, 1], x[yi, 2] - x[oi, 2],
+                P[yi, 0, 0] + P[oi, 0, 0],
+                P[yi, 1, 1] + P[oi, 1, 1],
+                P[yi, 2, 2] + P[oi, 2, 2],
+                P[yi, 0, 1] + P[oi, 0, 1],
+                P[yi, 0, 2] + P[oi, 0, 2],
+                P[yi, 1, 2] + P[oi, 1, 2],
+                x[yi, 0] - x[oi, 0],
+                x[yi, 1] - x[oi, 1],
+                x[yi, 2] - x[oi, 2],
             )[0]
             if best < 0 or d2 < best_d2:
                 best, best_d2 = oi, d2

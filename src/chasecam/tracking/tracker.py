@@ -484,9 +484,22 @@ class MultiTargetTracker:
         T, c = self.tracks, self.cfg
         sid = self.subject.subject_id
         rows, broken = self.k.bookkeep(
-            T.updated, T.hist, T.steps, T.confirmed, T.last_update_s, T.ids, T.x, T.P,
-            self.t_s, -1 if sid is None else sid, c.max_coast_s, c.subject_max_coast_s,
-            self.max_pos_var, self.window_mask, c.confirm_hits, c.confirm_window,
+            T.updated,
+            T.hist,
+            T.steps,
+            T.confirmed,
+            T.last_update_s,
+            T.ids,
+            T.x,
+            T.P,
+            self.t_s,
+            -1 if sid is None else sid,
+            c.max_coast_s,
+            c.subject_max_coast_s,
+            self.max_pos_var,
+            self.window_mask,
+            c.confirm_hits,
+            c.confirm_window,
         )
         if broken:
             rep.notes.append(f"{broken} tracks went non-finite: deleted")
