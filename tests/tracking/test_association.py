@@ -62,6 +62,33 @@ def test_assignment_is_global_not_greedy():
     assert pairs == [(0, 1), (1, 0)]
 
 
+def test_a_confirmed_track_is_served_before_a_tentative_one_in_both_assignment_paths():
+    # one observation, nearer the tentative track 1 than the confirmed track 0
+    x = np.array([[0.0, 0, 0], [1.0, 0, 0]])
+    z = np.array([[0.8, 0, 0]])
+    I = np.eye(3) * 0.25
+    P, R = np.tile(I, (2, 1, 1)), I[None]
+    a = associate(x, P, z, R, 16.0, True, None, None, 0.0, 1.0)
+    assert a.track_idx.tolist() == [1]  # no flags: the cheaper pair
+    tent = np.array([False, True])
+    a = associate(x, P, z, R, 16.0, True, None, None, 0.0, 1.0, tent)
+    assert a.track_idx.tolist() == [0] and a.obs_idx.tolist() == [0]
+    # the priority never costs an assignment: with a second observation only the
+    # confirmed track gates, each track gets one
+    z2 = np.array([[0.8, 0, 0], [-1.5, 0, 0]])
+    a = associate(x, P, z2, np.tile(I, (2, 1, 1)), 16.0, True, None, None, 0.0, 1.0, tent)
+    assert sorted(zip(a.track_idx.tolist(), a.obs_idx.tolist(), strict=True)) == [(0, 1), (1, 0)]
+    # the sparse path (more than DENSE_MAX pairs) gives the same pairs for this component
+    far = np.arange(1, 40)[:, None] * np.array([[100.0, 0, 0]])
+    xs, zs = np.vstack([x, far]), np.vstack([z, far + 0.1])
+    Ps, Rs = np.tile(I, (len(xs), 1, 1)), np.tile(I, (len(zs), 1, 1))
+    ts = np.zeros(len(xs), dtype=bool)
+    ts[1] = True
+    a = associate(xs, Ps, zs, Rs, 16.0, True, None, None, 0.0, 1.0, ts)
+    got = dict(zip(a.obs_idx.tolist(), a.track_idx.tolist(), strict=True))
+    assert len(xs) * len(zs) > 1024 and got[0] == 0 and 1 not in a.track_idx.tolist()
+
+
 def test_appearance_gate_stops_a_differently_coloured_object_from_associating():
     x = np.zeros((1, 3))
     z = np.array([[0.1, 0, 0]])

@@ -39,6 +39,8 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 ALL_PAIRS_MAX = 64  # up to this many pairs, skip the pre-gate: every pair is a candidate
 DENSE_MAX = 1024  # up to this many pairs, assign on the whole cost matrix
+# added to a tentative track's pairs: more than any gated cost, far less than BIG_COST
+TENTATIVE_COST = 1e5
 
 
 class Association(NamedTuple):
@@ -82,6 +84,7 @@ def associate(
     obs_app: FloatArray | None,
     app_weight: float,
     app_gate: float,
+    tentative: NDArray[np.bool_] | None = None,
 ) -> Association:
     """Gate, score and assign; arguments are (N, ≥3), (N, ≥3, ≥3), (M, 3), (M, 3, 3):
     the leading position part of the tracks' states and covariances is read, so the
@@ -89,6 +92,11 @@ def associate(
 
     ``track_app`` (N, D) and ``obs_app`` (M, D) are unit-sum descriptors (NaN rows:
     none; ``obs_app`` None: no observation has one).
+
+    ``tentative`` (N,) bool marks tracks not yet confirmed: where one competes with a
+    confirmed track for the same observations, the confirmed track is served first
+    (``TENTATIVE_COST`` added to each of its pairs: among the assignments with the most
+    gated pairs, those with fewest tentative ones win, then the lowest cost).
     """
     n, m = len(pos_m), len(z_m)
     if n == 0 or m == 0:
@@ -115,6 +123,11 @@ def associate(
     # 4. trivial components directly, the rest by linear_sum_assignment
     if len(ti) <= 1:
         return Association(ti, oj, ti, oj, d2) if len(ti) else EMPTY
+    if tentative is not None and tentative.any():
+        late = tentative[ti]
+        cost = cost + TENTATIVE_COST * late
+        if dense:
+            full[ti[late], oj[late]] += TENTATIVE_COST
     if dense:  # the whole matrix: a gated-out pair costs BIG_COST
         r, c = linear_sum_assignment(full)
         ok = full[r, c] < BIG_COST

@@ -11,7 +11,9 @@ at a few dozen tracks numpy's per-call overhead, not the arithmetic, would be th
    or singular covariance; cap the number of observations (nearest a track first);
 2. predict every track to the set's time with the motion model (CV or CA);
 3. associate (:mod:`chasecam.tracking.association`): χ² gate, Bhattacharyya + appearance
-   cost, global assignment;
+   cost, global assignment, confirmed tracks served before tentative ones (a track born
+   of one observation its confirmed track's gate missed does not then take that
+   track's next observations and leave a coasting duplicate);
 4. update the assigned tracks (batched Kalman, Joseph form); the others coast (a missed
    detection is a value: their hit history records a 0);
 5. confirm tentative tracks that reach M hits in the last N steps; delete tentative
@@ -277,6 +279,7 @@ class MultiTargetTracker:
             app if self.have_app else None,
             c.appearance_weight,
             c.appearance_gate,
+            None if T.confirmed.all() else ~T.confirmed,
         )
         rep.assigned = len(a.track_idx)
         free = self._unclaimed(a, len(z))  # before deletions renumber the rows
