@@ -43,7 +43,7 @@ _TABLE_KERNELS = (  # in kernels_table.py
     "unclaimed",
     "birth_rows",
 )
-_HELPERS = ("sym3_inv", "sym3_quad")  # compiled first: the kernels call them
+_HELPERS = ("sym3_inv", "sym3_quad", "sym3_det")  # compiled first: the kernels call them
 _compiled: SimpleNamespace | None = None
 
 
@@ -115,6 +115,12 @@ def sym3_inv(a, b, c, d, e, f, out):  # pragma: no cover - compiled
     out[1, 0], out[1, 1], out[1, 2] = B / det, D / det, E / det
     out[2, 0], out[2, 1], out[2, 2] = C / det, E / det, F / det
     return det, F
+
+
+def sym3_det(S):  # pragma: no cover - compiled
+    """det S of a symmetric 3 × 3 (its upper triangle read), floored at 1e-300."""
+    q = sym3_quad(S[0, 0], S[1, 1], S[2, 2], S[0, 1], S[0, 2], S[1, 2], 0.0, 0.0, 0.0)
+    return max(q[1], 1e-300)
 
 
 def sym3_quad(a, b, c, d, e, f, y0, y1, y2):  # pragma: no cover - compiled
@@ -258,35 +264,9 @@ def pair_costs(
     det_b = np.empty(M)
     if bhattacharyya:
         for i in range(N):
-            det_a[i] = max(
-                sym3_quad(
-                    P[i, 0, 0],
-                    P[i, 1, 1],
-                    P[i, 2, 2],
-                    P[i, 0, 1],
-                    P[i, 0, 2],
-                    P[i, 1, 2],
-                    0.0,
-                    0.0,
-                    0.0,
-                )[1],
-                1e-300,
-            )
+            det_a[i] = sym3_det(P[i])
         for j in range(M):
-            det_b[j] = max(
-                sym3_quad(
-                    R[j, 0, 0],
-                    R[j, 1, 1],
-                    R[j, 2, 2],
-                    R[j, 0, 1],
-                    R[j, 0, 2],
-                    R[j, 1, 2],
-                    0.0,
-                    0.0,
-                    0.0,
-                )[1],
-                1e-300,
-            )
+            det_b[j] = sym3_det(R[j])
     k = 0
     for i in range(N):
         tr_p = P[i, 0, 0] + P[i, 1, 1] + P[i, 2, 2]
