@@ -117,3 +117,20 @@ def test_telemetry_loss_stops_setpoints():
     out = sup.tick(t + 5.0)
     assert sup.state == "WAIT_LINK" and not any(isinstance(m, Setpoint) for m in out)
     assert math.isfinite(sup.vehicle_rx_s)
+
+
+def test_a_chase_begun_during_the_climb_stops_saying_climbing_once_at_altitude():
+    sup, t = _sup(), 0.0
+    track = Track(t, 1, np.array([20.0, 0, -1.15, 1.5, 0, 0]), np.eye(6) * 0.1, "confirmed", True)
+    for alt in [0.0] * 5 + [7.0] * 5:  # preflight on the ground, then at 7 of 12 m
+        sup.on_tracks(TrackSet(t, (track,)), t)
+        sup.on_vehicle(_state(t, alt=alt, armed=alt > 0, landed=alt == 0), t)
+        _accept(sup, sup.tick(t), t)
+        t += 0.1
+    assert (sup.state, sup.reason) == ("FOLLOW", "following track 1 while climbing")
+    for _ in range(3):
+        sup.on_tracks(TrackSet(t, (track,)), t)
+        sup.on_vehicle(_state(t, alt=11.5, armed=True, landed=False), t)
+        sup.tick(t)
+        t += 0.1
+    assert (sup.state, sup.reason) == ("FOLLOW", "following track 1")

@@ -413,6 +413,9 @@ class Supervisor:
             return
         s = self.subject
         assert s is not None
+        climbed = -float(v.pos_ned_m[2]) >= 0.9 * self.chase.altitude_m
+        if climbed and self.reason.endswith("while climbing"):
+            self.reason = f"following track {s.track_id}"  # the climb is over
         subj_now = self._predicted(now_s)
         led = self._predicted(now_s, self.chase.lead_s)
         vantage = cone_vantage(led, v.pos_ned_m, self.chase, self.ground_fn)
