@@ -43,7 +43,8 @@ _TABLE_KERNELS = (  # in kernels_table.py
     "unclaimed",
     "birth_rows",
 )
-_HELPERS = ("sym3_inv", "sym3_quad", "sym3_det")  # compiled first: the kernels call them
+# compiled first: the kernels call them
+_HELPERS = ("sym3_inv", "sym3_quad", "sym3_det", "mat_ab", "mat_abt")
 _compiled: SimpleNamespace | None = None
 
 
@@ -188,6 +189,26 @@ def check_observations(z, R, L, have_L, R_out):  # pragma: no cover - compiled
     return ok, n_bad
 
 
+def mat_ab(A, B, out):  # pragma: no cover - compiled
+    """In place: out (n, p) ← A (n, k) B (k, p)."""
+    for i in range(A.shape[0]):
+        for j in range(B.shape[1]):
+            s = 0.0
+            for k in range(A.shape[1]):
+                s += A[i, k] * B[k, j]
+            out[i, j] = s
+
+
+def mat_abt(A, B, out):  # pragma: no cover - compiled
+    """In place: out (n, p) ← A (n, k) Bᵀ, B (p, k)."""
+    for i in range(A.shape[0]):
+        for j in range(B.shape[0]):
+            s = 0.0
+            for k in range(A.shape[1]):
+                s += A[i, k] * B[j, k]
+            out[i, j] = s
+
+
 def predict(x, P, F, Q):  # pragma: no cover - compiled
     """In place: x (N, d) ← F x, P (N, d, d) ← F P Fᵀ + Q, made exactly symmetric."""
     N, d = x.shape
@@ -200,22 +221,12 @@ def predict(x, P, F, Q):  # pragma: no cover - compiled
             for k in range(d):
                 s += F[i, k] * x[n, k]
             xt[i] = s
-        for i in range(d):
-            x[n, i] = xt[i]
-            for j in range(d):
-                s = 0.0
-                for k in range(d):
-                    s += F[i, k] * P[n, k, j]
-                FP[i, j] = s
+        x[n, :] = xt
+        mat_ab(F, P[n], FP)
+        mat_abt(FP, F, Pn)
         for i in range(d):
             for j in range(d):
-                s = 0.0
-                for k in range(d):
-                    s += FP[i, k] * F[j, k]
-                Pn[i, j] = s + Q[i, j]
-        for i in range(d):
-            for j in range(d):
-                P[n, i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
+                P[n, i, j] = 0.5 * ((Pn[i, j] + Q[i, j]) + (Pn[j, i] + Q[j, i]))
 
 
 def predict_cross(C, F, Phi):  # pragma: no cover - compiled
@@ -223,18 +234,8 @@ def predict_cross(C, F, Phi):  # pragma: no cover - compiled
     N, d, m = C.shape
     FC = np.empty((d, m))
     for n in range(N):
-        for i in range(d):
-            for j in range(m):
-                s = 0.0
-                for k in range(d):
-                    s += F[i, k] * C[n, k, j]
-                FC[i, j] = s
-        for i in range(d):
-            for j in range(m):
-                s = 0.0
-                for k in range(m):
-                    s += FC[i, k] * Phi[j, k]
-                C[n, i, j] = s
+        mat_ab(F, C[n], FC)
+        mat_abt(FC, Phi, C[n])
 
 
 def pair_costs(
