@@ -123,11 +123,12 @@ def associate(
     # 4. trivial components directly, the rest by linear_sum_assignment
     if len(ti) <= 1:
         return Association(ti, oj, ti, oj, d2) if len(ti) else EMPTY
-    if tentative is not None and tentative.any():
+    if tentative is not None and tentative.any():  # on what the chosen path reads
         late = tentative[ti]
-        cost = cost + TENTATIVE_COST * late
         if dense:
             full[ti[late], oj[late]] += TENTATIVE_COST
+        else:
+            cost = cost + TENTATIVE_COST * late
     if dense:  # the whole matrix: a gated-out pair costs BIG_COST
         r, c = linear_sum_assignment(full)
         ok = full[r, c] < BIG_COST
