@@ -13,9 +13,9 @@ import math
 import numpy as np
 import pytest
 
-from chasecam.app.companion import Companion
 from chasecam.bus import Bus
 from chasecam.clock import SimClock
+from chasecam.companion import Companion
 from chasecam.control import Supervisor
 from chasecam.geometry import PinholeCamera, R_NC_from_gimbal
 from chasecam.localisation import GroundConfig

@@ -23,11 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
-from chasecam.app.companion import Companion
 from chasecam.app.scenario import Scenario
 from chasecam.bench import Metrics, Scorer
 from chasecam.bus import Bus
 from chasecam.clock import SimClock
+from chasecam.companion import Companion
 from chasecam.localisation.terrain_map import write_terrain_map
 from chasecam.msgs import Frame
 from chasecam.msgs import topics as T

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import yaml
 
-from chasecam.app.companion import CompanionConfig
+from chasecam.companion import CompanionConfig
 from chasecam.localisation import GroundConfig
 from chasecam.planning import ChaseConfig, EnvelopeConfig
 from chasecam.schema import ConfigError, load, param

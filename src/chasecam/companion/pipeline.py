@@ -25,18 +25,19 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import chi2
 
 from chasecam.bus import Bus, Scheduler
 from chasecam.clock import Clock
+from chasecam.companion.config import CompanionConfig
 from chasecam.control import Supervisor
 from chasecam.geometry import PinholeCamera
 from chasecam.link import MavLinkCore
 from chasecam.localisation import GroundConfig, GroundLocaliser, NoObservation, PoseBuffer
+from chasecam.localisation.beacon_gate import BeaconGate
+from chasecam.localisation.reset_detect import ResetDetector
 from chasecam.localisation.sensors import beacon_observation
 from chasecam.localisation.terrain_map import TerrainMap
 from chasecam.msgs import (
@@ -53,60 +54,9 @@ from chasecam.msgs import (
 from chasecam.msgs import topics as T
 from chasecam.perception import ColourBlobDetector, Detector
 from chasecam.planning import ChaseConfig, Envelope, EnvelopeConfig
-from chasecam.schema import param
 from chasecam.tracking import MultiTargetTracker, TrackerConfig
 
 LINK_PERIOD_S = 0.05
-TRACK_MAX_AGE_S = 5.0  # gate a beacon fix against the subject's track only this long
-
-
-@dataclass(frozen=True)
-class CompanionConfig:
-    """The companion's own inputs: terrain map, the subject's beacon, EKF resets."""
-
-    terrain_file: str = param(
-        "",
-        doc="Terrain map (.npz: height_amsl_m, origin_lat_deg, origin_lon_deg, spacing_m); "
-        "'world': the simulator surveys the scenario's terrain into one first; empty: flat "
-        "ground at home's height.",
-    )
-    terrain_sigma_m: float = param(
-        0.5, unit="m", lo=0.0, hi=50.0, doc="One-sigma height error of the terrain map."
-    )
-    terrain_spacing_m: float = param(
-        5.0, unit="m", lo=0.5, hi=100.0, doc="Grid step of a map surveyed from the world."
-    )
-    beacon_sysid: int = param(
-        0, lo=-1, hi=255, doc="MAVLink system id of the subject's phone; 0 any other; -1 none."
-    )
-    beacon_h_acc_m: float = param(
-        5.0, unit="m", lo=0.1, hi=1000.0, doc="Accuracy assumed for fixes that carry none."
-    )
-    beacon_gate_prob: float = param(
-        0.999, lo=0.5, hi=0.999999, doc="χ² gate of a fix against the subject's prediction."
-    )
-    beacon_speed_max_m_s: float = param(
-        20.0,
-        unit="m/s",
-        lo=0.5,
-        hi=100.0,
-        doc="With no recent track, a fix farther from the last good one than this speed "
-        "allows (plus 3σ) is refused.",
-    )
-    split_merged_blobs: bool = param(
-        True,
-        doc="Cut a colour blob that looks like several people into one detection each "
-        "(perception/blobsplit.py; look-alikes in a crowd). Off for a subject wearing a "
-        "marker on the shirt: the marker's hole makes the splitter cut the subject itself "
-        "(run, seed 1, 40 s: the column rule fired on 125 of 994 blobs, the notch rule on 106).",
-    )
-    position_jump_m: float = param(
-        5.0,
-        unit="m",
-        lo=0.5,
-        hi=1000.0,
-        doc="A vehicle position step this far beyond its velocity is an EKF reset.",
-    )
 
 
 class Companion:
@@ -162,11 +112,11 @@ class Companion:
             ground_fn = None
         self.tracker = MultiTargetTracker(tracker)
         self.supervisor = Supervisor(chase, Envelope(envelope, ground_fn), ground_fn)
-        self._prev_vehicle: VehicleState | None = None
+        self.reset_detector = ResetDetector(cfg.position_jump_m)
         self.position_resets: list[tuple[float, np.ndarray]] = []
-        self._beacon_d2 = float(chi2.ppf(cfg.beacon_gate_prob, 3))
+        self.beacon_gate = BeaconGate(cfg.beacon_gate_prob, cfg.beacon_speed_max_m_s)
+        self._beacon_checked = False  # whether any fix was accepted before
         self._beacon_pending: list[Observation] = []
-        self._beacon_last: Observation | None = None
         self.beacon_accepted = 0
         self.beacon_rejected = 0
         self.beacon_fused = 0
@@ -190,18 +140,9 @@ class Companion:
         self.supervisor.on_vehicle(s, self.clock.now_s())
 
     def _check_reset(self, s: VehicleState) -> None:
-        """Detect an EKF position reset: a step the reported velocity does not explain."""
-        prev = self._prev_vehicle
-        if prev is not None and s.pos_stamp_s == prev.pos_stamp_s:
-            return
-        self._prev_vehicle = s
-        if prev is None:
-            return
-        dt = s.pos_stamp_s - prev.pos_stamp_s
-        if not 0.0 < dt <= 0.5:  # after a radio gap the motion is unknown
-            return
-        jump = s.pos_ned_m - (prev.pos_ned_m + 0.5 * (prev.vel_ned_m_s + s.vel_ned_m_s) * dt)
-        if math.hypot(jump[0], jump[1]) <= self.cfg.position_jump_m:
+        """Move the pose buffer, tracks and supervisor with an EKF position reset."""
+        jump = self.reset_detector.step(s)
+        if jump is None:
             return
         before = s.pos_ned_m - jump  # where the old frame had the vehicle at this sample
         self.poses.shift(jump)
@@ -228,41 +169,17 @@ class Companion:
             self.beacon_rejected += 1
             self.bus.publish(T.EVENT, Event(fix.stamp_s, "beacon_rejected", o.reason, "warning"))
             return
-        why = self._beacon_gate(o)
+        why = self.beacon_gate.check(o, self.supervisor.subject)
         if why:
             self.beacon_rejected += 1
             self.bus.publish(T.EVENT, Event(fix.stamp_s, "beacon_rejected", why, "warning"))
             return
         self.beacon_accepted += 1
-        checked = self._beacon_last is not None or self.supervisor.subject is not None
-        self._beacon_last = o
+        checked = self._beacon_checked or self.supervisor.subject is not None
+        self._beacon_checked = True
         self._beacon_pending.append(o)
         if checked:  # the very first fix, checked against nothing, is not flown to
             self.supervisor.on_beacon_fix(o.pos_ned_m, self.clock.now_s())
-
-    def _beacon_gate(self, o: Observation) -> str:
-        """Why the fix ``o`` is refused ('' if accepted)."""
-        trk = self.supervisor.subject
-        if trk is not None and o.stamp_s - trk.stamp_s <= TRACK_MAX_AGE_S:
-            dt = max(0.0, o.stamp_s - trk.stamp_s)
-            P = trk.cov
-            cov = P[:3, :3] + dt * (P[:3, 3:] + P[3:, :3]) + dt * dt * P[3:, 3:]
-            e = o.pos_ned_m - (trk.pos_ned_m + dt * trk.vel_ned_m_s)
-            d2 = float(e @ np.linalg.solve(cov + o.cov_ned_m2, e))
-            if d2 > self._beacon_d2:
-                return (
-                    f"beacon fix {np.linalg.norm(e[:2]):.0f} m from the subject's track "
-                    f"(d² {d2:.0f} > {self._beacon_d2:.1f})"
-                )
-            return ""
-        last = self._beacon_last
-        if last is not None:
-            dt = max(0.0, o.stamp_s - last.stamp_s)
-            d = float(np.hypot(*(o.pos_ned_m[:2] - last.pos_ned_m[:2])))
-            sig = math.sqrt(o.cov_ned_m2[0, 0] + last.cov_ned_m2[0, 0])
-            if d > self.cfg.beacon_speed_max_m_s * dt + 3.0 * sig:
-                return f"beacon fix jumped {d:.0f} m in {dt:.1f} s"
-        return ""
 
     def _on_command_result(self, r: CommandResult) -> None:
         self.supervisor.on_command_result(r)
