@@ -5,7 +5,7 @@ import math
 import numpy as np
 from link_rig import Rig
 
-from chasecam.control import Supervisor
+from chasecam.control import ConsentConfig, Supervisor
 from chasecam.msgs import (
     CommandRequest,
     CommandResult,
@@ -110,7 +110,11 @@ def _runner(t, pos=(30.0, 0.0), vel=(5.0, 0.0)):
 
 
 def test_a_subject_seen_during_the_climb_is_chased_from_half_the_altitude_with_its_velocity():
-    sup = Supervisor(ChaseConfig(altitude_m=12.0), Envelope(EnvelopeConfig()))
+    sup = Supervisor(
+        ChaseConfig(altitude_m=12.0),
+        Envelope(EnvelopeConfig()),
+        consent=ConsentConfig(takeoff=True),
+    )
     t = _climbing(sup, 3.0)
     sup.on_tracks(_runner(t), t)
     out = sup.tick(t)
@@ -128,7 +132,7 @@ def test_a_subject_seen_during_the_climb_is_chased_from_half_the_altitude_with_i
 
 def test_a_lost_subject_is_followed_to_its_predicted_vantage_for_lost_predict_s_then_held():
     cfg = ChaseConfig(altitude_m=12.0, lost_predict_s=2.0, lost_hold_s=3.0)
-    sup = Supervisor(cfg, Envelope(EnvelopeConfig()))
+    sup = Supervisor(cfg, Envelope(EnvelopeConfig()), consent=ConsentConfig(takeoff=True))
     t = _climbing(sup, 12.0)
     sup.on_tracks(_runner(t), t)
     sup.tick(t)

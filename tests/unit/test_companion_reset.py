@@ -16,7 +16,8 @@ import pytest
 from chasecam.bus import Bus
 from chasecam.clock import SimClock
 from chasecam.companion import Companion
-from chasecam.control import Supervisor
+from chasecam.companion.config import ConnectionConfig, DeploymentConfig
+from chasecam.control import ConsentConfig, Supervisor
 from chasecam.geometry import PinholeCamera, R_NC_from_gimbal
 from chasecam.localisation import GroundConfig
 from chasecam.msgs import Frame, GimbalState, Track, TrackSet, VehicleState
@@ -53,7 +54,12 @@ def _chase_across_a_reset(step_ned_m, latency_s=0.0):
     companion, the subject's track after each frame and every observation (t, NED m)."""
     bus, clock = Bus(), SimClock()
     ground = GroundConfig()
-    comp = Companion(bus, clock, CAM, ChaseConfig(), EnvelopeConfig(), ground, TrackerConfig())
+    cfg = DeploymentConfig(
+        connection=ConnectionConfig(vehicle_sysid=1, timesync=False, statustext=False),
+        consent=ConsentConfig(takeoff=True),
+        ground=ground,
+    )
+    comp = Companion(bus, clock, CAM, cfg)
     h = ground.target_height_m
     after, obs = [], []
     bus.subscribe(
@@ -141,7 +147,7 @@ def test_the_tracker_and_the_supervisor_move_the_subject_the_same_way():
     for k in range(6):
         t = 0.1 * k
         trk.step_arrays(t, np.array([[27.0 + 0.1 * k, 3.0, -1.15]]), np.eye(3)[None] * 0.04)
-    sup = Supervisor(ChaseConfig(), Envelope(EnvelopeConfig()))
+    sup = Supervisor(ChaseConfig(), Envelope(EnvelopeConfig()), consent=ConsentConfig(takeoff=True))
     ts = trk.track_set()
     sup.on_tracks(ts, 0.5)
     assert sup.subject is not None
@@ -156,7 +162,7 @@ def test_the_tracker_and_the_supervisor_move_the_subject_the_same_way():
 
 
 def test_a_held_position_moves_by_the_whole_step_height_included():
-    sup = Supervisor(ChaseConfig(), Envelope(EnvelopeConfig()))
+    sup = Supervisor(ChaseConfig(), Envelope(EnvelopeConfig()), consent=ConsentConfig(takeoff=True))
     sup._hold = np.array([5.0, 5.0, -12.0])
     x = np.array([27.0, 3.0, -1.15, 1.0, 0.0, 0.0])
     sup.subject = Track(0.0, 1, x, np.eye(6), "confirmed", is_subject=True)

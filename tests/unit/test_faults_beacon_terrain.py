@@ -10,7 +10,7 @@ import pytest
 from chasecam.app.scenario import load_scenario
 from chasecam.bus import Bus
 from chasecam.clock import SimClock
-from chasecam.control import Supervisor
+from chasecam.control import ConsentConfig, Supervisor
 from chasecam.link import MavLinkCore
 from chasecam.localisation.terrain_map import TerrainMap, write_terrain_map
 from chasecam.msgs import Setpoint, Track, TrackSet, VehicleState
@@ -200,7 +200,11 @@ def _v(t, pos, flags, var=0.1):
 
 
 def _following_supervisor():
-    sup = Supervisor(ChaseConfig(nav_resume_s=2.0), Envelope(EnvelopeConfig()))
+    sup = Supervisor(
+        ChaseConfig(nav_resume_s=2.0),
+        Envelope(EnvelopeConfig()),
+        consent=ConsentConfig(takeoff=True),
+    )
     sup.state, sup._we_set_guided, sup._seen_guided, sup._step = (
         "FOLLOW",
         True,

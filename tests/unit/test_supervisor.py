@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from chasecam.control import Supervisor
+from chasecam.control import ConsentConfig, Supervisor
 from chasecam.msgs import (
     CommandRequest,
     CommandResult,
@@ -40,7 +40,11 @@ def _state(t, mode=4, alt=0.0, armed=False, landed=True, status=3):
 
 
 def _sup():
-    return Supervisor(ChaseConfig(altitude_m=12.0), Envelope(EnvelopeConfig()))
+    return Supervisor(
+        ChaseConfig(altitude_m=12.0),
+        Envelope(EnvelopeConfig()),
+        consent=ConsentConfig(takeoff=True),
+    )
 
 
 def _accept(sup, out, t):

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from chasecam.control import Supervisor
+from chasecam.control import ConsentConfig, Supervisor
 from chasecam.msgs import CommandRequest, CommandResult, Setpoint, Track, TrackSet, VehicleState
 from chasecam.planning import ChaseConfig, Envelope, EnvelopeConfig, cone_vantage
 
@@ -22,7 +22,11 @@ def _state(t, pos=(0.0, 0.0, -12.0), flags=GOOD):
 
 
 def _airborne(chase=None, envelope=None):
-    sup = Supervisor(chase or ChaseConfig(), Envelope(envelope or EnvelopeConfig()))
+    sup = Supervisor(
+        chase or ChaseConfig(),
+        Envelope(envelope or EnvelopeConfig()),
+        consent=ConsentConfig(takeoff=True),
+    )
     t = 0.0
     for _ in range(10):
         sup.on_vehicle(_state(t, (0.0, 0.0, -12.0) if t else (0.0, 0.0, 0.0)), t)

@@ -27,7 +27,8 @@ from chasecam.app.scenario import Scenario
 from chasecam.bench import Metrics, Scorer
 from chasecam.bus import Bus
 from chasecam.clock import SimClock
-from chasecam.companion import Companion
+from chasecam.companion import Companion, CompanionConfig
+from chasecam.companion.config import ConnectionConfig, DeploymentConfig
 from chasecam.localisation.terrain_map import write_terrain_map
 from chasecam.msgs import Frame
 from chasecam.msgs import topics as T
@@ -96,14 +97,7 @@ class ClosedLoop:
             terrain = self.sim.world.terrain
             self.sim.vehicle.body.ground_fn = lambda n, e: float(terrain.height_m(n, e))
         self.companion = Companion(
-            self.bus,
-            self.clock,
-            self.sim.camera,
-            scenario.chase,
-            scenario.envelope,
-            scenario.ground,
-            scenario.tracker,
-            config=ccfg,
+            self.bus, self.clock, self.sim.camera, deployment_of(scenario, ccfg)
         )
         self.faults = FaultSchedule([Fault(f.at_s, f.param, f.value) for f in scenario.faults])
         beacon = scenario.world.beacon
@@ -145,6 +139,22 @@ class ClosedLoop:
         self.companion.scheduler.run_due(self.clock.now_s())
         sim.vehicle.receive(self._carry(link.drain_packets()))
         return frame
+
+
+def deployment_of(scenario: Scenario, companion: CompanionConfig | None = None) -> DeploymentConfig:
+    """The companion's configuration in a scenario file (what its user would have set):
+    the vehicle is system 1 on a link without latency (no TIMESYNC), and the lockstep
+    link carries no STATUSTEXT (the radio's random loss stays as it was)."""
+    return DeploymentConfig(
+        connection=ConnectionConfig(vehicle_sysid=1, timesync=False, statustext=False),
+        mount=scenario.mount,
+        consent=scenario.consent,
+        chase=scenario.chase,
+        envelope=scenario.envelope,
+        ground=scenario.ground,
+        tracker=scenario.tracker,
+        companion=companion or scenario.companion,
+    )
 
 
 def survey_terrain(world: World, scenario: Scenario, path: Path, spacing_m: float) -> Path:

@@ -13,6 +13,8 @@ from pathlib import Path
 import yaml
 
 from chasecam.companion import CompanionConfig
+from chasecam.companion.config import MountConfig
+from chasecam.control import ConsentConfig
 from chasecam.localisation import GroundConfig
 from chasecam.planning import ChaseConfig, EnvelopeConfig
 from chasecam.schema import ConfigError, load, param
@@ -101,6 +103,11 @@ class Scenario:
     ground: GroundConfig = field(default_factory=GroundConfig)
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     companion: CompanionConfig = field(default_factory=CompanionConfig)
+    mount: MountConfig = field(default_factory=MountConfig)
+    consent: ConsentConfig = param(
+        default_factory=lambda: ConsentConfig(takeoff=True, mode_changes=True),
+        doc="What the companion may do by itself; scenarios take off by themselves.",
+    )
     faults: list[FaultConfig] = param(
         default_factory=list,
         doc="Vehicle parameters set in flight at given times (GPS glitches, dropouts, wind).",

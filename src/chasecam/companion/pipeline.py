@@ -23,6 +23,7 @@ Three inputs beyond the camera (docs/scenarios-faults.md):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from pathlib import Path
@@ -31,11 +32,11 @@ import numpy as np
 
 from chasecam.bus import Bus, Scheduler
 from chasecam.clock import Clock
-from chasecam.companion.config import CompanionConfig
+from chasecam.companion.config import CompanionConfig, DeploymentConfig
 from chasecam.control import Supervisor
 from chasecam.geometry import PinholeCamera
 from chasecam.link import MavLinkCore
-from chasecam.localisation import GroundConfig, GroundLocaliser, NoObservation, PoseBuffer
+from chasecam.localisation import GroundLocaliser, NoObservation, PoseBuffer
 from chasecam.localisation.beacon_gate import BeaconGate
 from chasecam.localisation.reset_detect import ResetDetector
 from chasecam.localisation.sensors import beacon_observation
@@ -48,15 +49,41 @@ from chasecam.msgs import (
     Frame,
     Observation,
     ObservationSet,
+    SupervisorState,
     TrackSet,
     VehicleState,
 )
 from chasecam.msgs import topics as T
 from chasecam.perception import ColourBlobDetector, Detector
-from chasecam.planning import ChaseConfig, Envelope, EnvelopeConfig
-from chasecam.tracking import MultiTargetTracker, TrackerConfig
+from chasecam.perception.registry import make_detector
+from chasecam.planning import ChaseConfig, Envelope
+from chasecam.tracking import MultiTargetTracker
 
 LINK_PERIOD_S = 0.05
+
+
+def matched_chase(config: DeploymentConfig) -> ChaseConfig:
+    """The chase config, with a fixed camera's cone elevation set to its boresight's
+    depression (the subject is then framed where the camera looks)."""
+    chase, mount = config.chase, config.mount
+    if mount.kind != "fixed":
+        return chase
+    elev = min(80.0, max(10.0, -mount.pitch_deg))
+    return dataclasses.replace(chase, elevation_deg=elev)
+
+
+def make_companion_detector(cfg: CompanionConfig, camera: PinholeCamera) -> Detector:
+    """The configured detector (``default``: red blobs with merged-blob splitting)."""
+    if cfg.detector == "default":
+        return ColourBlobDetector(split_merged=cfg.split_merged_blobs)
+    return make_detector(
+        cfg.detector,
+        hfov_deg=math.degrees(2.0 * math.atan(camera.width_px / (2.0 * camera.fx_px))),
+        width_px=camera.width_px,
+        height_px=camera.height_px,
+        marker_ids=list(cfg.marker_ids),
+        marker_size_m=cfg.marker_size_m,
+    )
 
 
 class Companion:
@@ -68,13 +95,14 @@ class Companion:
         The pipeline's bus and time source.
     camera : PinholeCamera
         The calibrated camera model (intrinsics and distortion).
-    chase, envelope, ground, tracker : configs
-        Stage configurations.
+    config : DeploymentConfig
+        Every section: link, mount, consent, the stages' configs and the companion's own
+        (terrain map, beacon, reset handling, detector); ``companion.terrain_file`` must
+        be a real path here (the simulator resolves ``world`` before).
     detector : Detector, optional
-        Defaults to the red colour-blob detector.
-    config : CompanionConfig, optional
-        Terrain map, beacon and reset handling; ``terrain_file`` must be a real path here
-        (the simulator resolves ``world`` before).
+        Overrides ``config.companion.detector``.
+    signing_key : bytes, optional
+        MAVLink2 signing key (the live runner reads it from the configured file).
     """
 
     def __init__(
@@ -82,24 +110,34 @@ class Companion:
         bus: Bus,
         clock: Clock,
         camera: PinholeCamera,
-        chase: ChaseConfig,
-        envelope: EnvelopeConfig,
-        ground: GroundConfig,
-        tracker: TrackerConfig,
+        config: DeploymentConfig,
         detector: Detector | None = None,
-        config: CompanionConfig | None = None,
+        signing_key: bytes | None = None,
     ) -> None:
         self.bus = bus
         self.clock = clock
-        self.cfg = cfg = config or CompanionConfig()
+        self.config = config
+        self.cfg = cfg = config.companion
+        ground, tracker, mount = config.ground, config.tracker, config.mount
+        chase = matched_chase(config)
+        conn = config.connection
         self.scheduler = Scheduler()
         self.link = MavLinkCore(
-            bus, clock, beacon_sysid=cfg.beacon_sysid, beacon_h_acc_m=cfg.beacon_h_acc_m
+            bus,
+            clock,
+            target_sysid=conn.vehicle_sysid,
+            beacon_sysid=cfg.beacon_sysid,
+            beacon_h_acc_m=cfg.beacon_h_acc_m,
+            timesync=conn.timesync,
+            allowed=config.consent.commands(),
+            signing_key=signing_key,
         )
-        self.poses = PoseBuffer()
-        self.detector: Detector = detector or ColourBlobDetector(
-            split_merged=cfg.split_merged_blobs
-        )
+        self.link.gimbal_protocol = "none" if mount.kind == "fixed" else mount.gimbal_protocol
+        fixed = None
+        if mount.kind == "fixed":
+            fixed = tuple(math.radians(a) for a in (mount.roll_deg, mount.pitch_deg, mount.yaw_deg))
+        self.poses = PoseBuffer(fixed, np.asarray(mount.lever_arm_frd_m, float))  # type: ignore[arg-type]
+        self.detector: Detector = detector or make_companion_detector(cfg, camera)
         self.terrain_map: TerrainMap | None = None
         if cfg.terrain_file:
             self.terrain_map = TerrainMap.load(Path(cfg.terrain_file))
@@ -111,7 +149,10 @@ class Companion:
             self.localiser = GroundLocaliser(camera, ground)
             ground_fn = None
         self.tracker = MultiTargetTracker(tracker)
-        self.supervisor = Supervisor(chase, Envelope(envelope, ground_fn), ground_fn)
+        self.supervisor = Supervisor(
+            chase, Envelope(config.envelope, ground_fn), ground_fn, config.consent
+        )
+        self.supervisor.camera_watch = True
         self.reset_detector = ResetDetector(cfg.position_jump_m)
         self.position_resets: list[tuple[float, np.ndarray]] = []
         self.beacon_gate = BeaconGate(cfg.beacon_gate_prob, cfg.beacon_speed_max_m_s)
@@ -129,8 +170,15 @@ class Companion:
         bus.subscribe(T.COMMAND_RESULT, self._on_command_result)
         bus.subscribe(T.EVENT, self.events.append)
         bus.subscribe(T.BEACON, self._on_beacon)
+        if conn.statustext:
+            bus.subscribe(T.SUPERVISOR, self._say)
         self.scheduler.every(LINK_PERIOD_S, self.link.tick, name="link")
         self.scheduler.every(1.0 / chase.setpoint_hz, self._control, name="control")
+
+    def _say(self, st: SupervisorState) -> None:
+        """Every state change to the ground station: 'chasecam: following track 3'."""
+        sev = "warning" if st.state in ("YIELD", "LOST", "CAMERA_LOST", "WAIT_LINK") else "info"
+        self.link.send_statustext(f"chasecam: {st.reason}", sev)
 
     def _on_vehicle(self, s: VehicleState) -> None:
         if self.terrain_map is not None and not self.terrain_map.has_home and self.link.home:
@@ -188,6 +236,9 @@ class Companion:
 
     def _on_frame(self, frame: Frame) -> None:
         t0 = time.perf_counter()  # wall time only measures the pipeline's cost
+        self.supervisor.on_frame(self.clock.now_s())
+        rtt = self.link.link_rtt_s
+        self.supervisor.output_delay_s = 0.5 * rtt if rtt is not None else 0.0
         dets: DetectionSet = self.detector.detect(frame)
         self.bus.publish(T.DETECTIONS, dets)
         pose = self.poses.at(frame.stamp_s)

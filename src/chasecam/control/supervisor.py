@@ -2,12 +2,24 @@
 
 States::
 
-    WAIT_LINK ─▶ PREFLIGHT ─▶ TAKEOFF ─▶ ACQUIRE ⇄ FOLLOW ─▶ LOST ─▶ ACQUIRE
+    WAIT_LINK ─▶ STANDBY ─(pilot: armed, airborne, GUIDED)─▶ ACQUIRE ⇄ FOLLOW ─▶ LOST
+    WAIT_LINK ─▶ PREFLIGHT ─▶ TAKEOFF ─▶ ACQUIRE        (only with consent.takeoff)
                       ACQUIRE/FOLLOW/LOST ⇄ NAV_HOLD (vehicle position not trustworthy)
-                                 any ─▶ YIELD (pilot or failsafe took over: stop commanding)
+                      ACQUIRE/FOLLOW/LOST ⇄ CAMERA_LOST (no frames: hold, point, say so)
+        engaged ─▶ YIELD (pilot or failsafe took over: stop commanding) ─(GUIDED again)─▶ ACQUIRE
+                                 any ─▶ WAIT_LINK (telemetry lost) ─▶ resume or STANDBY
 
-PREFLIGHT asks for GUIDED, then arms, then takes off, each step waiting for its
-COMMAND_ACK (refusals are retried after ``RETRY_S``). A subject confirmed during the
+Consent (:class:`~chasecam.control.consent.ConsentConfig`): by default the supervisor
+never arms, takes off or changes mode. It waits in STANDBY until the pilot has armed,
+climbed above ``engage_alt_min_m`` (take-off finished) and switched to GUIDED, which
+engages it — also when it starts (or restarts) with the vehicle already flying in
+GUIDED, without arming or taking off again. A mode change it did not make yields at
+once; switching back to GUIDED re-engages. When telemetry returns after a gap, an
+engaged chase resumes if the vehicle is still in GUIDED and flying.
+
+With ``consent.takeoff`` (the simulator's scenarios) PREFLIGHT asks for GUIDED, then
+arms, then takes off, each step waiting for its COMMAND_ACK (refusals are retried
+after ``RETRY_S``). A subject confirmed during the
 climb is framed by the gimbal and, once above ``chase_climb_frac`` of the chase altitude,
 chased at once (the rest of the climb is flown on the way: a runner gains 5 m a second
 on a drone that waits). ACQUIRE with a subject lost a moment ago (after LOST, or after a
@@ -38,6 +50,7 @@ import math
 
 import numpy as np
 
+from chasecam.control.consent import ConsentConfig
 from chasecam.control.pointing import PitchSlew
 from chasecam.msgs import (
     CommandRequest,
@@ -68,6 +81,9 @@ MAV_STATE_CRITICAL = 5
 EKF_POS_HORIZ_ABS = 16
 EKF_GPS_GLITCHING = 32768
 _NAV_STATES = ("ACQUIRE", "FOLLOW", "LOST")
+_ENGAGED = ("TAKEOFF", "ACQUIRE", "FOLLOW", "LOST", "NAV_HOLD", "CAMERA_LOST")
+CAMERA_TIMEOUT_S = 1.0
+MAV_LANDED_STATE_TAKEOFF = 3
 SCAN_WIDEN_DEG_S = 3.0  # the lost subject's sector scan widens this fast (30 s: all round)
 
 Output = Setpoint | GimbalCommand | CommandRequest | SupervisorState | Event
@@ -85,12 +101,35 @@ class Supervisor:
     ground_fn : callable, optional
         Terrain height above home (up, m) at (north, east): the chase altitude is then
         above the terrain under the vantage.
+    consent : ConsentConfig, optional
+        What it may do by itself; default nothing (the pilot engages it with GUIDED).
+
+    Attributes
+    ----------
+    camera_watch : bool
+        Hold and say so when no frame arrives for ``CAMERA_TIMEOUT_S`` while engaged
+        (the pipeline sets it; frames are reported with :meth:`on_frame`).
+    output_delay_s : float
+        Measured delay from a setpoint's planning to its use by the vehicle, s: the
+        subject is predicted that much further ahead.
     """
 
     def __init__(
-        self, chase: ChaseConfig, envelope: Envelope, ground_fn: GroundFn | None = None
+        self,
+        chase: ChaseConfig,
+        envelope: Envelope,
+        ground_fn: GroundFn | None = None,
+        consent: ConsentConfig | None = None,
     ) -> None:
         self.chase = chase
+        self.consent = consent or ConsentConfig()
+        self.camera_watch = False
+        self.output_delay_s = 0.0
+        self._frame_rx_s: float | None = None
+        self._engaged_s = -math.inf
+        self._engaged_in_air = False
+        self._left_guided = False
+        self._was_engaged = False
         self.envelope = envelope
         self.ground_fn = ground_fn
         self.nav_bad = False
@@ -141,6 +180,25 @@ class Supervisor:
         return (
             self._nav_good_since is not None
             and now_s - self._nav_good_since >= self.chase.nav_resume_s
+        )
+
+    def on_frame(self, now_s: float) -> None:
+        """A camera frame arrived (the camera works)."""
+        self._frame_rx_s = now_s
+
+    def _camera_ok(self, now_s: float) -> bool:
+        if not self.camera_watch:
+            return True
+        last = self._frame_rx_s if self._frame_rx_s is not None else self._engaged_s
+        return now_s - last <= CAMERA_TIMEOUT_S
+
+    def _airborne(self, v: VehicleState) -> bool:
+        """Armed, off the ground, done taking off and above ``engage_alt_min_m``."""
+        return (
+            v.armed
+            and not v.landed
+            and v.landed_state != MAV_LANDED_STATE_TAKEOFF
+            and -float(v.pos_ned_m[2]) >= self.consent.engage_alt_min_m
         )
 
     def on_beacon(self, now_s: float) -> None:
@@ -210,16 +268,33 @@ class Supervisor:
         self._out = []
         v = self.vehicle
         if v is None or now_s - self.vehicle_rx_s > LINK_TIMEOUT_S:
-            if self.state not in ("WAIT_LINK", "YIELD"):
-                self._set("WAIT_LINK", "vehicle telemetry lost", now_s)
+            if self.state != "WAIT_LINK":
+                self._was_engaged = self.state in _ENGAGED
+                self._set("WAIT_LINK", "vehicle telemetry lost: not commanding", now_s)
+                self._emit(
+                    Event(now_s, "link_lost", "vehicle telemetry lost: not commanding", "warning")
+                )
             self._report(now_s)
             return self._out
+        if self.state in ("WAIT_LINK", "STANDBY"):
+            self._decide(v, now_s)
+            if self.state in ("WAIT_LINK", "STANDBY", "PREFLIGHT"):
+                self._report(now_s)
+                return self._out
         if self.state == "YIELD":
-            self._report(now_s)
-            return self._out
+            self._left_guided = self._left_guided or v.custom_mode != GUIDED
+            if not (
+                self._left_guided
+                and v.custom_mode == GUIDED
+                and v.system_status != MAV_STATE_CRITICAL
+                and self._airborne(v)
+            ):
+                self._report(now_s)
+                return self._out
+            self._engage(v, now_s, "re-engaged: back in GUIDED")
         if self._we_set_guided and v.custom_mode == GUIDED:
             self._seen_guided = True
-        if v.system_status == MAV_STATE_CRITICAL and self.state != "WAIT_LINK":
+        if v.system_status == MAV_STATE_CRITICAL:
             self._yield("flight controller reports a failsafe (CRITICAL)", now_s)
             self._report(now_s)
             return self._out
@@ -227,10 +302,21 @@ class Supervisor:
             self._yield(f"flight controller changed mode to {v.custom_mode} (not us)", now_s)
             self._report(now_s)
             return self._out
-        if self._we_set_guided and self._step == "climbing_done" and not v.armed:
+        if (self._step == "climbing_done" or self._engaged_in_air) and not v.armed:
             self._yield("vehicle disarmed", now_s)
             self._report(now_s)
             return self._out
+        if self.state in _NAV_STATES and not self._camera_ok(now_s):
+            self._hold = v.pos_ned_m.copy()
+            self._set("CAMERA_LOST", "camera lost: holding, pointing at the prediction", now_s)
+            self._emit(
+                Event(
+                    now_s,
+                    "camera_lost",
+                    "camera lost: holding, pointing at the prediction",
+                    "warning",
+                )
+            )
         if (
             self.chase.hold_on_nav_fault
             and self.state in _NAV_STATES
@@ -251,12 +337,51 @@ class Supervisor:
         self._report(now_s)
         return self._out
 
-    def _state_wait_link(self, v: VehicleState, now_s: float) -> None:
-        if v.gps_fix_type >= 3:
-            self._step = "set_mode" if not self._we_set_guided else self._step
-            self._set("PREFLIGHT", "vehicle ready: GUIDED, arm, take off", now_s)
+    def _decide(self, v: VehicleState, now_s: float) -> None:
+        """With telemetry (first, or back after a gap): engage, take off, or stand by."""
+        back = self._was_engaged
+        if v.custom_mode == GUIDED and v.system_status != MAV_STATE_CRITICAL and self._airborne(v):
+            self._engage(v, now_s, "telemetry back: resuming" if back else "engaged: in GUIDED")
+            return
+        if self.consent.takeoff and not self._we_set_guided and (v.landed or not v.armed):
+            if v.gps_fix_type >= 3:
+                self._step = "set_mode"
+                self._set("PREFLIGHT", "vehicle ready: GUIDED, arm, take off", now_s)
+            else:
+                self._set("WAIT_LINK", "waiting for a 3-D GPS fix", now_s)
+            return
+        if v.custom_mode == GUIDED and v.armed:
+            why = f"in GUIDED: engages once flying above {self.consent.engage_alt_min_m:g} m"
+        elif v.custom_mode == GUIDED:
+            why = "in GUIDED on the ground: arm and take off to engage"
         else:
-            self.reason = "waiting for a 3-D GPS fix"
+            why = "waiting for the pilot: arm, take off, switch to GUIDED to engage"
+        self._set("STANDBY", why, now_s)
+
+    def _engage(self, v: VehicleState, now_s: float, why: str) -> None:
+        """Take the flight over from where the vehicle is (no arming, no take-off)."""
+        self._seen_guided = True
+        self._engaged_in_air = True
+        self._left_guided = False
+        self._was_engaged = False
+        self._engaged_s = now_s
+        self._hold = v.pos_ned_m.copy()
+        self._search_yaw = None
+        self._set("ACQUIRE", why, now_s)
+        self._emit(Event(now_s, "engaged", why, "info"))
+
+    def _state_camera_lost(self, v: VehicleState, now_s: float) -> None:
+        if self._camera_ok(now_s):
+            self._set("ACQUIRE", "camera back: searching", now_s)
+            self._emit(Event(now_s, "camera_back", "camera back", "info"))
+            self._state_acquire(v, now_s)
+            return
+        assert self._hold is not None
+        yaw, pitch = v.yaw_rad, math.radians(self.chase.search_pitch_deg)
+        if self._last_seen is not None or self.subject is not None:
+            yaw, pitch = framing(v.pos_ned_m, self._lost_prediction(now_s))
+        self._send_position(self._hold, yaw, now_s)
+        self._point(pitch, now_s)
 
     def _state_preflight(self, v: VehicleState, now_s: float) -> None:
         if self._awaiting is not None or now_s < self._retry_at:
@@ -296,7 +421,7 @@ class Supervisor:
         ground (:func:`chasecam.planning.predict_on_ground`)."""
         s = self.subject
         assert s is not None
-        dt = max(0.0, now_s - s.stamp_s) + ahead_s
+        dt = max(0.0, now_s - s.stamp_s) + ahead_s + self.output_delay_s
         return predict_on_ground(s.pos_ned_m, s.vel_ned_m_s, dt, self.ground_fn)
 
     def _lost_prediction(self, now_s: float, horizon_s: float | None = None) -> np.ndarray:
@@ -423,7 +548,7 @@ class Supervisor:
         ff = None
         if self.chase.velocity_feedforward:
             ff = vantage_velocity(led, s.vel_ned_m_s, v.pos_ned_m, self.chase, self.ground_fn)
-        self._send_position(vantage, yaw, now_s, ff)
+        self._send_position(vantage, yaw, now_s, ff, s.stamp_s)
         self._point(pitch, now_s)
 
     def _state_lost(self, v: VehicleState, now_s: float) -> None:
@@ -452,7 +577,12 @@ class Supervisor:
 
     # --------------------------------------------------------------- helpers
     def _send_position(
-        self, pos: np.ndarray, yaw: float, now_s: float, vel: np.ndarray | None = None
+        self,
+        pos: np.ndarray,
+        yaw: float,
+        now_s: float,
+        vel: np.ndarray | None = None,
+        source_stamp_s: float | None = None,
     ) -> None:
         safe = self.envelope.clamp(pos)
         if safe is None or not math.isfinite(yaw):
@@ -473,7 +603,7 @@ class Supervisor:
             vel = None
         if vel is not None:
             vel = self.envelope.feedforward(pos, safe, vel)
-        self._emit(Setpoint(now_s, safe, yaw, vel))
+        self._emit(Setpoint(now_s, safe, yaw, vel, source_stamp_s))
 
     def _point(self, pitch_rad: float, now_s: float) -> None:
         """Command the gimbal's pitch toward ``pitch_rad`` through the slew limit."""

@@ -14,6 +14,21 @@ EKF_STATUS_REPORT's flags and horizontal position variance ratio ride on Vehicle
 is not to be trusted (GPS_GLITCHING, variance > 0.8).
 
 The subject's phone (a beacon) is decoded by :mod:`chasecam.link.beacon`.
+
+Live flight adds (all off by default in lockstep, where the link has no latency):
+
+- ``target_sysid=0``: the autopilot is the first system whose HEARTBEAT comes from an
+  autopilot (autopilot ≠ INVALID, not a ground station or another companion); the
+  companion then takes that system id as its own.
+- ``timesync=True``: TIMESYNC requests once a second; the reply with the shortest round
+  trip maps the vehicle's boot time to pipeline time (``time_offset_s``), bounded by the
+  earliest-arrival estimate (a message never arrives before it was sent). Without it the
+  earliest-arrival estimate alone is used. The vehicle's own TIMESYNC requests are answered.
+- ``allowed``: the command kinds the deployment config consents to. Anything else is
+  refused here, before it reaches the wire ("not allowed by the deployment config").
+- Telemetry that cannot be true (latitude beyond ±90°, NaN, time running backwards or
+  jumping) is dropped and counted in ``rx_bad``; a vehicle whose boot time restarts for
+  good (a reboot) is re-synchronised after ``REBOOT_SAMPLES`` consistent samples.
 """
 
 from __future__ import annotations
@@ -55,6 +70,18 @@ STREAMS: tuple[tuple[int, float], ...] = (
 )
 RETRY_S = 1.0
 MAX_TRIES = 5
+TIMESYNC_PERIOD_S = 1.0
+TIMESYNC_MAX_RTT_S = 0.2
+TIME_JUMP_S = 0.5  # a sample whose clock offset moved this much at once is not believed
+REBOOT_SAMPLES = 20
+ALL_COMMANDS = frozenset({"set_mode", "arm", "disarm", "takeoff", "land", "rtl"})
+NOT_AN_AUTOPILOT = (
+    mavlink.MAV_TYPE_GCS,
+    mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
+    mavlink.MAV_TYPE_GIMBAL,
+    mavlink.MAV_TYPE_CAMERA,
+    mavlink.MAV_TYPE_ADSB,
+)
 ATT_SIGMA_RAD = math.radians(1.0)
 GIMBAL_SIGMA_RAD = math.radians(1.0)
 
@@ -93,6 +120,13 @@ class MavLinkCore:
         System id of the subject's phone; 0 any other system, −1 none.
     beacon_h_acc_m : float
         Horizontal accuracy assumed for fixes that report none, m (1σ).
+    timesync : bool
+        Map the vehicle's clock with TIMESYNC (live links).
+    allowed : iterable of str, optional
+        Command kinds that may be sent (default: all of :data:`ALL_COMMANDS`).
+    signing_key : bytes, optional
+        MAVLink2 signing key (32 bytes): outgoing packets are signed, unsigned or badly
+        signed incoming ones dropped.
     """
 
     def __init__(
@@ -102,6 +136,9 @@ class MavLinkCore:
         target_sysid: int = 1,
         beacon_sysid: int = 0,
         beacon_h_acc_m: float = 5.0,
+        timesync: bool = False,
+        allowed: frozenset[str] | set[str] | None = None,
+        signing_key: bytes | None = None,
     ) -> None:
         self.bus = bus
         self.beacon_sysid = beacon_sysid
@@ -117,6 +154,24 @@ class MavLinkCore:
         )
         self.rx = mavlink.MAVLink(None, srcSystem=0, srcComponent=0)
         self.rx.robust_parsing = True
+        self.allowed = frozenset(ALL_COMMANDS if allowed is None else allowed)
+        self.gimbal_protocol = "v2"  # v2, mount_control or none
+        self.timesync = timesync
+        self._ts_next_s = 0.0
+        self._ts_sent: dict[int, float] = {}
+        self._ts_best_rtt_s = math.inf
+        self._ts_offset_s: float | None = None
+        self.link_rtt_s: float | None = None
+        self._jumps = 0
+        if signing_key is not None:
+            if len(signing_key) != 32:
+                raise ValueError("MAVLink2 signing key must be 32 bytes")
+            for m in (self.mav, self.rx):
+                m.signing.secret_key = signing_key
+                m.signing.link_id = 0
+                m.signing.timestamp = 0
+            self.mav.signing.sign_outgoing = True
+            self.rx.signing.allow_unsigned_callback = lambda _mav, _msgid: False
         self.home: tuple[float, float, float] | None = None
         self.time_offset_s: float | None = None
         self._pending: dict[int, _Pending] = {}
@@ -130,6 +185,7 @@ class MavLinkCore:
         self._custom_mode = -1
         self._armed = False
         self._landed = True
+        self._landed_state = 0
         self._fix = 0
         self._battery_pct = -1.0
         self.heartbeat_seen_s: float | None = None
@@ -165,6 +221,8 @@ class MavLinkCore:
                 continue
             src = msg.get_srcSystem()
             try:
+                if self.sysid == 0 and not self._discover(msg):
+                    continue
                 if src != self.sysid:
                     if self.beacon_sysid == 0 or src == self.beacon_sysid:
                         self._handle_beacon(msg)
@@ -173,9 +231,42 @@ class MavLinkCore:
             except (ValueError, OverflowError, TypeError):
                 self.rx_bad += 1
 
+    def _discover(self, msg: mavlink.MAVLink_message) -> bool:
+        """Latch the first autopilot's system id; True once one is known."""
+        if (
+            msg.get_type() == "HEARTBEAT"
+            and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID
+            and msg.type not in NOT_AN_AUTOPILOT
+            and 0 < msg.get_srcSystem() < 255
+        ):
+            self.sysid = msg.get_srcSystem()
+            self.mav.srcSystem = self.sysid
+            self.bus.publish(
+                T.EVENT,
+                Event(
+                    self.clock.now_s(),
+                    "link",
+                    f"autopilot found: system {self.sysid}, component {msg.get_srcComponent()}",
+                    "info",
+                ),
+            )
+            return True
+        return False
+
+    def send_statustext(self, text: str, severity: str = "info") -> None:
+        """STATUSTEXT to the ground station (at most 50 characters, as MAVLink carries)."""
+        sev = {
+            "error": mavlink.MAV_SEVERITY_ERROR,
+            "warning": mavlink.MAV_SEVERITY_WARNING,
+        }.get(severity, mavlink.MAV_SEVERITY_INFO)
+        data = text.encode("ascii", errors="replace")[:50]
+        self.mav.statustext_send(sev, data)
+
     # ----------------------------------------------------------- periodic
     def tick(self, now_s: float) -> None:
         """Heartbeat, stream requests, home request and command retries (call ≥ 10 Hz)."""
+        if self.sysid == 0:
+            return  # nothing to say before the autopilot is known
         if now_s >= self._next_hb_s:
             self.mav.heartbeat_send(
                 mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
@@ -187,6 +278,13 @@ class MavLinkCore:
             self._next_hb_s = now_s + 1.0
         if self.heartbeat_seen_s is None:
             return
+        if self.timesync and now_s >= self._ts_next_s:
+            ns = int(now_s * 1e9)
+            self._ts_sent[ns] = now_s
+            if len(self._ts_sent) > 8:
+                self._ts_sent.pop(next(iter(self._ts_sent)))
+            self.mav.timesync_send(0, ns)
+            self._ts_next_s = now_s + TIMESYNC_PERIOD_S
         missing = [(m, i) for m, i in STREAMS if m not in self._streams_ok]
         if now_s >= self._stream_next_s and missing:
             for mid, interval in missing:
@@ -247,6 +345,18 @@ class MavLinkCore:
                 ),
             )
             return
+        if req.kind not in self.allowed:
+            self.bus.publish(
+                T.COMMAND_RESULT,
+                CommandResult(
+                    self.clock.now_s(),
+                    req.kind,
+                    False,
+                    None,
+                    f"{req.kind} not allowed by the deployment config (consent)",
+                ),
+            )
+            return
         cmd, params = kinds[req.kind]
         msg = self._command_long(cmd, params)
         self._pending[cmd] = _Pending(req.kind, msg, 1, self.clock.now_s() + RETRY_S, None)
@@ -302,7 +412,7 @@ class MavLinkCore:
         vx, vy, vz = (float(x) for x in vel) if vel is not None and ff else (0.0, 0.0, 0.0)
         mask = (2496 if ff else 2552) | (1024 if sp.yaw_rad is None else 0)
         self.mav.set_position_target_global_int_send(
-            0,
+            self._boot_ms(sp.source_stamp_s),
             self.sysid,
             1,
             mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
@@ -322,22 +432,76 @@ class MavLinkCore:
         self.sent_setpoints += 1
 
     def send_gimbal(self, cmd: GimbalCommand) -> None:
-        """GIMBAL_MANAGER_SET_PITCHYAW-equivalent via DO_GIMBAL_MANAGER_PITCHYAW (degrees)."""
+        """The gimbal's target by ``gimbal_protocol``: ``v2`` DO_GIMBAL_MANAGER_PITCHYAW,
+        ``mount_control`` the older DO_MOUNT_CONTROL (mode 2, MAVLink targeting), ``none``
+        nothing (a fixed camera: the vehicle's yaw does the framing). Degrees."""
         pitch = max(-90.0, min(30.0, math.degrees(cmd.pitch_rad)))
         yaw = max(-180.0, min(180.0, math.degrees(cmd.yaw_rad)))
+        if self.gimbal_protocol == "none":
+            return
+        if self.gimbal_protocol == "mount_control":
+            self._command_long(
+                mavlink.MAV_CMD_DO_MOUNT_CONTROL,
+                [pitch, 0, yaw, 0, 0, 0, mavlink.MAV_MOUNT_MODE_MAVLINK_TARGETING],
+            )
+            return
         # Fire-and-forget at the control rate: a lost command is superseded by the next one.
         self._command_long(
             mavlink.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, [pitch, yaw, math.nan, math.nan, 0, 0, 0]
         )
 
     # ------------------------------------------------------------ telemetry
+    def _boot_ms(self, stamp_s: float | None) -> int:
+        """Pipeline time ``stamp_s`` on the vehicle's boot clock, ms (0 if unknown)."""
+        off = self._offset()
+        if stamp_s is None or off is None:
+            return 0
+        return max(0, min(2**32 - 1, int(round((stamp_s - off) * 1e3))))
+
+    def _offset(self) -> float | None:
+        """Pipeline time minus vehicle boot time, s: TIMESYNC's, never above the
+        earliest-arrival bound."""
+        if self._ts_offset_s is None:
+            return self.time_offset_s
+        if self.time_offset_s is None:
+            return self._ts_offset_s
+        return min(self._ts_offset_s, self.time_offset_s)
+
     def _stamp(self, time_boot_ms: int) -> float:
-        """Map the vehicle's boot time to pipeline time (minimum-latency offset estimate)."""
+        """Map the vehicle's boot time to pipeline time (earliest-arrival offset estimate,
+        refined by TIMESYNC); ValueError for a sample whose clock jumped (dropped)."""
         now = self.clock.now_s()
         off = now - time_boot_ms * 1e-3
+        if self.time_offset_s is not None and abs(off - self.time_offset_s) > TIME_JUMP_S:
+            # Its clock stepped: hostile or garbled, or the vehicle rebooted. Believe it
+            # only when it keeps doing so (a reboot), re-synchronising from scratch.
+            self._jumps += 1
+            if self._jumps < REBOOT_SAMPLES:
+                raise ValueError("vehicle time jumped")
+            self.time_offset_s = None
+            self._ts_offset_s = None
+            self._ts_best_rtt_s = math.inf
+        self._jumps = 0
         if self.time_offset_s is None or off < self.time_offset_s:
             self.time_offset_s = off
-        return time_boot_ms * 1e-3 + self.time_offset_s
+        stamp = time_boot_ms * 1e-3 + (self._offset() or self.time_offset_s)
+        return min(stamp, now)
+
+    def _on_timesync(self, msg: mavlink.MAVLink_message) -> None:
+        now = self.clock.now_s()
+        if msg.tc1 == 0:  # the vehicle asks: answer with our time
+            self.mav.timesync_send(int(now * 1e9), int(msg.ts1))
+            return
+        sent = self._ts_sent.pop(int(msg.ts1), None)
+        if sent is None or not 0 <= msg.tc1 < 2**62:
+            return
+        rtt = now - sent
+        if not 0.0 <= rtt <= TIMESYNC_MAX_RTT_S:
+            return
+        self.link_rtt_s = rtt
+        if rtt <= self._ts_best_rtt_s * 1.5 or self._ts_offset_s is None:
+            self._ts_best_rtt_s = min(rtt, self._ts_best_rtt_s)
+            self._ts_offset_s = sent + 0.5 * rtt - msg.tc1 * 1e-9
 
     def _handle(self, msg: mavlink.MAVLink_message) -> None:
         t = msg.get_type()
@@ -351,10 +515,17 @@ class MavLinkCore:
             self.system_status = int(msg.system_status)
         elif t == "ATTITUDE":
             vals = (msg.roll, msg.pitch, msg.yaw)
-            if all(math.isfinite(v) for v in vals):
+            if all(math.isfinite(v) and abs(v) <= 2 * math.pi for v in vals):
                 self._att = (self._stamp(msg.time_boot_ms), *vals)
                 self._publish_state()
         elif t == "GLOBAL_POSITION_INT":
+            if not (
+                -900_000_000 <= msg.lat <= 900_000_000
+                and -1_800_000_000 <= msg.lon <= 1_800_000_000
+                and -1_000_000 <= msg.alt <= 20_000_000
+                and (msg.lat, msg.lon) != (0, 0)
+            ):
+                raise ValueError("GLOBAL_POSITION_INT out of range")
             self._pos = (
                 self._stamp(msg.time_boot_ms),
                 msg.lat * 1e-7,
@@ -372,7 +543,8 @@ class MavLinkCore:
             if h > 0:
                 self._pos_std_m = (h, v if v > 0 else 1.5 * h)
         elif t == "EXTENDED_SYS_STATE":
-            self._landed = int(msg.landed_state) in (0, mavlink.MAV_LANDED_STATE_ON_GROUND)
+            self._landed_state = int(msg.landed_state)
+            self._landed = self._landed_state in (0, mavlink.MAV_LANDED_STATE_ON_GROUND)
         elif t == "SYS_STATUS":
             self._battery_pct = float(msg.battery_remaining)
         elif t == "EKF_STATUS_REPORT":
@@ -380,7 +552,15 @@ class MavLinkCore:
                 self._ekf_flags = int(msg.flags)
                 self._ekf_pos_var = max(0.0, float(msg.pos_horiz_variance))
         elif t == "HOME_POSITION":
+            if not (
+                -900_000_000 <= msg.latitude <= 900_000_000
+                and -1_800_000_000 <= msg.longitude <= 1_800_000_000
+                and -1_000_000 <= msg.altitude <= 20_000_000
+            ):
+                raise ValueError("HOME_POSITION out of range")
             self.home = (msg.latitude * 1e-7, msg.longitude * 1e-7, msg.altitude * 1e-3)
+        elif t == "TIMESYNC":
+            self._on_timesync(msg)
         elif t == "COMMAND_ACK":
             if msg.command in (
                 mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
@@ -448,6 +628,7 @@ class MavLinkCore:
                 system_status=self.system_status,
                 ekf_flags=self._ekf_flags,
                 ekf_pos_var=self._ekf_pos_var,
+                landed_state=self._landed_state,
             ),
         )
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from chasecam.geometry import R_NB_from_euler, euler_from_R_NB
 from chasecam.msgs import GimbalState, VehicleState
 
 HORIZON_S = 3.0
@@ -44,13 +45,32 @@ class PoseBuffer:
     Position is interpolated linearly between bracketing samples, or extrapolated from the
     newest with its velocity (at most 0.5 s); angles are interpolated on the circle and
     held beyond the newest sample.
+
+    Parameters
+    ----------
+    fixed_mount_rpy_rad : (roll, pitch, yaw), optional
+        A camera fixed to the body at these body-relative angles (ZYX, the optical axis
+        pitched by ``pitch``, negative down) instead of a gimbal: the camera's attitude
+        is the vehicle's composed with them, and gimbal reports are not needed.
+    lever_arm_frd_m : (3,) array, optional
+        The camera's position from the vehicle's centre, body FRD, m.
     """
 
-    def __init__(self) -> None:
+    def __init__(
+        self,
+        fixed_mount_rpy_rad: tuple[float, float, float] | None = None,
+        lever_arm_frd_m: NDArray[np.float64] | None = None,
+    ) -> None:
+        self.fixed_mount_rpy_rad = fixed_mount_rpy_rad
+        arm = None if lever_arm_frd_m is None else np.asarray(lever_arm_frd_m, float)
+        self._lever = arm if arm is not None and np.any(arm != 0.0) else None
+        self._R_B_mount = (
+            None if fixed_mount_rpy_rad is None else R_NB_from_euler(*fixed_mount_rpy_rad)
+        )
         self._pos_t: list[float] = []
         self._pos: list[tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]] = []
         self._att_t: list[float] = []
-        self._att: list[tuple[float, float]] = []
+        self._att: list[tuple[float, float, float, float]] = []  # yaw, σ, roll, pitch
         self._gim_t: list[float] = []
         self._gim: list[GimbalState] = []
 
@@ -61,7 +81,7 @@ class PoseBuffer:
             self._pos.append((s.pos_ned_m, s.vel_ned_m_s, s.pos_cov_ned_m2))
         if not self._att_t or s.att_stamp_s > self._att_t[-1]:
             self._att_t.append(s.att_stamp_s)
-            self._att.append((s.yaw_rad, s.att_sigma_rad))
+            self._att.append((s.yaw_rad, s.att_sigma_rad, s.roll_rad, s.pitch_rad))
         self._trim(s.stamp_s)
 
     def shift(self, delta_ned_m: NDArray[np.float64]) -> None:
@@ -100,11 +120,12 @@ class PoseBuffer:
         return k - 1, k, (t - t0) / (t1 - t0)
 
     def at(self, t_s: float) -> CameraPose | None:
-        """The camera pose at ``t_s``, or None without vehicle and gimbal samples."""
+        """The camera pose at ``t_s``, or None without vehicle (and, for a gimbal, gimbal)
+        samples."""
         bp = self._bracket(self._pos_t, t_s)
         ba = self._bracket(self._att_t, t_s)
-        bg = self._bracket(self._gim_t, t_s)
-        if bp is None or ba is None or bg is None:
+        bg = self._bracket(self._gim_t, t_s) if self._R_B_mount is None else None
+        if bp is None or ba is None or (bg is None and self._R_B_mount is None):
             return None
         i, j, w = bp
         p0, v0, c0 = self._pos[i]
@@ -116,6 +137,25 @@ class PoseBuffer:
         i, j, w = ba
         yaw_v = _interp_angle(self._att[i][0], self._att[j][0], w)
         att_sigma = self._att[i][1]
+        roll_v = _interp_angle(self._att[i][2], self._att[j][2], w)
+        pitch_v = self._att[i][3] + w * (self._att[j][3] - self._att[i][3])
+        if self._lever is not None:
+            pos = pos + R_NB_from_euler(roll_v, pitch_v, yaw_v) @ self._lever
+        if self._R_B_mount is not None:
+            R = R_NB_from_euler(roll_v, pitch_v, yaw_v) @ self._R_B_mount
+            roll, pitch, yaw = euler_from_R_NB(R)
+            return CameraPose(
+                t_s,
+                pos,
+                c0,
+                math.remainder(yaw, 2 * math.pi),
+                pitch,
+                roll,
+                att_sigma,
+                att_sigma,
+                att_sigma,
+            )
+        assert bg is not None
         i, j, w = bg
         g0, g1 = self._gim[i], self._gim[j]
         pitch = g0.pitch_rad + w * (g1.pitch_rad - g0.pitch_rad)

@@ -81,6 +81,9 @@ class VehicleState:
         EKF_STATUS_REPORT flags (GPS_GLITCHING 32768, POS_HORIZ_ABS 16, …); −1 not reported.
     ekf_pos_var : float
         EKF_STATUS_REPORT horizontal position variance ratio (> 0.8 bad); 0 not reported.
+    landed_state : int
+        EXTENDED_SYS_STATE landed_state (1 on ground, 2 in air, 3 taking off, 4 landing);
+        0 not reported.
     """
 
     stamp_s: float
@@ -104,6 +107,7 @@ class VehicleState:
     system_status: int = 0
     ekf_flags: int = -1
     ekf_pos_var: float = 0.0
+    landed_state: int = 0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pos_ned_m", as_array(self.pos_ned_m, (3,), "pos_ned_m"))
@@ -344,13 +348,18 @@ class Setpoint:
     """A guided-mode target for the flight controller, already inside the envelope.
 
     ``pos_ned_m`` is local NED about home; the link converts it to the wire frame.
-    Construction rejects non-finite values: nothing non-finite can reach the link.
+    ``source_stamp_s`` is the capture time of the camera frame whose tracks the target was
+    planned from (None when it was not planned from a frame): the link sends it as the
+    message's ``time_boot_ms`` on the vehicle's clock, so the receiver can measure the
+    frame-to-setpoint delay. Construction rejects non-finite values: nothing non-finite
+    can reach the link.
     """
 
     stamp_s: float
     pos_ned_m: NDArray[np.float64]
     yaw_rad: float | None = None
     vel_ned_m_s: NDArray[np.float64] | None = None
+    source_stamp_s: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pos_ned_m", as_array(self.pos_ned_m, (3,), "pos_ned_m"))
