@@ -18,6 +18,7 @@ PLUGINS: list[str] = [
     "chasecam.app.cmd_bench",
     "chasecam.app.cmd_calibrate",
     "chasecam.app.cmd_detect",
+    "chasecam.app.cmd_fly",
     "chasecam.app.cmd_render",
     "chasecam.app.cmd_sitl",
 ]

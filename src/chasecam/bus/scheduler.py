@@ -48,3 +48,13 @@ class Scheduler:
     def next_due_s(self) -> float:
         """Earliest time any task is due, s (inf when there are none)."""
         return min((t.next_s for t in self._tasks), default=float("inf"))
+
+    def pull(self, name: str, now_s: float, within_s: float) -> bool:
+        """Run task ``name`` now if it is due within ``within_s``, and count its period
+        from now (a live pipeline aligns its control with the frame just processed)."""
+        for task in self._tasks:
+            if task.name == name and now_s + within_s + 1e-9 >= task.next_s:
+                task.fn(now_s)
+                task.next_s = now_s + task.period_s
+                return True
+        return False

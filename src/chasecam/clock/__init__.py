@@ -43,11 +43,12 @@ class SimClock:
 
 
 class RealClock:
-    """Monotonic wall-clock time, zeroed at construction."""
+    """Monotonic wall-clock time (``time.monotonic()``, whose epoch is arbitrary).
 
-    def __init__(self) -> None:
-        self._t0 = time.monotonic()
+    Not zeroed, so capture stamps taken on the same clock by other threads (the camera
+    grabber, a stamped MJPEG stream converted to it) need no conversion.
+    """
 
     def now_s(self) -> float:
-        """Seconds since this clock was created."""
-        return time.monotonic() - self._t0
+        """Monotonic seconds."""
+        return time.monotonic()

@@ -515,9 +515,10 @@ class MavLinkCore:
             self.system_status = int(msg.system_status)
         elif t == "ATTITUDE":
             vals = (msg.roll, msg.pitch, msg.yaw)
-            if all(math.isfinite(v) and abs(v) <= 2 * math.pi for v in vals):
-                self._att = (self._stamp(msg.time_boot_ms), *vals)
-                self._publish_state()
+            if not all(math.isfinite(v) and abs(v) <= 2 * math.pi for v in vals):
+                raise ValueError("ATTITUDE not finite or out of range")
+            self._att = (self._stamp(msg.time_boot_ms), *vals)
+            self._publish_state()
         elif t == "GLOBAL_POSITION_INT":
             if not (
                 -900_000_000 <= msg.lat <= 900_000_000

@@ -1,0 +1,147 @@
+"""The live runner behind ``chasecam fly``: the pipeline on a real drone, in real time.
+
+One loop on the main thread moves bytes between the flight controller's transport and
+the link, hands each new camera frame (from the grabber thread: the newest, with its
+capture time) to the pipeline, and runs the periodic tasks on the :class:`RealClock`.
+The control task is pulled forward to the frame just processed, so a setpoint leaves
+within the frame's processing time of its capture, not up to a control period later.
+
+Stopping (:meth:`LiveRunner.stop`, on SIGINT/SIGTERM): chasecam stops commanding at
+once; if it was flying the vehicle it sends one last target — hold where you are —
+and leaves the vehicle in its current mode. A process that dies without that leaves
+the vehicle to its guided timeout (our targets carry a velocity, so they expire).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from chasecam.bus import Bus
+from chasecam.clock import RealClock
+from chasecam.companion.config import DeploymentConfig
+from chasecam.companion.pipeline import Companion
+from chasecam.geometry import PinholeCamera
+from chasecam.geometry.camera_io import load_camera
+from chasecam.link.transport import Transport, load_signing_key, parse_connection
+from chasecam.msgs import Event, Setpoint, SupervisorState
+from chasecam.msgs import topics as T
+from chasecam.perception.grabber import CameraNode, Grabber
+from chasecam.perception.sources import open_source
+
+log = logging.getLogger("chasecam")
+POLL_S = 0.002
+_ENGAGED = ("ACQUIRE", "FOLLOW", "LOST", "NAV_HOLD", "CAMERA_LOST", "TAKEOFF")
+
+
+def camera_model(config: DeploymentConfig) -> PinholeCamera:
+    """The lens from the calibration file, else an ideal one from the field of view."""
+    c = config.camera
+    if c.calibration_file:
+        return load_camera(c.calibration_file)
+    return PinholeCamera.from_hfov(c.width_px, c.height_px, c.hfov_deg)
+
+
+class LiveRunner:
+    """The companion wired to a transport, a camera and the real clock.
+
+    Parameters
+    ----------
+    config : DeploymentConfig
+        The effective deployment config.
+    """
+
+    def __init__(self, config: DeploymentConfig) -> None:
+        self.config = config
+        self.clock = RealClock()
+        self.bus = Bus()
+        key = None
+        if config.connection.signing_key_file:
+            key = load_signing_key(config.connection.signing_key_file)
+        self.camera = camera_model(config)
+        self.companion = Companion(self.bus, self.clock, self.camera, config, signing_key=key)
+        ep = parse_connection(config.connection.url, config.connection.baud)
+        self.transport = Transport(ep, log=log.info)
+        source = open_source(config.camera.uri, clock=self.clock.now_s)
+        grabber = Grabber(source, stall_timeout_s=config.camera.stall_timeout_s)
+        self.camera_node = CameraNode(self.bus, grabber, self.clock.now_s, log=log.debug)
+        self.frame_period_s = 1.0 / 30.0
+        self.frames = 0
+        self.setpoints_sent = 0
+        self.last_setpoint: Setpoint | None = None
+        self._stop = False
+        self.bus.subscribe(T.EVENT, self._log_event)
+        self.bus.subscribe(T.SUPERVISOR, self._log_state)
+        self.bus.subscribe(T.SETPOINT, self._count_setpoint)
+
+    # ------------------------------------------------------------ logging
+    @staticmethod
+    def _log_event(e: Event) -> None:
+        level = {"error": logging.ERROR, "warning": logging.WARNING}.get(e.severity, logging.INFO)
+        log.log(level, "%s: %s", e.kind, e.text)
+
+    @staticmethod
+    def _log_state(s: SupervisorState) -> None:
+        log.info("state %s: %s", s.state, s.reason)
+
+    def _count_setpoint(self, sp: Setpoint) -> None:
+        self.setpoints_sent += 1
+        self.last_setpoint = sp
+
+    # ------------------------------------------------------------ loop
+    def stop(self) -> None:
+        """Ask the loop to end (safe from a signal handler)."""
+        self._stop = True
+
+    def step(self, wait_s: float = POLL_S) -> None:
+        """One pass: bytes in, the newest frame through the pipeline, due tasks, bytes out."""
+        comp = self.companion
+        data = self.transport.read()
+        if data:
+            comp.link.receive(data)
+        frame = self.camera_node.poll(wait_s)
+        now = self.clock.now_s()
+        if frame is not None:
+            self.frames += 1
+            period = 1.0 / comp.config.chase.setpoint_hz
+            comp.scheduler.pull("control", now, min(period, self.frame_period_s) * 0.5)
+        comp.scheduler.run_due(now)
+        self.transport.write(comp.link.drain_packets())
+
+    def run(
+        self, duration_s: float | None = None, on_status: Callable[[], None] | None = None
+    ) -> int:
+        """Run until :meth:`stop` (or ``duration_s``); returns an exit code."""
+        self.camera_node.start()
+        t0 = self.clock.now_s()
+        next_status = t0
+        try:
+            while not self._stop:
+                self.step()
+                now = self.clock.now_s()
+                if duration_s is not None and now - t0 >= duration_s:
+                    break
+                if on_status is not None and now >= next_status:
+                    next_status = now + 1.0
+                    on_status()
+        finally:
+            self._shutdown()
+        return 0
+
+    def _shutdown(self) -> None:
+        """Stop commanding; if we were flying it, leave the vehicle holding where it is."""
+        comp = self.companion
+        sup = comp.supervisor
+        v = sup.vehicle
+        if v is not None and sup.state in _ENGAGED and v.custom_mode == 4:
+            pos = comp.supervisor.envelope.clamp(v.pos_ned_m)
+            if pos is not None and math.isfinite(v.yaw_rad):
+                comp.link.send_setpoint(Setpoint(self.clock.now_s(), pos, v.yaw_rad, np.zeros(3)))
+            comp.link.send_statustext("chasecam: stopped; vehicle holding", "warning")
+            log.warning("stopped: vehicle left holding in GUIDED at its position")
+        self.transport.write(comp.link.drain_packets())
+        self.camera_node.stop()
+        self.transport.close()
