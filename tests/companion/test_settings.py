@@ -55,3 +55,13 @@ def test_environment_variables_nest_on_double_underscores_only():
     assert from_environment({"CHASECAM_CONSENT__TAKEOFF": "true", "CHASECAM_X": "1"}) == {
         "consent": {"takeoff": True}
     }
+
+
+def test_the_shipped_raspberry_pi_config_loads_and_consents_to_nothing():
+    from pathlib import Path
+
+    f = Path(__file__).resolve().parents[2] / "deploy" / "raspberry-pi.yaml"
+    cfg, src = effective(None, f)
+    assert cfg.connection.url == "/dev/ttyAMA0,921600"
+    assert cfg.consent.commands() == frozenset()
+    assert src["camera.uri"].startswith("file")

@@ -145,3 +145,15 @@ class LiveRunner:
         self.transport.write(comp.link.drain_packets())
         self.camera_node.stop()
         self.transport.close()
+        g = self.camera_node.grabber
+        log.info(
+            "summary: link rx %d bytes, %d malformed or refused; tx %d packets (%d dropped); "
+            "frames %d (%d dropped by the grabber); setpoints %d",
+            self.transport.rx_bytes,
+            comp.link.rx_bad,
+            self.transport.tx_packets,
+            self.transport.tx_dropped,
+            self.frames,
+            g.dropped,
+            self.setpoints_sent,
+        )
