@@ -325,6 +325,15 @@ class CameraConfig:
     mount_x_m: float = param(0.0, unit="m", lo=-2.0, hi=2.0, doc="Mount offset forward (FRD).")
     mount_y_m: float = param(0.0, unit="m", lo=-2.0, hi=2.0, doc="Mount offset right (FRD).")
     mount_z_m: float = param(0.0, unit="m", lo=-2.0, hi=2.0, doc="Mount offset down (FRD).")
+    mount_pitch_deg: float = param(
+        0.0,
+        unit="deg",
+        lo=-90.0,
+        hi=90.0,
+        doc="Fixed mount only (vehicle.params MNT1_TYPE: 0, no gimbal): body-frame pitch of "
+        "the optical axis, negative down; the view then rolls, pitches and turns with the "
+        "airframe. Ignored with a gimbal.",
+    )
 
 
 @dataclass(frozen=True)

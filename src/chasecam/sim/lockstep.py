@@ -8,18 +8,22 @@ timing) are spawned from one seed, so a scenario and seed give the same run ever
 Camera timing: a frame is due every 1/fps s, shifted by Gaussian jitter (``jitter_ms``,
 quantised to the physics step); a due frame is dropped with probability ``drop_pct`` —
 its sequence number is used up, so the gap shows downstream, and :meth:`step` reports no
-frame. The camera sits at the mount offset (body FRD) from the vehicle's centre.
+frame. The camera sits at the mount offset (body FRD) from the vehicle's centre, on the
+gimbal, or — with vehicle parameter MNT1_TYPE 0 — fixed to the airframe at the camera's
+``mount_pitch_deg`` (:mod:`chasecam.sim.camera_mount`).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from chasecam.bus import Bus
-from chasecam.geometry import R_NB_from_euler, R_NC_from_gimbal
 from chasecam.msgs import Frame
 from chasecam.msgs import topics as T
 from chasecam.msgs.truth import FrameTruth, WorldTruth
+from chasecam.sim.camera_mount import GimbalAngles, camera_pose, optical_axis_pitch_rad
 from chasecam.sim.config import ActorConfig, CameraConfig, HomeConfig, VehicleConfig, WorldConfig
 from chasecam.sim.render import Renderer, camera_from_config
 from chasecam.sim.vehicle import Home, SimVehicle
@@ -113,12 +117,16 @@ class Simulation:
     def truth(self) -> WorldTruth:
         """True vehicle, gimbal and actors now."""
         s = self.vehicle.body.state
+        if self.vehicle.has_mount:
+            cam_pitch = self.vehicle.gimbal.pitch_rad
+        else:  # fixed mount: the optical axis's earth-frame pitch
+            cam_pitch = optical_axis_pitch_rad(self.camera_pose()[1])
         return WorldTruth(
             self.t_s,
             s.pos_ned_m.copy(),
             s.vel_ned_m_s.copy(),
             s.yaw_rad,
-            self.vehicle.gimbal.pitch_rad,
+            cam_pitch,
             self.world.truth(),
         )
 
@@ -126,9 +134,20 @@ class Simulation:
         """Camera centre (NED, m) and camera→NED rotation now."""
         s = self.vehicle.body.state
         g = self.vehicle.gimbal
-        R_NB = R_NB_from_euler(s.roll_rad, s.pitch_rad, s.yaw_rad)
-        pos = s.pos_ned_m + R_NB @ self.mount_frd_m
-        return pos, R_NC_from_gimbal(s.yaw_rad + g.yaw_rad, g.pitch_rad, g.roll_rad)
+        gimbal = (
+            GimbalAngles(g.pitch_rad, g.roll_rad, s.yaw_rad + g.yaw_rad)
+            if self.vehicle.has_mount
+            else None
+        )
+        return camera_pose(
+            s.pos_ned_m,
+            s.roll_rad,
+            s.pitch_rad,
+            s.yaw_rad,
+            self.mount_frd_m,
+            gimbal,
+            math.radians(self.camera_cfg.mount_pitch_deg),
+        )
 
     def render(self) -> Frame:
         """Render the camera's view now; publishes its FrameTruth and returns the Frame."""

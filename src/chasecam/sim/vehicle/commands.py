@@ -57,6 +57,12 @@ def _dispatch(
         return R.MAV_RESULT_ACCEPTED if v.set_mode(M.RTL) else R.MAV_RESULT_FAILED
     if cmd == R.MAV_CMD_NAV_LAND:
         return R.MAV_RESULT_ACCEPTED if v.set_mode(M.LAND) else R.MAV_RESULT_FAILED
+    if (
+        cmd in (R.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, R.MAV_CMD_DO_MOUNT_CONTROL)
+        and not v.has_mount
+    ):
+        # AP_Mount::handle_command_do_*: no primary backend (MNT1_TYPE 0) → FAILED
+        return R.MAV_RESULT_FAILED
     if cmd == R.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW:
         v.roi_ned_m = None
         return v.gimbal.command_pitchyaw(

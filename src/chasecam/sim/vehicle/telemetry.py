@@ -1,7 +1,11 @@
 """Telemetry of the simulated Copter: message encoders, stream groups and intervals.
 
 Encoders build each message from the vehicle's published estimate (never the truth),
-in ArduPilot's units (see shared/ARDUPILOT.md "Telemetry"). :class:`Streams` keeps the
+in ArduPilot's units (see shared/ARDUPILOT.md "Telemetry") — except SIMSTATE (164) and
+SIM_STATE (108), which ArduPilot's SITL sends with the simulator's true state
+(SIM_Aircraft.cpp ``simstate_send`` / ``sim_state_send``). SIMSTATE streams with ATTITUDE
+in EXTRA1 (Copter's ``STREAM_EXTRA1_msgs``: ATTITUDE, SIMSTATE, AHRS2, PID_TUNING);
+SIM_STATE is in no group and is sent only when asked for by interval or REQUEST_MESSAGE. :class:`Streams` keeps the
 interval of every message, set by SET_MESSAGE_INTERVAL or REQUEST_DATA_STREAM groups,
 and emits the due ones each step. As in ArduPilot only HEARTBEAT is sent by default.
 """
@@ -14,8 +18,11 @@ from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+import numpy as np
+
 from chasecam.geometry import R_NB_from_euler, quat_from_R
 from chasecam.sim.vehicle import modes as M
+from chasecam.sim.vehicle.dynamics import GRAVITY_M_S2
 
 if TYPE_CHECKING:
     from chasecam.sim.vehicle.vehicle import SimVehicle
@@ -26,7 +33,7 @@ NAN = float("nan")
 STREAM_GROUPS: dict[int, tuple[int, ...]] = {
     mavlink.MAV_DATA_STREAM_EXTENDED_STATUS: (1, 24, 62, 162, 87, 241),
     mavlink.MAV_DATA_STREAM_POSITION: (33, 32),
-    mavlink.MAV_DATA_STREAM_EXTRA1: (30,),
+    mavlink.MAV_DATA_STREAM_EXTRA1: (30, 164),
     mavlink.MAV_DATA_STREAM_EXTRA2: (74,),
     mavlink.MAV_DATA_STREAM_EXTRA3: (2, 147, 285, 193, 241, 168),
 }
@@ -226,12 +233,81 @@ def home_position(v: SimVehicle) -> MSG:
     )
 
 
-def gimbal_status(v: SimVehicle) -> MSG:
+def gimbal_status(v: SimVehicle) -> MSG | None:
+    if not v.has_mount:
+        return None  # AP_Mount has no backend: nothing to report (MNT1_TYPE 0)
     g = v.gimbal
     q = quat_from_R(R_NB_from_euler(g.roll_rad, g.pitch_rad, g.yaw_rad))
     flags = 4 | 8 | 32  # ROLL_LOCK | PITCH_LOCK | YAW_IN_VEHICLE_FRAME
     return mavlink.MAVLink_gimbal_device_attitude_status_message(
         0, 0, v.time_boot_ms, flags, [float(x) for x in q], NAN, NAN, NAN, 0, 0.0, 0.0, 0
+    )
+
+
+def _true_imu(v: SimVehicle) -> tuple[np.ndarray, tuple[float, float, float]]:
+    """True specific force (body FRD, m/s², −g·z at rest) and body rates (rad/s).
+
+    The airframe model keeps no roll/pitch rates, so the body rates are those of the yaw
+    rate alone (SIM::convert_body_frame with zero roll and pitch rates).
+    """
+    s = v.body.state
+    R_NB = R_NB_from_euler(s.roll_rad, s.pitch_rad, s.yaw_rad)
+    f_b = R_NB.T @ (np.asarray(s.acc_ned_m_s2, float) - np.array([0.0, 0.0, GRAVITY_M_S2]))
+    r = s.yaw_rate_rad_s
+    gyro = (
+        -r * math.sin(s.pitch_rad),
+        math.sin(s.roll_rad) * r * math.cos(s.pitch_rad),
+        math.cos(s.roll_rad) * math.cos(s.pitch_rad) * r,
+    )
+    return f_b, gyro
+
+
+def simstate(v: SimVehicle) -> MSG:
+    """SIMSTATE (ardupilotmega 164): true attitude, IMU and position, no altitude."""
+    s = v.body.state
+    lat, lon, _ = v.geodetic(s.pos_ned_m)
+    f_b, gyro = _true_imu(v)
+    yaw = (s.yaw_rad + math.pi) % (2 * math.pi) - math.pi  # ±180° as ArduPilot's DCM
+    return mavlink.MAVLink_simstate_message(
+        s.roll_rad,
+        s.pitch_rad,
+        yaw,
+        float(f_b[0]),
+        float(f_b[1]),
+        float(f_b[2]),
+        *gyro,
+        int(round(lat * 1e7)),
+        int(round(lon * 1e7)),
+    )
+
+
+def sim_state(v: SimVehicle) -> MSG:
+    """SIM_STATE (common 108): the full true state, with altitude AMSL and NED velocity."""
+    s = v.body.state
+    lat, lon, alt = v.geodetic(s.pos_ned_m)
+    f_b, gyro = _true_imu(v)
+    yaw = (s.yaw_rad + math.pi) % (2 * math.pi) - math.pi
+    q = quat_from_R(R_NB_from_euler(s.roll_rad, s.pitch_rad, yaw))
+    vel = s.vel_ned_m_s
+    return mavlink.MAVLink_sim_state_message(
+        *(float(x) for x in q),
+        s.roll_rad,
+        s.pitch_rad,
+        yaw,
+        float(f_b[0]),
+        float(f_b[1]),
+        float(f_b[2]),
+        *gyro,
+        lat,
+        lon,
+        alt,
+        0.0,
+        0.0,
+        float(vel[0]),
+        float(vel[1]),
+        float(vel[2]),
+        int(round(lat * 1e7)),
+        int(round(lon * 1e7)),
     )
 
 
@@ -378,9 +454,11 @@ ENCODERS: dict[int, Callable[[SimVehicle], MSG | None]] = {
     62: nav_controller_output,
     74: vfr_hud,
     87: position_target_global_int,
+    108: sim_state,
     147: battery_status,
     148: autopilot_version,
     162: fence_status,
+    164: simstate,
     168: wind,
     193: ekf_status_report,
     241: vibration,

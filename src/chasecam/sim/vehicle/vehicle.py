@@ -257,6 +257,8 @@ class SimVehicle:
         elif t == "SETUP_SIGNING":
             self.signing.setup(self, bytes(msg.secret_key), int(msg.initial_timestamp))
         elif t == "GIMBAL_MANAGER_SET_PITCHYAW":
+            if not self.has_mount:
+                return  # no mount: AP_Mount has no backend to hand it to
             self.roi_ned_m = None
             self.gimbal.set_pitchyaw_rad(
                 msg.pitch, msg.yaw, msg.pitch_rate, msg.yaw_rate, int(msg.flags)
@@ -561,6 +563,11 @@ class SimVehicle:
             )
             self._est = (pos.copy(), vel.copy(), att)
         return self._est
+
+    @property
+    def has_mount(self) -> bool:
+        """Whether a gimbal is configured (MNT1_TYPE ≠ 0); without one the camera is fixed."""
+        return self.params["MNT1_TYPE"] != 0
 
     @property
     def battery_v(self) -> float:
