@@ -5,9 +5,10 @@ in ArduPilot's units (see shared/ARDUPILOT.md "Telemetry") — except SIMSTATE (
 SIM_STATE (108), which ArduPilot's SITL sends with the simulator's true state
 (SIM_Aircraft.cpp ``simstate_send`` / ``sim_state_send``). SIMSTATE streams with ATTITUDE
 in EXTRA1 (Copter's ``STREAM_EXTRA1_msgs``: ATTITUDE, SIMSTATE, AHRS2, PID_TUNING);
-SIM_STATE is in no group and is sent only when asked for by interval or REQUEST_MESSAGE. :class:`Streams` keeps the
-interval of every message, set by SET_MESSAGE_INTERVAL or REQUEST_DATA_STREAM groups,
-and emits the due ones each step. As in ArduPilot only HEARTBEAT is sent by default.
+SIM_STATE is in no group and is sent only when asked for by interval or REQUEST_MESSAGE.
+:class:`Streams` keeps the interval of every message, set by SET_MESSAGE_INTERVAL or
+REQUEST_DATA_STREAM groups, and emits the due ones each step. As in ArduPilot only
+HEARTBEAT is sent by default.
 """
 
 from __future__ import annotations
@@ -16,9 +17,8 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
-
 import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from chasecam.geometry import R_NB_from_euler, quat_from_R
 from chasecam.sim.vehicle import modes as M
