@@ -19,6 +19,7 @@ PLUGINS: list[str] = [
     "chasecam.app.cmd_calibrate",
     "chasecam.app.cmd_detect",
     "chasecam.app.cmd_render",
+    "chasecam.app.cmd_score",
     "chasecam.app.cmd_sitl",
     "chasecam.app.cmd_world",
 ]

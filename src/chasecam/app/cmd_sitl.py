@@ -1,13 +1,19 @@
 """``chasecam sitl``: run the simulated ArduPilot Copter as a separate process.
 
 Ground stations (MAVProxy, QGroundControl, MAVSDK) and the companion connect to it over
-UDP or TCP exactly as to ArduPilot's own SITL.
+UDP or TCP exactly as to ArduPilot's own SITL. With ``--scenario`` it also starts that
+scenario's world (``chasecam world``) as a child process on an extra ``udpout:`` endpoint,
+serving the camera at ``--camera`` (MJPEG over HTTP); the world sees only what MAVLink
+carries. Stopping or killing ``chasecam sitl`` stops the world.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import signal
+import socket
+import subprocess
 import sys
 from pathlib import Path
 
@@ -19,6 +25,8 @@ examples:
   chasecam sitl --out udpout:127.0.0.1:14550 --out tcpin:0.0.0.0:5760
   chasecam sitl --scenario walk --speedup 5 --params my.parm --out udpout:127.0.0.1:14550
   chasecam sitl --radio-loss 10 --radio-outage 30-40 --out udpout:127.0.0.1:14550
+  chasecam sitl --scenario walk --out udpout:127.0.0.1:14550 --truth run.truth.jsonl
+      (and the walk scenario's camera at http://127.0.0.1:8090/camera.mjpg)
 """
 
 
@@ -84,8 +92,79 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="SECONDS",
         help="stop after this many simulated seconds (default: run until killed)",
     )
+    p.add_argument(
+        "--camera",
+        default="127.0.0.1:8090",
+        metavar="HOST:PORT",
+        help="with --scenario: where the world serves the camera (default 127.0.0.1:8090)",
+    )
+    p.add_argument(
+        "--truth", default=None, metavar="FILE", help="with --scenario: the world's truth file"
+    )
+    p.add_argument(
+        "--no-world",
+        action="store_true",
+        help="with --scenario: do not start the world (run 'chasecam world' yourself)",
+    )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=run)
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _die_with_parent() -> None:
+    """In the child: get SIGTERM when the parent dies, however it dies (Linux prctl)."""
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def start_world(args: argparse.Namespace, port: int) -> subprocess.Popen:
+    """Start ``chasecam world`` listening for the vehicle on UDP ``port``."""
+    from chasecam.app.cmd_world import parse_hostport
+
+    parse_hostport(args.camera, "--camera")
+    cmd = [
+        sys.executable,
+        "-m",
+        "chasecam.app.cli",
+        "world",
+        "--vehicle",
+        f"udpin:127.0.0.1:{port}",
+        "--scenario",
+        args.scenario,
+        "--http",
+        args.camera,
+    ]
+    if args.truth:
+        cmd += ["--truth", args.truth]
+    if args.quiet:
+        cmd.append("--quiet")
+    return subprocess.Popen(
+        cmd,
+        env=dict(os.environ),
+        preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,  # noqa: PLW1509
+    )
+
+
+def stop_world(proc: subprocess.Popen | None) -> None:
+    """SIGTERM the world, then SIGKILL if it has not gone within 5 s."""
+    if proc is None or proc.poll() is not None:
+        return
+    proc.terminate()
+    try:
+        proc.wait(timeout=5.0)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(timeout=5.0)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -123,8 +202,15 @@ def run(args: argparse.Namespace) -> int:
             outages = sitl.parse_outages(args.radio_outage)
         if args.duration is not None and not args.duration > 0:
             raise ConfigError(f"--duration must be positive, got {args.duration}")
+        outs = list(args.out or ["udpout:127.0.0.1:14550"])
+        world_port = None
+        if args.scenario is not None and not args.no_world:
+            world_port = _free_udp_port()
+            outs.append(f"udpout:127.0.0.1:{world_port}")
+        elif args.truth is not None:
+            raise ConfigError("--truth needs --scenario (and no --no-world): the world writes it")
         cfg = sitl.SitlConfig(
-            outs=args.out or ["udpout:127.0.0.1:14550"],
+            outs=outs,
             home=home,
             seed=args.seed,
             speedup=args.speedup,
@@ -164,10 +250,26 @@ def run(args: argparse.Namespace) -> int:
             flush=True,
         )
 
+    world = None
+    if world_port is not None:
+        world = start_world(args, world_port)
+        print(f"chasecam sitl: camera http://{args.camera}/camera.mjpg", flush=True)
+
+    def should_stop() -> bool:
+        if world is not None and world.poll() is not None and not stop["now"]:
+            print(
+                f"chasecam sitl: the world (camera) exited with code {world.returncode}",
+                file=sys.stderr,
+                flush=True,
+            )
+            stop["now"] = True
+        return stop["now"]
+
     try:
-        sim.run(on_tick=show if sys.stdout.isatty() else None, should_stop=lambda: stop["now"])
+        sim.run(on_tick=show if sys.stdout.isatty() else None, should_stop=should_stop)
     except KeyboardInterrupt:
         pass
     finally:
         sim.close()
-    return 0
+        stop_world(world)
+    return 0 if world is None or world.returncode in (0, -signal.SIGTERM, None) else 1

@@ -6,7 +6,13 @@ from chasecam.perception.features import FeatureDetector
 from chasecam.perception.fiducial import FiducialDetector
 from chasecam.perception.grabber import CameraNode, Grabber
 from chasecam.perception.roi import RoiSearch
-from chasecam.perception.sources import CameraError, CameraSource, SimSource, open_source
+from chasecam.perception.sources import (
+    CameraError,
+    CameraSource,
+    MjpegHttpSource,
+    SimSource,
+    open_source,
+)
 from chasecam.perception.trackers import OpenCvTracker, ReseededTracker
 
 __all__ = [
@@ -19,6 +25,7 @@ __all__ = [
     "FiducialDetector",
     "Grabber",
     "HsvRange",
+    "MjpegHttpSource",
     "OpenCvTracker",
     "ReseededTracker",
     "RoiSearch",
