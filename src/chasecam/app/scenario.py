@@ -137,6 +137,7 @@ LIBRARY = (
     "car",
     "sdd-roundabout",
     "sdd-gates",
+    "fixed-mount",
 )
 
 

@@ -48,6 +48,7 @@ GIMBAL_STALE_S = 3.0  # wall s without gimbal reports → the fixed mount
 MAX_EXTRAPOLATE_WALL_S = 0.5  # the clock stops this long after the last stamp
 MAX_POSE_EXTRAPOLATE_S = 0.3  # vehicle s a pose is extrapolated past its last sample
 CLOCK_RESYNC_N = 50  # consistent out-of-line stamps that mean the vehicle rebooted
+RATE_WINDOW_S = 0.25  # wall s over which the vehicle clock's rate is measured
 MAX_SPEED_M_S = 300.0
 ALT_RANGE_M = (-1000.0, 20000.0)
 
@@ -107,7 +108,7 @@ class VehicleClock:
         self._odd.clear()
         self._anchor = (max(boot_s, b0), wall_s)
         rb, rw = self._ref if self._ref is not None else self._anchor
-        if wall_s - rw >= 1.0:
+        if wall_s - rw >= RATE_WINDOW_S:
             if boot_s > rb:
                 self.rate = min(max((boot_s - rb) / (wall_s - rw), 0.01), 1000.0)
             self._ref = (boot_s, wall_s)
