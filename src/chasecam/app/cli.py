@@ -20,7 +20,9 @@ PLUGINS: list[str] = [
     "chasecam.app.cmd_detect",
     "chasecam.app.cmd_fly",
     "chasecam.app.cmd_render",
+    "chasecam.app.cmd_score",
     "chasecam.app.cmd_sitl",
+    "chasecam.app.cmd_world",
 ]
 
 EPILOG = """\

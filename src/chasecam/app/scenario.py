@@ -144,6 +144,7 @@ LIBRARY = (
     "car",
     "sdd-roundabout",
     "sdd-gates",
+    "fixed-mount",
 )
 
 
