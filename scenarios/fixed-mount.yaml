@@ -30,6 +30,9 @@ vehicle:
 # 0.655 × 7 cm = 4.6 cm.
 ground: {attitude_sigma_deg: 0.2, gimbal_sigma_deg: 0.1, target_height_sigma_m: 0.046}
 chase: {altitude_m: 12, elevation_deg: 35, lead_s: 0.6, setpoint_hz: 10}
+# What the companion is told about its camera: fixed to the frame, 35° down (its cone
+# elevation is then matched to the boresight; the vehicle yaws to frame the subject).
+mount: {kind: fixed, gimbal_protocol: none, pitch_deg: -35}
 envelope: {fence_radius_m: 300, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 100}
 # Following this walker (docs/tracking.md, "Is the subject's estimate honest?"): it walks at
 # 1.5 m/s and turns by U(±60°) at 45°/s every 5 s on average, i.e. 0.30 m/s² per axis of

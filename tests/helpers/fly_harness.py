@@ -10,6 +10,10 @@ import sys
 import time
 from pathlib import Path
 
+from chasecam.sim.relay import UdpRelay
+
+__all__ = ["UdpRelay", "free_tcp_port", "free_udp_port", "spawn", "stop", "wait_for"]
+
 ROOT = Path(__file__).resolve().parents[2]
 CHASECAM = [sys.executable, "-m", "chasecam.app.cli"]
 

@@ -164,9 +164,9 @@ def _flying_link():
     ap.heartbeat_send(2, 3, 217, 4, 4)
     ap.home_position_send(-319800000, 1158200000, 20000, 0, 0, 0, [1, 0, 0, 0], 0, 0, 0)
     for k in range(10):
-        ap.attitude_send(1000 + 100 * k, 0.01, 0.02, 0.3, 0, 0, 0)
+        ap.attitude_send(100_000 + 100 * k, 0.01, 0.02, 0.3, 0, 0, 0)
         ap.global_position_int_send(
-            1000 + 100 * k, -319800000, 1158200000, 30000, 10000, 0, 0, 0, 0
+            100_000 + 100 * k, -319800000, 1158200000, 30000, 10000, 0, 0, 0, 0
         )
     clock.advance(1.0)
     link.receive(b"".join(sink.data))
@@ -177,10 +177,10 @@ def _flying_link():
 def test_absurd_telemetry_is_dropped_and_never_becomes_a_vehicle_state():
     link, clock, states, ap, sink = _flying_link()
     n, bad = len(states), link.rx_bad
-    ap.attitude_send(2100, math.nan, 0.0, 0.0, 0, 0, 0)
-    ap.attitude_send(2100, 0.0, 1e9, 0.0, 0, 0, 0)
-    ap.global_position_int_send(2100, 2_100_000_000, 1158200000, 30000, 10000, 0, 0, 0, 0)
-    ap.global_position_int_send(2100, 0, 0, 30000, 10000, 0, 0, 0, 0)
+    ap.attitude_send(101_100, math.nan, 0.0, 0.0, 0, 0, 0)
+    ap.attitude_send(101_100, 0.0, 1e9, 0.0, 0, 0, 0)
+    ap.global_position_int_send(101_100, 2_100_000_000, 1158200000, 30000, 10000, 0, 0, 0, 0)
+    ap.global_position_int_send(101_100, 0, 0, 30000, 10000, 0, 0, 0, 0)
     ap.global_position_int_send(10**9, -319800000, 1158200000, 30000, 10000, 0, 0, 0, 0)
     ap.home_position_send(-2_100_000_000, 0, 0, 0, 0, 0, [1, 0, 0, 0], 0, 0, 0)
     link.receive(b"".join(sink.data))

@@ -70,9 +70,12 @@ STREAMS: tuple[tuple[int, float], ...] = (
 )
 RETRY_S = 1.0
 MAX_TRIES = 5
+RATE_WINDOW_S = 2.0
+RATE_SHORTFALL = 0.5  # a stream below half its asked rate over the window is asked again
 TIMESYNC_PERIOD_S = 1.0
 TIMESYNC_MAX_RTT_S = 0.2
-TIME_JUMP_S = 0.5  # a sample whose clock offset moved this much at once is not believed
+TIME_JUMP_S = 0.5  # a sample from this far in the future of the clock mapping is not believed
+STALE_S = 5.0  # nor one this much later than the mapping (time ran back: garbled or a reboot)
 REBOOT_SAMPLES = 20
 ALL_COMMANDS = frozenset({"set_mode", "arm", "disarm", "takeoff", "land", "rtl"})
 NOT_AN_AUTOPILOT = (
@@ -177,6 +180,9 @@ class MavLinkCore:
         self._pending: dict[int, _Pending] = {}
         self._streams_ok: set[int] = set()
         self._stream_next_s = 0.0
+        self._rx_count: dict[int, int] = {}
+        self._rate_check_s: float | None = None
+        self._rate_warned: set[int] = set()
         self._next_hb_s = 0.0
         self._home_next_s = 0.0
         self._att: tuple[float, float, float, float] | None = None
@@ -286,6 +292,7 @@ class MavLinkCore:
             self.mav.timesync_send(0, ns)
             self._ts_next_s = now_s + TIMESYNC_PERIOD_S
         missing = [(m, i) for m, i in STREAMS if m not in self._streams_ok]
+        self._check_rates(now_s)
         if now_s >= self._stream_next_s and missing:
             for mid, interval in missing:
                 self._command_long(
@@ -307,6 +314,40 @@ class MavLinkCore:
                 p.tries += 1
                 p.next_s = now_s + RETRY_S
                 self.mav.send(p.msg)
+
+    def _check_rates(self, now_s: float) -> None:
+        """Re-ask for a stream that arrives at well under the rate asked for: another
+        client on the same link (a ground station's REQUEST_DATA_STREAM through a router)
+        may have set it lower."""
+        if self._rate_check_s is None:
+            self._rate_check_s = now_s
+            self._rx_count.clear()
+            return
+        span = now_s - self._rate_check_s
+        if span < RATE_WINDOW_S:
+            return
+        for mid, interval in STREAMS:
+            got = self._rx_count.get(mid, 0)
+            if mid in self._streams_ok and got < RATE_SHORTFALL * span / interval:
+                self._command_long(
+                    mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [mid, interval * 1e6, 0, 0, 0, 0, 0]
+                )
+                if mid not in self._rate_warned:
+                    self._rate_warned.add(mid)
+                    name = mavlink.mavlink_map[mid].msgname if mid in mavlink.mavlink_map else mid
+                    self.bus.publish(
+                        T.EVENT,
+                        Event(
+                            now_s,
+                            "link",
+                            f"{name} arrives at {got / span:.1f} Hz, asked for "
+                            f"{1.0 / interval:.0f} Hz: asking again (another client on the "
+                            "link may have set its rate)",
+                            "warning",
+                        ),
+                    )
+        self._rate_check_s = now_s
+        self._rx_count.clear()
 
     # ------------------------------------------------------------ commands
     def _command_long(
@@ -472,7 +513,8 @@ class MavLinkCore:
         refined by TIMESYNC); ValueError for a sample whose clock jumped (dropped)."""
         now = self.clock.now_s()
         off = now - time_boot_ms * 1e-3
-        if self.time_offset_s is not None and abs(off - self.time_offset_s) > TIME_JUMP_S:
+        d = 0.0 if self.time_offset_s is None else off - self.time_offset_s
+        if d < -TIME_JUMP_S or d > STALE_S:
             # Its clock stepped: hostile or garbled, or the vehicle rebooted. Believe it
             # only when it keeps doing so (a reboot), re-synchronising from scratch.
             self._jumps += 1
@@ -505,7 +547,9 @@ class MavLinkCore:
 
     def _handle(self, msg: mavlink.MAVLink_message) -> None:
         t = msg.get_type()
-        self._streams_ok.add(msg.get_msgId())
+        mid = msg.get_msgId()
+        self._streams_ok.add(mid)
+        self._rx_count[mid] = self._rx_count.get(mid, 0) + 1
         if t == "HEARTBEAT":
             if msg.get_srcComponent() != 1:
                 return

@@ -36,6 +36,7 @@ WANTED_HZ: dict[int, float] = {
 ASK_FIRST_S = 1.0  # re-ask a missing stream after this long, doubling up to ASK_MAX_S
 ASK_MAX_S = 10.0
 STALE_S = 2.0  # a stream quieter than this (wall s) is missing
+RATE_WINDOW_S = 2.0  # streams' rates are checked over this window (wall s)
 
 
 def open_vehicle(url: str) -> mavutil.mavfile:
@@ -85,6 +86,8 @@ class VehicleLink:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._last_seen: dict[int, float] = {}
+        self._count: dict[int, int] = {}
+        self._window_s: float | None = None
         self._next_ask: dict[int, float] = {}
         self._ask_gap: dict[int, float] = {}
         self._next_hb = 0.0
@@ -116,6 +119,7 @@ class VehicleLink:
             if msg is not None:
                 self.received += 1
                 self._last_seen[msg.get_msgId()] = now
+                self._count[msg.get_msgId()] = self._count.get(msg.get_msgId(), 0) + 1
                 try:
                     with self.lock:
                         self.watch.handle(msg, now)
@@ -126,6 +130,24 @@ class VehicleLink:
             except (OSError, ValueError):
                 self.errors += 1
 
+    def _slow_streams(self, now: float) -> set[int]:
+        """Streams arriving at under half their wanted rate over the last window (another
+        client on the vehicle's link, e.g. MAVProxy's REQUEST_DATA_STREAM, lowered it)."""
+        if self._window_s is None:
+            self._window_s = now
+            return set()
+        span = now - self._window_s
+        if span < RATE_WINDOW_S:
+            return set()
+        slow = {
+            mid for mid, hz in WANTED_HZ.items() if 0 < self._count.get(mid, 0) < 0.5 * hz * span
+        }
+        for mid in slow:
+            self._next_ask[mid] = 0.0
+        self._window_s = now
+        self._count.clear()
+        return slow
+
     def _housekeeping(self, now: float) -> None:
         mav = self.conn.mav
         if now >= self._next_hb:
@@ -134,8 +156,9 @@ class VehicleLink:
         sysid = self.watch.sysid
         if sysid is None:
             return
+        slow = self._slow_streams(now)
         for mid, hz in WANTED_HZ.items():
-            if now - self._last_seen.get(mid, -1e9) < STALE_S:
+            if now - self._last_seen.get(mid, -1e9) < STALE_S and mid not in slow:
                 self._ask_gap[mid] = ASK_FIRST_S
                 continue
             if now < self._next_ask.get(mid, 0.0):
