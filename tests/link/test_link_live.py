@@ -118,8 +118,8 @@ def test_timesync_maps_the_vehicles_boot_time_to_pipeline_time():
     p = Pipe(timesync=True)
     p.run(5.0)
     # The vehicle booted when the pipeline clock read 100 s; a message is seen one step late.
-    assert p.link._ts_offset_s is not None
-    assert abs(p.link._offset() - 100.0) < 0.011
+    assert p.link.sync.ts_offset_s is not None
+    assert abs(p.link.sync.offset() - 100.0) < 0.011
     assert p.link.link_rtt_s is not None and p.link.link_rtt_s <= 0.021
     s = p.states[-1]
     assert abs(s.pos_stamp_s - p.clock.now_s()) < 0.2
