@@ -113,3 +113,61 @@ def test_messages_from_other_systems_and_components_are_ignored():
     w.handle(_mk(mavlink.MAVLink_attitude_message(1010, 0, 0, 2.0, 0, 0, 0), src=1, comp=191), 0.0)
     w.handle(_mk(mavlink.MAVLink_attitude_message(1020, 0, 0, 2.5, 0, 0, 0), src=7), 0.0)
     assert np.isclose(w._att.samples[-1][1][2], 0.5)
+
+
+def test_simstate_keeps_the_pose_true_when_sim_state_stops():
+    w = VehicleWatch()
+    w.handle(_hb(), 0.0)
+    w.handle(
+        _mk(
+            mavlink.MAVLink_home_position_message(
+                int(LAT * 1e7), int(LON * 1e7), 584000, 0, 0, 0, [1, 0, 0, 0], 0, 0, 0, 0
+            )
+        ),
+        0.0,
+    )
+    w.handle(_gpi(1000, rel_m=3.0), 0.0)
+    w.handle(
+        _mk(
+            mavlink.MAVLink_sim_state_message(
+                1,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0.2,
+                0,
+                0,
+                -9.8,
+                0,
+                0,
+                0,
+                LAT,
+                LON,
+                590.0,
+                0,
+                0,
+                0,
+                0,
+                0,
+                int(LAT * 1e7),
+                int(LON * 1e7),
+            )
+        ),
+        0.0,
+    )
+    for k in range(1, 40):  # SIM_STATE has stopped; SIMSTATE and GLOBAL_POSITION_INT go on
+        wall = 0.1 * k
+        w.handle(_gpi(1000 + 100 * k, lat=LAT + 1e-5, rel_m=3.0), wall)
+        w.handle(
+            _mk(
+                mavlink.MAVLink_simstate_message(
+                    0, 0, 0.7, 0, 0, -9.8, 0, 0, 0, int((LAT + 2e-5) * 1e7), int(LON * 1e7)
+                )
+            ),
+            wall,
+        )
+    p = w.pose(w.clock.world_s(3.9), 3.9)
+    assert p is not None and p.true_source and p.yaw_rad == pytest.approx(0.7)
+    assert p.pos_ned_m[0] == pytest.approx(2e-5 * 110900, rel=0.01)  # SIMSTATE's, not GPI's

@@ -194,6 +194,7 @@ class VehicleWatch:
         self._pos_true = _Track()
         self._gimbal = _Track()
         self._device_wall_s = -math.inf
+        self._sim_state_wall_s = -math.inf
         self._gpi: tuple[float, float, float, NDArray[np.float64], float] | None = None
         self._first_fix: tuple[float, float, float, float] | None = None  # + wall s
         self._last_target: dict[str, tuple[float, ...]] = {}
@@ -209,8 +210,10 @@ class VehicleWatch:
             if self.sysid is None and int(msg.autopilot) != 8 and int(msg.type) not in (6, 18):
                 self.sysid = src  # the first autopilot heard (not a GCS, not a companion)
             return
-        if self.sysid is None or src != self.sysid or msg.get_srcComponent() != 1:
+        if self.sysid is None or src != self.sysid:
             return
+        if msg.get_srcComponent() != 1 and t != "GIMBAL_DEVICE_ATTITUDE_STATUS":
+            return  # the autopilot's messages; a MAVLink gimbal reports from its own component
         self.seen[t] += 1
         boot_s = None
         if hasattr(msg, "time_boot_ms"):
@@ -260,7 +263,7 @@ class VehicleWatch:
             return
         if self._gpi is None or wall_s - self._gpi[4] > TRUE_SOURCE_STALE_S:
             return  # no altitude yet
-        if self._pos_true.wall_s > wall_s - TRUE_SOURCE_STALE_S and self.seen["SIM_STATE"]:
+        if self._sim_state_wall_s > wall_s - TRUE_SOURCE_STALE_S:
             return  # SIM_STATE is fuller
         _, _, alt, vel, _ = self._gpi
         self._pos_true.add(t_s, (lat, lon, alt, vel), wall_s)
@@ -276,6 +279,7 @@ class VehicleWatch:
             self.rejected["position"] += 1
             return
         self._pos_true.add(t_s, (lat, lon, alt, vel), wall_s)
+        self._sim_state_wall_s = wall_s
 
     def _on_global_position_int(self, msg: Any, t_s: float | None, wall_s: float) -> None:
         lat, lon = msg.lat * 1e-7, msg.lon * 1e-7
