@@ -58,12 +58,14 @@ class _Opened:
         self.src.close()
 
 
-def _next_frame(g: Grabber, timeout_s: float = 5.0):  # noqa: ANN202
+def _next_frame(g: Grabber, timeout_s: float = 5.0, pump=None):  # noqa: ANN001, ANN202
     end = time.monotonic() + timeout_s
     while time.monotonic() < end:
-        f = g.get(0.2)
+        f = g.get(0.0 if pump else 0.2)
         if f is not None:
             return f
+        if pump is not None:
+            pump()
     raise AssertionError(f"no camera frame within {timeout_s} s (error: {g.error})")
 
 
@@ -87,10 +89,15 @@ def test_sitl_with_a_scenario_serves_a_live_camera_whose_view_changes_as_it_flie
         tmp_path, extra=["--scenario", "walk", "--camera", f"127.0.0.1:{port}"], speedup=1.0
     )
     s = next(gen)
+
+    def pump() -> None:  # the world's streams reach every endpoint: keep our sockets drained
+        s.gcs.recv(0.01)
+        s.comp.recv(0.0)
+
     try:
         g = Grabber(_Opened(_open_camera(f"http://127.0.0.1:{port}/camera.mjpg")))
         g.start()
-        frames = [_next_frame(g) for _ in range(10)]
+        frames = [_next_frame(g, pump=pump) for _ in range(10)]
         stamps = [f.stamp_s for f in frames]
         assert all(b > a for a, b in zip(stamps, stamps[1:], strict=False))
         assert abs(time.monotonic() - stamps[-1]) < 0.2
@@ -102,7 +109,7 @@ def test_sitl_with_a_scenario_serves_a_live_camera_whose_view_changes_as_it_flie
         end = time.monotonic() + 10.0
         flying = on_ground
         while flying > 0.1 and time.monotonic() < end:
-            f = _next_frame(g)
+            f = _next_frame(g, pump=pump)
             assert abs(time.monotonic() - f.stamp_s) < 0.2
             flying = _sky_share(f.image)
         assert flying <= 0.1  # looking down from 5 m: grass everywhere

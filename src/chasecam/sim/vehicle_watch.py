@@ -19,7 +19,8 @@ time (wall clock, s) and keeps
   16) or MOUNT_STATUS (cdeg, yaw body-frame); none for :data:`GIMBAL_STALE_S` → the
   scenario's fixed mount;
 - the **guided targets** the vehicle reports (POSITION_TARGET_GLOBAL_INT /
-  POSITION_TARGET_LOCAL_NED), each new one as a :class:`SetpointReceived`.
+  POSITION_TARGET_LOCAL_NED), each new one as a :class:`SetpointReceived`, once it is
+  off the ground (on the ground the reported target is its own hold, at ground level).
 
 Hostile telemetry is dropped field group by field group and counted in ``rejected``:
 non-finite or out-of-range angles, latitudes, altitudes and speeds, (0, 0) positions (no
@@ -51,6 +52,7 @@ CLOCK_RESYNC_N = 50  # consistent out-of-line stamps that mean the vehicle reboo
 RATE_WINDOW_S = 0.25  # wall s over which the vehicle clock's rate is measured
 MAX_SPEED_M_S = 300.0
 ALT_RANGE_M = (-1000.0, 20000.0)
+LANDED_BELOW_M = 1.0  # reported targets are recorded only above this height above home
 
 
 @dataclass(frozen=True)
@@ -195,6 +197,7 @@ class VehicleWatch:
         self._gimbal = _Track()
         self._device_wall_s = -math.inf
         self._sim_state_wall_s = -math.inf
+        self._rel_alt_m = 0.0
         self._gpi: tuple[float, float, float, NDArray[np.float64], float] | None = None
         self._first_fix: tuple[float, float, float, float] | None = None  # + wall s
         self._last_target: dict[str, tuple[float, ...]] = {}
@@ -289,6 +292,7 @@ class VehicleWatch:
             self.rejected["position"] += 1
             return
         self._gpi = (lat, lon, alt, vel, wall_s)
+        self._rel_alt_m = rel
         if self._first_fix is None and _alt_ok(alt - rel):
             self._first_fix = (lat, lon, alt - rel, wall_s)
         self._pos.add(t_s, (lat, lon, alt, vel), wall_s)
@@ -340,8 +344,8 @@ class VehicleWatch:
         finite: bool,
         pos: NDArray[np.float64] | None,
     ) -> None:
-        if t_s is None:
-            return
+        if t_s is None or self._rel_alt_m < LANDED_BELOW_M:
+            return  # on the ground: the vehicle's own hold target, not one it was sent
         prev = self._last_target.get(kind)
         same = prev is not None and all(
             (a == b) or (math.isnan(a) and math.isnan(b)) for a, b in zip(prev, key, strict=True)
