@@ -190,8 +190,10 @@ def test_the_pilot_takes_off_and_engages_with_guided_loiter_yields_guided_re_eng
     assert gcs.set_mode(LOITER) == 0
     t_loiter = time.monotonic()
     time.sleep(4.0)
-    late = rig.setpoints(t_loiter + 0.5)
-    assert not late, f"{len(late)} setpoints after LOITER"
+    # The mode is known from the vehicle's HEARTBEAT (1 Hz, as ArduPilot's): chasecam stops
+    # at the next one; guided targets in between are ignored by the vehicle outside GUIDED.
+    late = rig.setpoints(t_loiter + 1.5)
+    assert not late, f"{len(late)} setpoints later than a heartbeat after LOITER"
     assert gcs.set_mode(GUIDED) == 0
     t_back = time.monotonic()
     assert _wait_setpoints(rig, t_back, 5.0), rig.log()[-2000:]

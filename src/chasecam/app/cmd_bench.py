@@ -13,6 +13,20 @@ def _cmd(args: argparse.Namespace) -> int:
     from chasecam.bench.perf import run_perf
 
     results: dict[str, Any] = {}
+    if args.fly_latency:
+        import os
+
+        from chasecam.bench.latency import measure
+
+        print(
+            f"chasecam fly against chasecam sitl + world, {args.fly_latency:.0f} s of following "
+            f"(real time, three processes; load {os.getloadavg()[0]:.1f}):",
+            flush=True,
+        )
+        lat = measure(args.fly_latency)
+        for k, v in lat.items():
+            print(f"  {k:40s} {v:10.2f}")
+        results.update({f"fly_{k}": v for k, v in lat.items()})
     if args.perf:
         print(
             "stage benchmarks (median of repeats; *_per_reference = ratio to one "
@@ -50,6 +64,14 @@ def register(sub: Any) -> None:
         "--perf",
         action="store_true",
         help="also time each stage (renderer, detector, localiser, tracker, vehicle)",
+    )
+    p.add_argument(
+        "--fly-latency",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="also measure chasecam fly's frame-capture-to-setpoint latency at the vehicle, "
+        "over SECONDS of following in real time (e.g. 60)",
     )
     p.add_argument("--scenario", default="walk", help="scenario of the closed-loop run")
     p.add_argument(

@@ -10,6 +10,7 @@ companion at this receiver, never from what the companion says about itself.
 
 from __future__ import annotations
 
+import select
 import socket
 import threading
 import time
@@ -29,7 +30,7 @@ class UdpRelay:
         self.fly_side = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.fly_side.bind(("127.0.0.1", 0))
         for s in (self.vehicle_side, self.fly_side):
-            s.settimeout(0.01)
+            s.setblocking(False)
         self.fly_addr = ("127.0.0.1", fly_port)
         self.vehicle_addr: tuple[str, int] | None = None
         self.cut = False
@@ -46,29 +47,49 @@ class UdpRelay:
 
     def _run(self) -> None:
         while not self._stop:
-            for src in (self.vehicle_side, self.fly_side):
-                try:
-                    data, addr = src.recvfrom(65536)
-                except (TimeoutError, OSError):
-                    continue
-                if src is self.vehicle_side:
-                    self.vehicle_addr = addr
-                    self._watch_vehicle(data)
-                    if not self.cut:
-                        self.fly_side.sendto(data, self.fly_addr)
-                    continue
-                now = time.monotonic()
-                self.epoch_offset_s = time.time() - now
-                for m in self._rx.parse_buffer(data) or []:
-                    if m.get_type() != "BAD_DATA":
-                        self.from_fly.append((now, m))
-                if not self.cut and self.vehicle_addr is not None:
-                    self.vehicle_side.sendto(data, self.vehicle_addr)
+            ready, _, _ = select.select([self.vehicle_side, self.fly_side], [], [], 0.05)
+            for src in ready:
+                for _ in range(1000):  # drain what has arrived, datagram by datagram
+                    try:
+                        data, addr = src.recvfrom(65536)
+                    except (BlockingIOError, InterruptedError, OSError):
+                        break
+                    self._forward(src, data, addr)
+
+    def _forward(self, src: socket.socket, data: bytes, addr: tuple[str, int]) -> None:
+        if src is self.vehicle_side:
+            self.vehicle_addr = addr
+            self._watch_vehicle(data)
+            if not self.cut:
+                self._send(self.fly_side, data, self.fly_addr)
+            return
+        now = time.monotonic()
+        self.epoch_offset_s = time.time() - now
+        try:
+            msgs = self._rx.parse_buffer(data) or []
+        except Exception:  # noqa: BLE001 - record what parses, forward everything
+            msgs = []
+        self.from_fly.extend((now, m) for m in msgs if m.get_type() != "BAD_DATA")
+        if not self.cut and self.vehicle_addr is not None:
+            self._send(self.vehicle_side, data, self.vehicle_addr)
+
+    @staticmethod
+    def _send(sock: socket.socket, data: bytes, addr: tuple[str, int]) -> None:
+        try:
+            sock.sendto(data, addr)
+        except OSError:
+            pass  # the other end is not listening (yet): a radio drops it
 
     def _watch_vehicle(self, data: bytes) -> None:
         """The vehicle's boot time on this machine's Unix clock, by earliest arrival."""
         now = time.time()
-        for m in self._vrx.parse_buffer(data) or []:
+        try:
+            msgs = self._vrx.parse_buffer(data) or []
+        except Exception:  # noqa: BLE001 - a garbled datagram must not stop the relay
+            return
+        for m in msgs:
+            if m.get_type() == "BAD_DATA":
+                continue
             tb = getattr(m, "time_boot_ms", None)
             if tb is not None and m.get_srcComponent() == 1:
                 boot = now - tb * 1e-3
