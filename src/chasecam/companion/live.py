@@ -34,6 +34,7 @@ from chasecam.perception.sources import open_source
 
 log = logging.getLogger("chasecam")
 POLL_S = 0.002
+GUIDED = 4
 _ENGAGED = ("ACQUIRE", "FOLLOW", "LOST", "NAV_HOLD", "CAMERA_LOST", "TAKEOFF")
 
 
@@ -68,7 +69,8 @@ class LiveRunner:
         source = open_source(config.camera.uri, clock=self.clock.now_s)
         grabber = Grabber(source, stall_timeout_s=config.camera.stall_timeout_s)
         self.camera_node = CameraNode(self.bus, grabber, self.clock.now_s, log=log.debug)
-        self.frame_period_s = 1.0 / 30.0
+        self.frame_period_s = 1.0 / 30.0  # learnt from the frames' capture times
+        self._last_capture_s: float | None = None
         self.frames = 0
         self.setpoints_sent = 0
         self.last_setpoint: Setpoint | None = None
@@ -106,6 +108,9 @@ class LiveRunner:
         now = self.clock.now_s()
         if frame is not None:
             self.frames += 1
+            last, self._last_capture_s = self._last_capture_s, frame.stamp_s
+            if last is not None and 0.0 < frame.stamp_s - last < 1.0:
+                self.frame_period_s += 0.05 * (frame.stamp_s - last - self.frame_period_s)
             period = 1.0 / comp.config.chase.setpoint_hz
             comp.scheduler.pull("control", now, min(period, self.frame_period_s) * 0.5)
         comp.scheduler.run_due(now)
@@ -136,7 +141,7 @@ class LiveRunner:
         comp = self.companion
         sup = comp.supervisor
         v = sup.vehicle
-        if v is not None and sup.state in _ENGAGED and v.custom_mode == 4:
+        if v is not None and sup.state in _ENGAGED and v.custom_mode == GUIDED:
             pos = comp.supervisor.envelope.clamp(v.pos_ned_m)
             if pos is not None and math.isfinite(v.yaw_rad):
                 comp.link.send_setpoint(Setpoint(self.clock.now_s(), pos, v.yaw_rad, np.zeros(3)))
