@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+from sitl_harness import free_tcp_port, free_udp_port
 
 from chasecam.sim.relay import UdpRelay
 
@@ -16,20 +17,6 @@ __all__ = ["UdpRelay", "free_tcp_port", "free_udp_port", "spawn", "stop", "wait_
 
 ROOT = Path(__file__).resolve().parents[2]
 CHASECAM = [sys.executable, "-m", "chasecam.app.cli"]
-
-
-def free_udp_port() -> int:
-    """An unused local UDP port."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def free_tcp_port() -> int:
-    """An unused local TCP port."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def spawn(args: list[str], log: Path) -> subprocess.Popen[bytes]:

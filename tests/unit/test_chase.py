@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+from builders import vehicle
 from link_rig import Rig
 
 from chasecam.control import ConsentConfig, Supervisor
@@ -13,7 +14,6 @@ from chasecam.msgs import (
     Setpoint,
     Track,
     TrackSet,
-    VehicleState,
 )
 from chasecam.msgs import topics as T
 from chasecam.planning import (
@@ -69,25 +69,7 @@ def test_the_envelope_drops_a_feedforward_that_would_carry_the_vehicle_out_of_it
 
 
 def _state(t, alt, pos_ne=(0.0, 0.0), armed=True, landed=False):
-    return VehicleState(
-        t,
-        t,
-        t,
-        0.0,
-        0.0,
-        20.0 + alt,
-        np.array([pos_ne[0], pos_ne[1], -alt]),
-        np.zeros(3),
-        np.eye(3),
-        0.0,
-        0.0,
-        0.0,
-        0.01,
-        4,
-        armed,
-        landed,
-        3,
-    )
+    return vehicle(t, alt=alt, pos_ne=pos_ne, armed=armed, landed=landed)
 
 
 def _climbing(sup, alt):

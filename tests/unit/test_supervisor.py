@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+from builders import vehicle
 
 from chasecam.control import ConsentConfig, Supervisor
 from chasecam.msgs import (
@@ -11,32 +12,12 @@ from chasecam.msgs import (
     Setpoint,
     Track,
     TrackSet,
-    VehicleState,
 )
 from chasecam.planning import ChaseConfig, Envelope, EnvelopeConfig
 
 
 def _state(t, mode=4, alt=0.0, armed=False, landed=True, status=3):
-    return VehicleState(
-        t,
-        t,
-        t,
-        0.0,
-        0.0,
-        20.0 + alt,
-        np.array([0.0, 0.0, -alt]),
-        np.zeros(3),
-        np.eye(3),
-        0.0,
-        0.0,
-        0.0,
-        0.01,
-        mode,
-        armed,
-        landed,
-        3,
-        system_status=status,
-    )
+    return vehicle(t, mode=mode, alt=alt, armed=armed, landed=landed, status=status)
 
 
 def _sup():
