@@ -23,23 +23,36 @@ from pathlib import Path
 
 import numpy as np
 
-from chasecam.app.scenario import Scenario
+from chasecam.app.scenario import Scenario, resolve
 from chasecam.bench import Metrics, Scorer
 from chasecam.bus import Bus
 from chasecam.clock import SimClock
 from chasecam.companion import Companion, CompanionConfig
 from chasecam.companion.config import ConnectionConfig, DeploymentConfig
+from chasecam.companion.settings import as_data
 from chasecam.localisation.terrain_map import write_terrain_map
 from chasecam.msgs import Frame
 from chasecam.msgs import topics as T
+from chasecam.record import Recorder, RecordOptions, new_folder
 from chasecam.sim.lockstep import Simulation
 from chasecam.sim.phone import Phone
 from chasecam.sim.sitl import Fault, FaultSchedule, Radio
+from chasecam.schema import ConfigError
 from chasecam.sim.world import World
 
 PHONE_LINK = 2  # the vehicle parses the phone's packets on their own link
 
 RADIO_STREAM = 0x5AD10
+
+
+@dataclass
+class RecordRequest:
+    """Ask :func:`run` to record: a new folder under ``parent``; ``recorder`` is set."""
+
+    parent: Path
+    options: RecordOptions | None = None
+    scenario_file: Path | None = None
+    recorder: Recorder | None = None
 
 
 @dataclass
@@ -111,6 +124,44 @@ class ClosedLoop:
                 tuple(vc.radio_outages_s),
                 np.random.default_rng(np.random.SeedSequence([seed, RADIO_STREAM])),
             )
+        self.recorder: Recorder | None = None  # set by start_recording
+
+    def start_recording(
+        self,
+        parent: str | Path,
+        options: RecordOptions | None = None,
+        seed: int = 0,
+        scenario_file: str | Path | None = None,
+    ) -> Recorder:
+        """Record this run into a new folder under ``parent`` (before the first step):
+        the simulator's truth rides on its own channels; the scenario file and the
+        surveyed terrain map are copied in; video ``both`` by default (exact pixels for
+        replay, and a viewable stream)."""
+        sc, comp = self.scenario, self.companion
+        folder = new_folder(parent, f"sim-{sc.name}")
+        files: dict[str, str | Path] = {}
+        cfg = as_data(comp.config)
+        if comp.cfg.terrain_file:
+            files["terrain.npz"] = comp.cfg.terrain_file
+            cfg["companion"]["terrain_file"] = "terrain.npz"
+        if scenario_file is None:
+            try:
+                scenario_file = resolve(sc.name)
+            except ConfigError:
+                scenario_file = None
+        if scenario_file is not None:
+            files["scenario.yaml"] = scenario_file
+        self.recorder = Recorder(
+            folder,
+            self.bus,
+            self.clock,
+            cfg,
+            camera=self.sim.camera,
+            meta={"source": "sim", "scenario": sc.name, "seed": seed},
+            files=files,
+            options=options or RecordOptions(video="both"),
+        )
+        return self.recorder
 
     def _carry(self, packets: list[bytes]) -> bytes:
         radio = self.radio
@@ -120,15 +171,21 @@ class ClosedLoop:
 
     def step(self) -> Frame | None:
         """Advance one physics step; the camera frame rendered in it, if one was due."""
-        sim, link = self.sim, self.companion.link
+        sim, link, rec = self.sim, self.companion.link, self.recorder
         frame_due = sim.step()
         self.faults.apply(sim.vehicle)
         self.clock.set(sim.t_s)
-        link.receive(self._carry(sim.vehicle.drain_packets()))
+        data = self._carry(sim.vehicle.drain_packets())
+        if rec is not None:
+            rec.mavlink_in(data)
+        link.receive(data)
         if self.phone is not None:
             phone = self.phone.step(sim.t_s)
             if phone:
-                link.receive(self._carry(phone))
+                data = self._carry(phone)
+                if rec is not None:
+                    rec.mavlink_in(data)
+                link.receive(data)
                 sim.vehicle.receive(self._carry(phone), link=PHONE_LINK)
         frame = None
         if frame_due:
@@ -136,8 +193,13 @@ class ClosedLoop:
             if self.frame_filter is not None:
                 frame = self.frame_filter(frame)
             self.bus.publish(T.FRAME, frame)
-        self.companion.scheduler.run_due(self.clock.now_s())
-        sim.vehicle.receive(self._carry(link.drain_packets()))
+        ran = self.companion.scheduler.run_due(self.clock.now_s())
+        packets = link.drain_packets()
+        if rec is not None:
+            if ran:
+                rec.tick(self.clock.now_s())
+            rec.mavlink_out(packets)
+        sim.vehicle.receive(self._carry(packets))
         return frame
 
 
@@ -179,10 +241,13 @@ def run(
     status_period_s: float = 1.0,
     on_start: Callable[[Bus, Companion], None] | None = None,
     frame_filter: Callable[[Frame], Frame] | None = None,
+    record: RecordRequest | None = None,
 ) -> tuple[Metrics, Companion, Simulation]:
     """Run ``scenario`` with ``seed`` for ``duration_s`` (default: the scenario's).
 
     ``frame_filter`` changes what the camera sees (e.g. blinds it for a while).
+    ``record`` records the run (``chasecam sim --record``); the recording is closed with
+    the metrics, the wall time and the per-frame pipeline cost in its summary.
     Returns the ground-truth metrics, and the companion and simulation for inspection.
     """
     duration = scenario.duration_s if duration_s is None else duration_s
@@ -198,6 +263,10 @@ def run(
     )
     if on_start is not None:  # lets recorders and evaluators subscribe before the run
         on_start(bus, companion)
+    if record is not None:
+        record.recorder = loop.start_recording(
+            record.parent, record.options, seed, record.scenario_file
+        )
     next_status = 0.0
     wall0 = time.perf_counter()
     while sim.t_s < duration - 1e-9:
@@ -217,4 +286,8 @@ def run(
         wall_s=wall,
         pipeline_ms=companion.pipeline_ms,
     )
+    if loop.recorder is not None:
+        loop.recorder.close(
+            {"metrics": metrics.as_dict(), "wall_s": wall, "pipeline_ms": companion.pipeline_ms}
+        )
     return metrics, companion, sim
