@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from chasecam import __version__
+from chasecam.app.recording import add_record_args, record_options
 from chasecam.schema import ConfigError
 
 # Modules that add subcommands: each has ``register(subparsers)`` which adds its parser
@@ -19,7 +20,10 @@ PLUGINS: list[str] = [
     "chasecam.app.cmd_calibrate",
     "chasecam.app.cmd_detect",
     "chasecam.app.cmd_fly",
+    "chasecam.app.cmd_logs",
     "chasecam.app.cmd_render",
+    "chasecam.app.cmd_replay",
+    "chasecam.app.cmd_score",
     "chasecam.app.cmd_sitl",
 ]
 
@@ -44,7 +48,8 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def _cmd_sim(args: argparse.Namespace) -> int:
-    from chasecam.app.run_sim import Status, run
+    from chasecam.app import scenario as sc
+    from chasecam.app.run_sim import RecordRequest, Status, run
     from chasecam.app.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
@@ -71,7 +76,11 @@ def _cmd_sim(args: argparse.Namespace) -> int:
             f"chasecam sim: scenario {scenario.name!r}, seed {seed}, {duration:.0f} s simulated",
             flush=True,
         )
-    metrics, companion, _ = run(scenario, seed, duration, on_status=show)
+    opts = record_options(args)
+    req = None
+    if opts is not None:
+        req = RecordRequest(Path(args.record), opts, sc.resolve(args.scenario))
+    metrics, companion, _ = run(scenario, seed, duration, on_status=show, record=req)
     if tty and not args.quiet:
         print()
     m = metrics.as_dict()
@@ -87,6 +96,10 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         Path(args.json).write_text(json.dumps(m, indent=2) + "\n")
         if not args.quiet:
             print(f"metrics written to {args.json}")
+    if req is not None and req.recorder is not None:
+        rec = req.recorder
+        if not args.quiet:
+            print(f"recorded to {rec.folder} ({rec.dropped} records dropped)")
     return 0
 
 
@@ -134,6 +147,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--json", metavar="PATH", default=None, help="also write the metrics as JSON to PATH"
     )
     s.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    add_record_args(s, "both")
     s.set_defaults(func=_cmd_sim)
 
     sc = sub.add_parser(

@@ -13,6 +13,7 @@ import signal
 import sys
 from typing import Any
 
+from chasecam.app.recording import add_record_args, record_options
 from chasecam.schema import ConfigError
 
 FLY_EPILOG = """\
@@ -71,6 +72,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         choices=("debug", "info", "warning", "error"),
         help="= --set log_level=LEVEL",
     )
+    add_record_args(p, "jpeg")
     p.set_defaults(func=run_fly)
     c = subparsers.add_parser(
         "config",
@@ -160,6 +162,9 @@ def run_fly(args: argparse.Namespace) -> int:
         runner = LiveRunner(cfg)
     except (ConnectionStringError, CameraError, FileNotFoundError, ValueError) as exc:
         raise ConfigError(str(exc)) from exc
+    opts = record_options(args)
+    if opts is not None:
+        log.info("recording to %s", runner.start_recording(args.record, opts))
     consent = cfg.consent
     log.info(
         "chasecam fly: link %s, camera %s, consent: take-off %s, mode changes %s",

@@ -34,10 +34,10 @@ from chasecam.localisation.terrain_map import write_terrain_map
 from chasecam.msgs import Frame
 from chasecam.msgs import topics as T
 from chasecam.record import Recorder, RecordOptions, new_folder
+from chasecam.schema import ConfigError
 from chasecam.sim.lockstep import Simulation
 from chasecam.sim.phone import Phone
 from chasecam.sim.sitl import Fault, FaultSchedule, Radio
-from chasecam.schema import ConfigError
 from chasecam.sim.world import World
 
 PHONE_LINK = 2  # the vehicle parses the phone's packets on their own link

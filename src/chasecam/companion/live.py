@@ -17,6 +17,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -24,6 +25,7 @@ from chasecam.bus import Bus
 from chasecam.clock import RealClock
 from chasecam.companion.config import DeploymentConfig
 from chasecam.companion.pipeline import Companion
+from chasecam.companion.settings import as_data
 from chasecam.geometry import PinholeCamera
 from chasecam.geometry.camera_io import load_camera
 from chasecam.link.transport import Transport, load_signing_key, parse_connection
@@ -31,6 +33,7 @@ from chasecam.msgs import Event, Setpoint, SupervisorState
 from chasecam.msgs import topics as T
 from chasecam.perception.grabber import CameraNode, Grabber
 from chasecam.perception.sources import open_source
+from chasecam.record import Recorder, RecordOptions, new_folder
 
 log = logging.getLogger("chasecam")
 POLL_S = 0.002
@@ -73,9 +76,29 @@ class LiveRunner:
         self.setpoints_sent = 0
         self.last_setpoint: Setpoint | None = None
         self._stop = False
+        self.recorder: Recorder | None = None
         self.bus.subscribe(T.EVENT, self._log_event)
         self.bus.subscribe(T.SUPERVISOR, self._log_state)
         self.bus.subscribe(T.SETPOINT, self._count_setpoint)
+
+    def start_recording(self, parent: str | Path, options: RecordOptions | None = None) -> Path:
+        """Record the flight into a new folder under ``parent`` (``fly --record``)."""
+        files: dict[str, str | Path] = {}
+        cfg = as_data(self.config)
+        if self.config.companion.terrain_file:
+            files["terrain.npz"] = self.config.companion.terrain_file
+            cfg["companion"]["terrain_file"] = "terrain.npz"
+        self.recorder = Recorder(
+            new_folder(parent, "fly"),
+            self.bus,
+            self.clock,
+            cfg,
+            camera=self.camera,
+            meta={"source": "fly", "connection": self.config.connection.url},
+            files=files,
+            options=options,
+        )
+        return self.recorder.folder
 
     # ------------------------------------------------------------ logging
     @staticmethod
@@ -98,18 +121,26 @@ class LiveRunner:
 
     def step(self, wait_s: float = POLL_S) -> None:
         """One pass: bytes in, the newest frame through the pipeline, due tasks, bytes out."""
-        comp = self.companion
+        comp, rec = self.companion, self.recorder
         data = self.transport.read()
         if data:
+            if rec is not None:
+                rec.mavlink_in(data)
             comp.link.receive(data)
         frame = self.camera_node.poll(wait_s)
         now = self.clock.now_s()
         if frame is not None:
             self.frames += 1
             period = 1.0 / comp.config.chase.setpoint_hz
-            comp.scheduler.pull("control", now, min(period, self.frame_period_s) * 0.5)
-        comp.scheduler.run_due(now)
-        self.transport.write(comp.link.drain_packets())
+            within = min(period, self.frame_period_s) * 0.5
+            if comp.scheduler.pull("control", now, within) and rec is not None:
+                rec.pull(now, within)
+        if comp.scheduler.run_due(now) and rec is not None:
+            rec.tick(now)
+        packets = comp.link.drain_packets()
+        if rec is not None:
+            rec.mavlink_out(packets)
+        self.transport.write(packets)
 
     def run(
         self, duration_s: float | None = None, on_status: Callable[[], None] | None = None
@@ -142,6 +173,11 @@ class LiveRunner:
                 comp.link.send_setpoint(Setpoint(self.clock.now_s(), pos, v.yaw_rad, np.zeros(3)))
             comp.link.send_statustext("chasecam: stopped; vehicle holding", "warning")
             log.warning("stopped: vehicle left holding in GUIDED at its position")
-        self.transport.write(comp.link.drain_packets())
+        packets = comp.link.drain_packets()
+        if self.recorder is not None:
+            self.recorder.mavlink_out(packets)
+        self.transport.write(packets)
         self.camera_node.stop()
         self.transport.close()
+        if self.recorder is not None:
+            self.recorder.close({"frames_processed": self.frames})

@@ -26,8 +26,8 @@ from mcap.stream_reader import StreamReader
 
 from chasecam.msgs import topics as T
 from chasecam.record.encode import from_plain
-from chasecam.record.records import FrameRef, Input, RecordStats
 from chasecam.record.recorder import all_topics
+from chasecam.record.records import FrameRef, Input, RecordStats
 
 RECORD_TYPES: dict[str, type] = {
     "camera/frame": FrameRef,

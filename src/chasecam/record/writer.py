@@ -257,7 +257,9 @@ class RecordWriter:
         jname, jo, jl, lname, lo, ll = "", 0, 0, "", 0, 0
         if not self._video_off:
             if self._video is not None:
-                ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, self.opt.jpeg_quality])
+                ok, buf = cv2.imencode(
+                    ".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, self.opt.jpeg_quality]
+                )
                 if ok:
                     jname, jo, jl = f"video-{seg:04d}.mjpeg", self._video.tell(), len(buf)
                     self._video.write(buf.tobytes())
