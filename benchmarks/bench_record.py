@@ -1,0 +1,141 @@
+"""Recorder benchmark (prints numbers; not a test): what recording costs the pipeline.
+
+A lockstep walk run (640×480 at 30 fps) is made twice, without and with ``--record``,
+alternating ``--repeats`` times so the machine's load falls on both alike. Printed:
+
+1. **Pipeline-thread cost**: CPU time spent in the recorder on the pipeline's thread
+   (its bus subscribers, the MAVLink and task hooks; every call timed with
+   ``time.thread_time``) per frame, as a share of the pipeline's frame time (the
+   companion's median per-frame processing time, ``pipeline_ms``) and of the 33.3 ms
+   frame period. This is the cost the goal (≤ 5 %) is about: the pipeline never waits for
+   the disk.
+2. **Pipeline frame time with and without recording** (median ``pipeline_ms``): the
+   writer thread also competes for the GIL and the cores, which (1) does not see.
+3. **Writer-thread CPU** per frame (JPEG and zstd encoding, JSON, MAVLink splitting,
+   fsync), as a share of the frame period: on a companion computer it runs on another
+   core.
+
+Usage: ``python benchmarks/bench_record.py [--seconds S] [--video both|jpeg|lossless]
+[--repeats N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+from chasecam.app.run_sim import RecordRequest, run
+from chasecam.app.scenario import load_scenario
+from chasecam.record import RecordOptions
+from chasecam.record import recorder as recmod
+from chasecam.record import writer as wmod
+
+SPENT = {"s": 0.0}
+
+
+def _timed(fn):  # type: ignore[no-untyped-def]
+    def wrapper(*a, **k):  # type: ignore[no-untyped-def]
+        t0 = time.thread_time()
+        try:
+            return fn(*a, **k)
+        finally:
+            SPENT["s"] += time.thread_time() - t0
+
+    return wrapper
+
+
+def instrument() -> None:
+    """Time every pipeline-thread entry point of the recorder."""
+    R = recmod.Recorder
+    for name in ("_on_frame", "mavlink_in", "mavlink_out", "tick", "pull"):
+        setattr(R, name, _timed(getattr(R, name)))
+    sub = R._subscriber
+    R._subscriber = lambda self, name: _timed(sub(self, name))  # type: ignore[method-assign]
+
+
+class _WriterCPU:
+    """CPU time of the writer thread, read from its own thread at the end of its run."""
+
+    def __init__(self) -> None:
+        self.s = 0.0
+        run0 = wmod.RecordWriter._run
+        outer = self
+
+        def run_timed(self: wmod.RecordWriter) -> None:
+            t0 = time.thread_time()
+            try:
+                run0(self)
+            finally:
+                outer.s += time.thread_time() - t0
+
+        wmod.RecordWriter._run = run_timed  # type: ignore[method-assign]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=30.0)
+    ap.add_argument("--video", default="both", choices=("both", "jpeg", "lossless", "none"))
+    ap.add_argument("--repeats", type=int, default=2)
+    args = ap.parse_args()
+    sc = load_scenario("walk")
+    instrument()
+    wcpu = _WriterCPU()
+    plain_ms: list[float] = []
+    rec_ms: list[float] = []
+    rec_cpu_s = 0.0
+    frames = 0
+    writer_s = 0.0
+    walls = {"plain": 0.0, "record": 0.0}
+    run(sc, 1, 1.0)  # warm-up: the compiled kernels
+    for _ in range(args.repeats):
+        t0 = time.perf_counter()
+        m, comp, _ = run(sc, 1, args.seconds)
+        walls["plain"] += time.perf_counter() - t0
+        plain_ms += comp.pipeline_ms
+        with tempfile.TemporaryDirectory(prefix="chasecam-bench-rec-") as tmp:
+            SPENT["s"], wcpu.s = 0.0, 0.0
+            req = RecordRequest(Path(tmp), RecordOptions(video=args.video))
+            t0 = time.perf_counter()
+            m, comp, _ = run(sc, 1, args.seconds, record=req)
+            walls["record"] += time.perf_counter() - t0
+            rec_ms += comp.pipeline_ms
+            rec_cpu_s += SPENT["s"]
+            writer_s += wcpu.s
+            frames += m.frames
+            assert req.recorder is not None
+            dropped = req.recorder.dropped
+            size = sum(p.stat().st_size for p in req.recorder.folder.iterdir())
+    assert threading.active_count() >= 1
+    period_ms = 1000.0 / 30.0
+    base = statistics.median(plain_ms)
+    hook_ms = 1000.0 * rec_cpu_s / frames
+    print(f"bench_record: walk, {args.seconds:.0f} s × {args.repeats}, video {args.video}")
+    print(f"  pipeline frame time (median pipeline_ms) without recording: {base:.3f} ms")
+    print(
+        f"  recorder on the pipeline thread: {hook_ms:.3f} ms a frame = "
+        f"{100 * hook_ms / base:.2f} % of the pipeline's frame time, "
+        f"{100 * hook_ms / period_ms:.2f} % of the 33.3 ms frame period"
+    )
+    print(
+        f"  pipeline frame time with recording: {statistics.median(rec_ms):.3f} ms "
+        f"({100 * (statistics.median(rec_ms) / base - 1):+.1f} %, GIL and cores shared "
+        "with the writer)"
+    )
+    w_ms = 1000.0 * writer_s / frames
+    print(
+        f"  writer thread: {w_ms:.2f} ms CPU a frame = {100 * w_ms / period_ms:.1f} % of "
+        f"one core at 30 fps; last run wrote {size / 2**20:.0f} MB "
+        f"({size / 2**20 / args.seconds:.1f} MB/s of flight), dropped {dropped}"
+    )
+    print(
+        f"  wall: {walls['plain']:.1f} s without, {walls['record']:.1f} s with recording "
+        f"({100 * (walls['record'] / walls['plain'] - 1):+.1f} %)"
+    )
+
+
+if __name__ == "__main__":
+    main()
