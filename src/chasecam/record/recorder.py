@@ -220,6 +220,7 @@ class Recorder:
             "dropped_frames": w.dropped_frames,
             "write_errors": w.errors,
             "bytes_written": w.bytes_written,
+            "warnings": list(w.warning_log),
             "duration_s": time.time() - self.started_unix_s,
             **(extra or {}),
         }

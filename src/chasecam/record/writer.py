@@ -10,7 +10,8 @@ each reader stops quietly at a cut-off tail.
 
 Segments: the MCAP and video files rotate every ``segment_s`` (closed segments are
 complete files any tool reads). With a quota (``max_bytes``) the oldest closed video
-segment goes first, then the oldest MCAP segment; the .tlog is kept. Warnings (quota
+video goes first (its exact frames, then its JPEG stream), then the oldest MCAP segment;
+the .tlog and the frame sidecars are kept. Warnings (quota
 near, disk filling, drops) go to ``warnings`` for the pipeline thread to publish.
 """
 
@@ -87,7 +88,8 @@ class RecordWriter:
         self.frames_queued = 0  # updated by both threads under the GIL; an estimate
         self.dropped = 0
         self.dropped_frames = 0
-        self.warnings: deque[str] = deque()
+        self.warnings: deque[str] = deque()  # for the pipeline thread to publish
+        self.warning_log: list[str] = []  # every warning, for the summary
         self.errors = 0
         self.messages = 0
         self.channel_counts: dict[str, int] = {}
@@ -156,6 +158,7 @@ class RecordWriter:
         self._warned.add(key)
         log.warning("recording: %s", text)
         self.warnings.append(text)
+        self.warning_log.append(text)
 
     def _run(self) -> None:
         next_sync = time.monotonic() + self.opt.sync_s
@@ -393,7 +396,7 @@ class RecordWriter:
         if used > 0.9 * cap:
             self._warn(
                 "quota-90",
-                f"recording uses {used / 2**30:.2f} GB of its {cap / 2**30:.2f} GB quota: "
+                f"recording uses {used / 2**30:.3g} GB of its {cap / 2**30:.3g} GB quota: "
                 "the oldest segments will be deleted",
             )
         while used > cap:
@@ -409,8 +412,11 @@ class RecordWriter:
             self._warn(f"deleted:{victim.name}", f"quota: deleted {victim.name}", once=False)
 
     def _oldest_closed_file(self) -> Path | None:
-        for seg in self._segments[:-1]:
-            for kind in (".zst", ".mjpeg", ".mcap", ".jsonl"):
+        """The next file a full quota deletes: the oldest closed segment's exact frames,
+        then its JPEG video, through every closed segment, then the oldest MCAP segment
+        (the frame sidecars and the .tlog are small and kept)."""
+        for kind in (".zst", ".mjpeg", ".mcap"):
+            for seg in self._segments[:-1]:
                 for p in seg.files:
                     if p.suffix == kind and p.exists():
                         return p
