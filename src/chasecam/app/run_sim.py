@@ -269,15 +269,21 @@ def run(
         )
     next_status = 0.0
     wall0 = time.perf_counter()
-    while sim.t_s < duration - 1e-9:
-        loop.step()
-        if on_status is not None and sim.t_s >= next_status:
-            next_status += status_period_s
-            pct = 100.0 * scorer.in_frame / scorer.scored_frames if scorer.scored_frames else 0.0
-            s = companion.supervisor
-            on_status(Status(sim.t_s, duration, s.state, s.reason, pct, scorer.received))
+    try:
+        while sim.t_s < duration - 1e-9:
+            loop.step()
+            if on_status is not None and sim.t_s >= next_status:
+                next_status += status_period_s
+                n = scorer.scored_frames
+                pct = 100.0 * scorer.in_frame / n if n else 0.0
+                s = companion.supervisor
+                on_status(Status(sim.t_s, duration, s.state, s.reason, pct, scorer.received))
+        bus.raise_errors()
+    except BaseException as exc:
+        if loop.recorder is not None:  # interrupted or failed: close what was recorded
+            loop.recorder.close({"error": repr(exc)})
+        raise
     wall = time.perf_counter() - wall0
-    bus.raise_errors()
     metrics = scorer.metrics(
         scenario=scenario.name,
         mode="vision",
