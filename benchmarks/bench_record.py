@@ -15,8 +15,13 @@ alternating ``--repeats`` times so the machine's load falls on both alike. Print
    fsync), as a share of the frame period: on a companion computer it runs on another
    core.
 
+``--realtime`` paces the lockstep run at 30 fps of wall time (each frame waits for its
+moment), as a drone's camera delivers them: the writer then has the frame period to do
+its work in, and (2) shows what it costs the pipeline at that rate, not when the
+simulator races ahead of the clock.
+
 Usage: ``python benchmarks/bench_record.py [--seconds S] [--video both|jpeg|lossless]
-[--repeats N]``.
+[--repeats N] [--realtime]``.
 """
 
 from __future__ import annotations
@@ -75,12 +80,29 @@ class _WriterCPU:
         wmod.RecordWriter._run = run_timed  # type: ignore[method-assign]
 
 
+class _Pacer:
+    """A frame filter that holds each frame until its time on the wall clock."""
+
+    def start(self):  # type: ignore[no-untyped-def]
+        t0 = time.perf_counter()
+
+        def hold(frame):  # type: ignore[no-untyped-def]
+            wait = t0 + frame.stamp_s - time.perf_counter()
+            if wait > 0:
+                time.sleep(wait)
+            return frame
+
+        return hold
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--video", default="both", choices=("both", "jpeg", "lossless", "none"))
     ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--realtime", action="store_true", help="pace the run at 30 fps")
     args = ap.parse_args()
+    pace = _Pacer() if args.realtime else None
     sc = load_scenario("walk")
     instrument()
     wcpu = _WriterCPU()
@@ -93,14 +115,15 @@ def main() -> None:
     run(sc, 1, 1.0)  # warm-up: the compiled kernels
     for _ in range(args.repeats):
         t0 = time.perf_counter()
-        m, comp, _ = run(sc, 1, args.seconds)
+        m, comp, _ = run(sc, 1, args.seconds, frame_filter=pace.start() if pace else None)
         walls["plain"] += time.perf_counter() - t0
         plain_ms += comp.pipeline_ms
         with tempfile.TemporaryDirectory(prefix="chasecam-bench-rec-") as tmp:
             SPENT["s"], wcpu.s = 0.0, 0.0
             req = RecordRequest(Path(tmp), RecordOptions(video=args.video))
             t0 = time.perf_counter()
-            m, comp, _ = run(sc, 1, args.seconds, record=req)
+            ff = pace.start() if pace else None
+            m, comp, _ = run(sc, 1, args.seconds, record=req, frame_filter=ff)
             walls["record"] += time.perf_counter() - t0
             rec_ms += comp.pipeline_ms
             rec_cpu_s += SPENT["s"]
@@ -113,7 +136,8 @@ def main() -> None:
     period_ms = 1000.0 / 30.0
     base = statistics.median(plain_ms)
     hook_ms = 1000.0 * rec_cpu_s / frames
-    print(f"bench_record: walk, {args.seconds:.0f} s × {args.repeats}, video {args.video}")
+    mode = "paced at 30 fps" if args.realtime else "lockstep, as fast as it goes"
+    print(f"bench_record: walk, {args.seconds:.0f} s × {args.repeats}, video {args.video}, {mode}")
     print(f"  pipeline frame time (median pipeline_ms) without recording: {base:.3f} ms")
     print(
         f"  recorder on the pipeline thread: {hook_ms:.3f} ms a frame = "

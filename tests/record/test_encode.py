@@ -9,7 +9,7 @@ import numpy as np
 
 from chasecam.msgs import Detection, DetectionSet, Observation, ObservationSet, Track, TrackSet
 from chasecam.msgs.truth import FrameTruth, PixelTruth
-from chasecam.record.encode import from_plain, json_schema, to_plain
+from chasecam.record.encode import dumps, from_plain, json_schema, to_plain
 from chasecam.record.reader import RECORD_TYPES
 
 
@@ -57,3 +57,20 @@ def test_every_recorded_type_has_an_object_schema_naming_every_field() -> None:
     ts = json_schema(TrackSet)
     assert ts["properties"]["tracks"]["items"] == {"$ref": "#/$defs/Track"}
     assert ts["$defs"]["Track"]["properties"]["track_id"] == {"type": "integer"}
+
+
+def test_the_fast_encoder_writes_the_same_bytes_as_the_reference_one() -> None:
+    rng = np.random.default_rng(5)
+    a = rng.normal(size=(2, 6, 6))
+    covs = a @ a.transpose(0, 2, 1)
+    tracks = Track.many(0.7, [3, 4], rng.normal(size=(2, 6)), covs, ["confirmed"] * 2, [1, 0])
+    px = PixelTruth(1, True, [math.nan, math.inf], False, False, [0, 0, 0, 0])
+    d = Detection(2.0, 5, [10.5, 20.25], np.eye(2), [1, 2, 3, 4], 0.9, "colour", [0.1, 0.9])
+    o = Observation(2.0, [1, 2, 3], np.eye(3) * 0.1, "camera", d, np.full((3, 7), 0.01))
+    for msg in (
+        TrackSet(0.7, tracks),
+        FrameTruth(1.0, 2, 640, 480, (px,)),
+        ObservationSet(2.0, (o,)),
+    ):
+        reference = json.dumps(to_plain(msg), separators=(",", ":"), allow_nan=False).encode()
+        assert dumps(msg) == reference

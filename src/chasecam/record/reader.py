@@ -25,7 +25,7 @@ from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
 from chasecam.msgs import topics as T
-from chasecam.record.encode import from_plain
+from chasecam.record.encode import from_plain, loads
 from chasecam.record.recorder import all_topics
 from chasecam.record.records import FrameRef, Input, RecordStats
 
@@ -134,7 +134,7 @@ class Recording:
             if topics is not None and topic not in topics:
                 continue
             cls = RECORD_TYPES.get(topic)
-            data = json.loads(m.data)
+            data = loads(m.data)
             yield topic, m.log_time, (from_plain(cls, data) if cls else data)
 
     def counts(self) -> Counter[str]:

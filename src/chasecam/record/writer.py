@@ -35,7 +35,7 @@ import zstandard
 from mcap.writer import CompressionType, Writer
 
 from chasecam.link.tlog import PacketSplitter, tlog_entry
-from chasecam.record.encode import json_schema, to_plain
+from chasecam.record.encode import dumps, json_schema, to_plain
 from chasecam.record.records import FrameRef, Input, RecordStats
 
 log = logging.getLogger("chasecam")
@@ -244,7 +244,7 @@ class RecordWriter:
             self._seg_start_t = t
         assert self._mcap is not None
         cid = self._channel(name, type(msg))
-        data = json.dumps(to_plain(msg), separators=(",", ":")).encode()
+        data = dumps(msg)
         ns = self._unix_ns(t)
         self._mcap.add_message(cid, log_time=ns, data=data, publish_time=ns, sequence=self._seq)
         self._seq += 1
