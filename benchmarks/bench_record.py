@@ -120,7 +120,9 @@ def main() -> None:
         plain_ms += comp.pipeline_ms
         with tempfile.TemporaryDirectory(prefix="chasecam-bench-rec-") as tmp:
             SPENT["s"], wcpu.s = 0.0, 0.0
-            req = RecordRequest(Path(tmp), RecordOptions(video=args.video))
+            # paced: as 'fly' (never wait, drop and count); lockstep: as 'sim' (wait)
+            opts = RecordOptions(video=args.video, wait_when_full=not args.realtime)
+            req = RecordRequest(Path(tmp), opts)
             t0 = time.perf_counter()
             ff = pace.start() if pace else None
             m, comp, _ = run(sc, 1, args.seconds, record=req, frame_filter=ff)

@@ -24,7 +24,7 @@ from chasecam.record import RecordOptions
 
 def child(out: Path, video: str, ready_fd: int) -> None:
     loop = ClosedLoop(load_scenario("walk"), 1)
-    loop.start_recording(out, RecordOptions(video=video))
+    loop.start_recording(out, RecordOptions(video=video, wait_when_full=True))
     loop.step()
     os.write(ready_fd, b"1")
     while True:

@@ -32,9 +32,10 @@ def test_the_splitter_waits_for_the_rest_of_a_packet_and_drops_noise() -> None:
     assert s.feed(data[:5]) == []
     assert s.feed(data[5 : len(hb) + 3]) == [hb]
     assert s.feed(data[len(hb) + 3 :]) == [att, gp]
+    assert s.feed(b"\x00\x11noise" + hb) == [hb] and s.bad == 1
     bad = bytearray(att)
-    bad[-1] ^= 0xFF  # CRC
-    assert s.feed(bytes(bad) + hb) == [hb] and s.bad >= 1
+    bad[-1] ^= 0xFF  # a bad CRC is recorded as it arrived: the readers check CRCs
+    assert s.feed(bytes(bad)) == [bytes(bad)]
 
 
 def test_a_cut_off_last_record_ends_reading_quietly(tmp_path: Path) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib
 import json
 import math
@@ -79,6 +80,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     opts = record_options(args)
     req = None
     if opts is not None:
+        # lockstep: the simulation waits for the disk rather than drop a record
+        opts = dataclasses.replace(opts, wait_when_full=True)
         req = RecordRequest(Path(args.record), opts, sc.resolve(args.scenario))
     metrics, companion, _ = run(scenario, seed, duration, on_status=show, record=req)
     if tty and not args.quiet:

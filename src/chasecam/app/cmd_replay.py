@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -84,7 +85,7 @@ def run_replay(args: argparse.Namespace) -> int:
             as_data(config),
             camera=camera,
             meta={"source": "replay", "replay_of": str(folder)},
-            options=opts,
+            options=dataclasses.replace(opts, wait_when_full=True),
         )
 
     syncs = rec.syncs()

@@ -136,7 +136,8 @@ class ClosedLoop:
         """Record this run into a new folder under ``parent`` (before the first step):
         the simulator's truth rides on its own channels; the scenario file and the
         surveyed terrain map are copied in; video ``both`` by default (exact pixels for
-        replay, and a viewable stream)."""
+        replay, and a viewable stream). By default the simulation waits for a full queue
+        (its clock is not the wall's): a lockstep recording then drops nothing."""
         sc, comp = self.scenario, self.companion
         folder = new_folder(parent, f"sim-{sc.name}")
         files: dict[str, str | Path] = {}
@@ -159,7 +160,7 @@ class ClosedLoop:
             camera=self.sim.camera,
             meta={"source": "sim", "scenario": sc.name, "seed": seed},
             files=files,
-            options=options or RecordOptions(video="both"),
+            options=options or RecordOptions(video="both", wait_when_full=True),
         )
         return self.recorder
 

@@ -30,28 +30,35 @@ def tlog_entry(unix_s: float, packet: bytes) -> bytes:
 class PacketSplitter:
     """Cuts a byte stream into whole MAVLink packets (partial ones wait for the rest).
 
-    Malformed bytes (bad CRC, noise) are counted in ``bad`` and dropped, as MAVProxy
-    does: a .tlog holds valid packets only.
+    By framing only (start byte, length, signature flag): no decoding and no CRC, which
+    pymavlink does in Python at ~0.1 ms a packet; the .tlog is what arrived, as the
+    readers that open it check the CRC. Bytes that do not start a packet are skipped
+    and counted in ``bad``.
     """
 
     def __init__(self) -> None:
-        self._mav = mavlink.MAVLink(None, srcSystem=0, srcComponent=0)
-        self._mav.robust_parsing = True
+        self._buf = b""
         self.bad = 0
 
     def feed(self, data: bytes) -> list[bytes]:
         """The packets completed by ``data``."""
-        try:
-            msgs = self._mav.parse_buffer(data) or []
-        except Exception:  # noqa: BLE001 - a parser fault must not stop the recorder
-            self.bad += 1
-            return []
+        buf = self._buf + data if self._buf else data
         out = []
-        for m in msgs:
-            if m.get_type() == "BAD_DATA":
+        i, n = 0, len(buf)
+        while i < n:
+            if buf[i] not in (0xFD, 0xFE):
+                j = min(
+                    (k for k in (buf.find(b"\xfd", i), buf.find(b"\xfe", i)) if k >= 0), default=n
+                )
                 self.bad += 1
+                i = j
                 continue
-            out.append(bytes(m.get_msgbuf()))
+            k = _packet_len(buf, i)
+            if k == 0 or i + k > n:
+                break  # the rest of this packet is still to come
+            out.append(buf[i : i + k])
+            i += k
+        self._buf = buf[i:]
         return out
 
 

@@ -53,7 +53,9 @@ class RecordOptions:
     ``video``: ``jpeg`` (a viewable MJPEG stream), ``lossless`` (exact pixels, zstd; what
     a bit-for-bit replay needs), ``both`` or ``none``. ``max_gb``: quota of the folder
     (0: none); the oldest segments are deleted past it. ``segment_s``: MCAP and video
-    files rotate this often (pipeline seconds).
+    files rotate this often (pipeline seconds). ``wait_when_full``: a full queue makes the
+    pipeline wait instead of dropping — for lockstep simulation and replay only, whose
+    clock is not the wall's (a live pipeline never waits for the disk).
     """
 
     video: str = "jpeg"
@@ -62,6 +64,7 @@ class RecordOptions:
     segment_s: float = 300.0
     sync_s: float = 1.0
     queue_size: int = 8192
+    wait_when_full: bool = False
 
     def writer(self) -> WriterOptions:
         """The writer's options."""
@@ -74,6 +77,7 @@ class RecordOptions:
             segment_s=self.segment_s,
             max_bytes=int(self.max_gb * 2**30),
             queue_size=self.queue_size,
+            wait_when_full=self.wait_when_full,
         )
 
 

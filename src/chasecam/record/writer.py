@@ -1,8 +1,9 @@
 """The recorder's background writer: one thread, a bounded queue, a sync every second.
 
 The pipeline only puts references on the queue (never waits: a full queue drops the
-record and counts it). The thread encodes and writes: the .tlog, the video (JPEG stream
-and/or exact zstd-compressed pixels, with a per-frame sidecar), and the MCAP segments.
+record and counts it). The thread, at a lower OS priority (nice 10), encodes and writes:
+the .tlog, the video (JPEG stream and/or exact zstd-compressed pixels, with a per-frame
+sidecar), and the MCAP segments.
 Every ``sync_s`` it flushes each file, finishes the MCAP chunk in progress and fsyncs,
 then appends a line to ``sync.jsonl`` saying what is now on disk. A process killed
 with SIGKILL loses at most what came after that line; every file is append-only, and
@@ -21,7 +22,6 @@ import base64
 import json
 import logging
 import os
-import queue
 import shutil
 import threading
 import time
@@ -42,6 +42,16 @@ log = logging.getLogger("chasecam")
 STOP = object()
 DISK_RESERVE_BYTES = 200 * 2**20  # below this much free space, video stops first
 WARN_FILL_S = 300.0  # warn when the disk or quota would fill within this at the current rate
+POLL_S = 0.005  # the writer's nap when the queue is empty
+WRITER_NICE = 10  # the writer thread yields the CPU to the pipeline on a busy computer
+
+
+def _lower_priority() -> None:
+    """Nice this thread (Linux: per-thread): the pipeline wins a contended CPU."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), WRITER_NICE)
+    except (AttributeError, OSError):
+        pass
 
 
 @dataclass
@@ -55,6 +65,7 @@ class WriterOptions:
     max_bytes: int = 0  # 0: no quota
     queue_size: int = 8192
     max_frames_queued: int = 60
+    wait_when_full: bool = False  # lockstep: the simulation waits for the disk, drops nothing
 
 
 @dataclass
@@ -84,7 +95,7 @@ class RecordWriter:
         self.folder = folder
         self.unix_offset_s = unix_offset_s
         self.opt = options
-        self.q: queue.Queue[Any] = queue.Queue(maxsize=options.queue_size)
+        self.q: deque[Any] = deque()
         self.frames_queued = 0  # updated by both threads under the GIL; an estimate
         self.dropped = 0
         self.dropped_frames = 0
@@ -124,31 +135,35 @@ class RecordWriter:
         self._thread.start()
 
     def put(self, item: tuple[Any, ...], is_frame: bool = False) -> bool:
-        """Queue a record; False (and counted) if the queue is full. Never blocks."""
-        if is_frame and self.frames_queued >= self.opt.max_frames_queued:
-            self.dropped_frames += 1
-            return False
-        try:
-            self.q.put_nowait(item)
-        except queue.Full:
+        """Queue a record; False (and counted) if the queue is full. Never blocks.
+
+        The queue is a deque (appends are atomic under the GIL, no lock): the pipeline
+        thread pays well under a microsecond a record; the writer polls it.
+        """
+        q = self.q
+        if self.opt.wait_when_full:
+            while (
+                len(q) >= self.opt.queue_size
+                or (is_frame and self.frames_queued >= self.opt.max_frames_queued)
+            ) and self._thread.is_alive():
+                time.sleep(POLL_S)
+        if len(q) >= self.opt.queue_size:
             if is_frame:
                 self.dropped_frames += 1
             else:
                 self.dropped += 1
             return False
         if is_frame:
+            if self.frames_queued >= self.opt.max_frames_queued:
+                self.dropped_frames += 1
+                return False
             self.frames_queued += 1
+        q.append(item)
         return True
 
     def close(self, timeout_s: float = 30.0) -> None:
         """Write everything queued, sync, finish the files."""
-        while True:  # the stop marker must get in even through a full queue
-            try:
-                self.q.put(STOP, timeout=1.0)
-                break
-            except queue.Full:
-                if not self._thread.is_alive():
-                    break
+        self.q.append(STOP)  # past the bound: the marker must get in
         self._thread.join(timeout_s)
 
     # ------------------------------------------------------------------ writer thread
@@ -161,26 +176,23 @@ class RecordWriter:
         self.warning_log.append(text)
 
     def _run(self) -> None:
+        _lower_priority()
         next_sync = time.monotonic() + self.opt.sync_s
+        q = self.q
         stop = False
         while not stop:
-            try:
-                item = self.q.get(timeout=min(0.2, self.opt.sync_s))
-            except queue.Empty:
-                item = None
+            if not q:
+                time.sleep(POLL_S)
             batch = 0
-            while item is not None:
+            while q and batch < 512:
+                item = q.popleft()
                 if item is STOP:
                     stop = True
                     break
                 self._handle(item)
                 batch += 1
-                if batch >= 512 or time.monotonic() >= next_sync:
+                if time.monotonic() >= next_sync:
                     break
-                try:
-                    item = self.q.get_nowait()
-                except queue.Empty:
-                    item = None
             if stop or time.monotonic() >= next_sync:
                 self._sync()
                 next_sync = time.monotonic() + self.opt.sync_s
@@ -276,8 +288,8 @@ class RecordWriter:
             frame.stamp_s, frame.seq, frame.camera_id, w, h, jname, jo, jl, lname, lo, ll
         )
         if self._sidecar is not None:
-            line = json.dumps({"unix_s": t + self.unix_offset_s, "t_s": t, **to_plain(ref)})
-            self._sidecar.write(line.encode() + b"\n")
+            line = {"unix_s": t + self.unix_offset_s, "t_s": t, **to_plain(ref)}
+            self._sidecar.write(dumps(line) + b"\n")
         self.bytes_written += jl + ll
         self.frames += 1
         self._message("camera/frame", ref, t)
