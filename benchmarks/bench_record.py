@@ -111,6 +111,7 @@ def main() -> None:
     rec_cpu_s = 0.0
     frames = 0
     writer_s = 0.0
+    dropped = 0
     walls = {"plain": 0.0, "record": 0.0}
     run(sc, 1, 1.0)  # warm-up: the compiled kernels
     for _ in range(args.repeats):
@@ -132,7 +133,7 @@ def main() -> None:
             writer_s += wcpu.s
             frames += m.frames
             assert req.recorder is not None
-            dropped = req.recorder.dropped
+            dropped += req.recorder.dropped
             size = sum(p.stat().st_size for p in req.recorder.folder.iterdir())
     assert threading.active_count() >= 1
     period_ms = 1000.0 / 30.0
@@ -155,7 +156,8 @@ def main() -> None:
     print(
         f"  writer thread: {w_ms:.2f} ms CPU a frame = {100 * w_ms / period_ms:.1f} % of "
         f"one core at 30 fps; last run wrote {size / 2**20:.0f} MB "
-        f"({size / 2**20 / args.seconds:.1f} MB/s of flight), dropped {dropped}"
+        f"({size / 2**20 / args.seconds:.1f} MB/s of flight); dropped {dropped} records and frames "
+        f"of {frames} frames' worth"
     )
     print(
         f"  wall: {walls['plain']:.1f} s without, {walls['record']:.1f} s with recording "

@@ -196,3 +196,20 @@ def test_the_recording_holds_config_version_camera_and_both_video_forms(run: Run
     assert len(rec.frame_index()) == 600 and rec.has_exact_frames()
     summary = rec.summary()
     assert summary["dropped_records"] == 0 and summary["dropped_frames"] == 0
+
+
+def test_replay_on_the_command_line_says_the_tracks_are_identical(
+    run: Run, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["replay", str(run.folder.parent), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "tracks: identical (600 track sets, bit for bit)" in out
+    assert "(0 missing)" in out
+
+
+def test_logs_on_the_command_line_lists_the_recording(
+    run: Run, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["logs", str(run.folder.parent)]) == 0
+    out = capsys.readouterr().out
+    assert run.folder.name in out and "GUIDED" in out
