@@ -39,7 +39,7 @@ from chasecam.record import RecordOptions
 from chasecam.record import recorder as recmod
 from chasecam.record import writer as wmod
 
-SPENT = {"s": 0.0}
+SPENT = {"s": 0.0, "calls": 0}
 
 
 def _timed(fn):  # type: ignore[no-untyped-def]
@@ -49,8 +49,21 @@ def _timed(fn):  # type: ignore[no-untyped-def]
             return fn(*a, **k)
         finally:
             SPENT["s"] += time.thread_time() - t0
+            SPENT["calls"] += 1
 
     return wrapper
+
+
+def _timer_overhead_s() -> float:
+    """What the timing window attributes to a call that does nothing (subtracted)."""
+    noop = _timed(lambda: None)
+    saved = dict(SPENT)
+    SPENT["s"], n = 0.0, 20000
+    for _ in range(n):
+        noop()
+    per = SPENT["s"] / n
+    SPENT.update(saved)
+    return per
 
 
 def instrument() -> None:
@@ -114,13 +127,14 @@ def main() -> None:
     dropped = 0
     walls = {"plain": 0.0, "record": 0.0}
     run(sc, 1, 1.0)  # warm-up: the compiled kernels
+    overhead = _timer_overhead_s()
     for _ in range(args.repeats):
         t0 = time.perf_counter()
         m, comp, _ = run(sc, 1, args.seconds, frame_filter=pace.start() if pace else None)
         walls["plain"] += time.perf_counter() - t0
         plain_ms += comp.pipeline_ms
         with tempfile.TemporaryDirectory(prefix="chasecam-bench-rec-") as tmp:
-            SPENT["s"], wcpu.s = 0.0, 0.0
+            SPENT["s"], SPENT["calls"], wcpu.s = 0.0, 0, 0.0
             # paced: as 'fly' (never wait, drop and count); lockstep: as 'sim' (wait)
             opts = RecordOptions(video=args.video, wait_when_full=not args.realtime)
             req = RecordRequest(Path(tmp), opts)
@@ -129,7 +143,7 @@ def main() -> None:
             m, comp, _ = run(sc, 1, args.seconds, record=req, frame_filter=ff)
             walls["record"] += time.perf_counter() - t0
             rec_ms += comp.pipeline_ms
-            rec_cpu_s += SPENT["s"]
+            rec_cpu_s += SPENT["s"] - SPENT["calls"] * overhead
             writer_s += wcpu.s
             frames += m.frames
             assert req.recorder is not None
@@ -142,6 +156,7 @@ def main() -> None:
     mode = "paced at 30 fps" if args.realtime else "lockstep, as fast as it goes"
     print(f"bench_record: walk, {args.seconds:.0f} s × {args.repeats}, video {args.video}, {mode}")
     print(f"  pipeline frame time (median pipeline_ms) without recording: {base:.3f} ms")
+    print(f"  (timing wrapper's own cost, subtracted: {overhead * 1e6:.2f} µs a call)")
     print(
         f"  recorder on the pipeline thread: {hook_ms:.3f} ms a frame = "
         f"{100 * hook_ms / base:.2f} % of the pipeline's frame time, "

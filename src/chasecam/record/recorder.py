@@ -165,10 +165,16 @@ class Recorder:
                 bus.subscribe(topic, self._subscriber(topic.name))
 
     def _subscriber(self, name: str) -> Any:
-        put, now = self.writer.put, self.clock.now_s
+        w = self.writer
+        put, now, q, limit = w.put, self.clock.now_s, w.q, w.opt.queue_size
+        slow = w.opt.wait_when_full
 
         def record(msg: Any) -> None:
-            put(("bus", name, msg, now()))
+            # the common case inline (a deque append); full or waiting: the writer's put
+            if slow or len(q) >= limit:
+                put(("bus", name, msg, now()))
+            else:
+                q.append(("bus", name, msg, now()))
 
         return record
 
