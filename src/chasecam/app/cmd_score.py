@@ -1,4 +1,5 @@
-"""``chasecam score``: the metrics of a separate-process run, from the world's truth file.
+"""``chasecam score``: a run's metrics from ground truth alone — the world's truth file of a
+separate-process run, or a recording of a simulated one (``--record``).
 
 The truth file written by ``chasecam world --truth`` (or ``chasecam sitl --scenario NAME
 --truth``) is replayed through the same :class:`~chasecam.bench.Scorer` that scores
@@ -12,7 +13,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
+from typing import Any
 
 from chasecam.schema import ConfigError
 
@@ -20,7 +23,65 @@ EPILOG = """\
 examples:
   chasecam score run.truth.jsonl
   chasecam score run.truth.jsonl --scenario walk --json metrics.json
+  chasecam score recordings/                  the newest recording's metrics, recomputed
 """
+
+
+WALL_FIELDS = ("wall_s", "realtime_factor", "pipeline_ms_median")
+
+
+def score_recording(folder: Path) -> dict[str, Any]:
+    """The run's metrics, by the same :class:`~chasecam.bench.Scorer` fed from the MCAP.
+
+    The truth channels and the tracks are replayed onto a bus in the order recorded. The
+    wall-clock fields (``wall_s``, ``realtime_factor``, ``pipeline_ms_median``) measure the
+    live process, not the data: they come from the recording's summary (NaN if the run
+    did not end cleanly).
+    """
+    from chasecam.app.scenario import load_scenario
+    from chasecam.bench import Scorer
+    from chasecam.bus import Bus
+    from chasecam.msgs import topics as T
+    from chasecam.record import Recording
+
+    rec = Recording(folder)
+    if rec.meta.get("source") != "sim":
+        raise ConfigError(f"{folder}: not a simulated run (only those carry ground truth)")
+    scen_file = folder / "scenario.yaml"
+    if not scen_file.is_file():
+        raise ConfigError(f"{folder}: the recording holds no scenario.yaml")
+    sc = load_scenario(str(scen_file))
+    ground_fn = None
+    if sc.envelope.alt_reference == "terrain":
+        from chasecam.sim.world.terrain import Terrain
+
+        terrain = Terrain(sc.world)  # the scenario's terrain is no random draw
+
+        def ground_fn(n: float, e: float) -> float:
+            return float(terrain.height_m(n, e))
+
+    bus = Bus()
+    scorer = Scorer(
+        bus, sc.chase, sc.envelope, sc.ground.target_height_m, sc.scoring.warmup_s, ground_fn
+    )
+    topics = {t.name: t for t in (T.TRACKS, T.TRUTH_FRAME, T.TRUTH_WORLD, T.TRUTH_SETPOINT_RX)}
+    last_t = 0.0
+    for name, _, msg in rec.messages(set(topics)):
+        bus.publish(topics[name], msg)
+        if name == T.TRUTH_WORLD.name:
+            last_t = msg.stamp_s
+    summary = rec.summary() or {}
+    live = summary.get("metrics", {})
+    wall = float(summary.get("wall_s", math.nan))
+    m = scorer.metrics(
+        scenario=sc.name,
+        mode=str(live.get("mode", "vision")),
+        seed=int(rec.meta.get("seed", 0)),
+        sim_duration_s=float(live.get("sim_duration_s", last_t)),
+        wall_s=wall,
+        pipeline_ms=list(summary.get("pipeline_ms", [])),
+    )
+    return m.as_dict()
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -33,7 +94,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("truth", metavar="TRUTH", help="truth file (JSONL) from chasecam world")
+    p.add_argument(
+        "truth",
+        metavar="TRUTH|DIR",
+        help="truth file (JSONL) from chasecam world, or a recording (or a folder of them: "
+        "the newest) from chasecam sim --record",
+    )
     p.add_argument(
         "--scenario",
         default=None,
@@ -63,6 +129,8 @@ def run(args: argparse.Namespace) -> int:
     from chasecam.sim.world_truth import iter_world_truth
 
     path = Path(args.truth)
+    if path.is_dir():
+        return _score_dir(args)
     if not path.is_file():
         raise ConfigError(f"truth file {path} does not exist")
     if args.tracks is not None:
@@ -118,6 +186,22 @@ def run(args: argparse.Namespace) -> int:
         Path(args.json).write_text(json.dumps(m, indent=2) + "\n")
         if not args.quiet:
             print(f"metrics written to {args.json}")
+    return 0
+
+
+def _score_dir(args: argparse.Namespace) -> int:
+    """Print (and write) a recording's recomputed metrics."""
+    from chasecam.app.cmd_replay import pick_recording
+
+    folder = pick_recording(args.truth)
+    m = score_recording(folder)
+    if not args.quiet:
+        width = max(len(k) for k in m)
+        print(f"chasecam score: {folder}")
+        for k, v in m.items():
+            print(f"  {k:{width}s}  {v}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(m, indent=2) + "\n")
     return 0
 
 
