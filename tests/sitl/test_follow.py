@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pymap3d
 from pymavlink.dialects.v20 import ardupilotmega
 from sitl_harness import start_sitl
+from step_rig import StepRig, lead_east_then_north
 
 FOLLOW, FAILED = 23, 4
 HOME = (-35.363261, 149.165230, 584.0)
@@ -63,3 +65,26 @@ def test_follow_keeps_the_captured_offset_to_a_moving_lead(tmp_path):
         # FOLL_YAW_BEHAVE 1: facing the lead (north)
         assert min(m.hdg, 36000 - m.hdg) < 1500
         assert g.mode() == FOLLOW
+
+
+# ArduPilot 4.5.7 SITL on the #16 script: vehicle minus lead (north, east) m every 4 s
+AP_FOLLOW = [
+    (-15.0, -0.2), (-15.0, -2.4), (-15.0, -1.4), (-15.0, -0.9), (-15.0, -0.4), (-15.1, -0.1),
+    (-17.8, 1.5), (-14.4, -1.3), (-12.7, -2.9), (-11.3, -4.0), (-10.5, -4.7),
+]  # fmt: skip
+
+
+def test_follow_closes_on_the_captured_offset_on_a_straight_as_ardupilot_does():
+    # the lead's velocity is feed-forward: no steady v / PSC_POSXY_P lag behind the offset
+    rig = StepRig({"FOLL_ENABLE": 1, "FOLL_SYSID": 42, "SIM_GPS1_NOISE": 0.0})
+    rig.airborne(10.0)
+    ours = lead_east_then_north(rig, 3.0, 20.0, every_s=1.0)
+    offset = np.array([-15.0, 0.0])
+    assert np.linalg.norm(ours[0] - offset) < 0.3  # captured on entry
+    assert np.linalg.norm(ours[19] - offset) <= 0.5, ours[19]  # ArduPilot: 0.3 m at 19 s
+    # every 4 s along the straight, within 0.5 m of ArduPilot's track
+    for k in range(6):
+        assert np.linalg.norm(ours[4 * k] - np.array(AP_FOLLOW[k])) <= 0.5, (k, ours[4 * k])
+    # after the turn north: left behind by the turn, then back toward the offset
+    assert ours[24][0] < -16.5
+    assert np.linalg.norm(ours[40] - offset) < np.linalg.norm(ours[24] - offset)

@@ -175,7 +175,13 @@ def test_hostile_guided_setpoints_are_held_as_ardupilot_does_never_followed(name
     assert hbs >= secs >= 1
     assert v.mode == M.GUIDED and v.armed and not v.body.on_ground
     t = v.target.pos_ned_m
-    # the target is the last valid one or a hold point near the vehicle: never wild
-    assert t is not None and np.all(np.isfinite(t))
-    assert np.array_equal(t, target) or np.linalg.norm(t - start) < 20.0
+    # the target is the last valid one, or a hold (ModeGuided::init: a zero velocity
+    # target, braking to the point where the stop ends): never wild
+    if t is None:
+        hold = v.target.vel_ned_m_s
+        assert hold is not None and np.all(np.isfinite(hold))
+        assert np.linalg.norm(v.body.state.pos_ned_m - start) < 20.0
+    else:
+        assert np.all(np.isfinite(t))
+        assert np.array_equal(t, target) or np.linalg.norm(t - start) < 20.0
     assert np.linalg.norm(v.body.state.vel_ned_m_s) < 12.0

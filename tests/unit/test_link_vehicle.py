@@ -87,7 +87,10 @@ def test_position_target_with_nan_altitude_makes_the_vehicle_hold():
     )
     rig.vehicle.receive(msg.pack(mav))
     assert rig.received[-1].finite is False and rig.received[-1].pos_ned_m is None
-    assert rig.vehicle.target.pos_ned_m is not None  # holding where it is
+    # holding: ModeGuided::init, a zero velocity target (brake, then hold that point)
+    tgt = rig.vehicle.target
+    assert tgt.pos_ned_m is None and tgt.vel_ned_m_s is not None
+    assert not tgt.vel_ned_m_s.any()
 
 
 def test_link_keeps_asking_for_a_stream_whose_request_was_lost():

@@ -139,13 +139,11 @@ def takeoff(v: SimVehicle, alt_m: float) -> int:
         return R.MAV_RESULT_FAILED
     if not (math.isfinite(alt_m) and 0.0 < alt_m < 1000.0):
         return R.MAV_RESULT_DENIED
-    pos = v.body.state.pos_ned_m
     est, _, _ = v.estimate()
     v.target = Target(pos_ned_m=np.array([est[0], est[1], -alt_m]), yaw_rad=v.body.state.yaw_rad)
     v.target_expires = False
     v.takeoff_alt_m = alt_m
-    v.body.on_ground = False
-    v.body.state.pos_ned_m = pos + np.array([0.0, 0.0, -0.06])
+    v.body.begin_takeoff()  # spool up, ramp the throttle, then climb (takeoff.cpp)
     return R.MAV_RESULT_ACCEPTED
 
 

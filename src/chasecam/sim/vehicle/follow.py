@@ -8,11 +8,14 @@ update for 3 s → no estimate (the vehicle holds). Estimates farther than FOLL_
 are rejected. Offsets FOLL_OFS_X/Y/Z (m; FOLL_OFS_TYPE 0 NED, 1 rotated by the lead's
 heading); all zero → captured on entry so the vehicle keeps its present geometry.
 
-Control (mode_follow.cpp): desired velocity = lead velocity + FOLL_POS_P × (distance
-error including offset), horizontally limited to WPNAV_SPEED, vertically to the climb
-limits, slowed near the target (sqrt controller at half the nav acceleration), flown
-through the guided velocity controller. Yaw by FOLL_YAW_BEHAVE: 0 none, 1 face the lead
-(beyond 1 m), 2 the lead's heading, 3 direction of flight (beyond 1 m/s).
+Control (mode_follow.cpp): a closing velocity FOLL_POS_P × (distance error including
+offset), slowed near the offset point (sqrt controller at half the nav acceleration,
+along the closing velocity), plus the lead's velocity as feed-forward, horizontally
+limited to WPNAV_SPEED and vertically to the climb limits, flown through the guided
+velocity controller (jerk-limited shaping). Slowing the lead's velocity as well would
+leave a steady lag of about v / PSC_POSXY_P behind the offset point. Yaw by
+FOLL_YAW_BEHAVE: 0 none, 1 face the lead (beyond 1 m), 2 the lead's heading, 3 direction
+of flight (beyond 1 m/s).
 """
 
 from __future__ import annotations
@@ -24,7 +27,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pymap3d
 
-from chasecam.sim.vehicle.dynamics import Target, sqrt_controller
+from chasecam.sim.vehicle.dynamics import Target
+from chasecam.sim.vehicle.shaping import sqrt_controller
 
 if TYPE_CHECKING:
     from chasecam.sim.vehicle.vehicle import SimVehicle
@@ -139,23 +143,25 @@ class Follow:
         dist_vec = lead.pos_ned_m - own
         err = dist_vec + self._offset(v, lead)
         kp = p["FOLL_POS_P"]
-        vel = lead.vel_ned_m_s + kp * err
         speed_xy, speed_up, speed_dn, accel_xy, accel_z = v.body.limits()
+        # the closing velocity, P on the offset error, slowed near the offset point along
+        # its own direction (AC_Avoid::limit_velocity_2D at half the nav acceleration)
+        rel = kp * err
+        d_xy = math.hypot(err[0], err[1])
+        n = math.hypot(rel[0], rel[1])
+        if n > 1e-9:
+            u = rel[:2] / n
+            vmax = sqrt_controller(d_xy, p["PSC_POSXY_P"], accel_xy * 0.5, 0.0)
+            if n > vmax:
+                rel[:2] -= (n - vmax) * u
+        vz_max = sqrt_controller(abs(err[2]), p["PSC_POSZ_P"], accel_z * 0.5, 0.0)
+        rel[2] = min(max(rel[2], -vz_max), vz_max)
+        # then the lead's own velocity as feed-forward, within the speed limits
+        vel = lead.vel_ned_m_s + rel
         n = math.hypot(vel[0], vel[1])
         if n > speed_xy:
             vel[:2] *= speed_xy / n
         vel[2] = min(max(vel[2], -speed_up), speed_dn)
-        d_xy = math.hypot(err[0], err[1])
-        if d_xy > 1e-6:
-            u = err[:2] / d_xy
-            along = float(vel[:2] @ u)
-            vmax = sqrt_controller(d_xy, p["PSC_POSXY_P"], accel_xy * 0.5)
-            if along > vmax:
-                vel[:2] -= (along - vmax) * u
-        vz_max = max(sqrt_controller(abs(err[2]), p["PSC_POSZ_P"], accel_z * 0.5), 0.0)
-        vel[2] = min(
-            max(vel[2], -vz_max - abs(lead.vel_ned_m_s[2])), vz_max + abs(lead.vel_ned_m_s[2])
-        )
         behave = int(p["FOLL_YAW_BEHAVE"])
         yaw: float | None = att[2]
         if behave == 1 and math.hypot(dist_vec[0], dist_vec[1]) > 1.0:

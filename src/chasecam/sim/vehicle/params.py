@@ -29,10 +29,20 @@ DEFAULTS: dict[str, float] = {
     "PSC_VELXY_D": 0.5,
     "PSC_POSZ_P": 1.0,
     "PSC_VELZ_P": 5.0,
+    "PSC_VELXY_IMAX": 1000.0,  # cm/s/s
+    "PSC_VELXY_FLTE": 5.0,  # Hz, velocity error filter
+    "PSC_VELXY_FLTD": 5.0,  # Hz, velocity derivative filter
     "PSC_JERK_XY": 5.0,  # m/s/s/s
+    "PSC_JERK_Z": 5.0,  # m/s/s/s
+    # Take-off (takeoff.cpp) and motors (AP_MotorsMulticopter).
+    "MOT_SPOOL_TIME": 0.5,  # s, ground idle to full range
+    "MOT_THST_HOVER": 0.35,  # hover thrust, 0.125-0.6875
+    "TKOFF_SLEW_TIME": 2.0,  # s, throttle ramp from zero to full while taking off
+    "TKOFF_THR_MAX": 0.9,  # throttle at which take-off is declared regardless
     "ANGLE_MAX": 3000.0,  # cdeg
     "ATC_SLEW_YAW": 6000.0,  # cdeg/s
     "ATC_ANG_YAW_P": 4.5,
+    "ATC_INPUT_TC": 0.15,  # s, attitude input shaping time constant
     "GUID_TIMEOUT": 3.0,  # s
     "DISARM_DELAY": 10.0,  # s
     "ARMING_CHECK": 1.0,

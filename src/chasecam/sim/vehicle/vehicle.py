@@ -31,13 +31,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from chasecam.msgs.truth import SetpointReceived
 from chasecam.sim.vehicle import commands, guided, protocol, telemetry
 from chasecam.sim.vehicle import modes as M
-from chasecam.sim.vehicle.dynamics import (
-    ATTITUDE_TAU_S,
-    BRAKE_MARGIN,
-    Multirotor,
-    Target,
-    stopping_distance,
-)
+from chasecam.sim.vehicle.dynamics import Multirotor, Target
 from chasecam.sim.vehicle.failsafe import Failsafes
 from chasecam.sim.vehicle.follow import Follow
 from chasecam.sim.vehicle.gimbal import Gimbal
@@ -376,28 +370,13 @@ class SimVehicle:
         return True
 
     def hold_here(self) -> None:
-        """Brake to a stop and hold there (ArduPilot's stopping point) and the heading."""
-        est, vel, _ = self.estimate()
-        p = self.params
-        _, _, _, accel_xy, accel_z = self.body.limits()
-        stop = est.copy()
-        # the velocity command leads the vehicle (it is still accelerating toward it)
-        cmd = self.body.vel_cmd_ned_m_s
-        vel = (
-            np.array([cmd[0], cmd[1], vel[2]])
-            if math.hypot(cmd[0], cmd[1]) > math.hypot(vel[0], vel[1])
-            else vel
-        )
-        v_xy = math.hypot(vel[0], vel[1])
-        if v_xy > 1e-3 and not self.body.on_ground:
-            d = stopping_distance(v_xy, p["PSC_POSXY_P"], BRAKE_MARGIN * accel_xy) + (
-                v_xy * ATTITUDE_TAU_S
-            )
-            stop[0] += vel[0] / v_xy * d
-            stop[1] += vel[1] / v_xy * d
-        if abs(vel[2]) > 1e-3 and not self.body.on_ground:
-            stop[2] += math.copysign(stopping_distance(vel[2], p["PSC_POSZ_P"], accel_z), vel[2])
-        self.target = Target(pos_ned_m=stop, yaw_rad=self.body.state.yaw_rad)
+        """Stop and hold where the stop ends, keeping the heading.
+
+        ModeGuided::init: a zero velocity target for the velocity controller, so the
+        vehicle brakes along the jerk-limited path (WPNAV_ACCEL, PSC_JERK_XY) and its
+        position controller holds the point where the desired trajectory stopped.
+        """
+        self.target = Target(None, np.zeros(3), self.body.state.yaw_rad)
         self.target_expires = False
 
     # ------------------------------------------------------------- stepping
@@ -409,21 +388,22 @@ class SimVehicle:
         self.failsafe.step(self)
         s = self.body.state
         target = self.target if self.armed else Target()
-        est_err = self.sensors.est_pos_ned_m - s.pos_ned_m if self.sensors.est_valid else None
-        if target.pos_ned_m is not None and est_err is not None:
-            # fly the estimate to the target: the true target is offset by the estimate error
-            target = Target(
-                target.pos_ned_m - est_err,
-                target.vel_ned_m_s,
-                target.yaw_rad,
-                target.yaw_rate_rad_s,
-                target.face_travel,
-            )
+        # the controller flies the estimate: it is told how far the estimate is off
+        sn = self.sensors
+        est_err = sn.est_pos_ned_m - s.pos_ned_m if sn.est_valid else None
+        est_vel = sn.est_vel_ned_m_s if sn.est_valid else None
         if self.roi_ned_m is not None:
             target = self._point_at_roi(target)
         if not self.armed:
             self.body.on_ground = s.pos_ned_m[2] >= -0.05 or self.body.on_ground
-        self.body.step(target, dt_s, self.sensors.wind_ned_m_s)
+        self.body.step(target, dt_s, sn.wind_ned_m_s, est_err, est_vel)
+        if (
+            self.mode == M.GUIDED
+            and self.target.pos_ned_m is not None
+            and self.target.vel_ned_m_s is not None
+        ):
+            # a pos+vel target moves on with its velocity (posvelaccel_control_run)
+            self.target.pos_ned_m = self.target.pos_ned_m + self.target.vel_ned_m_s * dt_s
         self.gimbal.step(dt_s)
         flying = self.armed and not self.body.on_ground
         acc = s.acc_ned_m_s2
@@ -473,8 +453,8 @@ class SimVehicle:
             return
         if (
             self.body.on_ground
-            and self.target.pos_ned_m is not None
-            and self.target.pos_ned_m[2] > -0.5
+            and not self.body.taking_off
+            and (self.target.pos_ned_m is None or self.target.pos_ned_m[2] > -0.5)
             and self.t_s - self.armed_t_s > self.params["DISARM_DELAY"]
             and self.params["DISARM_DELAY"] > 0
         ):

@@ -1,0 +1,52 @@
+"""ARDUPILOT.md "Seen on ArduPilot Copter 4.5.7's own SITL": GUIDED step responses.
+
+Each test flies the figure through the MAVLink interface as the ground-station script
+that measured ArduPilot did (NAV_TAKEOFF, SET_POSITION_TARGET_LOCAL_NED, timings read from
+GLOBAL_POSITION_INT), in process on the simulated clock, and asserts our vehicle is
+within 10 % of ArduPilot's number. ArduPilot's SITL GPS is noise-free by default
+(SIM_GPS1_NOISE 0), so these runs use the same.
+"""
+
+from __future__ import annotations
+
+import pytest
+from step_rig import StepRig
+
+AP_SITL = {"SIM_GPS1_NOISE": 0.0}
+
+
+def within_10_pct(ours: float, ardupilot: float) -> bool:
+    return abs(ours - ardupilot) <= 0.10 * ardupilot
+
+
+@pytest.fixture
+def hovering() -> StepRig:
+    rig = StepRig(AP_SITL)
+    rig.airborne(10.0)
+    return rig
+
+
+def test_nav_takeoff_to_10_m_reaches_9_5_m_in_ardupilots_9_3_s():
+    t = StepRig(AP_SITL).takeoff_time(10.0)
+    assert within_10_pct(t, 9.3), t
+
+
+def test_a_5_m_s_velocity_step_reaches_4_5_m_s_in_2_36_s_and_peaks_at_5_08():
+    rig = StepRig(AP_SITL)
+    rig.airborne(10.0)
+    t, peak = rig.velocity_step(5.0)
+    assert within_10_pct(t, 2.36), t
+    assert within_10_pct(peak, 5.08), peak
+
+
+def test_a_position_target_at_the_current_point_stops_5_m_s_in_2_25_s(hovering):
+    hovering.velocity_step(5.0)
+    t = hovering.brake_time()
+    assert within_10_pct(t, 2.25), t
+
+
+def test_a_30_m_position_step_is_at_27_m_in_6_25_s_and_within_1_m_for_good_in_6_9(hovering):
+    t90, settled, overshoot = hovering.position_step(30.0)
+    assert within_10_pct(t90, 6.25), t90
+    assert within_10_pct(settled, 6.90), settled
+    assert overshoot < 1.0, overshoot  # ArduPilot: 0.69 m
