@@ -149,6 +149,16 @@ class Multirotor:
         """NAV_TAKEOFF accepted: spool up and ramp the throttle until airborne."""
         self._takeoff = _Takeoff()
 
+    def handle_ekf_reset(self, shift_ned_m: NDArray[np.float64]) -> None:
+        """The estimate jumped by ``shift_ned_m``: move the desired trajectory with it.
+
+        AC_PosControl handle_ekf_xy_reset / handle_ekf_z_reset: the position error is kept,
+        so the jump does not become a real movement (a target given in the estimate's
+        frame still is flown to, along the shaped path).
+        """
+        for k in range(3):
+            self._pos_des[k] += float(shift_ned_m[k])
+
     def limits(self) -> tuple[float, float, float, float, float]:
         """(speed_xy, speed_up, speed_dn, accel_xy, accel_z) in SI units."""
         p = self.params

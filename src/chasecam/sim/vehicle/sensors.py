@@ -88,6 +88,8 @@ class Sensors:
         self.est_pos_ned_m = np.zeros(3)
         self.est_vel_ned_m_s = np.zeros(3)
         self.est_valid = False
+        # the jump of the estimate on the step it was reset onto the GPS, else None
+        self.reset_shift_ned_m: np.ndarray | None = None
         self.glitching = False
         self._reject_since_s: float | None = None
         self.pos_var = 0.0
@@ -147,6 +149,7 @@ class Sensors:
     ) -> list[str]:
         """Advance all sensors by ``dt_s``; returns estimator events ("glitch", "cleared")."""
         events: list[str] = []
+        self.reset_shift_ned_m = None
         # the receiver's error wanders continuously (first-order Gauss–Markov); fixes sample it
         sigma = max(self.params["SIM_GPS1_NOISE"], 0.0)
         a = math.exp(-dt_s / GPS_TAU_S)
@@ -180,6 +183,7 @@ class Sensors:
                     self.glitching = True
                     events.append("glitch")
                 if t_s - self._reject_since_s > GLITCH_RESET_S:
+                    self.reset_shift_ned_m = meas - self.est_pos_ned_m
                     self.est_pos_ned_m = meas.copy()  # EKF resets onto the GPS
                     self._reject_since_s = None
             else:

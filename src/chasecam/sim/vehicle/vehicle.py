@@ -415,6 +415,8 @@ class SimVehicle:
             flying,
             math.sqrt(acc[0] * acc[0] + acc[1] * acc[1]),
         )
+        if sn.reset_shift_ned_m is not None:
+            self.body.handle_ekf_reset(sn.reset_shift_ned_m)
         for e in events:
             if e == "glitch":
                 self.statustext(mavlink.MAV_SEVERITY_CRITICAL, "GPS Glitch or Compass error")
