@@ -56,3 +56,25 @@ def test_a_30_m_position_step_is_at_27_m_in_6_25_s_and_within_1_m_for_good_in_6_
     assert within_10_pct(t90, 6.25), t90
     assert within_10_pct(settled, 6.90), settled
     assert overshoot < 1.0, overshoot  # ArduPilot: 0.69 m
+
+
+def test_nav_takeoff_spools_up_and_ramps_the_throttle_before_lifting_off():
+    rig = StepRig(AP_SITL)
+    rig.ready()
+    assert rig.command(22, 0, 0, 0, 0, 0, 0, 10.0) == 0
+    # MOT_SPOOL_TIME 0.5 s, then TKOFF_SLEW_TIME's ramp to just above MOT_THST_HOVER
+    rig.run(1.0)
+    assert rig.vehicle.body.on_ground and rig.vehicle.body.taking_off
+    rig.run(0.5)
+    assert not rig.vehicle.body.on_ground and rig.gpi.vz < 0  # climbing
+
+
+def test_a_takeoff_disarmed_before_lift_off_is_forgotten():
+    rig = StepRig(AP_SITL)
+    rig.ready()
+    assert rig.command(22, 0, 0, 0, 0, 0, 0, 10.0) == 0
+    rig.run(0.3)
+    assert rig.command(400, 0) == 0
+    assert rig.command(400, 1) == 0
+    rig.run(3.0)
+    assert rig.vehicle.body.on_ground and not rig.vehicle.body.taking_off

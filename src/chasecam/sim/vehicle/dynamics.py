@@ -149,6 +149,10 @@ class Multirotor:
         """NAV_TAKEOFF accepted: spool up and ramp the throttle until airborne."""
         self._takeoff = _Takeoff()
 
+    def abort_takeoff(self) -> None:
+        """Disarmed or another mode before lift-off: the take-off is forgotten."""
+        self._takeoff = None
+
     def handle_ekf_reset(self, shift_ned_m: NDArray[np.float64]) -> None:
         """The estimate jumped by ``shift_ned_m``: move the desired trajectory with it.
 

@@ -344,6 +344,7 @@ class SimVehicle:
         del reason
         self.armed = False
         self.target = Target()
+        self.body.abort_takeoff()
 
     def set_mode(self, mode: int, force: bool = False) -> bool:
         """Change flight mode as ArduPilot would; False when the mode is refused."""
@@ -358,6 +359,7 @@ class SimVehicle:
             return True
         self.mode = mode
         self.target_expires = False
+        self.body.abort_takeoff()
         self.body.yaw_rate_max_rad_s = None
         if mode in (M.GUIDED, M.LOITER, M.BRAKE, M.FOLLOW, M.STABILIZE, M.ALT_HOLD):
             self.hold_here()
