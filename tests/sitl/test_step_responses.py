@@ -78,3 +78,12 @@ def test_a_takeoff_disarmed_before_lift_off_is_forgotten():
     assert rig.command(400, 1) == 0
     rig.run(3.0)
     assert rig.vehicle.body.on_ground and not rig.vehicle.body.taking_off
+
+
+def test_a_landed_vehicle_is_not_lifted_by_its_estimates_noise():
+    rig = StepRig(seed=3)  # our default GPS noise: the estimate's velocity is never zero
+    rig.run(30.0)
+    assert rig.vehicle.body.on_ground
+    rig.ready()  # armed in GUIDED, no take-off
+    rig.run(5.0)
+    assert rig.vehicle.body.on_ground and rig.gpi.relative_alt < 2000

@@ -333,8 +333,10 @@ class Multirotor:
         wind = [float(wind_ned_m_s[0]), float(wind_ned_m_s[1]), float(wind_ned_m_s[2])]
         resting = False
         if self.on_ground:
-            # landed: the controllers are relaxed onto the measured state (is_disarmed_or_landed)
+            # landed: the controllers are relaxed onto the measured state at rest
+            # (is_disarmed_or_landed), so estimate noise alone never lifts it
             self._relax(meas, [0.0, 0.0, 0.0])
+            vel_meas = [0.0, 0.0, 0.0]
             tk = self._takeoff
             if tk is not None:
                 a_up = self._takeoff_step(tk, dt_s)
