@@ -87,3 +87,25 @@ def test_a_landed_vehicle_is_not_lifted_by_its_estimates_noise():
     rig.ready()  # armed in GUIDED, no take-off
     rig.run(5.0)
     assert rig.vehicle.body.on_ground and rig.gpi.relative_alt < 2000
+
+
+def test_a_guided_take_off_reports_landed_state_takeoff_until_it_nears_its_altitude():
+    """GCS_MAVLINK_Copter::landed_state(): TAKEOFF while the flight mode is taking off, so a
+    companion waiting for the pilot's take-off to finish can tell (ArduPilot 4.5)."""
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    from chasecam.sim.vehicle.telemetry import extended_sys_state
+
+    rig = StepRig()
+    rig.ready()
+    rig.gcs.command_long_send(1, 1, 22, 0, 0, 0, 0, 0, 0, 0, 10.0)
+    seen = []
+    rig.run(
+        20.0,
+        lambda: seen.append(
+            (-float(rig.vehicle.estimate()[0][2]), extended_sys_state(rig.vehicle).landed_state)
+        ),
+    )
+    climbing = {s for alt, s in seen if 1.0 < alt < 9.0}
+    assert climbing == {mavlink.MAV_LANDED_STATE_TAKEOFF}
+    assert seen[-1][1] == mavlink.MAV_LANDED_STATE_IN_AIR

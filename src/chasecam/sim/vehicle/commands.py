@@ -149,6 +149,7 @@ def takeoff(v: SimVehicle, alt_m: float) -> int:
     v.target = Target(pos_ned_m=np.array([est[0], est[1], -alt_m]), yaw_rad=v.body.state.yaw_rad)
     v.target_expires = False
     v.takeoff_alt_m = alt_m
+    v.taking_off = True
     v.body.begin_takeoff()  # spool up, ramp the throttle, then climb (takeoff.cpp)
     return R.MAV_RESULT_ACCEPTED
 

@@ -135,9 +135,11 @@ def position_target(v: SimVehicle, msg: mavlink.MAVLink_message, glob: bool) -> 
     if use_pos and pos is not None:
         v.target = Target(pos, vel if use_vel else None, hold_yaw, yaw_rate, face)
         v.target_expires = use_vel
+        v.taking_off = False  # a new target ends the take-off sub-mode
     elif use_vel or use_acc:
         v.target = Target(None, vel if use_vel else np.zeros(3), hold_yaw, yaw_rate, face)
         v.target_expires = True
+        v.taking_off = False
     else:
         v.hold_here()
         return

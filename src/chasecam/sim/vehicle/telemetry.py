@@ -211,6 +211,8 @@ def extended_sys_state(v: SimVehicle) -> MSG:
         landed = mavlink.MAV_LANDED_STATE_ON_GROUND
     elif v.mode == M.LAND:
         landed = mavlink.MAV_LANDED_STATE_LANDING
+    elif v.taking_off:  # GCS_MAVLINK_Copter::landed_state(): flightmode->is_taking_off()
+        landed = mavlink.MAV_LANDED_STATE_TAKEOFF
     else:
         landed = mavlink.MAV_LANDED_STATE_IN_AIR
     return mavlink.MAVLink_extended_sys_state_message(0, landed)

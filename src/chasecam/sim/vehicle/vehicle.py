@@ -40,6 +40,7 @@ from chasecam.sim.vehicle.sensors import Sensors
 
 STREAM_GROUPS = telemetry.STREAM_GROUPS
 MSG = mavlink.MAVLink_message
+TAKEOFF_DONE_M = 0.5  # a GUIDED take-off is done this close to its altitude
 _GCS_LINK_MSGS = frozenset({"HEARTBEAT", "RC_CHANNELS_OVERRIDE", "MANUAL_CONTROL"})
 
 
@@ -110,6 +111,7 @@ class SimVehicle:
         self.target_expires = False
         self.armed_t_s = 0.0
         self.takeoff_alt_m = 0.0
+        self.taking_off = False  # a GUIDED NAV_TAKEOFF is climbing (landed_state TAKEOFF)
         self.roi_ned_m: np.ndarray | None = None
         self.on_setpoint = on_setpoint
         self.rx_bad = 0
@@ -409,6 +411,12 @@ class SimVehicle:
             # a pos+vel target moves on with its velocity (posvelaccel_control_run)
             self.target.pos_ned_m = self.target.pos_ned_m + self.target.vel_ned_m_s * dt_s
         self.gimbal.step(dt_s)
+        if self.taking_off and (
+            not self.armed
+            or self.mode != M.GUIDED
+            or -float(self.estimate()[0][2]) >= self.takeoff_alt_m - TAKEOFF_DONE_M
+        ):
+            self.taking_off = False  # ModeGuided::is_taking_off(): until the altitude is near
         flying = self.armed and not self.body.on_ground
         acc = s.acc_ned_m_s2
         events = self.sensors.step(
