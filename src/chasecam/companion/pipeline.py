@@ -291,7 +291,11 @@ class Companion:
         return chosen
 
     def _control(self, now_s: float) -> None:
-        for msg in self.supervisor.tick(now_s):
+        self.publish(self.supervisor.tick(now_s))
+
+    def publish(self, msgs: list) -> None:  # type: ignore[type-arg]
+        """Publish the supervisor's outputs, each on its topic."""
+        for msg in msgs:
             topic = {
                 "Setpoint": T.SETPOINT,
                 "GimbalCommand": T.GIMBAL_COMMAND,

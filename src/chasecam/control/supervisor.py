@@ -157,6 +157,7 @@ class Supervisor:
         self._last_seen: Track | None = None  # the subject's track when last updated
         self._out: list[Output] = []
         self._changed = True
+        self.operator_mode: tuple[int, str] | None = None  # a mode the operator asked for
 
     # ---------------------------------------------------------------- inputs
     def on_vehicle(self, s: VehicleState, now_s: float) -> None:
@@ -299,7 +300,11 @@ class Supervisor:
             self._report(now_s)
             return self._out
         if self._seen_guided and v.custom_mode != GUIDED:
-            self._yield(f"flight controller changed mode to {v.custom_mode} (not us)", now_s)
+            op = self.operator_mode
+            why = f"flight controller changed mode to {v.custom_mode} (not us)"
+            if op is not None and op[0] == v.custom_mode:
+                why = f"the operator asked for {op[1]}"
+            self._yield(why, now_s)
             self._report(now_s)
             return self._out
         if (self._step == "climbing_done" or self._engaged_in_air) and not v.armed:
@@ -574,6 +579,44 @@ class Supervisor:
             target = self._hold
         self._send_position(target, yaw, now_s)
         self._point(pitch, now_s)
+
+    # --------------------------------------------------------------- operator
+    def operator_stop(self, now_s: float) -> list[Output]:
+        """The operator stops the chase: one last target (hold where the vehicle is), then
+        no more commands until the operator (or the pilot, leaving GUIDED and coming back)
+        engages again. Returns what to publish."""
+        self._out = []
+        v = self.vehicle
+        if self.state not in _ENGAGED:
+            return []
+        if v is not None and v.custom_mode == GUIDED:
+            safe = self.envelope.clamp(v.pos_ned_m)
+            if safe is not None and math.isfinite(v.yaw_rad):
+                self._emit(Setpoint(now_s, safe, v.yaw_rad, np.zeros(3)))
+        self._yield("stopped by the operator: holding", now_s)
+        self._report(now_s)
+        return self._out
+
+    def operator_engage(self, now_s: float) -> tuple[list[Output], str]:
+        """The operator engages the chase with the vehicle already flying in GUIDED.
+
+        Returns (what to publish, "" if engaged, else why not)."""
+        self._out = []
+        v = self.vehicle
+        if self.state in _ENGAGED:
+            return [], f"already engaged ({self.state})"
+        if v is None or now_s - self.vehicle_rx_s > LINK_TIMEOUT_S:
+            return [], "no vehicle telemetry"
+        if v.custom_mode != GUIDED:
+            return [], "the vehicle is not in GUIDED"
+        if v.system_status == MAV_STATE_CRITICAL:
+            return [], "the flight controller reports a failsafe"
+        if not self._airborne(v):
+            return [], f"not flying above {self.consent.engage_alt_min_m:g} m"
+        self.operator_mode = None
+        self._engage(v, now_s, "engaged by the operator")
+        self._report(now_s)
+        return self._out, ""
 
     # --------------------------------------------------------------- helpers
     def _send_position(

@@ -36,6 +36,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pymap3d
@@ -45,6 +46,7 @@ from chasecam.bus import Bus
 from chasecam.clock import Clock
 from chasecam.geometry import R_from_quat, euler_from_R_NB
 from chasecam.link.beacon import decode_beacon
+from chasecam.link.camera_protocol import CAMERA_COMPID, CameraProtocol
 from chasecam.msgs import (
     CommandRequest,
     CommandResult,
@@ -187,15 +189,25 @@ class MavLinkCore:
         self._landed = True
         self._landed_state = 0
         self._fix = 0
+        self._sats = -1
         self._battery_pct = -1.0
         self.heartbeat_seen_s: float | None = None
         self.system_status = 0
         self.rx_bad = 0
         self.sent_setpoints = 0
         self.refused_setpoints = 0
+        self.camera: CameraProtocol | None = None
         bus.subscribe(T.SETPOINT, self.send_setpoint)
         bus.subscribe(T.GIMBAL_COMMAND, self.send_gimbal)
         bus.subscribe(T.COMMAND_REQUEST, self.request)
+
+    def enable_camera(self, **kwargs: Any) -> CameraProtocol:
+        """Answer as a MAVLink camera component (compid 100) too: see
+        :class:`chasecam.link.camera_protocol.CameraProtocol` for the arguments."""
+        mav = mavlink.MAVLink(self._sink, srcSystem=self.sysid, srcComponent=CAMERA_COMPID)
+        mav.signing = self.mav.signing
+        self.camera = CameraProtocol(mav, **kwargs)
+        return self.camera
 
     # ------------------------------------------------------------- bytes
     def drain(self) -> bytes:
@@ -223,6 +235,8 @@ class MavLinkCore:
             try:
                 if self.sysid == 0 and not self._discover(msg):
                     continue
+                if self.camera is not None and self.camera.handle(msg, self.clock.now_s()):
+                    continue
                 if src != self.sysid:
                     if self.beacon_sysid == 0 or src == self.beacon_sysid:
                         self._handle_beacon(msg)
@@ -241,6 +255,8 @@ class MavLinkCore:
         ):
             self.sysid = msg.get_srcSystem()
             self.mav.srcSystem = self.sysid
+            if self.camera is not None:
+                self.camera.mav.srcSystem = self.sysid
             self.bus.publish(
                 T.EVENT,
                 Event(
@@ -276,6 +292,8 @@ class MavLinkCore:
                 mavlink.MAV_STATE_ACTIVE,
             )
             self._next_hb_s = now_s + 1.0
+        if self.camera is not None:
+            self.camera.tick(now_s)
         if self.heartbeat_seen_s is None:
             return
         if self.timesync and now_s >= self._ts_next_s:
@@ -539,6 +557,7 @@ class MavLinkCore:
             self._publish_state()
         elif t == "GPS_RAW_INT":
             self._fix = int(msg.fix_type)
+            self._sats = -1 if msg.satellites_visible == 255 else int(msg.satellites_visible)
             h = getattr(msg, "h_acc", 0) * 1e-3
             v = getattr(msg, "v_acc", 0) * 1e-3
             if h > 0:
@@ -630,6 +649,7 @@ class MavLinkCore:
                 ekf_flags=self._ekf_flags,
                 ekf_pos_var=self._ekf_pos_var,
                 landed_state=self._landed_state,
+                gps_satellites=self._sats,
             ),
         )
 

@@ -84,6 +84,8 @@ class VehicleState:
     landed_state : int
         EXTENDED_SYS_STATE landed_state (1 on ground, 2 in air, 3 taking off, 4 landing);
         0 not reported.
+    gps_satellites : int
+        GPS_RAW_INT satellites_visible; −1 not reported.
     """
 
     stamp_s: float
@@ -108,6 +110,7 @@ class VehicleState:
     ekf_flags: int = -1
     ekf_pos_var: float = 0.0
     landed_state: int = 0
+    gps_satellites: int = -1
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pos_ned_m", as_array(self.pos_ned_m, (3,), "pos_ned_m"))
