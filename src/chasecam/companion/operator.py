@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 from chasecam.companion.pipeline import Companion
 from chasecam.geometry import PinholeCamera
 from chasecam.geometry.rotations import R_NC_from_gimbal
+from chasecam.link.camera_protocol import CameraStatus, send_follow_target
 from chasecam.localisation.pose_buffer import CameraPose
 from chasecam.msgs import CommandRequest, DetectionSet, Event, Frame, TrackSet
 from chasecam.msgs import topics as T
@@ -167,10 +168,13 @@ class Operator:
         self.frame: Frame | None = None
         self.detections: DetectionSet | None = None
         self.image_tracks: list[ImageTrack] = []
+        self.pose: CameraPose | None = None
         self.tracks: TrackSet | None = None
         self.tracking: tuple[str, tuple[float, float, float, float]] | None = None
         self._learn: tuple[float, NDArray[np.float64]] | None = None  # (until_s, box)
         self.learnt = False
+        self.follow_target_period_s = 0.0  # FOLLOW_TARGET out (0: off)
+        self._follow_next_s = 0.0
         bus = companion.bus
         bus.subscribe(T.FRAME, self._on_frame)
         bus.subscribe(T.DETECTIONS, self._on_detections)
@@ -186,7 +190,9 @@ class Operator:
     def _on_tracks(self, ts: TrackSet) -> None:
         self.tracks = ts
         pose = self.companion.poses.at(ts.stamp_s)
+        self.pose = pose
         self.image_tracks = [] if pose is None else project_tracks(self.camera, pose, ts)
+        self._follow_target(ts)
         if self._learn is not None:
             until, box = self._learn
             if ts.stamp_s > until:
@@ -200,6 +206,77 @@ class Operator:
                 best = min(inside, key=lambda it: _d2(it, centre))
                 self._learn = None
                 self.companion.select_subject(track_id=best.track_id)
+
+    def _follow_target(self, ts: TrackSet) -> None:
+        link = self.companion.link
+        subj = ts.subject()
+        if not self.follow_target_period_s or subj is None or link.home is None:
+            return
+        if subj.status != "confirmed" or ts.stamp_s < self._follow_next_s:
+            return
+        self._follow_next_s = ts.stamp_s + self.follow_target_period_s
+        send_follow_target(
+            link.mav, ts.stamp_s, link.home, subj.pos_ned_m, subj.vel_ned_m_s, subj.cov[:3, :3]
+        )
+
+    # ---------------------------------------------------------------- ground station
+    def attach_camera(self, stream_uri: str, status_hz: float = 5.0) -> None:
+        """Answer ground stations as a MAVLink camera (link.camera_protocol)."""
+        link = self.companion.link
+        link.enable_camera(
+            width_px=self.camera.width_px,
+            height_px=self.camera.height_px,
+            hfov_deg=self._hfov_deg(),
+            stream_uri=stream_uri,
+            on_command=self._gcs_command,
+            status=self.camera_status,
+            home=lambda: link.home,
+            status_hz=status_hz,
+        )
+
+    def _gcs_command(self, name: str, args: dict[str, float]) -> tuple[bool, str]:
+        res = self.run(name, args)
+        return bool(res["ok"]), str(res["text"])
+
+    def subject_box_px(self) -> NDArray[np.float64] | None:
+        """The subject's box in the last frame (its detection's, else ±2σ), px."""
+        it = next((t for t in self.image_tracks if t.is_subject), None)
+        if it is None:
+            return None
+        if self.detections is not None:
+            best, best_d2 = None, PICK_D2
+            for d in self.detections.detections:
+                d2 = _d2(it, d.centre_px)
+                if d2 <= best_d2:
+                    best, best_d2 = d.box_xywh_px, d2
+            if best is not None:
+                return np.asarray(best, float)
+        s = 2.0 * np.sqrt(np.maximum(np.diag(it.cov_px2), 25.0))
+        return np.array([it.uv_px[0] - s[0], it.uv_px[1] - s[1], 2 * s[0], 2 * s[1]])
+
+    def camera_status(self) -> CameraStatus:
+        """The subject for the ground station's tracking status messages."""
+        if self.tracking is None:
+            return CameraStatus("")
+        mode = self.tracking[0]
+        subj = self.tracks.subject() if self.tracks is not None else None
+        box = self.subject_box_px()
+        norm = None
+        if box is not None:
+            W, H = self.camera.width_px, self.camera.height_px
+            x, y, w, h = box
+            norm = (x / W, y / H, (x + w) / W, (y + h) / H)
+        if subj is None:
+            return CameraStatus(mode, norm)
+        return CameraStatus(
+            mode,
+            norm,
+            subj.pos_ned_m.copy(),
+            subj.cov[:3, :3].copy(),
+            subj.vel_ned_m_s.copy(),
+            subj.cov[3:, 3:].copy(),
+            None if self.pose is None else self.pose.pos_ned_m.copy(),
+        )
 
     # ---------------------------------------------------------------- commands
     def run(self, name: str, args: dict[str, Any]) -> dict[str, Any]:
