@@ -8,6 +8,7 @@ import json
 import math
 import sys
 from pathlib import Path
+from typing import Any
 
 from chasecam import __version__
 from chasecam.schema import ConfigError
@@ -52,6 +53,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     duration = scenario.duration_s if args.duration is None else args.duration
     if not (math.isfinite(duration) and duration > 0):
         raise ConfigError(f"--duration must be a positive number of seconds, got {duration}")
+    if args.web is not None:
+        return _sim_web(args, scenario, seed, duration)
     tty = sys.stdout.isatty()
 
     def show(s: Status) -> None:
@@ -87,6 +90,32 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         Path(args.json).write_text(json.dumps(m, indent=2) + "\n")
         if not args.quiet:
             print(f"metrics written to {args.json}")
+    return 0
+
+
+def _sim_web(args: argparse.Namespace, scenario: Any, seed: int, duration: float) -> int:
+    """``chasecam sim --web``: the closed loop at real-time pace, with the page."""
+    import signal
+
+    from chasecam.app.cmd_fly import start_web
+    from chasecam.app.realtime import PacedSim
+
+    if not (math.isfinite(args.speed) and 0.1 <= args.speed <= 20):
+        raise ConfigError(f"--speed must be within 0.1..20, got {args.speed}")
+    sim = PacedSim(scenario, seed, mode_changes=args.mode_changes)
+    sim.operator.attach_camera("")
+    server = start_web(args, sim.operator, sim.commands)
+    signal.signal(signal.SIGINT, lambda *_: sim.stop())
+    signal.signal(signal.SIGTERM, lambda *_: sim.stop())
+    print(
+        f"chasecam sim --web: scenario {scenario.name!r}, seed {seed}, {duration:.0f} s at "
+        f"{args.speed:g}x real time (Ctrl-C stops)",
+        flush=True,
+    )
+    try:
+        sim.run(duration, args.speed)
+    finally:
+        server.stop()
     return 0
 
 
@@ -134,6 +163,20 @@ def build_parser() -> argparse.ArgumentParser:
         "--json", metavar="PATH", default=None, help="also write the metrics as JSON to PATH"
     )
     s.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    from chasecam.app.cmd_fly import add_web_args
+
+    add_web_args(s)
+    s.add_argument(
+        "--speed",
+        type=float,
+        default=1.0,
+        help="with --web: pace, as a multiple of real time (default 1)",
+    )
+    s.add_argument(
+        "--mode-changes",
+        action="store_true",
+        help="with --web: consent to mode changes (hold, RTL, land from the page)",
+    )
     s.set_defaults(func=_cmd_sim)
 
     sc = sub.add_parser(

@@ -22,7 +22,9 @@ examples:
   rehearsal against the built-in simulator, as two processes:
     chasecam sitl --scenario walk --out udpout:127.0.0.1:14550     (vehicle + world camera)
     chasecam fly --scenario walk --connect udpin:0.0.0.0:14550 \\
-                 --camera http://127.0.0.1:8090/camera.mjpg --set consent.takeoff=true
+                 --camera http://127.0.0.1:8090/camera.mjpg --set consent.takeoff=true --web
+  --web serves the operator's page (video, map, HUD, controls) on 127.0.0.1:8080 and prints
+  its URL with a fresh token; --web 0.0.0.0:8080 serves the field network.
 
 By default chasecam never arms, takes off or changes mode: arm, take off and switch the
 flight controller to GUIDED to engage it; any other mode yields at once; GUIDED again
@@ -52,6 +54,46 @@ def _add_config_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--camera", metavar="URI", default=None, help="= --set camera.uri=URI")
 
 
+def add_web_args(p: argparse.ArgumentParser) -> None:
+    """``--web [HOST:PORT]`` and ``--web-allow-host NAME``."""
+    p.add_argument(
+        "--web",
+        nargs="?",
+        const="127.0.0.1:8080",
+        default=None,
+        metavar="HOST:PORT",
+        help="serve the operator's page (default 127.0.0.1:8080; 0.0.0.0:8080 for the field "
+        "network); prints its URL with the access token and a read-only viewer URL",
+    )
+    p.add_argument(
+        "--web-allow-host",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="a host name the page may be reached by besides its address (repeatable)",
+    )
+
+
+def start_web(args: argparse.Namespace, operator: Any, commands: Any) -> Any:
+    """Start the page if asked; prints the URLs as Jupyter does."""
+    if args.web is None:
+        return None
+    from chasecam.web import serve
+
+    try:
+        server = serve(operator, commands, args.web, tuple(args.web_allow_host))
+    except (ValueError, OSError) as exc:
+        raise ConfigError(f"--web {args.web}: {exc}") from exc
+    print(
+        "chasecam: the operator's page is at\n"
+        f"    {server.url}\n"
+        f"  read-only viewer (no controls):\n    {server.viewer_url}",
+        file=sys.stderr,
+        flush=True,
+    )
+    return server
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``fly`` and ``config`` subcommands."""
     p = subparsers.add_parser(
@@ -65,6 +107,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     _add_config_args(p)
     p.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds")
+    add_web_args(p)
     p.add_argument(
         "--log-level",
         default=None,
@@ -188,4 +231,9 @@ def run_fly(args: argparse.Namespace) -> int:
             runner.transport.rx_bytes,
         )
 
-    return runner.run(args.duration, on_status=status)
+    server = start_web(args, runner.operator, runner.commands)
+    try:
+        return runner.run(args.duration, on_status=status)
+    finally:
+        if server is not None:
+            server.stop()

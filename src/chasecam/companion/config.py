@@ -78,6 +78,25 @@ class CompanionConfig:
         doc="A vehicle position step this far beyond its velocity is an EKF reset.",
     )
 
+    gcs_camera: bool = param(
+        True,
+        doc="Answer ground stations as a MAVLink camera (component 100): camera "
+        "information, the video stream, TRACK_POINT/TRACK_RECTANGLE, tracking status.",
+    )
+    video_stream_uri: str = param(
+        "",
+        doc="The video a ground station is told to show (an RTSP URL); empty: the web "
+        "page's MJPEG when the page runs.",
+    )
+    follow_target_hz: float = param(
+        0.0,
+        unit="Hz",
+        lo=0.0,
+        hi=10.0,
+        doc="Send the subject's estimate as FOLLOW_TARGET this often (for a second "
+        "vehicle's FOLLOW mode or a ground station's map); 0: never.",
+    )
+
     def __post_init__(self) -> None:
         if self.detector != "default" and self.detector not in DETECTORS:
             raise ConfigError(

@@ -23,6 +23,7 @@ import numpy as np
 from chasecam.bus import Bus
 from chasecam.clock import RealClock
 from chasecam.companion.config import DeploymentConfig
+from chasecam.companion.operator import CommandQueue, Operator
 from chasecam.companion.pipeline import Companion
 from chasecam.geometry import PinholeCamera
 from chasecam.geometry.camera_io import load_camera
@@ -68,6 +69,16 @@ class LiveRunner:
         source = open_source(config.camera.uri, clock=self.clock.now_s)
         grabber = Grabber(source, stall_timeout_s=config.camera.stall_timeout_s)
         self.camera_node = CameraNode(self.bus, grabber, self.clock.now_s, log=log.debug)
+        # The operator's commands (web page, ground station) reach this thread only
+        # through the queue, drained once a pass in step().
+        self.operator = Operator(self.companion, self.camera)
+        self.commands = CommandQueue()
+        cc = config.companion
+        if cc.gcs_camera:
+            self.operator.attach_camera(cc.video_stream_uri)
+        self.operator.follow_target_period_s = (
+            1.0 / cc.follow_target_hz if cc.follow_target_hz else 0.0
+        )
         self.frame_period_s = 1.0 / 30.0
         self.frames = 0
         self.setpoints_sent = 0
@@ -102,6 +113,7 @@ class LiveRunner:
         data = self.transport.read()
         if data:
             comp.link.receive(data)
+        self.commands.drain(self.operator)
         frame = self.camera_node.poll(wait_s)
         now = self.clock.now_s()
         if frame is not None:
