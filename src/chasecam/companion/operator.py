@@ -28,6 +28,7 @@ from __future__ import annotations
 import concurrent.futures
 import math
 import queue
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -50,6 +51,7 @@ TAP_SIGMA_PX = 12.0  # a finger on a phone, in image pixels
 PICK_D2 = 9.21  # χ²₂ at 0.99
 LEARN_PICK_S = 5.0  # how long a learnt box waits for its track
 MAX_QUEUE = 64
+HISTORY_FRAMES = 45  # 1.5 s at 30 fps: the video the operator sees lags the pipeline
 
 
 @dataclass(frozen=True)
@@ -168,6 +170,8 @@ class Operator:
         self.frame: Frame | None = None
         self.detections: DetectionSet | None = None
         self.image_tracks: list[ImageTrack] = []
+        # what the operator may have been looking at: the last second's projections
+        self.history: deque[tuple[int, list[ImageTrack]]] = deque(maxlen=HISTORY_FRAMES)
         self.pose: CameraPose | None = None
         self.tracks: TrackSet | None = None
         self.tracking: tuple[str, tuple[float, float, float, float]] | None = None
@@ -192,6 +196,8 @@ class Operator:
         pose = self.companion.poses.at(ts.stamp_s)
         self.pose = pose
         self.image_tracks = [] if pose is None else project_tracks(self.camera, pose, ts)
+        if self.frame is not None:
+            self.history.append((self.frame.seq, self.image_tracks))
         self._follow_target(ts)
         if self._learn is not None:
             until, box = self._learn
@@ -286,29 +292,42 @@ class Operator:
             return {"ok": False, "text": f"unknown command {name!r}"}
         return fn(**args)  # type: ignore[no-any-return]
 
-    def cmd_select(self, u: float, v: float) -> dict[str, Any]:
-        """Tap at pixel (u, v) of the last frame."""
-        return self.select_at(u, v)
+    def cmd_select(self, u: float, v: float, seq: float = -1) -> dict[str, Any]:
+        """Tap at pixel (u, v) of frame ``seq`` (the one the operator saw; −1 the last)."""
+        return self.select_at(u, v, int(seq))
 
-    def cmd_select_box(self, x: float, y: float, w: float, h: float) -> dict[str, Any]:
-        """Box (left, top, width, height) in pixels of the last frame."""
-        return self.select_box(np.array([x, y, w, h], float))
+    def cmd_select_box(
+        self, x: float, y: float, w: float, h: float, seq: float = -1
+    ) -> dict[str, Any]:
+        """Box (left, top, width, height) in pixels of frame ``seq`` (−1: the last)."""
+        return self.select_box(np.array([x, y, w, h], float), int(seq))
 
-    def select_at(self, u: float, v: float) -> dict[str, Any]:
+    def seen(self, seq: int = -1) -> list[ImageTrack]:
+        """The tracks as projected into frame ``seq`` (the last one if unknown or −1);
+        only tracks still alive."""
+        alive = {it.track_id for it in self.image_tracks}
+        if self.tracks is not None:
+            alive = {t.track_id for t in self.tracks.tracks}
+        for s, its in reversed(self.history):
+            if s == seq:
+                return [it for it in its if it.track_id in alive]
+        return self.image_tracks
+
+    def select_at(self, u: float, v: float, seq: int = -1) -> dict[str, Any]:
         """Select the track whose projection is within its uncertainty of the tap."""
         uv = np.array([u, v], float)
-        cand = [(it, _d2(it, uv)) for it in self.image_tracks if it.status != "tentative"]
+        cand = [(it, _d2(it, uv)) for it in self.seen(seq) if it.status != "tentative"]
         cand = [(it, d2) for it, d2 in cand if d2 <= PICK_D2]
         if not cand:
             return self._refuse(f"no track within its uncertainty of ({u:.0f}, {v:.0f})")
         best = min(cand, key=lambda c: c[1])[0]
         return self._choose(best.track_id, "tap")
 
-    def select_box(self, box: NDArray[np.float64]) -> dict[str, Any]:
+    def select_box(self, box: NDArray[np.float64], seq: int = -1) -> dict[str, Any]:
         """Select the track inside the box, else learn the appearance inside it."""
         centre = box[:2] + box[2:] / 2
         inside = [
-            it for it in self.image_tracks if it.status != "tentative" and _inside(it.uv_px, box)
+            it for it in self.seen(seq) if it.status != "tentative" and _inside(it.uv_px, box)
         ]
         if inside:
             best = min(inside, key=lambda it: _d2(it, centre))
@@ -332,7 +351,11 @@ class Operator:
         self.learnt = True
         self._learn = (f.stamp_s + LEARN_PICK_S, np.asarray(box, float))
         self._say("appearance learnt from the operator's box; waiting for its track", "info")
-        return {"ok": True, "text": "appearance learnt: the next track there is the subject"}
+        return {
+            "ok": True,
+            "text": f"no track in the box at ({x:.0f}, {y:.0f}) {w:.0f}×{h:.0f} px: appearance "
+            "learnt, the next track there is the subject",
+        }
 
     def _hfov_deg(self) -> float:
         return math.degrees(2.0 * math.atan(self.camera.width_px / (2.0 * self.camera.fx_px)))
@@ -352,7 +375,7 @@ class Operator:
         """MAV_CMD_CAMERA_TRACK_RECTANGLE: normalised corners (0..1)."""
         W, H = self.camera.width_px, self.camera.height_px
         box = np.array([x0 * W, y0 * H, (x1 - x0) * W, (y1 - y0) * H])
-        res = self.select_box(box)
+        res = self.select_box(box, -1)
         if res["ok"]:
             self.tracking = ("rectangle", (x0, y0, x1, y1))
         return res

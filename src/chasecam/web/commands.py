@@ -15,6 +15,8 @@ from typing import Any
 
 MAX_BODY_BYTES = 2048
 
+#: optional arguments: the frame the operator saw (its sequence number, from the telemetry)
+OPTIONAL: dict[str, tuple[str, ...]] = {"select": ("seq",), "select_box": ("seq",)}
 #: name → (argument names, what it does)
 COMMANDS: dict[str, tuple[tuple[str, ...], str]] = {
     "select": (("u", "v"), "the track under this pixel of the video becomes the subject"),
@@ -60,14 +62,20 @@ def validate(obj: Any, width_px: int, height_px: int) -> tuple[str, dict[str, fl
     if not isinstance(args, dict):
         raise CommandError("args must be an object")
     want = COMMANDS[name][0]
-    if set(args) != set(want):
-        raise CommandError(f"{name} takes {list(want)}, got {sorted(map(str, args))[:8]}")
+    opt = OPTIONAL.get(name, ())
+    if not set(want) <= set(args) <= set(want) | set(opt):
+        raise CommandError(
+            f"{name} takes {list(want)}{' and optionally ' + str(list(opt)) if opt else ''}, "
+            f"got {sorted(map(str, args))[:8]}"
+        )
     out: dict[str, float] = {}
-    for k in want:
+    for k in [*want, *(o for o in opt if o in args)]:
         v = args[k]
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
             raise CommandError(f"{name}.{k} must be a finite number")
         out[k] = float(v)
+    if "seq" in out and not (out["seq"] == int(out["seq"]) and -1 <= out["seq"] < 2**53):
+        raise CommandError(f"{name}.seq must be a frame number")
     W, H = float(width_px), float(height_px)
     if name == "select" and not (0 <= out["u"] <= W and 0 <= out["v"] <= H):
         raise CommandError(f"select: pixel outside the {width_px}×{height_px} image")

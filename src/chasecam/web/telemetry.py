@@ -69,6 +69,7 @@ class WebState:
         self.path: deque[tuple[float, float]] = deque(maxlen=PATH_LEN)
         self.trail: deque[tuple[float, float]] = deque(maxlen=TRAIL_LEN)
         self._path_next_s = -math.inf
+        self._trail_id = -1
         self._lock = threading.Lock()  # the rings, read by the server thread
         self._jpeg: tuple[int, bytes] | None = None
         self._jpeg_lock = threading.Lock()
@@ -104,6 +105,9 @@ class WebState:
         if subj is not None and subj.status == "confirmed" and len(ts.tracks) < 64:
             p = (float(subj.state[0]), float(subj.state[1]))
             with self._lock:
+                if subj.track_id != self._trail_id:  # a new subject: a new trail
+                    self._trail_id = subj.track_id
+                    self.trail.clear()
                 if not self.trail or math.dist(self.trail[-1], p) > 0.3:
                     self.trail.append(p)
 

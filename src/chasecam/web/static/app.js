@@ -7,7 +7,7 @@
   const video = $("video"), overlay = $("overlay"), map = $("map");
   const LABELS = { engage: "slide to engage", stop: "slide to stop the chase",
     hold: "slide to hold (BRAKE)", rtl: "slide to return home (RTL)", land: "slide to land" };
-  let last = null, role = null, drag = null, sliders = {};
+  let last = null, role = null, drag = null, sliders = {}, seqSeen = -1;
   window.chasecam = { last: () => last, frames: 0 };
 
   video.src = "/video.mjpg?token=" + encodeURIComponent(token);
@@ -252,7 +252,8 @@
   overlay.addEventListener("pointerdown", (e) => {
     if (role !== "operator") return;
     const b = overlay.getBoundingClientRect();
-    drag = { x0: e.clientX - b.left, y0: e.clientY - b.top, x1: e.clientX - b.left, y1: e.clientY - b.top, moved: false };
+    seqSeen = last ? last.image.seq : -1;  // the frame the operator is looking at
+    drag = { x0: e.clientX - b.left, y0: e.clientY - b.top, x1: e.clientX - b.left, y1: e.clientY - b.top, moved: false, seq: seqSeen };
     overlay.setPointerCapture(e.pointerId);
   });
   overlay.addEventListener("pointermove", (e) => {
@@ -266,14 +267,14 @@
     const d = drag; drag = null;
     if (!d.moved) {
       const p = toImage(d.x0, d.y0);
-      send("select", { u: p[0], v: p[1] });
+      send("select", { u: p[0], v: p[1], seq: seqSeen });
       return;
     }
     const a = toImage(Math.min(d.x0, d.x1), Math.min(d.y0, d.y1));
     const b = toImage(Math.max(d.x0, d.x1), Math.max(d.y0, d.y1));
     const im = last ? last.image : { w: 640, h: 480 };
     const x = Math.max(0, a[0]), y = Math.max(0, a[1]);
-    send("select_box", { x: x, y: y, w: Math.min(im.w, b[0]) - x, h: Math.min(im.h, b[1]) - y });
+    send("select_box", { x: x, y: y, w: Math.min(im.w, b[0]) - x, h: Math.min(im.h, b[1]) - y, seq: d.seq });
   });
 
   connect();
