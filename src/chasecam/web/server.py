@@ -45,6 +45,8 @@ TELEMETRY_PERIOD_S = 0.1
 COMMAND_TIMEOUT_S = 3.0
 MAX_VIDEO_CLIENTS = 4
 WS_MAX_ERRORS = 20
+TARPIT_S = 0.01
+MAX_REFUSED_IN_A_ROW = 20
 CSP = (
     "default-src 'self'; img-src 'self' data: blob:; connect-src 'self'; "
     "script-src 'self'; style-src 'self'; frame-ancestors 'none'; base-uri 'none'"
@@ -63,45 +65,101 @@ def _token(request_or_ws: Request | WebSocket) -> str | None:
     return auth[7:].strip() if auth.lower().startswith("bearer ") else None
 
 
+SECURITY_HEADERS = [
+    (b"content-security-policy", CSP.encode()),
+    (b"referrer-policy", b"no-referrer"),
+    (b"x-content-type-options", b"nosniff"),
+    (b"x-frame-options", b"DENY"),
+]
+
+
+class Guard:
+    """Pure ASGI middleware in front of everything HTTP: Host (400), the global rate limit
+    (429) and a foreign Origin on anything but GET (403) are refused before any routing;
+    every response gets the security headers (and no-store unless it says otherwise)."""
+
+    def __init__(self, app: Any, policy: HostPolicy, flood: TokenBucket) -> None:
+        self.app, self.policy, self.flood = app, policy, flood
+        self.refused_in_a_row: dict[Any, int] = {}  # per connection (client address)
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        headers = {k: v for k, v in scope["headers"] if k in (b"host", b"origin")}
+        host = headers.get(b"host", b"").decode("latin-1") or None
+        origin = headers.get(b"origin")
+        why = None
+        if not self.policy.host_ok(host):
+            why = (400, b"unknown Host")
+        elif not self.flood.take():
+            # a tarpit: a client that ignores 429 is slowed down, and the loop, idle
+            # meanwhile, leaves the interpreter to the pipeline
+            await asyncio.sleep(TARPIT_S)
+            why = (429, b"too many requests")
+        elif scope["method"] not in ("GET", "HEAD") and not self.policy.origin_ok(
+            None if origin is None else origin.decode("latin-1"), host
+        ):
+            why = (403, b"foreign Origin")
+        client = scope.get("client")
+        if why is None:
+            self.refused_in_a_row.pop(client, None)
+        else:
+            n = self.refused_in_a_row.get(client, 0) + 1
+            if len(self.refused_in_a_row) > 1024:
+                self.refused_in_a_row.clear()
+            self.refused_in_a_row[client] = n
+            body = b'{"ok": false, "text": "' + why[1] + b'"}'
+            extra = []
+            if n >= MAX_REFUSED_IN_A_ROW:  # a client that ignores 429s loses its connection
+                extra = [(b"connection", b"close")]
+                self.refused_in_a_row.pop(client, None)
+            await send(
+                {
+                    "type": "http.response.start",
+                    "status": why[0],
+                    "headers": [
+                        (b"content-type", b"application/json"),
+                        (b"content-length", str(len(body)).encode()),
+                        *SECURITY_HEADERS,
+                        *extra,
+                    ],
+                }
+            )
+            await send({"type": "http.response.body", "body": body})
+            return
+
+        async def send_with_headers(msg: Any) -> None:
+            if msg["type"] == "http.response.start":
+                hs = list(msg.get("headers", []))
+                names = {k.lower() for k, _ in hs}
+                hs += [h for h in SECURITY_HEADERS if h[0] not in names]
+                if b"cache-control" not in names:
+                    hs.append((b"cache-control", b"no-store"))
+                msg = {**msg, "headers": hs}
+            await send(msg)
+
+        await self.app(scope, receive, send_with_headers)
+
+
 def make_app(
     state: WebState,
     commands: CommandQueue,
     tokens: Tokens,
     policy: HostPolicy,
     video_fps: float = 15.0,
-    requests_per_s: float = 200.0,
+    requests_per_s: float = 50.0,
     commands_per_s: float = 5.0,
-) -> FastAPI:
-    """The page's ASGI app (see the module docstring for its endpoints)."""
+) -> Any:
+    """The page's ASGI app behind its :class:`Guard` (see the module docstring)."""
     app = FastAPI(docs_url=None, redoc_url=None, openapi_url=None)
-    app.state.web = state
     flood = TokenBucket(requests_per_s, 2 * requests_per_s)
     cmd_bucket = TokenBucket(commands_per_s, 2 * commands_per_s)
-    app.state.flood, app.state.cmd_bucket = flood, cmd_bucket
     video_clients = [0]
     cam = state.operator.camera
 
     def err(status: int, text: str) -> JSONResponse:
         return JSONResponse({"ok": False, "text": text}, status_code=status)
-
-    @app.middleware("http")
-    async def guard(request: Request, call_next: Any) -> Response:
-        host = request.headers.get("host")
-        if not policy.host_ok(host):
-            return err(400, "unknown Host")
-        if not flood.take():
-            return err(429, "too many requests")
-        if request.method not in ("GET", "HEAD") and not policy.origin_ok(
-            request.headers.get("origin"), host
-        ):
-            return err(403, "foreign Origin")
-        resp: Response = await call_next(request)
-        resp.headers["Content-Security-Policy"] = CSP
-        resp.headers["Referrer-Policy"] = "no-referrer"
-        resp.headers["X-Content-Type-Options"] = "nosniff"
-        resp.headers["X-Frame-Options"] = "DENY"
-        resp.headers.setdefault("Cache-Control", "no-store")
-        return resp
 
     def role_or_error(request: Request) -> str | Response:
         tok = _token(request)
@@ -124,7 +182,7 @@ def make_app(
         role = role_or_error(request)
         if isinstance(role, Response):
             return role
-        return JSONResponse(state.snapshot(role))
+        return Response(state.snapshot_json(role), media_type="application/json")
 
     @app.get("/frame.jpg", response_model=None)
     async def frame(request: Request) -> Response:
@@ -219,7 +277,7 @@ def make_app(
 
         async def sender() -> None:
             while True:
-                await websocket.send_text(json.dumps(state.snapshot(role), allow_nan=False))
+                await websocket.send_text(state.snapshot_json(role))
                 await asyncio.sleep(TELEMETRY_PERIOD_S)
 
         async def reply(obj: dict[str, Any]) -> None:
@@ -256,7 +314,7 @@ def make_app(
             task.cancel()
 
     app.mount("/static", StaticFiles(directory=str(STATIC)), name="static")
-    return app
+    return Guard(app, policy, flood)
 
 
 class WebServer:

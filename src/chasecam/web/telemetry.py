@@ -9,8 +9,10 @@ for the map — happens on the server's thread, in :meth:`WebState.snapshot` and
 
 from __future__ import annotations
 
+import json
 import math
 import threading
+import time
 from collections import deque
 from typing import Any
 
@@ -74,6 +76,7 @@ class WebState:
         self._jpeg: tuple[int, bytes] | None = None
         self._jpeg_lock = threading.Lock()
         self.encoded = 0
+        self._json: dict[str, tuple[float, str]] = {}
         bus = comp.bus
         bus.subscribe(T.FRAME, self._on_frame)
         bus.subscribe(T.VEHICLE_STATE, self._on_vehicle)
@@ -155,6 +158,17 @@ class WebState:
                 why = mode_why or ("" if v is not None else "no vehicle telemetry")
             out[name] = {"enabled": not why, "why": why, "doc": COMMANDS[name][1]}
         return out
+
+    def snapshot_json(self, role: str, max_age_s: float = 0.05) -> str:
+        """:meth:`snapshot` as JSON, built at most every ``max_age_s`` per role (wall
+        time): many viewers, or a flood, cost one build."""
+        now = time.monotonic()
+        hit = self._json.get(role)
+        if hit is not None and now - hit[0] < max_age_s:
+            return hit[1]
+        text = json.dumps(self.snapshot(role), allow_nan=False)
+        self._json[role] = (now, text)
+        return text
 
     def snapshot(self, role: str) -> dict[str, Any]:
         """Everything the page shows, as JSON-ready data."""
