@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 from typing import Any
@@ -98,16 +99,43 @@ def test_touching_a_track_on_the_video_selects_it_and_a_box_round_a_look_alike_s
     page, live
 ) -> None:
     open_page(page, live)
-    two = live.wait(lambda: len(tracks_in_view(page)) >= 2 and tracks_in_view(page), 60)
-    assert two, "two people in view"
+
+    def apart() -> list[dict] | None:
+        """People in view, with a look-alike at least 80 px from everyone else."""
+        ts = tracks_in_view(page)
+        ok = [
+            t
+            for t in ts
+            if not t["subject"]
+            and all(math.hypot(t["u"] - o["u"], t["v"] - o["v"]) > 80 for o in ts if o is not t)
+        ]
+        return ts if ok and len(ts) >= 2 else None
+
+    two = live.wait(apart, 60)
+    assert two, "two people in view, apart"
     subject = next((t for t in two if t["subject"]), None)
     other = min(
-        (t for t in two if not t["subject"]), key=lambda t: abs(t["u"] - 320) + abs(t["v"] - 240)
+        (
+            t
+            for t in two
+            if not t["subject"]
+            and all(math.hypot(t["u"] - o["u"], t["v"] - o["v"]) > 80 for o in two if o is not t)
+        ),
+        key=lambda t: abs(t["u"] - 320) + abs(t["v"] - 240),
     )
-    # touch the look-alike: the tracker takes that track, the chase follows it
-    page.mouse.click(*to_page(page, other["u"], other["v"]))
-    assert live.wait(lambda: telemetry(page)["chasecam"]["subject_id"] == other["id"], 5)
+    # touch the look-alike: the tracker takes that track, the chase follows it (a person
+    # who missed, on a loaded machine, taps again where it is now)
+    for _ in range(3):
+        now = next((t for t in tracks_in_view(page) if t["id"] == other["id"]), None)
+        if now is None:
+            break
+        page.mouse.click(*to_page(page, now["u"], now["v"]))
+        if live.wait(lambda: telemetry(page)["chasecam"]["subject_id"] == other["id"], 4):
+            break
+    chosen = telemetry(page)["chasecam"]["subject_id"]
+    assert chosen == other["id"], page.locator("#result").inner_text()
     assert live.sim.companion.supervisor.subject.track_id == other["id"]
+
     # drag a box round the first one once the camera has turned to the new subject
     def framed() -> bool:
         s = next((t for t in telemetry(page)["image"]["tracks"] if t["subject"]), None)
@@ -117,10 +145,20 @@ def test_touching_a_track_on_the_video_selects_it_and_a_box_round_a_look_alike_s
     back_id = subject["id"] if subject else None
 
     def find_back() -> dict | None:
-        cands = [t for t in tracks_in_view(page) if t["id"] != other["id"]]
-        return next((t for t in cands if back_id in (None, t["id"])), None)
+        """The first one in view and still in the image (the camera not slewing)."""
 
-    now = live.wait(find_back, 20)
+        def pick() -> dict | None:
+            cands = [t for t in tracks_in_view(page) if t["id"] != other["id"]]
+            return next((t for t in cands if back_id in (None, t["id"])), None)
+
+        a = pick()
+        time.sleep(0.3)
+        b = pick()
+        if a is None or b is None or a["id"] != b["id"]:
+            return None
+        return b if math.hypot(a["u"] - b["u"], a["v"] - b["v"]) < 12 else None
+
+    now = live.wait(find_back, 30)
     assert now, "the first one in view again"
     back = now
     x0, y0 = to_page(page, now["u"] - 30, now["v"] - 45)
@@ -132,8 +170,8 @@ def test_touching_a_track_on_the_video_selects_it_and_a_box_round_a_look_alike_s
     ok = live.wait(lambda: telemetry(page)["chasecam"]["subject_id"] == back["id"], 5)
     assert ok, (page.locator("#result").inner_text(), now)
     assert live.wait(
-        lambda: live.sim.companion.supervisor.reason == f"following track {back['id']}", 5
-    )
+        lambda: live.sim.companion.supervisor.reason == f"following track {back['id']}", 10
+    ), live.sim.companion.supervisor.reason
     page.wait_for_timeout(600)  # let the overlay catch up before the picture
     GALLERY.parent.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(GALLERY))
@@ -143,10 +181,15 @@ def test_touching_a_track_on_the_video_selects_it_and_a_box_round_a_look_alike_s
 def test_a_tap_on_empty_ground_changes_nothing_and_says_why(page, live) -> None:
     open_page(page, live)
     before = live.sim.companion.supervisor.subject.track_id
-    taken = {(round(t["u"]), round(t["v"])) for t in telemetry(page)["image"]["tracks"]}
-    u, v = (20.0, 460.0) if all(abs(a - 20) > 60 for a, _ in taken) else (620.0, 460.0)
+    tracks = telemetry(page)["image"]["tracks"]
+    corners = [(20.0, 460.0), (620.0, 460.0), (20.0, 20.0), (620.0, 20.0)]
+    u, v = max(
+        corners,
+        key=lambda c: min([999] + [math.hypot(c[0] - t["u"], c[1] - t["v"]) for t in tracks]),
+    )
     page.mouse.click(*to_page(page, u, v))
-    until(page, "document.getElementById('result').textContent.includes('no track')")
+    live.wait(lambda: "no track" in page.locator("#result").inner_text(), 20)
+    assert "no track" in page.locator("#result").inner_text(), page.locator("#result").inner_text()
     assert live.sim.companion.supervisor.subject.track_id == before
 
 

@@ -317,9 +317,15 @@ class Operator:
         """Select the track whose projection is within its uncertainty of the tap."""
         uv = np.array([u, v], float)
         cand = [(it, _d2(it, uv)) for it in self.seen(seq) if it.status != "tentative"]
-        cand = [(it, d2) for it, d2 in cand if d2 <= PICK_D2]
-        if not cand:
-            return self._refuse(f"no track within its uncertainty of ({u:.0f}, {v:.0f})")
+        near = [(it, d2) for it, d2 in cand if d2 <= PICK_D2]
+        if not near:
+            text = f"no track within its uncertainty of ({u:.0f}, {v:.0f})"
+            if cand:
+                it = min(cand, key=lambda c: c[1])[0]
+                px = float(np.hypot(*(it.uv_px - uv)))
+                text += f"; the nearest, track {it.track_id}, is {px:.0f} px away"
+            return self._refuse(text)
+        cand = near
         best = min(cand, key=lambda c: c[1])[0]
         return self._choose(best.track_id, "tap")
 

@@ -46,7 +46,7 @@ COMMAND_TIMEOUT_S = 3.0
 MAX_VIDEO_CLIENTS = 4
 WS_MAX_ERRORS = 20
 TARPIT_S = 0.01
-MAX_REFUSED_IN_A_ROW = 20
+MAX_REFUSED = 20  # refusals a connection may collect before it is closed
 CSP = (
     "default-src 'self'; img-src 'self' data: blob:; connect-src 'self'; "
     "script-src 'self'; style-src 'self'; frame-ancestors 'none'; base-uri 'none'"
@@ -80,7 +80,7 @@ class Guard:
 
     def __init__(self, app: Any, policy: HostPolicy, flood: TokenBucket) -> None:
         self.app, self.policy, self.flood = app, policy, flood
-        self.refused_in_a_row: dict[Any, int] = {}  # per connection (client address)
+        self.refused: dict[Any, int] = {}  # refusals per connection (client address)
 
     async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
         if scope["type"] != "http":
@@ -102,18 +102,16 @@ class Guard:
         ):
             why = (403, b"foreign Origin")
         client = scope.get("client")
-        if why is None:
-            self.refused_in_a_row.pop(client, None)
-        else:
-            n = self.refused_in_a_row.get(client, 0) + 1
-            if len(self.refused_in_a_row) > 1024:
-                self.refused_in_a_row.clear()
-            self.refused_in_a_row[client] = n
+        if why is not None:
+            n = self.refused.get(client, 0) + 1
+            if len(self.refused) > 1024:
+                self.refused.clear()
+            self.refused[client] = n
             body = b'{"ok": false, "text": "' + why[1] + b'"}'
             extra = []
-            if n >= MAX_REFUSED_IN_A_ROW:  # a client that ignores 429s loses its connection
+            if n >= MAX_REFUSED:  # a client that ignores 429s loses its connection
                 extra = [(b"connection", b"close")]
-                self.refused_in_a_row.pop(client, None)
+                self.refused.pop(client, None)
             await send(
                 {
                     "type": "http.response.start",
