@@ -33,12 +33,15 @@ Live flight adds (all off by default in lockstep, where the link has no latency)
 
 from __future__ import annotations
 
+from typing import Any
+
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from chasecam.bus import Bus
 from chasecam.clock import Clock
 from chasecam.link import setpoints
 from chasecam.link.beacon import decode_beacon
+from chasecam.link.camera_protocol import CAMERA_COMPID, CameraProtocol
 from chasecam.link.clock_sync import ClockSync
 from chasecam.link.commands import ALL_COMMANDS, Commands
 from chasecam.link.streams import RETRY_S, StreamKeeper
@@ -140,9 +143,18 @@ class MavLinkCore:
         self.rx_bad = 0
         self.sent_setpoints = 0
         self.refused_setpoints = 0
+        self.camera: CameraProtocol | None = None
         bus.subscribe(T.SETPOINT, self.send_setpoint)
         bus.subscribe(T.GIMBAL_COMMAND, self.send_gimbal)
         bus.subscribe(T.COMMAND_REQUEST, self.request)
+
+    def enable_camera(self, **kwargs: Any) -> CameraProtocol:
+        """Answer as a MAVLink camera component (compid 100) too: see
+        :class:`chasecam.link.camera_protocol.CameraProtocol` for the arguments."""
+        mav = mavlink.MAVLink(self._sink, srcSystem=self.sysid, srcComponent=CAMERA_COMPID)
+        mav.signing = self.mav.signing
+        self.camera = CameraProtocol(mav, **kwargs)
+        return self.camera
 
     # ------------------------------------------------------------- state
     @property
@@ -201,6 +213,8 @@ class MavLinkCore:
             try:
                 if self.sysid == 0 and not self._discover(msg):
                     continue
+                if self.camera is not None and self.camera.handle(msg, self.clock.now_s()):
+                    continue
                 if src != self.sysid:
                     if self.beacon_sysid == 0 or src == self.beacon_sysid:
                         self._handle_beacon(msg)
@@ -237,6 +251,8 @@ class MavLinkCore:
         ):
             self.sysid = msg.get_srcSystem()
             self.mav.srcSystem = self.sysid
+            if self.camera is not None:
+                self.camera.mav.srcSystem = self.sysid
             self.bus.publish(
                 T.EVENT,
                 Event(
@@ -273,6 +289,8 @@ class MavLinkCore:
                 mavlink.MAV_STATE_ACTIVE,
             )
             self._next_hb_s = now_s + 1.0
+        if self.camera is not None:
+            self.camera.tick(now_s)
         if self.heartbeat_seen_s is None:
             return
         ts1 = self.sync.request(now_s)

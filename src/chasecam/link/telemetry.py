@@ -52,6 +52,7 @@ class Telemetry:
         self._landed = True
         self._landed_state = 0
         self._fix = 0
+        self._sats = -1
         self._battery_pct = -1.0
         self._ekf_flags = -1
         self._ekf_pos_var = 0.0
@@ -95,6 +96,7 @@ class Telemetry:
             self._publish_state()
         elif t == "GPS_RAW_INT":
             self._fix = int(msg.fix_type)
+            self._sats = -1 if msg.satellites_visible == 255 else int(msg.satellites_visible)
             h = getattr(msg, "h_acc", 0) * 1e-3
             v = getattr(msg, "v_acc", 0) * 1e-3
             if h > 0:
@@ -173,5 +175,6 @@ class Telemetry:
                 ekf_flags=self._ekf_flags,
                 ekf_pos_var=self._ekf_pos_var,
                 landed_state=self._landed_state,
+                gps_satellites=self._sats,
             ),
         )
