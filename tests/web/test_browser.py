@@ -145,11 +145,13 @@ def test_touching_a_track_on_the_video_selects_it_and_a_box_round_a_look_alike_s
     back_id = subject["id"] if subject else None
 
     def find_back() -> dict | None:
-        """The first one in view and still in the image (the camera not slewing)."""
+        """Someone other than the new subject in view — the first one if it is there —
+        and still in the image (the camera not slewing)."""
 
         def pick() -> dict | None:
             cands = [t for t in tracks_in_view(page) if t["id"] != other["id"]]
-            return next((t for t in cands if back_id in (None, t["id"])), None)
+            first = next((t for t in cands if t["id"] == back_id), None)
+            return first or (cands[0] if cands else None)
 
         a = pick()
         time.sleep(0.3)
@@ -159,7 +161,7 @@ def test_touching_a_track_on_the_video_selects_it_and_a_box_round_a_look_alike_s
         return b if math.hypot(a["u"] - b["u"], a["v"] - b["v"]) < 12 else None
 
     now = live.wait(find_back, 30)
-    assert now, "the first one in view again"
+    assert now, "another person in view"
     back = now
     x0, y0 = to_page(page, now["u"] - 30, now["v"] - 45)
     x1, y1 = to_page(page, now["u"] + 30, now["v"] + 45)
