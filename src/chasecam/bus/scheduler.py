@@ -58,3 +58,10 @@ class Scheduler:
                 task.next_s = now_s + task.period_s
                 return True
         return False
+
+    def defer(self, name: str, until_s: float) -> None:
+        """Let task ``name`` wait until ``until_s`` if it was due sooner (a live pipeline
+        holds its control for the next frame rather than plan from the last one)."""
+        for task in self._tasks:
+            if task.name == name and task.next_s < until_s:
+                task.next_s = until_s

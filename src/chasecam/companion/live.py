@@ -38,6 +38,7 @@ from chasecam.record import Recorder, RecordOptions, new_folder
 
 log = logging.getLogger("chasecam")
 POLL_S = 0.002
+FRAME_WAIT_PERIODS = 1.5  # control due between frames waits this many frame periods at most
 GUIDED = 4
 _ENGAGED = ("ACQUIRE", "FOLLOW", "LOST", "NAV_HOLD", "CAMERA_LOST", "TAKEOFF")
 
@@ -85,6 +86,7 @@ class LiveRunner:
         )
         self.frame_period_s = 1.0 / 30.0  # learnt from the frames' capture times
         self._last_capture_s: float | None = None
+        self._frame_wall_s = -1e9  # when the last frame was processed (pipeline s)
         self.frames = 0
         self.setpoints_sent = 0
         self.last_setpoint: Setpoint | None = None
@@ -152,6 +154,13 @@ class LiveRunner:
             within = min(period, self.frame_period_s) * 0.5
             if comp.scheduler.pull("control", now, within) and rec is not None:
                 rec.pull(now, within)
+            self._frame_wall_s = now
+        elif now - self._frame_wall_s < FRAME_WAIT_PERIODS * self.frame_period_s:
+            # Frames are flowing: control due now waits for the next one (a plan from the
+            # frame before would be a frame older), at most FRAME_WAIT_PERIODS periods.
+            comp.scheduler.defer(
+                "control", self._frame_wall_s + FRAME_WAIT_PERIODS * self.frame_period_s
+            )
         if comp.scheduler.run_due(now) and rec is not None:
             rec.tick(now)
         packets = comp.link.drain_packets()
