@@ -4,8 +4,10 @@ The vehicle (:class:`chasecam.sim.vehicle.SimVehicle`) steps at 100 Hz of simula
 time, paced to ``speedup`` × wall-clock time. Each ``--out`` endpoint is a pymavlink
 ``mavutil`` connection (``udpout:HOST:PORT`` sends to a ground station listening there,
 ``udpin:HOST:PORT`` listens, ``tcpin:HOST:PORT`` accepts one TCP client, ``tcp:HOST:PORT``
-connects); every packet the vehicle sends goes to every endpoint, and what arrives on
-each is parsed separately. The simulated radio (:class:`Radio`) can drop a percentage of
+connects). Endpoint *i* is the vehicle's MAVLink channel *i*, as ArduPilot's SERIALi: it
+has its own stream rates (``SRi_*``, SET_MESSAGE_INTERVAL, REQUEST_DATA_STREAM) and gets
+the replies to what arrived on it, plus what ArduPilot sends to every channel (HEARTBEAT,
+STATUSTEXT, PARAM_VALUE after a PARAM_SET; see :mod:`chasecam.sim.vehicle.channels`). The simulated radio (:class:`Radio`) can drop a percentage of
 packets in each direction and go silent during scheduled outages (simulated seconds).
 
 A scenario's fault schedule (:class:`FaultSchedule`) changes vehicle parameters at given
@@ -177,7 +179,7 @@ class Sitl:
             np.random.default_rng(s) for s in np.random.SeedSequence(cfg.seed).spawn(2)
         )
         self.cfg = cfg
-        self.vehicle = SimVehicle(cfg.home, r_vehicle, cfg.params)
+        self.vehicle = SimVehicle(cfg.home, r_vehicle, cfg.params, links=range(len(cfg.outs)))
         self.radio = Radio(cfg.radio_loss_pct, tuple(cfg.radio_outages_s), r_radio)
         self.faults = FaultSchedule(cfg.faults)
         self.links = [open_endpoint(d) for d in cfg.outs]
@@ -198,18 +200,19 @@ class Sitl:
                 # loss is applied per received datagram/chunk (one packet each over UDP)
                 if self.radio.passes(v.t_s):
                     v.receive(bytes(data), link=i)
-        packets = [p for p in v.drain_packets() if self.radio.passes(v.t_s)]
-        if packets:
-            blob = b"".join(packets)
-            for link in self.links:
-                try:
-                    if isinstance(link, mavutil.mavudp):
-                        for p in packets:  # one datagram per packet, as ArduPilot
-                            link.write(p)
-                    else:
-                        link.write(blob)
-                except OSError:
-                    pass
+        out = v.drain_links()
+        for i, link in enumerate(self.links):
+            packets = [p for p in out.get(i, ()) if self.radio.passes(v.t_s)]
+            if not packets:
+                continue
+            try:
+                if isinstance(link, mavutil.mavudp):
+                    for p in packets:  # one datagram per packet, as ArduPilot
+                        link.write(p)
+                else:
+                    link.write(b"".join(packets))
+            except OSError:
+                pass
 
     def run(
         self,

@@ -96,13 +96,13 @@ DEFAULTS: dict[str, float] = {
     "SIM_WIND_TURB": 0.0,  # m/s, one sigma of the gusts
     "SIM_BATT_VOLTAGE": 12.6,  # V, full-charge voltage
     "SIM_SPEEDUP": 1.0,
-    # Telemetry stream rates (Hz) of the stream groups, as SRn_* on every link; Copter's
-    # defaults are 0: only HEARTBEAT until a client asks.
-    "SR0_EXT_STAT": 0.0,
-    "SR0_POSITION": 0.0,
-    "SR0_EXTRA1": 0.0,
-    "SR0_EXTRA2": 0.0,
-    "SR0_EXTRA3": 0.0,
+    # Telemetry stream rates (Hz) of the stream groups, SRn_* for the channel of serial
+    # port n (link n); Copter's defaults are 0: only HEARTBEAT until a client asks.
+    **{
+        f"SR{n}_{g}": 0.0
+        for n in range(3)
+        for g in ("EXT_STAT", "POSITION", "EXTRA1", "EXTRA2", "EXTRA3")
+    },
 }
 
 # ArduPilot's storage type of each integer parameter (MAV_PARAM_TYPE); the rest REAL32.
@@ -128,11 +128,11 @@ _INT8 = {
     "SIM_GPS1_ENABLE",
     "SIM_GPS1_HZ",
     "SIM_GPS1_NUMSATS",
-    "SR0_EXT_STAT",
-    "SR0_POSITION",
-    "SR0_EXTRA1",
-    "SR0_EXTRA2",
-    "SR0_EXTRA3",
+    *(
+        f"SR{n}_{g}"
+        for n in range(3)
+        for g in ("EXT_STAT", "POSITION", "EXTRA1", "EXTRA2", "EXTRA3")
+    ),
 }
 _INT16 = {
     "WPNAV_SPEED",

@@ -1,9 +1,11 @@
 """The housekeeping protocols: parameters, missions, TIMESYNC, MAVFTP refusal, signing.
 
 Parameters (GCS_Param.cpp): PARAM_REQUEST_LIST streams every PARAM_VALUE with its index
-and the count (a few per step, as ArduPilot paces them); PARAM_REQUEST_READ by index, or
-by name with index −1 (unknown → no reply); PARAM_SET of a known name with a finite
-value sets it and broadcasts PARAM_VALUE with index 65535; unknown names are ignored.
+and the count (a few per step, as ArduPilot paces them) on the asking channel;
+PARAM_REQUEST_READ by index, or by name with index −1 (unknown → no reply), answered on
+the asking channel; PARAM_SET of a known name with a finite value sets it and sends
+PARAM_VALUE with index 65535 to every active channel (GCS::send_parameter_value →
+send_to_active_channels); unknown names are ignored.
 Missions: MISSION_REQUEST_LIST of any type is answered MISSION_COUNT 0; MISSION_ITEM(_INT)
 with current = 2 is a guided destination (MAVProxy's ``guided``), answered MISSION_ACK.
 MAVFTP is refused with a NAK so ground stations fall back to the parameter protocol.
@@ -23,6 +25,7 @@ from chasecam.sim.vehicle import modes as M
 from chasecam.sim.vehicle.params import param_type
 
 if TYPE_CHECKING:
+    from chasecam.sim.vehicle.channels import Channel
     from chasecam.sim.vehicle.vehicle import SimVehicle
 
 PARAMS_PER_STEP = 20
@@ -37,7 +40,6 @@ class ParamServer:
         self.params = params
         self.names = sorted(params)
         self.index = {n: i for i, n in enumerate(self.names)}
-        self._queue: list[int] = []
 
     def value_msg(self, name: str, index: int) -> mavlink.MAVLink_message:
         """PARAM_VALUE of ``name`` (``index`` 65535 for a broadcast after PARAM_SET)."""
@@ -49,7 +51,9 @@ class ParamServer:
         """PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET."""
         t = msg.get_type()
         if t == "PARAM_REQUEST_LIST":
-            self._queue = list(range(len(self.names)))
+            ch = v.rx_channel
+            if ch is not None:
+                ch.param_queue = list(range(len(self.names)))
         elif t == "PARAM_REQUEST_READ":
             idx = int(msg.param_index)
             if idx == -1:
@@ -64,13 +68,16 @@ class ParamServer:
             if name not in self.index or not math.isfinite(value) or abs(value) > 1e7:
                 return
             v.set_param(name, value)
-            v.send(self.value_msg(name, 65535))
+            v.send_to_active_channels(self.value_msg(name, 65535))
 
-    def step(self, v: SimVehicle) -> None:
-        """Send the next few PARAM_VALUEs of a running PARAM_REQUEST_LIST."""
-        for _ in range(min(PARAMS_PER_STEP, len(self._queue))):
-            i = self._queue.pop(0)
-            v.send(self.value_msg(self.names[i], i))
+    def step(self, v: SimVehicle, ch: Channel) -> None:
+        """Send the next few PARAM_VALUEs of a PARAM_REQUEST_LIST running on ``ch``."""
+        q = ch.param_queue
+        if not q:
+            return
+        for _ in range(min(PARAMS_PER_STEP, len(q))):
+            i = q.pop(0)
+            ch.mav.send(self.value_msg(self.names[i], i))
 
 
 def _name(raw: str | bytes) -> str:
@@ -153,7 +160,8 @@ class Signing:
         """SETUP_SIGNING: store ``key`` (all zeros: signing off) on every parser."""
         self.key = None if not any(key) else bytes(key)
         self.timestamp = max(int(initial_timestamp), 0)
-        self.apply(v.mav, outgoing=True)
+        for ch in v.channels.values():
+            self.apply(ch.mav, outgoing=True)
         for parser in v.parsers.values():
             self.apply(parser, outgoing=False)
 

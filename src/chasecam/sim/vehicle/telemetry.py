@@ -7,7 +7,8 @@ SIM_STATE (108), which ArduPilot's SITL sends with the simulator's true state
 in EXTRA1 (Copter's ``STREAM_EXTRA1_msgs``: ATTITUDE, SIMSTATE, AHRS2, PID_TUNING);
 SIM_STATE is in no group and is sent only when asked for by interval or REQUEST_MESSAGE.
 :class:`Streams` keeps the interval of every message, set by SET_MESSAGE_INTERVAL or
-REQUEST_DATA_STREAM groups, and emits the due ones each step. As in ArduPilot only
+REQUEST_DATA_STREAM groups, and emits the due ones each step; every channel of the
+vehicle (:mod:`.channels`) has its own. As in ArduPilot only
 HEARTBEAT is sent by default.
 """
 
@@ -37,13 +38,18 @@ STREAM_GROUPS: dict[int, tuple[int, ...]] = {
     mavlink.MAV_DATA_STREAM_EXTRA2: (74,),
     mavlink.MAV_DATA_STREAM_EXTRA3: (2, 147, 285, 193, 241, 168),
 }
-# SRn_* parameter → the MAV_DATA_STREAM group it sets
+# SRn_* parameter (serial port n's channel) → the MAV_DATA_STREAM group it sets
+SR_PORTS = 3  # SERIAL0..2: the SITL's TCP ports 5760/5762/5763 (ArduPilot has SR0..SR6)
 SR_GROUPS: dict[str, int] = {
-    "SR0_EXT_STAT": mavlink.MAV_DATA_STREAM_EXTENDED_STATUS,
-    "SR0_POSITION": mavlink.MAV_DATA_STREAM_POSITION,
-    "SR0_EXTRA1": mavlink.MAV_DATA_STREAM_EXTRA1,
-    "SR0_EXTRA2": mavlink.MAV_DATA_STREAM_EXTRA2,
-    "SR0_EXTRA3": mavlink.MAV_DATA_STREAM_EXTRA3,
+    f"SR{n}_{g}": sid
+    for n in range(SR_PORTS)
+    for g, sid in (
+        ("EXT_STAT", mavlink.MAV_DATA_STREAM_EXTENDED_STATUS),
+        ("POSITION", mavlink.MAV_DATA_STREAM_POSITION),
+        ("EXTRA1", mavlink.MAV_DATA_STREAM_EXTRA1),
+        ("EXTRA2", mavlink.MAV_DATA_STREAM_EXTRA2),
+        ("EXTRA3", mavlink.MAV_DATA_STREAM_EXTRA3),
+    )
 }
 VERSION = (4, 5, 7)  # ArduCopter version reported in AUTOPILOT_VERSION
 # SYS_STATUS sensor bits: gyro, accel, mag, baro, GPS, motor outputs, AHRS, battery, prearm

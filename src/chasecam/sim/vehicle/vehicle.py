@@ -7,6 +7,11 @@ it sent (:meth:`drain_packets` the same, one MAVLink packet per item). The same 
 runs lockstep inside ``chasecam sim`` (an in-memory pipe) and behind real sockets in
 ``chasecam sitl``. Malformed input is dropped, never raised.
 
+Each output link is a MAVLink channel of its own (:mod:`.channels`), as ArduPilot's
+GCS_MAVLINK per serial port: its own streams, sequence numbers and replies. A link that is
+not one of ``links`` (lockstep's phone and tester console) is parsed and obeyed but
+nothing is sent on it.
+
 The pieces live in focused modules: :mod:`.telemetry` (encoders, streams),
 :mod:`.commands` (COMMAND_LONG/INT), :mod:`.guided` (position targets), :mod:`.modes`
 and :mod:`.follow` (flight modes, AP_Follow), :mod:`.failsafe` (GCS/EKF/battery/fence),
@@ -21,7 +26,7 @@ the real vehicle exactly as on a real Copter.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +35,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from chasecam.msgs.truth import SetpointReceived
 from chasecam.sim.vehicle import commands, guided, protocol, telemetry
+from chasecam.sim.vehicle.channels import NOT_ACTIVATING, Channel
 from chasecam.sim.vehicle import modes as M
 from chasecam.sim.vehicle.dynamics import (
     ATTITUDE_TAU_S,
@@ -59,16 +65,6 @@ class Home:
     heading_deg: float = 0.0
 
 
-class _Sink:
-    """File-like object pymavlink writes packed bytes into, one packet per write."""
-
-    def __init__(self) -> None:
-        self.packets: list[bytes] = []
-
-    def write(self, data: bytes) -> None:
-        self.packets.append(bytes(data))
-
-
 class SimVehicle:
     """Simulated Copter: autopilot modes, MAVLink server, sensors, airframe and gimbal.
 
@@ -83,6 +79,9 @@ class SimVehicle:
     on_setpoint : callable, optional
         Called with a :class:`SetpointReceived` for every guided target decoded (truth for
         the scorer; the companion never sees it).
+    links : sequence of int
+        The output links, one MAVLink channel each (default: one, link 0). Link *n* takes
+        its stream rates from ``SRn_*``.
     """
 
     def __init__(
@@ -91,20 +90,22 @@ class SimVehicle:
         rng: np.random.Generator,
         params: dict[str, float] | None = None,
         on_setpoint: Callable[[SetpointReceived], None] | None = None,
+        links: Sequence[int] = (0,),
     ) -> None:
         self.home = home
         self.rng = rng
         self.params = merged(params)
         self.sysid = int(self.params["SYSID_THISMAV"])
-        self._sink = _Sink()
-        self.mav = mavlink.MAVLink(self._sink, srcSystem=self.sysid, srcComponent=1)
+        self.channels: dict[int, Channel] = {k: Channel(k, self.sysid) for k in links}
+        self._rx: Channel | None = None  # the channel of the packet being handled
+        self._rx_link: int | None = None
+        self._started = False  # the first telemetry update has run
         self.parsers: dict[int, mavlink.MAVLink] = {}
         self.signing = protocol.Signing()
         self.body = Multirotor(self.params)
         self.body.state.yaw_rad = math.radians(home.heading_deg)
         self.gimbal = Gimbal(self.params)
         self.sensors = Sensors(self.params, rng, (home.lat_deg, home.lon_deg, home.alt_amsl_m))
-        self.streams = telemetry.Streams()
         self.failsafe = Failsafes()
         self.follow = Follow()
         self.param_server = protocol.ParamServer(self.params)
@@ -129,23 +130,49 @@ class SimVehicle:
         self._lin = _linearise(home)
         for name in telemetry.SR_GROUPS:
             self._apply_stream_rate(name)
-        self._once: list[int] = []
 
     # ------------------------------------------------------------------ wire
     @property
+    def streams(self) -> telemetry.Streams:
+        """The streams of the channel being answered; outside a request, those of the first
+        link; on a link that sends nothing, a scratch set that is thrown away."""
+        if self._rx is not None:
+            return self._rx.streams
+        if self._rx_link is not None:
+            return telemetry.Streams()
+        return next(iter(self.channels.values())).streams
+
+    @property
+    def rx_channel(self) -> Channel | None:
+        """The channel whose packet is being handled (None outside a request, or on a link
+        that sends nothing)."""
+        return self._rx
+
+    @property
     def intervals_s(self) -> dict[int, float]:
-        """Message id → interval (s) of every stream being sent."""
-        return self.streams.intervals_s
+        """Message id → interval (s) of every stream being sent on the first link."""
+        return next(iter(self.channels.values())).streams.intervals_s
 
-    def drain(self) -> bytes:
-        """Bytes the vehicle sent since the last call."""
-        return b"".join(self.drain_packets())
+    def drain(self, link: int | None = None) -> bytes:
+        """Bytes the vehicle sent since the last call (on ``link``, or on every link)."""
+        return b"".join(self.drain_packets(link))
 
-    def drain_packets(self) -> list[bytes]:
-        """Packets the vehicle sent since the last call, one MAVLink packet per item."""
-        out = self._sink.packets
-        self._sink.packets = []
+    def drain_packets(self, link: int | None = None) -> list[bytes]:
+        """Packets sent since the last call, one MAVLink packet per item: those of channel
+        ``link``, or (None) those of every channel, channel by channel."""
+        if link is not None:
+            ch = self.channels.get(link)
+            return [] if ch is None else ch.drain()
+        if len(self.channels) == 1:
+            return next(iter(self.channels.values())).drain()
+        out: list[bytes] = []
+        for ch in self.channels.values():
+            out.extend(ch.drain())
         return out
+
+    def drain_links(self) -> dict[int, list[bytes]]:
+        """Every channel's packets since the last call, by link."""
+        return {k: ch.drain() for k, ch in self.channels.items()}
 
     def _parser(self, link: int) -> mavlink.MAVLink:
         p = self.parsers.get(link)
@@ -164,22 +191,44 @@ class SimVehicle:
             self.rx_bad += 1
             self.parsers.pop(link, None)
             return
-        for msg in msgs:
-            self.rx_count += 1
-            if msg.get_type() == "BAD_DATA":
-                self.rx_bad += 1
-                continue
-            try:
-                self._handle(msg)
-            except Exception:  # noqa: BLE001 - hostile field values: ignore the packet
-                self.rx_bad += 1
+        ch = self.channels.get(link)
+        self._rx, self._rx_link = ch, link
+        try:
+            for msg in msgs:
+                self.rx_count += 1
+                t = msg.get_type()
+                if t == "BAD_DATA":
+                    self.rx_bad += 1
+                    continue
+                if ch is not None and t not in NOT_ACTIVATING:
+                    ch.active = True  # GCS_MAVLINK::packetReceived: mavlink_active
+                try:
+                    self._handle(msg)
+                except Exception:  # noqa: BLE001 - hostile field values: ignore the packet
+                    self.rx_bad += 1
+        finally:
+            self._rx, self._rx_link = None, None
 
     def send(self, msg: MSG) -> None:
-        """Pack and queue one message from the autopilot (compid 1)."""
-        self.mav.send(msg)
+        """Pack and queue one message from the autopilot (compid 1): a reply, to the channel
+        whose packet is being handled (nowhere if that link sends nothing); outside a
+        request, to every channel."""
+        if self._rx_link is not None:
+            if self._rx is not None:
+                self._rx.mav.send(msg)
+            return
+        for ch in self.channels.values():
+            ch.mav.send(msg)
+
+    def send_to_active_channels(self, msg: MSG) -> None:
+        """Send to every channel a packet has arrived on (GCS::send_to_active_channels)."""
+        for ch in self.channels.values():
+            if ch.active:
+                ch.mav.send(msg)
 
     def send_one(self, mid: int) -> bool:
-        """Send one copy of message ``mid`` now; False if it is unknown or has no data."""
+        """Send one copy of message ``mid`` now (as :meth:`send`); False if it is unknown or
+        has no data."""
         enc = telemetry.ENCODERS.get(mid)
         if enc is None:
             return False
@@ -190,18 +239,24 @@ class SimVehicle:
         return True
 
     def request_once(self, mid: int) -> bool:
-        """Queue one copy of ``mid`` for the next step (after the ACK, as ArduPilot)."""
+        """Queue one copy of ``mid`` on the asking channel for the next step (after the ACK,
+        as ArduPilot's send_message)."""
         enc = telemetry.ENCODERS.get(mid)
         if enc is None or enc(self) is None:
             return False
-        if mid not in self._once:
-            self._once.append(mid)
+        ch = self._rx
+        if ch is not None and mid not in ch.once:
+            ch.once.append(mid)
         return True
 
     def statustext(self, severity: int, text: str) -> None:
-        """Send a STATUSTEXT (≤ 50 characters), as ArduPilot's gcs().send_text."""
+        """Send a STATUSTEXT (≤ 50 characters), as ArduPilot's gcs().send_text: to every
+        active or streaming channel (to every channel before the first telemetry update)."""
         self.statustexts.append(text)
-        self.send(mavlink.MAVLink_statustext_message(severity, text[:50].encode()))
+        msg = mavlink.MAVLink_statustext_message(severity, text[:50].encode())
+        for ch in self.channels.values():
+            if not self._started or ch.active or ch.streaming:
+                ch.mav.send(msg)
 
     def _handle(self, msg: MSG) -> None:
         t = msg.get_type()
@@ -300,8 +355,11 @@ class SimVehicle:
         ids = STREAM_GROUPS.get(sid, ())
         if sid == mavlink.MAV_DATA_STREAM_ALL:
             ids = tuple(i for g in STREAM_GROUPS.values() for i in g)
+        ch = self._rx
+        if ch is None:
+            return  # a link that sends nothing has no streams
         for mid in ids:
-            self.streams.set(mid, 1.0 / rate if (msg.start_stop and rate > 0) else -1.0, self.t_s)
+            ch.streams.set(mid, 1.0 / rate if (msg.start_stop and rate > 0) else -1.0, self.t_s)
 
     # ------------------------------------------------------------ parameters
     def set_param(self, name: str, value: float) -> None:
@@ -311,15 +369,21 @@ class SimVehicle:
             self._apply_stream_rate(name)
         if name == "SYSID_THISMAV" and 1 <= value <= 255:
             self.sysid = int(value)
-            self.mav.srcSystem = self.sysid
+            for ch in self.channels.values():
+                ch.mav.srcSystem = self.sysid
 
     def _apply_stream_rate(self, name: str) -> None:
+        """``SRn_*`` sets its group's rate on channel *n* (serial port n's GCS_MAVLINK)."""
+        ch = self.channels.get(int(name[2]))
+        if ch is None:
+            return
+        streams = ch.streams
         hz = self.params[name]
         for mid in STREAM_GROUPS[telemetry.SR_GROUPS[name]]:
             if hz > 0:
-                self.streams.set(mid, 1.0 / min(hz, 50.0), self.t_s)
-            elif mid in self.streams.intervals_s and self.t_s == 0.0:
-                self.streams.set(mid, -1.0, self.t_s)
+                streams.set(mid, 1.0 / min(hz, 50.0), self.t_s)
+            elif mid in streams.intervals_s and self.t_s == 0.0:
+                streams.set(mid, -1.0, self.t_s)
 
     # ------------------------------------------------------ arming and modes
     def prearm_failure(self) -> str | None:
@@ -443,13 +507,42 @@ class SimVehicle:
             else:
                 self.statustext(mavlink.MAV_SEVERITY_CRITICAL, "Glitch cleared")
         self._est = None
-        self.param_server.step(self)
-        for mid in self.streams.due(self.t_s):
-            self.send_one(mid)
-        if self._once:
-            once, self._once = self._once, []
-            for mid in once:
-                self.send_one(mid)
+        self._telemetry()
+
+    def _telemetry(self) -> None:
+        """Each channel's parameter queue, due streams and requested messages (ArduPilot's
+        GCS_MAVLINK::update_send per channel); a message due on several channels in the
+        same step is encoded once."""
+        self._started = True
+        enc = telemetry.ENCODERS
+        if len(self.channels) == 1:
+            ch = next(iter(self.channels.values()))
+            self.param_server.step(self, ch)
+            for mid in ch.streams.due(self.t_s):
+                m = enc[mid](self)
+                if m is not None:
+                    ch.mav.send(m)
+            if ch.once:
+                once, ch.once = ch.once, []
+                for mid in once:
+                    m = enc[mid](self)
+                    if m is not None:
+                        ch.mav.send(m)
+            return
+        cache: dict[int, MSG | None] = {}
+        for ch in self.channels.values():
+            self.param_server.step(self, ch)
+            due = ch.streams.due(self.t_s)
+            if ch.once:
+                due += ch.once
+                ch.once = []
+            for mid in due:
+                if mid in cache:
+                    m = cache[mid]
+                else:
+                    m = cache[mid] = enc[mid](self)
+                if m is not None:
+                    ch.mav.send(m)
 
     def _point_at_roi(self, target: Target) -> Target:
         s = self.body.state
