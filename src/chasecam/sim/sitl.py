@@ -7,8 +7,9 @@ time, paced to ``speedup`` × wall-clock time. Each ``--out`` endpoint is a pyma
 connects). Endpoint *i* is the vehicle's MAVLink channel *i*, as ArduPilot's SERIALi: it
 has its own stream rates (``SRi_*``, SET_MESSAGE_INTERVAL, REQUEST_DATA_STREAM) and gets
 the replies to what arrived on it, plus what ArduPilot sends to every channel (HEARTBEAT,
-STATUSTEXT, PARAM_VALUE after a PARAM_SET; see :mod:`chasecam.sim.vehicle.channels`). The simulated radio (:class:`Radio`) can drop a percentage of
-packets in each direction and go silent during scheduled outages (simulated seconds).
+STATUSTEXT, PARAM_VALUE after a PARAM_SET; see :mod:`chasecam.sim.vehicle.channels`).
+The simulated radio (:class:`Radio`) can drop a percentage of packets in each direction
+(each endpoint's own) and go silent during scheduled outages (simulated seconds).
 
 A scenario's fault schedule (:class:`FaultSchedule`) changes vehicle parameters at given
 simulated times the way a tester does in ArduPilot's SITL: a PARAM_SET from the tester's

@@ -35,8 +35,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from chasecam.msgs.truth import SetpointReceived
 from chasecam.sim.vehicle import commands, guided, protocol, telemetry
-from chasecam.sim.vehicle.channels import NOT_ACTIVATING, Channel
 from chasecam.sim.vehicle import modes as M
+from chasecam.sim.vehicle.channels import NOT_ACTIVATING, Channel
 from chasecam.sim.vehicle.dynamics import (
     ATTITUDE_TAU_S,
     BRAKE_MARGIN,
