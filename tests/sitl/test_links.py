@@ -77,6 +77,7 @@ def test_heartbeat_statustext_and_a_param_set_reach_both_clients_but_not_a_silen
         quiet.heartbeats = False  # never speaks: not an active channel, and streams nothing
         quiet.wait("HEARTBEAT", timeout=10)  # HEARTBEAT goes to every channel
         assert c.command(197) == 0  # the companion has spoken: an active channel
+        g.ready()  # a position estimate: FOLLOW is refused for FOLL_ENABLE, not for that
         assert g.set_mode(23) == 4  # FOLLOW without FOLL_ENABLE: FAILED and a STATUSTEXT
         for client in (g, c):
             client.text("Set FOLL_ENABLE = 1", timeout=5)
