@@ -230,7 +230,7 @@ def test_a_five_second_link_cut_and_a_killed_companion_are_both_survived(rig):
     t_back = time.monotonic()
     silent = rig.setpoints(t_cut + 3.5, t_back)  # fly stopped once telemetry was 3 s old
     assert not silent, f"{len(silent)} setpoints sent into the cut link"
-    gpi = gcs.wait("GLOBAL_POSITION_INT", timeout=5.0)
+    gpi = _latest(gcs, "GLOBAL_POSITION_INT")
     assert math.hypot(gpi.vx, gpi.vy) < 100, "the vehicle did not hold by its guided timeout"
     assert _wait_setpoints(rig, t_back, 5.0)
     time.sleep(5.0)
@@ -242,11 +242,43 @@ def test_a_five_second_link_cut_and_a_killed_companion_are_both_survived(rig):
     rig.start_fly("--set", "consent.takeoff=true", name="fly2")
     assert _wait_setpoints(rig, t_restart, 5.0), rig.log("fly2")[-2000:]
     first = rig.setpoints(t_restart)[0]
-    jump_m = (
-        math.hypot(first.lat_int - last.lat_int, (first.lon_int - last.lon_int) * 0.85) * 0.0111
-    )
-    assert jump_m <= 5.0
+    gpi = _latest(gcs, "GLOBAL_POSITION_INT")
+    # No jump: the new companion starts where the vehicle is (its first target holds it
+    # there) and each target after it is within 5 m of the one before. The old one's last
+    # target is where the vehicle was heading when it died; the vehicle flew on with that
+    # target's velocity until its guided timeout (3 s) while the new one started (~4 s).
+    assert _dist_m(first.lat_int, first.lon_int, gpi.lat, gpi.lon) <= 5.0
+    time.sleep(3.0)
+    after = rig.setpoints(t_restart)
+    steps = [
+        _dist_m(a.lat_int, a.lon_int, b.lat_int, b.lon_int)
+        for a, b in zip(after, after[1:], strict=False)
+    ]
+    assert max(steps) <= 5.0, steps
+    assert _dist_m(first.lat_int, first.lon_int, last.lat_int, last.lon_int) <= 10.0
     assert _commands(rig.relay, t_restart) == []  # no arming, no take-off again
+
+
+def _latest(gcs, mtype: str):  # noqa: ANN001, ANN202
+    """The newest ``mtype`` the ground station has received (its socket drained)."""
+    last = None
+    end = time.monotonic() + 5.0
+    while time.monotonic() < end:
+        m = gcs.conn.recv_match(blocking=False)
+        if m is None:
+            if last is not None:
+                return last
+            time.sleep(0.01)
+            continue
+        if m.get_type() == mtype and m.get_srcComponent() == 1:
+            last = m
+    assert last is not None, f"no {mtype}"
+    return last
+
+
+def _dist_m(lat1: int, lon1: int, lat2: int, lon2: int) -> float:
+    """Horizontal distance (m) between two degE7 positions near the scenario's home."""
+    return math.hypot(lat1 - lat2, (lon1 - lon2) * 0.848) * 0.01113
 
 
 def test_a_fixed_camera_without_a_gimbal_follows_by_yawing(tmp_path):

@@ -18,6 +18,7 @@ import logging
 import math
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -34,7 +35,9 @@ from chasecam.msgs import Event, Setpoint, SupervisorState
 from chasecam.msgs import topics as T
 from chasecam.perception.grabber import CameraNode, Grabber
 from chasecam.perception.sources import open_source
-from chasecam.record import Recorder, RecordOptions, new_folder
+
+if TYPE_CHECKING:
+    from chasecam.record import Recorder, RecordOptions
 
 log = logging.getLogger("chasecam")
 POLL_S = 0.002
@@ -98,6 +101,8 @@ class LiveRunner:
 
     def start_recording(self, parent: str | Path, options: RecordOptions | None = None) -> Path:
         """Record the flight into a new folder under ``parent`` (``fly --record``)."""
+        from chasecam.record import Recorder, new_folder  # only when recording (mcap, zstd)
+
         files: dict[str, str | Path] = {}
         cfg = as_data(self.config)
         if self.config.companion.terrain_file:

@@ -11,9 +11,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.stats import chi2
 
 from chasecam.msgs import Observation, Track
+from chasecam.uncertainty.distance import chi2_quantile
 
 TRACK_MAX_AGE_S = 5.0  # gate a fix against the subject's track only this long
 
@@ -30,7 +30,7 @@ class BeaconGate:
     """
 
     def __init__(self, gate_prob: float, speed_max_m_s: float) -> None:
-        self.d2_max = float(chi2.ppf(gate_prob, 3))
+        self.d2_max = float(chi2_quantile(gate_prob, 3))
         self.speed_max_m_s = speed_max_m_s
         self.last: Observation | None = None
 

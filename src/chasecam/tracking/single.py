@@ -16,12 +16,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import chi2
 
 from chasecam.msgs import ObservationSet, Track, TrackSet
 from chasecam.schema import param
 from chasecam.tracking.kalman import kalman_update
 from chasecam.tracking.models import ConstantVelocity
+from chasecam.uncertainty.distance import chi2_quantile
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,7 @@ class SingleTargetTracker:
     def __init__(self, cfg: SingleTrackerConfig | None = None) -> None:
         self.cfg = cfg or SingleTrackerConfig()
         self.model = ConstantVelocity(self.cfg.accel_sigma_m_s2)
-        self.gate_d2 = float(chi2.ppf(self.cfg.gate_prob, 3))
+        self.gate_d2 = float(chi2_quantile(self.cfg.gate_prob, 3))
         self.x: np.ndarray | None = None
         self.P: np.ndarray | None = None
         self.t_s = 0.0

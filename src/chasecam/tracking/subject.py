@@ -19,11 +19,11 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.stats import chi2
 
 from chasecam.tracking.appearance import hellinger_sq_matrix
 from chasecam.tracking.config import TrackerConfig
 from chasecam.tracking.fuse import ci_fuse_consider
+from chasecam.uncertainty.distance import chi2_quantile
 
 if TYPE_CHECKING:
     from chasecam.tracking.tracker import MultiTargetTracker
@@ -38,7 +38,7 @@ class SubjectKeeper:
         self.cfg = cfg
         self.subject_id: int | None = None
         self.chosen_by = ""
-        self.reid_d2 = float(chi2.ppf(cfg.reid_gate_prob, 3))
+        self.reid_d2 = float(chi2_quantile(cfg.reid_gate_prob, 3))
 
     def select(
         self, trk: MultiTargetTracker, track_id: int | None, pixel_xy: tuple[float, float] | None

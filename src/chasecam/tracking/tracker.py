@@ -37,7 +37,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.stats import chi2
 
 from chasecam.msgs import ObservationSet, Track, TrackSet
 from chasecam.msgs.core import COMMON_SOURCES
@@ -51,6 +50,7 @@ from chasecam.tracking.kernels import FLOOR_M2
 from chasecam.tracking.merge import merged_pairs, widened
 from chasecam.tracking.models import CommonModeModel, common_mode_taus, initial_cov, make_model
 from chasecam.tracking.subject import SubjectKeeper
+from chasecam.uncertainty.distance import chi2_quantile
 
 FloatArray = NDArray[np.float64]
 _NO_ROWS = np.zeros(0, dtype=np.intp)
@@ -181,11 +181,11 @@ class MultiTargetTracker:
         self.c_zero = True
         self.t_s: float | None = None
         self.next_id = 1
-        self.gate_d2 = float(chi2.ppf(c.gate_prob, 3))
+        self.gate_d2 = float(chi2_quantile(c.gate_prob, 3))
         self.birth_d2 = (
-            float(chi2.ppf(c.birth_exclusion_prob, 3)) if c.birth_exclusion_prob else 0.0
+            float(chi2_quantile(c.birth_exclusion_prob, 3)) if c.birth_exclusion_prob else 0.0
         )
-        self.merge_d2 = float(chi2.ppf(c.merge_prob, 3)) if c.merge_prob else 0.0
+        self.merge_d2 = float(chi2_quantile(c.merge_prob, 3)) if c.merge_prob else 0.0
         self.window_mask = np.uint64((1 << c.confirm_window) - 1)
         self.max_pos_var = c.max_pos_sigma_m**2
         self.use_bhattacharyya = c.distance == "bhattacharyya"

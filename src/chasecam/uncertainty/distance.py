@@ -27,7 +27,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.stats import chi2
+from scipy.special import gammaincinv
 
 from chasecam.uncertainty._linalg import RTOL_SYMMETRY, FloatArray
 from chasecam.uncertainty.gaussian import InfoGaussian
@@ -214,10 +214,18 @@ def nees(estimate_mean: ArrayLike, estimate_cov: ArrayLike, truth: ArrayLike) ->
     return quad
 
 
+def chi2_quantile(prob: float, dof: float) -> float:
+    """The χ² distribution's ``prob`` quantile with ``dof`` degrees of freedom:
+    ``2 · P⁻¹(dof/2, prob)`` with P the regularised lower incomplete gamma function —
+    what ``scipy.stats.chi2.ppf`` computes, bit for bit, without importing scipy.stats
+    (a second of a companion's start-up)."""
+    return float(2.0 * gammaincinv(0.5 * dof, prob))
+
+
 def chi2_gate(dim: int, prob: float = 0.99) -> float:
     """Squared-Mahalanobis threshold containing ``prob`` of a dim-D Gaussian."""
     _check_prob(prob)
-    return float(chi2.ppf(prob, dim))
+    return chi2_quantile(prob, dim)
 
 
 def nees_interval(dim: int, n_runs: int, prob: float = 0.95) -> tuple[float, float]:
@@ -227,8 +235,8 @@ def nees_interval(dim: int, n_runs: int, prob: float = 0.95) -> tuple[float, flo
     """
     _check_prob(prob)
     dof = dim * n_runs
-    lo = chi2.ppf(0.5 * (1.0 - prob), dof) / n_runs
-    hi = chi2.ppf(0.5 * (1.0 + prob), dof) / n_runs
+    lo = chi2_quantile(0.5 * (1.0 - prob), dof) / n_runs
+    hi = chi2_quantile(0.5 * (1.0 + prob), dof) / n_runs
     return float(lo), float(hi)
 
 

@@ -21,7 +21,6 @@ from typing import Literal
 
 import numpy as np
 import scipy.linalg
-from scipy.optimize import minimize_scalar
 
 from chasecam.uncertainty._linalg import FloatArray, range_basis
 
@@ -67,6 +66,8 @@ def covariance_intersection_weight(
             return float(-2.0 * np.sum(np.log(diag)))
         # trace A(ω)⁻¹
         return float(np.trace(scipy.linalg.cho_solve((chol, True), eye)))
+
+    from scipy.optimize import minimize_scalar  # lazily: 0.3 s to import
 
     res = minimize_scalar(cost, bounds=(0.0, 1.0), method="bounded", options={"xatol": 1e-7})
     # The optimum may sit on an end point (one input dominates in every direction).
