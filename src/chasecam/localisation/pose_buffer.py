@@ -142,26 +142,20 @@ class PoseBuffer:
         if self._lever is not None:
             pos = pos + R_NB_from_euler(roll_v, pitch_v, yaw_v) @ self._lever
         if self._R_B_mount is not None:
+            # A fixed camera: the body's attitude composed with the mount's boresight; its
+            # pitch and roll are as good as the vehicle's attitude.
             R = R_NB_from_euler(roll_v, pitch_v, yaw_v) @ self._R_B_mount
             roll, pitch, yaw = euler_from_R_NB(R)
-            return CameraPose(
-                t_s,
-                pos,
-                c0,
-                math.remainder(yaw, 2 * math.pi),
-                pitch,
-                roll,
-                att_sigma,
-                att_sigma,
-                att_sigma,
-            )
-        assert bg is not None
-        i, j, w = bg
-        g0, g1 = self._gim[i], self._gim[j]
-        pitch = g0.pitch_rad + w * (g1.pitch_rad - g0.pitch_rad)
-        roll = g0.roll_rad + w * (g1.roll_rad - g0.roll_rad)
-        gyaw = _interp_angle(g0.yaw_rad, g1.yaw_rad, w)
-        yaw = yaw_v + gyaw if g0.yaw_in_vehicle_frame else gyaw
+            tilt_sigma = att_sigma
+        else:
+            assert bg is not None
+            i, j, w = bg
+            g0, g1 = self._gim[i], self._gim[j]
+            pitch = g0.pitch_rad + w * (g1.pitch_rad - g0.pitch_rad)
+            roll = g0.roll_rad + w * (g1.roll_rad - g0.roll_rad)
+            gyaw = _interp_angle(g0.yaw_rad, g1.yaw_rad, w)
+            yaw = yaw_v + gyaw if g0.yaw_in_vehicle_frame else gyaw
+            tilt_sigma = g0.sigma_rad  # earth-frame pitch and roll are the gimbal's own
         return CameraPose(
             t_s,
             pos,
@@ -170,6 +164,6 @@ class PoseBuffer:
             pitch,
             roll,
             att_sigma,  # the camera's heading is the vehicle's (plus the gimbal's yaw)
-            g0.sigma_rad,  # earth-frame pitch and roll are the gimbal's own estimate
-            g0.sigma_rad,
+            tilt_sigma,
+            tilt_sigma,
         )
