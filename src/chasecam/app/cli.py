@@ -56,6 +56,10 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     from chasecam.app.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    if args.mode is not None:
+        scenario = dataclasses.replace(
+            scenario, companion=dataclasses.replace(scenario.companion, mode=args.mode)
+        )
     seed = scenario.seed if args.seed is None else args.seed
     duration = scenario.duration_s if args.duration is None else args.duration
     if not (math.isfinite(duration) and duration > 0):
@@ -178,6 +182,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument(
         "--json", metavar="PATH", default=None, help="also write the metrics as JSON to PATH"
+    )
+    from chasecam.companion.config import FOLLOW_MODES
+
+    s.add_argument(
+        "--mode",
+        choices=FOLLOW_MODES,
+        default=None,
+        help="what the chase follows (default: the scenario's companion.mode, vision): "
+        "vision, beacon (GPS follow-me as ArduPilot's AP_Follow), fc-follow (the flight "
+        "controller's FOLLOW mode), fused (camera and phone in one track)",
     )
     s.add_argument("--quiet", action="store_true", help="print nothing but errors")
     add_record_args(s, "both")

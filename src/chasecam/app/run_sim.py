@@ -287,7 +287,7 @@ def run(
     wall = time.perf_counter() - wall0
     metrics = scorer.metrics(
         scenario=scenario.name,
-        mode="vision",
+        mode=scenario.companion.mode,
         seed=seed,
         sim_duration_s=sim.t_s,
         wall_s=wall,

@@ -19,10 +19,23 @@ from chasecam.schema import ConfigError, param
 from chasecam.tracking import TrackerConfig
 
 
+FOLLOW_MODES = ("vision", "beacon", "fc-follow", "fused")
+
+
 @dataclass(frozen=True)
 class CompanionConfig:
-    """The companion's own inputs: terrain map, the subject's beacon, EKF resets."""
+    """The companion's own inputs: what it follows by, terrain map, the subject's beacon,
+    EKF resets."""
 
+    mode: str = param(
+        "vision",
+        choices=FOLLOW_MODES,
+        doc="What the chase follows: vision (the camera's track of the subject; the phone's "
+        "fixes only while the camera sees nothing); beacon (the phone's fixes, as "
+        "ArduPilot's AP_Follow would: the GPS follow-me baseline); fc-follow (the flight "
+        "controller's own FOLLOW mode with the phone as lead; chasecam only watches); "
+        "fused (camera and phone fixes in one track, the phone's offset estimated).",
+    )
     terrain_file: str = param(
         "",
         doc="Terrain map (.npz: height_amsl_m, origin_lat_deg, origin_lon_deg, spacing_m); "

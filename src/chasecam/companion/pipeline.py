@@ -57,6 +57,7 @@ from chasecam.msgs import topics as T
 from chasecam.perception import ColourBlobDetector, Detector
 from chasecam.perception.registry import make_detector
 from chasecam.planning import ChaseConfig, Envelope
+from chasecam.schema import ConfigError
 from chasecam.tracking import MultiTargetTracker
 
 LINK_PERIOD_S = 0.05
@@ -118,6 +119,10 @@ class Companion:
         self.clock = clock
         self.config = config
         self.cfg = cfg = config.companion
+        if cfg.mode != "vision":
+            raise ConfigError(
+                f"companion.mode {cfg.mode!r} is not built yet (issue #16); use vision"
+            )
         ground, tracker, mount = config.ground, config.tracker, config.mount
         chase = matched_chase(config)
         conn = config.connection
