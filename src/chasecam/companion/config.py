@@ -12,12 +12,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from chasecam.control import ConsentConfig
+from chasecam.fleet.config import FleetConfig
 from chasecam.localisation import GroundConfig
 from chasecam.perception.registry import DETECTORS
 from chasecam.planning import ChaseConfig, EnvelopeConfig
 from chasecam.schema import ConfigError, param
 from chasecam.tracking import TrackerConfig
-
 
 FOLLOW_MODES = ("vision", "beacon", "fc-follow", "fused")
 
@@ -210,6 +210,7 @@ class DeploymentConfig:
     ground: GroundConfig = field(default_factory=GroundConfig)
     tracker: TrackerConfig = field(default_factory=TrackerConfig)
     companion: CompanionConfig = field(default_factory=CompanionConfig)
+    fleet: FleetConfig = field(default_factory=FleetConfig)
     log_level: str = param(
         "info", choices=("debug", "info", "warning", "error"), doc="Log level on stderr."
     )

@@ -178,6 +178,8 @@ class LiveRunner:
     ) -> int:
         """Run until :meth:`stop` (or ``duration_s``); returns an exit code."""
         self.camera_node.start()
+        if self.companion.fleet is not None:
+            self.companion.fleet.start()
         t0 = self.clock.now_s()
         next_status = t0
         try:
@@ -210,6 +212,8 @@ class LiveRunner:
         self.transport.write(packets)
         self.camera_node.stop()
         self.transport.close()
+        if comp.fleet is not None:
+            comp.fleet.close()
         if self.recorder is not None:
             self.recorder.close({"frames_processed": self.frames})
         g = self.camera_node.grabber

@@ -34,6 +34,7 @@ from chasecam.bus import Bus, Scheduler
 from chasecam.clock import Clock
 from chasecam.companion.config import CompanionConfig, DeploymentConfig
 from chasecam.control import Supervisor
+from chasecam.fleet import FleetLink
 from chasecam.geometry import PinholeCamera
 from chasecam.link import MavLinkCore
 from chasecam.localisation import GroundLocaliser, NoObservation, PoseBuffer
@@ -54,6 +55,7 @@ from chasecam.msgs import (
     VehicleState,
 )
 from chasecam.msgs import topics as T
+from chasecam.msgs.fleet import PeerState
 from chasecam.perception import ColourBlobDetector, Detector
 from chasecam.perception.registry import make_detector
 from chasecam.planning import ChaseConfig, Envelope
@@ -178,6 +180,14 @@ class Companion:
         if conn.statustext:
             bus.subscribe(T.SUPERVISOR, self._say)
         self.scheduler.every(LINK_PERIOD_S, self.link.tick, name="link")
+        self.fleet: FleetLink | None = None
+        self._peer_subjects: dict[str, PeerState] = {}
+        self.peer_fused = 0
+        if config.fleet.enabled:
+            name = config.fleet.vehicle or f"sys{conn.vehicle_sysid or 1}"
+            self.fleet = FleetLink(bus, clock, config.fleet, name, lambda: self.link.home)
+            bus.subscribe(T.FLEET_PEER, self._on_peer)
+            self.scheduler.every(LINK_PERIOD_S, self.fleet.tick, name="fleet")
         self.scheduler.every(1.0 / chase.setpoint_hz, self._control, name="control")
 
     def _say(self, st: SupervisorState) -> None:
@@ -234,6 +244,33 @@ class Companion:
         if checked:  # the very first fix, checked against nothing, is not flown to
             self.supervisor.on_beacon_fix(o.pos_ned_m, self.clock.now_s())
 
+    def _on_peer(self, p: PeerState) -> None:
+        if p.subject is not None and p.sees_subject:
+            self._peer_subjects[p.vehicle] = p
+        else:
+            self._peer_subjects.pop(p.vehicle, None)
+
+    def _peers_for_tracker(self, obs: ObservationSet) -> list[Observation]:
+        """A fleet peer's estimate of the subject, while this camera sees nothing: the
+        peer's track predicted to this frame's time (constant velocity), its position
+        covariance grown by the prediction. Only fresh ones (``fleet.stale_s``)."""
+        if obs.observations or not self._peer_subjects or self.fleet is None:
+            return []
+        out = []
+        for name, p in list(self._peer_subjects.items()):
+            tr = p.subject
+            dt = obs.stamp_s - tr.stamp_s  # type: ignore[union-attr]
+            if not 0.0 <= dt <= self.fleet.cfg.stale_s:
+                self._peer_subjects.pop(name, None)
+                continue
+            F = np.eye(6)
+            F[:3, 3:] = dt * np.eye(3)
+            x, P = F @ tr.state, F @ tr.cov @ F.T  # type: ignore[union-attr]
+            out.append(
+                Observation(obs.stamp_s, x[:3], 0.5 * (P[:3, :3] + P[:3, :3].T), f"peer:{name}")
+            )
+        return out[:1]
+
     def _on_command_result(self, r: CommandResult) -> None:
         self.supervisor.on_command_result(r)
         if not r.accepted:
@@ -253,6 +290,10 @@ class Companion:
             good, bad = self.localiser.localise(dets.detections, pose)
             obs = ObservationSet(frame.stamp_s, tuple(good), tuple(b.reason for b in bad))
         beacon = self._beacon_for_tracker(obs)
+        peers = self._peers_for_tracker(obs) if not beacon else []
+        if peers:
+            self.peer_fused += 1
+            obs = ObservationSet(obs.stamp_s, obs.observations + tuple(peers), obs.rejected)
         if beacon:
             obs = ObservationSet(obs.stamp_s, obs.observations + tuple(beacon), obs.rejected)
         self.bus.publish(T.OBSERVATIONS, obs)
