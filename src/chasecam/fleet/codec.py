@@ -127,19 +127,24 @@ def decode(data: bytes) -> Envelope:
     return Envelope(vehicle, seq, epoch_s, age_s, home, msg)  # type: ignore[arg-type]
 
 
+@cache
+def _scalar_fields(cls: type) -> tuple[tuple[str, object], ...]:
+    hints = typing.get_type_hints(cls)
+    return tuple((f.name, hints[f.name]) for f in dataclasses.fields(cls))
+
+
 def _check_types(obj: object) -> None:
     """Scalar fields of the declared types (JSON lets a peer send anything)."""
-    hints = typing.get_type_hints(type(obj))
-    for f in dataclasses.fields(obj):  # type: ignore[arg-type]
-        v, tp = getattr(obj, f.name), hints[f.name]
+    for name, tp in _scalar_fields(type(obj)):
+        v = getattr(obj, name)
         if dataclasses.is_dataclass(v):
             _check_types(v)
         elif tp is str and not isinstance(v, str):
-            raise TypeError(f"{f.name} must be a string, got {v!r}")
+            raise TypeError(f"{name} must be a string, got {v!r}")
         elif tp is bool and not isinstance(v, bool):
-            raise TypeError(f"{f.name} must be true or false, got {v!r}")
+            raise TypeError(f"{name} must be true or false, got {v!r}")
         elif tp in (int, float) and (isinstance(v, bool) or not isinstance(v, int | float)):
-            raise TypeError(f"{f.name} must be a number, got {v!r}")
+            raise TypeError(f"{name} must be a number, got {v!r}")
 
 
 __all__ = ["Envelope", "FleetDecodeError", "WIRE_VERSION", "decode", "encode", "to_plain"]
