@@ -50,6 +50,38 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sim_fleet(args: argparse.Namespace, scenario: Any, seed: int, duration: float) -> int:
+    """A fleet scenario (``vehicles:``): every vehicle's metrics and the fleet's."""
+    from chasecam.app.run_fleet import run_fleet
+
+    if args.record or args.web is not None:
+        raise ConfigError("--record and --web are not built for fleet scenarios yet")
+    n = 1 + len(scenario.vehicles)
+    if not args.quiet:
+        print(
+            f"chasecam sim: fleet scenario {scenario.name!r} ({n} vehicles), seed {seed}, "
+            f"{duration:.0f} s simulated",
+            flush=True,
+        )
+    metrics, fleet, _ = run_fleet(scenario, seed, duration)
+    out = {"fleet": fleet.as_dict(), "vehicles": [m.as_dict() for m in metrics]}
+    if not args.quiet:
+        for m in metrics:
+            print(
+                f"  {m.scenario:24s} in frame {m.in_frame_pct:5.1f} %  framing "
+                f"{m.framing_error_median:.4f}  standoff {m.standoff_error_rms_m:.2f} m  "
+                f"geolocation {m.geolocation_rmse_m:.2f} m  fence {m.fence_violations}"
+            )
+        print(
+            f"  fleet: min separation {fleet.min_separation_m:.1f} m "
+            f"({fleet.separation_violations} samples below {scenario.fleet.min_separation_m:g} m),"
+            f" subject in at least one frame {fleet.any_in_frame_pct:.1f} %"
+        )
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+    return 0
+
+
 def _cmd_sim(args: argparse.Namespace) -> int:
     from chasecam.app import scenario as sc
     from chasecam.app.run_sim import RecordRequest, Status, run
@@ -66,6 +98,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         raise ConfigError(f"--duration must be a positive number of seconds, got {duration}")
     if args.web is not None:
         return _sim_web(args, scenario, seed, duration)
+    if scenario.vehicles:
+        return _sim_fleet(args, scenario, seed, duration)
     tty = sys.stdout.isatty()
 
     def show(s: Status) -> None:

@@ -20,6 +20,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -30,6 +31,7 @@ from chasecam.clock import SimClock
 from chasecam.companion import Companion, CompanionConfig
 from chasecam.companion.config import ConnectionConfig, DeploymentConfig
 from chasecam.companion.settings import as_data
+from chasecam.fleet import FleetConfig
 from chasecam.localisation.terrain_map import write_terrain_map
 from chasecam.msgs import Frame
 from chasecam.msgs import topics as T
@@ -43,6 +45,18 @@ from chasecam.sim.world import World
 PHONE_LINK = 2  # the vehicle parses the phone's packets on their own link
 
 RADIO_STREAM = 0x5AD10
+
+
+@dataclass
+class FleetMember:
+    """How a lockstep fleet (:mod:`chasecam.app.run_fleet`) places one vehicle: over the
+    first vehicle's world, taking off ``origin_ned_m`` from its home, on the loop's
+    in-process fleet network."""
+
+    world: World | None  # None: this member owns the world (and the phone)
+    origin_ned_m: np.ndarray
+    config: FleetConfig
+    open_session: Callable[[Any], Any]
 
 
 @dataclass
@@ -81,6 +95,7 @@ class ClosedLoop:
         scenario: Scenario,
         seed: int,
         frame_filter: Callable[[Frame], Frame] | None = None,
+        fleet: FleetMember | None = None,
     ) -> None:
         self.scenario = scenario
         self.frame_filter = frame_filter  # e.g. draw extra scenery into what the camera sees
@@ -94,6 +109,8 @@ class ClosedLoop:
             seed,
             self.bus,
             world=scenario.world,
+            shared_world=fleet.world if fleet else None,
+            origin_ned_m=fleet.origin_ned_m if fleet else None,
         )
         ccfg = scenario.companion
         self._tmp: tempfile.TemporaryDirectory[str] | None = None
@@ -107,14 +124,24 @@ class ClosedLoop:
             )
             ccfg = dataclasses.replace(ccfg, terrain_file=str(path))
         if self.sim.world.terrain.kind != "flat":
-            terrain = self.sim.world.terrain
-            self.sim.vehicle.body.ground_fn = lambda n, e: float(terrain.height_m(n, e))
+            self.sim.vehicle.body.ground_fn = self.sim.ground_height_m
+        deployment = deployment_of(scenario, ccfg)
+        if fleet is not None:
+            deployment = dataclasses.replace(deployment, fleet=fleet.config)
         self.companion = Companion(
-            self.bus, self.clock, self.sim.camera, deployment_of(scenario, ccfg)
+            self.bus,
+            self.clock,
+            self.sim.camera,
+            deployment,
+            fleet_open=fleet.open_session if fleet else None,
         )
         self.faults = FaultSchedule([Fault(f.at_s, f.param, f.value) for f in scenario.faults])
         beacon = scenario.world.beacon
-        self.phone = Phone(self.sim.world, scenario.home, beacon) if beacon.enabled else None
+        self.phone = None
+        if beacon.enabled and (fleet is None or fleet.world is None):
+            self.phone = Phone(self.sim.world, scenario.home, beacon)
+        # A fleet's phone is stepped once, by the loop, its packets handed to every member.
+        self.phone_packets: list[bytes] = []
         vc = scenario.vehicle
         self.radio: Radio | None = None
         if vc.radio_loss_pct > 0 or vc.radio_outages_s:
@@ -181,13 +208,16 @@ class ClosedLoop:
             rec.mavlink_in(data)
         link.receive(data)
         if self.phone is not None:
-            phone = self.phone.step(sim.t_s)
-            if phone:
-                data = self._carry(phone)
-                if rec is not None:
-                    rec.mavlink_in(data)
-                link.receive(data)
-                sim.vehicle.receive(self._carry(phone), link=PHONE_LINK)
+            self.phone_packets = self.phone.step(sim.t_s) or []
+        phone = self.phone_packets
+        if phone:
+            data = self._carry(phone)
+            if rec is not None:
+                rec.mavlink_in(data)
+            link.receive(data)
+            sim.vehicle.receive(self._carry(phone), link=PHONE_LINK)
+        if self.phone is None:
+            self.phone_packets = []  # a fleet member's: handed in for this step only
         frame = None
         if frame_due:
             frame = sim.render()

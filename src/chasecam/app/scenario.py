@@ -15,6 +15,7 @@ import yaml
 from chasecam.companion import CompanionConfig
 from chasecam.companion.config import MountConfig
 from chasecam.control import ConsentConfig
+from chasecam.fleet import FleetConfig
 from chasecam.localisation import GroundConfig
 from chasecam.planning import ChaseConfig, EnvelopeConfig
 from chasecam.schema import ConfigError, load, param
@@ -84,6 +85,19 @@ def _check_faults(faults: list[FaultConfig], duration_s: float) -> None:
 
 
 @dataclass(frozen=True)
+class FleetVehicleConfig:
+    """Another vehicle filming the same subject (a fleet, issue #18)."""
+
+    name: str = param("bravo", doc="Its fleet name (the scenario's own vehicle is 'alpha').")
+    home_n_m: float = param(
+        0.0, unit="m", lo=-2000.0, hi=2000.0, doc="Its take-off point, north of home."
+    )
+    home_e_m: float = param(
+        0.0, unit="m", lo=-2000.0, hi=2000.0, doc="Its take-off point, east of home."
+    )
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A whole simulated chase."""
 
@@ -113,6 +127,12 @@ class Scenario:
         doc="Vehicle parameters set in flight at given times (GPS glitches, dropouts, wind).",
     )
     scoring: ScoringConfig = field(default_factory=ScoringConfig)
+    vehicles: list[FleetVehicleConfig] = param(
+        default_factory=list,
+        doc="More vehicles on the same subject: each with its own companion, camera and "
+        "vehicle over one world, sharing news as over Zenoh (in-process, deterministic).",
+    )
+    fleet: FleetConfig = field(default_factory=FleetConfig)
 
     def __post_init__(self) -> None:
         subjects = [a for a in self.actors if a.is_subject]
@@ -121,6 +141,11 @@ class Scenario:
                 f"actors: exactly one actor must have is_subject: true, found {len(subjects)}"
             )
         _check_faults(self.faults, self.duration_s)
+        names = ["alpha", *(v.name for v in self.vehicles)]
+        if len(set(names)) != len(names):
+            raise ConfigError(f"vehicles: names must differ (and not be 'alpha'): {names}")
+        for v in self.vehicles:
+            FleetConfig(vehicle=v.name)  # the same rule as a deployment's fleet.vehicle
         if not 60.0 <= self.duration_s <= 180.0 and self.name in LIBRARY:
             raise ConfigError(
                 f"duration_s: library scenario {self.name!r} must last 60–180 s, "

@@ -26,7 +26,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -37,8 +39,9 @@ from chasecam.control import Supervisor
 from chasecam.fleet import FleetLink
 from chasecam.geometry import PinholeCamera
 from chasecam.link import MavLinkCore
-from chasecam.localisation import GroundLocaliser, NoObservation, PoseBuffer
+from chasecam.localisation import GroundLocaliser, NoObservation, PoseBuffer, peer_triangulate
 from chasecam.localisation.beacon_gate import BeaconGate
+from chasecam.localisation.pose_buffer import CameraPose
 from chasecam.localisation.reset_detect import ResetDetector
 from chasecam.localisation.sensors import beacon_observation
 from chasecam.localisation.terrain_map import TerrainMap
@@ -59,6 +62,7 @@ from chasecam.msgs.fleet import PeerState
 from chasecam.perception import ColourBlobDetector, Detector
 from chasecam.perception.registry import make_detector
 from chasecam.planning import ChaseConfig, Envelope
+from chasecam.planning.separation import Separation, SeparationConfig
 from chasecam.schema import ConfigError
 from chasecam.tracking import MultiTargetTracker
 
@@ -106,6 +110,8 @@ class Companion:
         Overrides ``config.companion.detector``.
     signing_key : bytes, optional
         MAVLink2 signing key (the live runner reads it from the configured file).
+    fleet_open : callable, optional
+        Opens the fleet's session (a lockstep simulation's in-process hub); default Zenoh.
     """
 
     def __init__(
@@ -116,6 +122,7 @@ class Companion:
         config: DeploymentConfig,
         detector: Detector | None = None,
         signing_key: bytes | None = None,
+        fleet_open: Callable[[Any], Any] | None = None,
     ) -> None:
         self.bus = bus
         self.clock = clock
@@ -183,10 +190,29 @@ class Companion:
         self.fleet: FleetLink | None = None
         self._peer_subjects: dict[str, PeerState] = {}
         self.peer_fused = 0
+        self.triangulated = 0
+        self.camera = camera
         if config.fleet.enabled:
             name = config.fleet.vehicle or f"sys{conn.vehicle_sysid or 1}"
-            self.fleet = FleetLink(bus, clock, config.fleet, name, lambda: self.link.home)
+            # In lockstep (``fleet_open`` given) the fleet's clock is the simulated one.
+            self.fleet = FleetLink(
+                bus,
+                clock,
+                config.fleet,
+                name,
+                lambda: self.link.home,
+                epoch_fn=clock.now_s if fleet_open else time.time,
+                open_session=fleet_open,
+            )
             bus.subscribe(T.FLEET_PEER, self._on_peer)
+            self.separation = Separation(
+                SeparationConfig(
+                    min_separation_m=config.fleet.min_separation_m,
+                    stale_s=config.fleet.stale_s,
+                )
+            )
+            bus.subscribe(T.FLEET_PEER, self.separation.on_peer)
+            self.supervisor.keep_apart = self.separation
             self.scheduler.every(LINK_PERIOD_S, self.fleet.tick, name="fleet")
         self.scheduler.every(1.0 / chase.setpoint_hz, self._control, name="control")
 
@@ -250,6 +276,47 @@ class Companion:
         else:
             self._peer_subjects.pop(p.vehicle, None)
 
+    def _triangulate_with_peers(self, obs: ObservationSet, pose: CameraPose) -> ObservationSet:
+        """Replace the subject's ground observation by its triangulation with the
+        freshest peer's bearing (localisation/peer_triangulate.py), when one meets ours."""
+        sights = [p.sighting for p in self._peer_subjects.values() if p.sighting is not None]
+        if not sights or not obs.observations:
+            return obs
+        peer = max(sights, key=lambda s: s.stamp_s)
+        T_ = self.tracker.tracks
+        sid = self.tracker.subject.subject_id
+        rows = np.flatnonzero(T_.ids == sid) if sid is not None else []
+        if len(rows):
+            vel, vel_cov = T_.x[rows[0], 3:], T_.P[rows[0], 3:, 3:]
+        else:  # no subject track yet: a walker's or rider's speed, unknown direction
+            vel, vel_cov = np.zeros(3), np.diag([9.0, 9.0, 0.25])
+        hit = peer_triangulate.with_peer(obs.observations, pose, self.camera, peer, vel, vel_cov)
+        if hit is None:
+            return obs
+        i, tri = hit
+        self.triangulated += 1
+        new = obs.observations[:i] + (tri,) + obs.observations[i + 1 :]
+        return ObservationSet(obs.stamp_s, new, obs.rejected)
+
+    def _share_sighting(self, obs: ObservationSet, pose: CameraPose | None) -> None:
+        """Hand the fleet link this camera's bearing to the subject, if it saw it now."""
+        if self.fleet is None:
+            return
+        self.fleet.sighting = None
+        T_ = self.tracker.tracks
+        sid = self.tracker.subject.subject_id
+        if pose is None or sid is None:
+            return
+        rows = np.flatnonzero((T_.ids == sid) & T_.updated)
+        if not len(rows):
+            return
+        box = T_.det_box_px[rows[0]]
+        for o in obs.observations:
+            d = o.detection
+            if d is not None and np.allclose(d.box_xywh_px, box):
+                self.fleet.sighting = peer_triangulate.sighting(pose, d, self.camera)
+                return
+
     def _peers_for_tracker(self, obs: ObservationSet) -> list[Observation]:
         """A fleet peer's estimate of the subject, while this camera sees nothing: the
         peer's track predicted to this frame's time (constant velocity), its position
@@ -289,6 +356,8 @@ class Companion:
         else:
             good, bad = self.localiser.localise(dets.detections, pose)
             obs = ObservationSet(frame.stamp_s, tuple(good), tuple(b.reason for b in bad))
+            if self._peer_subjects:
+                obs = self._triangulate_with_peers(obs, pose)
         beacon = self._beacon_for_tracker(obs)
         peers = self._peers_for_tracker(obs) if not beacon else []
         if peers:
@@ -298,6 +367,7 @@ class Companion:
             obs = ObservationSet(obs.stamp_s, obs.observations + tuple(beacon), obs.rejected)
         self.bus.publish(T.OBSERVATIONS, obs)
         tracks: TrackSet = self.tracker.step(obs)
+        self._share_sighting(obs, pose)
         if beacon:
             subj = tracks.subject()
             if subj is not None and subj.status == "confirmed":

@@ -71,6 +71,7 @@ from chasecam.planning import (
     predict_on_ground,
     vantage_velocity,
 )
+from chasecam.planning.separation import Separation
 from chasecam.planning.vantage import GroundFn
 from chasecam.tracking.frame_reset import reset_transform, transform_cov
 
@@ -125,6 +126,7 @@ class Supervisor:
         self.consent = consent or ConsentConfig()
         self.camera_watch = False
         self.output_delay_s = 0.0
+        self.keep_apart: Separation | None = None  # set by a fleet's companion
         self._frame_rx_s: float | None = None
         self._engaged_s = -math.inf
         self._engaged_in_air = False
@@ -627,6 +629,8 @@ class Supervisor:
         vel: np.ndarray | None = None,
         source_stamp_s: float | None = None,
     ) -> None:
+        if self.keep_apart is not None:  # a fleet's peers (planning/separation.py)
+            pos, vel = self.keep_apart.apply(pos, vel, self.vehicle, now_s)
         safe = self.envelope.clamp(pos)
         if safe is None or not math.isfinite(yaw):
             self._emit(

@@ -46,6 +46,14 @@ class FleetConfig:
     peer_timeout_s: float = param(
         3.0, unit="s", lo=0.5, hi=60.0, doc="A peer silent this long is reported lost."
     )
+    min_separation_m: float = param(
+        5.0,
+        unit="m",
+        lo=1.0,
+        hi=500.0,
+        doc="Keep at least this far from every peer vehicle, plus 3σ of both positions "
+        "and of the peer's drift since its news (planning/separation.py).",
+    )
 
     def __post_init__(self) -> None:
         ok = all(c.isalnum() or c in "-_" for c in self.vehicle)

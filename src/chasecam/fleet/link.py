@@ -41,7 +41,7 @@ from chasecam.fleet.codec import FleetDecodeError, decode, encode
 from chasecam.fleet.config import FleetConfig
 from chasecam.msgs import Event, SupervisorState, Track, TrackSet, VehicleState
 from chasecam.msgs import topics as T
-from chasecam.msgs.fleet import PeerState
+from chasecam.msgs.fleet import PeerSighting, PeerState
 
 log = logging.getLogger("chasecam.fleet")
 
@@ -106,6 +106,9 @@ class FleetLink:
     epoch_fn : callable
         The wall clock shared by the fleet (s since 1970; GPS- or NTP-disciplined on a
         drone). A lockstep simulation passes its simulated clock.
+    open_session : callable, optional
+        Opens the session from a Zenoh config (default ``zenoh.open``); a lockstep
+        simulation passes its in-process hub's (:mod:`chasecam.fleet.local`).
     """
 
     def __init__(
@@ -116,8 +119,10 @@ class FleetLink:
         vehicle: str,
         home_fn: Callable[[], Home | None],
         epoch_fn: Callable[[], float] = time.time,
+        open_session: Callable[[Any], Any] | None = None,
     ) -> None:
         self.bus, self.clock, self.cfg = bus, clock, cfg
+        self.open_session = open_session
         self.vehicle = vehicle
         self.home_fn, self.epoch_fn = home_fn, epoch_fn
         self.counts = FleetCounts()
@@ -128,6 +133,7 @@ class FleetLink:
         self._subject: Track | None = None
         self._sees = False
         self._state = "STANDBY"
+        self.sighting: PeerSighting | None = None  # this camera's last bearing to the subject
         self._session: Any = None
         self._entities: list[Any] = []
         self._next_send_s = -np.inf
@@ -138,9 +144,12 @@ class FleetLink:
     # -- Zenoh session -------------------------------------------------------------------
     def start(self) -> None:
         """Open the Zenoh session, declare the publisher, subscribers and liveliness."""
-        import zenoh
+        if self.open_session is not None:
+            s = self.open_session(None)
+        else:
+            import zenoh
 
-        s = zenoh.open(zenoh_config(self.cfg))
+            s = zenoh.open(zenoh_config(self.cfg))
         self._session = s
         self._pub = s.declare_publisher(f"chasecam/{self.vehicle}/state")
         q = self._inbox
@@ -199,6 +208,7 @@ class FleetLink:
             self._state,
             self._subject,
             self._sees,
+            self.sighting if self._sees else None,
         )
 
     # -- the scheduler's task --------------------------------------------------------------
@@ -282,9 +292,20 @@ class FleetLink:
         subj = m.subject
         if subj is not None:
             x, P = frames.state6(subj.state, subj.cov, peer_home, home)
-            subj = replace(subj, stamp_s=stamp_s, state=x, cov=P)
+            subj = replace(subj, stamp_s=subj.stamp_s + (stamp_s - m.stamp_s), state=x, cov=P)
+        sight = m.sighting
+        if sight is not None:  # its own time, on this clock: the same delay as the news'
+            sight = replace(
+                sight,
+                stamp_s=sight.stamp_s + (stamp_s - m.stamp_s),
+                apex_ned_m=frames.point(sight.apex_ned_m, peer_home, home),
+                axis=R @ sight.axis,
+                basis=R @ sight.basis,
+                apex_cov_ned_m2=R @ sight.apex_cov_ned_m2 @ R.T,
+            )
         return replace(
             m,
+            sighting=sight,
             stamp_s=stamp_s,
             vehicle_pos_ned_m=frames.point(m.vehicle_pos_ned_m, peer_home, home),
             vehicle_vel_ned_m_s=R @ m.vehicle_vel_ned_m_s,

@@ -28,7 +28,9 @@ from chasecam.uncertainty import triangulate as triangulate_cones
 MIN_ANGLE_RAD = np.radians(3.0)
 
 
-def _cone(pose: CameraPose, det: Detection, camera: PinholeCamera) -> BearingCone:
+def bearing_cone(pose: CameraPose, det: Detection, camera: PinholeCamera) -> BearingCone:
+    """The cone of detection ``det`` seen from ``pose``: apex at the camera, axis through
+    its centre pixel, angular covariance from its pixel covariance and the pointing error."""
     R = R_NC_from_gimbal(pose.yaw_rad, pose.pitch_rad, pose.roll_rad)
     u = det.centre_px
     d = 0.5
@@ -66,7 +68,7 @@ def triangulate(
     if len(sightings) < 2:
         return NoObservation("triangulation needs at least two bearings")
     try:
-        cones = [_cone(p, d, camera) for p, d in sightings]
+        cones = [bearing_cone(p, d, camera) for p, d in sightings]
     except ValueError as exc:
         return NoObservation(f"bad bearing: {exc}")
     axes = np.array([c.axis for c in cones])

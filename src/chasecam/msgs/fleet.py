@@ -17,6 +17,46 @@ from chasecam.msgs.core import Track
 
 
 @dataclass(frozen=True, slots=True)
+class PeerSighting:
+    """One camera's bearing to the subject: the thesis's cone (apex, axis, angular
+    covariance in the ``basis`` perpendicular to the axis), and the camera position's
+    covariance — nothing known along the ray, so no height assumption.
+
+    Attributes
+    ----------
+    stamp_s : float
+        When the frame was taken (receiver's clock once on its bus).
+    apex_ned_m : ndarray (3,)
+        The camera centre.
+    axis : ndarray (3,)
+        Unit direction of the bearing.
+    ang_cov_rad2 : ndarray (2, 2)
+        Angular covariance across the ray (pixel noise and pointing error), rad².
+    basis : ndarray (3, 2)
+        Orthonormal directions perpendicular to ``axis`` that ``ang_cov_rad2`` refers to.
+    apex_cov_ned_m2 : ndarray (3, 3)
+        The camera position's covariance.
+    """
+
+    stamp_s: float
+    apex_ned_m: NDArray[np.float64]
+    axis: NDArray[np.float64]
+    ang_cov_rad2: NDArray[np.float64]
+    basis: NDArray[np.float64]
+    apex_cov_ned_m2: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        for name, shape in (
+            ("apex_ned_m", (3,)),
+            ("axis", (3,)),
+            ("ang_cov_rad2", (2, 2)),
+            ("basis", (3, 2)),
+            ("apex_cov_ned_m2", (3, 3)),
+        ):
+            object.__setattr__(self, name, as_array(getattr(self, name), shape, name))
+
+
+@dataclass(frozen=True, slots=True)
 class PeerState:
     """One peer's news: where it is and what it knows of the subject.
 
@@ -36,6 +76,8 @@ class PeerState:
         The peer's subject track (receiver's NED), if it has one.
     sees_subject : bool
         Whether the peer's camera updated that track in its last frame.
+    sighting : PeerSighting or None
+        The peer camera's last bearing to its subject (for triangulation).
     """
 
     vehicle: str
@@ -46,6 +88,7 @@ class PeerState:
     state: str
     subject: Track | None = None
     sees_subject: bool = False
+    sighting: PeerSighting | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(

@@ -15,6 +15,7 @@ gimbal, or — with vehicle parameter MNT1_TYPE 0 — fixed to the airframe at t
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -45,6 +46,15 @@ class Simulation:
         Where ground truth is published.
     world : WorldConfig, optional
         Terrain, road, trees, recorded crowd; default flat grass.
+    shared_world : World, optional
+        Another simulation's world (a fleet: several vehicles over one world). This one
+        then neither builds nor steps a world of its own: the world's owner steps it
+        first, each physics step.
+    origin_ned_m : array (3,), optional
+        Where this vehicle's home lies in the world's NED frame (a fleet's second vehicle
+        takes off elsewhere). The vehicle, the truth published here and the ground under
+        the vehicle are in this vehicle's own frame (about its home), as its companion
+        sees them; the camera renders the world from the shifted position.
     """
 
     def __init__(
@@ -56,8 +66,11 @@ class Simulation:
         seed: int,
         bus: Bus,
         world: WorldConfig | None = None,
+        shared_world: World | None = None,
+        origin_ned_m: np.ndarray | None = None,
     ) -> None:
         self.bus = bus
+        self.origin_ned_m = np.zeros(3) if origin_ned_m is None else np.asarray(origin_ned_m, float)
         r_world, r_vehicle, r_camera, r_timing = (
             np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4)
         )
@@ -68,7 +81,10 @@ class Simulation:
             on_setpoint=lambda m: bus.publish(T.TRUTH_SETPOINT_RX, m),
         )
         self.world_cfg = world or WorldConfig()
-        self.world = World(actors, r_world, self.world_cfg)
+        self.owns_world = shared_world is None
+        self.world = (
+            World(actors, r_world, self.world_cfg) if shared_world is None else shared_world
+        )
         self.camera_cfg = camera
         self.camera = camera_from_config(camera)
         self.renderer = Renderer(self.camera, r_camera, camera, self.world_cfg)
@@ -87,7 +103,8 @@ class Simulation:
 
     def step(self) -> bool:
         """Advance one physics step; True when a camera frame is due (and not dropped)."""
-        self.world.step(self.dt_s)
+        if self.owns_world:
+            self.world.step(self.dt_s)
         self.vehicle.step(self.dt_s)
         self._k += 1
         self.t_s = self._k * self.dt_s
@@ -121,14 +138,30 @@ class Simulation:
             cam_pitch = self.vehicle.gimbal.pitch_rad
         else:  # fixed mount: the optical axis's earth-frame pitch
             cam_pitch = optical_axis_pitch_rad(self.camera_pose()[1])
+        actors = self.world.truth()
+        if self.origin_ned_m.any():
+            o = self.origin_ned_m
+            actors = tuple(
+                dataclasses.replace(
+                    a,
+                    centre_ned_m=a.centre_ned_m - o,
+                    torso_ned_m=None if a.torso_ned_m is None else a.torso_ned_m - o,
+                )
+                for a in actors
+            )
         return WorldTruth(
             self.t_s,
             s.pos_ned_m.copy(),
             s.vel_ned_m_s.copy(),
             s.yaw_rad,
             cam_pitch,
-            self.world.truth(),
+            actors,
         )
+
+    def ground_height_m(self, n_m: float, e_m: float) -> float:
+        """The world's ground height (m, up) under a point of this vehicle's frame."""
+        o = self.origin_ned_m
+        return float(self.world.ground_height_m(n_m + o[0], e_m + o[1])) + float(o[2])
 
     def camera_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Camera centre (NED, m) and camera→NED rotation now."""
@@ -152,6 +185,7 @@ class Simulation:
     def render(self) -> Frame:
         """Render the camera's view now; publishes its FrameTruth and returns the Frame."""
         pos, R_NC = self.camera_pose()
+        pos = pos + self.origin_ned_m
         img, pix = self.renderer.render(
             pos, R_NC, self.world.present_actors(), self.world.trees, self.t_s
         )
