@@ -47,11 +47,14 @@ def test_a_pair_cut_apart_goes_on_alone_says_so_and_rejoins_without_a_jump() -> 
     alpha.bus.subscribe(T.SETPOINT, lambda s: setpoints.append(s.pos_ned_m.copy()))
     texts: list[str] = []
     alpha.bus.subscribe(T.EVENT, lambda e: texts.append(e.text))
+    cut = healed = False
     while loop.t_s < 40.0:
-        if abs(loop.t_s - 25.0) < 1e-6 or (loop.t_s < 25.0 <= loop.t_s + 0.011):
+        if not cut and loop.t_s >= 25.0:
             loop.hub.partition("bravo")
-        if loop.t_s < 31.0 <= loop.t_s + 0.011:
+            cut = True
+        if not healed and loop.t_s >= 31.0:
             loop.hub.heal("bravo")
+            healed = True
         loop.step()
     loop.close()
     assert any("peer bravo lost" in t for t in texts), texts
@@ -68,8 +71,8 @@ def test_the_pair_needs_no_subject_height_where_one_drone_does() -> None:
     sc = load_scenario("walk-pair")
     wrong = dataclasses.replace(sc.ground, target_height_m=sc.ground.target_height_m + 0.5)
     sc = dataclasses.replace(sc, ground=wrong)
-    pair, fleet, loop = run_fleet(sc, 2, duration_s=45.0)
-    one, _, _ = run(dataclasses.replace(sc, vehicles=[], name="walk"), 2, 45.0)
+    pair, fleet, loop = run_fleet(sc, 1)
+    one, _, _ = run(dataclasses.replace(sc, vehicles=[], name="walk"), 1)
     assert loop.members[0].companion.triangulated > 300
     assert one.geolocation_rmse_m > 1.0, one
     assert pair[0].geolocation_rmse_m < 0.8 and pair[1].geolocation_rmse_m < 0.8, pair
