@@ -1,13 +1,141 @@
-"""``chasecam bench``: performance numbers of the pipeline and a closed-loop run."""
+"""``chasecam bench``: performance numbers of the pipeline and a closed-loop run, and
+``chasecam bench --suite``: the scenario matrix as a report with plots."""
 
 from __future__ import annotations
 
 import argparse
 import json
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from chasecam.bench.suite import Job, RunResult
+
+
+def run_job(job: Job) -> RunResult:
+    """One suite run, in a worker process: load, set the mode, run, keep the series.
+
+    The scenario's data absent is ``unavailable``; a config the companion refuses (a mode
+    not built) ``refused``; anything else that goes wrong ``error``, with its last line.
+    """
+    import dataclasses
+    import time
+    import traceback
+
+    from chasecam.app.run_sim import run
+    from chasecam.app.scenario import load_scenario
+    from chasecam.bench.suite import RunResult, SeriesRecorder
+    from chasecam.schema import ConfigError
+    from chasecam.sim.sdd import SddDataMissing
+
+    wall0 = time.perf_counter()
+    rec: list[SeriesRecorder] = []
+    try:
+        sc = load_scenario(job.scenario)
+        sc = dataclasses.replace(sc, companion=dataclasses.replace(sc.companion, mode=job.mode))
+        if job.warmup_s is not None:
+            sc = dataclasses.replace(
+                sc, scoring=dataclasses.replace(sc.scoring, warmup_s=job.warmup_s)
+            )
+        m, _, _ = run(sc, job.seed, job.duration_s, on_start=lambda bus, _c: rec.append(
+            SeriesRecorder(bus)))  # fmt: skip
+    except SddDataMissing as exc:
+        return RunResult(job, "unavailable", str(exc), wall_s=time.perf_counter() - wall0)
+    except ConfigError as exc:
+        return RunResult(job, "refused", str(exc), wall_s=time.perf_counter() - wall0)
+    except Exception as exc:
+        last = traceback.format_exception_only(exc)[-1].strip()
+        return RunResult(job, "error", last, wall_s=time.perf_counter() - wall0)
+    return RunResult(
+        job,
+        "ok",
+        metrics=m.as_dict(),
+        series=rec[0].series() if rec else None,
+        wall_s=time.perf_counter() - wall0,
+    )
+
+
+def _suite(args: argparse.Namespace) -> int:
+    import datetime
+    import os
+    import shlex
+    import sys
+    import time
+    from pathlib import Path
+
+    from chasecam.app.scenario import LIBRARY, available
+    from chasecam.bench import goals, plots, report
+    from chasecam.bench.suite import SUITES, plan, run_suite
+    from chasecam.companion.config import FOLLOW_MODES
+    from chasecam.schema import ConfigError
+
+    if not args.out:
+        raise ConfigError("--suite needs --out DIR (where metrics.json, report.md, plots/ go)")
+    spec = SUITES[args.suite]
+    known = available()
+    shipped = [s for s in LIBRARY if s in known]
+    modes = args.modes or list(FOLLOW_MODES)
+    bad = [m for m in modes if m not in FOLLOW_MODES]
+    if bad:
+        raise ConfigError(
+            f"--modes: unknown mode(s) {', '.join(bad)}; known: {', '.join(FOLLOW_MODES)}"
+        )
+    jobs = plan(spec, shipped, modes, args.seeds, args.scenarios, args.duration_s)
+    if args.warmup is not None:
+        import dataclasses
+
+        jobs = [dataclasses.replace(j, warmup_s=args.warmup) for j in jobs]
+    n_jobs = args.jobs
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    load = os.getloadavg()[0]
+    print(
+        f"chasecam bench --suite {spec.name}: {len(jobs)} runs ({len({j.scenario for j in jobs})} "
+        f"scenarios × {len(modes)} modes × {max(j.seed for j in jobs)} seeds) in {n_jobs} "
+        f"worker processes (load {load:.1f}) → {out}",
+        flush=True,
+    )
+    t0 = time.perf_counter()
+    results = run_suite(jobs, run_job, n_jobs, progress=not args.quiet)
+    wall = time.perf_counter() - t0
+    records = [r.record() for r in results]
+    meta = {
+        "suite": spec.name,
+        "doc": spec.doc if not (args.scenarios or args.seeds or args.duration_s) else "custom",
+        "command": "chasecam " + shlex.join(sys.argv[1:]) if sys.argv[0] else "",
+        "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "seeds": f"1-{max(j.seed for j in jobs)}",
+        "modes": modes,
+        "jobs": n_jobs,
+        "load": load,
+        "wall_s": round(wall, 1),
+        "cpus": os.cpu_count(),
+    }
+    report.write_metrics(out / "metrics.json", records, meta)
+    verdicts = goals.judge_all(records, shipped)
+    paths = []
+    by_sc: dict[str, dict[str, Any]] = {}
+    for r in results:  # each mode's lowest seed that ran
+        if r.series is not None:
+            by_sc.setdefault(r.job.scenario, {}).setdefault(r.job.mode, r.series)
+    for sc, runs in by_sc.items():
+        paths += plots.plot_scenario(sc, runs, out / "plots")
+    (out / "report.md").write_text(report.report_markdown(records, verdicts, meta, paths, out))
+    if args.update_readme is not None:
+        readme = Path(args.update_readme)
+        report.update_readme(readme, report.readme_section(records, verdicts, meta))
+        print(f"updated {readme}")
+    ok = sum(r.status == "ok" for r in results)
+    print(
+        f"{ok}/{len(results)} runs completed in {wall:.0f} s; goals: "
+        + ", ".join(f"{v.goal.key} {v.status}" for v in verdicts if v.goal.op != "test")
+    )
+    print(f"wrote {out / 'metrics.json'}, {out / 'report.md'} and {len(paths)} plots")
+    return 0
 
 
 def _cmd(args: argparse.Namespace) -> int:
+    if args.suite:
+        return _suite(args)
     from chasecam.app.run_sim import run
     from chasecam.app.scenario import load_scenario
     from chasecam.bench.perf import run_perf
@@ -83,4 +211,59 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--repeats", type=int, default=200, help="repeats per stage timing")
     p.add_argument("--json", metavar="PATH", help="write the numbers as JSON")
+    from chasecam.bench.suite import QUICK, default_jobs
+
+    g = p.add_argument_group(
+        "the scenario matrix (--suite)",
+        "Scenarios × modes × seeds in parallel worker processes, each a lockstep run "
+        "scored from the simulator's truth: DIR/metrics.json (one record per run), "
+        "DIR/report.md (per-scenario tables, issue #16's goals judged from the records) and "
+        "DIR/plots/*.png. A mode the companion refuses, or a scenario whose data are "
+        "absent, is a row with its reason.",
+    )
+    g.add_argument(
+        "--suite",
+        choices=("quick", "full"),
+        help=f"quick: {QUICK.doc}, every mode (under 10 minutes on a 2-core machine); "
+        "full: every shipped scenario x every mode x seeds 1-5",
+    )
+    g.add_argument("--out", metavar="DIR", help="where the report goes (created)")
+    g.add_argument("--seeds", type=int, metavar="N", help="seeds 1..N (default: the suite's)")
+    g.add_argument(
+        "--jobs",
+        type=int,
+        default=default_jobs(),
+        metavar="N",
+        help=f"worker processes (default: the cores, {default_jobs()})",
+    )
+    g.add_argument("--modes", nargs="+", metavar="MODE", help="only these modes (default all)")
+    g.add_argument("--scenarios", nargs="+", metavar="NAME", help="only these scenarios")
+    g.add_argument(
+        "--suite-duration",
+        dest="duration_s",
+        type=float,
+        metavar="SECONDS",
+        help="simulated seconds of every run (default: the suite's per scenario)",
+    )
+    g.add_argument(
+        "--warmup",
+        type=float,
+        metavar="SECONDS",
+        help="score after this many seconds (default: each scenario's scoring.warmup_s)",
+    )
+    g.add_argument(
+        "--update-readme",
+        nargs="?",
+        const=str(_readme()),
+        metavar="README",
+        help="replace the README's generated results table (between its marker comments) "
+        "with this run's (default: the repository's README.md)",
+    )
+    g.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd)
+
+
+def _readme() -> Any:
+    from pathlib import Path
+
+    return Path(__file__).resolve().parents[3] / "README.md"

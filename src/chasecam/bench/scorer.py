@@ -8,6 +8,11 @@ off the wire — never what the companion claims about itself.
   inside the image.
 - ``framing_error_median``: median distance between that projection and the desired image
   point (the centre), divided by the image width, over frames where it is in front.
+- ``framing_error_p95``: the 95th percentile of the same distances.
+- ``time_to_reacquire_s``: mean time from each loss of the subject from the frame (its
+  true centre out of the image, or under 30 % of it seen, for at least 0.3 s) until it
+  is framed again; a loss the run ends in counts up to the end; NaN without losses
+  (:mod:`chasecam.bench.losses`).
 - ``standoff_error_rms_m``: RMS of (true horizontal vehicle–subject distance − the cone
   radius the chase config asks for).
 - ``fence_violations``: truth samples of the vehicle outside the fence or altitude band
@@ -38,6 +43,8 @@ from chasecam.msgs import topics as T
 from chasecam.msgs.truth import FrameTruth, SetpointReceived, WorldTruth
 from chasecam.planning import ChaseConfig, EnvelopeConfig
 
+from .losses import VISIBLE_MIN, find_losses, time_to_reacquire_s
+
 
 @dataclass
 class Metrics:
@@ -61,6 +68,8 @@ class Metrics:
     nees_mean: float = math.nan
     velocity_rmse_m_s: float = math.nan
     nees6_mean: float = math.nan
+    framing_error_p95: float = math.nan
+    time_to_reacquire_s: float = math.nan
 
     def as_dict(self) -> dict[str, object]:
         """Plain dict for JSON."""
@@ -107,6 +116,8 @@ class Scorer:
         self.scored_frames = 0
         self.in_frame = 0
         self.framing: list[float] = []
+        self._framed_t: list[float] = []  # scored frames' times, and whether each framed it
+        self._framed: list[bool] = []
         self.standoff_err: list[float] = []
         self.fence_violations = 0
         self.nonfinite = 0
@@ -200,6 +211,8 @@ class Scorer:
         self.scored_frames += 1
         if subj.in_image:
             self.in_frame += 1
+        self._framed_t.append(ft.stamp_s)
+        self._framed.append(subj.in_image and subj.visible_fraction >= VISIBLE_MIN)
         if subj.in_front:
             err = (
                 math.hypot(
@@ -290,6 +303,13 @@ class Scorer:
                 math.sqrt(float(np.mean(self.vel_err))) if self.vel_err else math.nan, 3
             ),
             nees6_mean=r(float(np.mean(self.nees6)) if self.nees6 else math.nan, 3),
+            framing_error_p95=r(
+                float(np.percentile(self.framing, 95)) if self.framing else math.nan
+            ),
+            time_to_reacquire_s=r(
+                time_to_reacquire_s(find_losses(self._framed_t, self._framed, sim_duration_s)),
+                3,
+            ),
         )
 
 
