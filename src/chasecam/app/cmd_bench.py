@@ -45,11 +45,15 @@ def run_job(job: Job) -> RunResult:
     except Exception as exc:
         last = traceback.format_exception_only(exc)[-1].strip()
         return RunResult(job, "error", last, wall_s=time.perf_counter() - wall0)
+    series = None
+    if rec:
+        series = rec[0].series()
+        series.warmup_s = sc.scoring.warmup_s
     return RunResult(
         job,
         "ok",
         metrics=m.as_dict(),
-        series=rec[0].series() if rec else None,
+        series=series,
         wall_s=time.perf_counter() - wall0,
     )
 
@@ -85,12 +89,13 @@ def _suite(args: argparse.Namespace) -> int:
 
         jobs = [dataclasses.replace(j, warmup_s=args.warmup) for j in jobs]
     n_jobs = args.jobs
+    n_seeds = max(j.seed for j in jobs)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     load = os.getloadavg()[0]
     print(
         f"chasecam bench --suite {spec.name}: {len(jobs)} runs ({len({j.scenario for j in jobs})} "
-        f"scenarios × {len(modes)} modes × {max(j.seed for j in jobs)} seeds) in {n_jobs} "
+        f"scenarios × {len(modes)} modes × {n_seeds} seeds) in {n_jobs} "
         f"worker processes (load {load:.1f}) → {out}",
         flush=True,
     )
@@ -100,10 +105,15 @@ def _suite(args: argparse.Namespace) -> int:
     records = [r.record() for r in results]
     meta = {
         "suite": spec.name,
-        "doc": spec.doc if not (args.scenarios or args.seeds or args.duration_s) else "custom",
+        "doc": spec.doc
+        if not (args.scenarios or args.seeds or args.duration_s or args.warmup is not None)
+        else f"{spec.name}, narrowed: {', '.join(sorted({j.scenario for j in jobs}))}; "
+        f"modes {', '.join(modes)}; seeds 1-{n_seeds}"
+        + (f"; {args.duration_s:g} s each" if args.duration_s else "")
+        + (f"; scored after {args.warmup:g} s" if args.warmup is not None else ""),
         "command": "chasecam " + shlex.join(sys.argv[1:]) if sys.argv[0] else "",
         "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
-        "seeds": f"1-{max(j.seed for j in jobs)}",
+        "seeds": "1" if n_seeds == 1 else f"1-{n_seeds}",
         "modes": modes,
         "jobs": n_jobs,
         "load": load,

@@ -216,8 +216,14 @@ def judge(goal: Goal, records: Sequence[Mapping[str, object]], shipped: Sequence
                 )
             else:
                 target = goal.threshold
-                # The worst run decides: the lowest for >=, the highest for <= and ==.
-                value = min(vals) if goal.op == ">=" else max(vals, key=lambda v: abs(v - target))
+                # The worst run decides: the lowest for >=, the highest for <=, the farthest
+                # from the target for ==.
+                if goal.op == ">=":
+                    value = min(vals)
+                elif goal.op == "<=":
+                    value = max(vals)
+                else:
+                    value = max(vals, key=lambda v: abs(v - target))
                 ok = all(cmp(v, target) for v in vals)
             status = "not met" if not ok else ("not measured" if missing else "met")
             cells.append(Cell(sc, mode, status, value, target, note))

@@ -108,6 +108,10 @@ def _framing(plt, scenario: str, runs: Mapping[str, Series], path: Path) -> Path
         a1.plot(s.frame_t, np.clip(err, 1e-4, None), lw=0.7, color=c, label=mode)
         t, share = _in_frame_share(s)
         a2.plot(t, share, lw=1.0, color=c, label=mode)
+    warm = [s.warmup_s for s in runs.values() if math.isfinite(s.warmup_s)]
+    if warm:
+        for ax in (a1, a2):
+            ax.axvspan(0.0, warm[0], color="0.9", zorder=0, label="warm-up (not scored)")
     a1.set_yscale("log")
     a1.set_ylabel("framing error (image widths)")
     a1.set_title(f"{scenario}: framing error and in-frame share over time")

@@ -130,6 +130,19 @@ def _cell_text(v: Verdict, status: str, limit: int = 6) -> str:
     return ", ".join(parts) + more
 
 
+def _missing_text(v: Verdict, limit: int = 3) -> str:
+    """The cells not measured, grouped by why: ``why: a/m, b/m, … (n)``."""
+    groups: dict[str, list[str]] = {}
+    for c in v.cells:
+        if c.status == "not measured":
+            groups.setdefault(c.note or "no value", []).append(f"{c.scenario}/{c.mode}")
+    parts = []
+    for why, cells in groups.items():
+        more = ", …" if len(cells) > limit else ""
+        parts.append(f"{why}: {', '.join(cells[:limit])}{more} ({len(cells)})")
+    return "; ".join(parts)
+
+
 def goal_table(verdicts: Sequence[Verdict]) -> str:
     """Each goal: its status, the cells met out of all, and the failing or missing cells."""
     lines = [
@@ -147,7 +160,7 @@ def goal_table(verdicts: Sequence[Verdict]) -> str:
         failing = _cell_text(v, "not met") or _cell_text(v, "shown")
         lines.append(
             f"| {g.text} | `{g.metric}` | {target} | **{v.status}** | {done}/{len(v.cells)} "
-            f"| {failing} | {_cell_text(v, 'not measured', 3)} |"
+            f"| {failing} | {_missing_text(v)} |"
         )
     return "\n".join(lines)
 

@@ -132,6 +132,7 @@ class Series:
     est_cov_ne: NDArray[np.float64]
     sp_t: NDArray[np.float64]
     sp_ne: NDArray[np.float64]
+    warmup_s: float = math.nan  # scoring starts here (set by the worker)
 
 
 WORLD_HZ = 5.0
