@@ -27,7 +27,12 @@ def run_job(job: Job) -> RunResult:
     from chasecam.schema import ConfigError
     from chasecam.sim.sdd import SddDataMissing
 
-    wall0 = time.perf_counter()
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+
+    def result(status: str, reason: str = "", **kw: Any) -> RunResult:
+        wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+        return RunResult(job, status, reason, wall_s=wall, cpu_s=cpu, **kw)
+
     rec: list[SeriesRecorder] = []
     try:
         sc = load_scenario(job.scenario)
@@ -39,23 +44,17 @@ def run_job(job: Job) -> RunResult:
         m, _, _ = run(sc, job.seed, job.duration_s, on_start=lambda bus, _c: rec.append(
             SeriesRecorder(bus)))  # fmt: skip
     except SddDataMissing as exc:
-        return RunResult(job, "unavailable", str(exc), wall_s=time.perf_counter() - wall0)
+        return result("unavailable", str(exc))
     except ConfigError as exc:
-        return RunResult(job, "refused", str(exc), wall_s=time.perf_counter() - wall0)
+        return result("refused", str(exc))
     except Exception as exc:
         last = traceback.format_exception_only(exc)[-1].strip()
-        return RunResult(job, "error", last, wall_s=time.perf_counter() - wall0)
+        return result("error", last)
     series = None
     if rec:
         series = rec[0].series()
         series.warmup_s = sc.scoring.warmup_s
-    return RunResult(
-        job,
-        "ok",
-        metrics=m.as_dict(),
-        series=series,
-        wall_s=time.perf_counter() - wall0,
-    )
+    return result("ok", metrics=m.as_dict(), series=series)
 
 
 def _suite(args: argparse.Namespace) -> int:
@@ -118,6 +117,7 @@ def _suite(args: argparse.Namespace) -> int:
         "jobs": n_jobs,
         "load": load,
         "wall_s": round(wall, 1),
+        "worker_cpu_s": round(sum(r.cpu_s for r in results), 1),
         "cpus": os.cpu_count(),
     }
     report.write_metrics(out / "metrics.json", records, meta)

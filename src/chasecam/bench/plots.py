@@ -46,6 +46,15 @@ def _ellipse_xy(mean: np.ndarray, cov: np.ndarray, k: float, n: int = 64) -> np.
     return mean + k * (circle * np.sqrt(w)) @ v.T
 
 
+def _gapped(t: np.ndarray, xy: np.ndarray, gap_s: float = 1.0) -> np.ndarray:
+    """``xy`` (n, 2) with a NaN row wherever consecutive samples are over ``gap_s`` apart, so
+    a line is not drawn across a time without an estimate."""
+    if len(t) < 2:
+        return xy
+    cut = np.flatnonzero(np.diff(t) > gap_s) + 1
+    return np.insert(xy.astype(float), cut, np.nan, axis=0)
+
+
 def plot_scenario(scenario: str, runs: Mapping[str, Series], out_dir: Path) -> list[Path]:
     """Write the scenario's three figures for ``runs`` (mode → series); their paths."""
     if not runs:
@@ -67,7 +76,8 @@ def _topdown(plt, scenario: str, runs: Mapping[str, Series], path: Path) -> Path
         # east to the right, north up
         ax.plot(s.subject_ne[:, 1], s.subject_ne[:, 0], color="k", lw=1.5, label="subject (truth)")
         if len(s.est_ne):
-            ax.plot(s.est_ne[:, 1], s.est_ne[:, 0], color="tab:purple", lw=1.0, ls="--",
+            est = _gapped(s.est_t, s.est_ne)
+            ax.plot(est[:, 1], est[:, 0], color="tab:purple", lw=1.0, ls="--",
                     label="subject (estimate)")  # fmt: skip
         ax.plot(s.vehicle_ne[:, 1], s.vehicle_ne[:, 0], color=COLOURS.get(mode, "tab:gray"),
                 lw=1.2, label="vehicle (truth)")  # fmt: skip
@@ -143,7 +153,9 @@ def _uncertainty(  # type: ignore[no-untyped-def]
                 ax.text(0.5, 0.5, "no subject track", ha="center", va="center", fontsize=8,
                         transform=ax.transAxes)  # fmt: skip
                 continue
-            i = int(round(k * (len(s.est_t) - 1) / max(n_snap - 1, 1)))
+            # equal intervals of time over the track's life, the nearest estimate to each
+            t0, t1 = s.est_t[0], s.est_t[-1]
+            i = int(np.argmin(np.abs(s.est_t - (t0 + k * (t1 - t0) / max(n_snap - 1, 1)))))
             t, m, cov = s.est_t[i], s.est_ne[i], s.est_cov_ne[i]
             j = int(np.argmin(np.abs(s.world_t - t))) if len(s.world_t) else -1
             half = 3.0 * math.sqrt(max(float(np.max(np.linalg.eigvalsh(cov))), 0.0)) + 1.0

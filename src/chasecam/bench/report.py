@@ -183,7 +183,8 @@ def report_markdown(
         f"{meta.get('doc', '')}. Command: `{meta.get('command', '')}`; {meta.get('date', '')}; "
         f"{len(records)} runs ({', '.join(f'{v} {k}' for k, v in counts.items())}), "
         f"wall time {meta.get('wall_s', math.nan):.0f} s with {meta.get('jobs')} workers "
-        f"(load {meta.get('load', math.nan):.1f} at the start).",
+        f"(load {meta.get('load', math.nan):.1f} at the start; the workers' CPU time "
+        f"{meta.get('worker_cpu_s', math.nan):.0f} s).",
         "",
         "## Goals (issue #16's Done-when, judged from the records)",
         "",

@@ -236,6 +236,7 @@ class RunResult:
     metrics: dict[str, object] | None = None
     series: Series | None = None
     wall_s: float = 0.0
+    cpu_s: float = 0.0  # the worker's CPU time for the job (load-independent)
 
     def record(self) -> dict[str, object]:
         """The JSON record: the Metrics fields, scenario, mode, seed, status, reason."""
@@ -249,6 +250,8 @@ class RunResult:
         )
         if self.job.duration_s is not None:
             rec["duration_s"] = self.job.duration_s
+        rec["job_wall_s"] = round(self.wall_s, 2)  # loading and scoring included
+        rec["job_cpu_s"] = round(self.cpu_s, 2)
         return {k: _json_number(v) for k, v in rec.items()}
 
 
