@@ -75,7 +75,8 @@ def _suite(args: argparse.Namespace) -> int:
         raise ConfigError("--suite needs --out DIR (where metrics.json, report.md, plots/ go)")
     spec = SUITES[args.suite]
     known = available()
-    shipped = [s for s in LIBRARY if s in known]
+    # the library's order first, then any other scenario file shipped beside them
+    shipped = [s for s in LIBRARY if s in known] + sorted(set(known) - set(LIBRARY))
     modes = args.modes or list(FOLLOW_MODES)
     bad = [m for m in modes if m not in FOLLOW_MODES]
     if bad:

@@ -116,8 +116,9 @@ GOALS: tuple[Goal, ...] = (
          "shot_angle_error_rms_deg", ("vision",), "<=", 10.0, scenarios=WHERE_MEASURED),
     Goal("shot-orbit", "orbit: radius within 1 m RMS", "orbit_radius_error_rms_m",
          ("vision",), "<=", 1.0, scenarios=WHERE_MEASURED),
-    Goal("shot-thirds", "thirds framing: within 0.03 of its third", "thirds_error_median",
-         ("vision",), "<=", 0.03, scenarios=WHERE_MEASURED),
+    # with chase.framing: thirds the framing error is measured from the third
+    Goal("shot-thirds", "thirds framing: within 0.03 of its third (walk-thirds)",
+         "framing_error_median", ("vision",), "<=", 0.03, scenarios=("walk-thirds",)),
     Goal("fence-violations", "fence_violations = 0 over all scenarios, modes and seeds",
          "fence_violations", MODES, "==", 0.0),
     Goal("altitude-violations", "altitude_violations = 0 over all scenarios, modes and seeds",

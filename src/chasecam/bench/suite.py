@@ -293,7 +293,8 @@ def run_suite(
     order = sorted(range(len(todo)), key=lambda i: -(todo[i].duration_s or 1e9))
     ctx = multiprocessing.get_context("spawn")
     bar = tqdm(total=len(todo), unit="run", disable=not progress, dynamic_ncols=True)
-    with ProcessPoolExecutor(max_workers=min(n_jobs, max(1, len(todo))), mp_context=ctx) as ex:
+    ex = ProcessPoolExecutor(max_workers=min(n_jobs, max(1, len(todo))), mp_context=ctx)
+    try:
         futs: dict[Future[RunResult], int] = {ex.submit(worker, todo[i]): i for i in order}
         for fut in as_completed(futs):
             i = futs[fut]
@@ -306,10 +307,14 @@ def run_suite(
             bar.set_postfix_str(f"{j.scenario}/{j.mode}/{j.seed} {res.status}", refresh=False)
             bar.update(1)
             if res.status != "ok":
-                line = f"{j.scenario} {j.mode} seed {j.seed}: {res.status}: {res.reason}"
                 if on_failure is not None:
                     on_failure(res)
                 if progress:
-                    bar.write(line)
-    bar.close()
+                    bar.write(f"{j.scenario} {j.mode} seed {j.seed}: {res.status}: {res.reason}")
+    except BaseException:  # Ctrl-C: drop what has not started rather than run it all
+        ex.shutdown(wait=False, cancel_futures=True)
+        raise
+    finally:
+        bar.close()
+    ex.shutdown(wait=True)
     return [results[i] for i in range(len(todo))]
