@@ -156,10 +156,16 @@ class _Index:
         vals = [_value(r, metric) for r in recs if r.get("status") == "ok"]
         fin = [v for v in vals if math.isfinite(v)]
         notes = []
+        # the reasons themselves are in the report's per-scenario tables
+        whole = len(bad) == len(recs)
         if bad:
-            notes.append(f"{len(bad)}/{len(recs)} {bad[0].get('status')}: {bad[0].get('reason')}")
+            st = str(bad[0].get("status"))
+            notes.append(f"{mode} {st}" if whole else f"{len(bad)}/{len(recs)} {st}")
         if len(fin) < len(vals):
-            notes.append(f"{len(vals) - len(fin)}/{len(recs)} without {metric}")
+            n = len(vals) - len(fin)
+            notes.append(
+                f"without {metric}" if n == len(recs) else f"{n}/{len(recs)} without {metric}"
+            )
         return fin, "; ".join(notes)
 
 
@@ -206,7 +212,7 @@ def judge(goal: Goal, records: Sequence[Mapping[str, object]], shipped: Sequence
                     base[b] = float(np.median(bv))
                 if len(base) < len(goal.against):
                     cells.append(
-                        Cell(sc, mode, "not measured", value, note=f"{b}: {bnote or 'no value'}")
+                        Cell(sc, mode, "not measured", value, note=bnote or f"{b} no value")
                     )
                     continue
                 ref = max(base.values()) if goal.op == ">=" else min(base.values())
