@@ -7,14 +7,16 @@ import pytest
 from chasecam.app.cli import main
 from chasecam.bench.goals import GOALS, judge
 
+# fmt: off
+ARGV = ["bench", "--suite", "quick", "--scenarios", "walk", "--modes", "vision", "beacon",
+        "--seeds", "1", "--jobs", "2", "--suite-duration", "10", "--warmup", "6", "--quiet"]
+# fmt: on
+
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     out = tmp_path_factory.mktemp("suite")
-    argv = ["bench", "--suite", "quick", "--scenarios", "walk", "--modes", "vision", "beacon",
-            "--seeds", "1", "--jobs", "2", "--suite-duration", "10", "--warmup", "6",
-            "--out", str(out), "--quiet"]  # fmt: skip
-    assert main(argv) == 0
+    assert main([*ARGV, "--out", str(out)]) == 0
     return out
 
 
@@ -51,3 +53,16 @@ def test_the_reports_goals_are_computed_from_the_runs_numbers(tiny):
     # the table's numbers are the record's
     line = next(r for r in report.splitlines() if r.startswith("| vision | 1/1 |"))
     assert f"| {vision['in_frame_pct']:.1f} | {vision['framing_error_median']:.4f} |" in line
+
+
+def test_resume_takes_the_stored_runs_and_rebuilds_the_same_report(tiny, capsys):
+    before = json.loads((tiny / "metrics.json").read_text())
+    (tiny / "plots" / "walk-framing.png").unlink()
+    assert main([*ARGV, "--out", str(tiny), "--resume"]) == 0
+    assert "2 of the 2 runs" in capsys.readouterr().out
+    after = json.loads((tiny / "metrics.json").read_text())
+    assert after["runs"] == before["runs"] and after["suite"]["resumed_runs"] == 2
+    assert (tiny / "plots" / "walk-framing.png").stat().st_size > 5000
+    # a different job (another duration) is not taken from the store
+    assert main([*ARGV[:-4], "4", "--warmup", "2", "--quiet", "--out", str(tiny), "--resume"]) == 0
+    assert "0 of the 2 runs" in capsys.readouterr().out

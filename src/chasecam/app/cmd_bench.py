@@ -99,9 +99,19 @@ def _suite(args: argparse.Namespace) -> int:
         f"worker processes (load {load:.1f}) → {out}",
         flush=True,
     )
+    from chasecam.bench import store
+
+    done = {}
+    if args.resume:
+        done = {j: r for j in jobs if (r := store.load(out, j)) is not None}
+        print(f"--resume: {len(done)} of the {len(jobs)} runs are in {out / 'runs'}", flush=True)
     t0 = time.perf_counter()
-    results = run_suite(jobs, run_job, n_jobs, progress=not args.quiet)
+    todo = [j for j in jobs if j not in done]
+    ran = run_suite(todo, run_job, n_jobs, progress=not args.quiet,
+                    on_result=lambda r: store.save(out, r))  # fmt: skip
     wall = time.perf_counter() - t0
+    fresh = dict(zip(todo, ran, strict=True))
+    results = [done[j] if j in done else fresh[j] for j in jobs]
     records = [r.record() for r in results]
     meta = {
         "suite": spec.name,
@@ -118,6 +128,7 @@ def _suite(args: argparse.Namespace) -> int:
         "jobs": n_jobs,
         "load": load,
         "wall_s": round(wall, 1),
+        "resumed_runs": len(done),
         "worker_cpu_s": round(sum(r.cpu_s for r in results), 1),
         "cpus": os.cpu_count(),
     }
@@ -269,6 +280,12 @@ def register(sub: Any) -> None:
         metavar="README",
         help="replace the README's generated results table (between its marker comments) "
         "with this run's (default: the repository's README.md)",
+    )
+    g.add_argument(
+        "--resume",
+        action="store_true",
+        help="take the runs already in DIR/runs (same scenario, mode, seed, duration and "
+        "warm-up) and run only the rest; every run is stored there as it finishes",
     )
     g.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd)

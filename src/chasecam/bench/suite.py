@@ -276,12 +276,13 @@ def run_suite(
     n_jobs: int,
     on_failure: Callable[[RunResult], None] | None = None,
     progress: bool = True,
+    on_result: Callable[[RunResult], None] | None = None,
 ) -> list[RunResult]:
     """Run every job in ``n_jobs`` spawned worker processes; the results in job order.
 
     ``worker`` must be a module-level function (the workers import it). A worker that
-    dies is an ``error`` result, not a crash of the suite; ``on_failure`` sees every
-    result that is not ``ok`` as it arrives (the progress bar stays on its line).
+    dies is an ``error`` result, not a crash of the suite; ``on_result`` sees every result
+    as it arrives (e.g. to store it), ``on_failure`` every one that is not ``ok``.
     """
     from tqdm import tqdm
 
@@ -289,6 +290,8 @@ def run_suite(
     if n_jobs < 1:
         raise ConfigError(f"--jobs must be at least 1, got {n_jobs}")
     results: dict[int, RunResult] = {}
+    if not todo:
+        return []
     # Longest first, so the last worker is not left alone with a long run.
     order = sorted(range(len(todo)), key=lambda i: -(todo[i].duration_s or 1e9))
     ctx = multiprocessing.get_context("spawn")
@@ -303,6 +306,8 @@ def run_suite(
             except Exception as exc:  # the worker process died or could not start
                 res = RunResult(todo[i], "error", f"worker failed: {exc!r}")
             results[i] = res
+            if on_result is not None:
+                on_result(res)
             j = res.job
             bar.set_postfix_str(f"{j.scenario}/{j.mode}/{j.seed} {res.status}", refresh=False)
             bar.update(1)
