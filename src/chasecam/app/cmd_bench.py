@@ -204,7 +204,8 @@ def register(sub: Any) -> None:
     """Add the ``bench`` subcommand."""
     p = sub.add_parser(
         "bench",
-        help="print performance numbers (stages and a closed-loop run)",
+        help="print performance numbers (stages and a closed-loop run), or run the "
+        "scenario matrix as a report with plots (--suite)",
         description="Benchmarks that print numbers: per-stage costs and the "
         "closed-loop real-time factor. Not tests: shared machines vary, so "
         "stage costs are also given relative to a reference measured in the "
@@ -246,8 +247,9 @@ def register(sub: Any) -> None:
     g.add_argument(
         "--suite",
         choices=("quick", "full"),
-        help=f"quick: {QUICK.doc}, every mode (under 10 minutes on a 2-core machine); "
-        "full: every shipped scenario x every mode x seeds 1-5",
+        help=f"quick: {QUICK.doc}, every mode: 24 runs of 12-20 s of CPU each, about 4 "
+        "minutes on two free cores (under 10); full: every shipped scenario x every mode x "
+        "seeds 1-5, some 380 runs: over an hour on two free cores (--resume continues it)",
     )
     g.add_argument("--out", metavar="DIR", help="where the report goes (created)")
     g.add_argument("--seeds", type=int, metavar="N", help="seeds 1..N (default: the suite's)")
