@@ -38,12 +38,12 @@ def test_a_glimpse_between_two_canopies_does_not_end_the_loss():
     assert loss.duration_s == pytest.approx(2.1)
 
 
-def test_a_loss_the_run_ends_in_counts_up_to_the_end_and_the_mean_is_over_losses():
+def test_a_loss_the_run_ends_in_counts_up_to_the_end_and_the_longest_loss_is_the_value():
     t, f = frames([(True, 1.0), (False, 1.0), (True, 1.0), (False, 2.0)])
     first, last = find_losses(t, f, end_s=5.0)
     assert first.recovered and not last.recovered
-    assert last.duration_s == pytest.approx(2.0)
-    assert time_to_reacquire_s([first, last]) == pytest.approx(1.5)
+    assert first.duration_s == pytest.approx(1.0) and last.duration_s == pytest.approx(2.0)
+    assert time_to_reacquire_s([first, last]) == pytest.approx(2.0)
 
 
 def test_lost_from_the_start_of_scoring_is_a_loss_from_the_first_frame():

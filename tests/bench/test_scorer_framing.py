@@ -40,13 +40,13 @@ def test_p95_is_the_95th_percentile_of_the_framing_errors():
     assert m.framing_error_p95 == pytest.approx(0.095, abs=1e-4)
 
 
-def test_time_to_reacquire_is_the_mean_time_out_of_the_frame_or_hidden():
+def test_time_to_reacquire_is_the_longest_time_out_of_the_frame_or_hidden():
     n = int(FPS)
     offsets = [0.0] * n + [400.0] * n + [0.0] * n  # 1 s out of the image (u = 720)
     visible = [1.0] * 3 * n + [0.1] * (2 * n) + [1.0] * n  # then 2 s hidden by a canopy
     m = score(offsets + [0.0] * 3 * n, visible)
     assert m.in_frame_pct == pytest.approx(100.0 * 5 / 6, abs=0.1)
-    assert m.time_to_reacquire_s == pytest.approx(1.5, abs=0.01)
+    assert m.time_to_reacquire_s == pytest.approx(2.0, abs=0.01)
 
 
 def test_no_loss_gives_nan_and_a_loss_before_the_warm_up_is_not_counted():

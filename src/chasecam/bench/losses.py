@@ -86,7 +86,8 @@ def find_losses(
 
 
 def time_to_reacquire_s(losses: list[Loss]) -> float:
-    """Mean time from losing the subject to framing it again (s); NaN without losses."""
+    """The longest time from losing the subject to framing it again (s); NaN without
+    losses (the worst, as ``time_to_correct_s`` is for identity)."""
     if not losses:
         return math.nan
-    return float(np.mean([x.duration_s for x in losses]))
+    return max(x.duration_s for x in losses)

@@ -9,7 +9,7 @@ off the wire — never what the companion claims about itself.
 - ``framing_error_median``: median distance between that projection and the desired image
   point (the centre), divided by the image width, over frames where it is in front.
 - ``framing_error_p95``: the 95th percentile of the same distances.
-- ``time_to_reacquire_s``: mean time from each loss of the subject from the frame (its
+- ``time_to_reacquire_s``: the longest time from a loss of the subject from the frame (its
   true centre out of the image, or under 30 % of it seen, for at least 0.3 s) until it
   is framed again; a loss the run ends in counts up to the end; NaN without losses
   (:mod:`chasecam.bench.losses`).
