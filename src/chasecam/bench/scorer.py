@@ -271,7 +271,8 @@ class Scorer:
         """The metrics so far."""
 
         def r(x: float, n: int = 4) -> float:
-            return round(float(x), n) if math.isfinite(x) else float("nan")
+            # math.nan, one object: two equal runs' metrics compare equal (nan != nan)
+            return round(float(x), n) if math.isfinite(x) else math.nan
 
         return Metrics(
             scenario=scenario,
