@@ -7,9 +7,20 @@ off the wire — never what the companion claims about itself.
 - ``in_frame_pct``: share of scored frames in which the subject's true centre projects
   inside the image.
 - ``framing_error_median``: median distance between that projection and the desired image
-  point (the centre), divided by the image width, over frames where it is in front.
-- ``standoff_error_rms_m``: RMS of (true horizontal vehicle–subject distance − the cone
-  radius the chase config asks for).
+  point, divided by the image width, over frames where it is in front. The desired point
+  is the centre, or with ``chase.framing: thirds`` the vertical third (at mid-height) on
+  the side away from the subject's true motion across the line of sight (its true
+  velocity low-passed over ``heading_tau_s``; the side changes once that exceeds
+  ``thirds_switch_m_s`` the other way, and the point moves over ``thirds_move_s``).
+- ``standoff_error_rms_m``: RMS of (true horizontal vehicle–subject distance − the
+  distance the shot asks for: the cone radius, ``shot_distance_m``, the orbit's radius or
+  the offset's length; not scored for ``look``).
+- ``shot_angle_error_rms_deg`` (behind, ahead, side): RMS of the true bearing from the
+  subject to the vehicle minus (the subject's true smoothed heading + the shot's angle:
+  180°, 0°, ±90°), the heading that of its true velocity low-passed over
+  ``heading_tau_s``, held while slower than ``heading_min_speed_m_s``.
+- ``orbit_radius_error_rms_m`` (orbit): RMS of the true horizontal distance minus the
+  orbit's radius.
 - ``fence_violations``: truth samples of the vehicle outside the fence or altitude band
   (once airborne past the warm-up), plus decoded targets outside them.
 - ``nonfinite_setpoints``: decoded guided targets with any non-finite field.
@@ -61,6 +72,8 @@ class Metrics:
     nees_mean: float = math.nan
     velocity_rmse_m_s: float = math.nan
     nees6_mean: float = math.nan
+    shot_angle_error_rms_deg: float = math.nan
+    orbit_radius_error_rms_m: float = math.nan
 
     def as_dict(self) -> dict[str, object]:
         """Plain dict for JSON."""
@@ -103,6 +116,15 @@ class Scorer:
         self.r_des_m = (chase.altitude_m - target_height_m) / math.tan(
             math.radians(chase.elevation_deg)
         )
+        self.r_shot_m = _shot_distance_m(chase, self.r_des_m)
+        self.shot_rel_rad = _shot_angle_rad(chase)
+        self.shot_err_deg: list[float] = []
+        self.orbit_err: list[float] = []
+        self._vel_f: np.ndarray | None = None  # the subject's true low-passed velocity (n, e)
+        self._heading: float | None = None
+        self._t_world: float | None = None
+        self._third = 0.5  # the desired image point's x, fraction of the width
+        self._third_target = 0.5
         self.frames = 0
         self.scored_frames = 0
         self.in_frame = 0
@@ -201,10 +223,9 @@ class Scorer:
         if subj.in_image:
             self.in_frame += 1
         if subj.in_front:
+            u_des = self._third * ft.width_px
             err = (
-                math.hypot(
-                    subj.centre_px[0] - ft.width_px / 2, subj.centre_px[1] - ft.height_px / 2
-                )
+                math.hypot(subj.centre_px[0] - u_des, subj.centre_px[1] - ft.height_px / 2)
                 / ft.width_px
             )
             self.framing.append(err)
@@ -226,15 +247,50 @@ class Scorer:
             self._airborne and wt.stamp_s >= self.warmup_s and alt < self.env.alt_min_m - 1.0
         ):
             self.fence_violations += 1
-        if wt.stamp_s < self.warmup_s:
-            return
         subj = next((a for a in wt.actors if a.is_subject), None)
-        if subj is None:
+        if subj is not None:
+            self._smooth_truth(wt, subj.centre_ned_m, subj.vel_ned_m_s)
+        if wt.stamp_s < self.warmup_s or subj is None:
             return
-        d = float(np.hypot(*(wt.vehicle_pos_ned_m[:2] - subj.centre_ned_m[:2])))
-        self.standoff_err.append(d - self.r_des_m)
+        rel = wt.vehicle_pos_ned_m[:2] - subj.centre_ned_m[:2]
+        d = float(np.hypot(*rel))
+        if self.chase.shot != "look":
+            self.standoff_err.append(d - self.r_shot_m)
+        if self.shot_rel_rad is not None and self._heading is not None:
+            want = self._heading + self.shot_rel_rad
+            err = math.remainder(math.atan2(rel[1], rel[0]) - want, 2 * math.pi)
+            self.shot_err_deg.append(math.degrees(err))
+        if self.chase.shot == "orbit":
+            self.orbit_err.append(d - self.r_shot_m)
         if subj.torso_ned_m is not None:
             self._score_track(wt.stamp_s, subj.torso_ned_m, subj.vel_ned_m_s)
+
+    def _smooth_truth(self, wt: WorldTruth, centre: np.ndarray, vel: np.ndarray) -> None:
+        """The subject's true smoothed heading, and the desired third from its true motion
+        across the line of sight (the references of the shot and framing metrics)."""
+        c = self.chase
+        v = np.asarray(vel, float)[:2]
+        dt = 0.0 if self._t_world is None else max(0.0, wt.stamp_s - self._t_world)
+        self._t_world = wt.stamp_s
+        if self._vel_f is None:
+            self._vel_f = v.copy()
+        else:
+            k = 1.0 if c.heading_tau_s <= 0 else 1.0 - math.exp(-dt / c.heading_tau_s)
+            self._vel_f = self._vel_f + k * (v - self._vel_f)
+        if float(np.hypot(*self._vel_f)) >= max(c.heading_min_speed_m_s, 1e-6):
+            self._heading = math.atan2(self._vel_f[1], self._vel_f[0])
+        if c.framing != "thirds":
+            return
+        los = np.asarray(centre, float)[:2] - wt.vehicle_pos_ned_m[:2]
+        n = float(np.hypot(*los))
+        if n > 1e-3:
+            lateral = float(self._vel_f @ np.array([-los[1], los[0]]) / n)
+            if lateral > c.thirds_switch_m_s:
+                self._third_target = 1.0 / 3.0
+            elif lateral < -c.thirds_switch_m_s:
+                self._third_target = 2.0 / 3.0
+        step = 1.0 if c.thirds_move_s <= 0 else dt / (3.0 * c.thirds_move_s)
+        self._third += min(max(self._third_target - self._third, -step), step)
 
     def _on_setpoint(self, sp: SetpointReceived) -> None:
         self.received += 1
@@ -290,6 +346,8 @@ class Scorer:
                 math.sqrt(float(np.mean(self.vel_err))) if self.vel_err else math.nan, 3
             ),
             nees6_mean=r(float(np.mean(self.nees6)) if self.nees6 else math.nan, 3),
+            shot_angle_error_rms_deg=r(_rms(self.shot_err_deg), 2),
+            orbit_radius_error_rms_m=r(_rms(self.orbit_err), 3),
         )
 
 
@@ -299,3 +357,28 @@ def _nees(e: np.ndarray, cov: np.ndarray) -> float:
         return float(e @ np.linalg.solve(cov, e))
     except np.linalg.LinAlgError:
         return math.inf
+
+
+def _rms(xs: list[float]) -> float:
+    return math.sqrt(float(np.mean(np.square(xs)))) if xs else math.nan
+
+
+def _shot_angle_rad(chase: ChaseConfig) -> float | None:
+    """The shot's bearing from the subject relative to its heading (rad); None if none."""
+    angles = {"behind": 180.0, "ahead": 0.0}
+    if chase.shot in angles:
+        return math.radians(angles[chase.shot])
+    if chase.shot == "side":
+        return math.radians(90.0 if chase.shot_side == "right" else -90.0)
+    return None
+
+
+def _shot_distance_m(chase: ChaseConfig, cone_radius_m: float) -> float:
+    """The horizontal vehicle–subject distance the shot asks for (m)."""
+    if chase.shot == "orbit":
+        return chase.orbit_radius_m or cone_radius_m
+    if chase.shot == "offset":
+        return math.hypot(chase.offset_n_m, chase.offset_e_m)
+    if chase.shot in ("behind", "ahead", "side"):
+        return chase.shot_distance_m or cone_radius_m
+    return cone_radius_m

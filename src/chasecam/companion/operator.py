@@ -17,7 +17,10 @@ box is learnt: the learnt-colour detector and an OpenCV tracker are seeded from 
 (:func:`chasecam.perception.registry.seed_detector`) and replace the detector, and the
 first confirmed track that then appears inside the box becomes the subject.
 
-Flight commands go through the supervisor and the consent keys (DESIGN §6): engage/stop
+The ``shot`` command changes the shot and the framing in flight (no consent needed: the
+vantage moves to the new one without a jump, through the envelope; its values are
+validated as a config file's). Flight commands go through the supervisor and the consent
+keys (DESIGN §6): engage/stop
 need no consent when the vehicle is already in GUIDED (stop only takes authority away);
 hold (BRAKE), RTL and LAND need ``consent.mode_changes``; engaging from another mode needs
 it too (or ``consent.takeoff``); arming and taking off need ``consent.takeoff``.
@@ -45,6 +48,8 @@ from chasecam.msgs import topics as T
 from chasecam.perception.registry import make_detector, seed_detector
 from chasecam.perception.registry import tracker as cv_tracker
 from chasecam.perception.trackers import ReseededTracker
+from chasecam.planning.shots import with_shot
+from chasecam.schema import ConfigError
 
 GUIDED, BRAKE, RTL, LAND = 4, 17, 6, 9
 TAP_SIGMA_PX = 12.0  # a finger on a phone, in image pixels
@@ -419,6 +424,22 @@ class Operator:
             return self._refuse("not engaged")
         comp.publish(out)
         return {"ok": True, "text": "stopped: the vehicle holds where it is"}
+
+    def cmd_shot(self, **changes: Any) -> dict[str, Any]:
+        """Change the shot in flight (no consent needed: the vantage moves there within
+        ``shot_change_speed_m_s``, through the envelope): ``shot`` (cone, behind, ahead,
+        side, orbit, offset, look) and its parameters, e.g. ``{"shot": "orbit",
+        "orbit_rate_deg_s": 12, "orbit_direction": "ccw"}``; see planning/shots.py."""
+        sup = self.companion.supervisor
+        try:
+            chase = with_shot(sup.chase, changes)
+        except ConfigError as exc:
+            return self._refuse(f"shot refused: {exc}")
+        sup.set_chase(chase)
+        said = ", ".join(f"{k} {v}" for k, v in changes.items() if k != "shot")
+        text = f"shot: {chase.shot}" + (f" ({said})" if said else "")
+        self._say(f"operator: {text}", "info")
+        return {"ok": True, "text": text}
 
     def cmd_hold(self) -> dict[str, Any]:
         """Hold: BRAKE mode (the vehicle stops and stays; no sticks needed)."""

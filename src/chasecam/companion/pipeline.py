@@ -87,6 +87,13 @@ def make_companion_detector(cfg: CompanionConfig, camera: PinholeCamera) -> Dete
     )
 
 
+def _ray_ab(camera: PinholeCamera, u_frac: float, v_frac: float) -> tuple[float, float]:
+    """The camera ray (a, b, 1) through the image point at (u, v) fractions of the image
+    (distortion removed): where the supervisor's framing puts the subject."""
+    r = camera.pixel_to_ray(np.array([[u_frac * camera.width_px, v_frac * camera.height_px]]))[0]
+    return float(r[0] / r[2]), float(r[1] / r[2])
+
+
 class Companion:
     """Everything that runs on the companion computer.
 
@@ -158,6 +165,7 @@ class Companion:
             chase, Envelope(config.envelope, ground_fn), ground_fn, config.consent
         )
         self.supervisor.camera_watch = True
+        self.supervisor.camera_ray = lambda u, v: _ray_ab(camera, u, v)
         self.reset_detector = ResetDetector(cfg.position_jump_m)
         self.position_resets: list[tuple[float, np.ndarray]] = []
         self.beacon_gate = BeaconGate(cfg.beacon_gate_prob, cfg.beacon_speed_max_m_s)
@@ -182,7 +190,11 @@ class Companion:
 
     def _say(self, st: SupervisorState) -> None:
         """Every state change to the ground station: 'chasecam: following track 3'."""
-        sev = "warning" if st.state in ("YIELD", "LOST", "CAMERA_LOST", "WAIT_LINK") else "info"
+        sev = (
+            "warning"
+            if st.state in ("YIELD", "LOST", "CAMERA_LOST", "WAIT_LINK", "ENDED")
+            else "info"
+        )
         self.link.send_statustext(f"chasecam: {st.reason}", sev)
 
     def _on_vehicle(self, s: VehicleState) -> None:

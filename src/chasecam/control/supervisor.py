@@ -47,11 +47,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 
 from chasecam.control.consent import ConsentConfig
-from chasecam.control.pointing import PitchSlew
+from chasecam.control.endings import Ending, Endings
+from chasecam.control.pointing import ImagePoint, PitchSlew, aim, lateral_speed_m_s
 from chasecam.msgs import (
     CommandRequest,
     CommandResult,
@@ -71,6 +73,7 @@ from chasecam.planning import (
     predict_on_ground,
     vantage_velocity,
 )
+from chasecam.planning.shots import ShotPlanner
 from chasecam.planning.vantage import GroundFn
 from chasecam.tracking.frame_reset import reset_transform, transform_cov
 
@@ -81,7 +84,9 @@ MAV_STATE_CRITICAL = 5
 EKF_POS_HORIZ_ABS = 16
 EKF_GPS_GLITCHING = 32768
 _NAV_STATES = ("ACQUIRE", "FOLLOW", "LOST")
-_ENGAGED = ("TAKEOFF", "ACQUIRE", "FOLLOW", "LOST", "NAV_HOLD", "CAMERA_LOST")
+_ENGAGED = ("TAKEOFF", "ACQUIRE", "FOLLOW", "LOST", "NAV_HOLD", "CAMERA_LOST", "ENDED")
+_BATTERY_ENDS = ("TAKEOFF", "ACQUIRE", "FOLLOW", "LOST", "NAV_HOLD", "CAMERA_LOST")
+DEFAULT_HALF_HFOV_RAD = math.radians(35.0)  # without a camera model: a 70° lens
 CAMERA_TIMEOUT_S = 1.0
 MAV_LANDED_STATE_TAKEOFF = 3
 SCAN_WIDEN_DEG_S = 3.0  # the lost subject's sector scan widens this fast (30 s: all round)
@@ -158,12 +163,21 @@ class Supervisor:
         self._out: list[Output] = []
         self._changed = True
         self.operator_mode: tuple[int, str] | None = None  # a mode the operator asked for
+        # shots, framing and endings (planning/shots.py, pointing.py, endings.py)
+        self.shots = ShotPlanner(chase, ground_fn)
+        self.image_point = ImagePoint(chase.framing, chase.thirds_switch_m_s, chase.thirds_move_s)
+        self.endings = Endings(chase, self.consent)
+        self.ending: Ending | None = None
+        # (u, v) as fractions of the image → the camera ray (a, b, 1); the pipeline sets it
+        # from the calibrated camera (distortion included)
+        self.camera_ray: Callable[[float, float], tuple[float, float]] | None = None
 
     # ---------------------------------------------------------------- inputs
     def on_vehicle(self, s: VehicleState, now_s: float) -> None:
         """Latest vehicle state from the link."""
         self.vehicle = s
         self.vehicle_rx_s = now_s
+        self.endings.on_vehicle(s, now_s)
         f = s.ekf_flags
         bad = f >= 0 and (
             bool(f & EKF_GPS_GLITCHING)
@@ -304,6 +318,9 @@ class Supervisor:
             why = f"flight controller changed mode to {v.custom_mode} (not us)"
             if op is not None and op[0] == v.custom_mode:
                 why = f"the operator asked for {op[1]}"
+            end = self.ending
+            if end is not None and end.mode == v.custom_mode:
+                why = f"{end.mode_name}: {end.why.split(':')[0]}"
             self._yield(why, now_s)
             self._report(now_s)
             return self._out
@@ -311,6 +328,7 @@ class Supervisor:
             self._yield("vehicle disarmed", now_s)
             self._report(now_s)
             return self._out
+        self._check_endings(v, now_s)
         if self.state in _NAV_STATES and not self._camera_ok(now_s):
             self._hold = v.pos_ned_m.copy()
             self._set("CAMERA_LOST", "camera lost: holding, pointing at the prediction", now_s)
@@ -548,12 +566,86 @@ class Supervisor:
             self.reason = f"following track {s.track_id}"  # the climb is over
         subj_now = self._predicted(now_s)
         led = self._predicted(now_s, self.chase.lead_s)
-        vantage = cone_vantage(led, v.pos_ned_m, self.chase, self.ground_fn)
-        yaw, pitch = framing(v.pos_ned_m, subj_now)
+        self.shots.observe(s.vel_ned_m_s, now_s)
         ff = None
-        if self.chase.velocity_feedforward:
-            ff = vantage_velocity(led, s.vel_ned_m_s, v.pos_ned_m, self.chase, self.ground_fn)
+        if self.shots.plain_cone:
+            vantage = cone_vantage(led, v.pos_ned_m, self.chase, self.ground_fn)
+            if self.chase.velocity_feedforward:
+                ff = vantage_velocity(led, s.vel_ned_m_s, v.pos_ned_m, self.chase, self.ground_fn)
+        else:
+            vantage, shot_ff = self.shots.vantage(led, s.vel_ned_m_s, v.pos_ned_m, now_s)
+            ff = shot_ff if self.chase.velocity_feedforward else None
+        yaw, pitch = self._frame(v.pos_ned_m, subj_now, now_s)
         self._send_position(vantage, yaw, now_s, ff, s.stamp_s)
+        self._point(pitch, now_s)
+
+    def _frame(
+        self, camera_ned_m: np.ndarray, subject_ned_m: np.ndarray, now_s: float
+    ) -> tuple[float, float]:
+        """Yaw and gimbal pitch that put the subject on the desired image point (the centre,
+        or a third with lead room: :class:`~chasecam.control.pointing.ImagePoint`)."""
+        if self.chase.framing == "centre":
+            return framing(camera_ned_m, subject_ned_m)
+        vel = self.shots.heading.vel_ne_m_s
+        lateral = math.nan if vel is None else lateral_speed_m_s(camera_ned_m, subject_ned_m, vel)
+        u = self.image_point.step(lateral, now_s)
+        if self.camera_ray is not None:
+            ray = self.camera_ray(u, 0.5)
+        else:
+            ray = ((2.0 * u - 1.0) * math.tan(DEFAULT_HALF_HFOV_RAD), 0.0)
+        return aim(camera_ned_m, subject_ned_m, ray)
+
+    # ---------------------------------------------------------------- endings
+    def set_chase(self, chase: ChaseConfig) -> None:
+        """A new chase config in flight (the operator's ``shot`` command): the shot moves
+        to its new vantage without a jump, the framing to its new image point."""
+        self.chase = chase
+        self.shots.set_config(chase)
+        ip = self.image_point
+        ip.mode, ip.switch_m_s, ip.move_s = (
+            chase.framing,
+            chase.thirds_switch_m_s,
+            chase.thirds_move_s,
+        )
+        self.endings.chase = chase
+
+    def _check_endings(self, v: VehicleState, now_s: float) -> None:
+        """End the chase on a low battery (any engaged state) or a subject lost for
+        ``lost_action_s`` (while searching); see :mod:`chasecam.control.endings`."""
+        again = self.state == "ENDED" and self.ending is not None and self.ending.cause == "lost"
+        end = self.endings.battery() if self.state in _BATTERY_ENDS or again else None
+        if end is None and self.state in ("ACQUIRE", "LOST") and self._last_seen is not None:
+            end = self.endings.lost(self.subject_rx_s, now_s)
+        if end is None:
+            return
+        self.ending = end
+        self._hold = v.pos_ned_m.copy()
+        self._set("ENDED", end.why, now_s)
+        self._emit(Event(now_s, f"chase_ended_{end.cause}", end.why, "warning"))
+        if end.mode is not None:
+            self._emit(CommandRequest(now_s, "set_mode", float(end.mode)))
+
+    def _state_ended(self, v: VehicleState, now_s: float) -> None:
+        """Hold where the chase ended, the camera on the subject (or its prediction); a
+        lost subject seen again is followed again, a low battery never."""
+        end = self.ending
+        assert end is not None and self._hold is not None
+        if end.cause == "lost" and self._subject_fresh(now_s):
+            self.ending = None
+            self._set("FOLLOW", "subject seen again: following", now_s)
+            self._emit(
+                Event(now_s, "subject_back", "subject seen again after the chase ended", "info")
+            )
+            self._state_follow(v, now_s)
+            return
+        yaw, pitch = v.yaw_rad, math.radians(self.chase.search_pitch_deg)
+        if self._subject_fresh(now_s):
+            yaw, pitch = framing(v.pos_ned_m, self._predicted(now_s))
+        elif self._last_seen is not None:
+            yaw, pitch = framing(
+                v.pos_ned_m, self._lost_prediction(now_s, self.chase.search_predict_s)
+            )
+        self._send_position(self._hold, yaw, now_s)
         self._point(pitch, now_s)
 
     def _state_lost(self, v: VehicleState, now_s: float) -> None:

@@ -4,7 +4,9 @@ Every field that cannot be true (NaN or out-of-range attitude, latitude beyond Â
 a time that jumped) raises ValueError, so the facade counts the message and drops it;
 nothing built from it reaches the bus. EKF_STATUS_REPORT's flags and horizontal position
 variance ratio ride on VehicleState (``ekf_flags``, ``ekf_pos_var``), so the supervisor
-can tell when the vehicle's position is not to be trusted.
+can tell when the vehicle's position is not to be trusted; the battery's remaining % and
+voltage (SYS_STATUS, and BATTERY_STATUS of battery 1, whichever came last) ride there too,
+so the chase can end before the flight controller's battery failsafe.
 """
 
 from __future__ import annotations
@@ -24,6 +26,16 @@ from chasecam.msgs import topics as T
 
 ATT_SIGMA_RAD = math.radians(1.0)
 GIMBAL_SIGMA_RAD = math.radians(1.0)
+
+
+def battery_status_voltage_v(msg: mavlink.MAVLink_message) -> float:
+    """BATTERY_STATUS's pack voltage (V): the sum of its cell voltages (mV; UINT16_MAX
+    marks an unused cell, 0 an unused extension cell), NaN when none is given."""
+    cells = [int(c) for c in msg.voltages if int(c) != 65535]
+    cells += [int(c) for c in getattr(msg, "voltages_ext", ()) if 0 < int(c) < 65535]
+    if not cells or sum(cells) <= 0:
+        return math.nan
+    return sum(cells) * 1e-3
 
 
 class Telemetry:
@@ -54,6 +66,7 @@ class Telemetry:
         self._fix = 0
         self._sats = -1
         self._battery_pct = -1.0
+        self._battery_v = math.nan
         self._ekf_flags = -1
         self._ekf_pos_var = 0.0
 
@@ -105,7 +118,14 @@ class Telemetry:
             self._landed_state = int(msg.landed_state)
             self._landed = self._landed_state in (0, mavlink.MAV_LANDED_STATE_ON_GROUND)
         elif t == "SYS_STATUS":
+            self._battery_pct = float(msg.battery_remaining)  # âˆ’1: unknown
+            mv = int(msg.voltage_battery)
+            self._battery_v = mv * 1e-3 if 0 < mv < 65535 else math.nan
+        elif t == "BATTERY_STATUS":
+            if int(msg.id) != 0:
+                return  # battery 1 only: the one BATT_* (and SYS_STATUS) describe
             self._battery_pct = float(msg.battery_remaining)
+            self._battery_v = battery_status_voltage_v(msg)
         elif t == "EKF_STATUS_REPORT":
             if math.isfinite(msg.pos_horiz_variance):
                 self._ekf_flags = int(msg.flags)
@@ -176,5 +196,6 @@ class Telemetry:
                 ekf_pos_var=self._ekf_pos_var,
                 landed_state=self._landed_state,
                 gps_satellites=self._sats,
+                battery_voltage_v=self._battery_v,
             ),
         )

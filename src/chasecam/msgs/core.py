@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -75,6 +76,8 @@ class VehicleState:
         GPS_RAW_INT fix type (3 = 3-D fix).
     battery_remaining_pct : float
         Battery remaining, % (−1 unknown).
+    battery_voltage_v : float
+        Battery voltage, V (SYS_STATUS voltage_battery or BATTERY_STATUS cells; NaN unknown).
     system_status : int
         HEARTBEAT system_status (MAV_STATE: 3 standby, 4 active, 5 critical = failsafe).
     ekf_flags : int
@@ -111,6 +114,7 @@ class VehicleState:
     ekf_pos_var: float = 0.0
     landed_state: int = 0
     gps_satellites: int = -1
+    battery_voltage_v: float = math.nan
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pos_ned_m", as_array(self.pos_ned_m, (3,), "pos_ned_m"))

@@ -27,6 +27,8 @@ from numpy.typing import NDArray
 from chasecam.schema import param
 
 GroundFn = Callable[[float, float], float]
+SHOTS = ("cone", "behind", "ahead", "side", "orbit", "offset", "look")
+ENDING_ACTIONS = ("hold", "rtl", "land")
 MAX_RADIUS_FACTOR = 4.0
 _ITERATIONS = 8
 
@@ -126,6 +128,131 @@ class ChaseConfig:
         lo=0.1,
         hi=30.0,
         doc="A subject track last updated by its beacon counts as seen for this long.",
+    )
+    # ---- shots (planning/shots.py)
+    shot: str = param(
+        "cone",
+        choices=SHOTS,
+        doc="Where to film from: cone (keep the current bearing on the cone), behind, "
+        "ahead, side (along/across the subject's smoothed heading), orbit (circle it), "
+        "offset (a fixed north/east offset), look (hover where the shot began, frame only).",
+    )
+    shot_distance_m: float = param(
+        0.0,
+        unit="m",
+        lo=0.0,
+        hi=500.0,
+        doc="behind/ahead/side: horizontal distance from the subject; 0: the cone's radius "
+        "at the chase altitude (the camera then looks down at elevation_deg).",
+    )
+    shot_side: str = param(
+        "right",
+        choices=("left", "right"),
+        doc="side: film from the subject's left or right (of its heading).",
+    )
+    orbit_radius_m: float = param(
+        0.0, unit="m", lo=0.0, hi=500.0, doc="orbit: horizontal radius; 0: the cone's radius."
+    )
+    orbit_rate_deg_s: float = param(
+        10.0, unit="deg/s", lo=0.5, hi=90.0, doc="orbit: how fast the vantage goes round."
+    )
+    orbit_direction: str = param(
+        "cw", choices=("cw", "ccw"), doc="orbit: clockwise or anticlockwise, seen from above."
+    )
+    offset_n_m: float = param(
+        0.0, unit="m", lo=-500.0, hi=500.0, doc="offset: north of the subject (height: altitude_m)."
+    )
+    offset_e_m: float = param(
+        0.0, unit="m", lo=-500.0, hi=500.0, doc="offset: east of the subject."
+    )
+    heading_tau_s: float = param(
+        1.5,
+        unit="s",
+        lo=0.0,
+        hi=30.0,
+        doc="The subject's heading for behind/ahead/side is that of its velocity low-passed "
+        "with this time constant (the vantage does not swing with each step).",
+    )
+    heading_min_speed_m_s: float = param(
+        0.5,
+        unit="m/s",
+        lo=0.0,
+        hi=20.0,
+        doc="Below this smoothed speed the subject's heading is held (a stopped subject has none).",
+    )
+    shot_change_speed_m_s: float = param(
+        3.0,
+        unit="m/s",
+        lo=0.2,
+        hi=30.0,
+        doc="When the shot changes (or the chase starts), the vantage moves round and toward "
+        "the subject at most this fast relative to it: no jump.",
+    )
+    # ---- framing (control/pointing.py)
+    framing: str = param(
+        "centre",
+        choices=("centre", "thirds"),
+        doc="Where the subject sits in the image: the centre, or on a vertical third with "
+        "lead room on the side it is moving toward.",
+    )
+    thirds_switch_m_s: float = param(
+        0.4,
+        unit="m/s",
+        lo=0.0,
+        hi=20.0,
+        doc="thirds: the subject changes third once it moves across the image this fast the "
+        "other way (hysteresis: a subject walking straight away keeps its side).",
+    )
+    thirds_move_s: float = param(
+        2.0,
+        unit="s",
+        lo=0.0,
+        hi=30.0,
+        doc="thirds: the desired image point takes this long to move from one third to the other.",
+    )
+    # ---- endings (control/endings.py)
+    lost_action: str = param(
+        "hold",
+        choices=ENDING_ACTIONS,
+        doc="What to do once the subject has been lost for lost_action_s: hold (stop "
+        "searching, hover, resume if it is seen again), rtl or land (mode changes: only "
+        "with consent.mode_changes, else hold and say why).",
+    )
+    lost_action_s: float = param(
+        120.0,
+        unit="s",
+        lo=0.0,
+        hi=3600.0,
+        doc="Time after the subject was last seen before lost_action; 0: search for ever.",
+    )
+    battery_action: str = param(
+        "rtl",
+        choices=ENDING_ACTIONS,
+        doc="How the chase ends on a low battery: hold, rtl or land (rtl/land only with "
+        "consent.mode_changes, else hold and say why).",
+    )
+    battery_end_pct: float = param(
+        25.0,
+        unit="%",
+        lo=0.0,
+        hi=100.0,
+        doc="End the chase when the flight controller reports this much battery remaining "
+        "or less (SYS_STATUS / BATTERY_STATUS); 0: off.",
+    )
+    battery_end_volt: float = param(
+        0.0,
+        unit="V",
+        lo=0.0,
+        hi=100.0,
+        doc="End the chase below this battery voltage; set it above the flight controller's "
+        "BATT_LOW_VOLT (e.g. 10.8 V for a 3S pack at 10.5 V) so chasecam ends first; 0: off.",
+    )
+    battery_end_s: float = param(
+        3.0,
+        unit="s",
+        lo=0.0,
+        hi=120.0,
+        doc="The battery must read low this long before the chase ends (sag under load).",
     )
 
 
