@@ -32,7 +32,7 @@ def _bearing_deg(s, p):
 
 
 def test_behind_sits_the_cone_radius_opposite_the_heading_at_the_chase_altitude():
-    cfg = ChaseConfig(shot="behind", altitude_m=12.0, shot_change_speed_m_s=100.0)
+    cfg = ChaseConfig(shot_trim_s=0.0, shot="behind", altitude_m=12.0, shot_change_speed_m_s=100.0)
     vel = np.array([0.0, 1.5, 0.0])  # walking east
     run = _fly(ShotPlanner(cfg), lambda t: np.array([20.0, 1.5 * t, SUBJ_Z]), vel, 40)
     _, s, p, ff = run[-1]
@@ -47,7 +47,13 @@ def test_behind_sits_the_cone_radius_opposite_the_heading_at_the_chase_altitude(
     [("ahead", "right", 0.0), ("side", "right", 90.0), ("side", "left", -90.0)],
 )
 def test_ahead_and_side_hold_their_angle_to_the_heading(shot, side, want_deg):
-    cfg = ChaseConfig(shot=shot, shot_side=side, shot_distance_m=10.0, shot_change_speed_m_s=100.0)
+    cfg = ChaseConfig(
+        shot_trim_s=0.0,
+        shot=shot,
+        shot_side=side,
+        shot_distance_m=10.0,
+        shot_change_speed_m_s=100.0,
+    )
     vel = np.array([2.0, 0.0, 0.0])  # north
     _, s, p, _ = _fly(ShotPlanner(cfg), lambda t: np.array([2.0 * t, 0.0, SUBJ_Z]), vel, 30)[-1]
     assert _bearing_deg(s, p) == pytest.approx(want_deg, abs=1e-6)
@@ -68,7 +74,7 @@ def test_the_heading_is_low_passed_and_held_when_the_subject_stops():
 
 
 def test_a_swaying_walker_does_not_swing_the_behind_vantage():
-    cfg = ChaseConfig(shot="behind", shot_change_speed_m_s=100.0)
+    cfg = ChaseConfig(shot_trim_s=0.0, shot="behind", shot_change_speed_m_s=100.0)
     p = ShotPlanner(cfg)
     bearings = []
     for k in range(200):
@@ -86,7 +92,11 @@ def test_a_swaying_walker_does_not_swing_the_behind_vantage():
 
 def test_orbit_circles_at_its_rate_and_radius_in_its_direction():
     cfg = ChaseConfig(
-        shot="orbit", orbit_radius_m=15.0, orbit_rate_deg_s=10.0, orbit_direction="ccw"
+        shot_trim_s=0.0,
+        shot="orbit",
+        orbit_radius_m=15.0,
+        orbit_rate_deg_s=10.0,
+        orbit_direction="ccw",
     )
     s0 = np.array([0.0, 0.0, SUBJ_Z])
     run = _fly(
@@ -101,11 +111,13 @@ def test_orbit_circles_at_its_rate_and_radius_in_its_direction():
 
 
 def test_offset_and_look():
-    cfg = ChaseConfig(shot="offset", offset_n_m=-8.0, offset_e_m=6.0, shot_change_speed_m_s=100.0)
+    cfg = ChaseConfig(
+        shot_trim_s=0.0, shot="offset", offset_n_m=-8.0, offset_e_m=6.0, shot_change_speed_m_s=100.0
+    )
     s = np.array([5.0, 5.0, SUBJ_Z])
     _, _, p, _ = _fly(ShotPlanner(cfg), lambda t: s, np.zeros(3), 20)[-1]
     np.testing.assert_allclose(p, [-3.0, 11.0, -12.0], atol=1e-9)
-    look = ShotPlanner(ChaseConfig(shot="look"))
+    look = ShotPlanner(ChaseConfig(shot_trim_s=0.0, shot="look"))
     veh = np.array([3.0, 4.0, -12.0])
     run = _fly(look, lambda t: np.array([t, 0.0, SUBJ_Z]), np.array([1.0, 0, 0]), 20, vehicle=veh)
     for _, _, p, ff in run:
@@ -116,7 +128,7 @@ def test_offset_and_look():
 def test_a_shot_change_moves_round_the_subject_no_faster_than_the_change_speed():
     """Behind → ahead swings the vantage 180° round the subject on an arc, never through it,
     at most shot_change_speed_m_s relative to the subject."""
-    cfg = ChaseConfig(shot="behind", shot_change_speed_m_s=3.0)
+    cfg = ChaseConfig(shot_trim_s=0.0, shot="behind", shot_change_speed_m_s=3.0)
     p = ShotPlanner(cfg)
     vel = np.array([1.5, 0.0, 0.0])
     subject = lambda t: np.array([1.5 * t, 0.0, SUBJ_Z])  # noqa: E731
@@ -135,7 +147,7 @@ def test_a_shot_change_moves_round_the_subject_no_faster_than_the_change_speed()
 
 
 def test_the_first_vantage_starts_where_the_vehicle_is():
-    cfg = ChaseConfig(shot="side", shot_change_speed_m_s=3.0)
+    cfg = ChaseConfig(shot_trim_s=0.0, shot="side", shot_change_speed_m_s=3.0)
     p = ShotPlanner(cfg)
     veh = np.array([-30.0, 0.0, -12.0])
     p.observe(np.array([1.0, 0.0, 0.0]), 0.0)
@@ -144,7 +156,7 @@ def test_the_first_vantage_starts_where_the_vehicle_is():
 
 
 def test_a_change_back_to_the_cone_blends_then_hands_over_to_the_plain_cone():
-    cfg = ChaseConfig(shot="orbit", orbit_radius_m=25.0, shot_change_speed_m_s=3.0)
+    cfg = ChaseConfig(shot_trim_s=0.0, shot="orbit", orbit_radius_m=25.0, shot_change_speed_m_s=3.0)
     p = ShotPlanner(cfg)
     s = lambda t: np.array([0.0, 0.0, SUBJ_Z])  # noqa: E731
     run = _fly(p, s, np.zeros(3), 50, vehicle=np.array([25.0, 0.0, -12.0]))
@@ -171,3 +183,18 @@ def test_a_change_back_to_the_cone_blends_then_hands_over_to_the_plain_cone():
 def test_bad_shot_changes_are_refused_naming_the_key(changes, message):
     with pytest.raises(ConfigError, match=message):
         with_shot(ChaseConfig(), changes)
+
+
+def test_the_trim_brings_a_vehicle_that_runs_wide_back_to_the_shots_radius():
+    """A vehicle that always ends up 10 % outside its target (a position loop on a curve)
+    is brought to the orbit's radius by the trim."""
+    cfg = ChaseConfig(shot="orbit", orbit_radius_m=15.0, orbit_rate_deg_s=10.0, shot_trim_s=4.0)
+    p = ShotPlanner(cfg)
+    s = np.array([0.0, 0.0, SUBJ_Z])
+    veh = np.array([15.0, 0.0, -12.0])
+    for k in range(600):
+        t = k * DT
+        p.observe(np.zeros(3), t)
+        pos, _ = p.vantage(s, np.zeros(3), veh, t)
+        veh = np.array([1.1 * pos[0], 1.1 * pos[1], pos[2]])  # runs 10 % wide
+    assert math.hypot(veh[0], veh[1]) == pytest.approx(15.0, abs=0.05)

@@ -573,7 +573,8 @@ class Supervisor:
             if self.chase.velocity_feedforward:
                 ff = vantage_velocity(led, s.vel_ned_m_s, v.pos_ned_m, self.chase, self.ground_fn)
         else:
-            vantage, shot_ff = self.shots.vantage(led, s.vel_ned_m_s, v.pos_ned_m, now_s)
+            # the shot is about the subject itself: its feed-forward makes up for the lag
+            vantage, shot_ff = self.shots.vantage(subj_now, s.vel_ned_m_s, v.pos_ned_m, now_s)
             ff = shot_ff if self.chase.velocity_feedforward else None
         yaw, pitch = self._frame(v.pos_ned_m, subj_now, now_s)
         self._send_position(vantage, yaw, now_s, ff, s.stamp_s)

@@ -21,6 +21,9 @@ never through it — so the setpoint stream stays within what the vehicle can fl
 
 The vantage's velocity (the guided target's feed-forward) is the subject's horizontal
 velocity plus the rate of the offset r (cos β, sin β), by finite difference between steps.
+A vehicle flying a curve about the subject runs wide of its target (its position loop's
+lag); the measured distance's error is integrated into r (``shot_trim_s``) to remove
+that bias.
 """
 
 from __future__ import annotations
@@ -131,6 +134,24 @@ class ShotPlanner:
         self._prev_off: NDArray[np.float64] | None = None
         self._prev_up: float | None = None
         self.blending = False  # a change back to the cone still under way
+        self._trim_m = 0.0  # radius correction from the measured distance (shot_trim_s)
+
+    def _trim(
+        self, veh: NDArray[np.float64], s: NDArray[np.float64], r_target: float, dt: float
+    ) -> None:
+        """Integrate the measured distance's error into the radius (once the shot's radius
+        is reached): trim ← trim − (|vehicle − subject| − r) dt / shot_trim_s, within
+        ±25 % of r. A vehicle flying a curve about the subject runs wide of its target by
+        its position loop's lag; this takes the bias out without knowing the loop."""
+        c = self.cfg
+        if c.shot_trim_s <= 0.0 or c.shot in ("cone", "look") or dt <= 0.0:
+            self._trim_m = 0.0
+            return
+        if abs(self._radius - r_target) > 0.05:
+            return
+        err = float(np.hypot(*(veh[:2] - s[:2]))) - r_target
+        lim = 0.25 * r_target
+        self._trim_m = min(max(self._trim_m - err * dt / c.shot_trim_s, -lim), lim)
 
     def set_config(self, cfg: ChaseConfig) -> None:
         """A new shot (in flight): the vantage moves to it from where it is now."""
@@ -172,6 +193,7 @@ class ShotPlanner:
             self._rel = None
             self._prev_off = None
             self._prev_up = None
+            self._trim_m = 0.0
             if c.shot != "look":
                 self._look = None
         self._t = now_s
@@ -187,6 +209,7 @@ class ShotPlanner:
         self._radius = _toward(self._radius, r_target, step_m)
         if c.shot == "cone" and abs(self._radius - r_target) < 0.05:
             self.blending = False
+        self._trim(veh, s, r_target, dt)
         ang_step = step_m / max(self._radius, 1.0)
         h = self.heading.heading_rad
         rel = shot_angle_rad(c)
@@ -210,7 +233,8 @@ class ShotPlanner:
                 if np.hypot(*d) > 1e-3:
                     self._bearing = math.atan2(d[1], d[0])
         self._bearing = _wrap(self._bearing)
-        off = self._radius * np.array([math.cos(self._bearing), math.sin(self._bearing)])
+        r = max(0.0, self._radius + self._trim_m)
+        off = r * np.array([math.cos(self._bearing), math.sin(self._bearing)])
         xy = s[:2] + off
         up = c.altitude_m + (0.0 if self.ground_fn is None else float(self.ground_fn(*xy)))
         vel = np.zeros(3)

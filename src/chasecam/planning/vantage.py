@@ -188,6 +188,15 @@ class ChaseConfig:
         doc="When the shot changes (or the chase starts), the vantage moves round and toward "
         "the subject at most this fast relative to it: no jump.",
     )
+    shot_trim_s: float = param(
+        4.0,
+        unit="s",
+        lo=0.0,
+        hi=60.0,
+        doc="Shots other than cone and look: the vehicle's measured distance from the "
+        "subject (both estimates) is brought to the shot's by integrating its error with "
+        "this time constant (a vehicle on a curve runs wide of its target); 0: off.",
+    )
     # ---- framing (control/pointing.py)
     framing: str = param(
         "centre",
