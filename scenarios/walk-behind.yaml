@@ -20,7 +20,7 @@ actors:
 camera: {width_px: 640, height_px: 480, fps: 30, hfov_deg: 70, noise_sigma: 3.0}
 vehicle:
   params:
-    WPNAV_SPEED: 500      # cm/s: ≥ 1.25 × the walker's speed, with room to catch up
+    WPNAV_SPEED: 1000     # cm/s: swinging round behind a walker who turns back (r·dh/dt)
     WPNAV_ACCEL: 500      # cm/s/s
 # The simulated Copter's attitude estimate is good to 0.2° (sim/vehicle/sensors.py) and its
 # gimbal reports its encoder angles: the hardware's spec, as a user states theirs.

@@ -146,13 +146,13 @@ def test_a_shot_change_moves_round_the_subject_no_faster_than_the_change_speed()
     assert changed[0] - 20.0 == pytest.approx(swing_s, abs=0.2)
 
 
-def test_the_first_vantage_starts_where_the_vehicle_is():
-    cfg = ChaseConfig(shot_trim_s=0.0, shot="side", shot_change_speed_m_s=3.0)
+def test_the_first_vantage_is_on_the_vehicles_bearing_at_the_shots_radius():
+    cfg = ChaseConfig(shot_trim_s=0.0, shot="side", shot_distance_m=10.0, shot_change_speed_m_s=3.0)
     p = ShotPlanner(cfg)
-    veh = np.array([-30.0, 0.0, -12.0])
+    veh = np.array([-30.0, 0.0, -12.0])  # far south of a subject heading north
     p.observe(np.array([1.0, 0.0, 0.0]), 0.0)
     pos, _ = p.vantage(np.array([0.0, 0.0, SUBJ_Z]), np.array([1.0, 0, 0]), veh, 0.0)
-    np.testing.assert_allclose(pos[:2], veh[:2], atol=1e-9)
+    np.testing.assert_allclose(pos[:2], [-10.0, 0.0], atol=1e-9)
 
 
 def test_a_change_back_to_the_cone_blends_then_hands_over_to_the_plain_cone():

@@ -573,8 +573,10 @@ class Supervisor:
             if self.chase.velocity_feedforward:
                 ff = vantage_velocity(led, s.vel_ned_m_s, v.pos_ned_m, self.chase, self.ground_fn)
         else:
-            # the shot is about the subject itself: its feed-forward makes up for the lag
-            vantage, shot_ff = self.shots.vantage(subj_now, s.vel_ned_m_s, v.pos_ned_m, now_s)
+            # about the subject itself (or shot_lead_s ahead): the feed-forward makes up for
+            # the position loop's lag
+            about = self._predicted(now_s, self.chase.shot_lead_s)
+            vantage, shot_ff = self.shots.vantage(about, s.vel_ned_m_s, v.pos_ned_m, now_s)
             ff = shot_ff if self.chase.velocity_feedforward else None
         yaw, pitch = self._frame(v.pos_ned_m, subj_now, now_s)
         self._send_position(vantage, yaw, now_s, ff, s.stamp_s)

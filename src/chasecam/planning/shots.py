@@ -14,10 +14,11 @@ horizontal distance r from the subject along a world bearing β, at the chase al
 - offset: β and r of the fixed north/east offset;
 - look: the position where the shot began (hover, frame only).
 
-No jump: a change of shot (or the first vantage of a chase) starts from where the vehicle
-is, as bearing and radius about the subject, and moves φ (or β) and r toward the shot's
-at most ``shot_change_speed_m_s`` relative to the subject — round the subject on an arc,
-never through it — so the setpoint stream stays within what the vehicle can fly.
+No jump: a change of shot starts from the vantage as it is, bearing and radius about the
+subject, and moves φ (or β) and r toward the shot's at most ``shot_change_speed_m_s``
+relative to the subject — round the subject on an arc, never through it — so the
+setpoint stream stays within what the vehicle can fly. The first vantage of a chase is
+the shot's radius on the vehicle's own bearing (as the cone's), swinging round from there.
 
 The vantage's velocity (the guided target's feed-forward) is the subject's horizontal
 velocity plus the rate of the offset r (cos β, sin β), by finite difference between steps.
@@ -151,6 +152,8 @@ class ShotPlanner:
             return
         err = float(np.hypot(*(veh[:2] - s[:2]))) - r_target
         lim = 0.25 * r_target
+        if abs(err) > 2.0 * lim:
+            return  # still getting there (or thrown off): not a bias to take out
         self._trim_m = min(max(self._trim_m - err * dt / c.shot_trim_s, -lim), lim)
 
     def set_config(self, cfg: ChaseConfig) -> None:
@@ -186,10 +189,15 @@ class ShotPlanner:
         veh = np.asarray(vehicle_ned_m, float)
         fresh = self._t is None or now_s - self._t > RESTART_GAP_S
         dt = 0.0 if fresh or self._t is None else max(0.0, now_s - self._t)
+        g_s = 0.0 if self.ground_fn is None else float(self.ground_fn(s[0], s[1]))
+        below = g_s + c.altitude_m + float(s[2])  # vantage height minus the subject's
+        r_target = shot_radius_m(c, below)
         if fresh:
+            # As the cone: the vantage at the shot's radius on the vehicle's own bearing
+            # (the vehicle flies there from wherever it is); the bearing then swings round.
             d = veh[:2] - s[:2]
             self._bearing = math.atan2(d[1], d[0]) if np.hypot(*d) > 1e-3 else math.pi
-            self._radius = float(np.hypot(*d))
+            self._radius = r_target
             self._rel = None
             self._prev_off = None
             self._prev_up = None
@@ -202,10 +210,7 @@ class ShotPlanner:
                 self._look = veh.copy()
             self._prev_off = None
             return self._look.copy(), None
-        g_s = 0.0 if self.ground_fn is None else float(self.ground_fn(s[0], s[1]))
-        below = g_s + c.altitude_m + float(s[2])  # vantage height minus the subject's
         step_m = c.shot_change_speed_m_s * dt
-        r_target = shot_radius_m(c, below)
         self._radius = _toward(self._radius, r_target, step_m)
         if c.shot == "cone" and abs(self._radius - r_target) < 0.05:
             self.blending = False
@@ -259,6 +264,8 @@ SHOT_KEYS = (
     "heading_tau_s",
     "heading_min_speed_m_s",
     "shot_change_speed_m_s",
+    "shot_lead_s",
+    "shot_trim_s",
     "framing",
     "thirds_switch_m_s",
     "thirds_move_s",

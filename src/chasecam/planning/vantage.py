@@ -188,6 +188,14 @@ class ChaseConfig:
         doc="When the shot changes (or the chase starts), the vantage moves round and toward "
         "the subject at most this fast relative to it: no jump.",
     )
+    shot_lead_s: float = param(
+        0.0,
+        unit="s",
+        lo=0.0,
+        hi=5.0,
+        doc="Shots other than cone: place the vantage about the subject predicted this far "
+        "ahead (the vehicle's lag on a curve); the cone uses lead_s.",
+    )
     shot_trim_s: float = param(
         4.0,
         unit="s",
