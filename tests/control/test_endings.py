@@ -82,8 +82,8 @@ def test_lost_action_s_zero_searches_for_ever():
     assert "ENDED" not in [s for _, s, _ in log]
 
 
-def _battery_run(sup, level, until_s=20.0, mode_after=None):
-    log, t = [], 0.0
+def _battery_run(sup, level, until_s=20.0, t0=0.0):
+    log, t = [], t0
     while t < until_s:
         pct, volt = level(t)
         out = _step(sup, t, seen=True, battery_pct=pct, volt=volt)
@@ -120,3 +120,31 @@ def test_a_voltage_below_battery_end_volt_ends_the_chase_but_a_short_sag_does_no
     assert (
         "battery low (10.70 V): chase ended, holding (RTL needs consent.mode_changes)" in sup.reason
     )
+
+
+def test_after_our_rtl_a_pilot_who_re_engages_is_not_sent_home_again_at_once():
+    sup = supervisor(ConsentConfig(mode_changes=True), lost_action="rtl", lost_action_s=8.0)
+    _chase_then_lose(sup, until_s=14.0)
+    _step(sup, 14.0, mode=RTL)
+    _step(sup, 14.5, mode=RTL)
+    assert sup.state == "YIELD"
+    asked, t = [], 15.0
+    while t < 30.0:  # the pilot switches back to GUIDED: a new search of 8 s first
+        out = _step(sup, t)
+        asked += [(t, m.value) for m in out if isinstance(m, CommandRequest)]
+        t = round(t + DT, 6)
+    assert sup.state == "ENDED"
+    assert [v for _, v in asked] == [float(RTL)] and asked[0][0] == pytest.approx(23.0, abs=0.15)
+
+
+def test_a_battery_ending_asks_for_its_mode_once_then_holds_when_re_engaged():
+    sup = supervisor(ConsentConfig(mode_changes=True), battery_action="rtl", battery_end_s=0.0)
+    log = _battery_run(sup, lambda t: (20.0, 11.0), until_s=2.0)
+    asked = [m for _, _, out in log for m in out if isinstance(m, CommandRequest)]
+    assert len(asked) == 1
+    _step(sup, 2.0, mode=RTL, seen=True, battery_pct=20.0)
+    _step(sup, 2.05, mode=RTL, seen=True, battery_pct=20.0)
+    assert sup.state == "YIELD"
+    log = _battery_run(sup, lambda t: (20.0, 11.0), until_s=5.0, t0=2.1)  # GUIDED again
+    assert sup.state == "ENDED" and "holding" in sup.reason
+    assert not [m for _, _, out in log for m in out if isinstance(m, CommandRequest)]

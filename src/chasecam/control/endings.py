@@ -14,7 +14,8 @@ Low battery: when the flight controller reports ``battery_end_pct`` remaining or
 for ``battery_end_s`` (a sag under load is not the end), the chase ends with
 ``battery_action`` — set above the flight controller's own BATT_LOW_VOLT / BATT_LOW_MAH
 so chasecam brings the vehicle back (or down) before ArduPilot's failsafe has to. A
-battery ending latches: the chase does not resume.
+battery ending latches: the chase does not resume (re-engaged by the pilot, it holds; the
+mode change is asked for once).
 
 :class:`Endings` only decides; the supervisor carries the decision out (its ENDED state)
 and says it out loud (an Event and its state's reason, which goes to the ground station
@@ -67,6 +68,7 @@ class Endings:
         self._low_since: float | None = None
         self.battery_low = False  # latched once the battery ending fired
         self.battery_text = ""
+        self._battery_asked = False  # the mode change is asked for once only
 
     def on_vehicle(self, v: VehicleState, now_s: float) -> None:
         """Watch the battery in every vehicle state."""
@@ -88,7 +90,15 @@ class Endings:
         """The battery ending, once the battery has read low for ``battery_end_s``."""
         if not self.battery_low:
             return None
-        return self._ending("battery", self.chase.battery_action, self.battery_text)
+        if self._battery_asked:
+            # the pilot took the vehicle back into GUIDED after our RTL/LAND: do not fight
+            # them with the mode again, but do not chase either
+            return Ending(
+                "battery", "hold", None, "hold", f"{self.battery_text}: chase ended, holding"
+            )
+        end = self._ending("battery", self.chase.battery_action, self.battery_text)
+        self._battery_asked = end.mode is not None
+        return end
 
     def lost(self, last_seen_s: float | None, now_s: float) -> Ending | None:
         """The lost subject's ending, once it has been unseen for ``lost_action_s``."""

@@ -618,7 +618,9 @@ class Supervisor:
         again = self.state == "ENDED" and self.ending is not None and self.ending.cause == "lost"
         end = self.endings.battery() if self.state in _BATTERY_ENDS or again else None
         if end is None and self.state in ("ACQUIRE", "LOST") and self._last_seen is not None:
-            end = self.endings.lost(self.subject_rx_s, now_s)
+            # counted from the engagement too: a pilot who re-engages after our RTL gets
+            # a whole lost_action_s of search before it is asked for again
+            end = self.endings.lost(max(self.subject_rx_s, self._engaged_s), now_s)
         if end is None:
             return
         self.ending = end
