@@ -54,9 +54,22 @@ def test_the_orbit_holds_its_radius_within_1_m_rms_on_walk():
 
 
 def test_thirds_framing_puts_the_subject_within_0_03_of_its_third():
-    m = run(_scenario("walk-thirds"), seed=1)[0]
+    sc = _scenario("walk-thirds")
+    off_centre = []
+
+    def on_start(bus, comp):
+        def frame(ft):
+            a = next(a for a in ft.actors if a.is_subject)
+            if ft.stamp_s >= sc.scoring.warmup_s and a.in_front:
+                off_centre.append(abs(a.centre_px[0] / ft.width_px - 0.5))
+
+        bus.subscribe(T.TRUTH_FRAME, frame)
+
+    m = run(sc, seed=1, on_start=on_start)[0]
     assert m.framing_error_median <= 0.03
     assert m.in_frame_pct >= 99.5
+    # … and that is a third, not the centre: 1/6 of the width off it
+    assert np.median(off_centre) == pytest.approx(1 / 6, abs=0.03)
 
 
 def _lost_run(run_probed, consent):
