@@ -198,3 +198,16 @@ def test_the_trim_brings_a_vehicle_that_runs_wide_back_to_the_shots_radius():
         pos, _ = p.vantage(s, np.zeros(3), veh, t)
         veh = np.array([1.1 * pos[0], 1.1 * pos[1], pos[2]])  # runs 10 % wide
     assert math.hypot(veh[0], veh[1]) == pytest.approx(15.0, abs=0.05)
+
+
+def test_from_look_to_behind_the_vantage_starts_at_the_hover_point_without_a_jump():
+    cfg = ChaseConfig(shot_trim_s=0.0, shot="look", shot_change_speed_m_s=3.0)
+    p = ShotPlanner(cfg)
+    vel = np.array([1.5, 0.0, 0.0])
+    subject = lambda t: np.array([1.5 * t, 0.0, SUBJ_Z])  # noqa: E731
+    run = _fly(p, subject, vel, 100, vehicle=np.array([0.0, 8.0, -12.0]))  # hovering at (0, 8)
+    p.set_config(with_shot(cfg, {"shot": "behind"}))
+    run += _fly(p, subject, vel, 300, t0=10.0, vehicle=run[-1][2])
+    steps = [np.hypot(*(b[2] - a[2])[:2]) for a, b in zip(run[99:], run[100:], strict=False)]
+    assert max(steps) < (3.0 + 1.5 + 3.0) * DT  # change speed + the subject's + the swing
+    assert _bearing_deg(run[-1][1], run[-1][2]) == pytest.approx(180.0, abs=1e-6)

@@ -136,6 +136,7 @@ class ShotPlanner:
         self._prev_up: float | None = None
         self.blending = False  # a change back to the cone still under way
         self._trim_m = 0.0  # radius correction from the measured distance (shot_trim_s)
+        self._from_vehicle = False  # start the next vantage from the vehicle (after look)
 
     def _trim(
         self, veh: NDArray[np.float64], s: NDArray[np.float64], r_target: float, dt: float
@@ -160,6 +161,9 @@ class ShotPlanner:
         """A new shot (in flight): the vantage moves to it from where it is now."""
         if cfg.shot == "cone" and self.cfg.shot != "cone" and self._t is not None:
             self.blending = True  # back to the cone: through this planner until it is reached
+        self._from_vehicle = self.cfg.shot == "look"  # the vantage was the hover point
+        self._radius = max(0.0, self._radius + self._trim_m)  # the trim is kept, not dropped
+        self._trim_m = 0.0
         self.cfg = cfg
         self.heading.tau_s = cfg.heading_tau_s
         self.heading.min_speed_m_s = cfg.heading_min_speed_m_s
@@ -205,6 +209,14 @@ class ShotPlanner:
             if c.shot != "look":
                 self._look = None
         self._t = now_s
+        if self._from_vehicle and c.shot != "look":
+            # from a hover (look): the vehicle's own bearing and distance, swinging from there
+            d = veh[:2] - s[:2]
+            self._bearing = math.atan2(d[1], d[0]) if np.hypot(*d) > 1e-3 else math.pi
+            self._radius = float(np.hypot(*d))
+            self._rel = None
+            self._prev_off = None
+            self._from_vehicle = False
         if c.shot == "look":
             if self._look is None:
                 self._look = veh.copy()
