@@ -10,6 +10,7 @@ controller's own battery failsafe.
 """
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -119,7 +120,8 @@ def test_a_low_battery_ends_the_chase_with_rtl_before_the_flight_controllers_fai
     ended = [(t, text) for t, kind, text in texts if kind == "chase_ended_battery"]
     assert len(ended) == 1
     t_end, text = ended[0]
-    assert "battery low (40 % left)" in text and "asking for RTL" in text
+    # 40 % reached, then battery_end_s (3 s at ~1 %/s) before it ends
+    assert re.search(r"battery low \((3[6-9]|40) % left\): chase ended, asking for RTL", text)
     fc_low = [t for t, kind, text in texts if kind == "statustext" and "Battery 1 is low" in text]
     assert not fc_low or fc_low[0] > t_end
     assert sim.vehicle.mode == RTL
