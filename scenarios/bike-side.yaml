@@ -14,7 +14,7 @@ actors:
      is_subject: true}
 camera: {fps: 30, hfov_deg: 75, k1: -0.05, noise_sigma: 3.0}
 vehicle:
-  params: {WPNAV_SPEED: 1600, WPNAV_ACCEL: 500}   # ≥ 1.25 × 12 m/s
+  params: {WPNAV_SPEED: 2000, WPNAV_ACCEL: 500}   # the side vantage outside a bend runs faster than the bike
 chase: {altitude_m: 14, elevation_deg: 35, lead_s: 0.8, shot: side, shot_side: right,
         shot_change_speed_m_s: 6}
 envelope: {fence_radius_m: 300, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 100}

@@ -166,7 +166,7 @@ class ChaseConfig:
         0.0, unit="m", lo=-500.0, hi=500.0, doc="offset: east of the subject."
     )
     heading_tau_s: float = param(
-        2.5,
+        4.0,
         unit="s",
         lo=0.0,
         hi=30.0,
