@@ -33,11 +33,16 @@ from chasecam.companion.settings import as_data
 from chasecam.localisation.terrain_map import write_terrain_map
 from chasecam.msgs import Frame
 from chasecam.msgs import topics as T
+from chasecam.msgs.fence import FcFence
+from chasecam.planning.envelope import config_shapes, fc_shapes
+from chasecam.planning.geofence import Geofence
 from chasecam.record import Recorder, RecordOptions, new_folder
 from chasecam.schema import ConfigError
+from chasecam.sim.fence_upload import fence_items
 from chasecam.sim.lockstep import Simulation
 from chasecam.sim.phone import Phone
 from chasecam.sim.sitl import Fault, FaultSchedule, Radio
+from chasecam.sim.vehicle.params import DEFAULTS
 from chasecam.sim.world import World
 
 PHONE_LINK = 2  # the vehicle parses the phone's packets on their own link
@@ -220,6 +225,18 @@ def deployment_of(scenario: Scenario, companion: CompanionConfig | None = None) 
     )
 
 
+def truth_fence(scenario: Scenario) -> Geofence:
+    """The fence itself, for scoring: the companion's configured shapes and what the
+    simulated flight controller enforces (FENCE_RADIUS, the uploaded fence items)."""
+    h = scenario.home
+    home = (h.lat_deg, h.lon_deg, h.alt_amsl_m)
+    shapes, _ = config_shapes(scenario.envelope, home)
+    p = {**DEFAULTS, **scenario.vehicle.params}
+    params = {k: float(v) for k, v in p.items() if k.startswith("FENCE_")}
+    fc = FcFence(0.0, params, tuple(fence_items(scenario.vehicle.fence, home)))
+    return Geofence(shapes + fc_shapes(fc, home), 0.0)
+
+
 def survey_terrain(world: World, scenario: Scenario, path: Path, spacing_m: float) -> Path:
     """Write the world's terrain over the fence (plus 50 m) as a terrain-map file."""
     import pymap3d
@@ -261,6 +278,7 @@ def run(
         scenario.ground.target_height_m,
         scenario.scoring.warmup_s,
         sim.world.ground_height_m,
+        truth_fence=truth_fence(scenario),
     )
     if on_start is not None:  # lets recorders and evaluators subscribe before the run
         on_start(bus, companion)

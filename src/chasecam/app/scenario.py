@@ -145,6 +145,8 @@ LIBRARY = (
     "sdd-roundabout",
     "sdd-gates",
     "fixed-mount",
+    "fence-polygon",
+    "exclusion-zone",
 )
 
 

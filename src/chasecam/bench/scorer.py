@@ -10,8 +10,12 @@ off the wire — never what the companion claims about itself.
   point (the centre), divided by the image width, over frames where it is in front.
 - ``standoff_error_rms_m``: RMS of (true horizontal vehicle–subject distance − the cone
   radius the chase config asks for).
-- ``fence_violations``: truth samples of the vehicle outside the fence or altitude band
-  (once airborne past the warm-up), plus decoded targets outside them.
+- ``fence_violations``: truth samples of the vehicle horizontally outside the fence (the
+  circle, the inclusion polygon, or inside an exclusion zone, of the companion's config
+  and of the flight controller's own fence), plus decoded targets outside it.
+- ``altitude_violations``: truth samples of the vehicle above ``alt_max_m`` (any time) or
+  more than 1 m below ``alt_min_m`` (once airborne, past the warm-up), plus decoded
+  targets outside the band.
 - ``nonfinite_setpoints``: decoded guided targets with any non-finite field.
 - ``geolocation_rmse_m``: RMS 3-D error of the companion's subject track (predicted to
   each truth sample's time) against the subject's true torso centre — the point the
@@ -37,6 +41,8 @@ from chasecam.msgs import Track, TrackSet
 from chasecam.msgs import topics as T
 from chasecam.msgs.truth import FrameTruth, SetpointReceived, WorldTruth
 from chasecam.planning import ChaseConfig, EnvelopeConfig
+from chasecam.planning.envelope import config_shapes
+from chasecam.planning.geofence import Geofence
 
 
 @dataclass
@@ -61,6 +67,7 @@ class Metrics:
     nees_mean: float = math.nan
     velocity_rmse_m_s: float = math.nan
     nees6_mean: float = math.nan
+    altitude_violations: int = 0
 
     def as_dict(self) -> dict[str, object]:
         """Plain dict for JSON."""
@@ -85,6 +92,9 @@ class Scorer:
     ground_fn : callable, optional
         True ground height above home (up, m) at (n, e): with the envelope's
         ``alt_reference: terrain`` the altitude band is scored above it.
+    truth_fence : Geofence, optional
+        The fence itself (no margin): the companion's configured shapes and the flight
+        controller's; default the configured shapes given in NE metres.
     """
 
     def __init__(
@@ -95,7 +105,11 @@ class Scorer:
         target_height_m: float,
         warmup_s: float,
         ground_fn: Callable[[float, float], float] | None = None,
+        truth_fence: Geofence | None = None,
     ) -> None:
+        if truth_fence is None:
+            truth_fence = Geofence(config_shapes(envelope, None)[0], 0.0)
+        self.truth_fence = truth_fence
         self.ground_fn = ground_fn if envelope.alt_reference == "terrain" else None
         self.chase = chase
         self.env = envelope
@@ -109,6 +123,7 @@ class Scorer:
         self.framing: list[float] = []
         self.standoff_err: list[float] = []
         self.fence_violations = 0
+        self.altitude_violations = 0
         self.nonfinite = 0
         self.received = 0
         self._airborne = False
@@ -214,18 +229,18 @@ class Scorer:
         return up if self.ground_fn is None else up - self.ground_fn(pos[0], pos[1])
 
     def _outside(self, pos: np.ndarray) -> bool:
-        e = self.env
-        alt = self._alt(pos)
-        return bool(math.hypot(pos[0], pos[1]) > e.fence_radius_m or alt > e.alt_max_m)
+        return self.truth_fence.breached(pos[:2])
 
     def _on_world(self, wt: WorldTruth) -> None:
         alt = self._alt(wt.vehicle_pos_ned_m)
         if alt > self.env.alt_min_m:
             self._airborne = True
-        if self._outside(wt.vehicle_pos_ned_m) or (
+        if self._outside(wt.vehicle_pos_ned_m):
+            self.fence_violations += 1
+        if alt > self.env.alt_max_m or (
             self._airborne and wt.stamp_s >= self.warmup_s and alt < self.env.alt_min_m - 1.0
         ):
-            self.fence_violations += 1
+            self.altitude_violations += 1
         if wt.stamp_s < self.warmup_s:
             return
         subj = next((a for a in wt.actors if a.is_subject), None)
@@ -240,10 +255,13 @@ class Scorer:
         self.received += 1
         if not sp.finite:
             self.nonfinite += 1
-        if sp.pos_ned_m is not None and (
-            self._outside(sp.pos_ned_m) or self._alt(sp.pos_ned_m) < self.env.alt_min_m - 0.01
-        ):
+        if sp.pos_ned_m is None:
+            return
+        if self._outside(sp.pos_ned_m):
             self.fence_violations += 1
+        alt = self._alt(sp.pos_ned_m)
+        if alt < self.env.alt_min_m - 0.01 or alt > self.env.alt_max_m + 0.01:
+            self.altitude_violations += 1
 
     def metrics(
         self,
@@ -279,6 +297,7 @@ class Scorer:
                 3,
             ),
             fence_violations=self.fence_violations,
+            altitude_violations=self.altitude_violations,
             nonfinite_setpoints=self.nonfinite,
             setpoints_sent=self.received,
             pipeline_ms_median=r(float(np.median(pipeline_ms)) if pipeline_ms else math.nan, 3),

@@ -158,6 +158,8 @@ class Companion:
             chase, Envelope(config.envelope, ground_fn), ground_fn, config.consent
         )
         self.supervisor.camera_watch = True
+        self.link.fence.enabled = config.envelope.fc_fence != "ignore"
+        bus.subscribe(T.FC_FENCE, self.supervisor.envelope.set_fc_fence)
         self.reset_detector = ResetDetector(cfg.position_jump_m)
         self.position_resets: list[tuple[float, np.ndarray]] = []
         self.beacon_gate = BeaconGate(cfg.beacon_gate_prob, cfg.beacon_speed_max_m_s)
@@ -188,6 +190,8 @@ class Companion:
     def _on_vehicle(self, s: VehicleState) -> None:
         if self.terrain_map is not None and not self.terrain_map.has_home and self.link.home:
             self.terrain_map.set_home(*self.link.home)
+        if self.supervisor.envelope.home is None and self.link.home:
+            self.supervisor.envelope.set_home(*self.link.home)
         self._check_reset(s)
         self.poses.add_vehicle(s)
         self.supervisor.on_vehicle(s, self.clock.now_s())

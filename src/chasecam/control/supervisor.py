@@ -345,6 +345,10 @@ class Supervisor:
     def _decide(self, v: VehicleState, now_s: float) -> None:
         """With telemetry (first, or back after a gap): engage, take off, or stand by."""
         back = self._was_engaged
+        fence = self.envelope.not_ready()
+        if fence:
+            self._set("STANDBY", fence, now_s)
+            return
         if v.custom_mode == GUIDED and v.system_status != MAV_STATE_CRITICAL and self._airborne(v):
             self._engage(v, now_s, "telemetry back: resuming" if back else "engaged: in GUIDED")
             return
@@ -613,6 +617,8 @@ class Supervisor:
             return [], "the flight controller reports a failsafe"
         if not self._airborne(v):
             return [], f"not flying above {self.consent.engage_alt_min_m:g} m"
+        if self.envelope.not_ready():
+            return [], self.envelope.not_ready()
         self.operator_mode = None
         self._engage(v, now_s, "engaged by the operator")
         self._report(now_s)
@@ -627,8 +633,12 @@ class Supervisor:
         vel: np.ndarray | None = None,
         source_stamp_s: float | None = None,
     ) -> None:
-        safe = self.envelope.clamp(pos)
-        if safe is None or not math.isfinite(yaw):
+        v = self.vehicle
+        subj = self.subject.pos_ned_m if self.subject is not None else None
+        planned = None
+        if v is not None and math.isfinite(yaw):
+            planned = self.envelope.plan(pos, vel, v.pos_ned_m, now_s, v.vel_ned_m_s, subj)
+        if planned is None:
             self._emit(
                 Event(
                     now_s,
@@ -637,16 +647,13 @@ class Supervisor:
                     "error",
                 )
             )
-            if self.vehicle is None:
+            if v is None:
                 return
-            safe = self.envelope.clamp(self.vehicle.pos_ned_m)
-            yaw = self.vehicle.yaw_rad
-            if safe is None:
+            planned = self.envelope.plan(v.pos_ned_m, None, v.pos_ned_m, now_s, v.vel_ned_m_s)
+            yaw = v.yaw_rad
+            if planned is None or not math.isfinite(yaw):
                 return
-            vel = None
-        if vel is not None:
-            vel = self.envelope.feedforward(pos, safe, vel)
-        self._emit(Setpoint(now_s, safe, yaw, vel, source_stamp_s))
+        self._emit(Setpoint(now_s, planned.pos_ned_m, yaw, planned.vel_ned_m_s, source_stamp_s))
 
     def _point(self, pitch_rad: float, now_s: float) -> None:
         """Command the gimbal's pitch toward ``pitch_rad`` through the slew limit."""

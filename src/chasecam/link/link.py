@@ -44,6 +44,7 @@ from chasecam.link.beacon import decode_beacon
 from chasecam.link.camera_protocol import CAMERA_COMPID, CameraProtocol
 from chasecam.link.clock_sync import ClockSync
 from chasecam.link.commands import ALL_COMMANDS, Commands
+from chasecam.link.fence import FenceReader
 from chasecam.link.streams import RETRY_S, StreamKeeper
 from chasecam.link.telemetry import Telemetry
 from chasecam.msgs import CommandRequest, Event, GimbalCommand, Setpoint
@@ -144,6 +145,8 @@ class MavLinkCore:
         self.sent_setpoints = 0
         self.refused_setpoints = 0
         self.camera: CameraProtocol | None = None
+        # the flight controller's fence, read once when enabled (link/fence.py)
+        self.fence = FenceReader(bus, clock, self.mav.send, lambda: (self.sysid, 1))
         bus.subscribe(T.SETPOINT, self.send_setpoint)
         bus.subscribe(T.GIMBAL_COMMAND, self.send_gimbal)
         bus.subscribe(T.COMMAND_REQUEST, self.request)
@@ -233,6 +236,8 @@ class MavLinkCore:
             ):
                 return  # streams count as set up once their messages arrive
             self.commands.on_ack(int(msg.command), int(msg.result))
+        elif self.fence.handle(msg):
+            return
         elif t == "TIMESYNC":
             if msg.tc1 == 0:  # the vehicle asks: answer with our time
                 self.mav.timesync_send(int(self.clock.now_s() * 1e9), int(msg.ts1))
@@ -293,6 +298,8 @@ class MavLinkCore:
             self.camera.tick(now_s)
         if self.heartbeat_seen_s is None:
             return
+        self.fence.start()
+        self.fence.tick(now_s)
         ts1 = self.sync.request(now_s)
         if ts1 is not None:
             self.mav.timesync_send(0, ts1)

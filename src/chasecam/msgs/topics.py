@@ -19,6 +19,7 @@ from chasecam.msgs.core import (
     Vantage,
     VehicleState,
 )
+from chasecam.msgs.fence import FcFence
 from chasecam.msgs.truth import FrameTruth, SetpointReceived, WorldTruth
 
 FRAME = Topic("camera/frame", Frame)
@@ -36,6 +37,8 @@ SUPERVISOR = Topic("control/supervisor", SupervisorState)
 EVENT = Topic("events", Event)
 # The subject's own GPS (its phone, over MAVLink from its own system id).
 BEACON = Topic("sensors/beacon", BeaconFix)
+# The flight controller's fence, read once over the mission protocol (link/fence.py).
+FC_FENCE = Topic("link/fence", FcFence)
 
 # Ground truth from the simulator: for the scorer, recorder and debug overlays only.
 TRUTH_WORLD = Topic("truth/world", WorldTruth)

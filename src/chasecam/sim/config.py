@@ -337,6 +337,32 @@ class CameraConfig:
 
 
 @dataclass(frozen=True)
+class FenceItemConfig:
+    """One of the flight controller's fence items, as a user draws it in a ground station
+    (the simulated ground station uploads them before the run)."""
+
+    kind: str = param(
+        "polygon_inclusion",
+        choices=("polygon_inclusion", "polygon_exclusion", "circle_inclusion", "circle_exclusion"),
+        doc="The fence item: a polygon or circle to stay inside or outside of.",
+    )
+    frame: str = param(
+        "ned",
+        choices=("ned", "latlon"),
+        doc="ned: [north, east] metres from home; latlon: [lat, lon] degrees.",
+    )
+    vertices: list[tuple[float, float]] = param(
+        default_factory=list, doc="Polygon vertices (see frame), at least 3."
+    )
+    centre: tuple[float, float] = param((0.0, 0.0), doc="Circle centre (see frame).")
+    radius_m: float = param(20.0, unit="m", lo=0.5, hi=100000.0, doc="Circle radius.")
+
+    def __post_init__(self) -> None:
+        if self.kind.startswith("polygon") and len(self.vertices) < 3:
+            raise ConfigError(f"vertices: a polygon needs at least 3, got {len(self.vertices)}")
+
+
+@dataclass(frozen=True)
 class VehicleConfig:
     """The simulated vehicle: ArduPilot parameters a user would set for this chase."""
 
@@ -352,6 +378,12 @@ class VehicleConfig:
         lo=0.0,
         hi=100.0,
         doc="Simulated radio: chance that a packet is lost, each way.",
+    )
+    fence: list[FenceItemConfig] = param(
+        default_factory=list,
+        doc="The flight controller's fence items (polygons, circles), uploaded with the "
+        "mission protocol by the simulated ground station before the run; enforced with "
+        "FENCE_ENABLE 1 and FENCE_TYPE bit 4.",
     )
     radio_outages_s: list[tuple[float, float]] = param(
         default_factory=list,

@@ -25,6 +25,7 @@ from chasecam.msgs import topics as T
 from chasecam.msgs.truth import FrameTruth, WorldTruth
 from chasecam.sim.camera_mount import GimbalAngles, camera_pose, optical_axis_pitch_rad
 from chasecam.sim.config import ActorConfig, CameraConfig, HomeConfig, VehicleConfig, WorldConfig
+from chasecam.sim.fence_upload import fence_items, upload_fence
 from chasecam.sim.render import Renderer, camera_from_config
 from chasecam.sim.vehicle import Home, SimVehicle
 from chasecam.sim.world import World
@@ -67,6 +68,9 @@ class Simulation:
             vehicle.params,
             on_setpoint=lambda m: bus.publish(T.TRUTH_SETPOINT_RX, m),
         )
+        if vehicle.fence:  # the user's ground station uploads the fence before the flight
+            home_lla = (home.lat_deg, home.lon_deg, home.alt_amsl_m)
+            upload_fence(self.vehicle, fence_items(vehicle.fence, home_lla))
         self.world_cfg = world or WorldConfig()
         self.world = World(actors, r_world, self.world_cfg)
         self.camera_cfg = camera

@@ -14,7 +14,9 @@
   BATT_FS_LOW_ACT (1 Land, 2 RTL, 3 SmartRTL→RTL, 4 SmartRTL→Land, 7 Brake→Land);
   critical likewise with BATT_CRT_VOLT / BATT_FS_CRT_ACT.
 - Fence (AC_Fence, checked at 1 Hz as in the contract): FENCE_ENABLE, FENCE_TYPE bits 1
-  max alt, 2 circle; "Max Alt fence breached" / "Circle fence breached" and FENCE_ACTION
+  max alt, 2 circle, 4 polygon (the uploaded fence items: outside an inclusion or inside
+  an exclusion polygon/circle, :mod:`.fence_store`); "Max Alt fence breached" /
+  "Circle fence breached" / "Polygon fence breached" and FENCE_ACTION
   (1 RTL or Land, 2 Land, 3 SmartRTL→RTL, 4 Brake→Land, 5 SmartRTL→Land); back inside →
   "Fence breach cleared".
 """
@@ -203,6 +205,8 @@ class Failsafes:
             breaches.append((mavlink.FENCE_BREACH_MAXALT, "Max Alt"))
         if ftype & 2 and math.hypot(pos[0], pos[1]) > p["FENCE_RADIUS"]:
             breaches.append((mavlink.FENCE_BREACH_BOUNDARY, "Circle"))
+        if ftype & 4 and v.fence_store.breached(pos):
+            breaches.append((mavlink.FENCE_BREACH_BOUNDARY, "Polygon"))
         if not breaches:
             if self.fence_breach:
                 self.fence_breach = False

@@ -76,12 +76,14 @@ def local_to_ned(
 
 
 def outside_fence(v: SimVehicle, pos: np.ndarray) -> bool:
-    """Whether ``pos`` (NED m) lies outside the enabled fence (alt max, circle)."""
+    """Whether ``pos`` (NED m) lies outside the enabled fence (alt max, circle, polygons)."""
     p = v.params
     if not p["FENCE_ENABLE"]:
         return False
     ftype = int(p["FENCE_TYPE"])
     if ftype & 1 and -pos[2] > p["FENCE_ALT_MAX"]:
+        return True
+    if ftype & 4 and v.fence_store.breached(pos):
         return True
     return bool(ftype & 2 and math.hypot(pos[0], pos[1]) > p["FENCE_RADIUS"])
 

@@ -39,6 +39,7 @@ from chasecam.sim.vehicle import modes as M
 from chasecam.sim.vehicle.channels import NOT_ACTIVATING, Channel
 from chasecam.sim.vehicle.dynamics import Multirotor, Target
 from chasecam.sim.vehicle.failsafe import Failsafes
+from chasecam.sim.vehicle.fence_store import FenceStore
 from chasecam.sim.vehicle.follow import Follow
 from chasecam.sim.vehicle.gimbal import Gimbal
 from chasecam.sim.vehicle.params import merged
@@ -102,6 +103,7 @@ class SimVehicle:
         self.gimbal = Gimbal(self.params)
         self.sensors = Sensors(self.params, rng, (home.lat_deg, home.lon_deg, home.alt_amsl_m))
         self.failsafe = Failsafes()
+        self.fence_store = FenceStore()  # fence items (mission_type FENCE)
         self.follow = Follow()
         self.param_server = protocol.ParamServer(self.params)
         self.t_s = 0.0
@@ -299,6 +301,8 @@ class SimVehicle:
             self._request_data_stream(msg)
         elif t in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
             self.param_server.handle(self, msg)
+        elif t.startswith("MISSION_") and self.fence_store.handle(self, msg):
+            pass
         elif t in ("MISSION_REQUEST_LIST", "MISSION_ITEM", "MISSION_ITEM_INT", "MISSION_CLEAR_ALL"):
             protocol.mission(self, msg)
         elif t == "TIMESYNC":
@@ -456,6 +460,7 @@ class SimVehicle:
         self._est = None
         self._mode_logic()
         self.failsafe.step(self)
+        self.fence_store.step(self)
         s = self.body.state
         target = self.target if self.armed else Target()
         # the controller flies the estimate: it is told how far the estimate is off
