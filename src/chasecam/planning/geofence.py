@@ -180,7 +180,7 @@ def _crossings(p: Array, q: Array, a: Array, b: Array) -> tuple[Array, Array]:
     s = b - a
     den = r[0] * s[:, 1] - r[1] * s[:, 0]
     ap = a - p
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t = (ap[:, 0] * s[:, 1] - ap[:, 1] * s[:, 0]) / den
         u = (ap[:, 0] * r[1] - ap[:, 1] * r[0]) / den
     bad = np.abs(den) < 1e-12
