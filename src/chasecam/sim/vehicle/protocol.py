@@ -6,7 +6,8 @@ PARAM_REQUEST_READ by index, or by name with index −1 (unknown → no reply), 
 the asking channel; PARAM_SET of a known name with a finite value sets it and sends
 PARAM_VALUE with index 65535 to every active channel (GCS::send_parameter_value →
 send_to_active_channels); unknown names are ignored.
-Missions: MISSION_REQUEST_LIST of any type is answered MISSION_COUNT 0; MISSION_ITEM(_INT)
+Missions: MISSION_REQUEST_LIST of the mission and rally types is answered MISSION_COUNT 0
+(the fence type is served by :mod:`.fence_store`); MISSION_ITEM(_INT)
 with current = 2 is a guided destination (MAVProxy's ``guided``), answered MISSION_ACK.
 MAVFTP is refused with a NAK so ground stations fall back to the parameter protocol.
 Signing: SETUP_SIGNING stores the 32-byte key (all zeros turns signing off); with a key,
