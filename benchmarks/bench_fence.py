@@ -1,6 +1,7 @@
 """The envelope on its scenarios: violations, framing while the subject is beyond the fence.
 
-    .venv/bin/python benchmarks/bench_fence.py --scenarios fence-polygon exclusion-zone --seeds 1 2 3
+    .venv/bin/python benchmarks/bench_fence.py --scenarios fence-polygon exclusion-zone \
+        --seeds 1 2 3
 
 For each run prints the scorer's metrics (fence_violations, altitude_violations,
 nonfinite_setpoints, in_frame_pct, framing_error_median) and, from the simulator's truth

@@ -486,8 +486,10 @@ class Envelope:
                 self.limiter.override(out)
                 notes.append("limit overridden by the fence")
         vel = None
-        if not limited and np.allclose(out, wish, atol=0.01):
-            vel = self.feedforward(wish, out, vel_ned_m_s)
+        if np.allclose(target, wish, atol=0.01):
+            # an unchanged wish keeps its velocity (within the limits) even when the
+            # position was rate-limited; the path ahead is checked from what is sent
+            vel = self.feedforward(out, out, vel_ned_m_s)
         return Planned(out, vel, tuple(notes))
 
     def _keep_away(self, p: Array, subj: Array, veh: Array, notes: list[str]) -> Array:
