@@ -25,4 +25,5 @@ def test_no_setpoint_leaves_the_envelope_in_any_scenario(name):
         raise
     assert m.setpoints_sent > 0
     assert m.fence_violations == 0
+    assert m.altitude_violations == 0
     assert m.nonfinite_setpoints == 0

@@ -60,9 +60,17 @@ def score_recording(folder: Path) -> dict[str, Any]:
         def ground_fn(n: float, e: float) -> float:
             return float(terrain.height_m(n, e))
 
+    from chasecam.app.run_sim import truth_fence
+
     bus = Bus()
     scorer = Scorer(
-        bus, sc.chase, sc.envelope, sc.ground.target_height_m, sc.scoring.warmup_s, ground_fn
+        bus,
+        sc.chase,
+        sc.envelope,
+        sc.ground.target_height_m,
+        sc.scoring.warmup_s,
+        ground_fn,
+        truth_fence=truth_fence(sc),
     )
     topics = {t.name: t for t in (T.TRACKS, T.TRUTH_FRAME, T.TRUTH_WORLD, T.TRUTH_SETPOINT_RX)}
     last_t = 0.0
@@ -150,9 +158,17 @@ def run(args: argparse.Namespace) -> int:
         from chasecam.sim.world import World
 
         ground_fn = World(sc.actors, np.random.default_rng(seed), sc.world).ground_height_m
+    from chasecam.app.run_sim import truth_fence
+
     bus = Bus()
     scorer = Scorer(
-        bus, sc.chase, sc.envelope, sc.ground.target_height_m, sc.scoring.warmup_s, ground_fn
+        bus,
+        sc.chase,
+        sc.envelope,
+        sc.ground.target_height_m,
+        sc.scoring.warmup_s,
+        ground_fn,
+        truth_fence=truth_fence(sc),
     )
     t_end = 0.0
     for r in records:
