@@ -176,6 +176,7 @@ def run(args: argparse.Namespace) -> int:
     params: dict[str, float] = {}
     home = Home(-35.363261, 149.165230, 584.0, 353.0)
     loss, outages, faults = 0.0, [], []
+    fence: list = []  # type: ignore[type-arg]
     if args.scenario is not None:
         from chasecam.app.scenario import load_scenario
 
@@ -186,6 +187,9 @@ def run(args: argparse.Namespace) -> int:
         loss = sc.vehicle.radio_loss_pct
         outages = [tuple(w) for w in sc.vehicle.radio_outages_s]
         faults = [sitl.Fault(f.at_s, f.param, f.value) for f in sc.faults]
+        from chasecam.sim.fence_upload import fence_items
+
+        fence = fence_items(sc.vehicle.fence, (h.lat_deg, h.lon_deg, h.alt_amsl_m))
     try:
         if args.home is not None:
             home = sitl.parse_home(args.home)
@@ -219,6 +223,7 @@ def run(args: argparse.Namespace) -> int:
             radio_outages_s=outages,
             duration_s=args.duration,
             faults=faults,
+            fence=fence,
         )
         sim = sitl.Sitl(cfg)
     except (ValueError, KeyError) as exc:

@@ -28,6 +28,8 @@ import numpy as np
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from chasecam.msgs.fence import FenceItem
+from chasecam.sim.fence_upload import upload_fence
 from chasecam.sim.vehicle import Home, SimVehicle
 
 STEP_S = 0.01
@@ -122,6 +124,7 @@ class SitlConfig:
     radio_outages_s: list[tuple[float, float]] = field(default_factory=list)
     duration_s: float | None = None
     faults: list[Fault] = field(default_factory=list)
+    fence: list[FenceItem] = field(default_factory=list)  # uploaded before the first step
 
 
 def parse_home(text: str) -> Home:
@@ -181,6 +184,8 @@ class Sitl:
         )
         self.cfg = cfg
         self.vehicle = SimVehicle(cfg.home, r_vehicle, cfg.params, links=range(len(cfg.outs)))
+        if cfg.fence:
+            upload_fence(self.vehicle, cfg.fence)
         self.radio = Radio(cfg.radio_loss_pct, tuple(cfg.radio_outages_s), r_radio)
         self.faults = FaultSchedule(cfg.faults)
         self.links = [open_endpoint(d) for d in cfg.outs]
