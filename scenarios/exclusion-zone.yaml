@@ -26,6 +26,12 @@ envelope:
   alt_min_m: 4
   alt_max_m: 95
   fc_fence: check
+  # setpoint limits far above a walk: they act on jumps (a detour corner, a state change)
+  speed_max_h_m_s: 40
+  speed_max_up_m_s: 10
+  speed_max_down_m_s: 10
+  accel_max_h_m_s2: 30
+  accel_max_v_m_s2: 20
   exclusions:
     - {kind: polygon, frame: ned, vertices: [[62, -10], [62, 14], [78, 14], [78, -10]]}
 tracker: {accel_sigma_m_s2: 0.3, vehicle_position_error_smoothing_s: 0.46,

@@ -20,8 +20,11 @@ vehicle:
       vertices: [[45, -50], [45, 50], [-20, 70], [-110, 40], [-110, -40], [-20, -70]]
 ground: {attitude_sigma_deg: 0.2, gimbal_sigma_deg: 0.1, target_height_sigma_m: 0.046}
 chase: {altitude_m: 12, elevation_deg: 35, lead_s: 0.6, setpoint_hz: 10}
+# The site's setpoint limits: far above a walk, they act on jumps (a detour corner, a
+# state change), which the setpoints then approach at ≤ 30 m/s² and ≤ 40 m/s.
 envelope: {fence_radius_m: 300, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 95,
-           fc_fence: adopt}
+           fc_fence: adopt, speed_max_h_m_s: 40, speed_max_up_m_s: 10,
+           speed_max_down_m_s: 10, accel_max_h_m_s2: 30, accel_max_v_m_s2: 20}
 tracker: {accel_sigma_m_s2: 0.3, vehicle_position_error_smoothing_s: 0.46,
           detection_error_white_share: 0.01}
 scoring: {warmup_s: 20}

@@ -23,7 +23,17 @@ ZONE = ZoneConfig(kind="polygon", vertices=[(40, -10), (40, 10), (60, 10), (60, 
 
 
 def env(**kw: object) -> Envelope:
-    cfg = EnvelopeConfig(fence_radius_m=100, fence_margin_m=3, exclusions=[ZONE], fc_fence="ignore")
+    cfg = EnvelopeConfig(
+        fence_radius_m=100,
+        fence_margin_m=3,
+        exclusions=[ZONE],
+        fc_fence="ignore",
+        speed_max_h_m_s=40,
+        speed_max_up_m_s=10,
+        speed_max_down_m_s=10,
+        accel_max_h_m_s2=30,
+        accel_max_v_m_s2=20,
+    )
     for k, v in kw.items():
         cfg = load(EnvelopeConfig, {**_as_dict(cfg), k: v})
     return Envelope(cfg)
@@ -97,6 +107,18 @@ def test_a_target_that_jumps_is_walked_there_within_the_limits() -> None:
     assert np.all(np.abs(np.diff(speeds)) <= 2.0 * 0.1 + 1e-6)
     assert prev[0] == pytest.approx(-60.0, abs=0.5)  # it gets there, without overshoot
     assert prev[0] >= -60.0 - 0.01
+
+
+def test_without_limits_a_jump_passes_at_once() -> None:
+    e = env(
+        speed_max_h_m_s=0.0,
+        accel_max_h_m_s2=0.0,
+        speed_max_up_m_s=0.0,
+        speed_max_down_m_s=0.0,
+        accel_max_v_m_s2=0.0,
+    )
+    out = e.plan(ned(-60, 0), None, ned(0, 0), 0.0)
+    assert out is not None and out.pos_ned_m == pytest.approx(ned(-60, 0))
 
 
 def test_a_target_moving_within_the_limits_passes_unchanged_with_its_velocity() -> None:
@@ -179,6 +201,8 @@ def _square_items(cmd: int, half_m: float) -> list[FenceItem]:
 
 def test_engaging_is_refused_until_the_fc_fence_is_read_and_contains_ours() -> None:
     e = Envelope(EnvelopeConfig(fence_radius_m=100, fc_fence="check"))
+    assert e.not_ready() == ""  # nobody reads the FC's fence: nothing to wait for
+    e.fc_expected = True
     e.set_home(*HOME)
     assert "reading" in e.not_ready()
     e.set_fc_fence(_fc(_square_items(POLYGON_VERTEX_INCLUSION, 50.0)))
@@ -192,10 +216,12 @@ def test_engaging_is_refused_until_the_fc_fence_is_read_and_contains_ours() -> N
 def test_an_fc_exclusion_zone_inside_our_fence_is_refused_unless_adopted() -> None:
     items = _square_items(POLYGON_VERTEX_EXCLUSION, 10.0)
     e = Envelope(EnvelopeConfig(fence_radius_m=100, fc_fence="check"))
+    e.fc_expected = True
     e.set_home(*HOME)
     e.set_fc_fence(_fc(items))
     assert "exclusion" in e.not_ready()
     a = Envelope(EnvelopeConfig(fence_radius_m=100, fc_fence="adopt"))
+    a.fc_expected = True
     a.set_home(*HOME)
     a.set_fc_fence(_fc(items))
     assert a.not_ready() == ""

@@ -159,6 +159,7 @@ class Companion:
         )
         self.supervisor.camera_watch = True
         self.link.fence.enabled = config.envelope.fc_fence != "ignore"
+        self.supervisor.envelope.fc_expected = self.link.fence.enabled
         bus.subscribe(T.FC_FENCE, self.supervisor.envelope.set_fc_fence)
         self.reset_detector = ResetDetector(cfg.position_jump_m)
         self.position_resets: list[tuple[float, np.ndarray]] = []

@@ -128,27 +128,32 @@ class EnvelopeConfig:
         "larger margin) and check.",
     )
     speed_max_h_m_s: float = param(
-        40.0, unit="m/s", lo=0.5, hi=100.0, doc="Fastest the setpoints move horizontally."
+        0.0,
+        unit="m/s",
+        lo=0.0,
+        hi=100.0,
+        doc="Fastest the setpoints move horizontally; 0: no limit of the companion's (the "
+        "flight controller's WPNAV_SPEED still holds).",
     )
     speed_max_up_m_s: float = param(
-        10.0, unit="m/s", lo=0.1, hi=50.0, doc="Fastest the setpoints climb."
+        0.0, unit="m/s", lo=0.0, hi=50.0, doc="Fastest the setpoints climb; 0: no limit."
     )
     speed_max_down_m_s: float = param(
-        10.0, unit="m/s", lo=0.1, hi=50.0, doc="Fastest the setpoints descend."
+        0.0, unit="m/s", lo=0.0, hi=50.0, doc="Fastest the setpoints descend; 0: no limit."
     )
     accel_max_h_m_s2: float = param(
-        30.0,
+        0.0,
         unit="m/s²",
-        lo=0.1,
+        lo=0.0,
         hi=100.0,
-        doc="Largest horizontal change of the setpoints' velocity per second.",
+        doc="Largest horizontal change of the setpoints' velocity per second; 0: no limit.",
     )
     accel_max_v_m_s2: float = param(
-        20.0,
+        0.0,
         unit="m/s²",
-        lo=0.1,
+        lo=0.0,
         hi=100.0,
-        doc="Largest vertical change of the setpoints' velocity per second.",
+        doc="Largest vertical change of the setpoints' velocity per second; 0: no limit.",
     )
     subject_distance_min_m: float = param(
         4.0,
@@ -287,6 +292,9 @@ class Envelope:
         self.cfg = cfg
         self.home: tuple[float, float, float] | None = None
         self.fc: FcFence | None = None
+        # whether an FcFence will come (the companion reads it when fc_fence is not
+        # ignore); without a reader nothing waits for one
+        self.fc_expected = False
         self._fc_why = ""
         self.alt_lo_m, self.alt_hi_m = cfg.alt_min_m, cfg.alt_max_m
         self.limiter = SetpointLimiter(
@@ -373,7 +381,7 @@ class Envelope:
         """'' when the envelope can be flown; else why not (the supervisor will not engage)."""
         if self._missing and self.home is None:
             return "envelope: waiting for the home position to place the lat/lon fence"
-        if self.cfg.fc_fence == "ignore":
+        if self.cfg.fc_fence == "ignore" or not self.fc_expected:
             return ""
         if self.fc is None:
             return "envelope: reading the flight controller's fence"

@@ -23,13 +23,38 @@ RESET_S = 1.0  # a gap this long between setpoints starts the limiter again from
 
 @dataclass(frozen=True)
 class Limits:
-    """Setpoint limits: speeds m/s, accelerations m/s²."""
+    """Setpoint limits: speeds m/s, accelerations m/s²; 0 (or less) means no limit."""
 
     speed_h_m_s: float
     speed_up_m_s: float
     speed_down_m_s: float
     accel_h_m_s2: float
     accel_v_m_s2: float
+
+    def __post_init__(self) -> None:
+        for name in (
+            "speed_h_m_s",
+            "speed_up_m_s",
+            "speed_down_m_s",
+            "accel_h_m_s2",
+            "accel_v_m_s2",
+        ):
+            if not getattr(self, name) > 0:
+                object.__setattr__(self, name, math.inf)
+
+    @property
+    def unlimited(self) -> bool:
+        """Whether no limit is set (the limiter passes everything through)."""
+        return all(
+            math.isinf(x)
+            for x in (
+                self.speed_h_m_s,
+                self.speed_up_m_s,
+                self.speed_down_m_s,
+                self.accel_h_m_s2,
+                self.accel_v_m_s2,
+            )
+        )
 
 
 def _clip_norm(v: Array, limit: float) -> Array:
@@ -71,6 +96,8 @@ class SetpointLimiter:
         """The limited target at ``now_s``, and whether it had to be limited."""
         target = np.asarray(target_ned_m, float)
         lim = self.limits
+        if lim.unlimited:
+            return target.copy(), False
         if self.pos is None or now_s - self.t_s > RESET_S or now_s <= self.t_s:
             self.pos = np.asarray(vehicle_ned_m, float).copy()
             vv = np.zeros(3) if vehicle_vel_ned_m_s is None else np.asarray(vehicle_vel_ned_m_s)
