@@ -15,7 +15,8 @@ from chasecam.msgs.fence import (
     FcFence,
     FenceItem,
 )
-from chasecam.planning.envelope import Envelope, EnvelopeConfig, ZoneConfig, fence_item_shapes
+from chasecam.planning.envelope import Envelope, EnvelopeConfig, ZoneConfig
+from chasecam.planning.fence_shapes import fence_item_shapes
 from chasecam.schema import ConfigError, load
 
 HOME = (-31.9804, 115.8175, 20.0)
@@ -258,3 +259,12 @@ def test_no_planned_setpoint_is_ever_outside_the_envelope(
 
 
 ENV = env()
+
+
+def test_a_malformed_fc_fence_refuses_the_chase_and_keeps_our_fence() -> None:
+    e = Envelope(EnvelopeConfig(fence_radius_m=100, fc_fence="adopt"))
+    e.fc_expected = True
+    e.set_home(*HOME)
+    e.set_fc_fence(_fc(_square_items(POLYGON_VERTEX_INCLUSION, 30.0)[:3]))  # 3 of a 4-gon
+    assert "cannot be used" in e.not_ready()
+    assert e.contains(ned(50, 0))  # our own 100 m circle still stands

@@ -34,7 +34,7 @@ from chasecam.localisation.terrain_map import write_terrain_map
 from chasecam.msgs import Frame
 from chasecam.msgs import topics as T
 from chasecam.msgs.fence import FcFence
-from chasecam.planning.envelope import config_shapes, fc_shapes
+from chasecam.planning.fence_shapes import config_shapes, fc_shapes
 from chasecam.planning.geofence import Geofence
 from chasecam.record import Recorder, RecordOptions, new_folder
 from chasecam.schema import ConfigError

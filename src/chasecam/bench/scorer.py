@@ -41,7 +41,7 @@ from chasecam.msgs import Track, TrackSet
 from chasecam.msgs import topics as T
 from chasecam.msgs.truth import FrameTruth, SetpointReceived, WorldTruth
 from chasecam.planning import ChaseConfig, EnvelopeConfig
-from chasecam.planning.envelope import config_shapes
+from chasecam.planning.fence_shapes import config_shapes
 from chasecam.planning.geofence import Geofence
 
 

@@ -29,22 +29,15 @@ stay relative-altitude to home on the wire.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-import pymap3d
 from numpy.typing import NDArray
 
-from chasecam.msgs.fence import (
-    CIRCLE_EXCLUSION,
-    CIRCLE_INCLUSION,
-    POLYGON_VERTEX_EXCLUSION,
-    POLYGON_VERTEX_INCLUSION,
-    FcFence,
-    FenceItem,
-)
-from chasecam.planning.geofence import Geofence, Shape, circle, polygon
+from chasecam.msgs.fence import FcFence
+from chasecam.planning.fence_shapes import config_shapes, fc_shapes
+from chasecam.planning.geofence import Geofence
 from chasecam.planning.limits import Limits, SetpointLimiter
 from chasecam.schema import ConfigError, param
 
@@ -185,88 +178,6 @@ class Planned:
     notes: tuple[str, ...] = field(default_factory=tuple)
 
 
-def _ned(home: tuple[float, float, float], lat: float, lon: float) -> tuple[float, float]:
-    n, e, _ = pymap3d.geodetic2ned(lat, lon, home[2], *home)
-    return float(n), float(e)
-
-
-def config_shapes(
-    cfg: EnvelopeConfig, home: tuple[float, float, float] | None
-) -> tuple[list[Shape], bool]:
-    """The configured fence items as shapes (NE m about home), and whether some lat/lon
-    items had to be left out because home is not yet known."""
-    shapes = [circle((0.0, 0.0), cfg.fence_radius_m, True)]
-    missing = False
-
-    def pts(raw: Sequence[tuple[float, float]], frame: str) -> list[tuple[float, float]] | None:
-        nonlocal missing
-        if frame == "ned":
-            return [(float(a), float(b)) for a, b in raw]
-        if home is None:
-            missing = True
-            return None
-        return [_ned(home, a, b) for a, b in raw]
-
-    if cfg.polygon:
-        p = pts(cfg.polygon, cfg.polygon_frame)
-        if p is not None:
-            shapes.append(polygon(p, True))
-    for z in cfg.exclusions:
-        if z.kind == "circle":
-            c = pts([z.centre], z.frame)
-            if c is not None:
-                shapes.append(circle(c[0], z.radius_m, False))
-        else:
-            p = pts(z.vertices, z.frame)
-            if p is not None:
-                shapes.append(polygon(p, False))
-    return shapes, missing
-
-
-def fence_item_shapes(items: Sequence[FenceItem], home: tuple[float, float, float]) -> list[Shape]:
-    """The polygons and circles of a flight controller's fence items (NE m about home).
-
-    Consecutive vertex items of one kind make one polygon of ``param1`` vertices, as
-    ArduPilot's AC_PolyFence_loader stores them.
-
-    Raises
-    ------
-    ValueError
-        On a malformed polygon (a vertex count that does not match its run).
-    """
-    shapes: list[Shape] = []
-    i = 0
-    while i < len(items):
-        it = items[i]
-        if it.command in (CIRCLE_INCLUSION, CIRCLE_EXCLUSION):
-            c = _ned(home, it.lat_deg, it.lon_deg)
-            shapes.append(circle(c, it.param1, it.command == CIRCLE_INCLUSION))
-            i += 1
-        elif it.command in (POLYGON_VERTEX_INCLUSION, POLYGON_VERTEX_EXCLUSION):
-            k = int(it.param1)
-            run = items[i : i + k]
-            if k < 3 or len(run) < k or any(r.command != it.command for r in run):
-                raise ValueError(f"fence item {i}: a polygon of {k} vertices is malformed")
-            v = [_ned(home, r.lat_deg, r.lon_deg) for r in run]
-            shapes.append(polygon(v, it.command == POLYGON_VERTEX_INCLUSION))
-            i += k
-        else:
-            i += 1  # the return point bounds nothing
-    return shapes
-
-
-def fc_shapes(fc: FcFence, home: tuple[float, float, float]) -> list[Shape]:
-    """What the flight controller enforces horizontally (nothing when it is disabled)."""
-    if not fc.enabled:
-        return []
-    out: list[Shape] = []
-    if fc.type_bits & 2:
-        out.append(circle((0.0, 0.0), fc.params.get("FENCE_RADIUS", 300.0), True))
-    if fc.type_bits & 4:
-        out.extend(fence_item_shapes(fc.items, home))
-    return out
-
-
 class Envelope:
     """Clamps, checks and limits setpoints (see the module docstring).
 
@@ -334,15 +245,26 @@ class Envelope:
             return
         self.home = (float(lat_deg), float(lon_deg), float(alt_amsl_m))
         if self._missing or self.fc is not None:
-            self._build()
-            self._check_fc()
+            self._rebuild()
 
     def set_fc_fence(self, fc: FcFence) -> None:
         """The flight controller's fence has been read (or failed to be)."""
         self.fc = fc
         if self.home is not None:
+            self._rebuild()
+
+    def _rebuild(self) -> None:
+        """Build with the FC's fence and check it; a fence of theirs that cannot be used
+        (a malformed polygon, no room left) refuses the chase and keeps our own fence."""
+        try:
             self._build()
             self._check_fc()
+        except ValueError as exc:
+            fc = self.fc
+            self.fc = None
+            self._build()
+            self.fc = fc
+            self._fc_why = f"the flight controller's fence cannot be used: {exc}"
 
     def _check_fc(self) -> None:
         fc = self.fc

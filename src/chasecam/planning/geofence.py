@@ -351,8 +351,10 @@ class Geofence:
         return out[::-1]
 
     def contains_region_of(self, other: Geofence) -> str:
-        """'' when every allowed point of ``other`` is inside this fence (no margin): each
-        of ``other``'s corners and a grid over its allowed region; else why not."""
+        """'' when the boundary of ``other``'s allowed region (its corners and a point
+        every 2 m along its edges) is inside this fence (no margin); else why not. (A
+        zone of this fence lying wholly inside ``other``'s region is not seen here: the
+        caller checks the zones' own points.)"""
         pts = other.sample_points()
         for p in pts:
             if self.breached(p):
