@@ -43,14 +43,19 @@ def test_the_uploaded_fence_is_downloaded_item_for_item_by_the_companion() -> No
     assert fc.items[4].param1 == pytest.approx(5.0)
 
 
-def test_a_vehicle_that_never_answers_fails_the_download_after_its_retries() -> None:
-    r = Rig()
+def test_a_vehicle_that_does_not_answer_is_reported_and_asked_until_it_does() -> None:
+    r = rig_with_fence(HEX)
     got = []
     r.bus.subscribe(T.FC_FENCE, got.append)
     r.link.fence.enabled = True
-    r.vehicle.fence_store.handle = lambda v, msg: getattr(msg, "mission_type", None) == 1  # mute
+    store = r.vehicle.fence_store
+    answer = store.handle
+    store.handle = lambda v, msg: getattr(msg, "mission_type", None) == 1  # mute
     r.run(8.0)
-    assert len(got) == 1 and "no answer" in got[0].error
+    assert len(got) == 1 and "no answer" in got[0].error  # said once, after 5 tries
+    store.handle = answer  # the radio comes back
+    r.run(3.0)
+    assert len(got) == 2 and got[1].error == "" and len(got[1].items) == 4
 
 
 def test_bad_items_are_refused_with_arducopters_results() -> None:

@@ -10,9 +10,12 @@ Driven from the link's tick once the autopilot's heartbeat is seen (``start``):
 4. MISSION_ACK (ACCEPTED, FENCE) ends the transfer; the result goes out as an
    :class:`~chasecam.msgs.fence.FcFence` on ``link/fence``.
 
-Each request is repeated every ``RETRY_S`` until answered, at most ``MAX_TRIES`` times;
-then the read fails and the FcFence carries the error (the envelope then refuses to
-engage with ``fc_fence: check``). Items with a non-finite field, an unknown command or a
+Each request is repeated every ``RETRY_S`` until answered. After ``MAX_TRIES`` unanswered
+tries of one request an FcFence carrying the error is published once (the envelope then
+refuses to engage, saying why) and the requests go on: on a lossy radio (30 % loss each
+way) a round trip fails half the time, and a read that gave up would ground the chase
+for good; the complete fence, when it comes, replaces the error. A refusal (MISSION_ACK
+with an error) ends the read. Items with a non-finite field, an unknown command or a
 sequence number not asked for are ignored.
 """
 
@@ -88,9 +91,11 @@ class FenceReader:
         """Send the current request when it is due; give up after ``MAX_TRIES``."""
         if self.stage not in ("params", "count", "items") or now_s < self._next_s:
             return
-        if self._tries >= MAX_TRIES:
-            self._finish(f"no answer to the {self._what()} after {MAX_TRIES} tries")
-            return
+        if self._tries == MAX_TRIES and self.result is None:
+            self._report(
+                f"no answer to the {self._what()} after {MAX_TRIES} tries (still asking; "
+                "envelope.fc_fence: ignore for a flight controller without fence support)"
+            )
         self._tries += 1
         self._next_s = now_s + RETRY_S
         sysid, comp = self._target()
@@ -172,9 +177,12 @@ class FenceReader:
         self._finish("")
 
     def _finish(self, error: str) -> None:
+        self.stage = "failed" if error else "done"
+        self._report(error)
+
+    def _report(self, error: str) -> None:
         now = self.clock.now_s()
         items = tuple(i for i in self.items if i is not None) if not error else ()
-        self.stage = "failed" if error else "done"
         self.result = FcFence(now, dict(self.params), items, error)
         if error:
             text, sev = f"flight controller's fence not read: {error}", "warning"
