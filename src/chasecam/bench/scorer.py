@@ -8,6 +8,11 @@ off the wire — never what the companion claims about itself.
   inside the image.
 - ``framing_error_median``: median distance between that projection and the desired image
   point (the centre), divided by the image width, over frames where it is in front.
+- ``framing_error_p95``: the 95th percentile of the same distances.
+- ``time_to_reacquire_s``: the longest time from a loss of the subject from the frame (its
+  true centre out of the image, or under 30 % of it seen, for at least 0.3 s) until it
+  is framed again; a loss the run ends in counts up to the end; NaN without losses
+  (:mod:`chasecam.bench.losses`).
 - ``standoff_error_rms_m``: RMS of (true horizontal vehicle–subject distance − the cone
   radius the chase config asks for).
 - ``fence_violations``: truth samples of the vehicle horizontally outside the fence (the
@@ -44,6 +49,8 @@ from chasecam.planning import ChaseConfig, EnvelopeConfig
 from chasecam.planning.fence_shapes import config_shapes
 from chasecam.planning.geofence import Geofence
 
+from .losses import VISIBLE_MIN, find_losses, time_to_reacquire_s
+
 
 @dataclass
 class Metrics:
@@ -68,6 +75,8 @@ class Metrics:
     velocity_rmse_m_s: float = math.nan
     nees6_mean: float = math.nan
     altitude_violations: int = 0
+    framing_error_p95: float = math.nan
+    time_to_reacquire_s: float = math.nan
 
     def as_dict(self) -> dict[str, object]:
         """Plain dict for JSON."""
@@ -121,6 +130,8 @@ class Scorer:
         self.scored_frames = 0
         self.in_frame = 0
         self.framing: list[float] = []
+        self._framed_t: list[float] = []  # scored frames' times, and whether each framed it
+        self._framed: list[bool] = []
         self.standoff_err: list[float] = []
         self.fence_violations = 0
         self.altitude_violations = 0
@@ -215,6 +226,8 @@ class Scorer:
         self.scored_frames += 1
         if subj.in_image:
             self.in_frame += 1
+        self._framed_t.append(ft.stamp_s)
+        self._framed.append(subj.in_image and subj.visible_fraction >= VISIBLE_MIN)
         if subj.in_front:
             err = (
                 math.hypot(
@@ -276,7 +289,8 @@ class Scorer:
         """The metrics so far."""
 
         def r(x: float, n: int = 4) -> float:
-            return round(float(x), n) if math.isfinite(x) else float("nan")
+            # math.nan, one object: two equal runs' metrics compare equal (nan != nan)
+            return round(float(x), n) if math.isfinite(x) else math.nan
 
         return Metrics(
             scenario=scenario,
@@ -309,6 +323,13 @@ class Scorer:
                 math.sqrt(float(np.mean(self.vel_err))) if self.vel_err else math.nan, 3
             ),
             nees6_mean=r(float(np.mean(self.nees6)) if self.nees6 else math.nan, 3),
+            framing_error_p95=r(
+                float(np.percentile(self.framing, 95)) if self.framing else math.nan
+            ),
+            time_to_reacquire_s=r(
+                time_to_reacquire_s(find_losses(self._framed_t, self._framed, sim_duration_s)),
+                3,
+            ),
         )
 
 

@@ -20,6 +20,7 @@ from chasecam.msgs.core import (
     VehicleState,
 )
 from chasecam.msgs.fence import FcFence
+from chasecam.msgs.fleet import PeerState
 from chasecam.msgs.truth import FrameTruth, SetpointReceived, WorldTruth
 
 FRAME = Topic("camera/frame", Frame)
@@ -39,6 +40,8 @@ EVENT = Topic("events", Event)
 BEACON = Topic("sensors/beacon", BeaconFix)
 # The flight controller's fence, read once over the mission protocol (link/fence.py).
 FC_FENCE = Topic("link/fence", FcFence)
+# A fleet peer's news, in this vehicle's frame and clock (chasecam.fleet).
+FLEET_PEER = Topic("fleet/peer", PeerState)
 
 # Ground truth from the simulator: for the scorer, recorder and debug overlays only.
 TRUTH_WORLD = Topic("truth/world", WorldTruth)
