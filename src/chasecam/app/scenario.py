@@ -170,6 +170,8 @@ LIBRARY = (
     "sdd-roundabout",
     "sdd-gates",
     "fixed-mount",
+    "fence-polygon",
+    "exclusion-zone",
 )
 
 

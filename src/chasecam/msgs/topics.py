@@ -19,6 +19,7 @@ from chasecam.msgs.core import (
     Vantage,
     VehicleState,
 )
+from chasecam.msgs.fence import FcFence
 from chasecam.msgs.fleet import PeerState
 from chasecam.msgs.truth import FrameTruth, SetpointReceived, WorldTruth
 
@@ -37,6 +38,8 @@ SUPERVISOR = Topic("control/supervisor", SupervisorState)
 EVENT = Topic("events", Event)
 # The subject's own GPS (its phone, over MAVLink from its own system id).
 BEACON = Topic("sensors/beacon", BeaconFix)
+# The flight controller's fence, read once over the mission protocol (link/fence.py).
+FC_FENCE = Topic("link/fence", FcFence)
 # A fleet peer's news, in this vehicle's frame and clock (chasecam.fleet).
 FLEET_PEER = Topic("fleet/peer", PeerState)
 
