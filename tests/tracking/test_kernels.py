@@ -5,7 +5,7 @@ import pytest
 from scipy.stats import chi2
 
 from chasecam.tracking import kernels
-from chasecam.tracking.appearance import hellinger_sq_matrix
+from chasecam.tracking.appearance import distance_matrix as hellinger_sq_matrix
 from chasecam.tracking.kalman import consider_update_batch
 from chasecam.tracking.models import CommonModeModel, common_mode_taus, make_model
 from chasecam.uncertainty import pair_distances_3d
@@ -33,8 +33,9 @@ def test_pair_costs_equal_the_numpy_distances_and_hellinger_terms_to_1e12(bhatta
     P, R = _spd(rng, n, 6, 0.5), _spd(rng, m, 3, 0.4)
     ta, oa = _descriptors(rng, n), _descriptors(rng, m)
     gate = float(chi2.ppf(0.999, 3))
+    app_d = hellinger_sq_matrix(ta, oa)
     ti, oj, d2, cost, full = K.pair_costs(
-        x, P, z, R, gate, bhattacharyya, ta, oa, 2.0, 0.6, False, True
+        x, P, z, R, gate, bhattacharyya, app_d, 2.0, 0.6, False, True
     )
     all_t, all_o = np.divmod(np.arange(n * m), m)
     ref_d2, ref_b = pair_distances_3d(
@@ -52,7 +53,7 @@ def test_pair_costs_equal_the_numpy_distances_and_hellinger_terms_to_1e12(bhatta
     dense[ti, oj] = cost
     np.testing.assert_array_equal(full, dense)
     # the trace pre-gate drops no pair that passes the exact gate
-    pre = K.pair_costs(x, P, z, R, gate, bhattacharyya, ta, oa, 2.0, 0.6, True, False)
+    pre = K.pair_costs(x, P, z, R, gate, bhattacharyya, app_d, 2.0, 0.6, True, False)
     np.testing.assert_array_equal(pre[0], ti)
     np.testing.assert_array_equal(pre[3], cost)
     assert pre[4].shape == (0, 0)
@@ -62,7 +63,7 @@ def test_a_pair_whose_summed_covariance_is_singular_never_passes_the_gate():
     x, z = np.zeros((1, 6)), np.zeros((1, 3))
     P, R = np.zeros((1, 6, 6)), np.zeros((1, 3, 3))
     no = np.zeros((0, 0))
-    assert len(K.pair_costs(x, P, z, R, 1e9, True, no, no, 0.0, 1.0, False, False)[0]) == 0
+    assert len(K.pair_costs(x, P, z, R, 1e9, True, no, 0.0, 1.0, False, False)[0]) == 0
 
 
 def _pd_reference(z, R, L):

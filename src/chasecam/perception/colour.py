@@ -1,8 +1,9 @@
 """HSV colour-blob detector, the thesis's method (§4.3.2.3), with hue wrap-around.
 
 Pixels inside the HSV range are grouped into connected components; each component
-larger than ``min_area_px`` is a detection. The descriptor is the blob's normalised hue
-histogram (8 bins), for re-identification.
+larger than ``min_area_px`` is a detection. The descriptor is the person's appearance by
+body part (head, shirt, trousers: :mod:`chasecam.perception.parts`), for association and
+re-identification.
 
 Reference point. By default a detection's ``centre_px`` is the centroid of the coloured
 blob (the shirt, for a person: the localiser's ``target_height_m`` is the shirt's
@@ -33,6 +34,7 @@ from numpy.typing import NDArray
 
 from chasecam.msgs import Detection, DetectionSet, Frame
 from chasecam.perception.blobsplit import shirt_width_px, split_blob
+from chasecam.perception.parts import part_descriptor
 
 SPLIT_MIN_PX = 8  # a blob smaller than this on both axes is never split, px (working image)
 
@@ -355,13 +357,10 @@ class ColourBlobDetector:
         var_v = sy * sy + (self.body_offset_sigma_frac * hf) ** 2 + quant + var_split
         var_v += (0.25 * hidden * inv) ** 2
         cv_ += self.body_offset_frac * hf + self.body_offset_width_frac * wf
-        roi = work[y + by : y + by + h, x + bx : x + bx + w]
-        hsv_roi = cv2.cvtColor(roi, cv2.COLOR_BGR2HSV)
-        sel = m[y + by : y + by + h, x + bx : x + bx + w]
+        sel = m[y + by : y + by + h, x + bx : x + bx + w] > 0
         if part is not None:
-            sel = np.where(part[:h, :w], sel, 0).astype(np.uint8)
-        hist = cv2.calcHist([hsv_roi], [0], sel, [8], [0, 180]).ravel()
-        hist = hist / max(1.0, float(hist.sum()))
+            sel &= part[:h, :w]
+        desc = part_descriptor(work, (x + bx, y + by, w, h), sel)
         return Detection(
             stamp_s=frame.stamp_s,
             frame_seq=frame.seq,
@@ -370,5 +369,5 @@ class ColourBlobDetector:
             box_xywh_px=box,
             score=min(1.0, area * inv * inv / 200.0),
             detector=self.name,
-            descriptor=hist,
+            descriptor=desc,
         )

@@ -9,10 +9,11 @@ covariances Rⱼ, all in stacked arrays (steps 1–3 are one compiled pass over 
    |δ|² > χ²·(tr Pᵢ + tr Rⱼ) cannot pass the gate, and is skipped after one
    multiply-add per pair;
 2. gate: innovation Mahalanobis d² = δᵀ(Pᵢ + Rⱼ)⁻¹δ ≤ χ²₃(p) on the candidates, and the
-   appearance distance H² ≤ its gate;
+   appearance distance D ≤ its gate (:func:`chasecam.tracking.appearance.distance_matrix`,
+   part by part: the same distance re-identification uses);
 3. cost: Bhattacharyya distance (thesis §4.2.5.8) of the two Gaussians, which from the
    same cofactors is D = d²/4 + ½ ln(det((Pᵢ + Rⱼ)/2) / √(det Pᵢ det Rⱼ)); or d²;
-   plus w·H² for appearance;
+   plus w·D for appearance;
 4. assignment: :func:`scipy.optimize.linear_sum_assignment` on the (N, M) cost matrix,
    ``BIG_COST`` where the gate says no, for a small problem (N·M ≤ ``DENSE_MAX``: a few
    µs, less than splitting it); for a large one, a pair that is the only candidate of
@@ -33,6 +34,7 @@ from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 
 from chasecam.tracking import kernels
+from chasecam.tracking.appearance import distance_matrix
 from chasecam.tracking.kernels import BIG_COST
 
 FloatArray = NDArray[np.float64]
@@ -90,8 +92,9 @@ def associate(
     the leading position part of the tracks' states and covariances is read, so the
     tracker passes its whole (N, d) and (N, d, d) arrays.
 
-    ``track_app`` (N, D) and ``obs_app`` (M, D) are unit-sum descriptors (NaN rows:
-    none; ``obs_app`` None: no observation has one).
+    ``track_app`` (N, D) and ``obs_app`` (M, D) are descriptors as
+    :func:`~chasecam.tracking.appearance.descriptor_rows` gives them (NaN rows: none;
+    ``obs_app`` None: no observation has one).
 
     ``tentative`` (N,) bool marks tracks not yet confirmed: where one competes with a
     confirmed track for the same observations, the confirmed track is served first
@@ -101,9 +104,9 @@ def associate(
     n, m = len(pos_m), len(z_m)
     if n == 0 or m == 0:
         return EMPTY
-    ta, oa = _NO_APP, _NO_APP
+    app_d = _NO_APP
     if track_app is not None and obs_app is not None and app_weight > 0.0:
-        ta, oa = _c64(track_app), _c64(obs_app)
+        app_d = _c64(distance_matrix(track_app, obs_app))
     dense = n * m <= DENSE_MAX
     # 1. pre-gate (n·m > ALL_PAIRS_MAX), 2. exact gate and 3. cost, in one compiled pass
     ti, oj, d2, cost, full = kernels.compiled().pair_costs(
@@ -113,8 +116,7 @@ def associate(
         _c64(R_m2),
         gate_d2,
         use_bhattacharyya,
-        ta,
-        oa,
+        app_d,
         app_weight,
         app_gate,
         n * m > ALL_PAIRS_MAX,

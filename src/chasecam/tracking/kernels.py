@@ -79,7 +79,7 @@ def _warm(k: SimpleNamespace) -> None:
     k.predict(x, P, np.eye(6), np.zeros((6, 6)))
     k.predict_cross(C, np.eye(6), np.eye(1))
     for bhattacharyya in (True, False):
-        k.pair_costs(x, P, z, R, 1.0, bhattacharyya, no_app, no_app, 0.0, 1.0, False, True)
+        k.pair_costs(x, P, z, R, 1.0, bhattacharyya, no_app, 0.0, 1.0, False, True)
     k.merged_blobs(i1, i1, i1, i1, b1, b1, x, z, 1.0)
     for consider in (True, False):
         k.update_rows(x, P, C, i1, i1, z, R, L, consider, FLOOR_M2)
@@ -239,23 +239,24 @@ def predict_cross(C, F, Phi):  # pragma: no cover - compiled
 
 
 def pair_costs(
-    x, P, z, R, gate_d2, bhattacharyya, t_app, o_app, app_weight, app_gate, pre_gate, dense
+    x, P, z, R, gate_d2, bhattacharyya, app_d, app_weight, app_gate, pre_gate, dense
 ):  # pragma: no cover - compiled
     """Gate and score every (track, observation) pair, row-major.
 
     x (N, ≥3), P (N, ≥3, ≥3) the predicted tracks (leading position block read); z (M, 3),
-    R (M, 3, 3) the observations; t_app (N, D), o_app (M, D) unit-sum descriptors (NaN
-    rows: none), D = 0 for no appearance term. With ``pre_gate`` a pair whose squared
-    separation exceeds gate_d2 · (tr Pᵢ + tr Rⱼ) is skipped (it cannot pass the gate).
-    A pair passes when d² = δᵀ(Pᵢ + Rⱼ)⁻¹δ ≤ gate_d2 and H² ≤ app_gate; a pair whose
+    R (M, 3, 3) the observations; app_d (N, M) the appearance distances
+    (:func:`chasecam.tracking.appearance.distance_matrix`), (0, 0) for no appearance
+    term. With ``pre_gate`` a pair whose squared separation exceeds gate_d2 · (tr Pᵢ + tr Rⱼ) is skipped (it cannot pass the gate).
+    A pair passes when d² = δᵀ(Pᵢ + Rⱼ)⁻¹δ ≤ gate_d2 and D ≤ app_gate; a pair whose
     summed covariance is not positive definite (det ≤ 0) has d² = inf. Cost: the
     Bhattacharyya distance ¼d² + ½ ln(det Tᵢⱼ / √(det Pᵢ det Rⱼ)) − (3/2) ln 2 (T = Pᵢ + Rⱼ)
-    or d², plus app_weight · H², H² = max(1 − Σ √(aₖbₖ), 0) (0 when either has none).
+    or d², plus app_weight · D.
 
     Returns (ti, oj, d2, cost) of the passing pairs, and the (N, M) cost matrix with
     ``BIG_COST`` for the others (if ``dense``; else (0, 0)).
     """
-    N, M, D = x.shape[0], z.shape[0], t_app.shape[1]
+    N, M = x.shape[0], z.shape[0]
+    D = app_d.shape[0] == N and app_d.shape[1] == M and N * M > 0
     ti = np.empty(N * M, np.int64)
     oj = np.empty(N * M, np.int64)
     d2s = np.empty(N * M)
@@ -286,11 +287,8 @@ def pair_costs(
                 continue
             h2 = 0.0
             if D:
-                s = 0.0
-                for q in range(D):
-                    s += math.sqrt(t_app[i, q] * o_app[j, q])
-                h2 = 1.0 - s
-                if not h2 > 0.0:  # negative from round-off, or NaN (a side without one)
+                h2 = app_d[i, j]
+                if not h2 > 0.0:  # NaN: no evidence
                     h2 = 0.0
                 if not h2 <= app_gate:
                     continue

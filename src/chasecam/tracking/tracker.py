@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 from chasecam.msgs import ObservationSet, Track, TrackSet
 from chasecam.msgs.core import COMMON_SOURCES
 from chasecam.tracking import kernels
-from chasecam.tracking.appearance import blend, descriptor_rows
+from chasecam.tracking.appearance import PART_BINS, PART_COUNT, blend, descriptor_rows
 from chasecam.tracking.association import Association, associate
 from chasecam.tracking.config import TrackerConfig
 from chasecam.tracking.frame_reset import reset_transform, transform_cov
@@ -82,7 +82,9 @@ class StepReport:
 class TrackTable:
     """The live tracks as stacked arrays (row i is one track)."""
 
-    def __init__(self, dim: int, app_dim: int = 8, n_common: int = len(COMMON_SOURCES)) -> None:
+    def __init__(
+        self, dim: int, app_dim: int = PART_COUNT * PART_BINS, n_common: int = len(COMMON_SOURCES)
+    ) -> None:
         self.dim = dim
         self.app_dim = app_dim
         self.x = np.zeros((0, dim))
@@ -275,7 +277,7 @@ class MultiTargetTracker:
             R,
             self.gate_d2,
             self.use_bhattacharyya,
-            T.app,
+            self.subject.association_rows(self),
             app if self.have_app else None,
             c.appearance_weight,
             c.appearance_gate,
@@ -376,7 +378,12 @@ class MultiTargetTracker:
             rep.notes.append(f"{m} positions but {len(R)} covariances: set ignored")
             m = 0
             z, R = z[:0], R[:0]
-        app = descriptor_rows(descriptors, m, self.tracks.app_dim)
+        T = self.tracks
+        if not len(T):  # an empty table takes the descriptors' length (the detector's)
+            dim = _descriptor_dim(descriptors)
+            if dim and dim != T.app_dim:
+                T.app_dim, T.app = dim, np.zeros((0, dim))
+        app = descriptor_rows(descriptors, m, T.app_dim)
         self.have_app = (
             not math.isnan(app[0, 0]) if m == 1 else bool(m) and not np.isnan(app[:, 0]).all()
         )
@@ -565,3 +572,12 @@ class MultiTargetTracker:
         self.next_id += k
         T.append(x, P, ids, self.t_s or 0.0, app.take(idx, 0), box.take(idx, 0), C)
         rep.births += k
+
+
+def _descriptor_dim(descriptors: list[FloatArray | None] | FloatArray | None) -> int:
+    """Length of the descriptors (0: none)."""
+    if descriptors is None:
+        return 0
+    if isinstance(descriptors, np.ndarray):
+        return int(descriptors.shape[1]) if descriptors.ndim == 2 else 0
+    return next((int(d.size) for d in descriptors if d is not None and d.size), 0)
