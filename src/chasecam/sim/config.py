@@ -22,6 +22,7 @@ COLOURS_BGR: dict[str, tuple[int, int, int]] = {
 }
 
 MOTIONS = ("walker", "runner", "cyclist", "skier", "car", "crosser", "recorded", "static")
+HEADS = ("skin", *COLOURS_BGR)  # a bare head, or a helmet, cap or hair of that colour
 SHAPES = ("auto", "person", "cyclist", "skier", "car", "box")
 MARKER_DICTS = ("4X4_50", "5X5_100", "APRILTAG_36h11")
 
@@ -95,6 +96,50 @@ class ActorConfig:
         doc="Shirt colour (a car's body, a bike's frame uses trousers).",
     )
     trousers: str = param("blue", choices=tuple(COLOURS_BGR), doc="Trouser colour.")
+    head: str = param(
+        "skin",
+        choices=HEADS,
+        doc="Head: skin (bare), or the colour of a helmet, cap or hair (what tells two "
+        "people in the same shirt apart).",
+    )
+    on_road: bool = param(
+        False, doc="Walker or runner: follow the world's road (as cyclists and cars do)."
+    )
+    lane_m: float = param(
+        0.0,
+        unit="m",
+        lo=-10.0,
+        hi=10.0,
+        doc="Road followers: ride this far right of the road's centre line (left < 0).",
+    )
+    gap_m: float = param(
+        0.0,
+        unit="m",
+        lo=0.0,
+        hi=200.0,
+        doc="Road followers: keep at least this far behind the road user ahead in the same "
+        "lane (slowing to its speed), or overtake it (``overtake``); 0: ride through.",
+    )
+    overtake: bool = param(
+        False,
+        doc="Road followers with a gap: pass a slower road user ahead, moving out by "
+        "overtake_offset_m while beside it, and back in once it is gap_m behind.",
+    )
+    overtake_offset_m: float = param(
+        1.5,
+        unit="m",
+        lo=0.3,
+        hi=10.0,
+        doc="Road followers: how far left of its lane it passes another.",
+    )
+    carve_axis_deg: float = param(
+        0.0,
+        unit="deg",
+        lo=-90.0,
+        hi=90.0,
+        doc="Skier: the carve's centre line from the fall line (0: straight down; ±70: "
+        "traversing across the slope, crossing others' lines).",
+    )
     height_m: float = param(1.75, unit="m", lo=0.5, hi=2.5, doc="Standing height.")
     height_spread_m: float = param(
         0.0,
@@ -191,15 +236,37 @@ class TreesConfig:
 
 @dataclass(frozen=True)
 class RoadConfig:
-    """A closed winding road: radius R + wobble·sin(lobes·θ) about a centre."""
+    """A road: a closed winding loop (radius R + wobble·sin(lobes·θ) about a centre), or
+    an open trail of straight legs joined by hairpin switchbacks."""
 
-    kind: str = param("none", choices=("none", "loop"), doc="none, or a closed winding loop.")
+    kind: str = param(
+        "none",
+        choices=("none", "loop", "trail"),
+        doc="none; loop: a closed winding loop; trail: an open trail with switchbacks (road "
+        "users turn round at its ends).",
+    )
     radius_m: float = param(100.0, unit="m", lo=10.0, hi=140.0, doc="Mean loop radius.")
     wobble_m: float = param(10.0, unit="m", lo=0.0, hi=40.0, doc="Radial wobble amplitude.")
     lobes: int = param(5, lo=0, hi=20, doc="Wobbles per lap.")
     width_m: float = param(4.0, unit="m", lo=1.0, hi=20.0, doc="Road width.")
-    centre_n_m: float = param(0.0, unit="m", lo=-5000.0, hi=5000.0, doc="Loop centre north.")
-    centre_e_m: float = param(-100.0, unit="m", lo=-5000.0, hi=5000.0, doc="Loop centre east.")
+    centre_n_m: float = param(
+        0.0, unit="m", lo=-5000.0, hi=5000.0, doc="Loop centre (trail: its start), north."
+    )
+    centre_e_m: float = param(
+        -100.0, unit="m", lo=-5000.0, hi=5000.0, doc="Loop centre (trail: its start), east."
+    )
+    legs: int = param(4, lo=1, hi=50, doc="Trail: straight legs (switchbacks: legs − 1).")
+    leg_length_m: float = param(80.0, unit="m", lo=5.0, hi=2000.0, doc="Trail: length of a leg.")
+    switchback_radius_m: float = param(
+        8.0, unit="m", lo=2.0, hi=200.0, doc="Trail: hairpin radius (legs lie 2 r apart)."
+    )
+    heading_deg: float = param(
+        90.0,
+        unit="deg",
+        lo=-360.0,
+        hi=360.0,
+        doc="Trail: direction of the first leg, from north; the next leg lies to its left.",
+    )
 
 
 @dataclass(frozen=True)
@@ -258,7 +325,11 @@ class BeaconConfig:
 class WorldConfig:
     """Terrain, ground texture, roads, occluders and recorded crowds."""
 
-    terrain: str = param("flat", choices=("flat", "slope", "hills"), doc="Ground shape.")
+    terrain: str = param(
+        "flat",
+        choices=("flat", "slope", "hills", "bumps"),
+        doc="Ground shape: flat, a plane slope, rolling hills, or a slope with bumps (moguls).",
+    )
     slope_deg: float = param(20.0, unit="deg", lo=0.0, hi=35.0, doc="Slope: inclination.")
     downhill_deg: float = param(
         0.0,
@@ -276,6 +347,12 @@ class WorldConfig:
     )
     hills_amplitude_m: float = param(4.0, unit="m", lo=0.0, hi=50.0, doc="Hills: amplitude.")
     hills_wavelength_m: float = param(80.0, unit="m", lo=10.0, hi=2000.0, doc="Hills: wavelength.")
+    bumps_amplitude_m: float = param(
+        0.6, unit="m", lo=0.0, hi=5.0, doc="Bumps: height of the bumps above and below the slope."
+    )
+    bumps_wavelength_m: float = param(
+        10.0, unit="m", lo=2.0, hi=200.0, doc="Bumps: distance between bumps along the fall line."
+    )
     ground: str = param(
         "grass", choices=("grass", "snow", "gravel", "asphalt"), doc="Ground texture."
     )

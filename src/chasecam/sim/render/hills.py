@@ -129,8 +129,13 @@ def heightfield(
             REFINE_STEPS,
             MAX_RAY_M,
         )
-    else:
-        hi = march_numpy(d, cam_pos, terrain.height_m, h_lo, h_hi)
+    else:  # the height above the map's plane: the ray's height over the plane is linear in t
+        a_n, a_e, c = terrain.plane_coeffs()
+        d_p = d.copy()
+        d_p[:, 2] += a_n * d[:, 0] + a_e * d[:, 1]
+        cam_p = np.array(cam_pos, dtype=np.float64)
+        cam_p[2] += a_n * cam_p[0] + a_e * cam_p[1] + c
+        hi = march_numpy(d_p, cam_p, terrain.residual_m, h_lo, h_hi)
     gh, gw = grid.shape
     s = TEXTURE_M_PER_PX
     # Texel offsets from the camera, interpolated perspective-correctly: the ray (camera

@@ -52,6 +52,13 @@ def tile_px_for(road: RoadConfig) -> int:
     """Tile size in px: the base tile, or one large enough to hold the whole road loop."""
     if road.kind == "none":
         return BASE_TILE_PX
+    if road.kind == "trail":
+        from chasecam.sim.world.terrain import trail_points
+
+        pts = trail_points(road, 1.0)
+        extent_m = float(np.ptp(pts, axis=0).max()) + 2 * road.width_m + 20.0
+        px = int(math.ceil(extent_m / TEXTURE_M_PER_PX / 64.0)) * 64
+        return max(BASE_TILE_PX, min(px, 4096))
     extent_m = (
         2
         * (
@@ -86,10 +93,11 @@ def ground_texture(
     for du in (-size, 0, size):
         for dv in (-size, 0, size):
             pts = np.round((base + [du, dv]) * 4).astype(np.int32)
+            closed = road.kind == "loop"
             cv2.polylines(
-                mask, [pts], True, 255, max(1, int(road.width_m / s)), cv2.LINE_8, shift=2
+                mask, [pts], closed, 255, max(1, int(road.width_m / s)), cv2.LINE_8, shift=2
             )
-            cv2.polylines(line, [pts], True, 255, 1, cv2.LINE_8, shift=2)
+            cv2.polylines(line, [pts], closed, 255, 1, cv2.LINE_8, shift=2)
     asphalt = noise_texture("asphalt", rng, size)
     tex[mask > 0] = asphalt[mask > 0]
     tex[line > 0] = (200, 210, 215)

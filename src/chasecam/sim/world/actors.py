@@ -4,10 +4,17 @@
   within the accel/brake limits), random turns at exponential intervals, a turn-rate limit
   (a runner's 90° turn within 2 s is ``turn_max_deg: 90``, ``turn_rate_deg_s`` ≥ 45), and
   a turn back toward home beyond ``roam_radius_m``.
-- cyclist / car: follow the world's road; slow down for bends to keep the lateral
+- cyclist / car (and a walker or runner with ``on_road``): follow the world's road,
+  ``lane_m`` right of its centre line; slow down for bends to keep the lateral
   acceleration under ``lateral_accel_m_s2`` (looking 3 s ahead), brake at ``brake_m_s2``,
-  and now and then brake hard for a hazard. Without a road they turn at random.
-- skier: carves S-turns of ±``carve_deg`` about the fall line of the slope.
+  and now and then brake hard for a hazard. With ``gap_m`` a road user keeps that far
+  behind the one ahead in its lane (matching its speed), or with ``overtake`` passes a
+  slower one: it moves ``overtake_offset_m`` left (at 1 m/s sideways), keeps its own
+  speed, and moves back in once nobody is within ``gap_m`` in its lane (the world tells
+  each road user who is near: :meth:`chasecam.sim.world.World.step`). On an open trail they
+  turn round at the ends. Without a road they turn at random.
+- skier: carves S-turns of ±``carve_deg`` about a line ``carve_axis_deg`` from the fall
+  line of the slope (0: straight down; ±70: a traverse across the others' lines).
 - crosser: a look-alike that walks at random until ``start_s``, then crosses the
   subject's path, passing ahead of or behind it at a drawn miss distance
   (``cross_miss_min_m``–``cross_miss_max_m``, centre to centre: people do not walk
@@ -111,7 +118,7 @@ class Actor:
         self.cfg = cfg
         self.rng = rng
         self.terrain = terrain
-        self.road = road if cfg.motion in ("cyclist", "car") else None
+        self.road = road if cfg.motion in ("cyclist", "car") or cfg.on_road else None
         self.path = path
         self.pingpong = cfg.is_subject
         self.kind = cfg.kind or cfg.motion
@@ -133,11 +140,13 @@ class Actor:
         self.next_turn_s = float(rng.exponential(cfg.turn_interval_s))
         self.hazard_until_s = -1.0
         self.road_s_m = cfg.start_road_m
+        self.lane_m = cfg.lane_m  # lateral offset now (moves out to overtake), m
+        self.near: list[tuple[float, float, float]] = []  # others (along, right, speed)
+        self.passing = False
         self._passed_at: NDArray[np.float64] | None = None
         self._miss_m: float | None = None  # this crossing's signed miss distance
         if self.road is not None:
-            p, h, _ = self.road.pose(self.road_s_m)
-            self.pos_ne_m, self.heading_rad = p.copy(), h
+            self._place_on_road()
         if path is not None:
             self.pos_ne_m, self.present = path.at(0.0, pingpong=self.pingpong)
             self.pos_ne_m = self.pos_ne_m.copy()
@@ -306,14 +315,52 @@ class Actor:
         target = min(self.cruise_m_s, v_bend)
         if self.t_s < self.hazard_until_s:
             target = 0.3 * target
+        target = self._keep_gap(target, dt_s)
         self._change_speed(target, dt_s)
         self.road_s_m += self.speed_m_s * dt_s
-        p, h, _ = road.pose(self.road_s_m)
-        self.pos_ne_m, self.heading_rad = p.copy(), h
+        self._place_on_road()
+
+    def _keep_gap(self, target_m_s: float, dt_s: float) -> float:
+        """The speed to aim for given the road users near (``self.near``), and the lane.
+
+        ``self.near`` holds (along, right, speed along my heading) of the others, m, m,
+        m/s, relative to me now. One is in my lane when it is within 1 m of my lane's
+        line; the nearest such one ahead within ``gap_m`` that is slower makes me slow to
+        its speed, or with ``overtake`` pull out; I pull back in when nobody is in my lane
+        within ``gap_m`` ahead of or behind me.
+        """
+        c = self.cfg
+        if c.gap_m <= 0.0:
+            return target_m_s
+        home, out = c.lane_m, c.lane_m - c.overtake_offset_m
+        shift = self.lane_m - home  # where my lane's line is, right of me: −shift
+        in_lane = [(a, v) for a, r, v in self.near if abs(r + shift) < 1.0]
+        ahead = [(a, v) for a, v in in_lane if 0.0 < a < c.gap_m]
+        if ahead:
+            gap, v_ahead = min(ahead)
+            if v_ahead < target_m_s:
+                if c.overtake:
+                    self.passing = True
+                elif not self.passing:
+                    target_m_s = min(target_m_s, max(0.0, v_ahead * gap / c.gap_m))
+        if self.passing and not any(-c.gap_m < a < c.gap_m for a, _ in in_lane):
+            self.passing = False
+        want = out if self.passing else home
+        step = 1.0 * dt_s  # sideways at 1 m/s
+        self.lane_m += max(-step, min(step, want - self.lane_m))
+        return target_m_s
+
+    def _place_on_road(self) -> None:
+        """Position and heading from the arc length and the lane offset."""
+        assert self.road is not None
+        p, h, _ = self.road.pose(self.road_s_m)
+        right = np.array([-math.sin(h), math.cos(h)])
+        self.pos_ne_m, self.heading_rad = p + self.lane_m * right, h
 
     def _carve(self, dt_s: float) -> None:
         c = self.cfg
         fall = math.atan2(self.terrain.downhill_ne[1], self.terrain.downhill_ne[0])
+        fall += math.radians(c.carve_axis_deg)
         self.heading_rad = fall + math.radians(c.carve_deg) * math.sin(
             2 * math.pi * self.t_s / c.carve_period_s
         )

@@ -1,8 +1,8 @@
 """Actor bodies: coloured boxes in the actor's frame, and the optional fiducial marker.
 
 The actor frame has x forward, y right, z up, origin on the ground under the actor. A
-person is about 0.5 × 0.3 × 1.75 m (trousers, shirt, head); a cyclist adds a bike under a
-seated rider; a skier adds skis; a car is a body and a cabin.
+person is about 0.5 × 0.3 × 1.75 m (trousers, shirt, head: skin or a helmet); a cyclist
+adds a bike under a seated rider; a skier adds skis; a car is a body and a cabin.
 """
 
 from __future__ import annotations
@@ -48,6 +48,7 @@ def body_parts(cfg: ActorConfig) -> tuple[Part, ...]:
     """Boxes making up the actor's body, in drawing-independent order."""
     h, w, d = cfg.height_m, cfg.width_m, cfg.depth_m
     shirt, trousers = COLOURS_BGR[cfg.shirt], COLOURS_BGR[cfg.trousers]
+    head = SKIN_BGR if cfg.head == "skin" else COLOURS_BGR[cfg.head]
     shape = shape_of(cfg)
     if shape == "car":
         ln = max(d, 3.0) if cfg.depth_m == 0.3 else d  # a person's default depth means "a car"
@@ -64,12 +65,12 @@ def body_parts(cfg: ActorConfig) -> tuple[Part, ...]:
             Part(0.85, 0.06, 0.0, 0.7, TYRE_BGR),  # wheels and frame
             Part(0.12, 0.17, 0.7, 0.48 * h, trousers, -0.05),
             Part(0.2, 0.22, 0.48 * h, 0.82 * h, shirt, 0.05),
-            Part(0.1, 0.1, 0.84 * h, h, SKIN_BGR, 0.1),
+            Part(0.1, 0.1, 0.84 * h, h, head, 0.1),
         )
     parts = (
         Part(d * 0.4, w * 0.4, 0.0, 0.47 * h, trousers),
         Part(d * 0.5, w * 0.5, 0.47 * h, 0.84 * h, shirt),
-        Part(0.1, 0.1, 0.86 * h, h, SKIN_BGR),
+        Part(0.1, 0.1, 0.86 * h, h, head),
     )
     if shape == "skier":
         parts = (Part(0.85, 0.14, 0.0, 0.05, TYRE_BGR),) + parts

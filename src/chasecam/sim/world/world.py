@@ -115,6 +115,7 @@ class World:
         self._avoiders = len(self.actors) > 1 and any(
             a.cfg.motion in PEDESTRIANS and a.cfg.personal_radius_m > 0.0 for a in self.actors
         )
+        self._gappers = [a for a in self.actors if a.road is not None and a.cfg.gap_m > 0.0]
         self.trees = self._trees()
         self.t_s = 0.0
         self._beacon_err: NDArray[np.float64] | None = None  # drawn on first use
@@ -202,8 +203,27 @@ class World:
         """
         self.t_s += dt_s
         crowd = self._crowd(dt_s) if self._avoiders else None
+        if self._gappers:
+            self._road_neighbours()
         for a in self.actors:
             a.step(dt_s, self.subject, crowd)
+
+    def _road_neighbours(self) -> None:
+        """Tell each road user that keeps a gap who is near it now (``Actor.near``)."""
+        here = [a for a in self.actors if a.present]
+        for a in self._gappers:
+            reach = 3.0 * a.cfg.gap_m + 10.0
+            ch, sh = math.cos(a.heading_rad), math.sin(a.heading_rad)
+            near = []
+            for o in here:
+                if o is a:
+                    continue
+                dn, de = o.pos_ne_m - a.pos_ne_m
+                if dn * dn + de * de > reach * reach:
+                    continue
+                v = float(o.vel_ne_m_s[0] * ch + o.vel_ne_m_s[1] * sh)
+                near.append((float(dn * ch + de * sh), float(-dn * sh + de * ch), v))
+            a.near = near
 
     def _crowd(self, dt_s: float) -> Crowd | None:
         """Every present actor now, or None when no pedestrian has anyone to avoid."""
