@@ -8,16 +8,16 @@ re-identification after an occlusion.
 - The subject's **template**: its appearance (:mod:`chasecam.tracking.appearance`)
   learnt when it is chosen (the operator, or the automatic choice), then updated
   (running mean, ``appearance_rate``) only while its identity is certain: the subject's
-  track was updated this step and no other confirmed track lies within the
-  ``reid_gate_prob`` χ²₃ region of it (nobody it could have been confused with). The
+  track was updated this step and no other track (confirmed or tentative) lies within
+  the ``reid_gate_prob`` χ²₃ region of it (nobody it could have been confused with). The
   tracker's association scores the subject's track by the template, not by its running
   mean (which a look-alike passing close may have pulled).
 - While the subject's track coasts (hidden behind a tree, missed by the detector), it
   survives ``subject_max_coast_s``. A track born after the subject was last seen that is
-  confirmed, lies inside the ``reid_gate_prob`` χ²₆ region of the subject's predicted
-  position *and velocity* (prediction uncertainty + the new track's: a rider who was
-  doing 10 m/s is not the one now doing 6) and looks like the template (appearance
-  distance ≤ gate) is the subject again: its estimate is fused into the subject's track
+  confirmed, lies inside the ``reid_gate_prob`` χ²₃ region of the subject's predicted
+  position *and* inside that of its velocity (prediction uncertainty + the new track's:
+  a rider who was doing 10 m/s is not the one now coming the other way) and looks like
+  the template (appearance distance ≤ gate) is the subject again: its estimate is fused into the subject's track
   by covariance intersection and it disappears, so the subject keeps its id. Among
   several candidates the smallest Mahalanobis distance plus appearance cost wins.
 """
@@ -47,7 +47,6 @@ class SubjectKeeper:
         self.subject_id: int | None = None
         self.chosen_by = ""
         self.reid_d2 = float(chi2_quantile(cfg.reid_gate_prob, 3))
-        self.reid_d2_6 = float(chi2_quantile(cfg.reid_gate_prob, 6))
         self.template: np.ndarray | None = None  # (D,) the subject's appearance, or None
 
     def _learn(self, trk: MultiTargetTracker, row: int) -> None:
@@ -76,8 +75,7 @@ class SubjectKeeper:
         if self.template is None or len(self.template) != len(a):
             self.template = a.copy()
             return
-        others = np.flatnonzero(T.confirmed)
-        others = others[others != s]
+        others = np.flatnonzero(np.arange(len(T)) != s)  # tentative ones too: someone is there
         if len(others):
             diff = T.x[others, :3] - T.x[s, :3]
             S = T.P[others, :3, :3] + T.P[s, :3, :3]
@@ -146,17 +144,15 @@ class SubjectKeeper:
         cand = np.flatnonzero(T.confirmed & T.updated & (T.born_s > T.last_update_s[s]))
         if not len(cand):
             return 0
-        k = min(6, T.dim)  # position and velocity: where it is and how fast it goes
-        diff = T.x[cand, :k] - T.x[s, :k]
-        S = T.P[cand, :k, :k] + T.P[s, :k, :k]
-        d2 = np.einsum("ci,ci->c", diff, np.linalg.solve(S, diff[..., None])[..., 0])
+        d2 = _mahalanobis(T.x[cand, :3] - T.x[s, :3], T.P[cand, :3, :3] + T.P[s, :3, :3])
+        # and how fast it goes: the velocity block, gated on its own (χ²₃ too)
+        d2v = _mahalanobis(T.x[cand, 3:6] - T.x[s, 3:6], T.P[cand, 3:6, 3:6] + T.P[s, 3:6, 3:6])
         ref = T.app[s] if self.template is None else self.template
         h2 = distance_matrix(ref[None], T.app[cand])[0] if len(ref) == T.app_dim else 0 * d2
-        gate = self.reid_d2_6 if k == 6 else self.reid_d2
-        ok = (d2 <= gate) & (h2 <= self.cfg.appearance_gate)
+        ok = (d2 <= self.reid_d2) & (d2v <= self.reid_d2) & (h2 <= self.cfg.appearance_gate)
         if not ok.any():
             return 0
-        score = d2 + self.cfg.appearance_weight * h2
+        score = d2 + d2v + self.cfg.appearance_weight * h2
         j = int(cand[np.flatnonzero(ok)[np.argmin(score[ok])]])
         T.x[s], T.P[s], T.C[s] = ci_fuse_consider(T.x[s], T.P[s], T.C[s], T.x[j], T.P[j], T.C[j])
         for name in ("hist", "steps", "confirmed", "updated", "last_update_s", "app", "det_box_px"):
@@ -165,3 +161,8 @@ class SubjectKeeper:
         keep[j] = False
         T.keep(keep)
         return 1
+
+
+def _mahalanobis(diff: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """δᵀ S⁻¹ δ for each row: diff (C, k), S (C, k, k)."""
+    return np.einsum("ci,ci->c", diff, np.linalg.solve(S, diff[..., None])[..., 0])
