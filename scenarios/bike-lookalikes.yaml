@@ -9,13 +9,13 @@ seed: 1
 world:
   ground: grass
   road: {kind: trail, legs: 4, leg_length_m: 120, switchback_radius_m: 10, width_m: 3,
-         heading_deg: 90, centre_n_m: 15, centre_e_m: -30}
+         heading_deg: 90, centre_n_m: 15, centre_e_m: -110}
 actors:
   - {motion: cyclist, speed_m_s: 7.5, speed_spread_m_s: 1.5, brake_m_s2: 3.0, accel_m_s2: 1.5,
-     lateral_accel_m_s2: 3.0, turn_interval_s: 8, start_road_m: 30, lane_m: 0.5, gap_m: 6,
+     lateral_accel_m_s2: 3.0, turn_interval_s: 8, start_road_m: 50, lane_m: 0.5, gap_m: 6,
      overtake: true, shirt: red, trousers: blue, head: white, is_subject: true}
   - {motion: cyclist, speed_m_s: 9.0, speed_spread_m_s: 1.5, brake_m_s2: 3.0, accel_m_s2: 1.5,
-     lateral_accel_m_s2: 3.0, turn_interval_s: 8, start_road_m: 5, lane_m: 0.5, gap_m: 6,
+     lateral_accel_m_s2: 3.0, turn_interval_s: 8, start_road_m: 0, lane_m: 0.5, gap_m: 6,
      overtake: true, shirt: red, trousers: black, head: black, is_subject: false}
 camera: {fps: 30, hfov_deg: 75, k1: -0.05, noise_sigma: 3.0}
 vehicle:
