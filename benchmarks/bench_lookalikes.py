@@ -66,7 +66,7 @@ def auc(pos: np.ndarray, neg: np.ndarray) -> float:
     return float((r_neg - len(neg) * (len(neg) + 1) / 2) / (len(pos) * len(neg)))
 
 
-def separability(name: str, seed: int, gap_s: float, every: int) -> dict:
+def separability(name: str, seed: int, gap_s: float, every: int, save: str = "") -> dict:
     """Descriptors of every detection matched to a truth actor, along a closed-loop run."""
     sc = load_scenario(name)
     det = ColourBlobDetector()
@@ -114,6 +114,15 @@ def separability(name: str, seed: int, gap_s: float, every: int) -> dict:
         bus.subscribe(T.FRAME, on_frame)
 
     run(sc, seed, None, on_start=on_start)
+    if save:
+        np.savez(
+            save,
+            t=np.array([r[0] for r in rows]),
+            ids=np.array([r[1] for r in rows]),
+            subject=np.array([r[2] for r in rows]),
+            new=np.array([r[3] for r in rows]),
+            old=np.array([r[4] for r in rows]),
+        )
     return score_pairs(rows, gap_s)
 
 
@@ -178,6 +187,7 @@ def main() -> int:
     ap.add_argument("--gap-s", type=float, default=2.0, help="separability: pairs this far apart")
     ap.add_argument("--every", type=int, default=6, help="separability: every N-th frame")
     ap.add_argument("--json", help="write the results here")
+    ap.add_argument("--save", help="separability: save the descriptors to PREFIX_<name>_<seed>.npz")
     args = ap.parse_args()
     out = []
     for name in args.scenarios:
@@ -186,7 +196,13 @@ def main() -> int:
                 r = {
                     "scenario": name,
                     "seed": seed,
-                    **separability(name, seed, args.gap_s, args.every),
+                    **separability(
+                        name,
+                        seed,
+                        args.gap_s,
+                        args.every,
+                        f"{args.save}_{name}_{seed}.npz" if args.save else "",
+                    ),
                 }
             else:
                 r = closed_loop(name, seed)

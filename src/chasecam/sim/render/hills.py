@@ -102,6 +102,21 @@ def march_numpy(
     return hi
 
 
+def march_height_map(d: NDArray[np.float64], cam_pos: NDArray[np.float64], terrain) -> NDArray:
+    """:func:`march_numpy` on a height map that is a plane plus a bounded part (the
+    bumps on a slope: ``Terrain.plane_coeffs``, ``Terrain.residual_m``). Along a ray the
+    plane's height is linear in the distance t, so the ray's depth below the ground is
+    that of a ray whose down component gains the plane's slope along it, from a camera
+    lifted by the plane's height under it, below the bounded part alone."""
+    h_lo, h_hi = terrain.height_bounds_m()
+    a_n, a_e, c = terrain.plane_coeffs()
+    d_p = np.array(d, dtype=np.float64)
+    d_p[:, 2] += a_n * d[:, 0] + a_e * d[:, 1]
+    cam_p = np.array(cam_pos, dtype=np.float64)
+    cam_p[2] += a_n * cam_p[0] + a_e * cam_p[1] + c
+    return march_numpy(d_p, cam_p, terrain.residual_m, h_lo, h_hi)
+
+
 def heightfield(
     ground: Ground,
     small: NDArray[np.uint8],
@@ -129,13 +144,8 @@ def heightfield(
             REFINE_STEPS,
             MAX_RAY_M,
         )
-    else:  # the height above the map's plane: the ray's height over the plane is linear in t
-        a_n, a_e, c = terrain.plane_coeffs()
-        d_p = d.copy()
-        d_p[:, 2] += a_n * d[:, 0] + a_e * d[:, 1]
-        cam_p = np.array(cam_pos, dtype=np.float64)
-        cam_p[2] += a_n * cam_p[0] + a_e * cam_p[1] + c
-        hi = march_numpy(d_p, cam_p, terrain.residual_m, h_lo, h_hi)
+    else:
+        hi = march_height_map(d, cam_pos, terrain)
     gh, gw = grid.shape
     s = TEXTURE_M_PER_PX
     # Texel offsets from the camera, interpolated perspective-correctly: the ray (camera
