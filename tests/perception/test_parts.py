@@ -3,8 +3,7 @@
 import numpy as np
 
 from chasecam.msgs import Frame
-from chasecam.perception import ColourBlobDetector
-from chasecam.perception import parts
+from chasecam.perception import ColourBlobDetector, parts
 from chasecam.tracking import appearance
 
 GRASS, RED, BLUE, BLACK = (50, 110, 60), (40, 30, 200), (190, 80, 30), (30, 30, 30)

@@ -246,7 +246,8 @@ def pair_costs(
     x (N, ≥3), P (N, ≥3, ≥3) the predicted tracks (leading position block read); z (M, 3),
     R (M, 3, 3) the observations; app_d (N, M) the appearance distances
     (:func:`chasecam.tracking.appearance.distance_matrix`), (0, 0) for no appearance
-    term. With ``pre_gate`` a pair whose squared separation exceeds gate_d2 · (tr Pᵢ + tr Rⱼ) is skipped (it cannot pass the gate).
+    term. With ``pre_gate`` a pair whose squared separation exceeds
+    gate_d2 · (tr Pᵢ + tr Rⱼ) is skipped (it cannot pass the gate).
     A pair passes when d² = δᵀ(Pᵢ + Rⱼ)⁻¹δ ≤ gate_d2 and D ≤ app_gate; a pair whose
     summed covariance is not positive definite (det ≤ 0) has d² = inf. Cost: the
     Bhattacharyya distance ¼d² + ½ ln(det Tᵢⱼ / √(det Pᵢ det Rⱼ)) − (3/2) ln 2 (T = Pᵢ + Rⱼ)

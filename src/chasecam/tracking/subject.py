@@ -17,9 +17,10 @@ re-identification after an occlusion.
   confirmed, lies inside the ``reid_gate_prob`` χ²₃ region of the subject's predicted
   position *and* inside that of its velocity (prediction uncertainty + the new track's:
   a rider who was doing 10 m/s is not the one now coming the other way) and looks like
-  the template (appearance distance ≤ gate) is the subject again: its estimate is fused into the subject's track
-  by covariance intersection and it disappears, so the subject keeps its id. Among
-  several candidates the smallest Mahalanobis distance plus appearance cost wins.
+  the template (appearance distance ≤ gate) is the subject again: its estimate is fused
+  into the subject's track by covariance intersection and it disappears, so the subject
+  keeps its id. Among several candidates the smallest sum of the two Mahalanobis
+  distances and the appearance cost wins.
 """
 
 from __future__ import annotations
