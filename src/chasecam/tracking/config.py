@@ -135,6 +135,15 @@ class TrackerConfig:
         "difference, both updated) are one: fused by covariance "
         "intersection into the older.",
     )
+    reid_appearance_gate: float = param(
+        0.25,
+        lo=0.0,
+        hi=1.0,
+        doc="Re-identification: a new track takes over the lost subject's identity only if "
+        "its appearance distance to the subject's template is at most this (tighter than "
+        "appearance_gate: on rendered look-alike scenes the same person's distances have "
+        "p90 0.15–0.22, a look-alike in the same shirt's median 0.22–0.32).",
+    )
     reid_gate_prob: float = param(
         0.9999,
         lo=0.5,

@@ -17,7 +17,9 @@ re-identification after an occlusion.
   confirmed, lies inside the ``reid_gate_prob`` χ²₃ region of the subject's predicted
   position *and* inside that of its velocity (prediction uncertainty + the new track's:
   a rider who was doing 10 m/s is not the one now coming the other way) and looks like
-  the template (appearance distance ≤ gate) is the subject again: its estimate is fused
+  the template (appearance distance ≤ ``reid_appearance_gate``, tighter than the
+  association's gate: taking a look-alike's new track for the subject is the silent
+  wrong chase) is the subject again: its estimate is fused
   into the subject's track by covariance intersection and it disappears, so the subject
   keeps its id. Among several candidates the smallest sum of the two Mahalanobis
   distances and the appearance cost wins.
@@ -150,7 +152,7 @@ class SubjectKeeper:
         d2v = _mahalanobis(T.x[cand, 3:6] - T.x[s, 3:6], T.P[cand, 3:6, 3:6] + T.P[s, 3:6, 3:6])
         ref = T.app[s] if self.template is None else self.template
         h2 = distance_matrix(ref[None], T.app[cand])[0] if len(ref) == T.app_dim else 0 * d2
-        ok = (d2 <= self.reid_d2) & (d2v <= self.reid_d2) & (h2 <= self.cfg.appearance_gate)
+        ok = (d2 <= self.reid_d2) & (d2v <= self.reid_d2) & (h2 <= self.cfg.reid_appearance_gate)
         if not ok.any():
             return 0
         score = d2 + d2v + self.cfg.appearance_weight * h2
