@@ -111,6 +111,10 @@ def test_re_identification_takes_the_subject_back_and_refuses_a_look_alike():
     assert reids == 1 and ids == [sid]  # the reappearing subject took back its id
     sid, reids, ids = _occlusion(LOOK, 0.5)
     assert reids == 0 and sid in ids  # other shorts and helmet: a different person
+    # only another helmet (distance ⅓: inside the association's gate, 0.6, outside
+    # re-identification's, 0.25): not taken for the subject either
+    sid, reids, ids = _occlusion(_desc(8, 0, 5), 0.5)
+    assert reids == 0 and sid in ids
 
 
 def _candidate_at_the_prediction(vel_n_m_s: float) -> int:
