@@ -81,3 +81,19 @@ def test_a_new_track_near_the_lost_subjects_prediction_takes_over_its_id():
         reids += _step(trk, k / 10, [[2.9 - 4.5 + (k - 30) * 0.05, 0.0, -1.0]]).reidentified
     assert reids == 1 and trk.tracks.ids.tolist() == [sid] and trk.subject.subject_id == sid
     assert abs(trk.tracks.x[0, 0] - (-1.35)) < 0.5  # the estimate follows the new sighting
+
+
+def test_switch_to_takes_only_a_live_track_and_records_who_chose_and_why():
+    trk = MultiTargetTracker()
+    _two(trk)
+    keeper = trk.subject
+    assert keeper.candidates() == [1, 2]
+    keeper.take_announcements()
+    assert keeper.switch_to(2, "phone", "the phone's fixes support track 2")
+    assert (keeper.subject_id, keeper.chosen_by) == (2, "phone")
+    assert keeper.reason == "the phone's fixes support track 2"
+    (ann,) = keeper.take_announcements()
+    assert ann[1:] == (2, "phone", "the phone's fixes support track 2")
+    assert not keeper.switch_to(7, "phone", "no such track")
+    assert keeper.subject_id == 2 and keeper.take_announcements() == []
+    assert [t.track_id for t in trk.track_set().tracks if t.is_subject] == [2]

@@ -12,6 +12,17 @@ re-identification after an occlusion.
   H² ≤ gate) is the subject again: its estimate is fused into the subject's track by
   covariance intersection and it disappears, so the subject keeps its id. Among several
   candidates the smallest Mahalanobis distance plus appearance cost wins.
+
+The hooks for other deciders of identity (the phone's witness, a policy):
+
+- :meth:`SubjectKeeper.candidates` lists the live confirmed tracks (ids, oldest first)
+  that could be the subject;
+- :meth:`SubjectKeeper.switch_to` makes a live track the subject, recording who chose
+  (``chosen_by``: "operator", "phone", "policy:centre", ...) and why (``reason``, one
+  line fit for a STATUSTEXT); it returns False and changes nothing if the track is not
+  live. Every change of subject (by any route) is queued in ``announcements`` as
+  (time s, track id or None, chosen_by, reason) for the companion to say out loud;
+  :meth:`SubjectKeeper.take_announcements` drains the queue.
 """
 
 from __future__ import annotations
@@ -34,11 +45,56 @@ PICK_RADIUS_PX = 40.0
 class SubjectKeeper:
     """Holds the subject's track id and keeps it across occlusions."""
 
-    def __init__(self, cfg: TrackerConfig) -> None:
+    def __init__(self, cfg: TrackerConfig, tracker: MultiTargetTracker | None = None) -> None:
         self.cfg = cfg
+        self.trk = tracker  # the tracker whose table holds the tracks (set by the tracker)
         self.subject_id: int | None = None
         self.chosen_by = ""
+        self.reason = ""
+        self.announcements: list[tuple[float, int | None, str, str]] = []
         self.reid_d2 = float(chi2_quantile(cfg.reid_gate_prob, 3))
+
+    # ------------------------------------------------------------ hooks for deciders
+    def _table(self, trk: MultiTargetTracker | None) -> MultiTargetTracker:
+        t = trk if trk is not None else self.trk
+        if t is None:
+            raise RuntimeError("SubjectKeeper has no tracker: pass one")
+        return t
+
+    def candidates(self, trk: MultiTargetTracker | None = None) -> list[int]:
+        """Live confirmed tracks that could be the subject: ids, oldest first."""
+        T = self._table(trk).tracks
+        return sorted(int(i) for i in T.ids[T.confirmed])
+
+    def _set(self, track_id: int | None, chosen_by: str, reason: str) -> None:
+        changed = track_id != self.subject_id or chosen_by != self.chosen_by
+        self.subject_id = track_id
+        self.chosen_by = chosen_by if track_id is not None else ""
+        self.reason = reason if track_id is not None else ""
+        if changed:
+            t = self.trk.t_s if self.trk is not None and self.trk.t_s is not None else 0.0
+            self.announcements.append((float(t), track_id, chosen_by, reason))
+
+    def switch_to(
+        self,
+        track_id: int,
+        chosen_by: str,
+        reason: str,
+        trk: MultiTargetTracker | None = None,
+    ) -> bool:
+        """Make live track ``track_id`` the subject; ``chosen_by`` and ``reason`` are kept
+        (``self.chosen_by``, ``self.reason``) and announced. False (nothing changes) if no
+        live track has that id."""
+        T = self._table(trk).tracks
+        if int(track_id) not in set(T.ids.tolist()):
+            return False
+        self._set(int(track_id), chosen_by, reason)
+        return True
+
+    def take_announcements(self) -> list[tuple[float, int | None, str, str]]:
+        """The queued changes of subject, oldest first; the queue is emptied."""
+        out, self.announcements = self.announcements, []
+        return out
 
     def select(
         self, trk: MultiTargetTracker, track_id: int | None, pixel_xy: tuple[float, float] | None
@@ -46,8 +102,7 @@ class SubjectKeeper:
         """Operator's choice; returns (id or None, what happened)."""
         T = trk.tracks
         if track_id is not None:
-            if track_id in set(T.ids.tolist()):
-                self.subject_id, self.chosen_by = int(track_id), "operator"
+            if self.switch_to(int(track_id), "operator", f"track {track_id} chosen by id", trk):
                 return self.subject_id, f"subject is track {track_id}"
             live = ", ".join(str(i) for i in T.ids.tolist()) or "none"
             return None, f"no live track {track_id} (live tracks: {live}); subject unchanged"
@@ -72,7 +127,7 @@ class SubjectKeeper:
                     "subject unchanged"
                 )
             pick = rows[int(np.argmin(dist))]
-        self.subject_id, self.chosen_by = int(T.ids[pick]), "operator"
+        self._set(int(T.ids[pick]), "operator", "tapped by the operator")
         return self.subject_id, f"subject is track {self.subject_id} (picked at pixel)"
 
     def update(self, trk: MultiTargetTracker) -> int:
@@ -82,12 +137,11 @@ class SubjectKeeper:
             return 0  # the subject is the only track: nobody to re-identify it with
         rows = np.flatnonzero(T.ids == self.subject_id) if self.subject_id is not None else []
         if self.subject_id is not None and not len(rows):
-            self.subject_id, self.chosen_by = None, ""
+            self._set(None, "", f"track {self.subject_id} lost")
         if self.subject_id is None:
             if self.cfg.auto_subject and T.confirmed.any():
                 conf = np.flatnonzero(T.confirmed)
-                self.subject_id = int(T.ids[conf[np.argmin(T.ids[conf])]])
-                self.chosen_by = "auto"
+                self._set(int(T.ids[conf[np.argmin(T.ids[conf])]]), "auto", "oldest track")
             return 0
         s = int(rows[0])
         if T.updated[s]:

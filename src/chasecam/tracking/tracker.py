@@ -194,7 +194,7 @@ class MultiTargetTracker:
             self.model.dim, np.zeros((3, 3)), c.init_vel_sigma_m_s, c.init_vert_vel_sigma_m_s
         )
         self.birth_cov = base
-        self.subject = SubjectKeeper(c)
+        self.subject = SubjectKeeper(c, self)
         self.k = kernels.compiled()
         self.last_report = StepReport(0.0)
         self.totals = StepReport(0.0)
