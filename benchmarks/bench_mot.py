@@ -7,7 +7,10 @@ sdd-roundabout, sdd-gates …), each run for its own duration; ``crowd5`` is the
 scenario with five red-shirted look-alikes crossing the subject's path at 22, 30, 38, 46
 and 54 s (the sweep of the tracker's first measurements). The first ``warmup_s`` (take-off,
 acquisition: the scorer's warm-up) are not scored. The operator's choice of subject is
-played by clicking on the subject's true pixel at the first confirmed track. Also counted
+the scenario's ``operator:`` block (played by the simulator); a scenario without one
+gets a click on the subject's true pixel at the first confirmed track. The identity
+columns (wrong subject %, no subject %, time to correct, identity switches) are the
+scorer's, from truth (:mod:`chasecam.bench.identity`). Also counted
 per run: the subject's occlusions and how many ended with the same id re-acquired
 (:mod:`chasecam.bench.reacquire`). Prints one line per run and a summary table;
 ``--json`` writes every run's numbers. SDD scenarios skip when the data is absent.
@@ -58,8 +61,12 @@ def one(
     sc = build(name, seed)
     box: dict[str, RunCapture] = {}
 
+    # the scenario's own operator (``operator:``) plays the selection if it has one
+    click = None if sc.operator.select_at_s >= 0 else "first-track"
+
     def on_start(bus, companion) -> None:  # type: ignore[no-untyped-def]
-        box["cap"] = RunCapture(bus, companion.select_subject, companion.tracker)
+        sel = companion.select_subject if click else None
+        box["cap"] = RunCapture(bus, sel, companion.tracker)
 
     t0 = time.perf_counter()
     metrics, companion, _ = run(sc, seed, duration_s, on_start=on_start)
@@ -90,6 +97,10 @@ def one(
             if not o.reacquired
         ],
         in_frame_pct=metrics.in_frame_pct,
+        wrong_subject_pct=metrics.wrong_subject_pct,
+        no_subject_pct=metrics.no_subject_pct,
+        time_to_correct_s=metrics.time_to_correct_s,
+        identity_switches=metrics.subject_id_switches,
         wall_s=time.perf_counter() - t0,
         mota_incl_coasting=res_all.mota,
         idf1_incl_coasting=res_all.idf1,
@@ -105,9 +116,11 @@ def summary(rows: list[dict[str, float]]) -> None:
         "subject ID switches (total) | seeds with 0 subject ID switches | "
         "subject flag correct % | subject NEES mean | "
         "subject vel RMSE m/s | in_frame % min | detection recall | "
-        "MOTA incl. long coasting | occlusions re-acquired |"
+        "MOTA incl. long coasting | occlusions re-acquired | "
+        "wrong subject % mean (max) | no subject % mean | time to correct s (worst) | "
+        "identity switches (total) |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in dict.fromkeys(r["scenario"] for r in rows):
         rs = [r for r in rows if r["scenario"] == name]
         mota = np.array([r["mota"] for r in rs])
@@ -125,8 +138,22 @@ def summary(rows: list[dict[str, float]]) -> None:
             f"{min(r['in_frame_pct'] for r in rs):.1f} | "
             f"{np.mean([r['detection_recall'] for r in rs]):.3f} | "
             f"{np.mean([r['mota_incl_coasting'] for r in rs]):.3f} | "
-            f"{occ_cell(rs)} |"
+            f"{occ_cell(rs)} | {ident_cells(rs)} |"
         )
+
+
+def ident_cells(rs: list[dict[str, float]]) -> str:
+    """The identity columns (:mod:`chasecam.bench.identity`); '–' for runs without them."""
+    if any("wrong_subject_pct" not in r for r in rs):
+        return "– | – | – | –"
+    wrong = np.array([r["wrong_subject_pct"] for r in rs], float)
+    ttc = np.array([r["time_to_correct_s"] for r in rs], float)
+    worst = f"{np.nanmax(ttc):.2f}" if np.isfinite(ttc).any() else "no switch"
+    sw = sum(int(r["identity_switches"]) for r in rs)
+    return (
+        f"{np.nanmean(wrong):.2f} ({np.nanmax(wrong):.2f}) | "
+        f"{np.nanmean([r['no_subject_pct'] for r in rs]):.2f} | {worst} | {sw}"
+    )
 
 
 def occ_cell(rs: list[dict[str, float]]) -> str:
@@ -187,6 +214,8 @@ def main() -> int:
                 f"ids {r['subject_distinct_ids']} NEES {r['subject_nees_mean']:.2f} "
                 f"in_frame {r['in_frame_pct']:.1f} recall {r['detection_recall']:.3f} "
                 f"occl {r['reacquired']}/{r['occlusions']} "
+                f"wrong {r['wrong_subject_pct']:.1f}% none {r['no_subject_pct']:.1f}% "
+                f"ttc {r['time_to_correct_s']:.2f} s "
                 f"({r['wall_s']:.0f} s)",
                 flush=True,
             )

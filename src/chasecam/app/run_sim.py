@@ -36,6 +36,7 @@ from chasecam.msgs import topics as T
 from chasecam.record import Recorder, RecordOptions, new_folder
 from chasecam.schema import ConfigError
 from chasecam.sim.lockstep import Simulation
+from chasecam.sim.operator import OPERATOR_STREAM, Operator
 from chasecam.sim.phone import Phone
 from chasecam.sim.sitl import Fault, FaultSchedule, Radio
 from chasecam.sim.world import World
@@ -125,6 +126,12 @@ class ClosedLoop:
                 np.random.default_rng(np.random.SeedSequence([seed, RADIO_STREAM])),
             )
         self.recorder: Recorder | None = None  # set by start_recording
+        self.operator = Operator(
+            scenario.operator,
+            self.bus,
+            self.companion.select_subject,
+            np.random.default_rng(np.random.SeedSequence([seed, OPERATOR_STREAM])),
+        )
 
     def start_recording(
         self,
@@ -194,6 +201,7 @@ class ClosedLoop:
             if self.frame_filter is not None:
                 frame = self.frame_filter(frame)
             self.bus.publish(T.FRAME, frame)
+        self.operator.step(sim.t_s)  # the person at the page taps the subject when it is time
         ran = self.companion.scheduler.run_due(self.clock.now_s())
         packets = link.drain_packets()
         if rec is not None:

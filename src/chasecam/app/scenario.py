@@ -25,6 +25,7 @@ from chasecam.sim.config import (
     VehicleConfig,
     WorldConfig,
 )
+from chasecam.sim.operator import OperatorConfig
 from chasecam.tracking import TrackerConfig
 
 
@@ -113,6 +114,7 @@ class Scenario:
         doc="Vehicle parameters set in flight at given times (GPS glitches, dropouts, wind).",
     )
     scoring: ScoringConfig = field(default_factory=ScoringConfig)
+    operator: OperatorConfig = field(default_factory=OperatorConfig)
 
     def __post_init__(self) -> None:
         subjects = [a for a in self.actors if a.is_subject]

@@ -9,7 +9,9 @@ standard CLEAR-MOT matching of :class:`motmetrics.MOTAccumulator`. Besides MOTA,
 and ID switches, the subject gets its own numbers: its ID switches (motmetrics events
 of the subject's object), the share of its frames in which the track flagged
 ``is_subject`` is matched to it, and the NEES and velocity error of that track's
-6-state estimate against the true centre and velocity. ``detection_recall`` is the share
+6-state estimate against the true centre and velocity (a subject seen but never matched
+by the flagged track counts one switch: never tracked is a failure, not zero switches).
+``detection_recall`` is the share
 of truth object-frames with an observation within ``max_dist_m``: the MOTA a tracker
 could reach if it reported exactly the right observations (its ceiling from detection).
 """
@@ -140,6 +142,8 @@ def evaluate(
     ev = acc.mot_events
     subj_id = steps[0].subject_id if steps else -1
     subj_sw = int(((ev["Type"] == "SWITCH") & (ev["OId"] == subj_id)).sum())
+    if subj_frames and not subj_hits:
+        subj_sw += 1  # the subject was never tracked: a failure, not zero switches
     return MotResult(
         frames=int(summ["num_frames"].iloc[0]),
         mota=float(summ["mota"].iloc[0]),

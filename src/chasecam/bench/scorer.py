@@ -22,6 +22,9 @@ off the wire — never what the companion claims about itself.
   subject's true velocity.
 - ``nees6_mean``: mean NEES of the track's 6-state (position, velocity) estimate with its
   full 6 × 6 covariance (6 for an honest estimator).
+- ``wrong_subject_pct``, ``no_subject_pct``, ``time_to_correct_s``,
+  ``subject_id_switches``: whether the chased track is the true subject by the truth's
+  identity (:mod:`chasecam.bench.identity`).
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from chasecam.bench.identity import IdentityScorer
 from chasecam.bus import Bus
 from chasecam.msgs import Track, TrackSet
 from chasecam.msgs import topics as T
@@ -61,6 +65,10 @@ class Metrics:
     nees_mean: float = math.nan
     velocity_rmse_m_s: float = math.nan
     nees6_mean: float = math.nan
+    wrong_subject_pct: float = math.nan
+    no_subject_pct: float = math.nan
+    time_to_correct_s: float = math.nan
+    subject_id_switches: int = 0
 
     def as_dict(self) -> dict[str, object]:
         """Plain dict for JSON."""
@@ -119,6 +127,7 @@ class Scorer:
         self.nees6: list[float] = []
         self.err6: list[np.ndarray] = []  # (6,) estimate − truth per scored sample
         self.cov6: list[np.ndarray] = []  # (6, 6) the estimate's covariance
+        self.identity = IdentityScorer(warmup_s)
         bus.subscribe(T.TRACKS, self._on_tracks)
         bus.subscribe(T.TRUTH_FRAME, self._on_frame)
         bus.subscribe(T.TRUTH_WORLD, self._on_world)
@@ -126,6 +135,7 @@ class Scorer:
 
     def _on_tracks(self, ts: TrackSet) -> None:
         self._track = ts.subject()
+        self.identity.on_tracks(ts)
 
     def _score_track(self, t_s: float, torso: np.ndarray, vel: np.ndarray) -> None:
         trk = self._track
@@ -191,6 +201,7 @@ class Scorer:
         }
 
     def _on_frame(self, ft: FrameTruth) -> None:
+        self.identity.on_frame(ft)
         self.frames += 1
         if ft.stamp_s < self.warmup_s:
             return
@@ -260,6 +271,7 @@ class Scorer:
         def r(x: float, n: int = 4) -> float:
             return round(float(x), n) if math.isfinite(x) else float("nan")
 
+        ident = self.identity.result()
         return Metrics(
             scenario=scenario,
             mode=mode,
@@ -290,6 +302,10 @@ class Scorer:
                 math.sqrt(float(np.mean(self.vel_err))) if self.vel_err else math.nan, 3
             ),
             nees6_mean=r(float(np.mean(self.nees6)) if self.nees6 else math.nan, 3),
+            wrong_subject_pct=r(ident.wrong_subject_pct, 2),
+            no_subject_pct=r(ident.no_subject_pct, 2),
+            time_to_correct_s=r(ident.time_to_correct_s, 3),
+            subject_id_switches=ident.subject_id_switches,
         )
 
 

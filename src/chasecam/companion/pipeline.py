@@ -59,6 +59,7 @@ from chasecam.perception.registry import make_detector
 from chasecam.planning import ChaseConfig, Envelope
 from chasecam.schema import ConfigError
 from chasecam.tracking import MultiTargetTracker
+from chasecam.tracking.projection import projector
 
 LINK_PERIOD_S = 0.05
 
@@ -280,13 +281,20 @@ class Companion:
         ]
 
     def select_subject(
-        self, track_id: int | None = None, pixel_xy: tuple[float, float] | None = None
+        self,
+        track_id: int | None = None,
+        pixel_xy: tuple[float, float] | None = None,
+        box_xywh_px: tuple[float, float, float, float] | None = None,
     ) -> int | None:
-        """The operator chooses the subject by track id or by a pixel of the last frame.
+        """The operator chooses the subject by track id, or by a tap or a box on the last
+        frame (the tracks projected through the camera's pose at that frame).
 
         Returns the chosen track id, or None (the reason goes out as an Event).
         """
-        chosen, text = self.tracker.select_subject(track_id, pixel_xy)
+        t = self.tracker.t_s
+        pose = self.poses.at(t) if t is not None else None
+        project = projector(self.localiser.camera, pose) if pose is not None else None
+        chosen, text = self.tracker.select_subject(track_id, pixel_xy, box_xywh_px, project)
         self.bus.publish(
             T.EVENT,
             Event(

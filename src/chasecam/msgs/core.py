@@ -259,6 +259,10 @@ class Track:
         "tentative", "confirmed" or "coasting".
     is_subject : bool
         Whether this is the track the drone is filming.
+    box_xywh_px : ndarray, shape (4,), optional
+        The image box (x, y, w, h, px) of the detection that updated the track at
+        ``stamp_s``; None when no detection with a box updated it then (coasting, or
+        updated by a beacon fix).
     """
 
     stamp_s: float
@@ -267,10 +271,13 @@ class Track:
     cov: NDArray[np.float64]
     status: str
     is_subject: bool = False
+    box_xywh_px: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "state", as_array(self.state, (6,), "state"))
         object.__setattr__(self, "cov", as_symmetric(self.cov, 6, "cov"))
+        if self.box_xywh_px is not None:
+            object.__setattr__(self, "box_xywh_px", as_array(self.box_xywh_px, (4,), "box_xywh_px"))
 
     @classmethod
     def many(
@@ -281,9 +288,11 @@ class Track:
         covs: NDArray[np.float64],
         statuses: list[str],
         is_subject: list[bool],
+        boxes_px: NDArray[np.float64] | None = None,
     ) -> tuple[Track, ...]:
         """N tracks from stacked arrays: states (N, 6), covs (N, 6, 6), and N ids,
-        statuses and subject flags. The arrays get the checks of the constructor once
+        statuses and subject flags; ``boxes_px`` (N, 4), a NaN row for none, gives each
+        track's ``box_xywh_px``. The arrays get the checks of the constructor once
         for the whole stack (a tracker's step emits every live track at once), then
         each message holds read-only rows of the checked copies."""
         st = as_array_stack(states, (6,), "state")
@@ -295,11 +304,18 @@ class Track:
             )
         # the slots' own setters (what the frozen dataclass's __init__ does, minus the
         # per-message checks just done for the stack): a tenth of the constructor's cost
-        s_t, s_id, s_x, s_p, s_st, s_su = _TRACK_SLOT_SETTERS
+        s_t, s_id, s_x, s_p, s_st, s_su, s_b = _TRACK_SLOT_SETTERS
+        boxes: list[NDArray[np.float64] | None] = [None] * len(st)
+        if boxes_px is not None:
+            b = np.array(boxes_px, dtype=np.float64).reshape(-1, 4)
+            if len(b) != len(st):
+                raise ValueError(f"Track.many: {len(st)} states but {len(b)} boxes")
+            b.setflags(write=False)
+            boxes = [row if np.isfinite(row).all() else None for row in b]
         new = object.__new__
         out = []
-        for tid, x, p, status, subj in zip(
-            track_ids, list(st), list(cv), statuses, is_subject, strict=True
+        for tid, x, p, status, subj, box in zip(
+            track_ids, list(st), list(cv), statuses, is_subject, boxes, strict=True
         ):
             t = new(cls)
             s_t(t, stamp_s)
@@ -308,6 +324,7 @@ class Track:
             s_p(t, p)
             s_st(t, status)
             s_su(t, subj)
+            s_b(t, box)
             out.append(t)
         return tuple(out)
 
@@ -324,7 +341,7 @@ class Track:
 
 _TRACK_SLOT_SETTERS = tuple(
     Track.__dict__[n].__set__
-    for n in ("stamp_s", "track_id", "state", "cov", "status", "is_subject")
+    for n in ("stamp_s", "track_id", "state", "cov", "status", "is_subject", "box_xywh_px")
 )
 
 

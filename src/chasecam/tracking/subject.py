@@ -1,9 +1,10 @@
 """Which track is the subject: the operator's choice, a first automatic choice, and
 re-identification after an occlusion.
 
-- The operator picks by track id, or by a pixel of the video: the track whose last
-  detection's box holds the pixel (the smallest such box), else the one whose box
-  centre is nearest, within ``PICK_RADIUS_PX``.
+- The operator picks by track id, by a tap on the video or by a box dragged round the
+  subject: only a track that is at the tap (its detection's box holds it, or its
+  position projects there within its uncertainty); with none, the tap waits for the
+  next detection there (:meth:`SubjectKeeper.select`).
 - Without a choice (``auto_subject``), the oldest confirmed track becomes the subject.
 - While the subject's track coasts (hidden behind a tree, missed by the detector), it
   survives ``subject_max_coast_s``. A track born after the subject was last seen that is
@@ -37,9 +38,76 @@ from chasecam.tracking.fuse import ci_fuse_consider
 from chasecam.uncertainty.distance import chi2_quantile
 
 if TYPE_CHECKING:
-    from chasecam.tracking.tracker import MultiTargetTracker
+    from chasecam.tracking.projection import Projector
+    from chasecam.tracking.tracker import MultiTargetTracker, TrackTable
 
-PICK_RADIUS_PX = 40.0
+TAP_SIGMA_PX = 10.0  # a finger's tap on the video, 1 σ (the companion's assumption)
+TAP_GATE_PROB = 0.99  # the χ²₂ region of a tap round a track's projected position
+PENDING_S = 3.0  # a tap that found no track waits this long for a detection there
+_TAP_D2 = float(chi2_quantile(TAP_GATE_PROB, 2))
+
+
+class _Tap:
+    """An operator's tap (or box) and the tracks at it."""
+
+    def __init__(
+        self,
+        pixel_xy: tuple[float, float] | None,
+        box_xywh_px: tuple[float, float, float, float] | None,
+        expires_s: float,
+    ) -> None:
+        self.box = None if box_xywh_px is None else np.asarray(box_xywh_px, dtype=np.float64)
+        if self.box is not None:
+            x, y, w, h = self.box
+            self.uv = np.array([x + w / 2, y + h / 2])
+            self.what = "box"
+        else:
+            assert pixel_xy is not None
+            self.uv = np.asarray(pixel_xy, dtype=np.float64)
+            self.what = "tap"
+        self.where = f"({self.uv[0]:.0f}, {self.uv[1]:.0f})"
+        self.expires_s = expires_s
+
+    def pick(self, T: TrackTable, t_s: float, project: Projector | None) -> int | None:
+        """The row of the track at the tap (see :meth:`SubjectKeeper.select`), or None."""
+        if not len(T):
+            return None
+        u, v = self.uv
+        fresh = T.updated & (T.last_update_s == t_s) & np.all(np.isfinite(T.det_box_px), axis=1)
+        b = T.det_box_px
+        if self.box is not None:  # the box holds the track's detection or its projection
+            x, y, w, h = self.box
+            c = b[:, :2] + b[:, 2:] / 2
+            dist = np.hypot(c[:, 0] - u, c[:, 1] - v)
+            ok = fresh & (x <= c[:, 0]) & (c[:, 0] <= x + w) & (y <= c[:, 1]) & (c[:, 1] <= y + h)
+            if project is not None:
+                px, _, front = project(T.x[:, :3], T.P[:, :3, :3])
+                inside = front & (x <= px[:, 0]) & (px[:, 0] <= x + w)
+                inside &= (y <= px[:, 1]) & (px[:, 1] <= y + h)
+                pd = np.hypot(px[:, 0] - u, px[:, 1] - v)
+                dist = np.where(ok, dist, pd)
+                ok |= inside
+            if not ok.any():
+                return None
+            rows = np.flatnonzero(ok)
+            return int(rows[np.argmin(dist[rows])])
+        m = TAP_SIGMA_PX
+        held = fresh & (b[:, 0] - m <= u) & (u <= b[:, 0] + b[:, 2] + m)
+        held &= (b[:, 1] - m <= v) & (v <= b[:, 1] + b[:, 3] + m)
+        if held.any():
+            rows = np.flatnonzero(held)
+            return int(rows[np.argmin(b[rows, 2] * b[rows, 3])])
+        if project is None:
+            return None
+        px, S, front = project(T.x[:, :3], T.P[:, :3, :3])
+        d = np.array([u, v]) - px
+        S = S + TAP_SIGMA_PX**2 * np.eye(2)
+        d2 = np.einsum("ni,ni->n", d, np.linalg.solve(S, d[..., None])[..., 0])
+        ok = front & (d2 <= _TAP_D2)
+        if not ok.any():
+            return None
+        rows = np.flatnonzero(ok)
+        return int(rows[np.argmin(d2[rows])])
 
 
 class SubjectKeeper:
@@ -52,6 +120,7 @@ class SubjectKeeper:
         self.chosen_by = ""
         self.reason = ""
         self.announcements: list[tuple[float, int | None, str, str]] = []
+        self.pending: _Tap | None = None  # a tap that found no track yet
         self.reid_d2 = float(chi2_quantile(cfg.reid_gate_prob, 3))
 
     # ------------------------------------------------------------ hooks for deciders
@@ -97,42 +166,70 @@ class SubjectKeeper:
         return out
 
     def select(
-        self, trk: MultiTargetTracker, track_id: int | None, pixel_xy: tuple[float, float] | None
+        self,
+        trk: MultiTargetTracker,
+        track_id: int | None,
+        pixel_xy: tuple[float, float] | None,
+        box_xywh_px: tuple[float, float, float, float] | None = None,
+        project: Projector | None = None,
     ) -> tuple[int | None, str]:
-        """Operator's choice; returns (id or None, what happened)."""
+        """Operator's choice by track id, by a tap (``pixel_xy``) or by a box dragged
+        round the subject (``box_xywh_px``); returns (id or None, what happened).
+
+        A tap takes only a track that is at the tap: one whose detection in the last
+        frame has a box holding the tap (widened by ``TAP_SIGMA_PX``), or whose
+        position projects (``project``, :func:`chasecam.tracking.projection.projector`)
+        within the χ²₂ ``TAP_GATE_PROB`` region of the tap, the projected uncertainty
+        plus the tap's own; the smallest box, then the smallest distance, wins. A box
+        takes the track whose last box's centre, or projected position, lies inside it,
+        nearest its centre. With no such track the tap is remembered (a pending
+        selection): the next detection at the tap starts the subject's track; it
+        expires after ``PENDING_S``.
+        """
         T = trk.tracks
         if track_id is not None:
             if self.switch_to(int(track_id), "operator", f"track {track_id} chosen by id", trk):
+                self.pending = None
                 return self.subject_id, f"subject is track {track_id}"
             live = ", ".join(str(i) for i in T.ids.tolist()) or "none"
             return None, f"no live track {track_id} (live tracks: {live}); subject unchanged"
-        if pixel_xy is None:
-            return None, "give a track id or a pixel"
-        u, v = float(pixel_xy[0]), float(pixel_xy[1])
-        rows = np.flatnonzero(T.updated & np.all(np.isfinite(T.det_box_px), axis=1))
-        if not len(rows):
-            return None, "no track was detected in the last frame; subject unchanged"
-        b = T.det_box_px[rows]
-        inside = (
-            (b[:, 0] <= u) & (u <= b[:, 0] + b[:, 2]) & (b[:, 1] <= v) & (v <= b[:, 1] + b[:, 3])
+        if pixel_xy is None and box_xywh_px is None:
+            return None, "give a track id, a pixel or a box"
+        t = trk.t_s if trk.t_s is not None else 0.0
+        tap = _Tap(pixel_xy, box_xywh_px, t + PENDING_S)
+        pick = tap.pick(T, t, project)
+        if pick is not None:
+            self.pending = None
+            self._set(int(T.ids[pick]), "operator", f"{tap.what} by the operator")
+            return self.subject_id, f"subject is track {self.subject_id} ({tap.what})"
+        self.pending = tap
+        return None, (
+            f"no track at the {tap.what} {tap.where}: the subject's track will start from "
+            f"the next detection there (for {PENDING_S:.0f} s); subject unchanged"
         )
-        if inside.any():
-            cand = np.flatnonzero(inside)
-            pick = rows[cand[np.argmin(b[cand, 2] * b[cand, 3])]]
-        else:
-            dist = np.hypot(b[:, 0] + b[:, 2] / 2 - u, b[:, 1] + b[:, 3] / 2 - v)
-            if dist.min() > PICK_RADIUS_PX:
-                return None, (
-                    f"no track within {PICK_RADIUS_PX:.0f} px of ({u:.0f}, {v:.0f}); "
-                    "subject unchanged"
-                )
-            pick = rows[int(np.argmin(dist))]
-        self._set(int(T.ids[pick]), "operator", "tapped by the operator")
-        return self.subject_id, f"subject is track {self.subject_id} (picked at pixel)"
+
+    def _resolve_pending(self, trk: MultiTargetTracker) -> None:
+        """A pending tap takes the first track detected at it, or expires."""
+        tap, t = self.pending, trk.t_s
+        if tap is None or t is None:
+            return
+        pick = tap.pick(trk.tracks, t, None)  # only a detection's box: a track seen there
+        if pick is not None:
+            self.pending = None
+            self._set(
+                int(trk.tracks.ids[pick]), "operator", f"{tap.what} by the operator (track started)"
+            )
+        elif t > tap.expires_s:
+            self.pending = None
+            self.announcements.append(
+                (t, None, "", f"{tap.what} at {tap.where} expired: nothing detected there")
+            )
 
     def update(self, trk: MultiTargetTracker) -> int:
         """After a step: re-identify or choose the subject; returns re-identifications (0/1)."""
         T = trk.tracks
+        if self.pending is not None:
+            self._resolve_pending(trk)
         if len(T) == 1 and self.subject_id is not None and T.ids[0] == self.subject_id:
             return 0  # the subject is the only track: nobody to re-identify it with
         rows = np.flatnonzero(T.ids == self.subject_id) if self.subject_id is not None else []

@@ -49,6 +49,7 @@ from chasecam.tracking.fuse import ci_fuse_consider
 from chasecam.tracking.kernels import FLOOR_M2
 from chasecam.tracking.merge import merged_pairs, widened
 from chasecam.tracking.models import CommonModeModel, common_mode_taus, initial_cov, make_model
+from chasecam.tracking.projection import Projector
 from chasecam.tracking.subject import SubjectKeeper
 from chasecam.uncertainty.distance import chi2_quantile
 
@@ -296,13 +297,19 @@ class MultiTargetTracker:
         return self._finish(rep)
 
     def select_subject(
-        self, track_id: int | None = None, pixel_xy: tuple[float, float] | None = None
+        self,
+        track_id: int | None = None,
+        pixel_xy: tuple[float, float] | None = None,
+        box_xywh_px: tuple[float, float, float, float] | None = None,
+        project: Projector | None = None,
     ) -> tuple[int | None, str]:
-        """The operator's choice of subject: by track id, or by a pixel of the last frame.
+        """The operator's choice of subject: by track id, or by a tap or a box on the last
+        frame (``project``: the tracks' projection into it; see
+        :meth:`chasecam.tracking.subject.SubjectKeeper.select`).
 
         Returns (chosen id or None, message saying what happened).
         """
-        return self.subject.select(self, track_id, pixel_xy)
+        return self.subject.select(self, track_id, pixel_xy, box_xywh_px, project)
 
     def shift(
         self,
@@ -340,7 +347,10 @@ class MultiTargetTracker:
             for c, u in zip(conf, T.updated.tolist(), strict=True)
         ]
         subj = [i == sid and c for i, c in zip(ids, conf, strict=True)]
-        return TrackSet(t, Track.many(t, ids, T.x[:, :6], T.P[:, :6, :6], status, subj))
+        # the box of the detection that updated the track in this step (none if coasting)
+        fresh = T.updated & (T.last_update_s == t)
+        boxes = np.where(fresh[:, None], T.det_box_px, np.nan)
+        return TrackSet(t, Track.many(t, ids, T.x[:, :6], T.P[:, :6, :6], status, subj, boxes))
 
     # ---------------------------------------------------------------- internals
     def _finish(self, rep: StepReport) -> StepReport:
