@@ -107,10 +107,10 @@ class Operator:
             self._next_s = t_s
         if t_s < self._next_s:
             return
-        self._next_s = t_s + RETRY_S
         subj = next((a for a in self.frame.actors if a.is_subject), None)
         if subj is None or not subj.in_image or subj.visible_fraction <= 0.0:
             return  # nothing to tap: wait for the subject to come into view
+        self._next_s = t_s + RETRY_S
         s = c.pixel_sigma_px
         if c.box:
             x, y, w, h = (float(v) for v in subj.box_xywh_px)
