@@ -155,6 +155,7 @@ class Companion:
             self.localiser = GroundLocaliser(camera, ground)
             ground_fn = None
         self.tracker = MultiTargetTracker(tracker)
+        self.tracker.subject.image_centre_px = (camera.width_px / 2, camera.height_px / 2)
         self.supervisor = Supervisor(
             chase, Envelope(config.envelope, ground_fn), ground_fn, config.consent
         )
@@ -263,8 +264,23 @@ class Companion:
             if subj is not None and subj.status == "confirmed":
                 self.beacon_fused += 1
                 self.supervisor.on_beacon(self.clock.now_s())
+        self._say_subject(tracks)
         self.bus.publish(T.TRACKS, tracks)
         self.pipeline_ms.append((time.perf_counter() - t0) * 1e3)
+
+    def _say_subject(self, tracks: TrackSet) -> None:
+        """Who the subject is and why, out loud (Event, STATUSTEXT); the supervisor gets
+        the choice's reason and any ambiguous candidates (it frames their group)."""
+        keeper = self.tracker.subject
+        for t, tid, _by, why in keeper.take_announcements():
+            text = why if tid is None else f"following track {tid} ({why})"
+            self.bus.publish(T.EVENT, Event(t, "subject", text, "info" if tid else "warning"))
+            if self.config.connection.statustext:
+                self.link.send_statustext(f"chasecam: {text}", "info" if tid else "warning")
+        policy = keeper.chosen_by.startswith("policy:")
+        self.supervisor.subject_why = keeper.reason if policy else ""
+        amb = set(keeper.ambiguous)
+        self.supervisor.candidates = tuple(t for t in tracks.tracks if t.track_id in amb)
 
     def _beacon_for_tracker(self, obs: ObservationSet) -> list[Observation]:
         """Accepted beacon fixes to fuse now: only while the camera does not see anything

@@ -75,6 +75,8 @@ from chasecam.planning.vantage import GroundFn
 from chasecam.tracking.frame_reset import reset_transform, transform_cov
 
 GUIDED = 4
+_SAYS_WHO = ("following track", "subject ambiguous", "following the subject")
+GROUP_ID = 0  # the track id of an ambiguous choice's group (tracks count from 1)
 RETRY_S = 2.0
 LINK_TIMEOUT_S = 3.0
 MAV_STATE_CRITICAL = 5
@@ -158,6 +160,9 @@ class Supervisor:
         self._out: list[Output] = []
         self._changed = True
         self.operator_mode: tuple[int, str] | None = None  # a mode the operator asked for
+        self.subject_why = ""  # why the tracker chose the subject (a policy's reason)
+        self.candidates: tuple[Track, ...] = ()  # an ambiguous choice's candidates
+        self._group_n = 0
 
     # ---------------------------------------------------------------- inputs
     def on_vehicle(self, s: VehicleState, now_s: float) -> None:
@@ -238,8 +243,13 @@ class Supervisor:
                 setattr(self, name, dataclasses.replace(t, state=x[0], cov=cov))
 
     def on_tracks(self, ts: TrackSet, now_s: float) -> None:
-        """Latest tracks; remembers the subject's."""
+        """Latest tracks; remembers the subject's. With no subject but two or more
+        ``candidates`` that fit equally (an ambiguous choice), their group is framed:
+        its centroid is chased as track ``GROUP_ID``."""
         subj = ts.subject()
+        if subj is None and len(self.candidates) >= 2:
+            subj = _group(self.candidates, ts.stamp_s)
+            self._group_n = len(self.candidates)
         if subj is not None:
             self.subject = subj
             if subj.status == "confirmed":
@@ -409,7 +419,7 @@ class Supervisor:
         if fresh and climbed >= self.chase.chase_climb_frac * self.chase.altitude_m:
             # A subject on the move does not wait for the climb: chase it on the way up.
             self._step = "climbing_done"
-            self._set("FOLLOW", f"following track {self.subject.track_id} while climbing", now_s)  # type: ignore[union-attr]
+            self._set("FOLLOW", f"{self._following()} while climbing", now_s)
             self._state_follow(v, now_s)
             return
         pitch = math.radians(self.chase.search_pitch_deg)
@@ -482,7 +492,7 @@ class Supervisor:
 
     def _state_acquire(self, v: VehicleState, now_s: float) -> None:
         if self._subject_fresh(now_s):
-            self._set("FOLLOW", f"following track {self.subject.track_id}", now_s)  # type: ignore[union-attr]
+            self._set("FOLLOW", self._following(), now_s)
             self._state_follow(v, now_s)
             return
         fix = self._beacon_fix
@@ -545,7 +555,14 @@ class Supervisor:
         assert s is not None
         climbed = -float(v.pos_ned_m[2]) >= 0.9 * self.chase.altitude_m
         if climbed and self.reason.endswith("while climbing"):
-            self.reason = f"following track {s.track_id}"  # the climb is over
+            self.reason = self._following()  # the climb is over
+        elif (
+            not self.reason.endswith("while climbing")
+            and self.reason.startswith(_SAYS_WHO)
+            and self.reason != self._following()
+        ):
+            self.reason = self._following()  # another subject, or the group: say so
+            self._changed = True
         subj_now = self._predicted(now_s)
         led = self._predicted(now_s, self.chase.lead_s)
         vantage = cone_vantage(led, v.pos_ned_m, self.chase, self.ground_fn)
@@ -662,6 +679,16 @@ class Supervisor:
         self._set("YIELD", why, t)
         self._emit(Event(t, "yield", f"stopped commanding: {why}", "warning"))
 
+    def _following(self) -> str:
+        """What FOLLOW is doing: the subject, why it was chosen, or the group framed."""
+        s = self.subject
+        if s is None:
+            return "following the subject"
+        if s.track_id == GROUP_ID:
+            return f"subject ambiguous: {self._group_n} candidates: framing the group"
+        why = f" ({self.subject_why})" if self.subject_why else ""
+        return f"following track {s.track_id}{why}"
+
     def _set(self, state: str, reason: str, now_s: float) -> None:
         if state != self.state:
             self._since = now_s
@@ -677,3 +704,13 @@ class Supervisor:
             sid = self.subject.track_id if self.subject is not None else None
             self._out.append(SupervisorState(now_s, self.state, self.reason, sid))
             self._changed = False
+
+
+def _group(cands: tuple[Track, ...], stamp_s: float) -> Track:
+    """The candidates' centroid as one track: the mean state, the mean covariance plus
+    the candidates' spread."""
+    X = np.array([c.state for c in cands])
+    mean = X.mean(axis=0)
+    D = X - mean
+    cov = np.mean([c.cov for c in cands], axis=0) + D.T @ D / len(cands)
+    return Track(stamp_s, GROUP_ID, mean, cov, "confirmed", True)

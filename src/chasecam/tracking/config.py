@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 from chasecam.schema import param
 
+SUBJECT_POLICIES = ("oldest", "centre", "phone")
+
 
 @dataclass(frozen=True)
 class TrackerConfig:
@@ -166,5 +168,21 @@ class TrackerConfig:
     )
     max_tracks: int = param(200, lo=1, hi=100000, doc="Live tracks at most; births stop there.")
     auto_subject: bool = param(
-        True, doc="Without an operator's choice, the first confirmed track becomes the subject."
+        True, doc="Without an operator's choice, subject_policy chooses the subject."
+    )
+    subject_policy: str = param(
+        "oldest",
+        choices=SUBJECT_POLICIES,
+        doc="Who is the subject without an operator: oldest (the oldest confirmed track), "
+        "centre (the confirmed track detected nearest the image centre when the choice is "
+        "made; ties within subject_tie_px are ambiguous and the group is framed), phone "
+        "(none until the phone's fixes pick a track through SubjectKeeper.switch_to).",
+    )
+    subject_tie_px: float = param(
+        40.0,
+        unit="px",
+        lo=0.0,
+        hi=10000.0,
+        doc="centre policy: candidates this close to the nearest's distance from the image "
+        "centre fit equally: the subject is ambiguous.",
     )

@@ -5,7 +5,13 @@ re-identification after an occlusion.
   subject: only a track that is at the tap (its detection's box holds it, or its
   position projects there within its uncertainty); with none, the tap waits for the
   next detection there (:meth:`SubjectKeeper.select`).
-- Without a choice (``auto_subject``), the oldest confirmed track becomes the subject.
+- Without a choice (``auto_subject``), ``subject_policy`` chooses, always saying so
+  (an announcement with its reason): ``oldest`` (the oldest confirmed track), ``centre``
+  (the confirmed track detected nearest the image centre; candidates within
+  ``subject_tie_px`` of the nearest fit equally, and then no subject is chosen: the
+  keeper lists them in ``ambiguous``, says "subject ambiguous: N candidates" and the
+  supervisor frames the group until one is clearly nearest), ``phone`` (nobody until
+  the phone's witness calls :meth:`SubjectKeeper.switch_to`).
 - While the subject's track coasts (hidden behind a tree, missed by the detector), it
   survives ``subject_max_coast_s``. A track born after the subject was last seen that is
   confirmed, lies inside the ``reid_gate_prob`` χ²₃ region of the subject's predicted
@@ -121,6 +127,9 @@ class SubjectKeeper:
         self.reason = ""
         self.announcements: list[tuple[float, int | None, str, str]] = []
         self.pending: _Tap | None = None  # a tap that found no track yet
+        self.ambiguous: list[int] = []  # candidates that fit equally (no subject then)
+        self.image_centre_px: tuple[float, float] | None = None  # for the centre policy
+        self._waiting_said = ""
         self.reid_d2 = float(chi2_quantile(cfg.reid_gate_prob, 3))
 
     # ------------------------------------------------------------ hooks for deciders
@@ -136,6 +145,8 @@ class SubjectKeeper:
         return sorted(int(i) for i in T.ids[T.confirmed])
 
     def _set(self, track_id: int | None, chosen_by: str, reason: str) -> None:
+        if track_id is not None:
+            self.ambiguous = []
         changed = track_id != self.subject_id or chosen_by != self.chosen_by
         self.subject_id = track_id
         self.chosen_by = chosen_by if track_id is not None else ""
@@ -225,6 +236,61 @@ class SubjectKeeper:
                 (t, None, "", f"{tap.what} at {tap.where} expired: nothing detected there")
             )
 
+    def _choose(self, trk: MultiTargetTracker) -> None:
+        """The subject policy's choice (``cfg.subject_policy``), or an ambiguity said."""
+        T, pol = trk.tracks, self.cfg.subject_policy
+        if pol == "oldest":
+            if T.confirmed.any():
+                conf = np.flatnonzero(T.confirmed)
+                self._set(int(T.ids[conf[np.argmin(T.ids[conf])]]), "auto", "oldest track")
+            return
+        if pol == "phone":  # the phone's witness chooses through switch_to
+            self._say_waiting("waiting for the phone's fixes to pick the subject")
+            return
+        # centre: the confirmed track detected nearest the image centre
+        fresh = T.confirmed & T.updated & (T.last_update_s == trk.t_s)
+        fresh &= np.all(np.isfinite(T.det_box_px), axis=1)
+        rows = np.flatnonzero(fresh)
+        if not len(rows) or self.image_centre_px is None:  # nobody seen now: keep the live
+            live = set(T.ids.tolist())
+            keep = [i for i in self.ambiguous if i in live]
+            self._set_ambiguous(keep if len(keep) > 1 else [], trk)
+            return
+        b = T.det_box_px[rows]
+        c = b[:, :2] + b[:, 2:] / 2
+        d = np.hypot(c[:, 0] - self.image_centre_px[0], c[:, 1] - self.image_centre_px[1])
+        tied = rows[d <= d.min() + self.cfg.subject_tie_px]
+        if len(tied) == 1:
+            self._set_ambiguous([], trk)
+            self._set(int(T.ids[tied[0]]), "policy:centre", "nearest the centre at engage")
+            return
+        self._set_ambiguous(sorted(int(i) for i in T.ids[tied]), trk)
+
+    def _set_ambiguous(self, ids: list[int], trk: MultiTargetTracker) -> None:
+        """The candidates that fit equally (none: not ambiguous); a change is announced."""
+        if ids == self.ambiguous:
+            return
+        said = len(ids) != len(self.ambiguous)  # a new count is said, a new member is not
+        self.ambiguous = ids
+        if ids and said:
+            t = trk.t_s if trk.t_s is not None else 0.0
+            listed = ", ".join(str(i) for i in ids)
+            self.announcements.append(
+                (
+                    t,
+                    None,
+                    "policy:" + self.cfg.subject_policy,
+                    f"subject ambiguous: {len(ids)} candidates (tracks {listed}): "
+                    "framing the group",
+                )
+            )
+
+    def _say_waiting(self, text: str) -> None:
+        if self._waiting_said != text:
+            self._waiting_said = text
+            t = self.trk.t_s if self.trk is not None and self.trk.t_s is not None else 0.0
+            self.announcements.append((t, None, "policy:" + self.cfg.subject_policy, text))
+
     def update(self, trk: MultiTargetTracker) -> int:
         """After a step: re-identify or choose the subject; returns re-identifications (0/1)."""
         T = trk.tracks
@@ -236,9 +302,8 @@ class SubjectKeeper:
         if self.subject_id is not None and not len(rows):
             self._set(None, "", f"track {self.subject_id} lost")
         if self.subject_id is None:
-            if self.cfg.auto_subject and T.confirmed.any():
-                conf = np.flatnonzero(T.confirmed)
-                self._set(int(T.ids[conf[np.argmin(T.ids[conf])]]), "auto", "oldest track")
+            if self.cfg.auto_subject and self.pending is None:
+                self._choose(trk)
             return 0
         s = int(rows[0])
         if T.updated[s]:
