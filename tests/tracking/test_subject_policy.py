@@ -94,14 +94,14 @@ def test_the_supervisor_frames_the_group_of_ambiguous_candidates():
 
 
 def _two_lookalikes_side_by_side():
-    """walk's subject and a look-alike in the same clothes 2.5 m to its east, walking the
+    """walk's subject and a look-alike in the same clothes 1.5 m to its east, walking the
     same straight line at the same speed; nobody chooses; the centre policy."""
     from chasecam.app.scenario import load_scenario
     from chasecam.sim.operator import OperatorConfig
 
     sc = load_scenario("walk")
     subj = dataclasses.replace(sc.actors[0], turn_max_deg=0.0, speed_spread_m_s=0.0)
-    twin = dataclasses.replace(subj, start_e_m=subj.start_e_m + 2.5, is_subject=False)
+    twin = dataclasses.replace(subj, start_e_m=subj.start_e_m + 1.5, is_subject=False)
     return dataclasses.replace(
         sc,
         name="two-look-alikes",

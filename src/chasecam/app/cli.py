@@ -60,6 +60,10 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         scenario = dataclasses.replace(
             scenario, companion=dataclasses.replace(scenario.companion, mode=args.mode)
         )
+    if args.no_operator:  # nobody taps: the companion's subject policy chooses
+        from chasecam.sim.operator import OperatorConfig
+
+        scenario = dataclasses.replace(scenario, operator=OperatorConfig())
     seed = scenario.seed if args.seed is None else args.seed
     duration = scenario.duration_s if args.duration is None else args.duration
     if not (math.isfinite(duration) and duration > 0):
@@ -192,6 +196,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="what the chase follows (default: the scenario's companion.mode, vision): "
         "vision, beacon (GPS follow-me as ArduPilot's AP_Follow), fc-follow (the flight "
         "controller's FOLLOW mode), fused (camera and phone in one track)",
+    )
+    s.add_argument(
+        "--no-operator",
+        action="store_true",
+        help="nobody chooses the subject on the video (default: the scenario's operator: "
+        "block); the companion's tracker.subject_policy does",
     )
     s.add_argument("--quiet", action="store_true", help="print nothing but errors")
     add_record_args(s, "both")
