@@ -77,3 +77,28 @@ def test_the_track_set_reports_every_live_track_with_its_status() -> None:
     np.testing.assert_array_equal(np.array([t.state for t in ts.tracks]), T.x[:, :6])
     np.testing.assert_array_equal(np.array([t.cov for t in ts.tracks]), T.P[:, :6, :6])
     assert ts.subject() is ts.tracks[0] and ts.stamp_s == 0.4
+
+
+def test_tracks_carry_the_box_of_the_detection_that_updated_them_and_record_it():
+    from chasecam.msgs import TrackSet
+    from chasecam.record.encode import from_plain, to_plain
+    from chasecam.tracking import MultiTargetTracker
+
+    trk = MultiTargetTracker()
+    z = np.array([[0.0, 0, 0], [10.0, 0, 0]])
+    R = np.broadcast_to(np.eye(3) * 0.09, (2, 3, 3))
+    box = np.array([[100.0, 100, 20, 40], [300.0, 100, 20, 40]])
+    for k in range(4):
+        trk.step_arrays(k / 10, z, R, None, box)
+    ts = trk.track_set()
+    assert [t.box_xywh_px.tolist() for t in ts.tracks] == box.tolist()
+    trk.step_arrays(0.4, z[:1], R[:1], None, box[:1])  # the second is missed: it coasts
+    ts = trk.track_set()
+    assert ts.tracks[0].box_xywh_px is not None and ts.tracks[1].box_xywh_px is None
+    back = from_plain(TrackSet, to_plain(ts))
+    assert back.tracks[0].box_xywh_px.tolist() == box[0].tolist()
+    assert back.tracks[1].box_xywh_px is None
+    old = to_plain(ts)  # a recording made before the field existed still reads
+    for t in old["tracks"]:
+        del t["box_xywh_px"]
+    assert from_plain(TrackSet, old).tracks[0].box_xywh_px is None
