@@ -3,8 +3,9 @@
 A scenario's ``operator:`` block says who chooses the subject and when. At
 ``select_at_s`` the operator taps the true subject's pixel as drawn in the frame (the
 frame truth's projected centre) plus their own error (``pixel_sigma_px``, Gaussian, on
-the run's own random stream), or drags a box round it (``box``: the subject's true box
-with each edge off by that error), through the companion's ``select_subject``. While
+the run's own random stream; clipped to the image: a tap lands on the video), or drags
+a box round it (``box``: the subject's true box with each edge off by that error),
+through the companion's ``select_subject``. While
 the companion answers that nothing was chosen (None), they tap again each second, as a
 person would; while the subject is out of the image they wait for it. With
 ``reselect_after_loss_s`` ≥ 0 they choose again once the companion has had no subject
@@ -112,14 +113,18 @@ class Operator:
             return  # nothing to tap: wait for the subject to come into view
         self._next_s = t_s + RETRY_S
         s = c.pixel_sigma_px
+        W, H = self.frame.width_px, self.frame.height_px
         if c.box:
             x, y, w, h = (float(v) for v in subj.box_xywh_px)
             x0, y0, x1, y1 = np.array([x, y, x + w, y + h]) + self.rng.normal(0.0, s, 4)
+            x0, x1 = np.clip([x0, x1], 0.0, W - 1.0)  # a box is drawn on the video
+            y0, y1 = np.clip([y0, y1], 0.0, H - 1.0)
             box = (min(x0, x1), min(y0, y1), abs(x1 - x0), abs(y1 - y0))
             self.chosen = self.select(box_xywh_px=box)
             self.taps.append((t_s, box, self.chosen))
         else:
             u, v = subj.centre_px + self.rng.normal(0.0, s, 2)
+            u, v = np.clip(u, 0.0, W - 1.0), np.clip(v, 0.0, H - 1.0)  # a tap is on the video
             self.chosen = self.select(pixel_xy=(float(u), float(v)))
             self.taps.append((t_s, (float(u), float(v)), self.chosen))
         if self.chosen is not None:
