@@ -26,6 +26,7 @@ from chasecam.sim.config import (
     VehicleConfig,
     WorldConfig,
 )
+from chasecam.sim.operator import OperatorConfig
 from chasecam.tracking import TrackerConfig
 
 
@@ -133,6 +134,7 @@ class Scenario:
         "vehicle over one world, sharing news as over Zenoh (in-process, deterministic).",
     )
     fleet: FleetConfig = field(default_factory=FleetConfig)
+    operator: OperatorConfig = field(default_factory=OperatorConfig)
 
     def __post_init__(self) -> None:
         subjects = [a for a in self.actors if a.is_subject]

@@ -42,6 +42,9 @@ off the wire — never what the companion claims about itself.
   subject's true velocity.
 - ``nees6_mean``: mean NEES of the track's 6-state (position, velocity) estimate with its
   full 6 × 6 covariance (6 for an honest estimator).
+- ``wrong_subject_pct``, ``no_subject_pct``, ``time_to_correct_s``,
+  ``subject_id_switches``: whether the chased track is the true subject by the truth's
+  identity (:mod:`chasecam.bench.identity`).
 """
 
 from __future__ import annotations
@@ -52,6 +55,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from chasecam.bench.identity import IdentityScorer
 from chasecam.bus import Bus
 from chasecam.msgs import Track, TrackSet
 from chasecam.msgs import topics as T
@@ -90,6 +94,10 @@ class Metrics:
     time_to_reacquire_s: float = math.nan
     shot_angle_error_rms_deg: float = math.nan
     orbit_radius_error_rms_m: float = math.nan
+    wrong_subject_pct: float = math.nan
+    no_subject_pct: float = math.nan
+    time_to_correct_s: float = math.nan
+    subject_id_switches: int = 0
 
     def as_dict(self) -> dict[str, object]:
         """Plain dict for JSON."""
@@ -167,6 +175,7 @@ class Scorer:
         self.nees6: list[float] = []
         self.err6: list[np.ndarray] = []  # (6,) estimate − truth per scored sample
         self.cov6: list[np.ndarray] = []  # (6, 6) the estimate's covariance
+        self.identity = IdentityScorer(warmup_s)
         bus.subscribe(T.TRACKS, self._on_tracks)
         bus.subscribe(T.TRUTH_FRAME, self._on_frame)
         bus.subscribe(T.TRUTH_WORLD, self._on_world)
@@ -174,6 +183,7 @@ class Scorer:
 
     def _on_tracks(self, ts: TrackSet) -> None:
         self._track = ts.subject()
+        self.identity.on_tracks(ts)
 
     def _score_track(self, t_s: float, torso: np.ndarray, vel: np.ndarray) -> None:
         trk = self._track
@@ -239,6 +249,7 @@ class Scorer:
         }
 
     def _on_frame(self, ft: FrameTruth) -> None:
+        self.identity.on_frame(ft)
         self.frames += 1
         if ft.stamp_s < self.warmup_s:
             return
@@ -348,6 +359,7 @@ class Scorer:
             # math.nan, one object: two equal runs' metrics compare equal (nan != nan)
             return round(float(x), n) if math.isfinite(x) else math.nan
 
+        ident = self.identity.result()
         return Metrics(
             scenario=scenario,
             mode=mode,
@@ -388,6 +400,10 @@ class Scorer:
             ),
             shot_angle_error_rms_deg=r(_rms(self.shot_err_deg), 2),
             orbit_radius_error_rms_m=r(_rms(self.orbit_err), 3),
+            wrong_subject_pct=r(ident.wrong_subject_pct, 2),
+            no_subject_pct=r(ident.no_subject_pct, 2),
+            time_to_correct_s=r(ident.time_to_correct_s, 3),
+            subject_id_switches=ident.subject_id_switches,
         )
 
 
