@@ -212,7 +212,7 @@ def _wait_setpoints(r: Rig, since: float, timeout_s: float) -> bool:
     return False
 
 
-def test_a_five_second_link_cut_and_a_killed_companion_are_both_survived(rig):
+def test_a_five_second_link_cut_and_a_killed_companion_are_both_survived(rig, record_property):
     fly1 = rig.start_fly("--set", "consent.takeoff=true", name="fly1")
     gcs = rig.gcs
     gcs.wait("HEARTBEAT", timeout=20)
@@ -246,7 +246,12 @@ def test_a_five_second_link_cut_and_a_killed_companion_are_both_survived(rig):
     # No jump: the new companion starts where the vehicle is (its first target holds it
     # there) and each target after it is within 5 m of the one before. The old one's last
     # target is where the vehicle was heading when it died; the vehicle flew on with that
-    # target's velocity until its guided timeout (3 s) while the new one started (~4 s).
+    # target's velocity until its guided timeout (3 s) while the new one started (~3 s):
+    # only feedforward_share (0.3) of the subject's speed is fed forward, the rest is a
+    # position lead (planning/horizon.py), so that run-on is 0.3 × 1.5 m/s × 3 s.
+    jump = _dist_m(first.lat_int, first.lon_int, last.lat_int, last.lon_int)
+    record_property("restart_jump_m", round(jump, 2))  # in --junitxml's report
+    assert jump <= 5.0, f"the old companion's last target to the new one's first: {jump:.2f} m"
     assert _dist_m(first.lat_int, first.lon_int, gpi.lat, gpi.lon) <= 5.0
     time.sleep(3.0)
     after = rig.setpoints(t_restart)
@@ -255,7 +260,6 @@ def test_a_five_second_link_cut_and_a_killed_companion_are_both_survived(rig):
         for a, b in zip(after, after[1:], strict=False)
     ]
     assert max(steps) <= 5.0, steps
-    assert _dist_m(first.lat_int, first.lon_int, last.lat_int, last.lon_int) <= 10.0
     assert _commands(rig.relay, t_restart) == []  # no arming, no take-off again
 
 

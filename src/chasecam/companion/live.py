@@ -9,7 +9,9 @@ within the frame's processing time of its capture, not up to a control period la
 Stopping (:meth:`LiveRunner.stop`, on SIGINT/SIGTERM): chasecam stops commanding at
 once; if it was flying the vehicle it sends one last target — hold where you are —
 and leaves the vehicle in its current mode. A process that dies without that leaves
-the vehicle to its guided timeout (our targets carry a velocity, so they expire).
+the vehicle to its guided timeout: our targets carry a velocity, so they expire, and only
+a share of it (``chase.feedforward_share``; the rest is a position lead), so the vehicle
+runs on past the last target by that share of the subject's speed × GUID_TIMEOUT.
 """
 
 from __future__ import annotations

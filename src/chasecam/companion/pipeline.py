@@ -296,6 +296,7 @@ class Companion:
         return chosen
 
     def _control(self, now_s: float) -> None:
+        self.supervisor.fc_shaping = self.link.fc_params.shaping()
         self.publish(self.supervisor.tick(now_s))
 
     def publish(self, msgs: list) -> None:  # type: ignore[type-arg]

@@ -71,6 +71,7 @@ from chasecam.planning import (
     predict_on_ground,
     vantage_velocity,
 )
+from chasecam.planning.horizon import split_feedforward
 from chasecam.planning.vantage import GroundFn
 from chasecam.tracking.frame_reset import reset_transform, transform_cov
 
@@ -125,6 +126,8 @@ class Supervisor:
         self.consent = consent or ConsentConfig()
         self.camera_watch = False
         self.output_delay_s = 0.0
+        # the flight controller's (PSC_JERK_XY m/s³, WPNAV_ACCEL m/s²) once read, else the config's
+        self.fc_shaping: tuple[float, float] | None = None
         self._frame_rx_s: float | None = None
         self._engaged_s = -math.inf
         self._engaged_in_air = False
@@ -553,6 +556,9 @@ class Supervisor:
         ff = None
         if self.chase.velocity_feedforward:
             ff = vantage_velocity(led, s.vel_ned_m_s, v.pos_ned_m, self.chase, self.ground_fn)
+            c = self.chase
+            jerk, accel = self.fc_shaping or (c.fc_jerk_xy_m_s3, c.fc_accel_xy_m_s2)
+            vantage, ff = split_feedforward(vantage, ff, c.feedforward_share, jerk, accel)
         self._send_position(vantage, yaw, now_s, ff, s.stamp_s)
         self._point(pitch, now_s)
 

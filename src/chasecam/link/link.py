@@ -44,6 +44,7 @@ from chasecam.link.beacon import decode_beacon
 from chasecam.link.camera_protocol import CAMERA_COMPID, CameraProtocol
 from chasecam.link.clock_sync import ClockSync
 from chasecam.link.commands import ALL_COMMANDS, Commands
+from chasecam.link.fc_params import FcParams
 from chasecam.link.streams import RETRY_S, StreamKeeper
 from chasecam.link.telemetry import Telemetry
 from chasecam.msgs import CommandRequest, Event, GimbalCommand, Setpoint
@@ -135,6 +136,7 @@ class MavLinkCore:
         self.sync = ClockSync(timesync)
         self.telemetry = Telemetry(bus, clock, self.sync)
         self.streams = StreamKeeper()
+        self.fc_params = FcParams()
         self.commands = Commands(
             bus, clock, self._command_long, frozenset(ALL_COMMANDS if allowed is None else allowed)
         )
@@ -238,6 +240,8 @@ class MavLinkCore:
                 self.mav.timesync_send(int(self.clock.now_s() * 1e9), int(msg.ts1))
             else:
                 self.sync.on_reply(int(msg.tc1), int(msg.ts1), self.clock.now_s())
+        elif t == "PARAM_VALUE":
+            self.fc_params.handle(msg)
         else:
             self.telemetry.handle(msg)
 
@@ -309,6 +313,8 @@ class MavLinkCore:
                 [mavlink.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0],
             )
             self._home_next_s = now_s + RETRY_S
+        for name in self.fc_params.due(now_s):
+            self.mav.param_request_read_send(self.sysid, 1, name.encode(), -1)
         self.commands.retry(now_s, self.mav.send)
 
     # ------------------------------------------------------------ outgoing

@@ -127,6 +127,20 @@ class ChaseConfig:
         hi=30.0,
         doc="A subject track last updated by its beacon counts as seen for this long.",
     )
+    feedforward_share: float = param(
+        0.3,
+        lo=0.0,
+        hi=1.0,
+        doc="Share of the vantage's horizontal velocity sent as feed-forward; the rest is "
+        "sent as a position lead (planning/horizon.py). A companion that dies leaves the "
+        "vehicle flying on at this share of the subject's speed until GUID_TIMEOUT.",
+    )
+    fc_jerk_xy_m_s3: float = param(
+        5.0, unit="m/s^3", lo=0.5, hi=50.0, doc="The flight controller's PSC_JERK_XY."
+    )
+    fc_accel_xy_m_s2: float = param(
+        2.5, unit="m/s^2", lo=0.5, hi=20.0, doc="The flight controller's WPNAV_ACCEL (in m/s²)."
+    )
 
 
 def cone_vantage(
