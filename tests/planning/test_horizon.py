@@ -114,3 +114,31 @@ def test_the_link_reads_the_limits_from_the_simulated_vehicle():
     rig.vehicle.set_param("WPNAV_ACCEL", 400.0)
     rig.run(3.0)
     assert rig.link.fc_params.shaping() == (5.0, 4.0)
+
+
+def test_the_supervisor_sends_the_share_and_leads_the_rest():
+    from test_chase import _climbing, _runner, _state  # noqa: PLC0415
+
+    from chasecam.control import ConsentConfig
+    from chasecam.control.supervisor import Supervisor
+    from chasecam.msgs import Setpoint
+    from chasecam.planning import ChaseConfig, Envelope, EnvelopeConfig
+
+    def first_follow_setpoint(share):
+        sup = Supervisor(
+            ChaseConfig(altitude_m=12.0, feedforward_share=share),
+            Envelope(EnvelopeConfig()),
+            consent=ConsentConfig(takeoff=True),
+        )
+        t = _climbing(sup, 3.0)
+        sup.on_tracks(_runner(t), t)
+        sup.tick(t)
+        t += 0.1
+        sup.on_vehicle(_state(t, 6.5), t)
+        sup.on_tracks(_runner(t), t)
+        return next(m for m in sup.tick(t) if isinstance(m, Setpoint))
+
+    full, short = first_follow_setpoint(1.0), first_follow_setpoint(0.3)
+    assert np.allclose(short.vel_ned_m_s, 0.3 * full.vel_ned_m_s)
+    lead = shaping_lead_m(0.7 * 5.0, 5.0, 2.5)  # the config's PSC_JERK_XY and WPNAV_ACCEL
+    assert np.allclose(short.pos_ned_m - full.pos_ned_m, [lead, 0.0, 0.0])

@@ -93,7 +93,7 @@ def _runner(t, pos=(30.0, 0.0), vel=(5.0, 0.0)):
 
 def test_a_subject_seen_during_the_climb_is_chased_from_half_the_altitude_with_its_velocity():
     sup = Supervisor(
-        ChaseConfig(altitude_m=12.0),
+        ChaseConfig(altitude_m=12.0, feedforward_share=1.0),  # the whole velocity fed forward
         Envelope(EnvelopeConfig()),
         consent=ConsentConfig(takeoff=True),
     )
