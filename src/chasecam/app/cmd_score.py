@@ -45,8 +45,11 @@ def score_recording(folder: Path) -> dict[str, Any]:
     from chasecam.record import Recording
 
     rec = Recording(folder)
-    if rec.meta.get("source") != "sim":
-        raise ConfigError(f"{folder}: not a simulated run (only those carry ground truth)")
+    if rec.meta.get("source") not in ("sim", "world"):
+        raise ConfigError(
+            f"{folder}: not a simulated run (only 'chasecam sim --record' and 'chasecam world "
+            "--record' carry ground truth)"
+        )
     scen_file = folder / "scenario.yaml"
     if not scen_file.is_file():
         raise ConfigError(f"{folder}: the recording holds no scenario.yaml")

@@ -10,14 +10,22 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from chasecam.schema import ConfigError
+
+if TYPE_CHECKING:
+    from chasecam.bus import Bus
+    from chasecam.record import Recorder
 
 EPILOG = """\
 examples:
   chasecam sitl --no-world --out udpout:127.0.0.1:14560 &
   chasecam world --vehicle udpin:127.0.0.1:14560 --scenario walk --truth run.truth.jsonl
   chasecam world --vehicle tcp:127.0.0.1:5762 --scenario walk     (ArduPilot's SITL)
+  chasecam world --vehicle udpin:127.0.0.1:14560 --scenario walk --record recordings/
+  chasecam score recordings/                  the same metrics, from the recording
 then open http://127.0.0.1:8090/camera.mjpg (or give it to the companion's --camera).
 """
 
@@ -56,6 +64,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--truth", default=None, metavar="FILE", help="write ground truth (JSONL)")
     p.add_argument(
+        "--record",
+        default=None,
+        metavar="DIR",
+        help="record the world's truth into a new folder under DIR, on its own channels "
+        "(MCAP, as 'chasecam sim --record'): 'chasecam score DIR' scores the run from it",
+    )
+    p.add_argument(
         "--seed", type=int, default=None, help="world seed (default: the scenario's seed)"
     )
     p.add_argument("--jpeg-quality", type=int, default=85, help="JPEG quality 1-100 (default 85)")
@@ -65,7 +80,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the world until SIGINT/SIGTERM."""
-    from chasecam.app.scenario import load_scenario
+    from chasecam.app.scenario import load_scenario, resolve
+    from chasecam.bus import Bus
     from chasecam.sim.world_camera import WorldCamera, WorldProcess
 
     sc = load_scenario(args.scenario)
@@ -74,6 +90,7 @@ def run(args: argparse.Namespace) -> int:
     if not 1 <= args.jpeg_quality <= 100:
         raise ConfigError(f"--jpeg-quality must be 1..100, got {args.jpeg_quality}")
     cam = WorldCamera(sc.actors, sc.camera, sc.world, seed)
+    bus = Bus() if args.record else None
     try:
         proc = WorldProcess(
             args.vehicle,
@@ -83,6 +100,7 @@ def run(args: argparse.Namespace) -> int:
             args.truth,
             header={"scenario": sc.name, "seed": seed},
             jpeg_quality=args.jpeg_quality,
+            bus=bus,
         )
     except OSError as exc:
         raise ConfigError(f"--http {args.http}: cannot listen: {exc}") from exc
@@ -95,6 +113,9 @@ def run(args: argparse.Namespace) -> int:
 
     signal.signal(signal.SIGTERM, _stop)
     signal.signal(signal.SIGINT, _stop)
+    recorder = None
+    if bus is not None:
+        recorder = _start_recording(args, bus, sc.name, seed, resolve(args.scenario))
     proc.start()
     print(
         f"chasecam world: camera {proc.url} (scenario {sc.name!r}, seed {seed}, "
@@ -119,6 +140,34 @@ def run(args: argparse.Namespace) -> int:
         proc.run(should_stop)
     finally:
         proc.close()
+        if recorder is not None:
+            span = proc.capture_unix_s
+            recorder.close(
+                {  # what 'chasecam score TRUTH' takes from the truth file, for 'score DIR'
+                    "metrics": {"mode": "world", "sim_duration_s": proc.truth_end_s},
+                    "wall_s": 0.0 if span is None else span[1] - span[0],
+                }
+            )
+            if not args.quiet:
+                print(f"chasecam world: recorded {recorder.folder}", file=sys.stderr, flush=True)
         if not args.quiet:
             print(f"chasecam world: stopped; {proc.stats.summary()}", file=sys.stderr, flush=True)
     return 0
+
+
+def _start_recording(
+    args: argparse.Namespace, bus: Bus, scenario: str, seed: int, scenario_file: Path
+) -> Recorder:
+    """A recorder of the world's truth channels in a new folder under ``--record``."""
+    from chasecam.clock import RealClock
+    from chasecam.record import Recorder, RecordOptions, new_folder
+
+    return Recorder(
+        new_folder(args.record, f"world-{scenario}"),
+        bus,
+        RealClock(),
+        {"vehicle": args.vehicle, "scenario": scenario, "seed": seed},
+        meta={"source": "world", "scenario": scenario, "seed": seed, "vehicle": args.vehicle},
+        files={"scenario.yaml": scenario_file},
+        options=RecordOptions(video="none"),  # the frames are the camera's to record
+    )

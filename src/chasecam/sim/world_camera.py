@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from chasecam.bus import Bus
+from chasecam.msgs import topics as T
 from chasecam.msgs.truth import FrameTruth, WorldTruth
 from chasecam.sim.camera_mount import camera_pose, optical_axis_pitch_rad
 from chasecam.sim.config import ActorConfig, CameraConfig, WorldConfig
@@ -149,6 +151,9 @@ class WorldProcess:
         Extra fields for the truth file's header line.
     jpeg_quality : int
         cv2.imencode quality, 0–100.
+    bus : Bus, optional
+        Where the same truth is also published, on its own topics (``truth/*``), for a
+        recorder (``chasecam world --record``).
     """
 
     def __init__(
@@ -160,8 +165,12 @@ class WorldProcess:
         truth_path: str | None = None,
         header: dict[str, object] | None = None,
         jpeg_quality: int = 85,
+        bus: Bus | None = None,
     ) -> None:
         self.cam = camera
+        self.bus = bus
+        self.truth_end_s = 0.0  # the newest world truth's stamp (world s)
+        self.capture_unix_s: tuple[float, float] | None = None  # first and last frame's
         self.watch = VehicleWatch()
         self.lock = threading.Lock()
         self.slot = FrameSlot()
@@ -211,6 +220,9 @@ class WorldProcess:
                 self._origin_written = True
             for sp in new_sp:
                 self.truth.setpoint(sp)
+        if self.bus is not None:
+            for sp in new_sp:
+                self.bus.publish(T.TRUTH_SETPOINT_RX, sp)
         if pose is None:
             return False
         t0 = time.perf_counter()
@@ -223,11 +235,22 @@ class WorldProcess:
         if ok:
             self.slot.publish(JpegFrame(jpg.tobytes(), epoch, self.seq))
         self.stats.add((t1 - t0) * 1e3, (t2 - t1) * 1e3)
+        first = epoch if self.capture_unix_s is None else self.capture_unix_s[0]
+        self.capture_unix_s = (first, epoch)
+        world = None
+        recorded = self.truth is not None or self.bus is not None
+        if recorded and pose.t_s + 1e-9 >= self._next_truth_s:
+            world = self.cam.truth(pose)
+            self.truth_end_s = max(self.truth_end_s, world.stamp_s)
+            self._next_truth_s = (math.floor(pose.t_s / TRUTH_PERIOD_S) + 1) * TRUTH_PERIOD_S
         if self.truth is not None:
             self.truth.frame(ft, epoch)
-            if pose.t_s + 1e-9 >= self._next_truth_s:
-                self.truth.world(self.cam.truth(pose))
-                self._next_truth_s = (math.floor(pose.t_s / TRUTH_PERIOD_S) + 1) * TRUTH_PERIOD_S
+            if world is not None:
+                self.truth.world(world)
+        if self.bus is not None:
+            self.bus.publish(T.TRUTH_FRAME, ft)
+            if world is not None:
+                self.bus.publish(T.TRUTH_WORLD, world)
         return True
 
     def run(self, should_stop: Callable[[], bool]) -> None:
