@@ -57,7 +57,7 @@ def _desired_lag_m(speed, share, jerk, accel, lead=True, seconds=30.0):
 
 @pytest.mark.parametrize(
     ("speed", "accel"),
-    [(1.5, 5.0), (6.0, 5.0), (1.0, 2.5), (4.0, 2.5)],  # linear and parabolic sections
+    [(1.5, 5.0), (6.0, 5.0), (1.0, 2.5), (4.0, 2.5)],  # the last: more than the lead can carry
 )
 def test_the_led_target_keeps_the_desired_trajectory_on_the_vantage(speed, accel):
     lag, vel = _desired_lag_m(speed, 0.3, 5.0, accel)
@@ -139,6 +139,15 @@ def test_the_supervisor_sends_the_share_and_leads_the_rest():
         return next(m for m in sup.tick(t) if isinstance(m, Setpoint))
 
     full, short = first_follow_setpoint(1.0), first_follow_setpoint(0.3)
-    assert np.allclose(short.vel_ned_m_s, 0.3 * full.vel_ned_m_s)
-    lead = shaping_lead_m(0.7 * 5.0, 5.0, 2.5)  # the config's PSC_JERK_XY and WPNAV_ACCEL
+    # the config's PSC_JERK_XY 5 and WPNAV_ACCEL 2.5: the lead's linear section carries
+    # 1.25 m/s of the runner's 5 (not 0.7 × 5), the rest is fed forward
+    assert np.allclose(short.vel_ned_m_s, [5.0 - 1.25, 0.0, 0.0])
+    assert np.allclose(full.vel_ned_m_s, [5.0, 0.0, 0.0])
+    lead = shaping_lead_m(1.25, 5.0, 2.5)
+    assert lead == pytest.approx(1.25)
     assert np.allclose(short.pos_ned_m - full.pos_ned_m, [lead, 0.0, 0.0])
+
+
+def test_a_walkers_share_is_as_configured_within_the_linear_section():
+    p, v = split_feedforward(np.zeros(3), np.array([1.5, 0.0, 0.0]), 0.3, 5.0, 5.0)
+    assert v[0] == pytest.approx(0.45) and p[0] == pytest.approx(1.05 / 0.5)

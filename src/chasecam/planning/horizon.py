@@ -16,8 +16,12 @@ the error whose correction is ``(1 − α)·v``: the inverse of the square-root 
 ``e = u/KPv`` while ``u ≤ ½·accel/KPv`` and ``e = u²/accel + accel/(4·KPv²)`` beyond
 (its parabolic section).
 
-Only the horizontal part is split: the vertical feed-forward is small (it follows the
-terrain under the vantage) and ArduPilot's vertical shaping has its own limits.
+The lead stays within the square-root controller's linear section (``e ≤ ½·accel/KPv²``:
+1.25 m at ArduPilot's defaults, 10 m at WPNAV_ACCEL 5 m/s²); beyond it the shaper treats
+the target as a place to brake at, not a point moving ahead, so any speed the lead cannot
+carry there is fed forward instead. Only the horizontal part is split: the vertical
+feed-forward is small (it follows the terrain under the vantage) and ArduPilot's vertical
+shaping has its own limits.
 """
 
 from __future__ import annotations
@@ -76,7 +80,9 @@ def split_feedforward(
     speed = math.hypot(float(vel[0]), float(vel[1]))
     if share >= 1.0 or speed <= 0.0:
         return pos, vel
-    lead = shaping_lead_m((1.0 - share) * speed, jerk_m_s3, accel_m_s2)
+    kpv = 0.5 * jerk_m_s3 / accel_m_s2
+    led_m_s = min((1.0 - share) * speed, 0.5 * accel_m_s2 / kpv)  # the linear section
+    lead = shaping_lead_m(led_m_s, jerk_m_s3, accel_m_s2)
     pos[:2] += vel[:2] * (lead / speed)
-    vel[:2] *= share
+    vel[:2] *= 1.0 - led_m_s / speed
     return pos, vel

@@ -131,9 +131,10 @@ class ChaseConfig:
         0.3,
         lo=0.0,
         hi=1.0,
-        doc="Share of the vantage's horizontal velocity sent as feed-forward; the rest is "
-        "sent as a position lead (planning/horizon.py). A companion that dies leaves the "
-        "vehicle flying on at this share of the subject's speed until GUID_TIMEOUT.",
+        doc="Share of the vantage's horizontal velocity sent as feed-forward (at least; "
+        "more where the lead would leave the shaper's linear section); the rest is sent as "
+        "a position lead (planning/horizon.py). A companion that dies leaves the vehicle "
+        "flying on at this share of the subject's speed until GUID_TIMEOUT.",
     )
     fc_jerk_xy_m_s3: float = param(
         5.0, unit="m/s^3", lo=0.5, hi=50.0, doc="The flight controller's PSC_JERK_XY."
