@@ -20,13 +20,18 @@ moment), as a drone's camera delivers them: the writer then has the frame period
 its work in, and (2) shows what it costs the pipeline at that rate, not when the
 simulator races ahead of the clock.
 
+``--writer`` compares the writer in its own process (the default since it was moved there:
+:mod:`chasecam.record.proc_writer`) with the writer thread of before; its CPU (3) is then
+the child process's, from ``getrusage(RUSAGE_CHILDREN)``.
+
 Usage: ``python benchmarks/bench_record.py [--seconds S] [--video both|jpeg|lossless]
-[--repeats N] [--realtime]``.
+[--repeats N] [--realtime] [--writer process|thread|both]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
 import statistics
 import tempfile
 import threading
@@ -114,70 +119,90 @@ def main() -> None:
     ap.add_argument("--video", default="both", choices=("both", "jpeg", "lossless", "none"))
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--realtime", action="store_true", help="pace the run at 30 fps")
+    ap.add_argument(
+        "--writer",
+        default="both",
+        choices=("process", "thread", "both"),
+        help="the writer in its own process (the default), on a thread of the pipeline's "
+        "process (as before), or both, alternating with the runs without recording",
+    )
     args = ap.parse_args()
+    writers = ("thread", "process") if args.writer == "both" else (args.writer,)
     pace = _Pacer() if args.realtime else None
     sc = load_scenario("walk")
     instrument()
     wcpu = _WriterCPU()
     plain_ms: list[float] = []
-    rec_ms: list[float] = []
-    rec_cpu_s = 0.0
-    frames = 0
-    writer_s = 0.0
-    dropped = 0
-    walls = {"plain": 0.0, "record": 0.0}
+    rec = {w: {"ms": [], "hook_s": 0.0, "writer_s": 0.0, "frames": 0, "dropped": 0, "wall": 0.0,
+               "size": 0} for w in writers}  # fmt: skip
+    wall_plain = 0.0
     run(sc, 1, 1.0)  # warm-up: the compiled kernels
     overhead = _timer_overhead_s()
     for _ in range(args.repeats):
         t0 = time.perf_counter()
         m, comp, _ = run(sc, 1, args.seconds, frame_filter=pace.start() if pace else None)
-        walls["plain"] += time.perf_counter() - t0
+        wall_plain += time.perf_counter() - t0
         plain_ms += comp.pipeline_ms
-        with tempfile.TemporaryDirectory(prefix="chasecam-bench-rec-") as tmp:
-            SPENT["s"], SPENT["calls"], wcpu.s = 0.0, 0, 0.0
-            # paced: as 'fly' (never wait, drop and count); lockstep: as 'sim' (wait)
-            opts = RecordOptions(video=args.video, wait_when_full=not args.realtime)
-            req = RecordRequest(Path(tmp), opts)
-            t0 = time.perf_counter()
-            ff = pace.start() if pace else None
-            m, comp, _ = run(sc, 1, args.seconds, record=req, frame_filter=ff)
-            walls["record"] += time.perf_counter() - t0
-            rec_ms += comp.pipeline_ms
-            rec_cpu_s += SPENT["s"] - SPENT["calls"] * overhead
-            writer_s += wcpu.s
-            frames += m.frames
-            assert req.recorder is not None
-            dropped += req.recorder.dropped
-            size = sum(p.stat().st_size for p in req.recorder.folder.iterdir())
+        for w in writers:
+            r = rec[w]
+            with tempfile.TemporaryDirectory(prefix="chasecam-bench-rec-") as tmp:
+                SPENT["s"], SPENT["calls"], wcpu.s = 0.0, 0, 0.0
+                # paced: as 'fly' (never wait, drop and count); lockstep: as 'sim' (wait)
+                opts = RecordOptions(
+                    video=args.video, wait_when_full=not args.realtime, process=w == "process"
+                )
+                req = RecordRequest(Path(tmp), opts)
+                children0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                t0 = time.perf_counter()
+                ff = pace.start() if pace else None
+                m, comp, _ = run(sc, 1, args.seconds, record=req, frame_filter=ff)
+                r["wall"] += time.perf_counter() - t0
+                children1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                r["ms"] += comp.pipeline_ms
+                r["hook_s"] += SPENT["s"] - SPENT["calls"] * overhead
+                if w == "thread":
+                    r["writer_s"] += wcpu.s
+                else:  # the writer process, joined at the recording's close
+                    r["writer_s"] += (children1.ru_utime + children1.ru_stime) - (
+                        children0.ru_utime + children0.ru_stime
+                    )
+                r["frames"] += m.frames
+                assert req.recorder is not None
+                r["dropped"] += req.recorder.dropped
+                r["size"] = sum(p.stat().st_size for p in req.recorder.folder.iterdir())
     assert threading.active_count() >= 1
     period_ms = 1000.0 / 30.0
     base = statistics.median(plain_ms)
-    hook_ms = 1000.0 * rec_cpu_s / frames
     mode = "paced at 30 fps" if args.realtime else "lockstep, as fast as it goes"
     print(f"bench_record: walk, {args.seconds:.0f} s × {args.repeats}, video {args.video}, {mode}")
     print(f"  pipeline frame time (median pipeline_ms) without recording: {base:.3f} ms")
     print(f"  (timing wrapper's own cost, subtracted: {overhead * 1e6:.2f} µs a call)")
-    print(
-        f"  recorder on the pipeline thread: {hook_ms:.3f} ms a frame = "
-        f"{100 * hook_ms / base:.2f} % of the pipeline's frame time, "
-        f"{100 * hook_ms / period_ms:.2f} % of the 33.3 ms frame period"
-    )
-    print(
-        f"  pipeline frame time with recording: {statistics.median(rec_ms):.3f} ms "
-        f"({100 * (statistics.median(rec_ms) / base - 1):+.1f} %, GIL and cores shared "
-        "with the writer)"
-    )
-    w_ms = 1000.0 * writer_s / frames
-    print(
-        f"  writer thread: {w_ms:.2f} ms CPU a frame = {100 * w_ms / period_ms:.1f} % of "
-        f"one core at 30 fps; last run wrote {size / 2**20:.0f} MB "
-        f"({size / 2**20 / args.seconds:.1f} MB/s of flight); dropped {dropped} records and frames "
-        f"of {frames} frames' worth"
-    )
-    print(
-        f"  wall: {walls['plain']:.1f} s without, {walls['record']:.1f} s with recording "
-        f"({100 * (walls['record'] / walls['plain'] - 1):+.1f} %)"
-    )
+    print(f"  wall without recording: {wall_plain:.1f} s")
+    for w in writers:
+        r = rec[w]
+        frames = max(1, int(r["frames"]))
+        hook_ms = 1000.0 * float(r["hook_s"]) / frames
+        med = statistics.median(r["ms"])  # type: ignore[arg-type]
+        w_ms = 1000.0 * float(r["writer_s"]) / frames
+        size = float(r["size"])
+        print(f"  writer on a {w}:")
+        print(
+            f"    recorder on the pipeline thread: {hook_ms:.3f} ms a frame = "
+            f"{100 * hook_ms / base:.2f} % of the pipeline's frame time, "
+            f"{100 * hook_ms / period_ms:.2f} % of the 33.3 ms frame period"
+        )
+        print(
+            f"    pipeline frame time with recording: {med:.3f} ms "
+            f"({100 * (med / base - 1):+.1f} %)"
+        )
+        print(
+            f"    writer: {w_ms:.2f} ms CPU a frame = {100 * w_ms / period_ms:.1f} % of one "
+            f"core at 30 fps; last run wrote {size / 2**20:.0f} MB "
+            f"({size / 2**20 / args.seconds:.1f} MB/s of flight); dropped {r['dropped']} "
+            f"records and frames of {frames} frames' worth"
+        )
+        wall = float(r["wall"])
+        print(f"    wall: {wall:.1f} s ({100 * (wall / wall_plain - 1):+.1f} % against none)")
 
 
 if __name__ == "__main__":

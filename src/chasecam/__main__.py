@@ -4,4 +4,5 @@ import sys
 
 from chasecam.app.cli import main
 
-sys.exit(main())
+if __name__ == "__main__":  # not when a spawned child (the recorder's writer) imports it
+    sys.exit(main())

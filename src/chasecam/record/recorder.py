@@ -39,6 +39,7 @@ from chasecam.geometry import PinholeCamera
 from chasecam.geometry.camera_io import save_ros_yaml
 from chasecam.msgs import Event, Frame
 from chasecam.msgs import topics as T
+from chasecam.record.proc_writer import ProcessWriter
 from chasecam.record.records import Input
 from chasecam.record.writer import RecordWriter, WriterOptions
 
@@ -55,7 +56,9 @@ class RecordOptions:
     (0: none); the oldest segments are deleted past it. ``segment_s``: MCAP and video
     files rotate this often (pipeline seconds). ``wait_when_full``: a full queue makes the
     pipeline wait instead of dropping — for lockstep simulation and replay only, whose
-    clock is not the wall's (a live pipeline never waits for the disk).
+    clock is not the wall's (a live pipeline never waits for the disk). ``process``: the
+    writer runs in its own process (:mod:`chasecam.record.proc_writer`: its encoding never
+    holds the pipeline's GIL); False keeps it on a thread of the pipeline's process.
     """
 
     video: str = "jpeg"
@@ -65,6 +68,7 @@ class RecordOptions:
     sync_s: float = 1.0
     queue_size: int = 8192
     wait_when_full: bool = False
+    process: bool = True
 
     def writer(self) -> WriterOptions:
         """The writer's options."""
@@ -154,7 +158,10 @@ class Recorder:
         (self.folder / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
         if camera is not None:
             save_ros_yaml(camera, self.folder / "camera.yaml")
-        self.writer = RecordWriter(self.folder, unix_offset, self.options.writer())
+        make = ProcessWriter if self.options.process else RecordWriter
+        self.writer: RecordWriter | ProcessWriter = make(
+            self.folder, unix_offset, self.options.writer()
+        )
         self.writer.start()
         self._closed = False
         self._warned_drops = 0

@@ -96,7 +96,11 @@ class RecordWriter:
         self.unix_offset_s = unix_offset_s
         self.opt = options
         self.q: deque[Any] = deque()
-        self.frames_queued = 0  # updated by both threads under the GIL; an estimate
+        # frames queued = put − written; each counter has one writer (the putting thread,
+        # the writer thread): a count both threads updated lost updates under contention,
+        # and a lockstep run waiting for a queue it thought full then waited for ever
+        self._frames_put = 0
+        self._frames_done = 0
         self.dropped = 0
         self.dropped_frames = 0
         self.warnings: deque[str] = deque()  # for the pipeline thread to publish
@@ -134,6 +138,11 @@ class RecordWriter:
         """Start the writer thread."""
         self._thread.start()
 
+    @property
+    def frames_queued(self) -> int:
+        """Frames put and not yet written."""
+        return self._frames_put - self._frames_done
+
     def put(self, item: tuple[Any, ...], is_frame: bool = False) -> bool:
         """Queue a record; False (and counted) if the queue is full. Never blocks.
 
@@ -157,7 +166,7 @@ class RecordWriter:
             if self.frames_queued >= self.opt.max_frames_queued:
                 self.dropped_frames += 1
                 return False
-            self.frames_queued += 1
+            self._frames_put += 1
         q.append(item)
         return True
 
@@ -205,7 +214,7 @@ class RecordWriter:
                 _, name, msg, t = item
                 self._message(name, msg, t)
             elif kind == "frame":
-                self.frames_queued -= 1
+                self._frames_done += 1
                 self._frame(item[1], item[2])
             elif kind == "rx":
                 _, data, t = item
