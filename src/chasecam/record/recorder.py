@@ -58,7 +58,8 @@ class RecordOptions:
     pipeline wait instead of dropping — for lockstep simulation and replay only, whose
     clock is not the wall's (a live pipeline never waits for the disk). ``process``: the
     writer runs in its own process (:mod:`chasecam.record.proc_writer`: its encoding never
-    holds the pipeline's GIL); False keeps it on a thread of the pipeline's process.
+    holds the pipeline's GIL); by default it is a thread of the pipeline's process (at
+    load 2.7 the process cost the pipeline more, not less: docs/recording.md).
     """
 
     video: str = "jpeg"
@@ -68,7 +69,7 @@ class RecordOptions:
     sync_s: float = 1.0
     queue_size: int = 8192
     wait_when_full: bool = False
-    process: bool = True
+    process: bool = False
 
     def writer(self) -> WriterOptions:
         """The writer's options."""
