@@ -73,6 +73,7 @@ from chasecam.planning import (
     predict_on_ground,
     vantage_velocity,
 )
+from chasecam.planning.horizon import split_feedforward
 from chasecam.planning.separation import Separation
 from chasecam.planning.shots import ShotPlanner
 from chasecam.planning.vantage import GroundFn
@@ -134,6 +135,8 @@ class Supervisor:
         self.camera_watch = False
         self.output_delay_s = 0.0
         self.keep_apart: Separation | None = None  # set by a fleet's companion
+        # the flight controller's (PSC_JERK_XY m/s³, WPNAV_ACCEL m/s²) once read, else the config's
+        self.fc_shaping: tuple[float, float] | None = None
         self._frame_rx_s: float | None = None
         self._engaged_s = -math.inf
         self._engaged_in_air = False
@@ -595,6 +598,10 @@ class Supervisor:
             vantage = cone_vantage(led, v.pos_ned_m, self.chase, self.ground_fn)
             if self.chase.velocity_feedforward:
                 ff = vantage_velocity(led, s.vel_ned_m_s, v.pos_ned_m, self.chase, self.ground_fn)
+                # a short horizon: most of it as a position lead (planning/horizon.py)
+                c = self.chase
+                jerk, accel = self.fc_shaping or (c.fc_jerk_xy_m_s3, c.fc_accel_xy_m_s2)
+                vantage, ff = split_feedforward(vantage, ff, c.feedforward_share, jerk, accel)
         else:
             # about the subject itself (or shot_lead_s ahead): the feed-forward makes up for
             # the position loop's lag
