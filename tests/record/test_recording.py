@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 import subprocess
 import sys
 from collections import Counter
@@ -174,7 +175,9 @@ def test_score_on_the_command_line_prints_the_metrics(
     run: Run, capsys: pytest.CaptureFixture[str]
 ) -> None:
     assert main(["score", str(run.folder)]) == 0
-    assert f"in_frame_pct          {run.metrics['in_frame_pct']}" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    shown = re.search(r"^\s+in_frame_pct\s+(\S+)$", out, re.M)  # columns widen with names
+    assert shown is not None and float(shown.group(1)) == run.metrics["in_frame_pct"], out
 
 
 def test_logs_lists_duration_distance_altitude_and_modes(run: Run) -> None:
