@@ -63,6 +63,8 @@ def _dispatch(
     ):
         # AP_Mount::handle_command_do_*: no primary backend (MNT1_TYPE 0) → FAILED
         return R.MAV_RESULT_FAILED
+    if cmd in (R.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, R.MAV_CMD_DO_MOUNT_CONTROL):
+        v.follow.mount_sysid = None  # another mount target replaces SYSID_TARGET
     if cmd == R.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW:
         v.roi_ned_m = None
         return v.gimbal.command_pitchyaw(
@@ -103,6 +105,7 @@ def _dispatch(
         return set_roi(v, p[4], p[5], p[6], frame)
     if cmd == R.MAV_CMD_DO_SET_ROI_NONE:
         v.roi_ned_m = None
+        v.follow.mount_sysid = None
         return R.MAV_RESULT_ACCEPTED
     if cmd == R.MAV_CMD_DO_FENCE_ENABLE:
         if not math.isfinite(p[0]) or int(p[0]) not in (0, 1, 2):

@@ -92,6 +92,7 @@ DEFAULTS: dict[str, float] = {
     "FOLL_YAW_BEHAVE": 1.0,  # 0 none, 1 face lead, 2 lead's heading, 3 direction of flight
     "FOLL_POS_P": 0.1,  # 1/s
     "FOLL_ALT_TYPE": 1.0,  # 0 AMSL, 1 relative to home
+    "FOLL_OPTIONS": 0.0,  # bit 0: the mount follows the lead on entering FOLLOW
     # Simulator (SITL) faults, named as ArduPilot's simulator names them.
     "SIM_GPS1_ENABLE": 1.0,
     "SIM_GPS1_HZ": 5.0,  # Hz
@@ -135,6 +136,7 @@ _INT8 = {
     "FOLL_OFS_TYPE",
     "FOLL_YAW_BEHAVE",
     "FOLL_ALT_TYPE",
+    "FOLL_OPTIONS",
     "SIM_GPS1_ENABLE",
     "SIM_GPS1_HZ",
     "SIM_GPS1_NUMSATS",

@@ -311,6 +311,7 @@ class SimVehicle:
             if not self.has_mount:
                 return  # no mount: AP_Mount has no backend to hand it to
             self.roi_ned_m = None
+            self.follow.mount_sysid = None
             self.gimbal.set_pitchyaw_rad(
                 msg.pitch, msg.yaw, msg.pitch_rate, msg.yaw_rate, int(msg.flags)
             )
@@ -436,7 +437,7 @@ class SimVehicle:
             self._rtl_stage = "climb"
             self._rtl_target_alt = max(self.params["RTL_ALT"] / 100.0, 2.0)
         if mode == M.FOLLOW:
-            self.follow.enter()
+            self.follow.enter(self)
         return True
 
     def hold_here(self) -> None:
@@ -464,6 +465,8 @@ class SimVehicle:
         est_vel = sn.est_vel_ned_m_s if sn.est_valid else None
         if self.roi_ned_m is not None:
             target = self._point_at_roi(target)
+        elif self.follow.mount_target_ned_m is not None:
+            self._pitch_mount_at(self.follow.mount_target_ned_m)  # SYSID_TARGET: mount only
         if not self.armed:
             self.body.on_ground = s.pos_ned_m[2] >= -0.05 or self.body.on_ground
         self.body.step(target, dt_s, sn.wind_ned_m_s, est_err, est_vel)
@@ -536,13 +539,19 @@ class SimVehicle:
                 if m is not None:
                     ch.mav.send(m)
 
-    def _point_at_roi(self, target: Target) -> Target:
-        s = self.body.state
-        d = self.roi_ned_m - s.pos_ned_m
+    def _pitch_mount_at(self, pos_ned_m: np.ndarray) -> float:
+        """Pitch the mount at ``pos_ned_m``; its horizontal distance (m)."""
+        d = pos_ned_m - self.body.state.pos_ned_m
         horiz = math.hypot(d[0], d[1])
         pitch = math.degrees(math.atan2(-d[2], horiz))
         lo, hi = self.params["MNT1_PITCH_MIN"], self.params["MNT1_PITCH_MAX"]
         self.gimbal.target_pitch_rad = math.radians(min(max(pitch, lo), hi))
+        return horiz
+
+    def _point_at_roi(self, target: Target) -> Target:
+        assert self.roi_ned_m is not None
+        d = self.roi_ned_m - self.body.state.pos_ned_m
+        horiz = self._pitch_mount_at(self.roi_ned_m)
         if horiz > 1.0:  # no pan axis: the vehicle turns to face the ROI
             return Target(target.pos_ned_m, target.vel_ned_m_s, math.atan2(d[1], d[0]), None)
         return target
