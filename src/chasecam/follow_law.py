@@ -142,9 +142,7 @@ def follow_velocity(
     n = math.hypot(rel[0], rel[1])
     if n > 0.0:
         ux, uy = rel[0] / n, rel[1] / n
-        vmax = max_speed(
-            p.psc_posxy_p, 0.5 * p.accel_xy_m_s2, math.hypot(err[0], err[1]), dt_s
-        )
+        vmax = max_speed(p.psc_posxy_p, 0.5 * p.accel_xy_m_s2, math.hypot(err[0], err[1]), dt_s)
         if n > vmax:
             rel[0] += (vmax - n) * ux
             rel[1] += (vmax - n) * uy

@@ -98,9 +98,7 @@ def test_follow_flies_ardupilots_track_on_the_straight_and_through_the_turn():
 
 
 def test_follow_points_the_mount_at_the_lead_with_foll_options_bit_0():
-    rig = StepRig(
-        {"FOLL_ENABLE": 1, "FOLL_SYSID": 42, "FOLL_OPTIONS": 1, "SIM_GPS1_NOISE": 0.0}
-    )
+    rig = StepRig({"FOLL_ENABLE": 1, "FOLL_SYSID": 42, "FOLL_OPTIONS": 1, "SIM_GPS1_NOISE": 0.0})
     rig.airborne(10.0)
     lead_east_then_north(rig, 3.0, 5.0, every_s=1.0)
     v = rig.vehicle

@@ -18,7 +18,6 @@ from chasecam.planning import ChaseConfig, EnvelopeConfig
 from chasecam.schema import ConfigError, param
 from chasecam.tracking import TrackerConfig
 
-
 FOLLOW_MODES = ("vision", "beacon", "fc-follow", "fused")
 
 
