@@ -50,6 +50,38 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def _with_phone(scenario: Any, phone: float | None) -> Any:
+    """``--phone``: the subject carries a phone sending GLOBAL_POSITION_INT (as QGC's
+    follow-me does for ArduPilot) with ``phone`` m of noise (an enabled phone keeps its own
+    noise and glitch); the follow-me baselines need one and say so without it."""
+    b = scenario.world.beacon
+    if phone is not None:
+        if not (math.isfinite(phone) and 0.0 <= phone <= 100.0):
+            raise ConfigError(f"--phone: noise must be 0–100 m, got {phone}")
+        b = dataclasses.replace(
+            b,
+            enabled=True,
+            message="global_position_int",
+            noise_m=b.noise_m if b.enabled else phone,
+        )
+        comp = scenario.companion
+        if comp.beacon_sysid < 0:
+            comp = dataclasses.replace(comp, beacon_sysid=0)
+        scenario = dataclasses.replace(
+            scenario,
+            world=dataclasses.replace(scenario.world, beacon=b),
+            companion=comp,
+        )
+    mode = scenario.companion.mode
+    if mode in ("beacon", "fc-follow") and not b.enabled:
+        raise ConfigError(
+            f"--mode {mode} follows the subject's phone, and scenario {scenario.name!r} has "
+            "none (world.beacon.enabled: false): add --phone 3 (3 m of GPS noise) or enable "
+            "world.beacon in the scenario"
+        )
+    return scenario
+
+
 def _cmd_sim(args: argparse.Namespace) -> int:
     from chasecam.app import scenario as sc
     from chasecam.app.run_sim import RecordRequest, Status, run
@@ -60,6 +92,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         scenario = dataclasses.replace(
             scenario, companion=dataclasses.replace(scenario.companion, mode=args.mode)
         )
+    scenario = _with_phone(scenario, args.phone)
     seed = scenario.seed if args.seed is None else args.seed
     duration = scenario.duration_s if args.duration is None else args.duration
     if not (math.isfinite(duration) and duration > 0):
@@ -192,6 +225,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="what the chase follows (default: the scenario's companion.mode, vision): "
         "vision, beacon (GPS follow-me as ArduPilot's AP_Follow), fc-follow (the flight "
         "controller's FOLLOW mode), fused (camera and phone in one track)",
+    )
+    s.add_argument(
+        "--phone",
+        type=float,
+        default=None,
+        metavar="NOISE_M",
+        help="give the subject a phone sending GLOBAL_POSITION_INT with velocity at the "
+        "scenario's beacon rate (1 Hz), NOISE_M m of GPS noise (an enabled phone keeps its "
+        "noise and glitch): the beacon and fc-follow modes need one",
     )
     s.add_argument("--quiet", action="store_true", help="print nothing but errors")
     add_record_args(s, "both")

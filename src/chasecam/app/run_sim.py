@@ -43,6 +43,7 @@ from chasecam.sim.world import World
 PHONE_LINK = 2  # the vehicle parses the phone's packets on their own link
 
 RADIO_STREAM = 0x5AD10
+PHONE_STREAM = 0x50484F4E  # the phone's own random stream (velocity noise)
 
 
 @dataclass
@@ -114,7 +115,10 @@ class ClosedLoop:
         )
         self.faults = FaultSchedule([Fault(f.at_s, f.param, f.value) for f in scenario.faults])
         beacon = scenario.world.beacon
-        self.phone = Phone(self.sim.world, scenario.home, beacon) if beacon.enabled else None
+        self.phone = None
+        if beacon.enabled:
+            phone_rng = np.random.default_rng(np.random.SeedSequence([seed, PHONE_STREAM]))
+            self.phone = Phone(self.sim.world, scenario.home, beacon, rng=phone_rng)
         vc = scenario.vehicle
         self.radio: Radio | None = None
         if vc.radio_loss_pct > 0 or vc.radio_outages_s:

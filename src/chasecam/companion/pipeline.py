@@ -34,6 +34,7 @@ from chasecam.bus import Bus, Scheduler
 from chasecam.clock import Clock
 from chasecam.companion.config import CompanionConfig, DeploymentConfig
 from chasecam.control import Supervisor
+from chasecam.control.follow_modes import BeaconFollow, FcFollow
 from chasecam.geometry import PinholeCamera
 from chasecam.link import MavLinkCore
 from chasecam.localisation import GroundLocaliser, NoObservation, PoseBuffer
@@ -119,9 +120,15 @@ class Companion:
         self.clock = clock
         self.config = config
         self.cfg = cfg = config.companion
-        if cfg.mode != "vision":
+        if cfg.mode not in ("vision", "beacon", "fc-follow"):
             raise ConfigError(
                 f"companion.mode {cfg.mode!r} is not built yet (issue #16); use vision"
+            )
+        if cfg.mode in ("beacon", "fc-follow") and cfg.beacon_sysid < 0:
+            raise ConfigError(
+                f"companion.mode {cfg.mode} follows the subject's phone, but "
+                "companion.beacon_sysid is -1 (no phone): set it to the phone's system id "
+                "(0: any other system)"
             )
         ground, tracker, mount = config.ground, config.tracker, config.mount
         chase = matched_chase(config)
@@ -157,7 +164,13 @@ class Companion:
         self.supervisor = Supervisor(
             chase, Envelope(config.envelope, ground_fn), ground_fn, config.consent
         )
-        self.supervisor.camera_watch = True
+        self.supervisor.camera_watch = cfg.mode == "vision"
+        if cfg.mode == "beacon":
+            self.supervisor.follow_mode = BeaconFollow(chase, ground_fn)
+        elif cfg.mode == "fc-follow":
+            self.supervisor.follow_mode = FcFollow(
+                chase, config.consent.mode_changes, cfg.beacon_sysid, ground_fn
+            )
         self.reset_detector = ResetDetector(cfg.position_jump_m)
         self.position_resets: list[tuple[float, np.ndarray]] = []
         self.beacon_gate = BeaconGate(cfg.beacon_gate_prob, cfg.beacon_speed_max_m_s)
@@ -222,6 +235,10 @@ class Companion:
             self.beacon_rejected += 1
             self.bus.publish(T.EVENT, Event(fix.stamp_s, "beacon_rejected", o.reason, "warning"))
             return
+        fm = self.supervisor.follow_mode
+        if fm is not None:  # the follow-me baselines take every fix, as AP_Follow does
+            vel = None if fix.vel_ned_m_s is None else np.asarray(fix.vel_ned_m_s, float)
+            fm.on_fix(o.pos_ned_m, vel, fix.heading_rad, self.clock.now_s())
         why = self.beacon_gate.check(o, self.supervisor.subject)
         if why:
             self.beacon_rejected += 1

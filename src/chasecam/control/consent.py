@@ -24,7 +24,8 @@ class ConsentConfig:
     )
     mode_changes: bool = param(
         False,
-        doc="Change the flight controller's mode (RTL, LAND) when asked by the operator.",
+        doc="Change the flight controller's mode (RTL, LAND) when asked by the operator, "
+        "and, in companion.mode fc-follow, write the FOLL_* parameters and switch to FOLLOW.",
     )
     engage_alt_min_m: float = param(
         2.0,
@@ -41,5 +42,5 @@ class ConsentConfig:
         if self.takeoff:
             out |= {"set_mode", "arm", "takeoff"}
         if self.mode_changes:
-            out |= {"set_mode", "rtl", "land"}
+            out |= {"set_mode", "rtl", "land", "set_param"}
         return frozenset(out)

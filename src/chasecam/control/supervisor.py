@@ -51,6 +51,7 @@ import math
 import numpy as np
 
 from chasecam.control.consent import ConsentConfig
+from chasecam.control.follow_modes import BeaconFollow, FcFollow
 from chasecam.control.pointing import PitchSlew
 from chasecam.msgs import (
     CommandRequest,
@@ -158,6 +159,9 @@ class Supervisor:
         self._out: list[Output] = []
         self._changed = True
         self.operator_mode: tuple[int, str] | None = None  # a mode the operator asked for
+        # companion.mode beacon / fc-follow: the GPS follow-me baselines fly instead of
+        # ACQUIRE/FOLLOW/LOST (control/follow_modes.py)
+        self.follow_mode: BeaconFollow | FcFollow | None = None
 
     # ---------------------------------------------------------------- inputs
     def on_vehicle(self, s: VehicleState, now_s: float) -> None:
@@ -248,6 +252,8 @@ class Supervisor:
 
     def on_command_result(self, r: CommandResult) -> None:
         """A COMMAND_ACK (or a timeout) for a command we asked for."""
+        if self.follow_mode is not None and self.follow_mode.on_command_result(r):
+            return
         if r.kind != self._awaiting:
             return
         self._awaiting = None
@@ -282,11 +288,12 @@ class Supervisor:
             if self.state in ("WAIT_LINK", "STANDBY", "PREFLIGHT"):
                 self._report(now_s)
                 return self._out
+        own = self._own_modes()
         if self.state == "YIELD":
-            self._left_guided = self._left_guided or v.custom_mode != GUIDED
+            self._left_guided = self._left_guided or v.custom_mode not in own
             if not (
                 self._left_guided
-                and v.custom_mode == GUIDED
+                and v.custom_mode in own | {GUIDED}
                 and v.system_status != MAV_STATE_CRITICAL
                 and self._airborne(v)
             ):
@@ -299,7 +306,7 @@ class Supervisor:
             self._yield("flight controller reports a failsafe (CRITICAL)", now_s)
             self._report(now_s)
             return self._out
-        if self._seen_guided and v.custom_mode != GUIDED:
+        if self._seen_guided and v.custom_mode not in own:
             op = self.operator_mode
             why = f"flight controller changed mode to {v.custom_mode} (not us)"
             if op is not None and op[0] == v.custom_mode:
@@ -324,6 +331,7 @@ class Supervisor:
             )
         if (
             self.chase.hold_on_nav_fault
+            and self.follow_mode is None
             and self.state in _NAV_STATES
             and not self.nav_trusted(now_s)
         ):
@@ -338,9 +346,16 @@ class Supervisor:
                     "warning",
                 )
             )
-        getattr(self, f"_state_{self.state.lower()}")(v, now_s)
+        if self.follow_mode is not None and self.state in _NAV_STATES:
+            self.follow_mode.run(self, v, now_s)
+        else:
+            getattr(self, f"_state_{self.state.lower()}")(v, now_s)
         self._report(now_s)
         return self._out
+
+    def _own_modes(self) -> frozenset[int]:
+        """The flight modes that are ours while engaged: GUIDED, or the follow mode's."""
+        return frozenset({GUIDED}) if self.follow_mode is None else self.follow_mode.own_modes
 
     def _decide(self, v: VehicleState, now_s: float) -> None:
         """With telemetry (first, or back after a gap): engage, take off, or stand by."""
@@ -405,7 +420,7 @@ class Supervisor:
 
     def _state_takeoff(self, v: VehicleState, now_s: float) -> None:
         climbed = -float(v.pos_ned_m[2])
-        fresh = self._subject_fresh(now_s)
+        fresh = self._subject_fresh(now_s) and self.follow_mode is None
         if fresh and climbed >= self.chase.chase_climb_frac * self.chase.altitude_m:
             # A subject on the move does not wait for the climb: chase it on the way up.
             self._step = "climbing_done"

@@ -7,6 +7,9 @@ as FOLL_SYSID 0); lat = lon = 0 is ignored, as AP_Follow does. Each fix is publi
 :class:`BeaconFix` on ``sensors/beacon`` with the accuracies the phone reports in
 FOLLOW_TARGET's ``position_cov`` (eph, epv in m, as the MAVLink field says) or, for
 GLOBAL_POSITION_INT (which carries none), ``beacon_h_acc_m`` and 1.5 × that vertically.
+The velocity rides along when the device reports one (GLOBAL_POSITION_INT's vx/vy/vz,
+FOLLOW_TARGET's ``vel`` with the VEL capability bit), and GLOBAL_POSITION_INT's heading
+unless it is unknown (65535): AP_Follow flies by both, and so does the ``beacon`` mode.
 """
 
 from __future__ import annotations
@@ -30,13 +33,31 @@ def decode_beacon(
         cov = list(msg.position_cov)
         h = float(cov[0]) if cov[0] > 0 else default_h_acc_m
         v = float(cov[1]) if cov[1] > 0 else 1.5 * h
+        vel = tuple(float(x) for x in msg.vel) if int(msg.est_capabilities) & 2 else None
+        head = None
     elif t == "GLOBAL_POSITION_INT":
         lat, lon, alt = msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3
         h, v = default_h_acc_m, 1.5 * default_h_acc_m
+        vel = (msg.vx * 0.01, msg.vy * 0.01, msg.vz * 0.01)
+        head = math.radians(msg.hdg * 0.01) if msg.hdg <= 36000 else None
     else:
         return None
+    if vel is not None and not (
+        all(math.isfinite(x) for x in vel) and max(abs(x) for x in vel) < 200.0
+    ):
+        vel = None
     if (lat == 0 and lon == 0) or not all(math.isfinite(x) for x in (lat, lon, alt, h, v)):
         return None
     if not (-90 <= lat <= 90 and -180 <= lon <= 180 and h > 0 and v > 0):
         return None
-    return BeaconFix(stamp_s, lat, lon, alt, h, v, f"beacon:{msg.get_srcSystem()}")
+    return BeaconFix(
+        stamp_s,
+        lat,
+        lon,
+        alt,
+        h,
+        v,
+        f"beacon:{msg.get_srcSystem()}",
+        vel,
+        head,  # type: ignore[arg-type]
+    )

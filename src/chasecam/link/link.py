@@ -44,6 +44,8 @@ from chasecam.link.beacon import decode_beacon
 from chasecam.link.camera_protocol import CAMERA_COMPID, CameraProtocol
 from chasecam.link.clock_sync import ClockSync
 from chasecam.link.commands import ALL_COMMANDS, Commands
+from chasecam.link.params import KIND as SET_PARAM
+from chasecam.link.params import ParamWriter
 from chasecam.link.streams import RETRY_S, StreamKeeper
 from chasecam.link.telemetry import Telemetry
 from chasecam.msgs import CommandRequest, Event, GimbalCommand, Setpoint
@@ -135,9 +137,10 @@ class MavLinkCore:
         self.sync = ClockSync(timesync)
         self.telemetry = Telemetry(bus, clock, self.sync)
         self.streams = StreamKeeper()
-        self.commands = Commands(
-            bus, clock, self._command_long, frozenset(ALL_COMMANDS if allowed is None else allowed)
-        )
+        ok = frozenset(ALL_COMMANDS | {SET_PARAM} if allowed is None else allowed)
+        self.commands = Commands(bus, clock, self._command_long, ok)
+        self.params = ParamWriter(bus, clock, self.mav, ok)
+        self.params.target_sysid = target_sysid
         self._next_hb_s = 0.0
         self._home_next_s = 0.0
         self.rx_bad = 0
@@ -233,6 +236,8 @@ class MavLinkCore:
             ):
                 return  # streams count as set up once their messages arrive
             self.commands.on_ack(int(msg.command), int(msg.result))
+        elif t == "PARAM_VALUE":
+            self.params.on_value(msg)
         elif t == "TIMESYNC":
             if msg.tc1 == 0:  # the vehicle asks: answer with our time
                 self.mav.timesync_send(int(self.clock.now_s() * 1e9), int(msg.ts1))
@@ -251,6 +256,7 @@ class MavLinkCore:
         ):
             self.sysid = msg.get_srcSystem()
             self.mav.srcSystem = self.sysid
+            self.params.target_sysid = self.sysid
             if self.camera is not None:
                 self.camera.mav.srcSystem = self.sysid
             self.bus.publish(
@@ -310,6 +316,7 @@ class MavLinkCore:
             )
             self._home_next_s = now_s + RETRY_S
         self.commands.retry(now_s, self.mav.send)
+        self.params.retry(now_s)
 
     # ------------------------------------------------------------ outgoing
     def _command_long(
@@ -321,6 +328,9 @@ class MavLinkCore:
 
     def request(self, req: CommandRequest) -> None:
         """Send a command for ``req`` (if consented to); its CommandResult follows."""
+        if req.kind == SET_PARAM:
+            self.params.request(req)
+            return
         self.commands.request(req)
 
     def send_setpoint(self, sp: Setpoint) -> None:

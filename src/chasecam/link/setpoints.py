@@ -17,6 +17,7 @@ from chasecam.msgs import GimbalCommand, Setpoint
 # which expires after GUID_TIMEOUT); bit 1024 ignores the yaw too.
 MASK_POS_YAW = 2552
 MASK_POS_VEL_YAW = 2496
+MASK_VEL_YAW = 2503  # velocity + yaw (guided velocity control, as ModeFollow flies)
 MASK_NO_YAW = 1024
 GIMBAL_PROTOCOLS = ("v2", "mount_control", "none")
 
@@ -45,8 +46,11 @@ def send_setpoint(
         return f"refused out-of-range setpoint {values}"
     vel = sp.vel_ned_m_s
     ff = vel is not None and bool(np.all(np.abs(vel) < 100.0))
+    if sp.velocity_only and not ff:
+        return f"refused velocity-only setpoint without a sane velocity {vel}"
     vx, vy, vz = (float(x) for x in vel) if vel is not None and ff else (0.0, 0.0, 0.0)
-    mask = (MASK_POS_VEL_YAW if ff else MASK_POS_YAW) | (MASK_NO_YAW if sp.yaw_rad is None else 0)
+    mask = MASK_VEL_YAW if sp.velocity_only else MASK_POS_VEL_YAW if ff else MASK_POS_YAW
+    mask |= MASK_NO_YAW if sp.yaw_rad is None else 0
     mav.set_position_target_global_int_send(
         time_boot_ms,
         sysid,

@@ -363,6 +363,8 @@ class Setpoint:
     yaw_rad: float | None = None
     vel_ned_m_s: NDArray[np.float64] | None = None
     source_stamp_s: float | None = None
+    velocity_only: bool = False  # fly vel_ned_m_s alone (guided velocity control);
+    # pos_ned_m is then where that velocity leads within the envelope's look-ahead
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pos_ned_m", as_array(self.pos_ned_m, (3,), "pos_ned_m"))
@@ -445,12 +447,14 @@ class CommandRequest:
     """Ask the link to command the flight controller.
 
     ``kind``: "set_mode" (value = Copter mode number), "arm", "disarm", "takeoff"
-    (value = altitude above home, m), "land", "rtl".
+    (value = altitude above home, m), "land", "rtl", "set_param" (``name`` = the
+    parameter, value = its new value; accepted once the vehicle's PARAM_VALUE echoes it).
     """
 
     stamp_s: float
     kind: str
     value: float = 0.0
+    name: str = ""
 
 
 @dataclass(frozen=True, slots=True)
@@ -479,6 +483,8 @@ class BeaconFix:
     h_acc_m: float
     v_acc_m: float
     source: str = "beacon"
+    vel_ned_m_s: tuple[float, float, float] | None = None  # as the device reports it
+    heading_rad: float | None = None  # the device's heading, when it reports one
 
 
 @dataclass(frozen=True, slots=True)

@@ -252,6 +252,16 @@ class BeaconConfig:
     glitch_start_s: float = param(-1.0, unit="s", lo=-1.0, hi=3600.0, doc="-1: no glitch.")
     glitch_duration_s: float = param(5.0, unit="s", lo=0.0, hi=600.0, doc="Glitch length.")
     glitch_offset_m: float = param(500.0, unit="m", lo=0.0, hi=10000.0, doc="Glitch jump.")
+    message: str = param(
+        "follow_target",
+        choices=("follow_target", "global_position_int"),
+        doc="What the phone sends: FOLLOW_TARGET (position and accuracy), or "
+        "GLOBAL_POSITION_INT with velocity and course, as QGroundControl's follow-me does "
+        "for ArduPilot (and what AP_Mount's SYSID_TARGET needs to point the mount).",
+    )
+    vel_noise_m_s: float = param(
+        0.3, unit="m/s", lo=0.0, hi=10.0, doc="1-σ noise of the phone's velocity (Doppler)."
+    )
 
 
 @dataclass(frozen=True)

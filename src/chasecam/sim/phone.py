@@ -10,9 +10,18 @@ is carried), ``est_capabilities`` = POS, and its own accuracy estimate in
 ``position_cov`` = (eph, epv, 0) m — the receiver's noise, which a glitch does not change
 (a glitch is exactly a fix worse than its reported accuracy). ``timestamp`` is the
 phone's ms since boot (the simulated time). The packets travel over the scenario's radio.
+
+With ``world.beacon.message: global_position_int`` it sends what QGroundControl's
+follow-me sends an ArduPilot vehicle instead: GLOBAL_POSITION_INT with the fix, the
+relative altitude, the phone's velocity (the subject's, plus ``vel_noise_m_s`` of
+Doppler noise from the phone's own random stream) and its course (above 0.5 m/s).
+AP_Follow projects the fix by that velocity, and AP_Mount's SYSID_TARGET (FOLL_OPTIONS
+bit 0) points the mount only at GLOBAL_POSITION_INT.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pymap3d
@@ -48,11 +57,19 @@ class Phone:
         Rate and noise (the reported accuracy).
     sysid : int
         The phone's MAVLink system id.
+    rng : numpy.random.Generator, optional
+        The phone's own stream (velocity noise); none: a noiseless velocity.
     """
 
     def __init__(
-        self, world: World, home: HomeConfig, cfg: BeaconConfig, sysid: int = PHONE_SYSID
+        self,
+        world: World,
+        home: HomeConfig,
+        cfg: BeaconConfig,
+        sysid: int = PHONE_SYSID,
+        rng: np.random.Generator | None = None,
     ) -> None:
+        self.rng = rng
         self.world = world
         self.home = (home.lat_deg, home.lon_deg, home.alt_amsl_m)
         self.cfg = cfg
@@ -75,6 +92,11 @@ class Phone:
         up = self.world.ground_height_m(n, e) + CARRIED_M
         lat, lon, alt = pymap3d.ned2geodetic(n, e, -up, *self.home)
         h = max(self.cfg.noise_m, MIN_ACC_M)
+        if self.cfg.message == "global_position_int":
+            self._send_gpi(t_s, float(lat), float(lon), float(alt), up)
+            out, self._sink.packets = self._sink.packets, []
+            self.sent += 1
+            return out
         self.mav.follow_target_send(
             int(t_s * 1000),
             1,  # est_capabilities: POS
@@ -91,3 +113,22 @@ class Phone:
         self.sent += 1
         out, self._sink.packets = self._sink.packets, []
         return out
+
+    def _send_gpi(self, t_s: float, lat: float, lon: float, alt: float, up: float) -> None:
+        subj = self.world.subject
+        vel = np.zeros(2) if subj is None else np.array(subj.vel_ne_m_s, float)
+        if self.rng is not None and self.cfg.vel_noise_m_s > 0:
+            vel = vel + self.rng.standard_normal(2) * self.cfg.vel_noise_m_s
+        speed = math.hypot(vel[0], vel[1])
+        hdg = int(round(math.degrees(math.atan2(vel[1], vel[0])) % 360.0 * 100)) % 36000
+        self.mav.global_position_int_send(
+            int(t_s * 1000),
+            int(round(lat * 1e7)),
+            int(round(lon * 1e7)),
+            int(round(alt * 1000)),
+            int(round(up * 1000)),
+            int(round(vel[0] * 100)),
+            int(round(vel[1] * 100)),
+            0,
+            hdg if speed > 0.5 else 65535,
+        )
