@@ -53,7 +53,7 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 def _with_phone(scenario: Any, phone: float | None) -> Any:
     """``--phone``: the subject carries a phone sending GLOBAL_POSITION_INT (as QGC's
     follow-me does for ArduPilot) with ``phone`` m of noise (an enabled phone keeps its own
-    noise and glitch); the follow-me baselines need one and say so without it."""
+    noise and glitch). The follow-me baselines need one (run_sim says so without it)."""
     b = scenario.world.beacon
     if phone is not None:
         if not (math.isfinite(phone) and 0.0 <= phone <= 100.0):
@@ -71,13 +71,6 @@ def _with_phone(scenario: Any, phone: float | None) -> Any:
             scenario,
             world=dataclasses.replace(scenario.world, beacon=b),
             companion=comp,
-        )
-    mode = scenario.companion.mode
-    if mode in ("beacon", "fc-follow") and not b.enabled:
-        raise ConfigError(
-            f"--mode {mode} follows the subject's phone, and scenario {scenario.name!r} has "
-            "none (world.beacon.enabled: false): add --phone 3 (3 m of GPS noise) or enable "
-            "world.beacon in the scenario"
         )
     return scenario
 

@@ -115,6 +115,12 @@ class ClosedLoop:
         )
         self.faults = FaultSchedule([Fault(f.at_s, f.param, f.value) for f in scenario.faults])
         beacon = scenario.world.beacon
+        if scenario.companion.mode in ("beacon", "fc-follow") and not beacon.enabled:
+            raise ConfigError(
+                f"companion.mode {scenario.companion.mode} follows the subject's phone, and "
+                f"scenario {scenario.name!r} has none (world.beacon.enabled: false): enable "
+                "world.beacon in the scenario, or run chasecam sim with --phone 3"
+            )
         self.phone = None
         if beacon.enabled:
             phone_rng = np.random.default_rng(np.random.SeedSequence([seed, PHONE_STREAM]))

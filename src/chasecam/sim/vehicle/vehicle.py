@@ -328,12 +328,15 @@ class SimVehicle:
                 hdg,
                 follow_target=False,
             )
-        elif t == "FOLLOW_TARGET" and src != self.sysid:
-            vel = (
-                np.array(list(msg.vel), dtype=float)
-                if int(msg.est_capabilities) & 2
-                else (np.zeros(3))
-            )
+        elif t == "FOLLOW_TARGET" and src != self.sysid and int(msg.est_capabilities) & 1:
+            # handle_follow_target_message: position required; velocity and attitude
+            # (the heading) only with their capability bits
+            caps = int(msg.est_capabilities)
+            vel = np.array(list(msg.vel), dtype=float) if caps & 2 else np.zeros(3)
+            head = None
+            if caps & 8:
+                w, x, y, z = (float(q) for q in msg.attitude_q)
+                head = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
             self.follow.handle(
                 self,
                 src,
@@ -342,7 +345,7 @@ class SimVehicle:
                 float(msg.alt),
                 None,
                 vel,
-                None,
+                head,
                 follow_target=True,
             )
 
