@@ -277,7 +277,8 @@ class FcFollow:
             if not self._said:
                 sup._emit(Event(now_s, "consent", why, "error"))
                 self._said = True
-            sup._set("ACQUIRE", why, now_s)
+            # the state's reason goes out as STATUSTEXT: 50 characters with "chasecam: "
+            sup._set("ACQUIRE", "fc-follow: set consent.mode_changes true", now_s)
             return
         if self.step == "wait_fix":
             if fix is None or now_s - fix[0] > 3.0:
