@@ -43,7 +43,8 @@ class FollowParams:
 
     Defaults are ArduPilot Copter 4.5's (FOLL_POS_P 0.1, FOLL_DIST_MAX 100 m,
     FOLL_YAW_BEHAVE 1, WPNAV_SPEED 10 m/s, WPNAV_SPEED_UP 2.5, WPNAV_SPEED_DN 1.5,
-    WPNAV_ACCEL 2.5 m/s², WPNAV_ACCEL_Z 1, PSC_POSXY_P 1, PSC_POSZ_P 1).
+    WPNAV_ACCEL 2.5 m/s², WPNAV_ACCEL_Z 1, PSC_POSXY_P 1, PSC_POSZ_P 1). A horizontal
+    speed limit of 0 is none.
     """
 
     pos_p: float = 0.1

@@ -88,7 +88,7 @@ class BeaconFollow:
     ground_fn : callable, optional
         Terrain height above home (up, m) at (north, east).
     params : FollowParams, optional
-        FOLL_* and limits (default: ArduPilot 4.5's defaults).
+        FOLL_* and limits (default: ArduPilot 4.5's defaults, no horizontal speed cap).
     """
 
     name = "beacon"
@@ -101,7 +101,10 @@ class BeaconFollow:
     ) -> None:
         self.chase = chase
         self.ground_fn = ground_fn
-        self.params = params or FollowParams()
+        # no horizontal speed cap of its own (0): the companion does not know the flight
+        # controller's WPNAV_SPEED, which ModeFollow would cap at; the vehicle's guided
+        # velocity controller applies its own limits
+        self.params = params or FollowParams(speed_xy_m_s=0.0)
         self.lead = LeadTracker(self.params)
         self._offset_set = False
         self.fixes = 0
