@@ -82,6 +82,31 @@ def _sim_fleet(args: argparse.Namespace, scenario: Any, seed: int, duration: flo
     return 0
 
 
+def _with_phone(scenario: Any, phone: float | None) -> Any:
+    """``--phone``: the subject carries a phone sending GLOBAL_POSITION_INT (as QGC's
+    follow-me does for ArduPilot) with ``phone`` m of noise (an enabled phone keeps its own
+    noise and glitch). The follow-me baselines need one (run_sim says so without it)."""
+    b = scenario.world.beacon
+    if phone is not None:
+        if not (math.isfinite(phone) and 0.0 <= phone <= 100.0):
+            raise ConfigError(f"--phone: noise must be 0–100 m, got {phone}")
+        b = dataclasses.replace(
+            b,
+            enabled=True,
+            message="global_position_int",
+            noise_m=b.noise_m if b.enabled else phone,
+        )
+        comp = scenario.companion
+        if comp.beacon_sysid < 0:
+            comp = dataclasses.replace(comp, beacon_sysid=0)
+        scenario = dataclasses.replace(
+            scenario,
+            world=dataclasses.replace(scenario.world, beacon=b),
+            companion=comp,
+        )
+    return scenario
+
+
 def _cmd_sim(args: argparse.Namespace) -> int:
     from chasecam.app import scenario as sc
     from chasecam.app.run_sim import RecordRequest, Status, run
@@ -96,6 +121,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         from chasecam.sim.operator import OperatorConfig
 
         scenario = dataclasses.replace(scenario, operator=OperatorConfig())
+    scenario = _with_phone(scenario, args.phone)
     seed = scenario.seed if args.seed is None else args.seed
     duration = scenario.duration_s if args.duration is None else args.duration
     if not (math.isfinite(duration) and duration > 0):
@@ -236,6 +262,15 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="nobody chooses the subject on the video (default: the scenario's operator: "
         "block); the companion's tracker.subject_policy does",
+    )
+    s.add_argument(
+        "--phone",
+        type=float,
+        default=None,
+        metavar="NOISE_M",
+        help="give the subject a phone sending GLOBAL_POSITION_INT with velocity at the "
+        "scenario's beacon rate (1 Hz), NOISE_M m of GPS noise (an enabled phone keeps its "
+        "noise and glitch): the beacon and fc-follow modes need one",
     )
     s.add_argument("--quiet", action="store_true", help="print nothing but errors")
     add_record_args(s, "both")

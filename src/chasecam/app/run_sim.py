@@ -51,6 +51,7 @@ from chasecam.sim.world import World
 PHONE_LINK = 2  # the vehicle parses the phone's packets on their own link
 
 RADIO_STREAM = 0x5AD10
+PHONE_STREAM = 0x50484F4E  # the phone's own random stream (velocity noise)
 
 
 @dataclass
@@ -143,9 +144,16 @@ class ClosedLoop:
         )
         self.faults = FaultSchedule([Fault(f.at_s, f.param, f.value) for f in scenario.faults])
         beacon = scenario.world.beacon
+        if scenario.companion.mode in ("beacon", "fc-follow") and not beacon.enabled:
+            raise ConfigError(
+                f"companion.mode {scenario.companion.mode} follows the subject's phone, and "
+                f"scenario {scenario.name!r} has none (world.beacon.enabled: false): enable "
+                "world.beacon in the scenario, or run chasecam sim with --phone 3"
+            )
         self.phone = None
         if beacon.enabled and (fleet is None or fleet.world is None):
-            self.phone = Phone(self.sim.world, scenario.home, beacon)
+            phone_rng = np.random.default_rng(np.random.SeedSequence([seed, PHONE_STREAM]))
+            self.phone = Phone(self.sim.world, scenario.home, beacon, rng=phone_rng)
         # A fleet's phone is stepped once, by the loop, its packets handed to every member.
         self.phone_packets: list[bytes] = []
         vc = scenario.vehicle

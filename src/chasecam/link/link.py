@@ -46,6 +46,8 @@ from chasecam.link.clock_sync import ClockSync
 from chasecam.link.commands import ALL_COMMANDS, Commands
 from chasecam.link.fc_params import FcParams
 from chasecam.link.fence import FenceReader
+from chasecam.link.params import KIND as SET_PARAM
+from chasecam.link.params import ParamWriter
 from chasecam.link.streams import RETRY_S, StreamKeeper
 from chasecam.link.telemetry import Telemetry
 from chasecam.msgs import CommandRequest, Event, GimbalCommand, Setpoint
@@ -138,9 +140,10 @@ class MavLinkCore:
         self.telemetry = Telemetry(bus, clock, self.sync)
         self.streams = StreamKeeper()
         self.fc_params = FcParams()
-        self.commands = Commands(
-            bus, clock, self._command_long, frozenset(ALL_COMMANDS if allowed is None else allowed)
-        )
+        ok = frozenset(ALL_COMMANDS | {SET_PARAM} if allowed is None else allowed)
+        self.commands = Commands(bus, clock, self._command_long, ok)
+        self.params = ParamWriter(bus, clock, self.mav, ok)
+        self.params.target_sysid = target_sysid
         self._next_hb_s = 0.0
         self._home_next_s = 0.0
         self.rx_bad = 0
@@ -240,13 +243,14 @@ class MavLinkCore:
             self.commands.on_ack(int(msg.command), int(msg.result))
         elif self.fence.handle(msg):
             return
+        elif t == "PARAM_VALUE":
+            self.params.on_value(msg)  # the echo of our PARAM_SET (link/params.py)
+            self.fc_params.handle(msg)  # the shaping parameters read (link/fc_params.py)
         elif t == "TIMESYNC":
             if msg.tc1 == 0:  # the vehicle asks: answer with our time
                 self.mav.timesync_send(int(self.clock.now_s() * 1e9), int(msg.ts1))
             else:
                 self.sync.on_reply(int(msg.tc1), int(msg.ts1), self.clock.now_s())
-        elif t == "PARAM_VALUE":
-            self.fc_params.handle(msg)
         else:
             self.telemetry.handle(msg)
 
@@ -260,6 +264,7 @@ class MavLinkCore:
         ):
             self.sysid = msg.get_srcSystem()
             self.mav.srcSystem = self.sysid
+            self.params.target_sysid = self.sysid
             if self.camera is not None:
                 self.camera.mav.srcSystem = self.sysid
             self.bus.publish(
@@ -323,6 +328,7 @@ class MavLinkCore:
         for name in self.fc_params.due(now_s):
             self.mav.param_request_read_send(self.sysid, 1, name.encode(), -1)
         self.commands.retry(now_s, self.mav.send)
+        self.params.retry(now_s)
 
     # ------------------------------------------------------------ outgoing
     def _command_long(
@@ -334,6 +340,9 @@ class MavLinkCore:
 
     def request(self, req: CommandRequest) -> None:
         """Send a command for ``req`` (if consented to); its CommandResult follows."""
+        if req.kind == SET_PARAM:
+            self.params.request(req)
+            return
         self.commands.request(req)
 
     def send_setpoint(self, sp: Setpoint) -> None:
