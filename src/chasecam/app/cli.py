@@ -57,9 +57,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     if args.mode is not None:
-        scenario = dataclasses.replace(
-            scenario, companion=dataclasses.replace(scenario.companion, mode=args.mode)
-        )
+        scenario = sc.with_mode(scenario, args.mode)
     seed = scenario.seed if args.seed is None else args.seed
     duration = scenario.duration_s if args.duration is None else args.duration
     if not (math.isfinite(duration) and duration > 0):

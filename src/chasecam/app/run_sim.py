@@ -114,7 +114,9 @@ class ClosedLoop:
         )
         self.faults = FaultSchedule([Fault(f.at_s, f.param, f.value) for f in scenario.faults])
         beacon = scenario.world.beacon
-        self.phone = Phone(self.sim.world, scenario.home, beacon) if beacon.enabled else None
+        self.phone = (
+            Phone(self.sim.world, scenario.home, beacon, seed=seed) if beacon.enabled else None
+        )
         vc = scenario.vehicle
         self.radio: Radio | None = None
         if vc.radio_loss_pct > 0 or vc.radio_outages_s:

@@ -7,6 +7,7 @@ documents every key.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -197,3 +198,24 @@ def load_scenario(name_or_path: str) -> Scenario:
         return load(Scenario, data)
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from exc
+
+
+PHONE_MODES = ("beacon", "fc-follow", "fused")  # the modes that follow the subject's phone
+DEFAULT_PHONE = {"enabled": True, "noise_m": 3.0, "rate_hz": 1.0}  # a follow-me app's fix
+
+
+def with_mode(scenario: Scenario, mode: str) -> Scenario:
+    """The scenario flown in ``mode`` (``chasecam sim --mode``). A mode that follows the
+    subject's phone gives the subject one when the scenario has none (3 m noise, 1 Hz,
+    system id 42: ``world.beacon``), and the companion listens to it."""
+    from chasecam.sim.phone import PHONE_SYSID
+
+    companion = dataclasses.replace(scenario.companion, mode=mode)
+    world = scenario.world
+    if mode in PHONE_MODES and not world.beacon.enabled:
+        world = dataclasses.replace(
+            world, beacon=dataclasses.replace(world.beacon, **DEFAULT_PHONE)
+        )
+        if companion.beacon_sysid == -1:
+            companion = dataclasses.replace(companion, beacon_sysid=PHONE_SYSID)
+    return dataclasses.replace(scenario, companion=companion, world=world)

@@ -17,6 +17,7 @@ from chasecam.perception.registry import DETECTORS
 from chasecam.planning import ChaseConfig, EnvelopeConfig
 from chasecam.schema import ConfigError, param
 from chasecam.tracking import TrackerConfig
+from chasecam.tracking.phone import PhoneConfig
 
 FOLLOW_MODES = ("vision", "beacon", "fc-follow", "fused")
 
@@ -108,6 +109,7 @@ class CompanionConfig:
         doc="Send the subject's estimate as FOLLOW_TARGET this often (for a second "
         "vehicle's FOLLOW mode or a ground station's map); 0: never.",
     )
+    phone: PhoneConfig = field(default_factory=PhoneConfig)  # the subject's phone
 
     def __post_init__(self) -> None:
         if self.detector != "default" and self.detector not in DETECTORS:

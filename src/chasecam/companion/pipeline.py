@@ -59,6 +59,9 @@ from chasecam.perception.registry import make_detector
 from chasecam.planning import ChaseConfig, Envelope
 from chasecam.schema import ConfigError
 from chasecam.tracking import MultiTargetTracker
+from chasecam.tracking.beacon_fusion import BeaconFuser
+from chasecam.tracking.phone import ArrivalAges
+from chasecam.tracking.witness import PhoneWitness
 
 LINK_PERIOD_S = 0.05
 
@@ -119,9 +122,9 @@ class Companion:
         self.clock = clock
         self.config = config
         self.cfg = cfg = config.companion
-        if cfg.mode != "vision":
+        if cfg.mode not in ("vision", "fused"):
             raise ConfigError(
-                f"companion.mode {cfg.mode!r} is not built yet (issue #16); use vision"
+                f"companion.mode {cfg.mode!r} is not built yet (issue #16); use vision or fused"
             )
         ground, tracker, mount = config.ground, config.tracker, config.mount
         chase = matched_chase(config)
@@ -163,6 +166,13 @@ class Companion:
         self.beacon_gate = BeaconGate(cfg.beacon_gate_prob, cfg.beacon_speed_max_m_s)
         self._beacon_checked = False  # whether any fix was accepted before
         self._beacon_pending: list[Observation] = []
+        self.witness = (
+            PhoneWitness(cfg.phone, cfg.beacon_speed_max_m_s) if cfg.phone.witness else None
+        )
+        self.fuser = BeaconFuser(cfg.phone) if cfg.mode == "fused" else None
+        self._arrival = ArrivalAges()
+        self._fuse_pending: list[tuple[Observation, float]] = []  # (fix, extra age s)
+        self._subject_vision_s = -math.inf  # when the camera last updated the subject's track
         self.beacon_accepted = 0
         self.beacon_rejected = 0
         self.beacon_fused = 0
@@ -219,13 +229,24 @@ class Companion:
             return
         o = beacon_observation(fix, home)
         if isinstance(o, NoObservation):
-            self.beacon_rejected += 1
-            self.bus.publish(T.EVENT, Event(fix.stamp_s, "beacon_rejected", o.reason, "warning"))
+            self._refuse(fix.stamp_s, o.reason)
+            return
+        extra = self._arrival.extra_s(fix.stamp_s, fix.device_time_s)
+        glitch = self._witness(fix, o, extra)
+        if self.fuser is not None and self.supervisor.subject is not None:
+            if glitch:  # fits no track and jumped
+                self._refuse(fix.stamp_s, glitch)
+                return
+            # the subject's track takes it at the next frame, through the fuser's gate
+            self.beacon_accepted += 1
+            self._beacon_checked = True
+            self._fuse_pending.append((o, extra))
+            self.beacon_gate.last = o
+            self.supervisor.on_beacon_fix(o.pos_ned_m, self.clock.now_s())
             return
         why = self.beacon_gate.check(o, self.supervisor.subject)
         if why:
-            self.beacon_rejected += 1
-            self.bus.publish(T.EVENT, Event(fix.stamp_s, "beacon_rejected", why, "warning"))
+            self._refuse(fix.stamp_s, why)
             return
         self.beacon_accepted += 1
         checked = self._beacon_checked or self.supervisor.subject is not None
@@ -233,6 +254,36 @@ class Companion:
         self._beacon_pending.append(o)
         if checked:  # the very first fix, checked against nothing, is not flown to
             self.supervisor.on_beacon_fix(o.pos_ned_m, self.clock.now_s())
+
+    def _refuse(self, stamp_s: float, why: str) -> None:
+        self.beacon_rejected += 1
+        self.bus.publish(T.EVENT, Event(stamp_s, "beacon_rejected", why, "warning"))
+
+    def _witness(self, fix: BeaconFix, o: Observation, extra_s: float) -> str:
+        """The phone as identity witness (:mod:`chasecam.tracking.witness`): test the fix
+        against every track, switch the subject when the phone says so, and say it.
+        Returns why the fix is a glitch ('' if it is not)."""
+        if self.witness is None:
+            return ""
+        tab, keeper = self.tracker.tracks, self.tracker.subject
+        t_tracks = self.tracker.t_s if self.tracker.t_s is not None else fix.stamp_s
+        v = self.witness.on_fix(
+            fix.stamp_s,
+            o.pos_ned_m[:2],
+            fix.h_acc_m,
+            (tab.ids, tab.x, tab.P, tab.confirmed, t_tracks),
+            keeper.subject_id,
+            keeper.chosen_by,
+            extra_s,
+        )
+        if not v.accepted:
+            return v.reason
+        if v.switch_to is not None and keeper.switch_to(v.switch_to, "phone", v.text):
+            now = self.clock.now_s()
+            self.bus.publish(T.EVENT, Event(now, "subject", v.text, "warning"))
+            if self.config.connection.statustext:
+                self.link.send_statustext(f"chasecam: {v.text}", "warning")
+        return ""
 
     def _on_command_result(self, r: CommandResult) -> None:
         self.supervisor.on_command_result(r)
@@ -257,6 +308,8 @@ class Companion:
             obs = ObservationSet(obs.stamp_s, obs.observations + tuple(beacon), obs.rejected)
         self.bus.publish(T.OBSERVATIONS, obs)
         tracks: TrackSet = self.tracker.step(obs)
+        if self.fuser is not None:
+            tracks = self._fuse_beacon(tracks)
         if beacon:
             subj = tracks.subject()
             if subj is not None and subj.status == "confirmed":
@@ -268,7 +321,8 @@ class Companion:
     def _beacon_for_tracker(self, obs: ObservationSet) -> list[Observation]:
         """Accepted beacon fixes to fuse now: only while the camera does not see anything
         (vision is the better measurement; the fix is the subject's identity)."""
-        if not self._beacon_pending:
+        if not self._beacon_pending or self.fuser is not None:
+            self._beacon_pending = []
             return []
         pending, self._beacon_pending = self._beacon_pending, []
         if obs.observations:
@@ -278,6 +332,46 @@ class Companion:
             for o in pending[-1:]
             if obs.stamp_s - o.stamp_s < 2.0
         ]
+
+    def _fuse_beacon(self, tracks: TrackSet) -> TrackSet:
+        """Fused mode: the pending fixes enter the subject's track (corrected for the
+        phone's offset and latency, :mod:`chasecam.tracking.beacon_fusion`), also while the
+        camera sees it. Returns the tracks as they are after."""
+        pending, self._fuse_pending = self._fuse_pending, []
+        fuser, tab = self.fuser, self.tracker.tracks
+        sid = self.tracker.subject.subject_id
+        rows = np.flatnonzero(tab.ids == sid) if sid is not None else []
+        if fuser is None or sid is None or not len(rows):
+            return tracks
+        r = int(rows[0])
+        if fuser.track_id != sid:  # a new subject: the phone's error as it looked on it
+            fuser.start(sid, self.witness.filter_of(sid) if self.witness else None)
+            self._subject_vision_s = -math.inf
+        if tab.updated[r]:  # by the camera (no fix has entered this step yet)
+            self._subject_vision_s = tracks.stamp_s
+        fused = False
+        recent = tracks.stamp_s - self._subject_vision_s <= self.cfg.phone.vision_recent_s
+        for o, extra in pending:
+            ff = fuser.fix(
+                tracks.stamp_s,
+                o.pos_ned_m,
+                o.cov_ned_m2,
+                o.stamp_s,
+                extra,
+                tab.x[r],
+                tab.P[r],
+                recent,
+            )
+            if ff.z_m is None or ff.R_m2 is None:
+                self._refuse(o.stamp_s, ff.reason)
+                continue
+            if self.tracker.observe(sid, ff.z_m, ff.R_m2):
+                fused = True
+                self.beacon_fused += 1
+        if not fused:
+            return tracks
+        self.supervisor.on_beacon(self.clock.now_s())
+        return self.tracker.track_set()
 
     def select_subject(
         self, track_id: int | None = None, pixel_xy: tuple[float, float] | None = None

@@ -6,7 +6,9 @@ FOLLOW mode. Its system id is ``beacon_sysid`` (0: any system other than the veh
 as FOLL_SYSID 0); lat = lon = 0 is ignored, as AP_Follow does. Each fix is published as a
 :class:`BeaconFix` on ``sensors/beacon`` with the accuracies the phone reports in
 FOLLOW_TARGET's ``position_cov`` (eph, epv in m, as the MAVLink field says) or, for
-GLOBAL_POSITION_INT (which carries none), ``beacon_h_acc_m`` and 1.5 × that vertically.
+GLOBAL_POSITION_INT (which carries none), ``beacon_h_acc_m`` and 1.5 × that vertically,
+and the device's own time stamp of the fix (FOLLOW_TARGET ``timestamp``,
+GLOBAL_POSITION_INT ``time_boot_ms``) as ``device_time_s``.
 """
 
 from __future__ import annotations
@@ -30,13 +32,17 @@ def decode_beacon(
         cov = list(msg.position_cov)
         h = float(cov[0]) if cov[0] > 0 else default_h_acc_m
         v = float(cov[1]) if cov[1] > 0 else 1.5 * h
+        dev_s = float(msg.timestamp) * 1e-3  # ms since the phone's boot, when the fix was taken
     elif t == "GLOBAL_POSITION_INT":
         lat, lon, alt = msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3
         h, v = default_h_acc_m, 1.5 * default_h_acc_m
+        dev_s = float(msg.time_boot_ms) * 1e-3
     else:
         return None
     if (lat == 0 and lon == 0) or not all(math.isfinite(x) for x in (lat, lon, alt, h, v)):
         return None
     if not (-90 <= lat <= 90 and -180 <= lon <= 180 and h > 0 and v > 0):
         return None
-    return BeaconFix(stamp_s, lat, lon, alt, h, v, f"beacon:{msg.get_srcSystem()}")
+    if not dev_s > 0.0:
+        dev_s = math.nan  # a sender that stamps nothing
+    return BeaconFix(stamp_s, lat, lon, alt, h, v, f"beacon:{msg.get_srcSystem()}", dev_s)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -469,7 +470,9 @@ class BeaconFix:
     """A GPS fix of the subject's own device (phone, watch, tracker).
 
     ``h_acc_m`` / ``v_acc_m`` are the receiver's one-sigma horizontal and vertical
-    accuracies. ``height_above_ground_m`` is where the device is carried.
+    accuracies. ``stamp_s`` is when the fix arrived; ``device_time_s`` is the time the
+    device stamped on it (its own clock, e.g. s since its boot; NaN when it sends none):
+    only differences between fixes mean anything, since the device's clock is not ours.
     """
 
     stamp_s: float
@@ -479,6 +482,7 @@ class BeaconFix:
     h_acc_m: float
     v_acc_m: float
     source: str = "beacon"
+    device_time_s: float = math.nan
 
 
 @dataclass(frozen=True, slots=True)

@@ -244,7 +244,7 @@ class SddConfig:
 
 @dataclass(frozen=True)
 class BeaconConfig:
-    """The subject's phone GPS (a beacon): noise and a glitch."""
+    """The subject's phone GPS (a beacon): noise, a glitch, dropouts, a bias, a delay."""
 
     enabled: bool = param(False, doc="The subject carries a phone sending its fix (MAVLink).")
     noise_m: float = param(0.0, unit="m", lo=0.0, hi=100.0, doc="1-σ horizontal noise.")
@@ -252,6 +252,54 @@ class BeaconConfig:
     glitch_start_s: float = param(-1.0, unit="s", lo=-1.0, hi=3600.0, doc="-1: no glitch.")
     glitch_duration_s: float = param(5.0, unit="s", lo=0.0, hi=600.0, doc="Glitch length.")
     glitch_offset_m: float = param(500.0, unit="m", lo=0.0, hi=10000.0, doc="Glitch jump.")
+    dropouts_s: list[tuple[float, float]] = param(
+        default_factory=list,
+        unit="s",
+        lo=0.0,
+        hi=1e6,
+        doc="[start_s, duration_s] windows in which the phone sends no fix (a tunnel, a "
+        "pocket, the app asleep).",
+    )
+    bias_n_m: float = param(
+        0.0, unit="m", lo=-1000.0, hi=1000.0, doc="Constant offset of every fix, north."
+    )
+    bias_e_m: float = param(
+        0.0, unit="m", lo=-1000.0, hi=1000.0, doc="Constant offset of every fix, east."
+    )
+    bias_wander_m: float = param(
+        0.0,
+        unit="m",
+        lo=0.0,
+        hi=100.0,
+        doc="1-σ of a slowly wandering offset (Gauss–Markov, each horizontal axis) on top of "
+        "the noise; its own random stream.",
+    )
+    bias_wander_tau_s: float = param(
+        120.0, unit="s", lo=1.0, hi=36000.0, doc="Correlation time of the wandering offset."
+    )
+    delay_s: float = param(
+        0.0,
+        unit="s",
+        lo=0.0,
+        hi=10.0,
+        doc="Fix age when sent: the phone stamps the fix's time (FOLLOW_TARGET.timestamp), "
+        "the packet leaves this much later.",
+    )
+    delay_jitter_s: float = param(
+        0.0,
+        unit="s",
+        lo=0.0,
+        hi=5.0,
+        doc="Extra delay of each fix, uniform in [0, this] (its own random stream).",
+    )
+
+    def __post_init__(self) -> None:
+        for i, (_, d) in enumerate(self.dropouts_s):
+            if not d > 0:
+                raise ConfigError(
+                    f"world.beacon.dropouts_s[{i}]: duration {d} s must be positive "
+                    "(entries are [start_s, duration_s])"
+                )
 
 
 @dataclass(frozen=True)

@@ -304,6 +304,36 @@ class MultiTargetTracker:
         """
         return self.subject.select(self, track_id, pixel_xy)
 
+    def observe(self, track_id: int, z_m: FloatArray, R_m2: FloatArray) -> bool:
+        """Update one track with an observation of its position at the tracker's time.
+
+        For a sensor that knows whose position it measures (the subject's phone in the
+        fused mode): no association, no birth. z (3,) NED m, R (3, 3) m²; its error is
+        independent of the camera's common-mode sources. The track counts as updated
+        (status, coasting limit). False if no live track has that id or z, R are bad.
+        """
+        T = self.tracks
+        rows = np.flatnonzero(T.ids == track_id)
+        z = np.asarray(z_m, float).reshape(1, 3)
+        R = np.asarray(R_m2, float).reshape(1, 3, 3)
+        R = 0.5 * (R + R.transpose(0, 2, 1))
+        if not len(rows) or not (np.all(np.isfinite(z)) and np.all(np.isfinite(R))):
+            return False
+        if np.any(np.linalg.eigvalsh(R[0]) <= 0.0):
+            return False
+        ti, oi = rows[:1].astype(np.intp), np.zeros(1, dtype=np.intp)
+        if not self.cfg.common_mode:
+            self.k.update_rows(T.x, T.P, _NO_C, ti, oi, z, R, _NO_L, False, 0.0)
+        elif self.c_zero:
+            self.k.update_rows(T.x, T.P, _NO_C, ti, oi, z, R, _NO_L, False, FLOOR_M2)
+        else:
+            Lz = np.zeros((1, 3, T.C.shape[2]))
+            self.k.update_rows(T.x, T.P, T.C, ti, oi, z, R, Lz, True, FLOOR_M2)
+        T.updated[ti] = True
+        if self.t_s is not None:
+            T.last_update_s[ti] = self.t_s
+        return True
+
     def shift(
         self,
         delta_ned_m: FloatArray,
