@@ -1,11 +1,11 @@
 """The fused mode's observation path: each phone fix enters the subject's track.
 
 The fix is an observation of where the subject was ``age`` ago, offset by the phone's
-slow error b. With the subject's track at the frame's time t (position p, velocity v,
-position covariance P_p) and the phone's error filter θ = (b, τ) (its covariance P_θ,
-:class:`~chasecam.tracking.phone.PhoneErrorFilter`), the innovation is::
+offset and slow error. With the subject's track at the frame's time t (position p,
+velocity v, position covariance P_p) and the phone's error filter θ = (c, g, τ) (its
+covariance P_θ, :class:`~chasecam.tracking.phone.PhoneErrorFilter`), the innovation is::
 
-    r = z − (p − a v + H θ),      S = P_p + H P_θ Hᵀ + W,     H = [I₂ | −v]
+    r = z − (p − a v + H θ),      S = P_p + H P_θ Hᵀ + W,     H = [I₂ | I₂ | −v]
 
 with a the fix's known age (arrival to the frame, plus the jitter its time stamps show)
 and W the phone's white noise. This is the joint update of (track, θ), split in two
@@ -75,9 +75,7 @@ class BeaconFuser:
         if filt is None:
             self.filt = None
             return
-        f = PhoneErrorFilter(filt.cfg, 1.0, filt.t_s)
-        f.theta, f.P, f.n = filt.theta.copy(), filt.P.copy(), filt.n
-        self.filt = f
+        self.filt = filt.copy()
 
     def fix(
         self,

@@ -6,17 +6,20 @@ it does not report, and the fix is old when it arrives (the phone takes it, the 
 it later, the radio carries it). Modelled per fix k, horizontally (n, e), against a track
 of the subject with position p and velocity v at the fix's arrival::
 
-    z_k = p − (τ + j_k) v + b_k + w_k
+    z_k = p − (τ + j_k) v + c + g_k + w_k
 
-- ``b``: the slow error, Gauss–Markov with correlation time ``error_tau_s`` and stationary
-  variance ``(1 − white_share) σ_h² + bias_sigma_m²`` (σ_h the accuracy the phone reports);
+- ``c``: an offset the phone does not report (prior σ ``bias_sigma_m``), constant but for a
+  slow drift (``OFFSET_DRIFT_M2_PER_S``);
+- ``g``: the slow error, Gauss–Markov with correlation time ``error_tau_s`` and stationary
+  variance ``(1 − white_share) σ_h²`` (σ_h the accuracy the phone reports): while no
+  fix is checked against a seen subject, the estimate of g decays back to 0 and c stays;
 - ``w``: the white part, variance ``white_share σ_h²``;
 - ``τ``: the fix's latency (prior ``latency_s`` ± ``latency_sigma_s``), nearly constant;
 - ``j_k``: the part of the fix's age the companion can see — how much later than the
   earliest one it arrived, by the phone's own time stamps (:class:`ArrivalAges`).
 
-:class:`PhoneErrorFilter` estimates θ = (b_n, b_e, τ) with a Kalman filter whose
-measurement is linear in θ: ``z − p + j v = H θ + w + e_p``, ``H = [I₂ | −v]``, the track's
+:class:`PhoneErrorFilter` estimates θ = (c, g, τ) with a Kalman filter whose measurement
+is linear in θ: ``z − p + j v = H θ + w + e_p``, ``H = [I₂ | I₂ | −v]``, the track's
 own position error ``e_p`` adding its covariance. Its innovations give the log-likelihood
 of the fixes under "the phone is on this track" (prediction-error decomposition), which
 the identity witness (:mod:`chasecam.tracking.witness`) accumulates per track; the fused
@@ -37,6 +40,7 @@ from chasecam.schema import param
 
 FloatArray = NDArray[np.float64]
 LATENCY_Q_S2_PER_S = 1e-4  # the latency drifts a little (app scheduling): (0.01 s)²/s
+OFFSET_DRIFT_M2_PER_S = 1e-3  # the unreported offset drifts (0.03 m/√s: 1 m in 15 min)
 _LOG_2PI = math.log(2.0 * math.pi)
 
 
@@ -136,7 +140,8 @@ class ArrivalAges:
 
 
 class PhoneErrorFilter:
-    """Kalman filter of the phone's slow error b (n, e, m) and its latency τ (s) on a track.
+    """Kalman filter of the phone's offset c and slow error g (n, e, m) and its latency τ
+    (s), as they are if the phone is on a given track: θ = (c_n, c_e, g_n, g_e, τ).
 
     Parameters
     ----------
@@ -150,24 +155,32 @@ class PhoneErrorFilter:
     def __init__(self, cfg: PhoneConfig, h_acc_m: float, t_s: float) -> None:
         self.cfg = cfg
         self.t_s = float(t_s)
-        self.theta = np.array([0.0, 0.0, cfg.latency_s])
-        self.P = np.diag([self.bias_var_m2(h_acc_m)] * 2 + [cfg.latency_sigma_s**2])
+        self.theta = np.array([0.0, 0.0, 0.0, 0.0, cfg.latency_s])
+        c2, g2 = cfg.bias_sigma_m**2, self.slow_var_m2(h_acc_m)
+        self.P = np.diag([c2, c2, g2, g2, cfg.latency_sigma_s**2])
         self.n = 0  # fixes used
 
-    def bias_var_m2(self, h_acc_m: float) -> float:
-        """Stationary variance of the slow error on each axis, m²."""
-        return (1.0 - self.cfg.white_share) * h_acc_m**2 + self.cfg.bias_sigma_m**2
+    def copy(self) -> PhoneErrorFilter:
+        """An independent copy."""
+        f = PhoneErrorFilter(self.cfg, 1.0, self.t_s)
+        f.theta, f.P, f.n = self.theta.copy(), self.P.copy(), self.n
+        return f
+
+    def slow_var_m2(self, h_acc_m: float) -> float:
+        """Stationary variance of the slow error g on each axis, m²."""
+        return (1.0 - self.cfg.white_share) * h_acc_m**2
 
     def predict(self, t_s: float, h_acc_m: float) -> None:
         """Advance to ``t_s``: the slow error decays toward 0 and its variance toward the
-        stationary one (b' = φ b, φ = e^(−dt/τ_b)); the latency drifts slightly."""
+        stationary one (g' = φ g, φ = e^(−dt/τ_g)); offset and latency drift slightly."""
         dt = t_s - self.t_s
         if dt <= 0.0:
             return
         self.t_s = float(t_s)
         phi = math.exp(-dt / self.cfg.error_tau_s)
-        F = np.diag([phi, phi, 1.0])
-        Q = np.diag([(1.0 - phi * phi) * self.bias_var_m2(h_acc_m)] * 2 + [LATENCY_Q_S2_PER_S * dt])
+        F = np.diag([1.0, 1.0, phi, phi, 1.0])
+        qc, qg = OFFSET_DRIFT_M2_PER_S * dt, (1.0 - phi * phi) * self.slow_var_m2(h_acc_m)
+        Q = np.diag([qc, qc, qg, qg, LATENCY_Q_S2_PER_S * dt])
         self.theta = F @ self.theta
         self.P = F @ self.P @ F.T + Q
 
@@ -180,10 +193,10 @@ class PhoneErrorFilter:
         h_acc_m: float,
         extra_age_s: float = 0.0,
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Innovation r (2,), its covariance S (2, 2) and H (2, 3) of fix ``z`` against a
+        """Innovation r (2,), its covariance S (2, 2) and H (2, 5) of fix ``z`` against a
         track at ``pos`` (2,), ``vel`` (2,) with position covariance ``pos_cov`` (2, 2)."""
         v = np.asarray(vel_ne_m_s, float)[:2]
-        H = np.array([[1.0, 0.0, -v[0]], [0.0, 1.0, -v[1]]])
+        H = np.array([[1.0, 0.0, 1.0, 0.0, -v[0]], [0.0, 1.0, 0.0, 1.0, -v[1]]])
         expected = np.asarray(pos_ne_m, float)[:2] - extra_age_s * v + H @ self.theta
         r = np.asarray(z_ne_m, float)[:2] - expected
         S = H @ self.P @ H.T + np.asarray(pos_cov_m2, float)[:2, :2]
@@ -206,20 +219,20 @@ class PhoneErrorFilter:
         K = np.linalg.solve(S, H @ self.P).T
         # θ += K r
         self.theta = self.theta + K @ r
-        # P = (I − K H) P (I − K H)ᵀ + K R Kᵀ (Joseph); R = S − H P Hᵀ
-        IKH = np.eye(3) - K @ H
+        # P = (I − K H) P (I − K H)ᵀ + K R Kᵀ (Joseph), R = S − H P Hᵀ
+        IKH = np.eye(len(self.theta)) - K @ H
         R = S - H @ self.P @ H.T
         self.P = IKH @ self.P @ IKH.T + K @ R @ K.T
         self.P = 0.5 * (self.P + self.P.T)
-        self.theta[2] = max(0.0, self.theta[2])  # a fix is never from the future
+        self.theta[4] = max(0.0, self.theta[4])  # a fix is never from the future
         self.n += 1
 
     @property
     def bias_ne_m(self) -> FloatArray:
-        """Estimated slow error (n, e), m."""
-        return self.theta[:2].copy()
+        """Estimated offset + slow error (n, e), m."""
+        return self.theta[:2] + self.theta[2:4]
 
     @property
     def latency_s(self) -> float:
         """Estimated latency, s."""
-        return float(self.theta[2])
+        return float(self.theta[4])

@@ -116,7 +116,7 @@ class PhoneWitness:
         live = {int(i) for i, c in zip(ids.tolist(), confirmed.tolist(), strict=True) if c}
         for gone in set(self.hyp) - live:
             del self.hyp[gone]
-        s_ref = h_acc_m**2 + self.cfg.bias_sigma_m**2
+        s_ref = h_acc_m**2 + self.cfg.bias_sigma_m**2  # the fix's spread about the phone
         ll_bg = -0.5 * self.bg_d2 - _LOG_2PI - math.log(s_ref)
         terms: dict[int, tuple[float, bool]] = {}
         tests = []
