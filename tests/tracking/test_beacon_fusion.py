@@ -72,7 +72,7 @@ def fly(correct=True, bias=(-2.0, 4.0), delay_s=0.8, noise_m=1.5, glitch_at_s=No
                 if ff.z_m is None:
                     refused.append((t, ff.reason))
                     continue
-                tracker.observe(sid, ff.z_m, ff.R_m2)
+                tracker.observe(sid, ff.z_m, ff.R_m2, ff.floor_m2)
             else:
                 tracker.observe(sid, z, cov)
         pending = []

@@ -365,7 +365,7 @@ class Companion:
             if ff.z_m is None or ff.R_m2 is None:
                 self._refuse(o.stamp_s, ff.reason)
                 continue
-            if self.tracker.observe(sid, ff.z_m, ff.R_m2):
+            if self.tracker.observe(sid, ff.z_m, ff.R_m2, ff.floor_m2):
                 fused = True
                 self.beacon_fused += 1
         if not fused:

@@ -18,7 +18,10 @@ and W the phone's white noise. This is the joint update of (track, θ), split in
   subject's track within ``vision_recent_s`` (learning the phone's offset from the
   phone's own fixes would be circular), gain P_θ Hᵀ S⁻¹.
 
-A fix whose NIS exceeds the χ²₂ gate (``gate_prob``) is refused: a glitch. Horizontal only:
+While the camera does not see the subject, every fix carries the same error of θ, so
+fusing n of them does not shrink it n-fold: the track's position covariance is held at
+least at H P_θ Hᵀ (a consider bound), which keeps its gate honest for the camera's
+return. A fix whose NIS exceeds the χ²₂ gate (``gate_prob``) is refused: a glitch. Horizontal only:
 the phone's altitude enters with a vertical σ it cannot beat (``VERTICAL_SIGMA_M`` on top
 of its own). When the subject changes to another track the phone's filter starts from
 the witness's filter for that track (the phone's error as it looked on it), else from
@@ -43,11 +46,14 @@ VERTICAL_SIGMA_M = 10.0  # a phone's altitude: barometer-less GPS height, tens o
 @dataclass(frozen=True)
 class FusedFix:
     """A fix corrected to the frame's time for the subject's track: z (3,) m, R (3, 3) m²;
-    or refused (``reason``). ``residual_m``: |r| horizontally."""
+    or refused (``reason``). ``residual_m``: |r| horizontally. ``floor_m2``: while the
+    camera does not see the subject, the offset's uncertainty H P_θ Hᵀ that every fix
+    shares — the track may not become surer than that (``MultiTargetTracker.observe``)."""
 
     z_m: FloatArray | None
     R_m2: FloatArray | None
     reason: str = ""
+    floor_m2: FloatArray | None = None
     residual_m: float = math.nan
     learnt: bool = False
 
@@ -122,9 +128,13 @@ class BeaconFuser:
         R[:2, :2] = H @ f.P @ H.T + W
         R[2, 2] = fix_cov_ned_m2[2, 2] + VERTICAL_SIGMA_M**2
         learnt = False
+        floor = None
         if vision_recent:
             f.update(r, S, H)
             self.learnt += 1
             learnt = True
+        else:  # the fixes share θ's error: n of them do not average it away
+            floor = np.zeros((3, 3))
+            floor[:2, :2] = R[:2, :2] - W
         self.fused += 1
-        return FusedFix(z, 0.5 * (R + R.T), "", float(np.hypot(*r)), learnt)
+        return FusedFix(z, 0.5 * (R + R.T), "", float(np.hypot(*r)), learnt, floor)

@@ -304,13 +304,23 @@ class MultiTargetTracker:
         """
         return self.subject.select(self, track_id, pixel_xy)
 
-    def observe(self, track_id: int, z_m: FloatArray, R_m2: FloatArray) -> bool:
+    def observe(
+        self,
+        track_id: int,
+        z_m: FloatArray,
+        R_m2: FloatArray,
+        floor_m2: FloatArray | None = None,
+    ) -> bool:
         """Update one track with an observation of its position at the tracker's time.
 
         For a sensor that knows whose position it measures (the subject's phone in the
         fused mode): no association, no birth. z (3,) NED m, R (3, 3) m²; its error is
-        independent of the camera's common-mode sources. The track counts as updated
-        (status, coasting limit). False if no live track has that id or z, R are bad.
+        independent of the camera's common-mode sources. ``floor_m2`` (3, 3): the part
+        of R that every such observation shares (the phone's offset, not yet known
+        better): however many of them are fused, the track's position covariance is
+        kept at least that (its positive excess is added back). The track counts as
+        updated (status, coasting limit). False if no live track has that id or z, R
+        are bad.
         """
         T = self.tracks
         rows = np.flatnonzero(T.ids == track_id)
@@ -329,6 +339,11 @@ class MultiTargetTracker:
         else:
             Lz = np.zeros((1, 3, T.C.shape[2]))
             self.k.update_rows(T.x, T.P, T.C, ti, oi, z, R, Lz, True, FLOOR_M2)
+        if floor_m2 is not None:
+            r = int(ti[0])
+            w, V = np.linalg.eigh(np.asarray(floor_m2, float) - T.P[r, :3, :3])
+            if w[-1] > 0.0:  # P_pos ⪰ floor: add the positive part of the deficit
+                T.P[r, :3, :3] += (V * np.maximum(w, 0.0)) @ V.T
         T.updated[ti] = True
         if self.t_s is not None:
             T.last_update_s[ti] = self.t_s
