@@ -10,13 +10,17 @@ from chasecam.app.run_sim import run
 from chasecam.sim.world.terrain import Terrain
 
 
-def _run_probed(sc, seed, duration_s, blind=None):
-    """(metrics, companion, probe) of one run; ``blind`` = (t0, t1) blacks the camera out."""
+def _run_probed(sc, seed, duration_s, blind=None, on_start=None):
+    """(metrics, companion, probe) of one run; ``blind`` = (t0, t1) blacks the camera out;
+    ``on_start(bus, companion)`` subscribes more watchers."""
     terrain = Terrain(sc.world)
     probes = []
+    extra = on_start
 
     def on_start(bus, companion):
         probes.append(TruthProbe(bus, lambda n, e: float(terrain.height_m(n, e))))
+        if extra is not None:
+            extra(bus, companion)
 
     def blinder(f):
         if blind[0] <= f.stamp_s < blind[1]:

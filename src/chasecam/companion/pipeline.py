@@ -14,6 +14,12 @@ Three inputs beyond the camera (docs/scenarios-faults.md):
   is gated against the subject track's prediction (χ², ``beacon_gate_prob``) or, with no
   recent track, against the last accepted fix (``beacon_speed_max_m_s``), so a glitch is
   refused; an accepted fix updates the subject's track when the camera does not see it.
+  Every fix is also tested against every track by the identity witness
+  (:mod:`chasecam.tracking.witness`, ``companion.phone.witness``), which switches the
+  subject to the track the phone supports, with hysteresis, said out loud. In the
+  ``fused`` mode every fix enters the subject's track, also while the camera sees it,
+  corrected for the phone's offset and latency (learnt while the camera sees the
+  subject) and gated (:mod:`chasecam.tracking.beacon_fusion`).
 - EKF resets: a vehicle position step beyond its velocity by more than
   ``position_jump_m`` is the EKF resetting onto a glitched (or recovered) GPS; the
   supervisor's held positions and the pose buffer move with the frame, the tracks to
