@@ -146,3 +146,19 @@ def test_a_fix_too_old_is_not_fused():
     x, P = np.zeros(6), np.eye(6)
     ff = fuser.fix(10.0, np.zeros(3), np.eye(3) * 9, 8.5, 0.0, x, P, True)
     assert ff.z_m is None and "old" in ff.reason
+
+
+def test_a_fix_alone_gives_the_track_no_detection_box():
+    tracker = MultiTargetTracker()
+    box = np.array([10.0, 20.0, 30.0, 40.0])
+    for k in range(1, 10):
+        t = k / FPS
+        tracker.step_arrays(
+            t, np.array([[0.0, 0.0, -1.0]]), 0.01 * np.eye(3)[None], None, box[None]
+        )
+    sid = int(tracker.tracks.ids[0])
+    assert np.array_equal(tracker.track_set().tracks[0].box_xywh_px, box)
+    tracker.step_arrays(10 / FPS, np.zeros((0, 3)), np.zeros((0, 3, 3)))
+    assert tracker.observe(sid, np.array([0.5, 0.0, -1.0]), 4.0 * np.eye(3))
+    trk = tracker.track_set().tracks[0]
+    assert trk.status == "confirmed" and trk.box_xywh_px is None

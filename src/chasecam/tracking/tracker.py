@@ -351,6 +351,8 @@ class MultiTargetTracker:
             w, V = np.linalg.eigh(np.asarray(floor_m2, float) - T.P[r, :3, :3])
             if w[-1] > 0.0:  # P_pos ⪰ floor: add the positive part of the deficit
                 T.P[r, :3, :3] += (V * np.maximum(w, 0.0)) @ V.T
+        if not (T.updated[ti[0]] and T.last_update_s[ti[0]] == self.t_s):
+            T.det_box_px[ti] = np.nan  # no detection updated it in this step: no box
         T.updated[ti] = True
         if self.t_s is not None:
             T.last_update_s[ti] = self.t_s
