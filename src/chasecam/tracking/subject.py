@@ -308,7 +308,7 @@ class SubjectKeeper:
         s = int(rows[0])
         if T.updated[s]:
             return 0
-        cand = np.flatnonzero(T.confirmed & T.updated & (T.born_s > T.last_update_s[s]))
+        cand = np.flatnonzero(T.confirmed & T.updated & (T.born_s > T.seen_s[s]))
         if not len(cand):
             return 0
         diff = T.x[cand, :3] - T.x[s, :3]
@@ -321,7 +321,16 @@ class SubjectKeeper:
         score = d2 + self.cfg.appearance_weight * h2
         j = int(cand[np.flatnonzero(ok)[np.argmin(score[ok])]])
         T.x[s], T.P[s], T.C[s] = ci_fuse_consider(T.x[s], T.P[s], T.C[s], T.x[j], T.P[j], T.C[j])
-        for name in ("hist", "steps", "confirmed", "updated", "last_update_s", "app", "det_box_px"):
+        for name in (
+            "hist",
+            "steps",
+            "confirmed",
+            "updated",
+            "last_update_s",
+            "seen_s",
+            "app",
+            "det_box_px",
+        ):
             getattr(T, name)[s] = getattr(T, name)[j]
         keep = np.ones(len(T), dtype=bool)
         keep[j] = False

@@ -95,6 +95,7 @@ class TrackTable:
         self.updated = np.zeros(0, dtype=bool)
         self.born_s = np.zeros(0)
         self.last_update_s = np.zeros(0)
+        self.seen_s = np.zeros(0)  # last update by an associated observation (the camera)
         self.app = np.zeros((0, app_dim))
         self.det_box_px = np.full((0, 4), np.nan)
         # cross-covariance of each track's error with the common-mode sources (kalman.py)
@@ -113,6 +114,7 @@ class TrackTable:
         "updated",
         "born_s",
         "last_update_s",
+        "seen_s",
         "app",
         "det_box_px",
         "C",
@@ -148,6 +150,7 @@ class TrackTable:
         self.steps = cat([self.steps, one.view(np.int64)])
         self.confirmed, self.updated = cat([self.confirmed, no]), cat([self.updated, ~no])
         self.born_s, self.last_update_s = cat([self.born_s, t]), cat([self.last_update_s, t])
+        self.seen_s = cat([self.seen_s, t])
         self.app, self.det_box_px = cat([self.app, app]), cat([self.det_box_px, box])
         self.C = cat([self.C, np.zeros((k, *self.C.shape[1:])) if C is None else C])
 
@@ -326,8 +329,9 @@ class MultiTargetTracker:
         of R that every such observation shares (the phone's offset, not yet known
         better): however many of them are fused, the track's position covariance is
         kept at least that (its positive excess is added back). The track counts as
-        updated (status, coasting limit). False if no live track has that id or z, R
-        are bad.
+        updated (status, coasting limit) but not as seen (``seen_s``: re-identification
+        still merges a track the camera starts on the subject after losing it). False
+        if no live track has that id or z, R are bad.
         """
         T = self.tracks
         rows = np.flatnonzero(T.ids == track_id)
@@ -521,6 +525,7 @@ class MultiTargetTracker:
                 held = np.isin(oi, obs)
                 seen = np.concatenate([ti[held], other])
                 T.last_update_s[seen] = t_s
+                T.seen_s[seen] = t_s
                 hit[seen] = True
                 ti, oi = ti[~held], oi[~held]
                 if not len(ti):
@@ -537,6 +542,7 @@ class MultiTargetTracker:
             T.app[ti] = blend(T.app.take(ti, 0), app.take(oi, 0), self.cfg.appearance_rate)
         T.det_box_px[ti] = box.take(oi, 0)
         T.last_update_s[ti] = t_s
+        T.seen_s[ti] = t_s
         return hit
 
     def _delete(self, rep: StepReport) -> None:
