@@ -114,9 +114,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     if args.mode is not None:
-        scenario = dataclasses.replace(
-            scenario, companion=dataclasses.replace(scenario.companion, mode=args.mode)
-        )
+        scenario = sc.with_mode(scenario, args.mode)
     if args.no_operator:  # nobody taps: the companion's subject policy chooses
         from chasecam.sim.operator import OperatorConfig
 

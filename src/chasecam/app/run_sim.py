@@ -51,7 +51,6 @@ from chasecam.sim.world import World
 PHONE_LINK = 2  # the vehicle parses the phone's packets on their own link
 
 RADIO_STREAM = 0x5AD10
-PHONE_STREAM = 0x50484F4E  # the phone's own random stream (velocity noise)
 
 
 @dataclass
@@ -152,8 +151,7 @@ class ClosedLoop:
             )
         self.phone = None
         if beacon.enabled and (fleet is None or fleet.world is None):
-            phone_rng = np.random.default_rng(np.random.SeedSequence([seed, PHONE_STREAM]))
-            self.phone = Phone(self.sim.world, scenario.home, beacon, rng=phone_rng)
+            self.phone = Phone(self.sim.world, scenario.home, beacon, seed=seed)
         # A fleet's phone is stepped once, by the loop, its packets handed to every member.
         self.phone_packets: list[bytes] = []
         vc = scenario.vehicle

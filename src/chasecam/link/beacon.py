@@ -10,6 +10,8 @@ GLOBAL_POSITION_INT (which carries none), ``beacon_h_acc_m`` and 1.5 × that ver
 The velocity rides along when the device reports one (GLOBAL_POSITION_INT's vx/vy/vz,
 FOLLOW_TARGET's ``vel`` with the VEL capability bit), and GLOBAL_POSITION_INT's heading
 unless it is unknown (65535): AP_Follow flies by both, and so does the ``beacon`` mode.
+The device's own time stamp of the fix (FOLLOW_TARGET ``timestamp``, GLOBAL_POSITION_INT
+``time_boot_ms``) rides along as ``device_time_s``.
 """
 
 from __future__ import annotations
@@ -35,11 +37,13 @@ def decode_beacon(
         v = float(cov[1]) if cov[1] > 0 else 1.5 * h
         vel = tuple(float(x) for x in msg.vel) if int(msg.est_capabilities) & 2 else None
         head = None
+        dev_s = float(msg.timestamp) * 1e-3  # ms since the phone's boot, when the fix was taken
     elif t == "GLOBAL_POSITION_INT":
         lat, lon, alt = msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3
         h, v = default_h_acc_m, 1.5 * default_h_acc_m
         vel = (msg.vx * 0.01, msg.vy * 0.01, msg.vz * 0.01)
         head = math.radians(msg.hdg * 0.01) if msg.hdg <= 36000 else None
+        dev_s = float(msg.time_boot_ms) * 1e-3
     else:
         return None
     if vel is not None and not (
@@ -50,6 +54,8 @@ def decode_beacon(
         return None
     if not (-90 <= lat <= 90 and -180 <= lon <= 180 and h > 0 and v > 0):
         return None
+    if not dev_s > 0.0:
+        dev_s = math.nan  # a sender that stamps nothing
     return BeaconFix(
         stamp_s,
         lat,
@@ -60,4 +66,5 @@ def decode_beacon(
         f"beacon:{msg.get_srcSystem()}",
         vel,
         head,  # type: ignore[arg-type]
+        dev_s,
     )

@@ -494,7 +494,9 @@ class BeaconFix:
     """A GPS fix of the subject's own device (phone, watch, tracker).
 
     ``h_acc_m`` / ``v_acc_m`` are the receiver's one-sigma horizontal and vertical
-    accuracies. ``height_above_ground_m`` is where the device is carried.
+    accuracies. ``stamp_s`` is when the fix arrived; ``device_time_s`` is the time the
+    device stamped on it (its own clock, e.g. s since its boot; NaN when it sends none):
+    only differences between fixes mean anything, since the device's clock is not ours.
     """
 
     stamp_s: float
@@ -506,6 +508,7 @@ class BeaconFix:
     source: str = "beacon"
     vel_ned_m_s: tuple[float, float, float] | None = None  # as the device reports it
     heading_rad: float | None = None  # the device's heading, when it reports one
+    device_time_s: float = math.nan
 
 
 @dataclass(frozen=True, slots=True)

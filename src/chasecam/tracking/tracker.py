@@ -97,6 +97,7 @@ class TrackTable:
         self.updated = np.zeros(0, dtype=bool)
         self.born_s = np.zeros(0)
         self.last_update_s = np.zeros(0)
+        self.seen_s = np.zeros(0)  # last update by an associated observation (the camera)
         self.app = np.zeros((0, app_dim))
         self.det_box_px = np.full((0, 4), np.nan)
         # cross-covariance of each track's error with the common-mode sources (kalman.py)
@@ -115,6 +116,7 @@ class TrackTable:
         "updated",
         "born_s",
         "last_update_s",
+        "seen_s",
         "app",
         "det_box_px",
         "C",
@@ -150,6 +152,7 @@ class TrackTable:
         self.steps = cat([self.steps, one.view(np.int64)])
         self.confirmed, self.updated = cat([self.confirmed, no]), cat([self.updated, ~no])
         self.born_s, self.last_update_s = cat([self.born_s, t]), cat([self.last_update_s, t])
+        self.seen_s = cat([self.seen_s, t])
         self.app, self.det_box_px = cat([self.app, app]), cat([self.det_box_px, box])
         self.C = cat([self.C, np.zeros((k, *self.C.shape[1:])) if C is None else C])
 
@@ -312,6 +315,54 @@ class MultiTargetTracker:
         Returns (chosen id or None, message saying what happened).
         """
         return self.subject.select(self, track_id, pixel_xy, box_xywh_px, project)
+
+    def observe(
+        self,
+        track_id: int,
+        z_m: FloatArray,
+        R_m2: FloatArray,
+        floor_m2: FloatArray | None = None,
+    ) -> bool:
+        """Update one track with an observation of its position at the tracker's time.
+
+        For a sensor that knows whose position it measures (the subject's phone in the
+        fused mode): no association, no birth. z (3,) NED m, R (3, 3) m²; its error is
+        independent of the camera's common-mode sources. ``floor_m2`` (3, 3): the part
+        of R that every such observation shares (the phone's offset, not yet known
+        better): however many of them are fused, the track's position covariance is
+        kept at least that (its positive excess is added back). The track counts as
+        updated (status, coasting limit) but not as seen (``seen_s``: re-identification
+        still merges a track the camera starts on the subject after losing it). False
+        if no live track has that id or z, R are bad.
+        """
+        T = self.tracks
+        rows = np.flatnonzero(T.ids == track_id)
+        z = np.asarray(z_m, float).reshape(1, 3)
+        R = np.asarray(R_m2, float).reshape(1, 3, 3)
+        R = 0.5 * (R + R.transpose(0, 2, 1))
+        if not len(rows) or not (np.all(np.isfinite(z)) and np.all(np.isfinite(R))):
+            return False
+        if np.any(np.linalg.eigvalsh(R[0]) <= 0.0):
+            return False
+        ti, oi = rows[:1].astype(np.intp), np.zeros(1, dtype=np.intp)
+        if not self.cfg.common_mode:
+            self.k.update_rows(T.x, T.P, _NO_C, ti, oi, z, R, _NO_L, False, 0.0)
+        elif self.c_zero:
+            self.k.update_rows(T.x, T.P, _NO_C, ti, oi, z, R, _NO_L, False, FLOOR_M2)
+        else:
+            Lz = np.zeros((1, 3, T.C.shape[2]))
+            self.k.update_rows(T.x, T.P, T.C, ti, oi, z, R, Lz, True, FLOOR_M2)
+        if floor_m2 is not None:
+            r = int(ti[0])
+            w, V = np.linalg.eigh(np.asarray(floor_m2, float) - T.P[r, :3, :3])
+            if w[-1] > 0.0:  # P_pos ⪰ floor: add the positive part of the deficit
+                T.P[r, :3, :3] += (V * np.maximum(w, 0.0)) @ V.T
+        if not (T.updated[ti[0]] and T.last_update_s[ti[0]] == self.t_s):
+            T.det_box_px[ti] = np.nan  # no detection updated it in this step: no box
+        T.updated[ti] = True
+        if self.t_s is not None:
+            T.last_update_s[ti] = self.t_s
+        return True
 
     def shift(
         self,
@@ -481,6 +532,7 @@ class MultiTargetTracker:
                 held = np.isin(oi, obs)
                 seen = np.concatenate([ti[held], other])
                 T.last_update_s[seen] = t_s
+                T.seen_s[seen] = t_s
                 hit[seen] = True
                 ti, oi = ti[~held], oi[~held]
                 if not len(ti):
@@ -497,6 +549,7 @@ class MultiTargetTracker:
             T.app[ti] = blend(T.app.take(ti, 0), app.take(oi, 0), self.cfg.appearance_rate)
         T.det_box_px[ti] = box.take(oi, 0)
         T.last_update_s[ti] = t_s
+        T.seen_s[ti] = t_s
         return hit
 
     def _delete(self, rep: StepReport) -> None:
