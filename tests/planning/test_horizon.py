@@ -133,13 +133,10 @@ def test_the_supervisor_sends_the_share_and_leads_the_rest():
         t = _climbing(sup, 3.0)
         sup.on_tracks(_runner(t), t)
         sup.tick(t)
-        sp = None
-        for _ in range(40):  # 4 s: the target has joined the cone (Supervisor._join_cone)
-            t += 0.1
-            sup.on_vehicle(_state(t, 6.5), t)
-            sup.on_tracks(_runner(t), t)
-            sp = next((m for m in sup.tick(t) if isinstance(m, Setpoint)), sp)
-        return sp
+        t += 0.1
+        sup.on_vehicle(_state(t, 6.5), t)
+        sup.on_tracks(_runner(t), t)
+        return next(m for m in sup.tick(t) if isinstance(m, Setpoint))
 
     full, short = first_follow_setpoint(1.0), first_follow_setpoint(0.3)
     # the config's PSC_JERK_XY 5 and WPNAV_ACCEL 2.5: the lead's linear section carries

@@ -22,7 +22,7 @@ def run_job(job: Job) -> RunResult:
     import traceback
 
     from chasecam.app.run_sim import run
-    from chasecam.app.scenario import load_scenario
+    from chasecam.app.scenario import load_scenario, with_mode
     from chasecam.bench.suite import RunResult, SeriesRecorder
     from chasecam.schema import ConfigError
     from chasecam.sim.sdd import SddDataMissing
@@ -36,7 +36,8 @@ def run_job(job: Job) -> RunResult:
     rec: list[SeriesRecorder] = []
     try:
         sc = load_scenario(job.scenario)
-        sc = dataclasses.replace(sc, companion=dataclasses.replace(sc.companion, mode=job.mode))
+        # as chasecam sim --mode: a mode that follows the phone gives the subject one
+        sc = with_mode(sc, job.mode)
         if job.warmup_s is not None:
             sc = dataclasses.replace(
                 sc, scoring=dataclasses.replace(sc.scoring, warmup_s=job.warmup_s)

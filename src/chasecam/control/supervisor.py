@@ -136,7 +136,6 @@ class Supervisor:
         self.camera_watch = False
         self.output_delay_s = 0.0
         self.keep_apart: Separation | None = None  # set by a fleet's companion
-        self._joined: tuple[np.ndarray, float] | None = None  # the last cone target sent
         # the flight controller's (PSC_JERK_XY m/s³, WPNAV_ACCEL m/s²) once read, else the config's
         self.fc_shaping: tuple[float, float] | None = None
         self._frame_rx_s: float | None = None
@@ -618,7 +617,6 @@ class Supervisor:
                 c = self.chase
                 jerk, accel = self.fc_shaping or (c.fc_jerk_xy_m_s3, c.fc_accel_xy_m_s2)
                 vantage, ff = split_feedforward(vantage, ff, c.feedforward_share, jerk, accel)
-            vantage = self._join_cone(vantage, v, s.vel_ned_m_s, now_s)
         else:
             # about the subject itself (or shot_lead_s ahead): the feed-forward makes up for
             # the position loop's lag
@@ -628,37 +626,6 @@ class Supervisor:
         yaw, pitch = self._frame(v.pos_ned_m, subj_now, now_s)
         self._send_position(vantage, yaw, now_s, ff, s.stamp_s)
         self._point(pitch, now_s)
-
-    def _join_cone(
-        self, vantage: np.ndarray, v: VehicleState, subj_vel: np.ndarray, now_s: float
-    ) -> np.ndarray:
-        """The cone's vantage joined without a jump. Following again after anything else
-        (a hold, a search, a restarted companion, a climb), the target starts where the
-        vehicle is and moves toward the cone's vantage at most the subject's speed plus
-        ``chase.shot_change_speed_m_s`` (horizontally; at the vantage's height above the
-        ground). Once
-        on the cone the limit does not bind: the vantage moves with the subject."""
-        last = self._joined
-        period = 1.0 / self.chase.setpoint_hz
-        if last is None or now_s - last[1] > 2.5 * period:
-            start = v.pos_ned_m.copy()
-            start[2] = vantage[2]
-            last = (start, now_s - period)
-        prev, t_prev = last
-        step = (math.hypot(subj_vel[0], subj_vel[1]) + self.chase.shot_change_speed_m_s) * max(
-            0.0, now_s - t_prev
-        )
-        d = vantage[:2] - prev[:2]
-        dist = math.hypot(d[0], d[1])
-        out = np.array(vantage, dtype=float)
-        if dist > step:
-            out[:2] = prev[:2] + d * (step / dist)
-            if self.ground_fn is not None:  # the vantage's height above the ground, kept
-                g_out = self.ground_fn(float(out[0]), float(out[1]))
-                g_v = self.ground_fn(float(vantage[0]), float(vantage[1]))
-                out[2] = vantage[2] - (g_out - g_v)
-        self._joined = (out, now_s)
-        return out
 
     def _frame(
         self, camera_ned_m: np.ndarray, subject_ned_m: np.ndarray, now_s: float
