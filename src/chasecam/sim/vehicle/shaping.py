@@ -18,29 +18,10 @@ from __future__ import annotations
 
 import math
 
+from chasecam.follow_law import sqrt_controller  # ArduPilot's control.cpp, one copy
+
 Vec2 = tuple[float, float]
 CORNER_ACCELERATION_RATIO = 1.0 / math.sqrt(2.0)
-
-
-def sqrt_controller(error: float, p: float, second_ord_lim: float, dt: float) -> float:
-    """P controller with square-root sections limiting the second derivative (control.cpp)."""
-    if second_ord_lim <= 0.0:
-        rate = error * p
-    elif p == 0.0:
-        rate = math.copysign(math.sqrt(2.0 * second_ord_lim * abs(error)), error)
-    else:
-        linear_dist = second_ord_lim / (p * p)
-        if error > linear_dist:
-            rate = math.sqrt(2.0 * second_ord_lim * (error - linear_dist / 2.0))
-        elif error < -linear_dist:
-            rate = -math.sqrt(2.0 * second_ord_lim * (-error - linear_dist / 2.0))
-        else:
-            rate = error * p
-    if dt > 0.0:
-        # never overshoot the error within one step
-        lim = abs(error) / dt
-        return min(max(rate, -lim), lim)
-    return rate
 
 
 def sqrt_controller_xy(ex: float, ey: float, p: float, second_ord_lim: float, dt: float) -> Vec2:
