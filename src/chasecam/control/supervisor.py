@@ -75,6 +75,7 @@ from chasecam.planning import (
     vantage_velocity,
 )
 from chasecam.planning.horizon import split_feedforward
+from chasecam.planning.join import Join, StepBound
 from chasecam.planning.separation import Separation
 from chasecam.planning.shots import ShotPlanner
 from chasecam.planning.vantage import GroundFn
@@ -136,6 +137,10 @@ class Supervisor:
         self.camera_watch = False
         self.output_delay_s = 0.0
         self.keep_apart: Separation | None = None  # set by a fleet's companion
+        # no step in the targets: each within join_speed_m_s of where the last was going,
+        # and a fleet peer's push let go as fast (planning/join.py)
+        self._bound = StepBound(chase.join_speed_m_s)
+        self._apart = Join(chase.join_speed_m_s)
         # the flight controller's (PSC_JERK_XY m/s³, WPNAV_ACCEL m/s²) once read, else the config's
         self.fc_shaping: tuple[float, float] | None = None
         self._frame_rx_s: float | None = None
@@ -258,6 +263,7 @@ class Supervisor:
             p = getattr(self, name)
             if p is not None:
                 setattr(self, name, p + d)
+        self._bound.shift(d)
         for name in ("subject", "_last_seen"):
             t = getattr(self, name)
             if t is not None:
@@ -437,7 +443,7 @@ class Supervisor:
         yaw, pitch = v.yaw_rad, math.radians(self.chase.search_pitch_deg)
         if self._last_seen is not None or self.subject is not None:
             yaw, pitch = framing(v.pos_ned_m, self._lost_prediction(now_s))
-        self._send_position(self._hold, yaw, now_s)
+        self._send_position(self._hold, yaw, now_s, hold=True)
         self._point(pitch, now_s)
 
     def _state_preflight(self, v: VehicleState, now_s: float) -> None:
@@ -520,7 +526,7 @@ class Supervisor:
         pitch = math.radians(self.chase.search_pitch_deg)
         if self.subject is not None:
             yaw, pitch = framing(v.pos_ned_m, self._predicted(now_s))
-        self._send_position(self._nav_hold, yaw, now_s)
+        self._send_position(self._nav_hold, yaw, now_s, hold=True)
         self._point(pitch, now_s)
 
     def _subject_fresh(self, now_s: float) -> bool:
@@ -557,7 +563,7 @@ class Supervisor:
         if self._search_yaw is None:
             self._search_yaw = v.yaw_rad
         self._search_yaw = math.remainder(self._search_yaw + step, 2 * math.pi)
-        self._send_position(self._hold, self._search_yaw, now_s)
+        self._send_position(self._hold, self._search_yaw, now_s, hold=True)
         self._point(math.radians(self.chase.search_pitch_deg), now_s)
 
     def _search_at(self, v: VehicleState, target: np.ndarray, reason: str, now_s: float) -> None:
@@ -585,7 +591,7 @@ class Supervisor:
         offset = p if p < half else 2.0 * half - p if p < 3.0 * half else p - 4.0 * half
         self._search_yaw = math.remainder(centre + offset, 2 * math.pi)
         self.reason = f"searching ±{math.degrees(half):.0f}° about the subject's prediction"
-        self._send_position(self._hold, self._search_yaw, now_s)
+        self._send_position(self._hold, self._search_yaw, now_s, hold=True)
         self._point(pitch, now_s)
 
     def _state_follow(self, v: VehicleState, now_s: float) -> None:
@@ -609,10 +615,12 @@ class Supervisor:
         led = self._predicted(now_s, self.chase.lead_s)
         self.shots.observe(s.vel_ned_m_s, now_s)
         ff = None
+        own_vel = np.array(s.vel_ned_m_s, dtype=float)  # how the vantage moves, roughly
         if self.shots.plain_cone:
             vantage = cone_vantage(led, v.pos_ned_m, self.chase, self.ground_fn)
+            own_vel = vantage_velocity(led, s.vel_ned_m_s, v.pos_ned_m, self.chase, self.ground_fn)
             if self.chase.velocity_feedforward:
-                ff = vantage_velocity(led, s.vel_ned_m_s, v.pos_ned_m, self.chase, self.ground_fn)
+                ff = own_vel
                 # a short horizon: most of it as a position lead (planning/horizon.py)
                 c = self.chase
                 jerk, accel = self.fc_shaping or (c.fc_jerk_xy_m_s3, c.fc_accel_xy_m_s2)
@@ -623,8 +631,9 @@ class Supervisor:
             about = self._predicted(now_s, self.chase.shot_lead_s)
             vantage, shot_ff = self.shots.vantage(about, s.vel_ned_m_s, v.pos_ned_m, now_s)
             ff = shot_ff if self.chase.velocity_feedforward else None
+            own_vel = own_vel if shot_ff is None else shot_ff
         yaw, pitch = self._frame(v.pos_ned_m, subj_now, now_s)
-        self._send_position(vantage, yaw, now_s, ff, s.stamp_s)
+        self._send_position(vantage, yaw, now_s, ff, s.stamp_s, own_vel)
         self._point(pitch, now_s)
 
     def _frame(
@@ -649,6 +658,7 @@ class Supervisor:
         to its new vantage without a jump, the framing to its new image point."""
         self.chase = chase
         self.shots.set_config(chase)
+        self._bound.speed_m_s = self._apart.speed_m_s = chase.join_speed_m_s
         ip = self.image_point
         ip.mode, ip.switch_m_s, ip.move_s = (
             chase.framing,
@@ -695,7 +705,7 @@ class Supervisor:
             yaw, pitch = framing(
                 v.pos_ned_m, self._lost_prediction(now_s, self.chase.search_predict_s)
             )
-        self._send_position(self._hold, yaw, now_s)
+        self._send_position(self._hold, yaw, now_s, hold=True)
         self._point(pitch, now_s)
 
     def _state_lost(self, v: VehicleState, now_s: float) -> None:
@@ -770,9 +780,19 @@ class Supervisor:
         now_s: float,
         vel: np.ndarray | None = None,
         source_stamp_s: float | None = None,
+        own_vel: np.ndarray | None = None,
+        hold: bool = False,
     ) -> None:
+        """Send ``pos`` (with feed-forward ``vel``; ``own_vel`` how the target itself moves,
+        default ``vel``) through the step bound (not a ``hold``: where the vehicle is to
+        stay), the fleet's keep-out and the envelope."""
+        own = vel if own_vel is None else own_vel
+        pos, moved = self._bound.apply(pos, own, now_s, free=hold)
+        if moved is not None and vel is not None:
+            vel = vel + moved  # a bound step moves at the bound's speed beyond the target's
         if self.keep_apart is not None:  # a fleet's peers (planning/separation.py)
-            pos, vel = self.keep_apart.apply(pos, vel, self.vehicle, now_s)
+            pushed, vel = self.keep_apart.apply(pos, vel, self.vehicle, now_s)
+            pos = self._let_go(pos, pushed, now_s)
         v = self.vehicle
         subj = self.subject.pos_ned_m if self.subject is not None else None
         planned = None
@@ -794,6 +814,23 @@ class Supervisor:
             if planned is None or not math.isfinite(yaw):
                 return
         self._emit(Setpoint(now_s, planned.pos_ned_m, yaw, planned.vel_ned_m_s, source_stamp_s))
+
+    def _let_go(self, pos: np.ndarray, pushed: np.ndarray, now_s: float) -> np.ndarray:
+        """A peer's push (``pushed - pos``) let go without a jump: it grows at once (the
+        keep-out is safety) and shrinks at most ``join_speed_m_s`` (a peer lost, or gone
+        its own way); the target held out is kept out of every keep-out still there."""
+        assert self.keep_apart is not None
+        push = pushed - pos
+        held = self._apart.current(now_s)
+        out = pushed
+        if held is not None and math.hypot(held[0], held[1]) > math.hypot(push[0], push[1]):
+            out, _ = self.keep_apart.apply(pos + held, None, self.vehicle, now_s)
+        left = out - pos
+        if math.hypot(left[0], left[1]) > 1e-6 and np.all(np.isfinite(left)):
+            self._apart.hold(left, now_s)
+        else:
+            self._apart.cancel()
+        return out
 
     def _point(self, pitch_rad: float, now_s: float) -> None:
         """Command the gimbal's pitch toward ``pitch_rad`` through the slew limit."""

@@ -188,6 +188,16 @@ class ChaseConfig:
         doc="When the shot changes (or the chase starts), the vantage moves round and toward "
         "the subject at most this fast relative to it: no jump.",
     )
+    join_speed_m_s: float = param(
+        10.0,
+        unit="m/s",
+        lo=0.5,
+        hi=50.0,
+        doc="No setpoint step: each target moves at most this fast beyond its own motion "
+        "from the last one (following after a hold, a search or a restart; a new track's "
+        "first swings), and a fleet peer's push is let go as fast; ArduPilot's WPNAV_SPEED "
+        "default (planning/join.py).",
+    )
     shot_lead_s: float = param(
         0.0,
         unit="s",
