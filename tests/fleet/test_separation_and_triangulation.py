@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 from builders import flying
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -34,6 +35,34 @@ def test_a_target_next_to_a_peer_is_moved_out_of_its_keep_out() -> None:
     assert vel is not None and vel[0] <= 1e-9  # no feed-forward towards the peer
     far, _ = sep.apply(np.array([-30.0, 0.0, -12.0]), None, me, 10.0)
     assert far.tolist() == [-30.0, 0.0, -12.0]  # far away: untouched
+
+
+def test_a_cone_vantage_near_a_peers_bearing_turns_away_until_the_rays_meet_at_90_deg():
+    subject = np.array([0.0, 0.0, -1.0])
+    sep = Separation(SeparationConfig(spread_deg=90.0, spread_step_deg=20.0), "a")
+    sep.on_peer(peer("b", [10.0, 0.0, -12.0]))  # north of the subject
+    v = np.array([10.0 * np.cos(0.5), 10.0 * np.sin(0.5), -12.0])  # 28.6° east of it
+    bearings = []
+    for _ in range(8):  # the vehicle goes where it is sent; the cone keeps its bearing
+        v = sep.spread(v, subject, 10.0)
+        bearings.append(np.degrees(np.arctan2(v[1], v[0])))
+        assert abs(np.hypot(v[0], v[1]) - 10.0) < 1e-9 and v[2] == -12.0  # radius, height kept
+    assert np.all(np.diff(bearings[:3]) == pytest.approx(20.0))  # at most 20° a step, away
+    assert bearings[-1] == pytest.approx(90.0)  # then held at the spread, not beyond
+    far = np.array([-10.0, 0.0, -12.0])  # opposite the peer: left alone
+    assert sep.spread(far, subject, 10.0).tolist() == far.tolist()
+    assert sep.spread(v, subject, 30.0).tolist() == v.tolist()  # stale news: none
+
+
+def test_two_on_one_bearing_part_by_name_in_opposite_directions():
+    subject = np.zeros(3)
+    here = np.array([10.0, 0.0, -12.0])
+    a = Separation(SeparationConfig(), "alpha")
+    b = Separation(SeparationConfig(), "bravo")
+    a.on_peer(peer("bravo", here))
+    b.on_peer(peer("alpha", here))
+    ya, yb = a.spread(here, subject, 10.0)[1], b.spread(here, subject, 10.0)[1]
+    assert ya > 0 > yb
 
 
 def test_stale_news_does_not_count_and_a_moving_peer_is_predicted() -> None:

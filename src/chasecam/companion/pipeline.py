@@ -251,7 +251,9 @@ class Companion:
                 SeparationConfig(
                     min_separation_m=config.fleet.min_separation_m,
                     stale_s=config.fleet.stale_s,
-                )
+                    spread_deg=config.fleet.spread_deg,
+                ),
+                name,
             )
             bus.subscribe(T.FLEET_PEER, self.separation.on_peer)
             self.supervisor.keep_apart = self.separation

@@ -618,6 +618,8 @@ class Supervisor:
         own_vel = np.array(s.vel_ned_m_s, dtype=float)  # how the vantage moves, roughly
         if self.shots.plain_cone:
             vantage = cone_vantage(led, v.pos_ned_m, self.chase, self.ground_fn)
+            if self.keep_apart is not None:  # a fleet: spread round the subject
+                vantage = self.keep_apart.spread(vantage, led, now_s)
             own_vel = vantage_velocity(led, s.vel_ned_m_s, v.pos_ned_m, self.chase, self.ground_fn)
             if self.chase.velocity_feedforward:
                 ff = own_vel

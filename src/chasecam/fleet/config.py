@@ -54,6 +54,15 @@ class FleetConfig:
         doc="Keep at least this far from every peer vehicle, plus 3σ of both positions "
         "and of the peer's drift since its news (planning/separation.py).",
     )
+    spread_deg: float = param(
+        90.0,
+        unit="deg",
+        lo=0.0,
+        hi=180.0,
+        doc="On the cone, keep at least this angle round the subject from every peer "
+        "(their cameras' rays then meet at it: what triangulating the subject needs); "
+        "0: each keeps its own bearing (planning/separation.py).",
+    )
 
     def __post_init__(self) -> None:
         ok = all(c.isalnum() or c in "-_" for c in self.vehicle)

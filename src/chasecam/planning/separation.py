@@ -12,6 +12,15 @@ target inside r is moved radially out to r, and the velocity feed-forward loses 
 component towards the peer. News older than ``stale_s`` does not count (the fleet link
 says when a peer is lost; the vehicle then goes on alone, and its own envelope still
 holds). The envelope clamps afterwards: the fence has the last word.
+
+Spread round the subject (:meth:`Separation.spread`): on the cone each vehicle keeps its
+own bearing from the subject, so where a pair ends up is wherever the start left it —
+walk-pair seed 1's pair 11.5 m apart, its rays meeting at a narrow angle, geolocation
+with the subject's height 0.5 m wrong 0.83 m. A cone vantage less than ``spread_deg``
+round the subject from a fresh peer's bearing is turned away from it by the shortfall
+(at most ``spread_step_deg``), so the pair swings apart until its rays meet at
+``spread_deg``; two on the same bearing part by name (the lower one anticlockwise
+seen from above).
 """
 
 from __future__ import annotations
@@ -37,13 +46,16 @@ class SeparationConfig:
     peer_accel_m_s2: float = 2.5
     max_predict_s: float = 2.0
     stale_s: float = 2.0
+    spread_deg: float = 90.0
+    spread_step_deg: float = 20.0
 
 
 class Separation:
     """The peers' last positions, and the rule that keeps a target away from them."""
 
-    def __init__(self, cfg: SeparationConfig) -> None:
+    def __init__(self, cfg: SeparationConfig, name: str = "") -> None:
         self.cfg = cfg
+        self.name = name  # this vehicle's fleet name (ties on one bearing part by it)
         self.peers: dict[str, PeerState] = {}
         self.pushed = 0
 
@@ -68,6 +80,42 @@ class Separation:
         """The peer's position predicted to now."""
         dt = min(max(0.0, now_s - p.stamp_s), self.cfg.max_predict_s)
         return p.vehicle_pos_ned_m + dt * p.vehicle_vel_ned_m_s
+
+    def spread(self, vantage: FloatArray, subject: FloatArray, now_s: float) -> FloatArray:
+        """``vantage`` turned about ``subject`` away from every fresh peer's bearing that is
+        nearer than ``spread_deg`` (by the shortfall, at most ``spread_step_deg``); the
+        radius and height are kept."""
+        c = self.cfg
+        d = np.asarray(vantage[:2], float) - subject[:2]
+        r = float(np.hypot(*d))
+        if c.spread_deg <= 0 or r < 1e-3 or not np.all(np.isfinite(vantage)):
+            return vantage
+        own = math.atan2(d[1], d[0])
+        turn = 0.0
+        for p in self.peers.values():
+            if now_s - p.stamp_s > c.stale_s:
+                continue
+            q = self.predicted(p, now_s)[:2] - subject[:2]
+            if float(np.hypot(*q)) < 1e-3:
+                continue
+            gap = math.remainder(own - math.atan2(q[1], q[0]), 2 * math.pi)
+            short = math.radians(c.spread_deg) - abs(gap)
+            if short <= 0:
+                continue
+            if abs(gap) > 1e-6:
+                sign = 1.0 if gap > 0 else -1.0
+            else:  # on one bearing: part by name
+                sign = 1.0 if self.name < p.vehicle else -1.0
+            turn += sign * short
+        step = math.radians(c.spread_step_deg)
+        turn = min(max(turn, -step), step)
+        if turn == 0.0:
+            return vantage
+        out = np.array(vantage, dtype=float)
+        a = own + turn
+        out[0] = subject[0] + r * math.cos(a)
+        out[1] = subject[1] + r * math.sin(a)
+        return out
 
     def apply(
         self,
