@@ -247,6 +247,14 @@ def test_a_five_second_link_cut_and_a_killed_companion_are_both_survived(rig, re
     record_property("lag_at_kill_m", round(lag, 2))  # the vehicle to the last target
     t_restart = time.monotonic()
     rig.start_fly("--set", "consent.takeoff=true", name="fly2")
+    drift = []  # the vehicle's distance from the last target until the new one's first
+    end = time.monotonic() + 5.0
+    while time.monotonic() < end and not rig.setpoints(t_restart):
+        m = gcs.conn.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=0.1)
+        if m is not None and m.get_srcComponent() == 1:
+            drift.append(_dist_m(last.lat_int, last.lon_int, m.lat, m.lon))
+    record_property("speed_at_kill_m_s", round(math.hypot(at_kill.vx, at_kill.vy) / 100, 2))
+    record_property("drift_max_m", round(max(drift), 2) if drift else None)
     assert _wait_setpoints(rig, t_restart, 5.0), rig.log("fly2")[-2000:]
     first = rig.setpoints(t_restart)[0]
     gpi = _latest(gcs, "GLOBAL_POSITION_INT")

@@ -133,10 +133,15 @@ def test_the_supervisor_sends_the_share_and_leads_the_rest():
         t = _climbing(sup, 3.0)
         sup.on_tracks(_runner(t), t)
         sup.tick(t)
-        t += 0.1
-        sup.on_vehicle(_state(t, 6.5), t)
-        sup.on_tracks(_runner(t), t)
-        return next(m for m in sup.tick(t) if isinstance(m, Setpoint))
+        # the first targets come from where the vehicle is at join_speed_m_s
+        # (planning/join.py): compared 4 s on, both caught up and sent as planned
+        for _ in range(40):
+            t += 0.1
+            sup.on_vehicle(_state(t, 6.5), t)
+            sup.on_tracks(_runner(t), t)
+            sp = next(m for m in sup.tick(t) if isinstance(m, Setpoint))
+        assert sp.vel_ned_m_s is not None, "still bound"
+        return sp
 
     full, short = first_follow_setpoint(1.0), first_follow_setpoint(0.3)
     # the config's PSC_JERK_XY 5 and WPNAV_ACCEL 2.5: the lead's linear section carries

@@ -109,6 +109,13 @@ def test_a_subject_seen_during_the_climb_is_chased_from_half_the_altitude_with_i
     sps = [m for m in sup.tick(t) if isinstance(m, Setpoint)]
     assert sup.state == "FOLLOW" and len(sps) == 1
     assert -sps[0].pos_ned_m[2] == 12.0  # the rest of the climb on the way
+    # from where the vehicle is at join_speed_m_s (planning/join.py), then as planned
+    for _ in range(40):
+        t += 0.1
+        sup.on_vehicle(_state(t, 6.5), t)
+        sup.on_tracks(_runner(t), t)
+        sps = [m for m in sup.tick(t) if isinstance(m, Setpoint)]
+    assert -sps[0].pos_ned_m[2] == 12.0
     assert np.allclose(sps[0].vel_ned_m_s, [5.0, 0.0, 0.0])
 
 
@@ -130,8 +137,9 @@ def test_a_lost_subject_is_followed_to_its_predicted_vantage_for_lost_predict_s_
     assert "LOST" in states and states[-1] == "ACQUIRE"
     lost_at = t + 0.1 * (states.index("LOST") + 1)
     predicting = [n for tk, n, _ in targets if lost_at < tk < lost_at + 1.9]
-    # on north from the last sighting, for at most lost_predict_s after it
-    assert len(predicting) > 5 and all(np.diff(predicting) >= 0)
+    # on north from the last sighting, for at most lost_predict_s after it (the first one
+    # joins the last FOLLOW target to the prediction's: planning/join.py)
+    assert len(predicting) > 5 and all(np.diff(predicting[1:]) >= 0)
     assert predicting[-1] - predicting[0] > 4.0
     assert all(v is None for tk, _, v in targets if tk > lost_at)  # no feed-forward when lost
     held = [n for tk, n, _ in targets if lost_at + 2.1 < tk < lost_at + 2.9]

@@ -269,14 +269,25 @@ def test_a_reset_moves_the_remembered_subject_tracks_with_the_frame():
 def test_acquire_without_a_track_flies_to_a_checked_beacon_fix_and_looks_at_it():
     sup = _following_supervisor()
     sup.state = "ACQUIRE"
-    sup.on_vehicle(_v(0.0, [0.0, 0.0, -12.0], GOOD), 0.0)
-    sup.on_beacon_fix(np.array([40.0, 30.0, -1.0]), 0.0)
-    out = sup.tick(0.0)
-    sp = next(m for m in out if isinstance(m, Setpoint))
-    # the cone vantage of the fix, on the line from the fix toward the vehicle
+    sps = []
+    for k in range(40):  # the phone's fixes at 1 Hz, the vehicle where it is
+        t = round(0.1 * k, 6)
+        sup.on_vehicle(_v(t, [0.0, 0.0, -12.0], GOOD), t)
+        if k % 10 == 0:
+            sup.on_beacon_fix(np.array([40.0, 30.0, -1.0]), t)
+        sps += [m for m in sup.tick(t) if isinstance(m, Setpoint)]
+    # the cone vantage of the fix, on the line from the fix toward the vehicle, reached
+    # from where the vehicle is at join_speed_m_s (planning/join.py)
     r = (12.0 - 1.0) / math.tan(math.radians(35.0))
-    assert np.allclose(sp.pos_ned_m, [40.0 - 0.8 * r, 30.0 - 0.6 * r, -12.0], atol=1e-6)
-    assert sp.yaw_rad == pytest.approx(math.atan2(30.0, 40.0))
-    stale = sup.tick(3.0)  # beacon_fresh_s 2.5: back to turning on the spot
+    want = np.array([40.0 - 0.8 * r, 30.0 - 0.6 * r, -12.0])
+    assert np.allclose(sps[-1].pos_ned_m, want, atol=1e-6)
+    for sp in sps:
+        n, e = sp.pos_ned_m[:2]
+        assert abs(0.6 * n - 0.8 * e) < 1e-6 and 0.0 <= n <= want[0] + 1e-6  # on the line
+        assert sp.yaw_rad == pytest.approx(math.atan2(30.0, 40.0))
+    steps = np.linalg.norm(np.diff([sp.pos_ned_m for sp in sps], axis=0), axis=1)
+    assert steps.max() <= 1.0 + 1e-6
+    sup.on_vehicle(_v(7.0, [0.0, 0.0, -12.0], GOOD), 7.0)
+    stale = sup.tick(7.0)  # beacon_fresh_s 2.5: back to turning on the spot
     sp2 = next(m for m in stale if isinstance(m, Setpoint))
     assert np.allclose(sp2.pos_ned_m, [0.0, 0.0, -12.0])

@@ -75,11 +75,21 @@ def test_after_losing_the_subject_acquire_flies_to_its_prediction_then_sweeps_ab
     turning = [(tk, sp) for tk, sp in acq if tk - t_seen > horizon + 1e-6]
     assert directed and turning
     last_pos = 20.0 + 1.5 * (t_seen - t)
-    for tk, sp in directed:
+    # from the hold (the vehicle's spot) the target moves toward the prediction's vantage
+    # at most join_speed_m_s beyond its motion (planning/join.py), then is on it
+    caught = False
+    for (tk, sp), (_, prev) in zip(directed, [(None, None), *directed[:-1]], strict=True):
         pred = np.array([last_pos + 1.5 * min(tk - t_seen, chase.search_predict_s), 0.0, -1.15])
         want = cone_vantage(pred, np.array([0.0, 0.0, -12.0]), chase)
-        assert sp.pos_ned_m == pytest.approx(want, abs=1e-6)
+        caught = caught or bool(np.allclose(sp.pos_ned_m, want, atol=1e-6))
+        if caught:
+            assert sp.pos_ned_m == pytest.approx(want, abs=1e-6)
+        else:
+            assert 0.0 <= sp.pos_ned_m[0] < want[0] and abs(sp.pos_ned_m[1]) < 1e-6
+        if prev is not None:
+            assert np.hypot(*(sp.pos_ned_m[:2] - prev.pos_ned_m[:2])) <= 1.2 + 1e-6
         assert sp.yaw_rad == pytest.approx(0.0, abs=1e-9)  # looking at it, north
+    assert caught
     # the prediction stops at search_predict_s: 9 m on, not without end
     assert directed[-1][1].pos_ned_m[0] == pytest.approx(
         cone_vantage(np.array([last_pos + 9.0, 0, -1.15]), np.zeros(3) + [0, 0, -12.0], chase)[0]
@@ -102,8 +112,11 @@ def test_a_nav_hold_that_loses_the_subject_resumes_into_a_search_at_its_predicti
     states = [s for _, s, _ in log]
     assert "NAV_HOLD" in states
     tk, sp = next((tk, sp) for tk, s, sp in log if s == "ACQUIRE" and tk > t + 6.0 and sp)
-    # not the hold, not the spot: toward the walker's predicted position (east of him)
-    assert sp.pos_ned_m[1] > 1.5 * 1.4 and not np.allclose(sp.pos_ned_m[:2], 0.0)
+    # not the hold, not the spot: toward the walker's predicted position (east of him),
+    # reached from the hold at most join_speed_m_s (planning/join.py): a second on
+    later = [sp for tk2, s, sp in log if s == "ACQUIRE" and tk + 1.0 <= tk2 and sp]
+    assert sp.pos_ned_m[1] > 0.0 and later and later[0].pos_ned_m[1] > 1.5 * 1.4
+    assert not np.allclose(later[0].pos_ned_m[:2], 0.0)
     assert math.degrees(sp.yaw_rad) == pytest.approx(
         math.degrees(math.atan2(1.5 * 1.4 + 1.5 * 6.0, 20.0)), abs=8.0
     )

@@ -147,10 +147,12 @@ def test_malformed_websocket_payloads_get_errors_then_the_socket_is_closed(live)
             else:
                 telemetry += 1
         assert len(errors) == 5 and telemetry >= 0
-        for _ in range(30):
-            ws.send("junk")
         end = time.monotonic() + 10
-        with pytest.raises(ConnectionClosed):  # a client that keeps sending junk is dropped
+        # a client that keeps sending junk is dropped: the close can come while it is still
+        # sending (CI saw the server close before the 30th) or while it reads
+        with pytest.raises(ConnectionClosed):
+            for _ in range(30):
+                ws.send("junk")
             while time.monotonic() < end:
                 ws.recv(5)
         assert time.monotonic() < end

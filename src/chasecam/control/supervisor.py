@@ -724,14 +724,15 @@ class Supervisor:
             return
         pred = self._lost_prediction(now_s)
         yaw, pitch = framing(v.pos_ned_m, pred)
-        if now_s - self._since < self.chase.lost_predict_s:
+        holding = now_s - self._since >= self.chase.lost_predict_s
+        if not holding:
             # Predict: fly on to the prediction's vantage; hold where this phase ends.
             target = cone_vantage(pred, v.pos_ned_m, self.chase, self.ground_fn)
             self._hold = v.pos_ned_m.copy()
         else:
             assert self._hold is not None
             target = self._hold
-        self._send_position(target, yaw, now_s)
+        self._send_position(target, yaw, now_s, hold=holding)
         self._point(pitch, now_s)
 
     # --------------------------------------------------------------- operator
@@ -789,9 +790,13 @@ class Supervisor:
         default ``vel``) through the step bound (not a ``hold``: where the vehicle is to
         stay), the fleet's keep-out and the envelope."""
         own = vel if own_vel is None else own_vel
-        pos, moved = self._bound.apply(pos, own, now_s, free=hold)
-        if moved is not None and vel is not None:
-            vel = vel + moved  # a bound step moves at the bound's speed beyond the target's
+        here = None if self.vehicle is None else self.vehicle.pos_ned_m
+        pos, moved = self._bound.apply(pos, own, now_s, free=hold, start_ned_m=here)
+        if moved is not None:
+            # a bound target carries no feed-forward: it moves as the bound moves it, and
+            # the estimate's velocity (a new track's first one can point anywhere) would
+            # fly the vehicle off with no position error left to pull it back
+            vel = None
         if self.keep_apart is not None:  # a fleet's peers (planning/separation.py)
             pushed, vel = self.keep_apart.apply(pos, vel, self.vehicle, now_s)
             pos = self._let_go(pos, pushed, now_s)

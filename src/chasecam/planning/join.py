@@ -114,15 +114,21 @@ class StepBound:
         own_vel_ned_m_s: FloatArray | None,
         now_s: float,
         free: bool = False,
+        start_ned_m: FloatArray | None = None,
     ) -> tuple[FloatArray, FloatArray | None]:
         """The target to send, and the velocity it was moved at beyond its own (None when
         it was not moved). ``free``: a hold where the vehicle is (stop now, not a step for
-        the vehicle), sent as it is and carried on from."""
+        the vehicle), sent as it is and carried on from. ``start_ned_m``: where the
+        vehicle is, the start when there is no recent target (a restarted companion whose
+        first target is a vantage, following again after a silence)."""
         t = np.array(target_ned_m, dtype=float)
         vel = np.zeros(3) if own_vel_ned_m_s is None else np.asarray(own_vel_ned_m_s, float)
         if not (np.all(np.isfinite(t)) and np.all(np.isfinite(vel))):
             return t, None
         last, moved = self._last, None
+        fresh = last is not None and 0.0 <= now_s - last[2] <= self.max_gap_s
+        if not fresh and start_ned_m is not None and np.all(np.isfinite(start_ned_m)):
+            last = (np.asarray(start_ned_m, float), np.zeros(3), now_s - 1e-3)
         if not free and last is not None and 0.0 <= now_s - last[2] <= self.max_gap_s:
             dt = now_s - last[2]
             carried = last[0][:2] + last[1][:2] * dt
