@@ -17,8 +17,11 @@ Two other ways were tried and measured on ``run`` seed 1 (a runner met at take-o
 an offset kept from every step of more than 3 m and closed at 10 m/s held the vehicle
 on a new track's first swing while the true vantage was on the other side (in frame
 100 → 25 %); a limit on the sent target's speed (the subject's speed + 3 m/s) fell
-behind the runner's vantage and never caught up (standoff RMS 4.0 → 32 m). The bound
-gives run 3.91 m (4.01 before), walk 1.03 m (1.03), bike 5.90 m (6.81).
+behind the runner's vantage and never caught up (standoff RMS 4.0 → 32 m). With the
+bound, seed 1's standoff RMS: walk 1.03 m (1.03 before), run 3.94 (4.01), bike 6.22
+(6.81), ski 10.30 (10.15), car 6.64 (6.50). A bound target carries no feed-forward: a new
+track's first velocity can point anywhere, and with the position error bounded away it
+flew the walk's vehicle 8 m the wrong way (10–20 s standoff 3.24 m against 0.84).
 """
 
 from __future__ import annotations
