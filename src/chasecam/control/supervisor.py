@@ -791,12 +791,17 @@ class Supervisor:
         stay), the fleet's keep-out and the envelope."""
         own = vel if own_vel is None else own_vel
         here = None if self.vehicle is None else self.vehicle.pos_ned_m
+        planned_pos = pos
         pos, moved = self._bound.apply(pos, own, now_s, free=hold, start_ned_m=here)
         if moved is not None:
             # a bound target carries no feed-forward: it moves as the bound moves it, and
             # the estimate's velocity (a new track's first one can point anywhere) would
             # fly the vehicle off with no position error left to pull it back
             vel = None
+            if self.ground_fn is not None:  # at the planned height above the ground
+                g_at = self.ground_fn(float(pos[0]), float(pos[1]))
+                g_planned = self.ground_fn(float(planned_pos[0]), float(planned_pos[1]))
+                pos[2] = planned_pos[2] - (g_at - g_planned)
         if self.keep_apart is not None:  # a fleet's peers (planning/separation.py)
             pushed, vel = self.keep_apart.apply(pos, vel, self.vehicle, now_s)
             pos = self._let_go(pos, pushed, now_s)
