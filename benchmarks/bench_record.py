@@ -10,7 +10,11 @@ alternating ``--repeats`` times so the machine's load falls on both alike. Print
    frame period. This is the cost the goal (≤ 5 %) is about: the pipeline never waits for
    the disk.
 2. **Pipeline frame time with and without recording** (median ``pipeline_ms``): the
-   writer thread also competes for the GIL and the cores, which (1) does not see.
+   writer thread also competes for the GIL and the cores, which (1) does not see. This
+   machine's speed drifts by more than the effect between runs (the plain median moved
+   2.8 → 6.1 ms between two processes minutes apart), so each recorded run is also
+   compared with the plain run just before it, and the median and range of those paired
+   ratios are printed.
 3. **Writer-thread CPU** per frame (JPEG and zstd encoding, JSON, MAVLink splitting,
    fsync), as a share of the frame period: on a companion computer it runs on another
    core.
@@ -102,10 +106,14 @@ class _Pacer:
     """A frame filter that holds each frame until its time on the wall clock."""
 
     def start(self):  # type: ignore[no-untyped-def]
-        t0 = time.perf_counter()
+        t0: list[float] = []  # the wall time of stamp 0, set by the first frame (the run's
+        # set-up before it is not paced: a clock started before it released a burst of
+        # late frames at once, which overflowed the recorder's frame queue)
 
         def hold(frame):  # type: ignore[no-untyped-def]
-            wait = t0 + frame.stamp_s - time.perf_counter()
+            if not t0:
+                t0.append(time.perf_counter() - frame.stamp_s)
+            wait = t0[0] + frame.stamp_s - time.perf_counter()
             if wait > 0:
                 time.sleep(wait)
             return frame
@@ -134,7 +142,7 @@ def main() -> None:
     wcpu = _WriterCPU()
     plain_ms: list[float] = []
     rec = {w: {"ms": [], "hook_s": 0.0, "writer_s": 0.0, "frames": 0, "dropped": 0, "wall": 0.0,
-               "size": 0} for w in writers}  # fmt: skip
+               "size": 0, "pairs": []} for w in writers}  # fmt: skip
     wall_plain = 0.0
     run(sc, 1, 1.0)  # warm-up: the compiled kernels
     overhead = _timer_overhead_s()
@@ -143,6 +151,7 @@ def main() -> None:
         m, comp, _ = run(sc, 1, args.seconds, frame_filter=pace.start() if pace else None)
         wall_plain += time.perf_counter() - t0
         plain_ms += comp.pipeline_ms
+        plain_now = statistics.median(comp.pipeline_ms)
         for w in writers:
             r = rec[w]
             with tempfile.TemporaryDirectory(prefix="chasecam-bench-rec-") as tmp:
@@ -159,6 +168,7 @@ def main() -> None:
                 r["wall"] += time.perf_counter() - t0
                 children1 = resource.getrusage(resource.RUSAGE_CHILDREN)
                 r["ms"] += comp.pipeline_ms
+                r["pairs"].append(statistics.median(comp.pipeline_ms) / plain_now)
                 r["hook_s"] += SPENT["s"] - SPENT["calls"] * overhead
                 if w == "thread":
                     r["writer_s"] += wcpu.s
@@ -194,6 +204,12 @@ def main() -> None:
         print(
             f"    pipeline frame time with recording: {med:.3f} ms "
             f"({100 * (med / base - 1):+.1f} %)"
+        )
+        pairs = sorted(r["pairs"])  # type: ignore[arg-type]
+        print(
+            f"    paired (each recorded run against the plain run just before it): median "
+            f"{100 * (statistics.median(pairs) - 1):+.1f} %, range "
+            f"{100 * (pairs[0] - 1):+.1f} … {100 * (pairs[-1] - 1):+.1f} % over {len(pairs)} pairs"
         )
         print(
             f"    writer: {w_ms:.2f} ms CPU a frame = {100 * w_ms / period_ms:.1f} % of one "

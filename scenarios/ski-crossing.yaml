@@ -27,3 +27,5 @@ envelope: {fence_radius_m: 1000, fence_margin_m: 5, alt_min_m: 6, alt_max_m: 60,
            alt_reference: terrain}
 companion: {terrain_file: world, terrain_sigma_m: 0.5, terrain_spacing_m: 2.5}
 scoring: {warmup_s: 20}
+# a person at the page taps the subject once it is in view (and again each second until chosen)
+operator: {select_at_s: 5, pixel_sigma_px: 6}

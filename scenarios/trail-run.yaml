@@ -29,3 +29,5 @@ vehicle:
 chase: {altitude_m: 14, elevation_deg: 35, lead_s: 0.6}
 envelope: {fence_radius_m: 300, fence_margin_m: 5, alt_min_m: 4, alt_max_m: 100}
 scoring: {warmup_s: 20}
+# a person at the page taps the subject once it is in view (and again each second until chosen)
+operator: {select_at_s: 5, pixel_sigma_px: 6}

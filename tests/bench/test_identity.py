@@ -93,3 +93,20 @@ def test_frames_before_the_warm_up_are_not_scored_but_teach_identities():
     plan = [(None, ON_SUBJ, ON_OTHER)] * 5 + [(1, None, None)] * 5  # coasts after warm-up
     r = _run(plan, warmup=0.45)
     assert r.wrong_subject_pct == 0.0 and r.no_subject_pct == 0.0
+
+
+def test_the_time_to_find_runs_from_the_phones_first_fix_to_the_first_right_chase():
+    from chasecam.msgs.truth import BeaconSent
+
+    sc = IdentityScorer(warmup_s=0.5)  # the warm-up does not hide the finding
+    plan = [(None, ON_SUBJ, ON_OTHER)] * 3 + [(2, ON_SUBJ, ON_OTHER)] * 2 + [(1, ON_SUBJ, None)] * 5
+    for k, (chased, b1, b2) in enumerate(plan):
+        t = k / 10
+        if k in (1, 2):
+            sc.on_beacon_sent(BeaconSent(t))  # the second fix does not restart it
+        sc.on_frame(_ft(t))
+        sc.on_tracks(_ts(t, chased, {1: b1, 2: b2}))
+    assert abs(sc.result().time_to_find_s - 0.4) < 1e-9  # fix at 0.1, right at 0.5
+    # no phone: from the start; never found: until the last frame
+    assert abs(_run([(1, ON_SUBJ, None)] * 3 + [(2, ON_SUBJ, ON_OTHER)]).time_to_find_s) < 1e-9
+    assert abs(_run([(2, ON_SUBJ, ON_OTHER)] * 10).time_to_find_s - 0.9) < 1e-9

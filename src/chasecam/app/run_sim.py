@@ -36,6 +36,7 @@ from chasecam.localisation.terrain_map import write_terrain_map
 from chasecam.msgs import Frame
 from chasecam.msgs import topics as T
 from chasecam.msgs.fence import FcFence
+from chasecam.msgs.truth import BeaconSent
 from chasecam.planning.fence_shapes import config_shapes, fc_shapes
 from chasecam.planning.geofence import Geofence
 from chasecam.record import Recorder, RecordOptions, new_folder
@@ -229,6 +230,7 @@ class ClosedLoop:
             self.phone_packets = self.phone.step(sim.t_s) or []
         phone = self.phone_packets
         if phone:
+            self.bus.publish(T.TRUTH_BEACON_SENT, BeaconSent(sim.t_s))
             data = self._carry(phone)
             if rec is not None:
                 rec.mavlink_in(data)

@@ -26,7 +26,11 @@ scorer's); in each, the chased track is the TrackSet's ``is_subject`` track:
   again (to the end of the run if it never is); the worst of them, NaN if no switch;
 - ``subject_id_switches``: the number of those switches onto a wrong identity, plus one
   if the subject was never chased in any scored frame (a subject never tracked is a
-  failure, not zero switches).
+  failure, not zero switches);
+- ``time_to_find_s``: from the first fix the subject's phone sent
+  (:class:`chasecam.msgs.truth.BeaconSent`), or from the run's start when it has no
+  phone, to the first frame (warm-up included) in which the chased track is the subject;
+  to the last frame if it never is.
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from chasecam.msgs import TrackSet
-from chasecam.msgs.truth import FrameTruth
+from chasecam.msgs.truth import BeaconSent, FrameTruth
 
 MIN_SHARE = 0.5  # share of a detection's box inside the actor's box for it to be the actor's
 CLUTTER = -1
@@ -73,6 +77,7 @@ class IdentityResult:
     no_subject_pct: float
     time_to_correct_s: float
     subject_id_switches: int
+    time_to_find_s: float = math.nan
 
 
 class IdentityScorer:
@@ -92,6 +97,14 @@ class IdentityScorer:
         self._wrong_since: float | None = None  # start of the current wrong chase
         self._was_wrong = False
         self.last_s = 0.0
+        self.first_fix_s: float | None = None  # the phone's first fix, if it has one
+        self.found_s: float | None = None  # the first frame chasing the subject
+        self.end_s = 0.0  # the last judged frame
+
+    def on_beacon_sent(self, sent: BeaconSent) -> None:
+        """The subject's phone sent a fix (the first starts the time to find)."""
+        if self.first_fix_s is None:
+            self.first_fix_s = sent.stamp_s
 
     def on_frame(self, ft: FrameTruth) -> None:
         """The truth of the frame whose TrackSet comes next."""
@@ -106,10 +119,15 @@ class IdentityScorer:
         for t in ts.tracks:
             if t.box_xywh_px is not None:
                 self.identity[t.track_id] = box_identity(t.box_xywh_px, ft)
-        if ft.stamp_s < self.warmup_s:
-            return
         subj = next((a for a in ft.actors if a.is_subject), None)
         if subj is None:
+            return
+        self.end_s = ft.stamp_s
+        if self.found_s is None:
+            chased0 = ts.subject()
+            if chased0 is not None and self.identity.get(chased0.track_id) == subj.actor_id:
+                self.found_s = ft.stamp_s
+        if ft.stamp_s < self.warmup_s:
             return
         self.scored += 1
         self.last_s = ft.stamp_s
@@ -142,4 +160,10 @@ class IdentityScorer:
             no_subject_pct=100.0 * self.none / n if n else math.nan,
             time_to_correct_s=max(times) if times else math.nan,
             subject_id_switches=self.switches + (1 if self.right == 0 else 0),
+            time_to_find_s=self._time_to_find_s(),
         )
+
+    def _time_to_find_s(self) -> float:
+        start = 0.0 if self.first_fix_s is None else self.first_fix_s
+        end = self.end_s if self.found_s is None else self.found_s
+        return max(0.0, end - start)

@@ -36,6 +36,7 @@ OPTIONAL: tuple[tuple[str, str, int], ...] = (
     ("wrong_subject_pct", "wrong subject %", 1),
     ("subject_id_switches", "id switches", 0),
     ("time_to_correct_s", "correct s", 2),
+    ("time_to_find_s", "find s", 2),
 )
 HIGHER_IS_BETTER = frozenset({"in_frame_pct"})
 

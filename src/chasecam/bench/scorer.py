@@ -42,7 +42,7 @@ off the wire — never what the companion claims about itself.
   subject's true velocity.
 - ``nees6_mean``: mean NEES of the track's 6-state (position, velocity) estimate with its
   full 6 × 6 covariance (6 for an honest estimator).
-- ``wrong_subject_pct``, ``no_subject_pct``, ``time_to_correct_s``,
+- ``wrong_subject_pct``, ``no_subject_pct``, ``time_to_correct_s``, ``time_to_find_s``,
   ``subject_id_switches``: whether the chased track is the true subject by the truth's
   identity (:mod:`chasecam.bench.identity`).
 """
@@ -98,6 +98,7 @@ class Metrics:
     no_subject_pct: float = math.nan
     time_to_correct_s: float = math.nan
     subject_id_switches: int = 0
+    time_to_find_s: float = math.nan
 
     def as_dict(self) -> dict[str, object]:
         """Plain dict for JSON."""
@@ -180,6 +181,7 @@ class Scorer:
         bus.subscribe(T.TRUTH_FRAME, self._on_frame)
         bus.subscribe(T.TRUTH_WORLD, self._on_world)
         bus.subscribe(T.TRUTH_SETPOINT_RX, self._on_setpoint)
+        bus.subscribe(T.TRUTH_BEACON_SENT, self.identity.on_beacon_sent)
 
     def _on_tracks(self, ts: TrackSet) -> None:
         self._track = ts.subject()
@@ -404,6 +406,7 @@ class Scorer:
             no_subject_pct=r(ident.no_subject_pct, 2),
             time_to_correct_s=r(ident.time_to_correct_s, 3),
             subject_id_switches=ident.subject_id_switches,
+            time_to_find_s=r(ident.time_to_find_s, 3),
         )
 
 

@@ -21,7 +21,7 @@ from chasecam.msgs.core import (
 )
 from chasecam.msgs.fence import FcFence
 from chasecam.msgs.fleet import PeerState
-from chasecam.msgs.truth import FrameTruth, SetpointReceived, WorldTruth
+from chasecam.msgs.truth import BeaconSent, FrameTruth, SetpointReceived, WorldTruth
 
 FRAME = Topic("camera/frame", Frame)
 VEHICLE_STATE = Topic("vehicle/state", VehicleState)
@@ -47,3 +47,4 @@ FLEET_PEER = Topic("fleet/peer", PeerState)
 TRUTH_WORLD = Topic("truth/world", WorldTruth)
 TRUTH_FRAME = Topic("truth/frame", FrameTruth)
 TRUTH_SETPOINT_RX = Topic("truth/setpoint_received", SetpointReceived)
+TRUTH_BEACON_SENT = Topic("truth/beacon_sent", BeaconSent)

@@ -104,3 +104,12 @@ class SetpointReceived:
     msg_type: str
     finite: bool
     pos_ned_m: NDArray[np.float64] | None
+
+
+@dataclass(frozen=True, slots=True)
+class BeaconSent:
+    """The subject's phone's packets went out at ``stamp_s`` (the truth side: the
+    simulator's phone sent them; the radio may still lose them). The identity scorer
+    measures from the first how long the chase took to find the subject."""
+
+    stamp_s: float

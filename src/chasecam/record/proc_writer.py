@@ -33,6 +33,7 @@ from typing import Any
 from chasecam.record.writer import POLL_S, STOP, RecordWriter, WriterOptions
 
 BATCH = 256  # records a pipe message carries at most
+READY_TIMEOUT_S = 20.0  # the longest start() waits for the writer process to be writing
 COUNTERS = (
     "messages", "channel_counts", "frames", "tlog_packets", "errors", "bytes_written",
     "warning_log", "last_t_s",
@@ -45,6 +46,7 @@ def _child(
     """The writer process: a RecordWriter fed from ``conn``; warnings and counts to ``back``."""
     w = RecordWriter(folder, unix_offset_s, replace(opt, wait_when_full=True))
     w.start()
+    back.send(("ready", None))  # the pipeline's start() waits for this (no frame lost to it)
     stop = threading.Event()
 
     def forward_warnings() -> None:
@@ -121,11 +123,30 @@ class ProcessWriter:
         self._alive = True
 
     # ------------------------------------------------------------------ pipeline side
-    def start(self) -> None:
-        """Start the writer process and the threads that talk to it."""
+    def start(self, ready_timeout_s: float = READY_TIMEOUT_S) -> None:
+        """Start the writer process, wait until it is writing, start the threads that
+        talk to it. The wait (the child's imports, ~1–3 s) keeps the recording's first
+        seconds: queued before the child reads, they overflowed the frame queue and were
+        dropped (4–16 frames at the start of every recording). A child not ready in
+        ``ready_timeout_s`` is warned of and not waited for (its frames queue, then drop
+        and are counted)."""
         self._proc.start()
         self._child_conn.close()  # the child holds its end; EOF reaches it when we die
         self._back_send.close()
+        ready = False
+        try:
+            if self._back.poll(ready_timeout_s):
+                ready = self._back.recv()[0] == "ready"
+        except (EOFError, OSError):
+            self._alive = False
+        if not ready:
+            text = (
+                f"the recording's writer process did not start in {ready_timeout_s:.0f} s"
+                if self._alive
+                else "the recording's writer process stopped before it started"
+            )
+            self.warnings.append(text)
+            self.warning_log.append(text)
         self._sender.start()
         self._receiver.start()
 
