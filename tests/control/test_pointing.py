@@ -59,3 +59,46 @@ def test_lateral_speed_is_across_the_line_of_sight_to_the_right():
     assert lateral_speed_m_s(c, s, np.array([3.0, 0.0])) == pytest.approx(0.0)
     assert lateral_speed_m_s(c, s, np.array([0.0, -1.0])) == pytest.approx(-1.0)
     assert math.isfinite(lateral_speed_m_s(c, c, np.array([1.0, 1.0])))
+
+
+def test_the_pitch_slew_limits_each_step_to_the_rate_and_then_arrives():
+    from chasecam.control.pointing import PitchSlew
+
+    s = PitchSlew(45.0)
+    assert s.step(math.radians(-10.0), 0.0) == pytest.approx(math.radians(-10.0))  # first: as is
+    out = [s.step(math.radians(-70.0), 0.1 * k) for k in range(1, 20)]
+    steps = np.abs(np.diff([math.radians(-10.0), *out]))
+    assert np.all(steps <= math.radians(4.5) + 1e-12)  # 45°/s × 0.1 s
+    assert out[0] == pytest.approx(math.radians(-14.5))
+    assert out[-1] == pytest.approx(math.radians(-70.0))  # 60° in 1.4 s, then held
+
+
+def test_the_supervisor_slews_the_gimbal_when_the_subject_appears_below():
+    """From the search pitch to a subject almost beneath the vehicle: the commanded pitch
+    moves at the configured rate, never in one jump (frames taken during a jump localise
+    with a stale angle: the module's docstring)."""
+    from builders import vehicle
+
+    from chasecam.control import ConsentConfig, Supervisor
+    from chasecam.msgs import GimbalCommand, Track, TrackSet
+    from chasecam.planning import ChaseConfig, Envelope, EnvelopeConfig
+
+    rate = 30.0
+    sup = Supervisor(
+        ChaseConfig(altitude_m=12.0, gimbal_rate_max_deg_s=rate),
+        Envelope(EnvelopeConfig()),
+        consent=ConsentConfig(takeoff=True),
+    )
+    t, pitches = 0.0, []
+    x, cov = np.array([3.0, 0, -1.15, 0, 0, 0]), np.eye(6) * 0.1
+    for k in range(60):
+        sup.on_vehicle(vehicle(t, mode=4, alt=12.0, armed=True, landed=False), t)
+        if k >= 10:  # the subject appears 3 m ahead of a vehicle 12 m up
+            sup.on_tracks(TrackSet(t, (Track(t, 1, x, cov, "confirmed", True),)), t)
+        out = sup.tick(t)
+        pitches += [(t, m.pitch_rad) for m in out if isinstance(m, GimbalCommand)]
+        t += 0.1
+    ts, ps = np.array(pitches).T
+    rates = np.abs(np.diff(ps)) / np.maximum(np.diff(ts), 1e-9)
+    assert np.degrees(rates.max()) <= rate + 1e-6
+    assert np.degrees(ps.max() - ps.min()) > 20.0  # it did move a long way (to look down)

@@ -119,7 +119,8 @@ def test_cli_reports_a_bad_scenario_as_one_error_line(tmp_path, capsys):
 
 def test_cli_names_known_scenarios_when_one_is_unknown(capsys):
     assert main(["sim", "--scenario", "nope"]) == 2
-    assert "known: " in capsys.readouterr().err and "walk" in "walk"
+    err = capsys.readouterr().err
+    assert "known: " in err and "walk" in err.split("known: ", 1)[1]
 
 
 @pytest.mark.parametrize("args", [["--help"], ["sim", "--help"], ["scenarios", "--help"]])

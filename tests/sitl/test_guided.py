@@ -9,6 +9,7 @@ from sitl_harness import start_sitl
 POS_YAW = 2552  # position + yaw (the companion's mask)
 POS = 3576
 VEL = 3527
+FORCE_POS_VEL_ACC = 512 | 1024 | 2048  # position, velocity and acceleration used, FORCE set
 
 
 def _speed(m) -> float:
@@ -73,12 +74,24 @@ def test_targets_outside_guided_are_silently_ignored(sitl):
     g.none_within("GLOBAL_POSITION_INT", lambda m: m.vx > 100, timeout=2.0)
 
 
+def _brakes_at_once(g, send_bad) -> None:
+    """Fly 4 m/s east on a fresh velocity target, then ``send_bad()``: the vehicle must
+    hold at once. Judged on the vehicle's own clock (``time_boot_ms``): 2 s after the bad
+    target it is below 2 m/s. A vehicle that ignored it instead would still fly the good
+    target at 4 m/s then (its GUID_TIMEOUT runs 3 s from that target)."""
+    _local(g, 0, 0, 0, mask=VEL, vy=4.0)
+    g.wait("GLOBAL_POSITION_INT", lambda m: m.vy > 350, timeout=10)
+    _local(g, 0, 0, 0, mask=VEL, vy=4.0)  # fresh: its timeout would end 3 s from now
+    t0 = g.wait("GLOBAL_POSITION_INT").time_boot_ms
+    send_bad()
+    m = g.wait("GLOBAL_POSITION_INT", lambda m: m.time_boot_ms >= t0 + 2000, timeout=15)
+    assert _speed(m) < 2.0, f"{_speed(m):.2f} m/s 2 s after the bad target"
+
+
 def test_nan_velocity_holds_and_keeps_flying_safely(sitl):
     g = sitl.gcs
     g.takeoff(8)
-    _local(g, 0, 0, 0, mask=VEL, vx=4.0)
-    g.wait("GLOBAL_POSITION_INT", lambda m: m.vx > 300, timeout=10)
-    _local(g, 0, 0, 0, mask=VEL, vx=float("nan"))
+    _brakes_at_once(g, lambda: _local(g, 0, 0, 0, mask=VEL, vy=float("nan")))
     g.wait("GLOBAL_POSITION_INT", lambda m: _speed(m) < 0.3, timeout=15)
     _local(g, 0, 0, 0, mask=VEL, vx=5000.0)  # |v| > 1000 m/s: hold as well
     # braking overshoot settles (< 1.5 m/s back), nothing like the 5000 m/s asked for
@@ -100,10 +113,21 @@ def test_body_offset_frame_rotates_by_yaw(sitl):
 def test_unknown_frame_and_force_bit_hold_position(sitl):
     g = sitl.gcs
     g.takeoff(8)
-    _local(g, 0, 0, 0, mask=VEL, vx=4.0)
-    g.wait("GLOBAL_POSITION_INT", lambda m: m.vx > 300, timeout=10)
-    _local(g, 0, 0, 0, mask=VEL, vx=4.0, frame=2)  # MISSION frame: not allowed → hold
+    # MISSION frame: not allowed → hold
+    _brakes_at_once(g, lambda: _local(g, 0, 0, 0, mask=VEL, vy=4.0, frame=2))
+    # the FORCE bit (512) with the acceleration used: "force inputs are not supported",
+    # ArduPilot stops (GCS_MAVLink_Copter.cpp); here a pos+vel+acc target 40 m on, east
+    _brakes_at_once(g, lambda: _local(g, 0, 40, 0, mask=FORCE_POS_VEL_ACC, frame=7, vy=4.0))
     g.wait("GLOBAL_POSITION_INT", lambda m: _speed(m) < 0.3, timeout=15)
+
+
+def test_the_force_bit_with_the_acceleration_ignored_changes_nothing(sitl):
+    g = sitl.gcs
+    g.takeoff(8)
+    _local(g, 0, 0, 0, mask=VEL | 512, vy=4.0)  # ArduPilot flies it as a velocity target
+    m = g.wait("GLOBAL_POSITION_INT", lambda m: m.vy > 350, timeout=10)
+    m = g.wait("GLOBAL_POSITION_INT", lambda m, t=m.time_boot_ms: m.time_boot_ms > t + 1000)
+    assert _speed(m) > 3.5
 
 
 def test_position_target_outside_the_fence_is_rejected(tmp_path):

@@ -20,7 +20,7 @@ from chasecam.companion.config import ConnectionConfig, DeploymentConfig
 from chasecam.control import ConsentConfig, Supervisor
 from chasecam.geometry import PinholeCamera, R_NC_from_gimbal
 from chasecam.localisation import GroundConfig
-from chasecam.msgs import Frame, GimbalState, Track, TrackSet, VehicleState
+from chasecam.msgs import Frame, GimbalState, Track, VehicleState
 from chasecam.msgs import topics as T
 from chasecam.planning import ChaseConfig, Envelope, EnvelopeConfig
 from chasecam.tracking import MultiTargetTracker, TrackerConfig
@@ -169,4 +169,3 @@ def test_a_held_position_moves_by_the_whole_step_height_included():
     sup.shift(np.array([-26.0, 0.0, -0.8]), np.array([0.0, 0.0, -12.0]))
     assert sup._hold == pytest.approx([-21.0, 5.0, -12.8])
     assert sup.subject.pos_ned_m[2] == pytest.approx(-1.15)
-    assert isinstance(TrackSet(0.0, (sup.subject,)), TrackSet)

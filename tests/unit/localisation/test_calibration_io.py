@@ -1,6 +1,5 @@
 """Calibration from rendered chessboards, and calibration files in both formats."""
 
-import math
 
 import cv2
 import numpy as np
@@ -135,4 +134,3 @@ def test_a_broken_calibration_file_is_a_clear_error(tmp_path, text):
         load_camera(p)
     with pytest.raises(ValueError, match="does not exist"):
         load_camera(tmp_path / "missing.yaml")
-    assert math.isfinite(TRUE.fx_px)

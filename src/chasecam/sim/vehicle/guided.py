@@ -124,7 +124,9 @@ def position_target(v: SimVehicle, msg: mavlink.MAVLink_message, glob: bool) -> 
         yaw_rate = None
     if yaw is not None:
         yaw_rate = None
-    if not frame_ok or mask & 512 or (use_pos and pos is None):
+    # FORCE with the acceleration used: ArduPilot's "force inputs are not supported" → stop
+    # (GCS_MAVLink_Copter.cpp); with the acceleration ignored the bit changes nothing
+    if not frame_ok or (mask & 512 and use_acc) or (use_pos and pos is None):
         v.hold_here()
         return
     if use_vel and (not np.all(np.isfinite(vel)) or np.any(np.abs(vel) > 1000.0)):
