@@ -3,8 +3,8 @@
 type_mask bits set mean "ignore": X 1, Y 2, Z 4, VX 8, VY 16, VZ 32, AX 64, AY 128,
 AZ 256, FORCE 512, YAW 1024, YAW_RATE 2048; a group counts only if all three of its bits
 are clear. Dispatch (mode_guided.cpp / GCS_Mavlink.cpp): pos+vel(+acc), vel(+acc), acc,
-pos; anything else, or FORCE, → hold. Frames: LOCAL_NED, LOCAL_OFFSET_NED, BODY_NED,
-BODY_OFFSET_NED (body frames rotate by yaw only), GLOBAL(_INT) AMSL,
+pos; anything else, or FORCE with the acceleration used, → hold. Frames: LOCAL_NED,
+LOCAL_OFFSET_NED, BODY_NED, BODY_OFFSET_NED (body frames rotate by yaw only), GLOBAL(_INT) AMSL,
 GLOBAL_RELATIVE_ALT(_INT) and terrain (flat ground here: same as relative); any other
 frame → hold. NaN or |v| > 1000 m/s in a used velocity → hold; a position outside the
 fence is rejected (the last target stays). Messages are never ACKed and are silently
