@@ -10,7 +10,8 @@ R = np.eye(3) * 0.04
 
 def _step(trk, t, pts):
     pts = np.asarray(pts, float).reshape(-1, 3)
-    return trk.step_arrays(t, pts, np.broadcast_to(R, (len(pts), 3, 3)))
+    boxes = np.array([[100.0 + 50 * i, 200.0, 10.0, 30.0] for i in range(len(pts))])
+    return trk.step_arrays(t, pts, np.broadcast_to(R, (len(pts), 3, 3)), boxes_px=boxes)
 
 
 def _pair(t, half_gap):
@@ -45,6 +46,9 @@ def test_a_merged_blob_updates_neither_track_and_both_stay_seen():
         # each holds its own side (prediction), not the blob's centre at e = 0
         assert by_id[west].state[1] < -0.25 and by_id[east].state[1] > 0.25
         assert by_id[west].state[3] == pytest.approx(1.0, abs=0.2)
+        # the blob's box is neither's: a track that keeps its last box as if it were
+        # this frame's is judged by it (the identity metric read a look-alike's place)
+        assert by_id[west].box_xywh_px is None and by_id[east].box_xywh_px is None
     assert after == (west, east)
 
 

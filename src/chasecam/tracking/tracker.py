@@ -533,6 +533,7 @@ class MultiTargetTracker:
                 seen = np.concatenate([ti[held], other])
                 T.last_update_s[seen] = t_s
                 T.seen_s[seen] = t_s
+                T.det_box_px[seen] = np.nan  # the blob is both's: neither has a box of its own
                 hit[seen] = True
                 ti, oi = ti[~held], oi[~held]
                 if not len(ti):
