@@ -5,8 +5,11 @@
 
 - ``operator``: the scenario's operator taps the subject (its ``operator:`` block);
 - ``fused``: nobody taps (``--no-operator``); the camera and the subject's phone share
-  one track (``--mode fused``, the scenario's phone, or ``--phone 3`` where it has none)
-  and the phone is the identity witness (``tracker.subject_policy: phone``).
+  one track (``--mode fused``: the scenario's phone, or where it has none the one that
+  mode gives it, FOLLOW_TARGET at 1 Hz with 3 m of noise) and the phone is the identity
+  witness;
+- ``fused-gpi``: the same with the phone as a follow-me app sends it to ArduPilot
+  (``--phone 3``: GLOBAL_POSITION_INT with its velocity, no reported accuracy).
 
 Printed per set-up and scenario: ``wrong_subject_pct`` per seed, the worst
 ``time_to_correct_s``, the worst ``time_to_find_s`` (from the phone's first fix, or the
@@ -14,7 +17,7 @@ start), in-frame %, and each goal's verdict (operator: wrong ≤ 1 %, correction
 fused: wrong ≤ 3 %, found within 10 s of the first fix). All metrics are the scorer's,
 from the simulator's truth (:mod:`chasecam.bench.identity`).
 
-Usage: ``python benchmarks/bench_identity.py [--seeds 5] [--setups operator,fused]
+Usage: ``python benchmarks/bench_identity.py [--seeds 5] [--setups operator,fused,fused-gpi]
 [--scenarios a,b] [--jobs 2] [--out DIR]``. Runs already in ``--out`` are not run again.
 """
 
@@ -29,8 +32,6 @@ import sys
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
-from chasecam.app.scenario import load_scenario
-
 SCENES = (
     "crowd",
     "trees",
@@ -44,6 +45,7 @@ SCENES = (
 GOALS = {  # set-up: (wrong_subject_pct ≤, metric, ≤)
     "operator": (1.0, "time_to_correct_s", 0.5),
     "fused": (3.0, "time_to_find_s", 10.0),
+    "fused-gpi": (3.0, "time_to_find_s", 10.0),
 }
 
 
@@ -51,11 +53,10 @@ def command(scene: str, seed: int, setup: str, out: Path) -> list[str]:
     """The ``chasecam sim`` command line of one run."""
     cmd = [sys.executable, "-m", "chasecam.app.cli", "sim", "--scenario", scene]
     cmd += ["--seed", str(seed), "--quiet", "--json", str(out)]
-    if setup == "fused":
+    if setup in ("fused", "fused-gpi"):  # the scenario's phone, or the one the mode gives
         cmd += ["--mode", "fused", "--no-operator"]
-        sc = load_scenario(scene)
-        if sc.world.beacon is None or not sc.world.beacon.enabled:
-            cmd += ["--phone", "3"]
+    if setup == "fused-gpi":  # a follow-me app's GLOBAL_POSITION_INT, with its velocity
+        cmd += ["--phone", "3"]
     return cmd
 
 
@@ -81,8 +82,10 @@ def report(results: dict[tuple[str, str, int], dict[str, object]], seeds: int) -
     for setup in sorted({k[0] for k in results}):
         wrong_max, metric, metric_max = GOALS[setup]
         print(f"\n## {setup}: wrong_subject_pct ≤ {wrong_max}, {metric} ≤ {metric_max} s")
-        print(f"{'scenario':16s} {'wrong % per seed':34s} {'worst correct s':>15s} "
-              f"{'worst find s':>12s} {'in frame % min':>14s}  verdict")
+        print(
+            f"{'scenario':16s} {'wrong % per seed':34s} {'worst correct s':>15s} "
+            f"{'worst find s':>12s} {'in frame % min':>14s}  verdict"
+        )
         for scene in [s for s in SCENES if any(k[1] == s for k in results)]:
             rs = [results.get((setup, scene, k), {}) for k in range(1, seeds + 1)]
             if any("error" in r or not r for r in rs):
@@ -112,7 +115,9 @@ def report(results: dict[tuple[str, str, int], dict[str, object]], seeds: int) -
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=5, help="seeds 1..N (default 5)")
-    ap.add_argument("--setups", default="operator,fused", help="operator, fused or both")
+    ap.add_argument(
+        "--setups", default="operator,fused,fused-gpi", help="comma-separated: " + ", ".join(GOALS)
+    )
     ap.add_argument("--scenarios", default=",".join(SCENES), help="comma-separated names")
     ap.add_argument("--jobs", type=int, default=max(1, (os.cpu_count() or 2)), help="parallel runs")
     ap.add_argument("--out", default="bench-identity", help="folder of the runs' JSON")

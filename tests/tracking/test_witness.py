@@ -185,3 +185,51 @@ def test_the_error_filter_learns_a_constant_offset_from_a_known_track():
         r, S, H = f.innovation(z, p, v, 0.01 * np.eye(2), 3.0)
         f.update(r, S, H)
     assert f.bias_ne_m == pytest.approx([4.0, -2.0], abs=1.0)
+
+
+def _fly_with_velocity(seed, n, riders, track_rows=slice(None), vel_noise=0.3):
+    """As ``fly`` with the phone also reporting its velocity (Doppler, ``vel_noise`` σ)
+    and only ``track_rows`` of the riders tracked; returns (fix index, track) or None."""
+    w, phone = PhoneWitness(PhoneConfig(), 20.0), Phone(seed)
+    rng = np.random.default_rng(seed + 1000)
+    subject, chosen_by = None, ""
+    for k in range(n):
+        t = 1.0 + k
+        ids, x, P, conf = riders(t)
+        z, vel = phone.fix(x[0]), x[0, 3:5] + vel_noise * rng.standard_normal(2)
+        tracks = (ids[track_rows], x[track_rows], P[track_rows], conf[track_rows], t)
+        v = w.on_fix(t, z, phone.noise_m, tracks, subject, chosen_by, 0.0, vel)
+        if v.switch_to is not None:
+            return k + 1, v.switch_to
+    return None
+
+
+def test_the_phones_velocity_tells_two_riders_apart_sooner():
+    # position alone (the test above): median 3 fixes, up to 6-8; with the velocity: 2
+    firsts = []
+    for seed in range(40):
+        got = _fly_with_velocity(seed, 30, two_riders)
+        assert got is not None and got[1] == 1, f"seed {seed}: {got}"
+        firsts.append(got[0])
+    assert max(firsts) <= 3 and np.median(firsts) <= 2
+
+
+def test_the_phones_velocity_adds_no_confidence_between_riders_that_move_alike():
+    wrong = 0
+    for seed in range(40):
+        got = _fly_with_velocity(seed, 40, lambda t: two_riders(t, speeds=(8.0, 8.0)))
+        wrong += got is not None and got[1] != 1
+    assert wrong == 0
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known: with the subject untracked (hidden) the phone is given to a look-alike "
+    "11 m off in 36-37 of 40 runs, with or without its velocity: the phone-error filter "
+    "absorbs the offset as the phone's slow error and 'on none of them' is too weak",
+)
+def test_a_phone_whose_rider_is_not_tracked_is_not_given_to_a_look_alike():
+    chosen = [
+        _fly_with_velocity(seed, 40, two_riders, track_rows=slice(1, 2)) for seed in range(40)
+    ]
+    assert sum(c is not None for c in chosen) <= 2

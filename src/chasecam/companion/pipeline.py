@@ -424,6 +424,7 @@ class Companion:
             keeper.subject_id,
             keeper.chosen_by,
             extra_s,
+            None if fix.vel_ned_m_s is None else np.asarray(fix.vel_ned_m_s[:2], float),
         )
         if not v.accepted:
             return v.reason

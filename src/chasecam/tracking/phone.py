@@ -96,6 +96,15 @@ class PhoneConfig:
         doc="Lead over the current subject that makes the phone overrule a subject chosen "
         "by the operator or by the phone before (9.2: 10⁴ to 1).",
     )
+    vel_sigma_m_s: float = param(
+        0.5,
+        unit="m/s",
+        lo=0.05,
+        hi=10.0,
+        doc="1-σ (each axis) of a reported phone velocity against its track's: the "
+        "receiver's Doppler noise and the subject's change of speed over the fix's age "
+        "(the witness's velocity evidence, for phones that report one).",
+    )
     memory_s: float = param(
         30.0, unit="s", lo=2.0, hi=3600.0, doc="The witness forgets old evidence this fast."
     )

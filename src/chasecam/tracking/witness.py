@@ -16,6 +16,16 @@ one bad fix costs a bounded amount) and does not update its filter. A fix outsid
 track's gate that also jumped further from the last good fix than ``speed_max_m_s``
 allows (plus 3σ) is a glitch: refused, no evidence changes.
 
+A fix that reports the phone's velocity (GLOBAL_POSITION_INT's, or FOLLOW_TARGET's with
+its VEL bit: the receiver's Doppler velocity, good to a few tenths of a m/s) adds the
+same kind of term for it, against the track's velocity::
+
+    + ln N(v_fix − v_i; 0, P_v,i + σ_v² I) − ln p_bg,v
+
+with p_bg,v the density at the χ²₂(0.99) contour of σ_v² I (``vel_sigma_m_s``; robust in
+the same way). Positions 3–5 m apart tell two riders on one road apart only over many
+fixes; their velocities, as soon as one brakes, turns or overtakes.
+
 Because the slow error is modelled (the phone's fixes are not independent), a look-alike
 10 m away is not "half a metre better" on each of a hundred fixes: the evidence grows
 as fast as the fixes actually tell the tracks apart — the first fixes by the offset the
@@ -103,12 +113,14 @@ class PhoneWitness:
         subject_id: int | None,
         chosen_by: str,
         extra_age_s: float = 0.0,
+        vel_ne_m_s: FloatArray | None = None,
     ) -> WitnessVerdict:
         """Test a fix (arrived at ``t_s``, (n, e) m, reported accuracy m) against the tracks.
 
         ``tracks`` = (ids (N,), x (N, ≥4) NED position and velocity, P (N, ≥4, ≥4),
-        confirmed (N,), the estimates' time s). Returns the verdict; the caller makes
-        the switch (``SubjectKeeper.switch_to``) and says it.
+        confirmed (N,), the estimates' time s); ``vel_ne_m_s`` the phone's reported
+        velocity (n, e) m/s, if it reports one. Returns the verdict; the caller makes the
+        switch (``SubjectKeeper.switch_to``) and says it.
         """
         ids, x, P, confirmed, t_tracks = tracks
         z = np.asarray(z_ne_m, float)[:2]
@@ -118,6 +130,13 @@ class PhoneWitness:
             del self.hyp[gone]
         s_ref = h_acc_m**2 + self.cfg.bias_sigma_m**2  # the fix's spread about the phone
         ll_bg = -0.5 * self.bg_d2 - _LOG_2PI - math.log(s_ref)
+        vz = None
+        if vel_ne_m_s is not None:
+            vz = np.asarray(vel_ne_m_s, float)[:2]
+            if not np.all(np.isfinite(vz)):
+                vz = None
+        sv2 = self.cfg.vel_sigma_m_s**2
+        ll_bg_v = -0.5 * self.bg_d2 - _LOG_2PI - math.log(sv2)
         terms: dict[int, tuple[float, bool]] = {}
         tests = []
         dt = max(0.0, t_s - t_tracks)
@@ -135,7 +154,14 @@ class PhoneWitness:
             d2 = PhoneErrorFilter.nis(r, S)
             inside = d2 <= self.gate_d2
             ll = -0.5 * (min(d2, self.gate_d2) + math.log(np.linalg.det(S))) - _LOG_2PI
-            terms[tid] = (ll - ll_bg, inside)
+            term = ll - ll_bg
+            if vz is not None:  # the phone's velocity against the track's
+                Sv = Pr[3:5, 3:5] + sv2 * np.eye(2)
+                rv = vz - v
+                d2v = float(rv @ np.linalg.solve(Sv, rv))
+                llv = -0.5 * (min(d2v, self.gate_d2) + math.log(np.linalg.det(Sv))) - _LOG_2PI
+                term += llv - ll_bg_v
+            terms[tid] = (term, inside)
             tests.append((h, r, S, H, inside))
         fits_any = any(inside for _, inside in terms.values())
         if not fits_any and (why := self._jumped(t_s, z, h_acc_m)):
