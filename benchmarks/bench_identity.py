@@ -1,7 +1,7 @@
 """Identity benchmark (prints numbers; not a test): is the chased track the true subject?
 
 #20's Done-when, measured with the user's own command: every look-alike scenario × seeds
-1..N is run as ``chasecam sim --scenario S --seed K --quiet --json F`` in two set-ups:
+1..N is run as ``chasecam sim --scenario S --seed K --quiet --json F`` in three set-ups:
 
 - ``operator``: the scenario's operator taps the subject (its ``operator:`` block);
 - ``fused``: nobody taps (``--no-operator``); the camera and the subject's phone share
