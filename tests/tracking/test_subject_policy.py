@@ -128,3 +128,35 @@ def test_two_look_alikes_with_no_operator_are_reported_ambiguous_and_framed_as_a
     # never a silent wrong chase: nothing is chased but the group, or the subject
     assert metrics.wrong_subject_pct == 0.0 and metrics.no_subject_pct > 50.0
     assert metrics.in_frame_pct > 90.0
+
+
+def _lose_the_first_of_two(heard_s):
+    """Tracks 1 and 2, 30 m apart, confirmed (the oldest policy takes 1); then only 2 is
+    seen until 1 is deleted. ``heard_s``: when the phone's witness last heard a fix."""
+    trk = MultiTargetTracker()
+    R2 = np.broadcast_to(R, (2, 3, 3))
+    for k in range(5):
+        trk.step_arrays(k / 10, np.array([[0.0, 0, 0], [30.0, 0, 0]]), R2)
+    assert trk.subject.subject_id == 1
+    t = 0.5
+    for _ in range(200):
+        trk.subject.phone_heard_s = t + heard_s
+        trk.step_arrays(t, np.array([[30.0, 0, 0]]), R[None])
+        t += 0.1
+        if 1 not in set(trk.tracks.ids.tolist()):
+            break
+    assert 1 not in set(trk.tracks.ids.tolist())
+    return trk.subject
+
+
+def test_a_subject_lost_while_the_phone_speaks_is_not_guessed_but_waited_for():
+    k = _lose_the_first_of_two(heard_s=-0.5)  # a fix half a second ago, every step
+    assert k.subject_id is None  # no guess among the look-alikes: the witness will choose
+    texts = [a[3] for a in k.take_announcements()]
+    assert "track 1 lost" in texts
+    assert "subject lost: waiting for the phone's fixes to find it again" in texts
+
+
+def test_with_the_phone_silent_a_lost_subject_is_guessed_by_the_policy_again():
+    k = _lose_the_first_of_two(heard_s=-100.0)
+    assert k.subject_id == 2 and k.chosen_by == "auto"

@@ -61,6 +61,7 @@ if TYPE_CHECKING:
 TAP_SIGMA_PX = 10.0  # a finger's tap on the video, 1 σ (the companion's assumption)
 TAP_GATE_PROB = 0.99  # the χ²₂ region of a tap round a track's projected position
 PENDING_S = 3.0  # a tap that found no track waits this long for a detection there
+PHONE_WAIT_S = 5.0  # a subject lost while the phone spoke this recently waits for it
 _TAP_D2 = float(chi2_quantile(TAP_GATE_PROB, 2))
 
 
@@ -143,6 +144,10 @@ class SubjectKeeper:
         self._waiting_said = ""
         self.reid_d2 = float(chi2_quantile(cfg.reid_gate_prob, 3))
         self.template: np.ndarray | None = None  # (D,) the subject's appearance, or None
+        # the subject's phone: when its witness last heard a fix (set by the companion);
+        # a subject lost while it speaks is found again by it, not guessed
+        self.phone_heard_s: float | None = None
+        self._lost = False
 
     def _learn(self, trk: MultiTargetTracker, row: int) -> None:
         """A new subject: its template is its track's appearance now."""
@@ -194,6 +199,8 @@ class SubjectKeeper:
     def _set(self, track_id: int | None, chosen_by: str, reason: str) -> None:
         if track_id is not None:
             self.ambiguous = []
+            self._lost = False
+            self._waiting_said = ""
         if track_id != self.subject_id:  # a new subject: learn its template (or forget it)
             self.template = None
             if track_id is not None and self.trk is not None:
@@ -354,8 +361,15 @@ class SubjectKeeper:
         rows = np.flatnonzero(T.ids == self.subject_id) if self.subject_id is not None else []
         if self.subject_id is not None and not len(rows):
             self._set(None, "", f"track {self.subject_id} lost")
+            self._lost = True
         if self.subject_id is None:
-            if self.cfg.auto_subject and self.pending is None:
+            if not (self.cfg.auto_subject and self.pending is None):
+                return 0
+            if self._lost and self._phone_speaks(trk):
+                # the policy's guess took a crossing look-alike (ski-crossing seed 5, fused:
+                # 1.3 s until the witness put it right); the phone tells within a few fixes
+                self._say_waiting("subject lost: waiting for the phone's fixes to find it again")
+            else:
                 self._choose(trk)
             return 0
         s = int(rows[0])
@@ -391,6 +405,11 @@ class SubjectKeeper:
         keep[j] = False
         T.keep(keep)
         return 1
+
+    def _phone_speaks(self, trk: MultiTargetTracker) -> bool:
+        """The phone's witness heard a fix within ``PHONE_WAIT_S`` of the tracker's time."""
+        t, heard = trk.t_s, self.phone_heard_s
+        return t is not None and heard is not None and t - heard <= PHONE_WAIT_S
 
 
 def _mahalanobis(diff: np.ndarray, S: np.ndarray) -> np.ndarray:
