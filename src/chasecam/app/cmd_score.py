@@ -75,7 +75,10 @@ def score_recording(folder: Path) -> dict[str, Any]:
         ground_fn,
         truth_fence=truth_fence(sc),
     )
-    topics = {t.name: t for t in (T.TRACKS, T.TRUTH_FRAME, T.TRUTH_WORLD, T.TRUTH_SETPOINT_RX, T.TRUTH_BEACON_SENT)}
+    topics = {
+        t.name: t
+        for t in (T.TRACKS, T.TRUTH_FRAME, T.TRUTH_WORLD, T.TRUTH_SETPOINT_RX, T.TRUTH_BEACON_SENT)
+    }
     last_t = 0.0
     for name, _, msg in rec.messages(set(topics)):
         bus.publish(topics[name], msg)

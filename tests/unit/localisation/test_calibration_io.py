@@ -1,6 +1,5 @@
 """Calibration from rendered chessboards, and calibration files in both formats."""
 
-
 import cv2
 import numpy as np
 import pytest
