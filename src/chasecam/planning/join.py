@@ -131,8 +131,9 @@ class StepBound:
         last, moved = self._last, None
         fresh = last is not None and 0.0 <= now_s - last[2] <= self.max_gap_s
         if not fresh and start_ned_m is not None and np.all(np.isfinite(start_ned_m)):
-            last = (np.asarray(start_ned_m, float), np.zeros(3), now_s - 1e-3)
-        if not free and last is not None and 0.0 <= now_s - last[2] <= self.max_gap_s:
+            last, fresh = (np.asarray(start_ned_m, float), np.zeros(3), now_s - 1e-3), True
+        if not free and fresh:
+            assert last is not None
             dt = now_s - last[2]
             carried = last[0][:2] + last[1][:2] * dt
             d = t[:2] - carried

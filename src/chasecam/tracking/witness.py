@@ -153,14 +153,12 @@ class PhoneWitness:
             r, S, H = h.filt.innovation(z, p, v, Pp, h_acc_m, extra_age_s)
             d2 = PhoneErrorFilter.nis(r, S)
             inside = d2 <= self.gate_d2
-            ll = -0.5 * (min(d2, self.gate_d2) + math.log(np.linalg.det(S))) - _LOG_2PI
-            term = ll - ll_bg
+            term = self._robust_ll(d2, S) - ll_bg
             if vz is not None:  # the phone's velocity against the track's
                 Sv = Pr[3:5, 3:5] + sv2 * np.eye(2)
                 rv = vz - v
                 d2v = float(rv @ np.linalg.solve(Sv, rv))
-                llv = -0.5 * (min(d2v, self.gate_d2) + math.log(np.linalg.det(Sv))) - _LOG_2PI
-                term += llv - ll_bg_v
+                term += self._robust_ll(d2v, Sv) - ll_bg_v
             terms[tid] = (term, inside)
             tests.append((h, r, S, H, inside))
         fits_any = any(inside for _, inside in terms.values())
@@ -175,6 +173,11 @@ class PhoneWitness:
             if inside:
                 h.filt.update(r, S, H)
         return self._decide(subject_id, chosen_by)
+
+    def _robust_ll(self, d2: float, S: FloatArray) -> float:
+        """ln N of an innovation with Mahalanobis d² and covariance S (2 × 2), its d² held
+        at the gate's contour (one bad fix costs a bounded amount)."""
+        return -0.5 * (min(d2, self.gate_d2) + math.log(np.linalg.det(S))) - _LOG_2PI
 
     def evidence(self) -> dict[int, float]:
         """E per track id (log-likelihood ratio against 'none of them')."""
