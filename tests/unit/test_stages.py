@@ -49,7 +49,9 @@ def _det_at(point_ned, pose):
     R_NC = R_NC_from_gimbal(pose.yaw_rad, pose.pitch_rad, pose.roll_rad)
     pc = R_NC.T @ (np.asarray(point_ned) - pose.pos_ned_m)
     px, _ = CAM.project(pc[None])
-    return Detection(0.0, 1, px[0], np.eye(2), np.array([0, 0, 1, 1.0]), 1.0, "test")
+    return Detection(
+        0.0, 1, px[0], np.eye(2), np.array([px[0][0] - 5, px[0][1] - 9, 10, 18.0]), 1.0, "test"
+    )
 
 
 def test_ground_localiser_recovers_a_point_on_the_height_plane():
