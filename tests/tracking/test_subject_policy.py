@@ -140,7 +140,7 @@ def _lose_the_first_of_two(heard_s):
     assert trk.subject.subject_id == 1
     t = 0.5
     for _ in range(200):
-        trk.subject.phone_heard_s = t + heard_s
+        trk.subject.heard_phone(t + heard_s)
         trk.step_arrays(t, np.array([[30.0, 0, 0]]), R[None])
         t += 0.1
         if 1 not in set(trk.tracks.ids.tolist()):

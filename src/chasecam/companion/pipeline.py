@@ -428,7 +428,7 @@ class Companion:
         )
         if not v.accepted:
             return v.reason
-        keeper.phone_heard_s = fix.stamp_s  # the phone speaks: a lost subject waits for it
+        keeper.heard_phone(fix.stamp_s)  # the phone speaks: a lost subject waits for it
         if v.switch_to is not None:  # said out loud with the next tracks (_say_subject)
             keeper.switch_to(v.switch_to, "phone", v.text)
         return ""

@@ -144,8 +144,7 @@ class SubjectKeeper:
         self._waiting_said = ""
         self.reid_d2 = float(chi2_quantile(cfg.reid_gate_prob, 3))
         self.template: np.ndarray | None = None  # (D,) the subject's appearance, or None
-        # the subject's phone: when its witness last heard a fix (set by the companion);
-        # a subject lost while it speaks is found again by it, not guessed
+        # the subject's phone: when its witness last heard a fix (heard_phone)
         self.phone_heard_s: float | None = None
         self._lost = False
 
@@ -405,6 +404,11 @@ class SubjectKeeper:
         keep[j] = False
         T.keep(keep)
         return 1
+
+    def heard_phone(self, stamp_s: float) -> None:
+        """The phone's witness heard a fix stamped ``stamp_s``: for ``PHONE_WAIT_S`` after
+        it, a lost subject waits for the phone to find it again instead of being guessed."""
+        self.phone_heard_s = stamp_s
 
     def _phone_speaks(self, trk: MultiTargetTracker) -> bool:
         """The phone's witness heard a fix within ``PHONE_WAIT_S`` of the tracker's time."""
