@@ -233,6 +233,9 @@ def test_world_against_a_separate_vehicle_writes_truth_that_chasecam_score_score
     assert sp[0]["msg_type"] == "POSITION_TARGET_GLOBAL_INT" and sp[0]["finite"] is True
     seqs = [f["frame"] for f in frames]
     assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)
+    # served after its capture (rendered and encoded between), well within a frame period
+    lag = [f["published_unix_s"] - f["capture_unix_s"] for f in frames]
+    assert 0.0 < min(lag) and max(lag) < 1.0
     assert min(w["vehicle_pos_ned_m"][2] for w in _lines(truth, "world")) < -7.0  # flew up
     assert worlds[0]["actors"][0]["is_subject"] is True
     out = tmp_path / "m.json"

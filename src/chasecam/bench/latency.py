@@ -16,6 +16,7 @@ world stamped it. Nothing is taken from what fly says about its own timing.
 from __future__ import annotations
 
 import json
+import math
 import os
 import socket
 import subprocess
@@ -68,11 +69,13 @@ def measure(duration_s: float, scenario: str = "walk") -> dict[str, float]:
     for line in truth.read_text().splitlines():
         r = json.loads(line)
         if r.get("type") == "frame":
-            frames.append(r["capture_unix_s"])
-    caps = np.array(sorted(frames))
+            frames.append((r["capture_unix_s"], r.get("published_unix_s", math.nan)))
+    frames.sort()
+    caps = np.array([f[0] for f in frames])
+    served = np.array([f[1] for f in frames])
     boot = relay.vehicle_boot_unix_s
     assert boot is not None and caps.size, f"no run: see {tmp}"
-    lat = []
+    lat, cam = [], []
     for t_mono, m in list(relay.from_fly):
         if m.get_type() != "SET_POSITION_TARGET_GLOBAL_INT" or m.time_boot_ms == 0:
             continue
@@ -83,7 +86,11 @@ def measure(duration_s: float, scenario: str = "walk") -> dict[str, float]:
         if abs(caps[j] - cap) > MATCH_S:
             continue
         lat.append((t_mono + relay.epoch_offset_s - caps[j]) * 1e3)
-    a = np.array(lat)
+        cam.append((served[j] - caps[j]) * 1e3)
+    a, c = np.array(lat), np.array(cam)
+    # the simulated camera's own share (render and encode before it serves the frame), and
+    # the rest: transfer, decode, chasecam's pipeline and control, the setpoint's way back
+    fly_share = a - c
     fly_log = (tmp / "fly.log").read_text(errors="replace")
     following = "following track" in fly_log
     return {
@@ -92,5 +99,12 @@ def measure(duration_s: float, scenario: str = "walk") -> dict[str, float]:
         "latency_ms_p90": float(np.percentile(a, 90)) if a.size else float("nan"),
         "latency_ms_p99": float(np.percentile(a, 99)) if a.size else float("nan"),
         "latency_ms_max": float(a.max()) if a.size else float("nan"),
+        "camera_ms_median": float(np.nanmedian(c)) if np.isfinite(c).any() else float("nan"),
+        "after_served_ms_median": (
+            float(np.nanmedian(fly_share)) if np.isfinite(fly_share).any() else float("nan")
+        ),
+        "after_served_ms_p99": (
+            float(np.nanpercentile(fly_share, 99)) if np.isfinite(fly_share).any() else float("nan")
+        ),
         "followed": float(following),
     }

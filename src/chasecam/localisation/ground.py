@@ -19,8 +19,7 @@ errors shared by every observation of a frame and slowly varying, which the trac
 as considered Gauss–Markov sources (docs/uncertainty.md, "Correlated errors").
 
 On terrain the intersection is found by Newton iteration along the ray. Rays above the
-horizon, too grazing, that miss the terrain, beyond ``max_range_m``, or boxes too small
-for what is tracked at their range (``min_extent_m``: clutter, a sliver) give a
+horizon, too grazing, that miss the terrain, or beyond ``max_range_m`` give a
 :class:`NoObservation` with a reason instead of an observation; nothing raises.
 """
 
@@ -61,18 +60,6 @@ class GroundConfig:
         doc="Rays flatter than this below the horizon are refused.",
     )
     max_range_m: float = param(400.0, unit="m", lo=10.0, hi=5000.0, doc="Longest accepted range.")
-    min_extent_m: float = param(
-        0.2,
-        unit="m",
-        lo=0.0,
-        hi=10.0,
-        doc="A detection whose box's longer side spans less than this at its range is "
-        "refused: too small for what is tracked (a speck of clutter, a sliver of a hidden "
-        "person), and its σ, which shrinks with the box, would claim a precision it does "
-        "not have. A shirt spans 0.5-0.8 m, the colour detector's boxes of people 0.45 m "
-        "and more in 99 % of frames (docs/localisation.md); a marker's side its size. A detection "
-        "without a box (zero size) is not judged. 0: off.",
-    )
     attitude_sigma_deg: float | None = param(
         None,
         unit="deg",
@@ -215,6 +202,7 @@ class GroundLocaliser:
             & (centres[:, 1] < self.camera.height_px)
         )
         min_down = np.sin(np.radians(cfg.min_depression_deg))
+        # the box's longer side at the point's range, m (the tracker's size consistency)
         boxes = np.array([d.box_xywh_px for d in detections])
         extent_m = np.max(boxes[:, 2:4], axis=1) * rng / self.camera.fx_px
         finite = np.all(np.isfinite(cov), axis=(1, 2)) & np.all(np.isfinite(P), axis=1)
@@ -234,17 +222,9 @@ class GroundLocaliser:
                 )
             elif not finite[j]:
                 bad.append(NoObservation("non-finite geometry", det))
-            elif 0.0 < extent_m[j] < cfg.min_extent_m:
-                w, h = boxes[j, 2:4]
-                bad.append(
-                    NoObservation(
-                        f"box {w:.0f}×{h:.0f} px spans {extent_m[j]:.2f} m at {rng[j]:.0f} m, "
-                        f"less than ground.min_extent_m {cfg.min_extent_m:.2f} m",
-                        det,
-                    )
-                )
             else:
-                obs.append(Observation(det.stamp_s, P[j], cov[j], "camera", det, L[j]))
+                ext = float(extent_m[j]) if extent_m[j] > 0.0 else math.nan
+                obs.append(Observation(det.stamp_s, P[j], cov[j], "camera", det, L[j], ext))
         return obs, bad
 
     def _common_factor(self, J: NDArray[np.float64], pose: CameraPose) -> NDArray[np.float64]:

@@ -227,6 +227,9 @@ class Observation:
         frame and correlated from frame to frame. ``cov_ned_m2`` is the *total*
         covariance, so ``cov_ned_m2 − L Lᵀ`` (L = this matrix) is the independent part.
         None (the default) means no common-mode part: all of the error is independent.
+    extent_m : float
+        How large the detection's box is at the point's range: its longer side, m (NaN:
+        no box, or not a camera observation). The tracker's size consistency.
     """
 
     stamp_s: float
@@ -235,6 +238,7 @@ class Observation:
     source: str
     detection: Detection | None = None
     common_ned_m: NDArray[np.float64] | None = None
+    extent_m: float = math.nan
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pos_ned_m", as_array(self.pos_ned_m, (3,), "pos_ned_m"))

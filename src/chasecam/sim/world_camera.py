@@ -232,6 +232,7 @@ class WorldProcess:
         t1 = time.perf_counter()
         ok, jpg = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
         t2 = time.perf_counter()
+        published = time.time()
         if ok:
             self.slot.publish(JpegFrame(jpg.tobytes(), epoch, self.seq))
         self.stats.add((t1 - t0) * 1e3, (t2 - t1) * 1e3)
@@ -244,7 +245,7 @@ class WorldProcess:
             self.truth_end_s = max(self.truth_end_s, world.stamp_s)
             self._next_truth_s = (math.floor(pose.t_s / TRUTH_PERIOD_S) + 1) * TRUTH_PERIOD_S
         if self.truth is not None:
-            self.truth.frame(ft, epoch)
+            self.truth.frame(ft, epoch, published)
             if world is not None:
                 self.truth.world(world)
         if self.bus is not None:

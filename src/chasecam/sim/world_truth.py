@@ -6,7 +6,8 @@
      "camera": {"width_px": 640, "height_px": 480, "fps": 30.0}, "vehicle": "udpin:..."}
     {"type": "origin", "lat_deg": -31.98, "lon_deg": 115.8, "alt_amsl_m": 20.0,
      "source": "home"}                                  (or "first_position")
-    {"type": "frame", "capture_unix_s": 1766318400.123456, "frame": 12, "stamp_s": 0.4,
+    {"type": "frame", "capture_unix_s": 1766318400.123456, "published_unix_s": 1766318400.1274,
+     "frame": 12, "stamp_s": 0.4,
      "width_px": 640, "height_px": 480, "actors": [...]}   (sim/truth_io.py's frame format)
     {"type": "world", "stamp_s": 0.5, "vehicle_pos_ned_m": [n, e, d],
      "vehicle_vel_ned_m_s": [...], "vehicle_yaw_rad": 0.1, "gimbal_pitch_rad": -0.6,
@@ -17,7 +18,8 @@
 
 ``stamp_s`` is world time: the vehicle's boot time minus that of its first sample
 (NED metres about the origin, radians). Frames carry both their world time and their
-capture time on the wall clock (Unix epoch, as the camera's ``X-Timestamp``). World
+capture time on the wall clock (Unix epoch, as the camera's ``X-Timestamp``), and when
+the camera served them (rendered and encoded, handed to its viewers). World
 truth is written at 10 Hz of world time; ``setpoint`` lines are the guided targets the
 vehicle reported flying to, each new one once. The file is flushed at least every
 second, so a killed world leaves a readable file (a cut last line is skipped).
@@ -132,11 +134,15 @@ class WorldTruthWriter:
             }
         )
 
-    def frame(self, ft: FrameTruth, capture_unix_s: float) -> None:
-        """One rendered frame's truth and its capture time (Unix epoch s)."""
-        self._write(
-            {"type": "frame", "capture_unix_s": round(capture_unix_s, 6), **frame_to_dict(ft)}
-        )
+    def frame(
+        self, ft: FrameTruth, capture_unix_s: float, published_unix_s: float | None = None
+    ) -> None:
+        """One rendered frame's truth, its capture time and when the camera served it
+        (rendered and encoded: handed to the viewers), Unix epoch s."""
+        rec: dict[str, object] = {"type": "frame", "capture_unix_s": round(capture_unix_s, 6)}
+        if published_unix_s is not None:
+            rec["published_unix_s"] = round(published_unix_s, 6)
+        self._write({**rec, **frame_to_dict(ft)})
 
     def world(self, wt: WorldTruth) -> None:
         """One world-truth sample."""

@@ -87,6 +87,9 @@ def associate(
     app_weight: float,
     app_gate: float,
     tentative: NDArray[np.bool_] | None = None,
+    track_extent_m: FloatArray | None = None,
+    obs_extent_m: FloatArray | None = None,
+    min_extent_ratio: float = 0.0,
 ) -> Association:
     """Gate, score and assign; arguments are (N, ≥3), (N, ≥3, ≥3), (M, 3), (M, 3, 3):
     the leading position part of the tracks' states and covariances is read, so the
@@ -100,6 +103,13 @@ def associate(
     confirmed track for the same observations, the confirmed track is served first
     (``TENTATIVE_COST`` added to each of its pairs: among the assignments with the most
     gated pairs, those with fewest tentative ones win, then the lowest cost).
+
+    Size consistency: ``track_extent_m`` (N,) and ``obs_extent_m`` (M,) are how large the
+    tracked object and each observation's box are, m (NaN: unknown). A gated pair whose
+    observation spans less than ``min_extent_ratio`` of its track is not assigned (a
+    speck of clutter, or a sliver of a person hidden behind something, claims with its
+    small box a precision it does not have), but stays a gated pair: it is near that
+    track, so it births nothing either.
     """
     n, m = len(pos_m), len(z_m)
     if n == 0 or m == 0:
@@ -122,33 +132,40 @@ def associate(
         n * m > ALL_PAIRS_MAX,
         dense,
     )
+    at, ao = ti, oj  # the pairs that may be assigned
+    if min_extent_ratio > 0.0 and track_extent_m is not None and obs_extent_m is not None:
+        small = obs_extent_m[oj] < min_extent_ratio * track_extent_m[ti]  # NaN: False
+        if small.any():
+            keep = ~small
+            at, ao, cost = ti[keep], oj[keep], cost[keep]
+            if dense:
+                full[ti[small], oj[small]] = BIG_COST
     # 4. trivial components directly, the rest by linear_sum_assignment
-    if len(ti) <= 1:
-        return Association(ti, oj, ti, oj, d2) if len(ti) else EMPTY
+    if len(at) <= 1:
+        return Association(at, ao, ti, oj, d2) if len(ti) else EMPTY
     if tentative is not None and tentative.any():  # on what the chosen path reads
-        late = tentative[ti]
+        late = tentative[at]
         if dense:
-            full[ti[late], oj[late]] += TENTATIVE_COST
+            full[at[late], ao[late]] += TENTATIVE_COST
         else:
             cost = cost + TENTATIVE_COST * late
     if dense:  # the whole matrix: a gated-out pair costs BIG_COST
         r, c = linear_sum_assignment(full)
         ok = full[r, c] < BIG_COST
         return Association(r[ok], c[ok], ti, oj, d2)
-    alone = (np.bincount(ti, minlength=n)[ti] == 1) & (np.bincount(oj, minlength=m)[oj] == 1)
+    alone = (np.bincount(at, minlength=n)[at] == 1) & (np.bincount(ao, minlength=m)[ao] == 1)
     if alone.all():
-        return Association(ti, oj, ti, oj, d2)
-    at, ao = ti[alone], oj[alone]
+        return Association(at, ao, ti, oj, d2)
     rest = ~alone
-    rows, r_inv = _compact(ti[rest], n)
-    cols, c_inv = _compact(oj[rest], m)
+    rows, r_inv = _compact(at[rest], n)
+    cols, c_inv = _compact(ao[rest], m)
     sub = np.full((len(rows), len(cols)), BIG_COST)
     sub[r_inv, c_inv] = cost[rest]
     r, c = linear_sum_assignment(sub)
     ok = sub[r, c] < BIG_COST
-    at = np.concatenate([at, rows[r[ok]]])
-    ao = np.concatenate([ao, cols[c[ok]]])
-    return Association(at, ao, ti, oj, d2)
+    out_t = np.concatenate([at[alone], rows[r[ok]]])
+    out_o = np.concatenate([ao[alone], cols[c[ok]]])
+    return Association(out_t, out_o, ti, oj, d2)
 
 
 def _c64(a: FloatArray) -> FloatArray:

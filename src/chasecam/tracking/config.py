@@ -168,6 +168,17 @@ class TrackerConfig:
         doc="A blob is taken for two objects only if the unassigned track's prediction "
         "is this close to it (horizontally).",
     )
+    min_extent_ratio: float = param(
+        0.4,
+        lo=0.0,
+        hi=1.0,
+        doc="Size consistency: an observation whose box spans (its longer side at its "
+        "range, m) less than this fraction of a track's usual size does not update that "
+        "track, nor births one next to it: a speck of clutter, a sliver of a person "
+        "hidden behind something (its small box's σ claims a precision it does not "
+        "have; trail-run seed 1: a 4 × 2 px speck pulled the hidden subject's track to a "
+        "look-alike). 0: off.",
+    )
     max_observations: int = param(
         256,
         lo=1,

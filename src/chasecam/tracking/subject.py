@@ -398,6 +398,7 @@ class SubjectKeeper:
             "seen_s",
             "app",
             "det_box_px",
+            "extent_m",
         ):
             getattr(T, name)[s] = getattr(T, name)[j]
         keep = np.ones(len(T), dtype=bool)

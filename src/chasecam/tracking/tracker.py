@@ -13,7 +13,9 @@ at a few dozen tracks numpy's per-call overhead, not the arithmetic, would be th
 3. associate (:mod:`chasecam.tracking.association`): χ² gate, Bhattacharyya + appearance
    cost, global assignment, confirmed tracks served before tentative ones (a track born
    of one observation its confirmed track's gate missed does not then take that
-   track's next observations and leave a coasting duplicate);
+   track's next observations and leave a coasting duplicate), and size consistency (an
+   observation whose box spans less than ``min_extent_ratio`` of the track's usual
+   size, in metres at its range, does not update it);
 4. update the assigned tracks (batched Kalman, Joseph form); the others coast (a missed
    detection is a value: their hit history records a 0);
 5. confirm tentative tracks that reach M hits in the last N steps; delete tentative
@@ -61,6 +63,9 @@ _FALSE = np.zeros(16, dtype=bool)
 _FALSE.setflags(write=False)
 _NO_C = np.zeros((0, 0, 0))  # C and L when the update has no common-mode terms
 _NO_L = np.zeros((0, 3, 0))
+# a track's extent follows its boxes' sizes over ~10 updates (a rider's shirt turns,
+# a person comes out from behind a wall)
+EXTENT_RATE = 0.1
 
 
 @dataclass
@@ -100,6 +105,8 @@ class TrackTable:
         self.seen_s = np.zeros(0)  # last update by an associated observation (the camera)
         self.app = np.zeros((0, app_dim))
         self.det_box_px = np.full((0, 4), np.nan)
+        # how large the object is, m: running mean of its boxes' longer side (NaN: unknown)
+        self.extent_m = np.zeros(0)
         # cross-covariance of each track's error with the common-mode sources (kalman.py)
         self.C = np.zeros((0, dim, n_common))
 
@@ -119,6 +126,7 @@ class TrackTable:
         "seen_s",
         "app",
         "det_box_px",
+        "extent_m",
         "C",
     )
 
@@ -140,8 +148,10 @@ class TrackTable:
         app: FloatArray,
         box: FloatArray,
         C: FloatArray | None = None,
+        extent_m: FloatArray | None = None,
     ) -> None:
-        """Add new tentative tracks, one hit each (C: their cross-covariances, default 0)."""
+        """Add new tentative tracks, one hit each (C: their cross-covariances, default 0;
+        extent_m: their sizes, default unknown)."""
         k = len(ids)
         one, no, t = _ONES_U64[:k], _FALSE[:k], np.full(k, t_s)
         if k > len(one):
@@ -154,6 +164,7 @@ class TrackTable:
         self.born_s, self.last_update_s = cat([self.born_s, t]), cat([self.last_update_s, t])
         self.seen_s = cat([self.seen_s, t])
         self.app, self.det_box_px = cat([self.app, app]), cat([self.det_box_px, box])
+        self.extent_m = cat([self.extent_m, np.full(k, np.nan) if extent_m is None else extent_m])
         self.C = cat([self.C, np.zeros((k, *self.C.shape[1:])) if C is None else C])
 
 
@@ -216,6 +227,7 @@ class MultiTargetTracker:
         boxes = np.array(
             [d.box_xywh_px if d is not None else np.full(4, np.nan) for d in dets]
         ).reshape(m, 4)
+        ext = np.array([o.extent_m for o in obs.observations], dtype=np.float64)
         nc = len(COMMON_SOURCES)
         zero = np.zeros((3, nc))
         L = (
@@ -225,7 +237,7 @@ class MultiTargetTracker:
             if any(o.common_ned_m is not None for o in obs.observations)
             else None
         )
-        self.step_arrays(obs.stamp_s, z, R, descs, boxes, L)
+        self.step_arrays(obs.stamp_s, z, R, descs, boxes, L, ext)
         return self.track_set()
 
     def step_arrays(
@@ -236,12 +248,14 @@ class MultiTargetTracker:
         descriptors: list[FloatArray | None] | FloatArray | None = None,
         boxes_px: FloatArray | None = None,
         common_m: FloatArray | None = None,
+        extent_m: FloatArray | None = None,
     ) -> StepReport:
         """The core step on raw arrays: z (M, 3) NED positions, m; R (M, 3, 3), m².
 
         ``descriptors`` (M entries, each (D,) or None; or an (M, D) array, NaN rows for
-        none), ``boxes_px`` (M, 4) and ``common_m`` (M, 3, len(COMMON_SOURCES)), the
-        common-mode factors L of the observations (R includes L Lᵀ), are optional.
+        none), ``boxes_px`` (M, 4), ``common_m`` (M, 3, len(COMMON_SOURCES)), the
+        common-mode factors L of the observations (R includes L Lᵀ), and ``extent_m``
+        (M,), each box's size at its range (m, NaN: unknown), are optional.
         Never raises on bad values: they are dropped and counted in the returned report.
         """
         c, T = self.cfg, self.tracks
@@ -257,7 +271,9 @@ class MultiTargetTracker:
             return self._finish(rep)
         if not len(T):
             self.c_zero = True
-        z, R, app, box, L = self._clean_input(z_m, R_m2, descriptors, boxes_px, common_m, rep)
+        z, R, app, box, L = self._clean_input(
+            z_m, R_m2, descriptors, boxes_px, common_m, extent_m, rep
+        )
         # 2. predict
         dt = 0.0 if self.t_s is None else t_s - self.t_s
         self.t_s = float(t_s)
@@ -286,6 +302,9 @@ class MultiTargetTracker:
             c.appearance_weight,
             c.appearance_gate,
             None if T.confirmed.all() else ~T.confirmed,
+            T.extent_m,
+            box[:, 4],
+            c.min_extent_ratio,
         )
         rep.assigned = len(a.track_idx)
         free = self._unclaimed(a, len(z))  # before deletions renumber the rows
@@ -426,10 +445,12 @@ class MultiTargetTracker:
         descriptors: list[FloatArray | None] | FloatArray | None,
         boxes_px: FloatArray | None,
         common_m: FloatArray | None,
+        extent_m: FloatArray | None,
         rep: StepReport,
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray | None]:
         """The usable observations as arrays (z, R, app, box, L); L None: no common-mode
-        factors (with ``common_mode`` off, or none given). Every R is exactly symmetric."""
+        factors (with ``common_mode`` off, or none given). Every R is exactly symmetric.
+        ``box`` is (M, 5): the box (x, y, w, h px) and its extent (m, NaN: unknown)."""
         z = np.ascontiguousarray(z_m, dtype=np.float64).reshape(-1, 3)
         R = np.ascontiguousarray(R_m2, dtype=np.float64).reshape(-1, 3, 3)
         m = len(z)
@@ -448,11 +469,11 @@ class MultiTargetTracker:
         self.have_app = (
             not math.isnan(app[0, 0]) if m == 1 else bool(m) and not np.isnan(app[:, 0]).all()
         )
-        box = (
-            np.asarray(boxes_px, dtype=np.float64).reshape(-1, 4)
-            if boxes_px is not None and len(boxes_px) == m
-            else np.full((m, 4), np.nan)
-        )
+        box = np.full((m, 5), np.nan)
+        if boxes_px is not None and len(boxes_px) == m:
+            box[:, :4] = np.asarray(boxes_px, dtype=np.float64).reshape(-1, 4)
+        if extent_m is not None and len(extent_m) == m:
+            box[:, 4] = np.asarray(extent_m, dtype=np.float64).reshape(-1)
         L = None
         if self.cfg.common_mode and common_m is not None and len(common_m) == m:
             L = np.ascontiguousarray(common_m, dtype=np.float64).reshape(m, 3, nc)
@@ -548,7 +569,12 @@ class MultiTargetTracker:
             self.k.update_rows(T.x, T.P, T.C, ti, oi, z, R_use, Lz, True, FLOOR_M2)
         if self.have_app:
             T.app[ti] = blend(T.app.take(ti, 0), app.take(oi, 0), self.cfg.appearance_rate)
-        T.det_box_px[ti] = box.take(oi, 0)
+        seen = box.take(oi, 0)
+        T.det_box_px[ti] = seen[:, :4]
+        ext, now = T.extent_m[ti], seen[:, 4]
+        T.extent_m[ti] = np.where(
+            np.isnan(ext), now, np.where(np.isnan(now), ext, ext + EXTENT_RATE * (now - ext))
+        )
         T.last_update_s[ti] = t_s
         T.seen_s[ti] = t_s
         return hit
@@ -634,7 +660,8 @@ class MultiTargetTracker:
         )
         ids = np.arange(self.next_id, self.next_id + k, dtype=np.int64)
         self.next_id += k
-        T.append(x, P, ids, self.t_s or 0.0, app.take(idx, 0), box.take(idx, 0), C)
+        born = box.take(idx, 0)
+        T.append(x, P, ids, self.t_s or 0.0, app.take(idx, 0), born[:, :4], C, born[:, 4])
         rep.births += k
 
 

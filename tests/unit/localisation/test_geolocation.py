@@ -218,27 +218,23 @@ def test_nan_pose_gives_no_observation_not_an_exception():
     assert obs == [] and "non-finite" in bad[0].reason
 
 
-def test_a_box_too_small_for_a_person_at_its_range_is_refused_and_one_without_a_box_is_not():
-    """Size consistency: a 4×2 px speck 30 m away spans 0.2 m; a shirt spans 0.5-0.8 m."""
+def test_each_observation_says_how_large_its_box_is_at_its_range():
+    """The tracker's size consistency: a box's longer side × range / focal length."""
     R = R_NC_from_gimbal(0.0, math.radians(-40.0), 0.0)
     cam = np.array([0.0, 0.0, -20.0])
     target = np.array([20.0 / math.tan(math.radians(40.0)), 0.0, -HEIGHT_M])
     px, _ = CAM.project((R.T @ (target - cam))[None])
     pose = CameraPose(0.0, cam, np.eye(3) * 0.01, 0.0, math.radians(-40.0), 0.0, DEG, DEG, DEG)
-    rng_m = float(np.linalg.norm(target - cam))
-    m_per_px = rng_m / CAM.fx_px
+    m_per_px = float(np.linalg.norm(target - cam)) / CAM.fx_px
 
     def det(w_px, h_px):
         box = np.array([px[0, 0] - w_px / 2, px[0, 1] - h_px / 2, w_px, h_px])
         return Detection(0.0, 1, px[0], np.eye(2), box, 1.0, "t")
 
     loc = GroundLocaliser(CAM, GroundConfig(target_height_m=HEIGHT_M))
-    speck = det(0.15 / m_per_px, 0.1 / m_per_px)
-    shirt = det(0.5 / m_per_px, 0.8 / m_per_px)
+    speck, shirt = det(0.15 / m_per_px, 0.1 / m_per_px), det(0.5 / m_per_px, 0.8 / m_per_px)
     obs, bad = loc.localise((speck, shirt, det(0.0, 0.0)), pose)
-    assert [o.detection for o in obs] == [shirt, obs[1].detection] and len(obs) == 2
-    assert obs[1].detection.box_xywh_px[2] == 0.0
-    assert len(bad) == 1 and bad[0].detection is speck
-    assert "spans 0.15 m" in bad[0].reason and "min_extent_m" in bad[0].reason
-    obs, bad = GroundLocaliser(CAM, GroundConfig(min_extent_m=0.0)).localise((speck,), pose)
-    assert len(obs) == 1 and not bad
+    assert not bad and len(obs) == 3  # none refused for its size: the tracker judges it
+    assert obs[0].extent_m == pytest.approx(0.15, rel=0.02)
+    assert obs[1].extent_m == pytest.approx(0.8, rel=0.02)
+    assert math.isnan(obs[2].extent_m)  # no box: unknown
