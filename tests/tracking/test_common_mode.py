@@ -244,3 +244,56 @@ def test_merging_two_tracks_keeps_their_common_mode_cross_covariance_consistent(
     w = float(np.sum((W1 - A2) * (A1 - A2)) / np.sum((A1 - A2) ** 2))
     e = (e1 @ (w * A1).T + e2 @ ((1 - w) * A2).T) @ P.T
     np.testing.assert_allclose(e.T @ beta / n, C, atol=0.03)
+
+
+def _degenerate_case(rng, d=6, m=7):
+    """A track and an observation whose bias-free parts both vanish along a camera ray's
+    direction v (only the common-mode height constrains it), as after many updates from
+    one side, with the track's bias-free velocity error slightly coupled to that position
+    error (P − C Cᵀ a hair outside the covariances, as merges and floors leave it): the
+    bias-blind gain's S is floor-small along v, and its velocity rows amplify."""
+    v = rng.normal(size=3)
+    v /= np.linalg.norm(v)
+    B = rng.normal(size=(d, d - 1))
+    B[:3] -= np.outer(v, v @ B[:3])  # no position error along v
+    Pf = B @ B.T * 0.2
+    u = rng.normal(size=3)
+    eps = 1e-3
+    Pf[:3, 3:] += eps * np.outer(v, u)
+    Pf[3:, :3] += eps * np.outer(u, v)
+    Cx = rng.normal(0.0, 1.0, (d, m))
+    Lz = rng.normal(0.0, 1.0, (3, m))
+    W = rng.normal(size=(3, 2))
+    W -= np.outer(v, v @ W)  # the pixel noise: none along the ray
+    return Pf + Cx @ Cx.T, Cx, Lz @ Lz.T + W @ W.T * 0.1, Lz
+
+
+def _bias_blind_trace(P, C, R, L):
+    """trace P⁺ after the update with the bias-blind gain alone (no fallback)."""
+    d = P.shape[0]
+    H = np.zeros((3, d))
+    H[:, :3] = np.eye(3)
+    S = H @ (P - C @ C.T) @ H.T + R - L @ L.T + 1e-6 * np.eye(3)
+    K = (P - C @ C.T) @ H.T @ np.linalg.inv(S)
+    A = (np.eye(d) - K @ H) @ P
+    V = (np.eye(d) - K @ H) @ C @ L.T
+    Pn = A - (A @ H.T + V - K @ R) @ K.T - K @ V.T
+    return float(np.trace(Pn))
+
+
+def test_an_update_never_leaves_the_track_less_certain_where_both_errors_vanish_on_a_ray():
+    """ski-crossing seed 4: the bias-blind gain took a subject's track from σ 3.5 m to
+    22.8 m in one update (then deleted); the plain gain is taken where it would."""
+    rng = np.random.default_rng(11)
+    blew = 0
+    for _ in range(200):
+        P, C, R, L = _degenerate_case(rng)
+        x = np.zeros((1, 6))
+        z = rng.normal(0.0, 1.0, (1, 3))
+        _, P1, _ = consider_update_batch(x, P[None], C[None], z, R[None], L[None])
+        before = np.trace(P)
+        assert np.trace(P1[0]) <= before * (1 + 1e-9)
+        assert np.trace(P1[0, :3, :3]) <= np.trace(P[:3, :3]) * (1 + 1e-9)
+        assert np.all(np.linalg.eigvalsh(P1[0]) > -1e-9)
+        blew += _bias_blind_trace(P, C, R, L) > 2.0 * before
+    assert blew == 200  # each is a case where the bias-blind gain alone amplifies

@@ -52,8 +52,14 @@ def update_rows(x, P, C, rows, obs, z, R, L, consider, floor_m2):  # pragma: no 
     with observations ``obs`` of z (K', 3), R (K', 3, 3) [and L (K', 3, m)].
 
     The gain is K = P_f Hᵀ S_f⁻¹, P_f = P − C Cᵀ, S_f = H P_f Hᵀ + R − L Lᵀ + floor
-    (symmetrised), or, when S_f is not positive definite, the plain K = P Hᵀ (H P Hᵀ + R)⁻¹;
-    then x⁺ = x + K y, C⁺ = (I − K H) C − K L and P⁺ = A − (A Hᵀ + V − K R) Kᵀ − K Vᵀ with
+    (symmetrised), or the plain K = P Hᵀ (H P Hᵀ + R)⁻¹ when S_f is not positive
+    definite, or when the bias-blind gain would leave the track less certain than before
+    (trace P⁺ > trace P): where the track's bias-free error and the observation's
+    independent noise both vanish along one direction (a ray's own direction, which only
+    the common-mode height constrains), S_f is floor-small there and K amplifies whatever
+    P − C Cᵀ couples to it (ski-crossing seed 4: position σ 3.5 → 22.8 m in one update,
+    and the subject's track deleted); the plain gain's P⁺ is below P there. Then
+    x⁺ = x + K y, C⁺ = (I − K H) C − K L and P⁺ = A − (A Hᵀ + V − K R) Kᵀ − K Vᵀ with
     A = (I − K H) P, V = (I − K H) C Lᵀ: the Joseph form of the consider update for any K
     (:func:`chasecam.tracking.kalman.consider_update_batch`). Without ``consider`` C and L
     are 0 and not read: the Kalman update in Joseph form, S floored by ``floor_m2``.
@@ -85,61 +91,72 @@ def update_rows(x, P, C, rows, obs, z, R, L, consider, floor_m2):  # pragma: no 
         a, b, c = S[0, 0], S[1, 1], S[2, 2]
         dd, e, f = 0.5 * (S[0, 1] + S[1, 0]), 0.5 * (S[0, 2] + S[2, 0]), 0.5 * (S[1, 2] + S[2, 1])
         det, F = sym3_inv(a, b, c, dd, e, f, Sinv)
-        if consider and not (a > 0.0 and F > 0.0 and det > 0.0):
-            # P − C Cᵀ not a covariance (C kept through an unknown-correlation merge):
-            # the plain Kalman gain; P⁺ stays exact
+        plain = consider and not (a > 0.0 and F > 0.0 and det > 0.0)
+        tr0 = 0.0
+        for i in range(d):
+            tr0 += P[r, i, i]
+        for _attempt in range(2):
+            if plain:
+                # the plain Kalman gain; P⁺ stays exact
+                for i in range(d):
+                    for j in range(3):
+                        PfHt[i, j] = P[r, i, j]
+                for i in range(3):
+                    for j in range(3):
+                        S[i, j] = P[r, i, j] + R[o, i, j]
+                a, b, c = S[0, 0], S[1, 1], S[2, 2]
+                dd, e = 0.5 * (S[0, 1] + S[1, 0]), 0.5 * (S[0, 2] + S[2, 0])
+                f = 0.5 * (S[1, 2] + S[2, 1])
+                sym3_inv(a, b, c, dd, e, f, Sinv)
             for i in range(d):
                 for j in range(3):
-                    PfHt[i, j] = P[r, i, j]
-            for i in range(3):
+                    K[i, j] = (
+                        PfHt[i, 0] * Sinv[0, j] + PfHt[i, 1] * Sinv[1, j] + PfHt[i, 2] * Sinv[2, j]
+                    )
+            # A = (I − K H) P;  M = (I − K H) C;  V = M Lᵀ;  G = A Hᵀ + V − K R
+            for i in range(d):
+                for j in range(d):
+                    A[i, j] = P[r, i, j] - (
+                        K[i, 0] * P[r, 0, j] + K[i, 1] * P[r, 1, j] + K[i, 2] * P[r, 2, j]
+                    )
+                for q in range(m):
+                    Mx[i, q] = C[r, i, q] - (
+                        K[i, 0] * C[r, 0, q] + K[i, 1] * C[r, 1, q] + K[i, 2] * C[r, 2, q]
+                    )
+            for i in range(d):
                 for j in range(3):
-                    S[i, j] = P[r, i, j] + R[o, i, j]
-            a, b, c = S[0, 0], S[1, 1], S[2, 2]
-            dd, e = 0.5 * (S[0, 1] + S[1, 0]), 0.5 * (S[0, 2] + S[2, 0])
-            f = 0.5 * (S[1, 2] + S[2, 1])
-            sym3_inv(a, b, c, dd, e, f, Sinv)
-        for i in range(d):
-            for j in range(3):
-                K[i, j] = (
-                    PfHt[i, 0] * Sinv[0, j] + PfHt[i, 1] * Sinv[1, j] + PfHt[i, 2] * Sinv[2, j]
-                )
+                    s = 0.0
+                    for q in range(m):
+                        s += Mx[i, q] * L[o, j, q]
+                    V[i, j] = s
+                    G[i, j] = (
+                        A[i, j]
+                        + s
+                        - (K[i, 0] * R[o, 0, j] + K[i, 1] * R[o, 1, j] + K[i, 2] * R[o, 2, j])
+                    )
+            # P⁺ = A − G Kᵀ − K Vᵀ (into A; symmetrised when written)
+            for i in range(d):
+                for j in range(d):
+                    A[i, j] -= (
+                        G[i, 0] * K[j, 0]
+                        + G[i, 1] * K[j, 1]
+                        + G[i, 2] * K[j, 2]
+                        + K[i, 0] * V[j, 0]
+                        + K[i, 1] * V[j, 1]
+                        + K[i, 2] * V[j, 2]
+                    )
+            tr = 0.0
+            for i in range(d):
+                tr += A[i, i]
+            if plain or not consider or tr <= tr0:
+                break
+            plain = True  # the bias-blind gain amplified: once more with the plain one
         y0, y1, y2 = z[o, 0] - x[r, 0], z[o, 1] - x[r, 1], z[o, 2] - x[r, 2]
-        # A = (I − K H) P;  M = (I − K H) C;  C⁺ = M − K L
-        for i in range(d):
-            for j in range(d):
-                A[i, j] = P[r, i, j] - (
-                    K[i, 0] * P[r, 0, j] + K[i, 1] * P[r, 1, j] + K[i, 2] * P[r, 2, j]
-                )
-            for q in range(m):
-                Mx[i, q] = C[r, i, q] - (
-                    K[i, 0] * C[r, 0, q] + K[i, 1] * C[r, 1, q] + K[i, 2] * C[r, 2, q]
-                )
         for i in range(d):
             x[r, i] += K[i, 0] * y0 + K[i, 1] * y1 + K[i, 2] * y2
-            for j in range(3):
-                s = 0.0
-                for q in range(m):
-                    s += Mx[i, q] * L[o, j, q]
-                V[i, j] = s
-                G[i, j] = (
-                    A[i, j]
-                    + s
-                    - (K[i, 0] * R[o, 0, j] + K[i, 1] * R[o, 1, j] + K[i, 2] * R[o, 2, j])
-                )
             for q in range(m):
                 C[r, i, q] = Mx[i, q] - (
                     K[i, 0] * L[o, 0, q] + K[i, 1] * L[o, 1, q] + K[i, 2] * L[o, 2, q]
-                )
-        # P⁺ = A − G Kᵀ − K Vᵀ, exactly symmetric
-        for i in range(d):
-            for j in range(d):
-                A[i, j] -= (
-                    G[i, 0] * K[j, 0]
-                    + G[i, 1] * K[j, 1]
-                    + G[i, 2] * K[j, 2]
-                    + K[i, 0] * V[j, 0]
-                    + K[i, 1] * V[j, 1]
-                    + K[i, 2] * V[j, 2]
                 )
         for i in range(d):
             for j in range(d):
