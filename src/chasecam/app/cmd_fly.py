@@ -13,6 +13,7 @@ import signal
 import sys
 from typing import Any
 
+from chasecam.app import realtime_process
 from chasecam.app.recording import add_record_args, record_options
 from chasecam.schema import ConfigError
 
@@ -194,6 +195,7 @@ def run_fly(args: argparse.Namespace) -> int:
 
     if args.duration is not None and not args.duration > 0:
         raise ConfigError(f"--duration must be positive, got {args.duration}")
+    realtime_process()
     cfg, _ = effective_config(args)
     logging.basicConfig(
         stream=sys.stderr,

@@ -17,6 +17,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from chasecam.app import realtime_process
 from chasecam.schema import ConfigError
 
 EPILOG = """\
@@ -173,6 +174,7 @@ def run(args: argparse.Namespace) -> int:
     from chasecam.sim.vehicle import Home
     from chasecam.sim.vehicle.params import read_parm_file
 
+    realtime_process()
     params: dict[str, float] = {}
     home = Home(-35.363261, 149.165230, 584.0, 353.0)
     loss, outages, faults = 0.0, [], []
