@@ -95,16 +95,18 @@ def measure(duration_s: float, scenario: str = "walk") -> dict[str, float]:
     following = "following track" in fly_log
     return {
         "setpoints_matched": float(a.size),
-        "latency_ms_median": float(np.median(a)) if a.size else float("nan"),
-        "latency_ms_p90": float(np.percentile(a, 90)) if a.size else float("nan"),
-        "latency_ms_p99": float(np.percentile(a, 99)) if a.size else float("nan"),
-        "latency_ms_max": float(a.max()) if a.size else float("nan"),
-        "camera_ms_median": float(np.nanmedian(c)) if np.isfinite(c).any() else float("nan"),
-        "after_served_ms_median": (
-            float(np.nanmedian(fly_share)) if np.isfinite(fly_share).any() else float("nan")
-        ),
-        "after_served_ms_p99": (
-            float(np.nanpercentile(fly_share, 99)) if np.isfinite(fly_share).any() else float("nan")
-        ),
+        "latency_ms_median": _percentile(a, 50),
+        "latency_ms_p90": _percentile(a, 90),
+        "latency_ms_p99": _percentile(a, 99),
+        "latency_ms_max": _percentile(a, 100),
+        "camera_ms_median": _percentile(c, 50),
+        "after_served_ms_median": _percentile(fly_share, 50),
+        "after_served_ms_p99": _percentile(fly_share, 99),
         "followed": float(following),
     }
+
+
+def _percentile(values: np.ndarray, q: float) -> float:
+    """The ``q``-th percentile of the finite ``values`` (NaN if there are none)."""
+    finite = values[np.isfinite(values)]
+    return float(np.percentile(finite, q)) if finite.size else float("nan")
